@@ -34,8 +34,9 @@ import numpy as np
 
 MU0 = 4e-7 * np.pi
 _K = MU0 / (4 * np.pi)
-# Distance floor for collinear filaments (the two vertical edges of a figure-eight's loops lie on
-# one line); the ln d terms cancel exactly for disjoint intervals, so any tiny value works.
+# Distance floor for collinear filaments (coplanar loops: the vertical edges of a figure-eight's
+# two loops, the horizontal edges of neighbouring coils); the ln d terms cancel exactly for
+# disjoint intervals, so any tiny value works.
 _D_COLLINEAR = 1e-12
 
 
@@ -103,7 +104,7 @@ def rect_mutual(dx, dy, dz, w1, h1, w2, h2, grad=True):
     for s1, z1 in ((1.0, -0.5 * h1), (-1.0, 0.5 * h1)):
         for s2, z2 in ((1.0, -0.5 * h2), (-1.0, 0.5 * h2)):
             ez = dz + z2 - z1
-            d = np.sqrt(dy * dy + ez * ez)
+            d = np.sqrt(dy * dy + ez * ez + _D_COLLINEAR**2)
             t, ts, td = _filament_terms(-0.5 * w1, 0.5 * w1, dx - 0.5 * w2, dx + 0.5 * w2, d)
             s = s1 * s2
             m = m + s * t
