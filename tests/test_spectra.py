@@ -1,0 +1,155 @@
+"""Spectral analysis on synthetic signals with known answers (10 s at 2000 Hz, as the paper)."""
+
+import json
+
+import numpy as np
+import pytest
+import xarray as xr
+from numpy.testing import assert_allclose
+
+from maglev_drake import spectra
+
+FS = 2000.0
+T = np.arange(20000) / FS
+V, P = 14.0, 0.36
+F_H = V / P  # 38.889 Hz, first passing frequency
+F1, F2 = 2.0, 2.4  # the paper's modal frequencies
+A1, A2 = 1.0, 0.6
+H1, H2 = 0.3, 0.8  # first and second harmonic amplitudes
+
+
+def cos(a, f, phase=0.0):
+    return a * np.cos(2 * np.pi * f * T + phase)
+
+
+def beat_signal():
+    """Two modes plus the first two passing harmonics, phases arbitrary."""
+    return cos(A1, F1, 0.3) + cos(A2, F2, 1.1) + cos(H1, F_H, -0.7) + cos(H2, 2 * F_H, 2.0)
+
+
+def test_summary_metrics_of_sinusoid():
+    # 2 Hz at 2000 Hz: samples hit the crests exactly and 20 whole periods average to the offset.
+    z = 0.04 + 0.005 * np.sin(2 * np.pi * 2.0 * T)
+    pitch = -0.002 + 0.001 * np.cos(2 * np.pi * 2.4 * T)
+    m = spectra.summary_metrics(z, pitch)
+    assert_allclose([m["z_mean"], m["z_amp"]], [0.04, 0.005], rtol=1e-12)
+    # 2.4 Hz: 24 whole periods; crests at t = k/2.4 fall within 1e-4 rad of a sample (cos'' tiny).
+    assert_allclose([m["pitch_mean"], m["pitch_amp"]], [-0.002, 0.001], rtol=1e-6)
+
+
+@pytest.mark.parametrize("window", ["hann", "blackman"])
+def test_amplitude_spectrum_on_bin_is_exact(window):
+    # 5 Hz is bin 50 of a 10 s record: coherent-gain correction makes the peak equal A exactly
+    # (the negative-frequency image is at a zero of both windows' kernels); the mean is removed.
+    freq, amp = spectra.amplitude_spectrum(3.0 + cos(2.5, 5.0, 0.4), FS, window=window)
+    i = np.argmin(np.abs(freq - 5.0))
+    assert_allclose(amp[i], 2.5, rtol=1e-10)
+    assert amp[0] < 1e-12
+
+
+def test_modal_peaks_resolve_close_modes():
+    # Module docstring: 4-bin separation biases frequency < 3e-3 Hz and amplitude < 1 % (1:2).
+    peaks = spectra.modal_peaks(beat_signal(), FS)
+    assert_allclose([p["freq_hz"] for p in peaks], [F1, F2], atol=0.005)
+    assert_allclose([p["amp"] for p in peaks], [A1, A2], rtol=0.02)
+
+
+def test_find_peaks_spectrum_separation_and_edges():
+    freq, amp = spectra.amplitude_spectrum(beat_signal(), FS)
+    # Within 1 Hz of each other only the larger mode survives.
+    peaks = spectra.find_peaks_spectrum(freq, amp, n=5, fmin=1.5, fmax=2.7, min_separation_hz=1.0)
+    assert len(peaks) == 1
+    assert_allclose(peaks[0]["freq_hz"], F1, atol=0.005)
+    # The falling flank of the 2 Hz main lobe (which ends at 2.2 Hz) holds no maximum.
+    assert spectra.find_peaks_spectrum(freq, amp, fmin=2.05, fmax=2.15) == []
+    # Decreasing amplitude order: the harmonics are the two largest lines above 10 Hz.
+    peaks = spectra.find_peaks_spectrum(freq, amp, n=2, fmin=10.0)
+    assert_allclose([p["freq_hz"] for p in peaks], [2 * F_H, F_H], atol=1e-4)
+
+
+def test_harmonic_lines():
+    # Isolated lines: interpolation error < 1e-5 Hz and 1e-5 relative (module docstring);
+    # the 2 Hz modes leak < 1e-4 of their amplitude 37 Hz away.
+    lines = spectra.harmonic_peaks(beat_signal(), FS, V, P, n_max=3)
+    assert [d["n"] for d in lines] == [1, 2, 3]
+    assert_allclose([d["f_expected_hz"] for d in lines], F_H * np.arange(1, 4), rtol=1e-14)
+    assert_allclose([d["freq_hz"] for d in lines[:2]], [F_H, 2 * F_H], atol=1e-3)
+    assert_allclose([d["amp"] for d in lines[:2]], [H1, H2], rtol=1e-3)
+    # No third harmonic: what is found there is leakage, far below the lines.
+    assert lines[2]["amp"] < 1e-3 * H1
+
+
+def test_harmonic_sidebands():
+    # Sidebands 2.0 and 2.4 Hz either side of 2 v/p, 0.4 Hz apart: same bias as the modes.
+    sb = {-F2: 0.05, -F1: 0.1, F1: 0.2, F2: 0.15}
+    x = cos(H2, 2 * F_H) + sum(cos(a, 2 * F_H + off, off) for off, a in sb.items())
+    lines = spectra.harmonic_peaks(x, FS, V, P, n_max=2, modal_hz=[F1, F2])
+    second = [d for d in lines if d["n"] == 2]
+    assert_allclose([d["offset_hz"] for d in second], [-F2, -F1, 0.0, F1, F2])
+    assert_allclose([d["freq_hz"] for d in second], 2 * F_H + np.array([-F2, -F1, 0, F1, F2]),
+                    atol=0.01)
+    assert_allclose([d["amp"] for d in second], [0.05, 0.1, H2, 0.2, 0.15], rtol=0.03)
+
+
+@pytest.mark.parametrize("a2", [A1, 0.3])
+def test_beat_frequency(a2):
+    # Squared envelope is a pure line at |f2 - f1| for any amplitude ratio; measured error < 2e-3.
+    x = 0.04 + cos(A1, F1, 0.3) + cos(a2, F2, 1.1) + cos(H2, 2 * F_H)
+    assert_allclose(spectra.beat_frequency(x, FS), F2 - F1, atol=0.02)
+
+
+@pytest.mark.parametrize("sigma", [-0.2, 0.08])
+def test_envelope_rate_of_exponential_beat(sigma):
+    # Exact for equal modal rates up to filter edge effects (measured < 1 % at |sigma| <= 0.3).
+    x = np.exp(sigma * T) * (cos(A1, F1, 0.3) + cos(A2, F2, 1.1)) + cos(H2, 2 * F_H)
+    assert_allclose(spectra.envelope_decay_rate(x, FS), sigma, rtol=0.05)
+    assert_allclose(spectra.beat_frequency(x, FS), F2 - F1, atol=0.02)
+
+
+def test_envelope_rate_of_steady_beat_is_zero():
+    # A steady beat: the energy per beat period is constant (ripple-free to < 1e-3 1/s).
+    assert abs(spectra.envelope_decay_rate(beat_signal(), FS)) < 1e-3
+
+
+def synthetic_run():
+    """A Dataset shaped like the runner's output: modes in z and pitch, harmonics in z_ddot."""
+    w1, w2, wh = 2 * np.pi * F1, 2 * np.pi * F2, 2 * np.pi * 2 * F_H
+    z = 0.041 + 0.004 * np.cos(w1 * T) + 0.003 * np.cos(w2 * T) + 1e-5 * np.cos(wh * T)
+    pitch = -0.001 + 0.002 * np.cos(w1 * T + 1) + 0.003 * np.cos(w2 * T)
+    z_ddot = -(0.004 * w1**2 * np.cos(w1 * T) + 0.003 * w2**2 * np.cos(w2 * T)
+               + 1e-5 * wh**2 * np.cos(wh * T))
+    pitch_ddot = -(0.002 * w1**2 * np.cos(w1 * T + 1) + 0.003 * w2**2 * np.cos(w2 * T))
+    return xr.Dataset(
+        {
+            "z": ("time", z),
+            "pitch": ("time", pitch),
+            "z_ddot": ("time", z_ddot),
+            "pitch_ddot": ("time", pitch_ddot),
+            "fz_scm": (("time", "scm"), -7200.0 + np.zeros((T.size, 4))),
+            "drag": ("time", np.full(T.size, 350.0)),
+        },
+        coords={"time": T, "scm": [1, 2, 3, 4]},
+        attrs={"v_mps": V, "mmf_kat": 310.0, "model": "table", "pitch_m": P},
+    )
+
+
+def test_run_summary():
+    ds = synthetic_run()
+    s = spectra.run_summary(ds)
+    json.dumps(s)  # plain Python types only
+    assert s["model"] == "table"
+    # Whole periods of the modes; the 777.8 cycles of the 1e-5 m harmonic average to < 1e-8 m.
+    assert_allclose([s["z_mean"], s["pitch_mean"]], [0.041, -0.001], rtol=0, atol=1e-8)
+    # The beat's crest at t = 0 (and 5 s): all cosines at +1.
+    assert_allclose(ds["z"].max(), 0.041 + 0.007 + 1e-5, rtol=1e-12)
+    assert s["z_amp"] == 0.5 * float(ds["z"].max() - ds["z"].min())
+    assert_allclose(s["modal_hz_used"], [F1, F2], atol=0.005)
+    assert_allclose([p["amp"] for p in s["modal_peaks"]["pitch_ddot"]],
+                    [0.002 * (2 * np.pi * F1) ** 2, 0.003 * (2 * np.pi * F2) ** 2], rtol=0.02)
+    zl = [d for d in s["harmonic_peaks"]["z_ddot"] if d["n"] == 2 and d["offset_hz"] == 0]
+    assert_allclose(zl[0]["amp"], 1e-5 * (2 * np.pi * 2 * F_H) ** 2, rtol=1e-3)
+    assert len(s["harmonic_peaks"]["z_ddot"]) == 3 * 5
+    assert_allclose(list(s["beat_hz"].values()), [F2 - F1] * 2, atol=0.02)
+    assert_allclose(list(s["envelope_rate_per_s"].values()), [0.0, 0.0], atol=1e-3)
+    assert s["drag_mean_n"] == 350.0
+    assert "joule_power_mean_w" not in s
