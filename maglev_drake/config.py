@@ -40,6 +40,7 @@ class VehicleConfig:
     scm_y: float = 1.033
     polarity: tuple[int, ...] = (1, -1, 1, -1)
     gravity: float = 9.81
+    touchdown_z: float = 0.095
 
 
 @dataclass(frozen=True)
@@ -197,6 +198,8 @@ def validate(cfg: Config) -> None:
         _positive(f"vehicle.inertia[{i}]", j)
     _positive("vehicle.gravity", v.gravity)
     _positive("vehicle.scm_y", v.scm_y)
+    if not 0 < v.touchdown_z < 0.5:
+        raise ConfigError("vehicle.touchdown_z", v.touchdown_z, "must be in (0, 0.5) m")
     if not abs(v.cg_z) < 2.0:
         raise ConfigError("vehicle.cg_z", v.cg_z, "must be within (-2, 2) m")
     if len(v.scm_x) < 1:
@@ -214,8 +217,10 @@ def validate(cfg: Config) -> None:
     for key in ("pitch", "loop_length", "loop_height", "wire_radius", "time_constant",
                 "lateral_gap", "track_length"):
         _positive(f"ground.{key}", getattr(g, key))
-    if not g.loop_separation >= 0:
-        raise ConfigError("ground.loop_separation", g.loop_separation, "must be >= 0")
+    if not g.loop_separation >= 2 * g.wire_radius:
+        raise ConfigError("ground.loop_separation", g.loop_separation,
+                          f"conductors overlap: must be >= 2 * ground.wire_radius = "
+                          f"{2 * g.wire_radius}")
     if g.turns < 1:
         raise ConfigError("ground.turns", g.turns, "must be >= 1")
     if g.loop_length >= g.pitch:

@@ -155,5 +155,8 @@ def rect_self_inductance(w, h, r):
 
 def figure8_self_inductance(loop_w, loop_h, loop_zc, r):
     """Self inductance of a figure-eight coil: L_up + L_low - 2 M_ul (loops in opposition)."""
+    if 2 * loop_zc - loop_h < 2 * r:
+        raise ValueError(f"figure-eight loops {2 * loop_zc - loop_h} m apart: conductors of "
+                         f"radius {r} overlap")
     m_ul = rect_mutual(0.0, 0.0, 2 * loop_zc, loop_w, loop_h, loop_w, loop_h, grad=False)
     return 2 * rect_self_inductance(loop_w, loop_h, r) - 2 * float(m_ul)

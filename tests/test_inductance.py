@@ -323,11 +323,6 @@ def test_collinear_floor_is_immaterial_for_disjoint_edges(monkeypatch, floor):
     assert_allclose(new, ref, rtol=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "BUG: touching figure-eight loops (ground.loop_separation = 0, allowed by config) put the "
-    "facing horizontal edges on one line with overlapping intervals; the ln d terms no longer "
-    "cancel and L8 is set by the arbitrary 1e-12 m floor (4.0e-6 H; 3.2e-6 H with a 1e-9 floor) "
-    "instead of raising"))
 def test_figure8_self_inductance_rejects_overlapping_conductors():
     # loop_zc = loop_h / 2: the two loops share their middle edge; with wire radius r the
     # conductors overlap whenever 2 loop_zc - loop_h < 2 r, so the filament model does not apply

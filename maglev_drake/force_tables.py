@@ -1,0 +1,296 @@
+"""Steady-state force tables F_z,i(x, z), F_x,i(x, z) per SCM and their Fourier decomposition.
+
+The vehicle runs at constant speed v with its body origin at height z (paper, down) and zero
+pitch over an infinite line of identical figure-eight coils at pitch p (paper §2.3, Fig. 5).
+With a diagonal L each coil obeys, in the vehicle position s = x_vehicle - x_coil (ds = v dt),
+
+    di/ds = -i / (v tau) - (1/L) sum_l I_l dM/dx(s + X_l, z)
+
+so its current is a superposition of one kernel i1(s; v, z), the response to a single unit SCM
+current, shifted by each SCM's position X_l and scaled by its current I_l. The kernel is
+integrated exactly for piecewise-linear forcing (an IIR filter). The force on SCM k is then
+
+    F_k(x) = I_k sum_j i_j(x) dM/d(x, y, z)(x + X_k - x_j, z),   periodic in x with period p,
+
+evaluated on x in [0, p). Since F is quadratic in the MMF, tables are computed for 1 A and
+scaled by MMF^2. Fourier decomposition (paper Eq. 15-16) on the periodic grid:
+
+    F_z,i(x) = F_mean,i + sum_n A_n,i sin(2 pi n x / p + phi_n,i)
+
+Steady-state power balance per side: -v sum_k <F_x,k> = (R / p) int (sum_l I_l i1(s + X_l))^2 ds
+(each coil dissipates its whole passage energy, v/p coils are passed per second).
+
+``line_forces`` gives the run along a finite line with the start transient (coil currents zero at
+t = 0): a coil's response from zero is i1(s) - exp(-(s - s0)/(v tau)) i1(s0).
+
+Tables are cached on disk as NetCDF (xarray), keyed by a hash of every input they depend on.
+Forces are per SCM on ONE side (left = right: the sides are not connected), paper sign.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+from scipy.signal import lfilter
+
+from . import __version__
+from .circuit import CoilParameters, coil_parameters, coupling
+from .config import Config, ConfigError
+
+# Coils farther than this beyond the SCM-coil overlap are left out (the figure-eight coupling
+# falls off like a quadrupole; tests/test_force_tables.py checks that doubling it is invisible).
+FRONT_MARGIN = 1.0
+TABLE_FORMAT = 1
+
+
+def _kernel_grid(cfg: Config, par: CoilParameters) -> np.ndarray:
+    h = cfg.numerics.kernel_step
+    s0 = -(par.reach + FRONT_MARGIN)
+    n = int(np.ceil((cfg.numerics.kernel_span - s0) / h)) + 1
+    return s0 + h * np.arange(n)
+
+
+def current_kernel(par: CoilParameters, v: float, z, s: np.ndarray) -> np.ndarray:
+    """Coil current i1(s) (A per SCM ampere) for a single SCM passing at speed v, height z.
+
+    ``z`` may be an array (batch over heights, shape (nz,)); ``s`` is a uniform grid starting
+    where the coupling is negligible. Exact for forcing linear between grid points.
+    """
+    z = np.atleast_1d(np.asarray(z, float))
+    h = s[1] - s[0]
+    a = 1.0 / (v * par.tau)
+    e = np.exp(-a * h)
+    phi1 = -np.expm1(-a * h) / a
+    phi2 = (h - phi1) / (a * h)
+    _, dMx, _, _ = coupling(par, s[None, :], z[:, None])
+    f = -dMx / par.L
+    return lfilter([phi2, phi1 - phi2], [1.0, -e], f, axis=-1)
+
+
+def _sample(kernel: np.ndarray, s0: float, h: float, s: np.ndarray) -> np.ndarray:
+    """Linear interpolation of kernel (nz, ns) at points s (any shape); zero outside the grid."""
+    u = (s - s0) / h
+    n = kernel.shape[-1]
+    k = np.floor(u).astype(int)
+    w = u - k
+    inside = (k >= 0) & (k < n - 1)
+    kc = np.clip(k, 0, n - 2)
+    out = kernel[:, kc] * (1 - w) + kernel[:, kc + 1] * w
+    return np.where(inside, out, 0.0)
+
+
+def _coil_currents(kernel, s0, h, s_rel, scm_x, polarity):
+    """Current in coils at offsets s_rel = x_vehicle - x_coil, per unit SCM current (nz, ...)."""
+    return sum(p * _sample(kernel, s0, h, s_rel + xl) for xl, p in zip(scm_x, polarity))
+
+
+def steady_forces(cfg: Config, v: float, z, x=None):
+    """Per-SCM forces (N per A^2 of MMF) in the periodic steady state.
+
+    Returns dict of arrays ``fx, fy, fz`` (nz, n_scm, nx) and ``joule`` (nz,) (W per A^2), for
+    heights ``z`` (m) and vehicle positions ``x`` (default: the table grid on [0, p)).
+    """
+    par = coil_parameters(cfg)
+    veh, p = cfg.vehicle, cfg.ground.pitch
+    z = np.atleast_1d(np.asarray(z, float))
+    x = np.arange(cfg.numerics.x_points) * p / cfg.numerics.x_points if x is None else np.asarray(x)
+    s = _kernel_grid(cfg, par)
+    s0, h = s[0], s[1] - s[0]
+    kern = current_kernel(par, v, z, s)
+    scm_x = np.asarray(veh.scm_x)
+    pol = np.asarray(veh.polarity, float)
+    cut = par.reach + FRONT_MARGIN
+    j = np.arange(np.floor((x.min() + scm_x.min() - cut) / p),
+                  np.ceil((x.max() + scm_x.max() + cut) / p) + 1)
+    xj = j * p
+    s_rel = x[:, None] - xj[None, :]                       # (nx, nj)
+    i_coil = _coil_currents(kern, s0, h, s_rel, scm_x, pol)  # (nz, nx, nj)
+    out = {k: np.empty((len(z), len(scm_x), len(x))) for k in ("fx", "fy", "fz")}
+    for k, (xk, pk) in enumerate(zip(scm_x, pol)):
+        _, dMx, dMy, dMz = coupling(par, (s_rel + xk)[None], z[:, None, None])
+        for name, dM in (("fx", dMx), ("fy", dMy), ("fz", dMz)):
+            out[name][:, k] = pk * np.sum(i_coil * dM, axis=-1)
+    s_pass = np.arange(s0 - scm_x.max(), s[-1] - scm_x.min(), h)   # one coil's whole passage
+    i_pass = _coil_currents(kern, s0, h, s_pass, scm_x, pol)
+    out["joule"] = par.R / p * np.sum(i_pass**2, axis=-1) * h
+    return out
+
+
+def fourier(f: np.ndarray, n_harm: int):
+    """Mean, amplitudes A_n and phases phi_n (f = mean + sum A_n sin(2 pi n x/p + phi_n))."""
+    c = np.fft.rfft(f, axis=-1)
+    n = f.shape[-1]
+    mean = c[..., 0].real / n
+    cn = c[..., 1:n_harm + 1]
+    return mean, 2 * np.abs(cn) / n, np.angle(cn) + 0.5 * np.pi
+
+
+def compute_tables(cfg: Config, progress: bool = False) -> xr.Dataset:
+    """All force tables of ``cfg.numerics`` (speeds x MMFs x SCMs x z grid x x grid)."""
+    from tqdm.auto import tqdm
+
+    num, veh = cfg.numerics, cfg.vehicle
+    if cfg.ground.neighbour_coupling:
+        raise ConfigError("ground.neighbour_coupling", True,
+                          "steady-state tables assume a diagonal L (false); use the coupled model")
+    par = coil_parameters(cfg)
+    z = np.asarray(num.z_grid_mm) * 1e-3
+    x = np.arange(num.x_points) * cfg.ground.pitch / num.x_points
+    mmf = np.asarray(num.mmfs_kat)
+    I2 = (mmf * 1e3) ** 2
+    shape = (len(num.speeds), len(mmf), len(veh.scm_x), len(z), len(x))
+    fx, fy, fz = (np.empty(shape) for _ in range(3))
+    joule = np.empty(shape[:2] + (len(z),))
+    for iv, v in enumerate(tqdm(num.speeds, desc="force tables", unit="speed",
+                                disable=not progress)):
+        r = steady_forces(cfg, v, z, x)
+        for name, arr in (("fx", fx), ("fy", fy), ("fz", fz)):
+            arr[iv] = I2[:, None, None, None] * np.moveaxis(r[name], 0, 1)[None]
+        joule[iv] = I2[:, None] * r["joule"][None]
+    H = num.harmonics
+    mean_z, amp_z, ph_z = fourier(fz, H)
+    mean_x, _, _ = fourier(fx, H)
+    dims = ("v", "mmf", "scm", "z", "x")
+    ds = xr.Dataset(
+        {
+            "fz": (dims, fz, {"units": "N", "long_name": "vertical force per SCM (down +)"}),
+            "fx": (dims, fx, {"units": "N", "long_name": "longitudinal force per SCM (drag < 0)"}),
+            "fy": (dims, fy, {"units": "N", "long_name": "lateral force per SCM (away from wall +)"}),
+            "fz_mean": (dims[:4], mean_z, {"units": "N", "long_name": "Fourier mean of fz"}),
+            "fz_amp": (dims[:4] + ("harmonic",), amp_z, {"units": "N"}),
+            "fz_phase": (dims[:4] + ("harmonic",), ph_z, {"units": "rad"}),
+            "fx_mean": (dims[:4], mean_x, {"units": "N", "long_name": "mean drag per SCM"}),
+            "joule_power": (("v", "mmf", "z"), joule,
+                            {"units": "W", "long_name": "mean Joule loss, one side"}),
+        },
+        coords={
+            "v": ("v", np.asarray(num.speeds), {"units": "m/s"}),
+            "mmf": ("mmf", mmf, {"units": "kA"}),
+            "scm": ("scm", np.arange(1, len(veh.scm_x) + 1)),
+            "z": ("z", z, {"units": "m", "long_name": "body-origin height, down +"}),
+            "x": ("x", x, {"units": "m", "long_name": "vehicle position modulo the pitch"}),
+            "harmonic": ("harmonic", np.arange(1, H + 1)),
+        },
+        attrs={"pitch": cfg.ground.pitch, "L": par.L, "R": par.R, "tau": par.tau,
+               "scm_x": np.asarray(veh.scm_x), "key": table_key(cfg),
+               "maglev_drake_version": __version__, "format": TABLE_FORMAT},
+    )
+    return ds
+
+
+def table_key(cfg: Config) -> str:
+    """Hash of everything the tables depend on."""
+    num = cfg.numerics
+    sub = cfg.replace(numerics={"duration": 1.0, "sample_rate": 1.0, "accuracy": 1e-6,
+                                "motional_emf": True},
+                      vehicle={"mass": 1.0, "inertia": [1.0, 1.0, 1.0], "cg_z": 0.0,
+                               "gravity": 1.0},
+                      guide_wheels={})
+    del num
+    return f"{TABLE_FORMAT}-{sub.digest('vehicle', 'scm', 'ground', 'numerics')}"
+
+
+def cache_dir() -> Path:
+    """``$MAGLEV_DRAKE_CACHE`` or ``~/.cache/maglev-drake``."""
+    return Path(os.environ.get("MAGLEV_DRAKE_CACHE", Path.home() / ".cache" / "maglev-drake"))
+
+
+def load_tables(cfg: Config, cache: Path | None = None, progress: bool = False) -> xr.Dataset:
+    """The force tables of ``cfg``, from the on-disk cache or freshly computed (then cached)."""
+    cache = cache_dir() if cache is None else Path(cache)
+    path = cache / f"tables-{table_key(cfg)}.nc"
+    if path.exists():
+        try:
+            with xr.open_dataset(path, engine="h5netcdf") as ds:
+                return ds.load()
+        except (OSError, ValueError):
+            path.unlink(missing_ok=True)  # a damaged cache file is recomputed
+    ds = compute_tables(cfg, progress=progress)
+    save_atomic(ds, path)
+    return ds
+
+
+def save_atomic(ds: xr.Dataset, path: Path) -> None:
+    """Write NetCDF to a temporary file in the same folder, then rename over ``path``."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".nc.part")
+    os.close(fd)
+    try:
+        ds.to_netcdf(tmp, engine="h5netcdf")
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def table_for(cfg: Config, v: float, mmf_kat: float, cache: Path | None = None,
+              progress: bool = False) -> xr.Dataset:
+    """Force tables (scm, z, x) at one speed and MMF.
+
+    Forces scale exactly with MMF^2, so any MMF comes from the cached grid; a speed outside
+    ``cfg.numerics.speeds`` gets (and caches) its own table.
+    """
+    if not v > 0:
+        raise ConfigError("v", v, "must be > 0 m/s")
+    if not mmf_kat > 0:
+        raise ConfigError("mmf", mmf_kat, "must be > 0 kAt")
+    speeds = cfg.numerics.speeds
+    if not any(np.isclose(v, speeds)):
+        cfg = cfg.replace(numerics={"speeds": [float(v)]})
+    tabs = load_tables(cfg, cache, progress)
+    ref = tabs.isel(mmf=0)
+    vv = tabs.v.values[np.argmin(np.abs(tabs.v.values - v))]
+    scale = (mmf_kat / float(ref.mmf)) ** 2
+    out = ref.sel(v=vv).drop_vars(["v", "mmf"])
+    for name in ("fz", "fx", "fy", "fz_mean", "fz_amp", "fx_mean", "joule_power"):
+        out[name] = out[name] * scale
+    out.attrs.update(v=float(v), mmf=float(mmf_kat))
+    return out
+
+
+def line_forces(cfg: Config, v: float, mmf_kat: float, z, x_step: float = 0.01) -> xr.Dataset:
+    """F_z,i(x) and F_x,i(x) along the whole finite line, with the start transient (Fig. 5).
+
+    The vehicle starts with its rear SCM over the first coil, all coil currents zero, at full
+    speed, and runs until its front SCM reaches the last coil.
+    """
+    par = coil_parameters(cfg)
+    veh, p, Lt = cfg.vehicle, cfg.ground.pitch, cfg.ground.track_length
+    scm_x = np.asarray(veh.scm_x)
+    pol = np.asarray(veh.polarity, float)
+    z = np.atleast_1d(np.asarray(z, float))
+    x0, x1 = -scm_x.min(), Lt - scm_x.max()
+    x = np.arange(x0, x1, x_step)
+    s = _kernel_grid(cfg, par)
+    s0, h = s[0], s[1] - s[0]
+    kern = current_kernel(par, v, z, s)
+    a = 1.0 / (v * par.tau)
+    cut = par.reach + FRONT_MARGIN
+    xj = np.arange(0, int(np.floor(Lt / p)) + 1) * p
+    I = mmf_kat * 1e3
+    fz = np.zeros((len(z), len(scm_x), len(x)))
+    fx = np.zeros_like(fz)
+    chunk = 2000
+    for c in range(0, len(x), chunk):
+        xc = x[c:c + chunk]
+        near = (xj > xc.min() + scm_x.min() - cut - s[-1]) & (xj < xc.max() + scm_x.max() + cut)
+        sr = xc[:, None] - xj[None, near]
+        sr0 = x0 - xj[near]
+        i_coil = 0.0
+        for xl, pl in zip(scm_x, pol):
+            start = _sample(kern, s0, h, np.asarray(sr0 + xl))[:, None, :]
+            i_coil = i_coil + pl * (_sample(kern, s0, h, sr + xl) - np.exp(-a * sr) * start)
+        for k, (xk, pk) in enumerate(zip(scm_x, pol)):
+            _, dMx, _, dMz = coupling(par, (sr + xk)[None], z[:, None, None])
+            fz[:, k, c:c + chunk] = pk * I * I * np.sum(i_coil * dMz, axis=-1)
+            fx[:, k, c:c + chunk] = pk * I * I * np.sum(i_coil * dMx, axis=-1)
+    return xr.Dataset(
+        {"fz": (("z", "scm", "x"), fz, {"units": "N"}), "fx": (("z", "scm", "x"), fx, {"units": "N"})},
+        coords={"z": z, "scm": np.arange(1, len(scm_x) + 1), "x": ("x", x, {"units": "m"})},
+        attrs={"v": v, "mmf": mmf_kat},
+    )
