@@ -1,0 +1,66 @@
+"""Mean-force levitation: every SCM is a nonlinear spring F_i(z_i) (no x dependence, no damping).
+
+Input ``vehicle_state`` (the plant's state); the physics is
+:func:`maglev_drake.mean_force.mean_force_model`.
+Outputs ``generalized_force`` (J^T F, to the plant's applied_generalized_force port) and
+``scm_forces`` (8 values, paper sign, left 1..4 then right 1..4), computed once per context in
+a shared cache entry. Scalar types float and AutoDiffXd, so a diagram holding it can be
+linearised.
+"""
+
+from __future__ import annotations
+
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem_, ValueProducer
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from ..mean_force import mean_force_model
+from ..vehicle import N_STATE, N_V
+
+
+@TemplateSystem.define("MeanForceSystem_", T_list=[float, AutoDiffXd])
+def MeanForceSystem_(T):
+
+    class Impl(LeafSystem_[T]):
+        """Mean-force SCM springs acting on the car body.
+
+        Parameters
+        ----------
+        vehicle : VehicleConfig
+            SCM positions (``scm_x``, ``scm_y``).
+        curves : MeanForceCurves
+            One curve per SCM (the same on both sides).
+        dof : 3 or 6
+            The plant model (:func:`maglev_drake.vehicle.add_vehicle`).
+        """
+
+        def _construct(self, vehicle, curves, dof=3, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            if curves.n_scm != len(vehicle.scm_x):
+                raise ValueError(f"curves have {curves.n_scm} SCMs, the vehicle "
+                                 f"{len(vehicle.scm_x)}")
+            self.vehicle, self.curves, self.dof = vehicle, curves, dof
+            n = len(vehicle.scm_x)
+            state = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
+            self._forces = self.DeclareCacheEntry(
+                "scm_and_generalized_forces",
+                ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc_forces),
+                {state.ticket()})
+            self.DeclareVectorOutputPort(
+                "generalized_force", N_V[dof],
+                lambda c, out: out.SetFromVector(self._forces.Eval(c)[1]))
+            self.DeclareVectorOutputPort(
+                "scm_forces", 2 * n, lambda c, out: out.SetFromVector(self._forces.Eval(c)[0]))
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.vehicle, other.curves, other.dof, converter=converter)
+
+        def _calc_forces(self, context, value):
+            x = self.get_input_port(0).Eval(context)
+            value.set_value(mean_force_model(x, self.vehicle, self.curves, self.dof))
+
+    return Impl
+
+
+MeanForceSystem = MeanForceSystem_[None]
