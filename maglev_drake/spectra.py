@@ -347,7 +347,8 @@ def envelope_decay_rate(signal, fs, band=_BEAT_BAND, period_s=None, trim_s=1.0):
     return _power_rate(power, fs, period_s)
 
 
-def _fs(ds):
+def sample_rate(ds):
+    """Sample rate (Hz) of a run's uniform ``time`` coordinate."""
     t = np.asarray(ds["time"], dtype=float)
     return float((t.size - 1) / (t[-1] - t[0]))
 
@@ -372,7 +373,7 @@ def run_summary(ds, modal_hz=None):
         ``harmonic_peaks`` of z_ddot and pitch_ddot, ``beat_hz`` and ``envelope_rate_per_s`` of z
         and pitch, and the means of drag and Joule power when present. Only plain Python types.
     """
-    fs = _fs(ds)
+    fs = sample_rate(ds)
     out = {k: ds.attrs[k] for k in ("model", "v_mps", "mmf_kat", "pitch_m") if k in ds.attrs}
     out = {k: (str(v) if k == "model" else float(v)) for k, v in out.items()}
     out.update(summary_metrics(ds["z"].values, ds["pitch"].values))
