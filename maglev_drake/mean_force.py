@@ -86,7 +86,7 @@ class MeanForceCurves:
         return ((c[0] * d + c[1]) * d + c[2]) * d + c[3]
 
     def stiffness(self, z_i):
-        """Restoring stiffness ``k_i = -dF_i/dz`` at ``z_i``, N/m (positive for a stable spring)."""
+        """Restoring stiffness ``k_i = -dF_i/dz`` at ``z_i``, N/m (> 0 for a stable spring)."""
         j, d = self._interval(z_i)
         c = self._c[:, j, np.arange(self.n_scm)]
         return -((3 * c[0] * d + 2 * c[1]) * d + c[2])

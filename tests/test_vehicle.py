@@ -1,4 +1,4 @@
-"""Car body in MultibodyPlant, paper kinematics, SCM generalized forces, mean-force curves/system."""
+"""Car body in MultibodyPlant, paper kinematics, SCM generalized forces, mean-force model."""
 
 import numpy as np
 import pytest
@@ -103,11 +103,12 @@ def test_equal_forces_give_pure_heave_and_rear_lift_gives_nose_down_moment():
     tau = generalized_force_from_scm(np.full(4, -1000.0), kin, VEH.scm_x, 3)
     # 8 SCMs x 1 kN upward = +8 kN along Drake z, no pitch moment (symmetric lever arms).
     assert_allclose(tau, [0.0, 8000.0, 0.0], atol=1e-9)
-    tau = generalized_force_from_scm(np.array([-1000.0, -1000.0, -2000.0, -2000.0]), kin,
-                                     VEH.scm_x, 3)
-    # Paper moment M = -2 sum X_i f_i = -2 (-2160 + 4320) = -4320 N m: nose down.
+    f = np.array([-1000.0, -1000.0, -2000.0, -2000.0])  # rear SCMs (X < 0) lift harder
+    tau = generalized_force_from_scm(f, kin, VEH.scm_x, 3)
+    # Paper moment M = -2 sum X_i f_i (= -4320 N m for the reference layout): nose down.
     paper_moment = -tau[2]
-    assert_allclose(paper_moment, -4320.0, rtol=1e-14)
+    assert_allclose(paper_moment, -2 * np.dot(VEH.scm_x, f), rtol=1e-14)
+    assert paper_moment < 0
 
 
 @pytest.mark.parametrize("dof", [3, 6])

@@ -1,0 +1,211 @@
+"""Static equilibrium and heave-pitch modes of the mean-force model.
+
+Trim: heave and pitch balance of the SCM springs against the weight, in paper terms
+
+    2 sum_i F_i(z_i) + m g = 0,
+    -2 sum_i X_i cos(gamma) F_i(z_i) - m g Z_cg sin(gamma) = 0,      z_i = z - X_i sin(gamma),
+
+evaluated through the same pure functions the Drake systems call (generalized SCM and gravity
+forces of :mod:`maglev_drake.vehicle`), solved with scipy.
+
+Modes: Drake ``Linearize`` of the mean-force diagram at the trim with every velocity zero (the
+model does not depend on x, so this is an equilibrium). Eigenvalues of A: the rigid-body x mode
+(lambda = 0) is discarded; each remaining pair ``lambda = -zeta w_n +- i w_d`` is one mode with
+frequency ``w_d / 2 pi`` (the damped frequency, what a beat shows) and damping ratio
+``zeta = -Re(lambda) / |lambda|``. Mode shapes are the eigenvector's heave (paper z of the body
+origin, m) and pitch (rad) parts, phase-rotated to real, scaled so
+``heave**2 + (l pitch)**2 = 1`` with ``l = max |X_i|`` (so heave and l*pitch are the shares of
+the end SCM's motion), with the larger share positive. For dof=6 the guide-wheel/roll modes
+(y, roll, yaw; decoupled by the left-right symmetry) are listed apart.
+
+Hand check (:func:`hand_modes`): with q = (x, z, gamma) and c = Z_cg,
+M = [[m, 0, m c cos g], [0, m, -m c sin g], [m c cos g, -m c sin g, J_yy + m c^2]] and
+K = -dQ/dq at the trim, k_i = -dF_i/dz:
+
+    K_zz = 2 sum k_i,   K_zg = K_gz = -2 cos g sum k_i X_i,
+    K_gg = 2 cos^2 g sum k_i X_i^2 - 2 sin g sum X_i F_i + m g c cos g,
+
+x row and column zero (x free); the generalized eigenproblem K phi = w^2 M phi has one zero root
+(x) and the two heave-pitch roots.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+from pydrake.systems.framework import InputPortSelection, OutputPortSelection
+from pydrake.systems.primitives import Linearize
+
+from .builders import build_mean_force_diagram
+from .config import Config
+from .mean_force import MeanForceCurves, mean_force_model
+from .vehicle import gravity_generalized_force, paper_kinematics, paper_state, set_initial_state
+
+# Velocity index of the heave and pitch generalized forces, and position indices of the
+# vertical-plane (x, z, pitch) and lateral (y, roll, yaw) coordinates, per model.
+_V_HEAVE_PITCH = {3: (1, 2), 6: (5, 1)}
+_Q_VERTICAL = {3: (0, 1, 2), 6: (3, 5, 1)}
+_Q_LATERAL = {3: (), 6: (4, 0, 2)}
+# |lambda| below this (rad/s) is the rigid-body x mode.
+_RIGID_TOL = 1e-6
+
+
+def _balance(zp, cfg: Config, curves: MeanForceCurves, dof: int):
+    """Heave and pitch generalized-force residuals (N, N m) at paper (z, pitch)."""
+    state = paper_state(dof, zp[0], zp[1])
+    _, tau = mean_force_model(state, cfg.vehicle, curves, dof)
+    tau = tau + gravity_generalized_force(paper_kinematics(state, dof), cfg.vehicle, dof)
+    return tau[list(_V_HEAVE_PITCH[dof])]
+
+
+def trim(cfg: Config, curves: MeanForceCurves, dof: int = 3):
+    """Static equilibrium ``(z_eq, pitch_eq)`` (paper: m, down; rad, nose up) of the mean model.
+
+    Starts from the level-body heave balance at the shallowest height where the total lift
+    grows past the weight (a force curve peaks and falls again deep in the coil, which gives a
+    second, unstable crossing). Raises ValueError if the springs cannot carry the weight within
+    the curves' grid.
+    """
+    veh = cfg.vehicle
+    weight = veh.mass * veh.gravity
+
+    def heave(z):  # level body: total levitation + weight
+        return 2 * curves.force(np.full(len(veh.scm_x), z)).sum() + weight
+
+    grid = np.array([heave(z) for z in curves.z])
+    lift = np.flatnonzero((grid[:-1] > 0) & (grid[1:] <= 0))  # the lowest stable crossing
+    if len(lift) == 0:
+        raise ValueError(f"the mean forces cannot carry the weight {weight:.0f} N for a level "
+                         f"body within z = [{1e3 * curves.z[0]:g}, {1e3 * curves.z[-1]:g}] mm")
+    z0 = scipy.optimize.brentq(heave, curves.z[lift[0]], curves.z[lift[0] + 1], xtol=1e-12)
+    sol = scipy.optimize.root(_balance, [z0, 0.0], args=(cfg, curves, dof), method="hybr",
+                              options={"xtol": 1e-13})
+    res = _balance(sol.x, cfg, curves, dof)
+    if not sol.success or np.max(np.abs(res)) > 1e-8 * weight:
+        raise ValueError(f"no trim found near z = {1e3 * z0:.2f} mm: {sol.message}")
+    return float(sol.x[0]), float(sol.x[1])
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One oscillatory heave-pitch mode (shape normalised as in the module docstring)."""
+
+    eigenvalue: complex
+    heave: float
+    pitch: float
+
+    @property
+    def freq_hz(self) -> float:
+        return abs(self.eigenvalue.imag) / (2 * np.pi)
+
+    @property
+    def damping_ratio(self) -> float:
+        return -self.eigenvalue.real / abs(self.eigenvalue) + 0.0  # no -0.0
+
+    def to_dict(self) -> dict:
+        return {"freq_hz": self.freq_hz, "damping_ratio": self.damping_ratio,
+                "heave": self.heave, "pitch": self.pitch,
+                "eigenvalue_re": self.eigenvalue.real, "eigenvalue_im": self.eigenvalue.imag}
+
+
+@dataclass(frozen=True)
+class ModeTable:
+    """Linearised modes of the mean-force model at its trim, sorted by frequency.
+
+    ``modes``: the heave-pitch modes. ``lateral_eigenvalues``: the guide-wheel and roll modes
+    of dof=6 (one eigenvalue per pair). ``real_eigenvalues``: non-rigid real eigenvalues, empty
+    unless the trim is statically unstable or a mode overdamped.
+    """
+
+    dof: int
+    z_eq: float
+    pitch_eq: float
+    modes: tuple[Mode, ...]
+    lateral_eigenvalues: tuple[complex, ...]
+    real_eigenvalues: tuple[float, ...]
+
+    def to_dict(self) -> dict:
+        def lam(e):
+            return {"freq_hz": abs(e.imag) / (2 * np.pi), "damping_ratio": -e.real / abs(e) + 0.0,
+                    "eigenvalue_re": e.real, "eigenvalue_im": e.imag}
+
+        return {"dof": self.dof, "trim": {"z_eq": self.z_eq, "pitch_eq": self.pitch_eq},
+                "modes": [m.to_dict() for m in self.modes],
+                "lateral_modes": [lam(e) for e in self.lateral_eigenvalues],
+                "real_eigenvalues": list(self.real_eigenvalues)}
+
+
+def _shape(phi_q, dof, lever):
+    """(heave m, pitch rad) of a complex position eigenvector, normalised."""
+    iq = _Q_VERTICAL[dof]
+    hp = np.array([-phi_q[iq[1]], -phi_q[iq[2]]])  # Drake z, pitch -> paper (frames.py signs)
+    share = hp * [1.0, lever]
+    big = share[np.argmax(np.abs(share))]
+    hp = (hp * abs(big) / big).real  # phase-rotate so the larger share is real and positive
+    return hp / np.hypot(hp[0], lever * hp[1])
+
+
+def linearize_modes(cfg: Config, curves: MeanForceCurves, dof: int = 3) -> ModeTable:
+    """Linearise the mean-force diagram at :func:`trim` and tabulate its modes.
+
+    The diagram has no input ports (the plant's actuation and spatial-force inputs are optional
+    and stay unconnected) and its outputs are not needed: only A is used.
+    """
+    z_eq, pitch_eq = trim(cfg, curves, dof)
+    diagram, h = build_mean_force_diagram(cfg, curves, dof)
+    context = diagram.CreateDefaultContext()
+    set_initial_state(h.plant, h.plant.GetMyMutableContextFromRoot(context), dof, z_eq, pitch_eq)
+    lin = Linearize(diagram, context, InputPortSelection.kNoInput, OutputPortSelection.kNoOutput)
+    lam, vec = np.linalg.eig(lin.A())
+    nq = h.plant.num_positions()
+    lever = max(abs(x) for x in cfg.vehicle.scm_x)
+    modes, lateral, real = [], [], []
+    for e, v in zip(lam, vec.T):
+        if abs(e) < _RIGID_TOL or e.imag < 0:
+            continue
+        q = v[:nq]  # translations in m, rotations weighted by the lever arm
+        vert = np.linalg.norm(q[list(_Q_VERTICAL[dof])] * [1.0, 1.0, lever])
+        lat = np.linalg.norm(q[list(_Q_LATERAL[dof])] * [1.0, lever, lever][:len(_Q_LATERAL[dof])])
+        if lat > vert:
+            lateral.append(complex(e))
+        elif e.imag == 0:
+            real.append(float(e.real))
+        else:
+            heave, pitch = _shape(q, dof, lever)
+            modes.append(Mode(complex(e), float(heave), float(pitch)))
+    modes.sort(key=lambda m: m.freq_hz)
+    lateral.sort(key=lambda e: abs(e.imag))
+    return ModeTable(dof, z_eq, pitch_eq, tuple(modes), tuple(lateral), tuple(sorted(real)))
+
+
+def hand_matrices(cfg: Config, curves: MeanForceCurves):
+    """Hand-built (K, M) in q = (x, z, pitch), paper convention, at the dof=3 trim."""
+    veh = cfg.vehicle
+    m, jyy, c, g = veh.mass, veh.inertia[1], veh.cg_z, veh.gravity
+    x = np.asarray(veh.scm_x)
+    z_eq, p = trim(cfg, curves, 3)
+    zi = z_eq - x * np.sin(p)
+    k, f = curves.stiffness(zi), curves.force(zi)
+    cp, sp = np.cos(p), np.sin(p)
+    kzz = 2 * k.sum()
+    kzg = -2 * cp * (k * x).sum()
+    kgg = 2 * cp**2 * (k * x**2).sum() - 2 * sp * (x * f).sum() + m * g * c * cp
+    K = np.array([[0.0, 0.0, 0.0], [0.0, kzz, kzg], [0.0, kzg, kgg]])
+    M = np.array([[m, 0.0, m * c * cp], [0.0, m, -m * c * sp],
+                  [m * c * cp, -m * c * sp, jyy + m * c**2]])
+    return K, M
+
+
+def hand_modes(cfg: Config, curves: MeanForceCurves) -> np.ndarray:
+    """Heave-pitch natural frequencies (Hz, ascending) from :func:`hand_matrices`.
+
+    Raises ValueError if a non-rigid root is not positive (statically unstable trim).
+    """
+    w2 = np.sort(scipy.linalg.eigvals(*hand_matrices(cfg, curves)).real)
+    w2 = np.delete(w2, np.argmin(np.abs(w2)))  # the free x
+    if np.any(w2 <= 0):
+        raise ValueError(f"statically unstable trim: w^2 = {w2}")
+    return np.sqrt(w2) / (2 * np.pi)
