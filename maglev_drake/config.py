@@ -91,7 +91,7 @@ class NumericsConfig:
     z_grid_mm: tuple[float, ...] = tuple(float(z) for z in range(0, 101, 2))
     x_points: int = 180
     kernel_step: float = 0.5e-3
-    kernel_span: float = 4.0
+    kernel_span: float = 5.0
     speeds: tuple[float, ...] = (13.0, 14.0, 15.0)
     mmfs_kat: tuple[float, ...] = (300.0, 310.0, 320.0)
     harmonics: int = 8

@@ -43,7 +43,7 @@ from .config import Config, ConfigError
 
 # Coils farther than this beyond the SCM-coil overlap are left out (the figure-eight coupling
 # falls off like a quadrupole; tests/test_force_tables.py checks that doubling it is invisible).
-FRONT_MARGIN = 1.0
+FRONT_MARGIN = 2.0
 TABLE_FORMAT = 1
 
 
@@ -61,13 +61,18 @@ def current_kernel(par: CoilParameters, v: float, z, s: np.ndarray) -> np.ndarra
     where the coupling is negligible. Exact for forcing linear between grid points.
     """
     z = np.atleast_1d(np.asarray(z, float))
-    h = s[1] - s[0]
-    a = 1.0 / (v * par.tau)
+    _, dMx, _, _ = coupling(par, s[None, :], z[:, None])
+    return relaxation_filter(-dMx / par.L, 1.0 / (v * par.tau), s[1] - s[0])
+
+
+def relaxation_filter(f: np.ndarray, a: float, h: float) -> np.ndarray:
+    """Solve di/ds = -a i + f(s), i = 0 before the first sample, along the last axis.
+
+    Exact for f linear between samples spaced h: i[n+1] = e i[n] + b0 f[n+1] + b1 f[n].
+    """
     e = np.exp(-a * h)
     phi1 = -np.expm1(-a * h) / a
     phi2 = (h - phi1) / (a * h)
-    _, dMx, _, _ = coupling(par, s[None, :], z[:, None])
-    f = -dMx / par.L
     return lfilter([phi2, phi1 - phi2], [1.0, -e], f, axis=-1)
 
 
@@ -100,7 +105,9 @@ def steady_forces(cfg: Config, v: float, z, x=None):
     x = np.arange(cfg.numerics.x_points) * p / cfg.numerics.x_points if x is None else np.asarray(x)
     s = _kernel_grid(cfg, par)
     s0, h = s[0], s[1] - s[0]
-    kern = current_kernel(par, v, z, s)
+    _, dMx, dMy, dMz = coupling(par, s[None, :], z[:, None])
+    kern = relaxation_filter(-dMx / par.L, 1.0 / (v * par.tau), h)
+    grads = {"fx": dMx, "fy": dMy, "fz": dMz}
     scm_x = np.asarray(veh.scm_x)
     pol = np.asarray(veh.polarity, float)
     cut = par.reach + FRONT_MARGIN
@@ -111,9 +118,8 @@ def steady_forces(cfg: Config, v: float, z, x=None):
     i_coil = _coil_currents(kern, s0, h, s_rel, scm_x, pol)  # (nz, nx, nj)
     out = {k: np.empty((len(z), len(scm_x), len(x))) for k in ("fx", "fy", "fz")}
     for k, (xk, pk) in enumerate(zip(scm_x, pol)):
-        _, dMx, dMy, dMz = coupling(par, (s_rel + xk)[None], z[:, None, None])
-        for name, dM in (("fx", dMx), ("fy", dMy), ("fz", dMz)):
-            out[name][:, k] = pk * np.sum(i_coil * dM, axis=-1)
+        for name, dM in grads.items():  # sampled on the kernel grid: exact where x aligns
+            out[name][:, k] = pk * np.sum(i_coil * _sample(dM, s0, h, s_rel + xk), axis=-1)
     s_pass = np.arange(s0 - scm_x.max(), s[-1] - scm_x.min(), h)   # one coil's whole passage
     i_pass = _coil_currents(kern, s0, h, s_pass, scm_x, pol)
     out["joule"] = par.R / p * np.sum(i_pass**2, axis=-1) * h
@@ -253,11 +259,12 @@ def table_for(cfg: Config, v: float, mmf_kat: float, cache: Path | None = None,
     return out
 
 
-def line_forces(cfg: Config, v: float, mmf_kat: float, z, x_step: float = 0.01) -> xr.Dataset:
-    """F_z,i(x) and F_x,i(x) along the whole finite line, with the start transient (Fig. 5).
+def line_forces(cfg: Config, v: float, mmf_kat: float, z, x_step: float = 0.01,
+                x_max: float | None = None) -> xr.Dataset:
+    """F_z,i(x) and F_x,i(x) along the finite line, with the start transient (Fig. 5).
 
     The vehicle starts with its rear SCM over the first coil, all coil currents zero, at full
-    speed, and runs until its front SCM reaches the last coil.
+    speed, and runs until its front SCM reaches the last coil (or its origin reaches x_max).
     """
     par = coil_parameters(cfg)
     veh, p, Lt = cfg.vehicle, cfg.ground.pitch, cfg.ground.track_length
@@ -265,6 +272,7 @@ def line_forces(cfg: Config, v: float, mmf_kat: float, z, x_step: float = 0.01) 
     pol = np.asarray(veh.polarity, float)
     z = np.atleast_1d(np.asarray(z, float))
     x0, x1 = -scm_x.min(), Lt - scm_x.max()
+    x1 = x1 if x_max is None else min(x1, x_max)
     x = np.arange(x0, x1, x_step)
     s = _kernel_grid(cfg, par)
     s0, h = s[0], s[1] - s[0]

@@ -41,4 +41,4 @@ def scm_heights(z, pitch, scm_x, cg_z=0.0):
     Works on floats, batch arrays (leading axes) and AutoDiff object arrays.
     """
     x = np.asarray(scm_x)
-    return np.asarray(z)[..., None] - x * np.sin(np.asarray(pitch))[..., None]
+    return np.asarray(z)[..., None] - x * np.asarray(np.sin(np.asarray(pitch)))[..., None]
