@@ -7,8 +7,8 @@ other coil dimension is a documented estimate in maglev_drake/data/reference.tom
 
     python analyses/calibrate.py [--write]     # --write stores the result in reference.toml
 
-Prints the fitted values, the residuals and, for validation (not fitted), the six z0 at 310 and
-320 kAt.
+Prints (and writes to analyses/results/calibration.json) the fitted values, the residuals and,
+for validation (not fitted), the six z0 at 310 and 320 kAt.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -69,6 +70,9 @@ def main():
         "residual_mm_300kAt": (fit[:, 0] - TARGET_Z0_MM).round(3).tolist(),
     }
     print(json.dumps(out, indent=2))
+    res = Path(__file__).parent / "results" / "calibration.json"
+    res.parent.mkdir(exist_ok=True)
+    res.write_text(json.dumps(out, indent=2) + "\n")
     if args.write:
         write_reference(gap, tau)
         print(f"wrote {reference_path()}")

@@ -69,9 +69,84 @@ def _equilibrium(args) -> int:
     return 0
 
 
+def _modes(args) -> int:
+    from .mean_force import curves_for
+    from .modes import hand_modes, linearize_modes
+
+    cfg = load_config(args.config)
+    _check_case(args.v, args.mmf)
+    curves = curves_for(cfg, args.v, args.mmf)
+    table = linearize_modes(cfg, curves, args.dof)
+    out = {"v_mps": args.v, "mmf_kat": args.mmf, **table.to_dict(),
+           "hand_2dof_freq_hz": [float(f) for f in hand_modes(cfg, curves)]}
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"trim: z = {table.z_eq * 1e3:.3f} mm (down), pitch = {table.pitch_eq * 1e3:.4f} mrad "
+          f"(v = {args.v} m/s, MMF = {args.mmf} kAt, {args.dof}-DOF)")
+    print(f"  {'mode':>4} {'eigenvalue':>26} {'f (Hz)':>8} {'zeta':>9} {'heave':>7} {'pitch':>7}"
+          f" {'hand f (Hz)':>11}")
+    for k, (m, fh) in enumerate(zip(table.modes, out["hand_2dof_freq_hz"]), 1):
+        lam = f"{m.eigenvalue.real:+.4g} {m.eigenvalue.imag:+.5g}j"
+        print(f"  {k:>4} {lam:>26} {m.freq_hz:8.4f} {m.damping_ratio:9.2e} {m.heave:7.3f} "
+              f"{m.pitch:7.3f} {fh:11.4f}")
+    lever = max(abs(x) for x in cfg.vehicle.scm_x)
+    print(f"  heave: body-origin z share; pitch: rad, scaled so heave^2 + ({lever} m pitch)^2 = 1")
+    return 0
+
+
+def _check_case(v, mmf):
+    if not (v > 0):
+        raise ConfigError("--v", v, "must be > 0 m/s")
+    if not (mmf > 0):
+        raise ConfigError("--mmf", mmf, "must be > 0 kAt")
+
+
+def _modes_args(p):
+    p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
+    p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
+    p.add_argument("--dof", type=int, choices=[3, 6], default=3)
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+def _forces_args(p):
+    p.add_argument("--out", default="out/forces", help="output folder")
+
+
+def _equilibrium_args(p):
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
+def _sweep_args(p):
+    p.add_argument("--model", choices=["table", "coupled"], default="table")
+    p.add_argument("--z0-mm", default="30:50:1", metavar="START:STOP:STEP",
+                   help="initial heights, STOP included (default 30:50:1, 21 values)")
+    p.add_argument("--v", default=None, help="comma-separated speeds, m/s (default 13,14,15)")
+    p.add_argument("--mmf", default=None, help="comma-separated MMFs, kAt (default 300,310,320)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time per case, s")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (all cores)")
+    p.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler")
+    p.add_argument("--keep-series", action="store_true", help="also keep each case's time series")
+    p.add_argument("--out", required=True, help="output folder (resumable)")
+
+
+def _lazy(module: str, name: str):
+    """A command living in another module, imported only when it runs."""
+    def call(args):
+        from importlib import import_module
+
+        return getattr(import_module(f"maglev_drake.{module}"), name)(args)
+    return call
+
+
+# name: (run(args) -> exit status, add_arguments(parser), help)
 COMMANDS = {
-    "forces": (_forces, "compute (or load) the force tables; Fig. 5 and Fig. 7 plots"),
-    "equilibrium": (_equilibrium, "theory equilibrium height z0 over v x MMF"),
+    "forces": (_forces, _forces_args,
+               "compute (or load) the force tables; Fig. 5 and Fig. 7 plots"),
+    "equilibrium": (_equilibrium, _equilibrium_args, "theory equilibrium height z0 over v x MMF"),
+    "modes": (_modes, _modes_args, "trim and Drake-linearised heave-pitch modes"),
+    "sweep": (_lazy("sweep", "run_from_args"), _sweep_args,
+              "the traversing-method parameter sweep (paper §5.2)"),
 }
 
 
@@ -79,13 +154,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="maglev-drake", description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
-    for name, (_, help_) in COMMANDS.items():
+    for name, (_, add_args, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
         p.add_argument("--config", help="TOML file layered over the reference vehicle")
-        if name == "forces":
-            p.add_argument("--out", default="out/forces", help="output folder")
-        if name == "equilibrium":
-            p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+        add_args(p)
     return ap
 
 

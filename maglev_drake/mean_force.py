@@ -108,3 +108,11 @@ def mean_force_model(state, vehicle, curves: MeanForceCurves, dof: int):
             raise ValueError(f"{side} {e}") from None
     f = np.concatenate(sides, axis=-1)
     return f, generalized_force_from_scm(f, kin, vehicle.scm_x, dof, vehicle.scm_y)
+
+
+def curves_for(cfg, v: float, mmf_kat: float) -> MeanForceCurves:
+    """The Fourier-mean curves F_z_mean,i(z) of the force tables at (v, MMF)."""
+    from .force_tables import table_for
+
+    tab = table_for(cfg, v, mmf_kat)
+    return MeanForceCurves(tab.z.values, tab.fz_mean.values)
