@@ -18,7 +18,7 @@ def test_reference_holds_the_paper_vehicle(ref_cfg):
 @pytest.mark.parametrize("section, key, value, words", [
     ("vehicle", "mass", -1.0, "must be > 0"),
     ("vehicle", "mass", "heavy", "must be a number"),
-    ("vehicle", "polarity", [1, 2, 1, -1], "+1 or -1"),
+    ("vehicle", "polarity", [1, 2, 1, -1], r"\+1 or -1"),
     ("scm", "length", 0.6, "SCMs overlap"),
     ("ground", "lateral_gap", 0.0, "must be > 0"),
     ("ground", "loop_length", 0.4, "adjacent ground coils overlap"),
