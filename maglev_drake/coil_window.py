@@ -1,0 +1,204 @@
+"""Which ground coils an SCM couples with, and that coupling, fast, for the coupled model.
+
+The line of one side has coils at x_j = x_first + j p, j = 0..n-1 (paper axes, x forward). The
+figure-eight coupling of SCM k with coil j falls off fast with dx = x_k - x_j beyond the
+overlap (about 7e-5 of its peak at |dx| = reach + 1 m for the reference geometry), so SCM k
+is coupled with the ``n_slots`` consecutive coils starting at the rearmost one with
+dx < reach + margin (:func:`first_slot`). The window is a discrete choice made from float
+positions; a coil leaves it where the coupling is negligible, and enters it with no current.
+
+Coupling dM/dx and dM/dz of the window:
+
+* :func:`window_coupling`: the closed form of :mod:`maglev_drake.inductance`
+  (``circuit.coupling``) regrouped for speed: the edge-pair sums of both rectangles of a
+  figure-eight are one broadcast over all 32 terms (the distance of the horizontal edges
+  depends only on the SCM height, the abscissa of the vertical edges only on dx), and
+  asinh(u/d) is sign(u) ln((|u| + r)/d) with r = sqrt(u^2 + d^2), which the other half of the
+  gradient needs anyway. Float only; equal to ``circuit.coupling`` to 1e-12.
+* :class:`CouplingTable`: a bicubic (Catmull-Rom, C1) interpolation of the same on a fine
+  (dx, z) grid, a few numpy calls per evaluation instead of ~30 on 1000-element arrays; the
+  coupled model's derivative uses it (error < 1e-5 of the peak, tested; typically 1e-7).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import math
+
+import numpy as np
+
+from .circuit import CoilParameters
+from .inductance import MU0
+
+_K = MU0 / (4 * np.pi)
+# filament endpoint combinations (a2-b1, a1-b1, a2-b2, a1-b2) of _filament_terms: weights
+_Q = np.array([1.0, -1.0, -1.0, 1.0])
+
+
+@dataclass(frozen=True)
+class CoilLine:
+    """Coils of one side at ``x_first + j * pitch``, ``j = 0 .. n_coils - 1`` (m)."""
+
+    x_first: float
+    pitch: float
+    n_coils: int
+
+    def positions(self) -> np.ndarray:
+        return self.x_first + self.pitch * np.arange(self.n_coils)
+
+
+def window_slots(par: CoilParameters, margin: float) -> int:
+    """Coils per SCM: every coil with |dx| < reach + margin fits in this many slots."""
+    return int(np.floor(2 * (par.reach + margin) / par.pitch)) + 1
+
+
+def first_slot(line: CoilLine, x_scm: float, cut: float):
+    """Index j0 of the rearmost coil with x_scm - x_j < cut, and delta = x_scm - x_j0 (floats).
+
+    The SCM's window is coils j0 .. j0 + n_slots - 1, at dx = delta - m pitch; j0 may lie
+    outside the line (the caller masks such slots).
+    """
+    j0 = math.ceil((x_scm - cut - line.x_first) / line.pitch)
+    return j0, x_scm - line.x_first - line.pitch * j0
+
+
+@dataclass(frozen=True)
+class _Terms:
+    """Constant offsets and weights of the regrouped edge-pair sums (32 = 8 edge pairs x 4
+    filament endpoint combinations, edge pairs of both loops of the figure-eight)."""
+
+    gap2: float
+    cx: np.ndarray      # (32,) u = cx - dx, horizontal edges
+    oz: np.ndarray      # (32,) ez = z + oz, their height offset
+    wx: np.ndarray      # (32,) their weights (loop sign x pair sign x endpoint weight)
+    cz: np.ndarray      # (32,) u = cz - z, vertical edges
+    ox: np.ndarray      # (32,) ex = dx + ox, their lateral offset
+    wz: np.ndarray      # (32,) their weights
+
+
+def coupling_terms(par: CoilParameters) -> _Terms:
+    """Precompute the constant part of :func:`window_coupling` for one geometry."""
+    w1, h1, w2, h2, zc = par.loop_w, par.loop_h, par.scm_w, par.scm_h, par.loop_zc
+    loops = ((1.0, zc), (-1.0, -zc))            # upper loop: coil-to-SCM dz = z + zc, sign +
+    ends_x = np.array([0.5 * (w1 + w2), 0.5 * (w2 - w1), 0.5 * (w1 - w2), -0.5 * (w1 + w2)])
+    ends_z = np.array([0.5 * (h1 + h2), 0.5 * (h2 - h1), 0.5 * (h1 - h2), -0.5 * (h1 + h2)])
+    pairs_h = [(s1 * s2, z2 - z1) for s1, z1 in ((1.0, -0.5 * h1), (-1.0, 0.5 * h1))
+               for s2, z2 in ((1.0, -0.5 * h2), (-1.0, 0.5 * h2))]
+    pairs_v = [(s1 * s2, x2 - x1) for s1, x1 in ((1.0, 0.5 * w1), (-1.0, -0.5 * w1))
+               for s2, x2 in ((1.0, 0.5 * w2), (-1.0, -0.5 * w2))]
+    cx, oz, wx, cz, ox, wz = ([] for _ in range(6))
+    for sl, o in loops:
+        for (s, e), (sv, ev) in zip(pairs_h, pairs_v):
+            for c, cv, q in zip(ends_x, ends_z, _Q):
+                cx.append(c), oz.append(o + e), wx.append(sl * s * q)
+                cz.append(cv - o), ox.append(ev), wz.append(sl * sv * q)
+    a = np.asarray
+    return _Terms(par.gap ** 2, a(cx), a(oz), a(wx), a(cz), a(ox), a(wz))
+
+
+def _asinh_terms(u, r, d):
+    """asinh(u/d) given r = sqrt(u^2 + d^2), without cancellation for u < 0."""
+    return np.copysign(np.log((np.abs(u) + r) / d), u)
+
+
+def window_coupling(t: _Terms, turns: int, dx: np.ndarray, z: np.ndarray):
+    """dM/dx and dM/dz (H/m) of figure-eight coils with SCMs, same as ``circuit.coupling``.
+
+    Parameters
+    ----------
+    t : from :func:`coupling_terms`
+    turns : coil turns (``CoilParameters.turns``)
+    dx : (n_scm, n_slots) x_scm - x_coil (m)
+    z : (n_scm,) SCM heights (paper, down, m)
+    """
+    k = -_K * turns
+    dx3 = dx[..., None]
+    # horizontal edges: distance per (SCM, term), abscissa per (SCM, slot, term)
+    ez = z[:, None] + t.oz                                  # (n, 32)
+    d2 = t.gap2 + ez * ez
+    u = t.cx - dx3                                          # (n, m, 32)
+    r = np.sqrt(u * u + d2[:, None, :])
+    dMx = _asinh_terms(u, r, np.sqrt(d2)[:, None, :]) @ (k * t.wx)
+    dMz = (r @ (k * t.wx * ez / d2)[..., None])[..., 0]
+    # vertical edges: abscissa per (SCM, term), distance per (SCM, slot, term)
+    uz = (t.cz - z[:, None])[:, None, :]                    # (n, 1, 32)
+    ex = dx3 + t.ox                                         # (n, m, 32)
+    d2v = t.gap2 + ex * ex
+    rv = np.sqrt(uz * uz + d2v)
+    dMz += _asinh_terms(uz, rv, np.sqrt(d2v)) @ (k * t.wz)
+    dMx += (rv * ex / d2v) @ (k * t.wz)
+    return dMx, dMz
+
+
+# Catmull-Rom weights of the stencil (-1, 0, 1, 2): [1, t, t^2, t^3] @ _CR
+_CR = 0.5 * np.array([[0.0, 2.0, 0.0, 0.0], [-1.0, 0.0, 1.0, 0.0],
+                      [2.0, -5.0, 4.0, -1.0], [-1.0, 3.0, -3.0, 1.0]])
+_POW = np.arange(4)
+
+
+class CouplingTable:
+    """dM/dx, dM/dz of the window, interpolated (bicubic Catmull-Rom, C1) from a fine grid.
+
+    The grid steps are ``pitch / steps_per_pitch`` along dx, so that the n_slots coils of one
+    SCM (dx = delta - m p) share their interpolation weights, and ``hz`` along z over
+    ``z_range``. Heights outside it fall back to :func:`window_coupling` (exact). The
+    interpolation error is below 1e-5 of the peak coupling for the default steps (tested).
+
+    Parameters
+    ----------
+    par : CoilParameters
+    cut : float
+        Slot 0 of each SCM has dx in (cut - pitch, cut] (:func:`window`).
+    n_slots : int
+    """
+
+    def __init__(self, par: CoilParameters, cut: float, n_slots: int, steps_per_pitch=360,
+                 hz=1e-3, z_range=(-0.03, 0.12)):
+        self.par, self.n_slots = par, n_slots
+        self.terms = coupling_terms(par)
+        self.hx = par.pitch / steps_per_pitch
+        self.step = steps_per_pitch
+        self.x0 = cut - n_slots * par.pitch - 3 * self.hx
+        nx = n_slots * steps_per_pitch + 7
+        self.z0, self.hz = z_range[0] - hz, hz
+        nz = int(round((z_range[1] - z_range[0]) / hz)) + 3
+        dx = self.x0 + self.hx * np.arange(nx)
+        zg = self.z0 + hz * np.arange(nz)
+        table = np.empty((nx, nz, 2))
+        for c in range(0, nz, 8):
+            gx, gz = window_coupling(self.terms, par.turns,
+                                     np.broadcast_to(dx, (len(zg[c:c + 8]), nx)), zg[c:c + 8])
+            table[:, c:c + 8, 0], table[:, c:c + 8, 1] = gx.T, gz.T
+        self.table = table.reshape(nx * nz, 2)
+        self.nz, self.z_max_index = nz, nz - 3
+        a, b = np.meshgrid(np.arange(4) - 1, np.arange(4) - 1, indexing="ij")
+        # flat table index of (slot, stencil point) relative to slot 0's base point
+        self.offsets = np.add.outer(-steps_per_pitch * nz * np.arange(n_slots),
+                                    (a * nz + b).ravel())                   # (n_slots, 16)
+
+    def __call__(self, delta, z):
+        """dM/dx, dM/dz stacked, (n_scm, n_slots, 2), for slot-0 offsets ``delta`` and SCM
+        heights ``z`` (sequences of n_scm floats). Slot m of SCM k has dx = delta_k - m pitch.
+        """
+        base, wx, wz = [], [], []
+        for d, zk in zip(delta, z):
+            uz = (zk - self.z0) / self.hz
+            iz = int(uz)
+            if not 1 <= iz <= self.z_max_index:
+                return self.exact(delta, z)
+            ux = (d - self.x0) / self.hx
+            ix = int(ux)
+            base.append(ix * self.nz + iz)
+            wx.append(ux - ix)
+            wz.append(uz - iz)
+        wx = np.power.outer(wx, _POW) @ _CR                                  # (n, 4)
+        wz = np.power.outer(wz, _POW) @ _CR
+        w = (wx[:, :, None] * wz[:, None, :]).reshape(-1, 1, 1, 16)
+        g = np.take(self.table, np.add.outer(base, self.offsets), axis=0)  # (n, m, 16, 2)
+        return (w @ g)[:, :, 0]
+
+    def exact(self, delta, z):
+        """The same from :func:`window_coupling` (no table)."""
+        dx = np.subtract.outer(delta, self.par.pitch * np.arange(self.n_slots))
+        return np.stack(window_coupling(self.terms, self.par.turns, dx, np.asarray(z)), axis=-1)

@@ -1,0 +1,281 @@
+"""Coupled electromechanical model: ground-coil currents as continuous Drake state.
+
+Circuit of one side (``maglev_drake.circuit``; left and right are identical and not connected,
+so one side is simulated and its vertical forces doubled), for coil j and SCM k:
+
+    L di_j/dt = -R i_j - sum_k (dM_jk/dx x_dot_k + dM_jk/dz z_dot_k) I_k
+    F_{x,z;k} = I_k sum_j i_j dM_jk/d(x, z)
+
+with SCM k at paper position x_k = x + X_k cos(pitch), z_k = z - X_k sin(pitch) and velocities
+x_dot_k = x_dot - X_k sin(pitch) pitch_dot, z_dot_k = z_dot - X_k cos(pitch) pitch_dot
+(z DOWN, levitation F_z < 0, pitch nose-up positive). ``motional=False`` drops the z_dot term
+(the paper's v G I). I_k = polarity_k * MMF. The vertical forces drive the plant through its
+``applied_generalized_force`` port (J^T F of both sides); the drag F_x is an output only (the
+paper: propulsion balances it, x is free). Roll is not modelled here (left = right); with the
+6-DOF body the symmetric forces keep roll and yaw at zero.
+
+State: the currents of ALL coils of the line (``track_length / pitch + 1``, 556 for 200 m), in
+kA so that Drake's absolute error control sees O(1..10) numbers. Each derivative evaluates the
+coupling only inside the window of the coils within reach of an SCM (``coil_window``: n_slots
+per SCM, 8 for the reference); every other coil obeys di/dt = -i/tau exactly (a vectorised
+scale of the whole state). Compared with a ring buffer indexed by coil number mod W, this keeps
+the state continuous without any reset event when a coil leaves the window (its current simply
+keeps decaying), keeps the whole wake in the energy balance, and costs a few microseconds for
+the 556-vector operations. The window is a discrete choice taken from the float x.
+
+One cache entry per context holds the evaluation (generalized force, SCM forces, drag, Joule
+power, magnetic energy and di/dt); the outputs and the derivative share it. Float only: the
+coupled model cannot be linearised about a moving x anyway (DESIGN §5); the mean-force model
+serves for linearisation.
+
+Initial currents: zero by default (the magnets meet idle coils: a start transient of a few
+tau), or the periodic steady state of the vehicle at a fixed pose and speed,
+:func:`steady_currents` / :meth:`CoilCurrentSystem.set_steady_currents`, superposed from the
+single-SCM response kernel of :func:`maglev_drake.force_tables.current_kernel`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from ..circuit import CoilParameters, coil_parameters
+from ..coil_window import CoilLine, CouplingTable, first_slot, window_slots
+from ..config import Config, ConfigError
+from ..force_tables import current_kernel
+from ..frames import pitch_paper, z_paper
+from ..vehicle import N_STATE, N_V, paper_kinematics
+
+KA = 1e3  # state unit of the currents, A
+# Coupling kept to |dx| < reach + MARGIN: the coupling there is ~7e-5 of its peak (the force
+# tables keep more, force_tables.FRONT_MARGIN; the difference in mean force is measured in
+# tests/test_coupled.py and bench/bench_coupled.py).
+MARGIN = 1.0
+
+
+@dataclass(frozen=True)
+class CoupledModel:
+    """Constants of one side's circuit: line, coils, SCMs and the coupling window."""
+
+    par: CoilParameters
+    line: CoilLine
+    scm_x: np.ndarray        # (n,) body X of the SCMs (m)
+    scm_current: np.ndarray  # (n,) I_k = polarity * MMF (A)
+    motional: bool
+    cut: float               # coupling cut: reach + margin (m)
+    n_slots: int
+    force_scale: np.ndarray  # (n, 1): F_k = force_scale_k sum_j i_j[kA] (dM/dx, dM/dz)_jk
+    emf_scale: np.ndarray    # (n, 2): di/dt[kA/s] += (dM/dx, dM/dz) . (x_dot, z_dot)_k emf_scale_k
+
+    @property
+    def n_scm(self) -> int:
+        return len(self.scm_x)
+
+
+def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
+                  margin: float = MARGIN, x_first: float | None = None) -> CoupledModel:
+    """Model constants from a config.
+
+    Parameters
+    ----------
+    mmf_kat : SCM MMF (kA-turns)
+    motional : include the z_dot dM/dz EMF (default ``cfg.numerics.motional_emf``)
+    margin : coupling kept to |dx| < reach + margin (m)
+    x_first : position of coil 0 in the vehicle's x (default: the rear SCM at x = 0 has coils
+        behind it out to the cut, so a steady start sees its whole wake)
+    """
+    if cfg.ground.neighbour_coupling:
+        raise ConfigError("ground.neighbour_coupling", True,
+                          "the coupled model uses a diagonal L (coils not connected)")
+    par = coil_parameters(cfg)
+    veh = cfg.vehicle
+    scm_x = np.asarray(veh.scm_x, float)
+    cut = par.reach + margin
+    if x_first is None:
+        x_first = scm_x.min() - cut - par.pitch
+    line = CoilLine(float(x_first), par.pitch, int(cfg.ground.track_length / par.pitch) + 1)
+    current = np.asarray(veh.polarity, float) * mmf_kat * KA
+    motional = cfg.numerics.motional_emf if motional is None else bool(motional)
+    return CoupledModel(
+        par=par, line=line, scm_x=scm_x, scm_current=current, motional=motional, cut=cut,
+        n_slots=window_slots(par, margin), force_scale=(KA * current)[:, None],
+        emf_scale=np.outer(-current / (KA * par.L), [1.0, float(motional)]))
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """One evaluation of the coupled model (one side; the outputs double it)."""
+
+    fx: np.ndarray       # (n,) per-SCM F_x (N), drag < 0
+    fz: np.ndarray       # (n,) per-SCM F_z (N), paper sign
+    x_dot: np.ndarray    # (n,) SCM velocities (m/s)
+    z_dot: np.ndarray
+    rate: np.ndarray     # di/dt of every coil (kA/s)
+
+
+def scm_motion(model: CoupledModel, x, z, pitch, x_dot, z_dot, pitch_dot):
+    """Paper positions and velocities of the SCMs, four (n,) arrays."""
+    c, s = math.cos(pitch), math.sin(pitch)
+    X = model.scm_x
+    return (x + c * X, z - s * X, x_dot - (s * pitch_dot) * X, z_dot - (c * pitch_dot) * X)
+
+
+def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, pitch, x_dot,
+             z_dot, pitch_dot) -> Evaluation:
+    """Forces on the SCMs and the rate of every coil current for a body pose and rates.
+
+    Float only; the per-SCM scalars are plain Python (four SCMs: cheaper than numpy calls).
+    ``table`` is the :class:`CouplingTable` of ``model``.
+    """
+    line, n_s = model.line, model.n_slots
+    c, s = math.cos(pitch), math.sin(pitch)
+    j0, delta, zk, vel = [], [], [], []
+    for X in model.scm_x:
+        j, d = first_slot(line, x + c * X, model.cut)
+        j0.append(j), delta.append(d), zk.append(z - s * X)
+        vel.append((x_dot - s * pitch_dot * X, z_dot - c * pitch_dot * X))
+    g = table(delta, zk)                                   # (n, m, [dM/dx, dM/dz])
+    vel = np.array(vel)
+    J = np.add.outer(j0, np.arange(n_s))
+    ends = min(j0) < 0 or max(j0) + n_s > line.n_coils
+    if ends:                                               # the window runs off the line
+        off = (J < 0) | (J >= line.n_coils)
+        g = np.where(off[..., None], 0.0, g)
+        J = np.clip(J, 0, line.n_coils - 1)
+    f = (np.take(i_ka, J)[:, None, :] @ g)[:, 0] * model.force_scale     # (n, [fx, fz])
+    e = (g @ (vel * model.emf_scale)[:, :, None])[..., 0]                # (n, m) kA/s
+    rate = i_ka * (-1.0 / model.par.tau)
+    if ends:
+        np.add.at(rate, J, e)
+    else:
+        for k, j in enumerate(j0):
+            rate[j:j + n_s] += e[k]
+    return Evaluation(fx=f[:, 0], fz=f[:, 1], x_dot=vel[:, 0], z_dot=vel[:, 1], rate=rate)
+
+
+def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=0.0):
+    """Periodic steady-state coil currents (kA) for the vehicle at a fixed pose, speed v.
+
+    Each coil's current is the superposition of the single-SCM response kernel of every SCM at
+    its own height (exact for a diagonal L), extended past the kernel's span by its exponential
+    decay; coils ahead of the coupling carry none.
+    """
+    par = model.par
+    xk, zk, _, _ = scm_motion(model, x, z, pitch, v, 0.0, 0.0)
+    h = cfg.numerics.kernel_step
+    s = np.arange(-model.cut - par.pitch, cfg.numerics.kernel_span + h, h)
+    kern = current_kernel(par, v, zk, s)                    # (n, ns), A per SCM ampere
+    dx = xk[:, None] - model.line.positions()               # (n, n_coils)
+    i = np.zeros(model.line.n_coils)
+    for k in range(model.n_scm):
+        tail = kern[k, -1] * np.exp(-(dx[k] - s[-1]) / (v * par.tau))
+        ik = np.where(dx[k] > s[-1], tail, np.interp(dx[k], s, kern[k], left=0.0))
+        i += model.scm_current[k] * ik
+    return i / KA
+
+
+def fast_generalized_force(fz, x_k, pitch, dof, yaw=0.0):
+    """J^T F of per-SCM vertical forces ``fz`` (one side, both sides equal) at body X ``x_k``.
+
+    The same as ``vehicle.generalized_force_from_scm`` for equal sides, in closed form (that
+    function is general and ~100x slower): dof=3 gives [0, F_z,d, tau_y,d]; dof=6
+    [tau_d, 0, 0, F_z,d], with the Drake angles from the paper's (roll = 0).
+    """
+    f = 2.0 * float(np.sum(fz))
+    mx = 2.0 * float(np.dot(x_k, fz)) * math.cos(pitch)   # sum X f cos(pitch), both sides
+    if dof == 3:
+        return np.array([0.0, -f, mx])
+    yaw_d = pitch_paper(yaw)
+    return np.array([-math.sin(yaw_d) * mx, math.cos(yaw_d) * mx, 0.0, 0.0, 0.0, -f])
+
+
+class CoilCurrentSystem(LeafSystem):
+    """Ground-coil currents of one side driven by the car body's motion; forces on the body.
+
+    Input ``vehicle_state`` (the plant's state). Continuous state: every coil current (kA).
+    Outputs ``generalized_force`` (to the plant), ``scm_forces`` (8 fz, paper sign, left 1..4
+    then right 1..4, equal), ``drag`` (total F_x of both sides, N), ``joule_power`` (both sides,
+    W), ``magnetic_energy`` (1/2 L sum i^2, both sides, J).
+
+    Parameters
+    ----------
+    cfg : Config
+    mmf_kat : SCM MMF (kA-turns)
+    dof : 3 or 6, the plant model
+    motional, margin, x_first : see :func:`coupled_model`
+    """
+
+    def __init__(self, cfg: Config, mmf_kat: float, dof: int = 3, motional=None,
+                 margin: float = MARGIN, x_first=None):
+        super().__init__()
+        self.cfg, self.dof = cfg, dof
+        self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first)
+        self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
+        n = self.model.n_scm
+        state = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
+        self.DeclareContinuousState(self.model.line.n_coils)
+        self._eval = self.DeclareCacheEntry(
+            "coupled_evaluation",
+            ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc),
+            {state.ticket(), self.xc_ticket()})
+        deps = {self._eval.ticket()}
+        self.DeclareVectorOutputPort(
+            "generalized_force", N_V[dof],
+            lambda c, out: out.SetFromVector(self._eval.Eval(c)[0]), deps)
+        self.DeclareVectorOutputPort(
+            "scm_forces", 2 * n, lambda c, out: out.SetFromVector(
+                np.tile(self._eval.Eval(c)[1].fz, 2)), deps)
+        self.DeclareVectorOutputPort(
+            "drag", 1, lambda c, out: out.SetAtIndex(0, 2.0 * np.sum(self._eval.Eval(c)[1].fx)),
+            deps)
+        par = self.model.par
+        for name, coef in (("joule_power", 2.0 * par.R * KA * KA), ("magnetic_energy", par.L * KA * KA)):
+            self.DeclareVectorOutputPort(
+                name, 1, lambda c, out, a=coef: out.SetAtIndex(0, a * _squares(c)),
+                {self.xc_ticket()})
+
+    def body_motion(self, state):
+        """(x, z, pitch, x_dot, z_dot, pitch_dot, yaw), paper convention, of a plant state."""
+        if self.dof == 3:
+            x, zd, pd, xd, zdd, pdd = (float(a) for a in state)
+            return x, z_paper(zd), pitch_paper(pd), xd, z_paper(zdd), pitch_paper(pdd), 0.0
+        k = paper_kinematics(state, self.dof)
+        return (float(k.x), float(k.z), float(k.pitch), float(k.x_dot), float(k.z_dot),
+                float(k.pitch_dot), float(k.yaw))
+
+    def evaluate(self, state, i_ka) -> Evaluation:
+        """:func:`evaluate` for a plant state and coil currents (kA)."""
+        return evaluate(self.model, self.table, i_ka, *self.body_motion(state)[:6])
+
+    def _calc(self, context, value):
+        state = self.get_input_port(0).Eval(context)
+        i_ka = context.get_continuous_state_vector().CopyToVector()
+        *motion, yaw = self.body_motion(state)
+        e = evaluate(self.model, self.table, i_ka, *motion)
+        value.set_value((fast_generalized_force(e.fz, self.model.scm_x, motion[2], self.dof, yaw),
+                         e))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        derivatives.get_mutable_vector().SetFromVector(self._eval.Eval(context)[1].rate)
+
+    def set_steady_currents(self, context, z0, v, pitch0=0.0, x0=0.0):
+        """Set this system's currents in ``context`` to the periodic steady state at a pose."""
+        context.get_mutable_continuous_state_vector().SetFromVector(
+            steady_currents(self.model, self.cfg, v, z0, pitch0, x0))
+
+
+def _squares(context):
+    """sum i^2 of the coil currents in ``context`` (kA^2)."""
+    i = context.get_continuous_state_vector().CopyToVector()
+    return float(i @ i)
+
+
+@functools.lru_cache(maxsize=4)
+def coupling_table(par: CoilParameters, cut: float, n_slots: int) -> CouplingTable:
+    """:class:`CouplingTable` shared by the systems of one process (it takes ~1 s to build)."""
+    return CouplingTable(par, cut, n_slots)

@@ -1,0 +1,230 @@
+"""Coupled electromechanical model: coupling kernels, power balance, steady state vs tables,
+the motional-EMF switch and the null-flux zero."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import AffineSystem, LogVectorOutput
+
+from maglev_drake.builders import build_coupled_diagram
+from maglev_drake.circuit import coil_parameters, coupling
+from maglev_drake.coil_window import coupling_terms, window_coupling
+from maglev_drake.config import load_config
+from maglev_drake.force_tables import steady_forces
+from maglev_drake.frames import pitch_paper, z_paper
+from maglev_drake.systems.coil_currents import (KA, CoilCurrentSystem, fast_generalized_force,
+                                                steady_currents)
+from maglev_drake.vehicle import generalized_force_from_scm, paper_kinematics, paper_state
+
+CFG = load_config(None)
+V, MMF, Z = 14.0, 310.0, 0.040
+
+
+@pytest.fixture(scope="module")
+def system():
+    return CoilCurrentSystem(CFG, MMF, 3)
+
+
+def test_window_coupling_matches_circuit():
+    par = coil_parameters(CFG)
+    rng = np.random.default_rng(0)
+    dx, z = rng.uniform(-1.6, 1.6, (4, 8)), rng.uniform(-0.05, 0.12, 4)
+    _, ex, _, ez = coupling(par, dx, z[:, None])
+    gx, gz = window_coupling(coupling_terms(par), par.turns, dx, z)
+    np.testing.assert_allclose(gx, ex, rtol=0, atol=1e-12 * np.abs(ex).max())
+    np.testing.assert_allclose(gz, ez, rtol=0, atol=1e-12 * np.abs(ez).max())
+
+
+def test_coupling_table_matches_exact(system):
+    tab, m = system.table, system.model
+    rng = np.random.default_rng(1)
+    peak = np.abs(tab.exact([0.0], [0.05])).max()
+    for _ in range(20):
+        delta = rng.uniform(m.cut - m.par.pitch, m.cut, 4)
+        z = rng.uniform(-0.02, 0.11, 4)
+        np.testing.assert_allclose(tab(delta, z), tab.exact(delta, z), rtol=0, atol=1e-5 * peak)
+    # outside the table's z range: the exact kernel
+    np.testing.assert_array_equal(tab(delta, [0.2] * 4), tab.exact(delta, [0.2] * 4))
+
+
+@pytest.mark.parametrize("dof", [3, 6])
+def test_fast_generalized_force(dof):
+    rng = np.random.default_rng(2)
+    fz = rng.normal(size=4) * 3e3
+    state = paper_state(dof, 0.04, pitch=0.01, x=3.0, x_dot=14.0)
+    kin = paper_kinematics(state, dof)
+    expect = generalized_force_from_scm(fz, kin, CFG.vehicle.scm_x, dof, CFG.vehicle.scm_y)
+    got = fast_generalized_force(fz, np.asarray(CFG.vehicle.scm_x), float(kin.pitch), dof)
+    np.testing.assert_allclose(got, expect, rtol=1e-12, atol=1e-9)
+
+
+def test_power_balance_instantaneous(system):
+    """sum F.v = -sum R i^2 - d/dt(1/2 L i^2) exactly, for arbitrary states (motional EMF)."""
+    m, par = system.model, system.model.par
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        state = paper_state(3, rng.uniform(0.02, 0.06), rng.normal() * 2e-3, rng.uniform(0, 50),
+                            V, rng.normal() * 0.05, rng.normal() * 0.02)
+        i = rng.normal(size=m.line.n_coils) * 5.0
+        e = system.evaluate(state, i)
+        p_mech = np.sum(e.fx * e.x_dot + e.fz * e.z_dot)
+        joule = par.R * np.sum((KA * i) ** 2)
+        d_energy = par.L * KA * KA * np.sum(i * e.rate)
+        assert abs(p_mech + joule + d_energy) < 1e-10 * joule
+
+
+def test_power_balance_along_run():
+    """Integrated over a 0.2 s run of the full diagram from a zero start (trapezoid rule on a
+    0.1 ms log): int (sum F.v + joule) dt = -(E(T) - E(0)) within 1e-3 of the Joule energy.
+    (sum F_x,k x_dot_k is taken as drag * x_dot: the pitch-rate part is ~1e-7 of it.)"""
+    diagram_builder_result = _logged_coupled_run(0.2, 1e-4)
+    t, state, fz, drag, joule, energy = diagram_builder_result
+    kin = paper_kinematics(state, 3)
+    X = np.asarray(CFG.vehicle.scm_x)
+    z_dot_k = kin.z_dot[:, None] - np.cos(kin.pitch)[:, None] * kin.pitch_dot[:, None] * X
+    p_mech = drag * kin.x_dot + 2 * np.sum(fz[:, :4] * z_dot_k, axis=1)
+    work = np.trapezoid(p_mech + joule, t)
+    assert energy[-1] > 0 and np.trapezoid(joule, t) > 0
+    assert abs(work + energy[-1] - energy[0]) < 1e-3 * np.trapezoid(joule, t)
+
+
+def _logged_coupled_run(t_end, period):
+    diagram, h = build_coupled_diagram(CFG, V, MMF)
+    builder = DiagramBuilder()
+    sys = builder.AddSystem(diagram)
+    logs = [LogVectorOutput(sys.GetOutputPort(n), builder, publish_period=period)
+            for n in ("vehicle_state", "scm_forces", "drag", "joule_power", "magnetic_energy")]
+    root = builder.Build()
+    sim = Simulator(root)
+    ctx = sim.get_mutable_context()
+    h.initialize(ctx, Z, pitch0=1e-3, start="zero")
+    h.plant.SetVelocities(h.plant.GetMyMutableContextFromRoot(ctx), [V, z_paper(0.05), 0.0])
+    sim.get_mutable_integrator().set_target_accuracy(1e-8)
+    sim.AdvanceTo(t_end)
+    out = [log.FindLog(ctx) for log in logs]
+    return (out[0].sample_times(), *(o.data().T for o in out[:2]),
+            *(o.data()[0] for o in out[2:]))
+
+
+def _held_vehicle(coils, x0, z, v):
+    """Diagram of ``coils`` fed by a vehicle held at height z, pitch 0, moving at speed v."""
+    builder = DiagramBuilder()
+    c = np.zeros((6, 1))
+    c[0, 0] = 1.0
+    y0 = paper_state(3, z, x_dot=v)
+    src = builder.AddSystem(AffineSystem(np.zeros((1, 1)), np.zeros((1, 0)), [v], c,
+                                         np.zeros((6, 0)), y0))
+    sys = builder.AddSystem(coils)
+    builder.Connect(src.get_output_port(), sys.get_input_port(0))
+    logs = [LogVectorOutput(sys.GetOutputPort(n), builder, publish_period=1e9)
+            for n in ("scm_forces", "drag", "joule_power")]
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    src.GetMyMutableContextFromRoot(ctx).SetContinuousState([x0])
+    return diagram, ctx, sys, logs
+
+
+def test_converges_to_steady_state_tables():
+    """Vehicle held at z = 40 mm, zero start: after 12 tau the mean forces over one pitch match
+    force_tables.steady_forces within 1 % (fz per SCM, total drag, Joule loss)."""
+    coils = CoilCurrentSystem(CFG, MMF, 3)
+    diagram, ctx, sys, logs = _held_vehicle(coils, 0.0, Z, V)
+    sim = Simulator(diagram, ctx)
+    sim.get_mutable_integrator().set_target_accuracy(1e-7)
+    t_settle = 12 * coils.model.par.tau
+    sim.AdvanceTo(t_settle)
+    period, n = CFG.ground.pitch / V, 45
+    samples = []
+    for t in t_settle + period * np.arange(n) / n:
+        sim.AdvanceTo(t)
+        samples.append(np.concatenate([sys.GetOutputPort(p).Eval(sys.GetMyContextFromRoot(ctx))
+                                       for p in ("scm_forces", "drag", "joule_power")]))
+    mean = np.mean(samples, axis=0)
+    ref = steady_forces(CFG, V, Z)
+    I2 = (MMF * KA) ** 2
+    fz_ref = I2 * ref["fz"][0].mean(axis=-1)
+    drag_ref = 2 * I2 * ref["fx"][0].mean(axis=-1).sum()
+    np.testing.assert_allclose(mean[:4], fz_ref, rtol=0.01)
+    np.testing.assert_allclose(mean[4:8], fz_ref, rtol=0.01)
+    np.testing.assert_allclose(mean[8], drag_ref, rtol=0.01)
+    np.testing.assert_allclose(mean[9], 2 * I2 * ref["joule"][0], rtol=0.01)
+    assert fz_ref.max() < 0 and drag_ref < 0
+
+
+def test_steady_currents_are_periodic(system):
+    """The steady start is the periodic state: after the vehicle advances one pitch, every coil
+    carries what its rear neighbour carried (vehicle held at 40 mm)."""
+    m = system.model
+    coils = CoilCurrentSystem(CFG, MMF, 3)
+    diagram, ctx, sys, _ = _held_vehicle(coils, 0.0, Z, V)
+    i0 = steady_currents(m, CFG, V, Z)
+    sys.GetMyMutableContextFromRoot(ctx).SetContinuousState(i0)
+    sim = Simulator(diagram, ctx)
+    sim.get_mutable_integrator().set_target_accuracy(1e-8)
+    sim.AdvanceTo(CFG.ground.pitch / V)
+    i1 = sys.GetMyContextFromRoot(ctx).get_continuous_state_vector().CopyToVector()
+    np.testing.assert_allclose(i1[1:], i0[:-1], rtol=0, atol=2e-3 * np.abs(i0).max())
+
+
+def test_motional_switch(system):
+    """motional=False drops exactly the -dM/dz z_dot I / L term; equal when z_dot_k = 0."""
+    paper = CoilCurrentSystem(CFG, MMF, 3, motional=False)
+    m = system.model
+    rng = np.random.default_rng(4)
+    i = rng.normal(size=m.line.n_coils)
+    still = paper_state(3, Z, 2e-3, x=7.3, x_dot=V)
+    np.testing.assert_array_equal(paper.evaluate(still, i).rate, system.evaluate(still, i).rate)
+    heave = paper_state(3, Z, 2e-3, x=7.3, x_dot=V, z_dot=0.05, pitch_dot=0.01)
+    e_full, e_paper = system.evaluate(heave, i), paper.evaluate(heave, i)
+    diff = e_full.rate - e_paper.rate
+    assert np.abs(diff).max() > 1e-3 * np.abs(e_full.rate).max()
+    # expected: -sum_k dM_jk/dz z_dot_k I_k / L for the coils in the SCMs' windows
+    c, s = np.cos(2e-3), np.sin(2e-3)
+    X = m.scm_x
+    xk, zk = 7.3 + c * X, Z - s * X
+    expect = np.zeros(m.line.n_coils)
+    for k in range(m.n_scm):
+        dx = xk[k] - m.line.positions()
+        near = (dx < m.cut) & (dx > m.cut - m.n_slots * m.par.pitch)   # the SCM's window
+        _, _, _, dMz = coupling(m.par, dx[near], zk[k])
+        expect[near] -= dMz * (0.05 - c * 0.01 * X[k]) * m.scm_current[k] / (m.par.L * KA)
+    np.testing.assert_allclose(diff, expect, rtol=0, atol=1e-6 * np.abs(expect).max())
+
+
+def test_null_flux_zero_force(system):
+    """On the null plane (z = 0, pitch 0) idle coils stay idle: no EMF, no force; the steady
+    currents there vanish."""
+    m = system.model
+    state = paper_state(3, 0.0, x=5.0, x_dot=V)
+    e = system.evaluate(state, np.zeros(m.line.n_coils))
+    assert np.abs(e.rate).max() == pytest.approx(0.0, abs=1e-12)
+    i_ss = steady_currents(m, CFG, V, 0.0, 0.0, 5.0)
+    assert np.abs(i_ss).max() < 1e-12
+    e = system.evaluate(state, i_ss)
+    assert np.abs(e.fz).max() < 1e-6 and np.abs(e.fx).max() < 1e-6
+    # away from the null plane the same state levitates
+    assert system.evaluate(paper_state(3, Z, x=5.0, x_dot=V),
+                           steady_currents(m, CFG, V, Z, 0.0, 5.0)).fz.sum() < -1e3
+
+
+def test_diagram_outputs_consistent():
+    diagram, h = build_coupled_diagram(CFG, V, MMF)
+    ctx = diagram.CreateDefaultContext()
+    h.initialize(ctx, Z, pitch0=1e-3)
+    fz = diagram.GetOutputPort("scm_forces").Eval(ctx)
+    np.testing.assert_array_equal(fz[:4], fz[4:])
+    pc = h.plant.GetMyContextFromRoot(ctx)
+    kin = paper_kinematics(h.plant.GetPositionsAndVelocities(pc), 3)
+    gf = h.coils.GetOutputPort("generalized_force").Eval(h.coils.GetMyContextFromRoot(ctx))
+    np.testing.assert_allclose(gf, generalized_force_from_scm(fz[:4], kin, CFG.vehicle.scm_x, 3),
+                               rtol=1e-12)
+    # steady start: total lift close to the weight at 40 mm (calibrated reference vehicle)
+    assert -fz.sum() == pytest.approx(CFG.vehicle.mass * CFG.vehicle.gravity, rel=0.2)
+    i = h.coils.GetMyContextFromRoot(ctx).get_continuous_state_vector().CopyToVector()
+    par = h.coils.model.par
+    assert diagram.GetOutputPort("joule_power").Eval(ctx)[0] == pytest.approx(
+        2 * par.R * np.sum((KA * i) ** 2))
+    assert diagram.GetOutputPort("magnetic_energy").Eval(ctx)[0] == pytest.approx(
+        par.L * np.sum((KA * i) ** 2))
+    assert pitch_paper(h.plant.GetPositions(pc)[2]) == pytest.approx(1e-3)
