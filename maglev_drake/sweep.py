@@ -1,0 +1,379 @@
+"""The traversing-method sweep (paper §5.2): one run per initial height z(0), speed v and MMF.
+
+For every case of the grid z(0) x v x MMF (the paper's 21 x 3 x 3 = 189 by default) the vehicle
+starts at rest in heave and pitch at height z(0) and runs at constant speed for ``duration`` s;
+:func:`maglev_drake.simulate.run_case` reduces the run to the §5.2 metrics z_mean = mean z(t),
+z_amp = (max z - min z) / 2, the same for the pitch, and the dominant frequencies.
+
+Guarantees
+----------
+* Resumable: each finished case is written on its own, atomically (temporary file, then
+  ``os.replace``), to ``DIR/cases/<key>.json`` as soon as it completes. The key hashes everything
+  the result depends on (config digest, model, duration, dof, package version, z(0), v, MMF), so
+  killing the sweep loses no finished case and rerunning the same command computes only the
+  missing ones (the log line says "N cases done, M to run"). Cases recorded with status
+  ``"error"`` (an exception in the worker, e.g. out of memory) are not physical outcomes and are
+  run again; every other status (``"ok"``, ``"out_of_range"``, ``"touchdown"``,
+  ``"solver_failure"``) is final.
+* A failing case never stops the sweep: its status and reason are recorded and counted.
+* Results: ``DIR/sweep.nc`` (one Dataset on dims z0, v, mmf, with the theory equilibrium
+  ``z0_theory`` on v, mmf from :func:`maglev_drake.equilibrium.equilibria`) and ``DIR/sweep.csv``
+  (one row per case), both written atomically; each case's time series only with
+  ``keep_series`` (``DIR/series/<key>.nc``).
+
+Execution: locally, a ``ProcessPoolExecutor`` on all cores whose worker processes are replaced
+every :data:`MAX_TASKS_PER_CHILD` cases (Drake's Python LeafSystems leak across diagrams built in
+one process, DESIGN.md §5), forked from a server that has the simulator imported already; or,
+with ``scheduler``, the tasks of an existing ``dask.distributed`` cluster. Workers get the
+config dataclass and return plain values; all files are written by the calling process, so a
+remote cluster needs no shared file system. Force tables are computed (or loaded) once, up
+front, in the calling process; local workers read them from the shared cache.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import multiprocessing
+import os
+import sys
+import tempfile
+import time
+import traceback
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+from .config import Config, ConfigError, load_config
+
+CASE_FORMAT = 1
+MAX_TASKS_PER_CHILD = 24
+MODELS = ("table", "coupled")
+FINAL = ("ok", "out_of_range", "touchdown", "solver_failure")
+DOF = 3
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run of the grid: initial height (mm), speed (m/s), MMF (kAt)."""
+
+    z0_mm: float
+    v: float
+    mmf: float
+
+
+# ----------------------------------------------------------------------------- parsing
+
+
+def parse_range(text: str, option: str, lo: float, hi: float) -> np.ndarray:
+    """``"START:STOP:STEP"`` (STOP included) -> values; all must lie in ``(lo, hi)``."""
+    form = f"must be START:STOP:STEP with {lo:g} < START <= STOP < {hi:g} and STEP > 0, " \
+           "STOP - START a multiple of STEP"
+    try:
+        start, stop, step = (float(p) for p in text.split(":"))
+    except ValueError:
+        raise ConfigError(option, text, form) from None
+    if not (all(map(math.isfinite, (start, stop, step))) and step > 0
+            and lo < start <= stop < hi):
+        raise ConfigError(option, text, form)
+    n = (stop - start) / step
+    if abs(n - round(n)) > 1e-6:
+        raise ConfigError(option, text, form)
+    return np.round(start + step * np.arange(round(n) + 1), 9)
+
+
+def parse_list(text: str | None, option: str, default, lo: float, hi: float) -> np.ndarray:
+    """Comma-separated distinct numbers in ``(lo, hi)``; ``None`` gives ``default``."""
+    if text is None:
+        return np.asarray(default, float)
+    form = f"must be a comma-separated list of distinct numbers in ({lo:g}, {hi:g})"
+    try:
+        vals = [float(p) for p in text.split(",")]
+    except ValueError:
+        raise ConfigError(option, text, form) from None
+    if not vals or len(set(vals)) != len(vals) or not all(lo < x < hi for x in vals):
+        raise ConfigError(option, text, form)
+    return np.asarray(vals)
+
+
+# ----------------------------------------------------------------------------- case keys
+
+
+def case_key(cfg_digest: str, model: str, duration: float, case: Case) -> str:
+    """File-name key of one case: readable prefix + hash of everything the result depends on."""
+    payload = json.dumps({"format": CASE_FORMAT, "version": __version__, "config": cfg_digest,
+                          "model": model, "duration": duration, "dof": DOF,
+                          "z0_mm": case.z0_mm, "v": case.v, "mmf": case.mmf}, sort_keys=True)
+    h = hashlib.sha256(payload.encode()).hexdigest()[:16]
+    return f"z{case.z0_mm:g}_v{case.v:g}_mmf{case.mmf:g}_{h}"
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".part")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _read_case(path: Path, key: str) -> dict | None:
+    """A finished case's record, or None if missing, unreadable or to be rerun."""
+    try:
+        rec = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if rec.get("key") != key or rec.get("result", {}).get("status") not in FINAL:
+        return None
+    return rec
+
+
+# ----------------------------------------------------------------------------- worker side
+
+
+def _default_case_fn():
+    from .simulate import run_case
+
+    return run_case
+
+
+def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
+            keep_series: bool) -> tuple[dict, xr.Dataset | None]:
+    """Run one case in a worker; never raises: an exception becomes status ``"error"``."""
+    t0 = time.perf_counter()
+    try:
+        out = case_fn(cfg, model, case.v, case.mmf, case.z0_mm, duration=duration, dof=DOF)
+        series = out.pop("dataset", None) if keep_series else None
+        out.pop("dataset", None)
+        return out, series
+    except Exception as e:  # recorded, the sweep goes on
+        tb = traceback.extract_tb(e.__traceback__)[-1]
+        msg = f"{type(e).__name__}: {e} ({Path(tb.filename).name}:{tb.lineno})"
+        return {"status": "error", "message": msg, "wall_time": time.perf_counter() - t0}, None
+
+
+# ----------------------------------------------------------------------------- the sweep
+
+
+def _theory(cfg: Config, speeds, mmfs) -> xr.DataArray:
+    """Theory equilibrium z0 (m) per (v, MMF); also computes/loads every table up front."""
+    from .equilibrium import equilibria
+    from .force_tables import table_for
+
+    z0 = np.full((len(speeds), len(mmfs)), np.nan)
+    for i, v in enumerate(speeds):
+        tab = table_for(cfg, float(v), float(mmfs[0]))  # forces scale exactly with MMF^2
+        scale = xr.DataArray((mmfs / mmfs[0]) ** 2, dims="mmf", coords={"mmf": mmfs})
+        tabs = (tab[["fz_mean"]] * scale).expand_dims(v=[v]).transpose("v", "mmf", ...)
+        for j, eq in enumerate(equilibria(tabs, cfg.vehicle.mass, cfg.vehicle.gravity)):
+            z0[i, j] = np.nan if eq.z0 is None else eq.z0
+    return xr.DataArray(z0, dims=("v", "mmf"),
+                        attrs={"units": "m", "long_name": "theory equilibrium height (paper §3)"})
+
+
+def _executor(workers: int | None, scheduler: str | None, case_fn):
+    """(submit(fn, *args) -> future, as_completed, close(), description)."""
+    if scheduler is not None:
+        from distributed import Client
+        from distributed import as_completed as dask_completed
+
+        client = Client(scheduler, set_as_default=False)
+        return (lambda *a: client.submit(*a, pure=False)), dask_completed, client.close, \
+            f"dask scheduler {scheduler}"
+    n = workers or len(os.sched_getaffinity(0))
+    ctx = multiprocessing.get_context("forkserver")
+    ctx.set_forkserver_preload([case_fn.__module__])
+    pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
+    return pool.submit, as_completed, pool.shutdown, f"{n} local workers"
+
+
+def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 51.0),
+              speeds=None, mmfs=None, duration: float | None = None, workers: int | None = None,
+              scheduler: str | None = None, keep_series: bool = False, case_fn=None,
+              progress: bool = True) -> xr.Dataset:
+    """Run (or resume) the sweep into ``out_dir``; return the results Dataset.
+
+    Parameters
+    ----------
+    cfg : Config
+    out_dir : path
+        Output folder; cases already finished there (same key) are reused.
+    model : {"table", "coupled"}
+    z0_mm, speeds, mmfs : array_like
+        Grid: initial heights (mm), speeds (m/s, default ``cfg.numerics.speeds``), MMFs (kAt,
+        default ``cfg.numerics.mmfs_kat``).
+    duration : float, optional
+        Simulated time per case, s (default ``cfg.numerics.duration``).
+    workers : int, optional
+        Local worker processes (default: all cores). Ignored with ``scheduler``.
+    scheduler : str, optional
+        Address of a running ``dask.distributed`` scheduler.
+    keep_series : bool
+        Also write each case's time series to ``out_dir/series/<key>.nc``.
+    case_fn : callable, optional
+        Picklable module-level replacement for :func:`maglev_drake.simulate.run_case`.
+    progress : bool
+        Log line and tqdm progress bar (ETA) on stderr.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dims ``z0`` (mm), ``v``, ``mmf``; the metrics of ``run_case``, ``status``, ``message``,
+        ``wall_time``; ``z0_theory`` (v, mmf). Also written to ``sweep.nc`` and ``sweep.csv``.
+    """
+    from tqdm.auto import tqdm
+
+    from .force_tables import save_atomic
+
+    if model not in MODELS:
+        raise ConfigError("model", model, f"must be one of {MODELS}")
+    duration = float(cfg.numerics.duration if duration is None else duration)
+    if not duration > 0:
+        raise ConfigError("duration", duration, "must be > 0 s")
+    speeds = np.asarray(cfg.numerics.speeds if speeds is None else speeds, float)
+    mmfs = np.asarray(cfg.numerics.mmfs_kat if mmfs is None else mmfs, float)
+    z0_mm = np.asarray(z0_mm, float)
+    case_fn = _default_case_fn() if case_fn is None else case_fn
+    out = Path(out_dir)
+    (out / "cases").mkdir(parents=True, exist_ok=True)
+    if keep_series:
+        (out / "series").mkdir(exist_ok=True)
+    z0_theory = _theory(cfg, speeds, mmfs)
+
+    digest = cfg.digest()
+    cases = [Case(float(z), float(v), float(m)) for z in z0_mm for v in speeds for m in mmfs]
+    keys = {c: case_key(digest, model, duration, c) for c in cases}
+    records = {}
+    for c in cases:
+        rec = _read_case(out / "cases" / f"{keys[c]}.json", keys[c])
+        if rec is not None and (not keep_series or (out / "series" / f"{keys[c]}.nc").exists()):
+            records[c] = rec
+    todo = [c for c in cases if c not in records]
+    n_reused = len(records)
+    if todo:
+        submit, completed, close, where = _executor(workers, scheduler, case_fn)
+    else:
+        where = "nothing to run"
+    if progress:
+        print(f"sweep: {len(cases)} cases, {n_reused} cases done, {len(todo)} to run "
+              f"({where}) -> {out}", file=sys.stderr, flush=True)
+    if todo:
+        try:
+            futures = {submit(run_one, case_fn, cfg, model, c, duration, keep_series): c
+                       for c in todo}
+            with tqdm(total=len(todo), desc="sweep", unit="case", disable=not progress,
+                      file=sys.stderr) as bar:
+                for fut in completed(futures):
+                    c = futures[fut]
+                    try:
+                        result, series = fut.result()
+                    except Exception as e:  # the task itself died (e.g. a killed dask worker)
+                        result, series = {"status": "error",
+                                          "message": f"{type(e).__name__}: {e}"}, None
+                    if series is not None:
+                        save_atomic(series, out / "series" / f"{keys[c]}.nc")
+                    rec = {"key": keys[c], "format": CASE_FORMAT, "model": model,
+                           "duration": duration, "config_digest": digest,
+                           "case": {"z0_mm": c.z0_mm, "v": c.v, "mmf": c.mmf},
+                           "result": _plain(result)}
+                    _write_atomic(out / "cases" / f"{keys[c]}.json", json.dumps(rec, indent=1))
+                    records[c] = rec
+                    bar.update()
+        finally:
+            close()
+
+    ds = _assemble(records, z0_mm, speeds, mmfs)
+    ds["z0_theory"] = z0_theory.assign_coords(v=speeds, mmf=mmfs)
+    status = ds.status.values.ravel()
+    n_ok = int((status == "ok").sum())
+    ds.attrs.update(model=model, config_digest=digest, duration_s=duration, dof=DOF,
+                    maglev_drake_version=__version__, cases=len(cases), cases_ok=n_ok,
+                    cases_failed=len(cases) - n_ok, cases_reused=n_reused,
+                    cases_computed=len(todo))
+    save_atomic(ds, out / "sweep.nc")
+    _write_atomic(out / "sweep.csv", _csv(ds))
+    if progress:
+        kinds, counts = np.unique(status[status != "ok"], return_counts=True)
+        detail = ", ".join(f"{k} {n}" for k, n in zip(kinds, counts))
+        print(f"sweep: {n_ok} ok, {len(cases) - n_ok} failed{f' ({detail})' if detail else ''};"
+              f" wrote {out / 'sweep.nc'}, {out / 'sweep.csv'}", file=sys.stderr, flush=True)
+    return ds
+
+
+def _plain(result: dict) -> dict:
+    """JSON-safe copy: numpy scalars to Python numbers, non-finite floats to None."""
+    out = {}
+    for k, v in result.items():
+        if isinstance(v, (np.generic,)):
+            v = v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            v = None
+        out[k] = v
+    return out
+
+
+def _assemble(records: dict, z0_mm, speeds, mmfs) -> xr.Dataset:
+    """Records {Case: record} -> Dataset on (z0, v, mmf); numbers as float (NaN if missing)."""
+    shape = (len(z0_mm), len(speeds), len(mmfs))
+    names = sorted({k for r in records.values() for k in r["result"]})
+    strings = {k for r in records.values() for k, v in r["result"].items() if isinstance(v, str)}
+    data = {k: np.full(shape, "" if k in strings else np.nan, object if k in strings else float)
+            for k in names}
+    index = {(float(z), float(v), float(m)): (i, j, l) for i, z in enumerate(z0_mm)
+             for j, v in enumerate(speeds) for l, m in enumerate(mmfs)}
+    for c, r in records.items():
+        ijl = index[(c.z0_mm, c.v, c.mmf)]
+        for k, v in r["result"].items():
+            data[k][ijl] = ("" if v is None else v) if k in strings else \
+                (np.nan if v is None else v)
+    ds = xr.Dataset({k: (("z0", "v", "mmf"), a.astype(str) if k in strings else a)
+                     for k, a in data.items()},
+                    coords={"z0": ("z0", np.asarray(z0_mm, float),
+                                   {"units": "mm", "long_name": "initial height z(0), down +"}),
+                            "v": ("v", np.asarray(speeds, float), {"units": "m/s"}),
+                            "mmf": ("mmf", np.asarray(mmfs, float), {"units": "kA"})})
+    return ds
+
+
+def _csv(ds: xr.Dataset) -> str:
+    """One row per case: z0_mm, v_mps, mmf_kat, then every (z0, v, mmf) variable."""
+    names = [k for k, a in ds.data_vars.items() if a.dims == ("z0", "v", "mmf")]
+    df = ds[names].to_dataframe().reset_index()
+    df = df.rename(columns={"z0": "z0_mm", "v": "v_mps", "mmf": "mmf_kat"})
+    return df.to_csv(index=False, float_format="%.10g")
+
+
+# ----------------------------------------------------------------------------- CLI
+
+
+def run_from_args(args) -> int:
+    """``maglev-drake sweep``: run or resume the sweep, write results and Figs. 12-14.
+
+    Exit status 0 when every case is ``"ok"``, 1 when some failed (they are recorded).
+    """
+    from .plots_sweep import plot_sweep
+
+    cfg = load_config(args.config)
+    z_max = float(cfg.numerics.z_grid_mm[-1])
+    z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
+    speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, 1000.0)
+    mmfs = parse_list(args.mmf, "--mmf", cfg.numerics.mmfs_kat, 0.0, 10000.0)
+    if args.duration is not None and not args.duration > 0:
+        raise ConfigError("--duration", args.duration, "must be > 0 s")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be >= 1")
+    if args.workers is not None and args.scheduler is not None:
+        raise ConfigError("--workers", args.workers, "cannot be combined with --scheduler")
+    ds = run_sweep(cfg, args.out, model=args.model, z0_mm=z0, speeds=speeds, mmfs=mmfs,
+                   duration=args.duration, workers=args.workers, scheduler=args.scheduler,
+                   keep_series=args.keep_series)
+    paths = plot_sweep(ds, args.out)
+    print("wrote " + ", ".join(str(p) for p in paths), file=sys.stderr)
+    return 0 if ds.attrs["cases_failed"] == 0 else 1
