@@ -19,23 +19,10 @@ class RunStopped(Exception):
 
 
 def _forces(args) -> int:
-    from .equilibrium import equilibrium_table
-    from .force_tables import line_forces, load_tables, save_atomic
-    from .plots_forces import plot_equilibrium, plot_line_forces, plot_table_periods
+    from .report import write_forces
 
-    cfg = load_config(args.config)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    tables = load_tables(cfg, progress=True)
-    save_atomic(tables, out / "force_tables.nc")
-    v, m = float(tables.v.values[0]), float(tables.mmf.values[0])
-    line = line_forces(cfg, v, m, [0.02, 0.04, 0.06, 0.08], x_step=0.004, x_max=8.0)
-    plot_line_forces(line, out / "fig05_line_forces.png")
-    plot_table_periods(tables, v, m, path=out / "fig05b_steady_forces.png")
-    plot_equilibrium(tables, cfg.vehicle.mass, cfg.vehicle.gravity,
-                     path=out / "fig07_equilibrium.png")
-    eq = equilibrium_table(tables, cfg.vehicle.mass, cfg.vehicle.gravity)
-    (out / "equilibrium.json").write_text(json.dumps(eq, indent=2))
+    write_forces(load_config(args.config), out)
     print(f"wrote {out}/force_tables.nc, fig05_line_forces.png, fig05b_steady_forces.png, "
           "fig07_equilibrium.png, equilibrium.json")
     return 0
@@ -109,6 +96,18 @@ def _modes_args(p):
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
+def _reproduce(args) -> int:
+    from .report import reproduce
+
+    return reproduce(args.config, args.out, quick=args.quick)
+
+
+def _reproduce_args(p):
+    p.add_argument("--out", default="out", help="output folder")
+    p.add_argument("--quick", action="store_true",
+                   help="short runs and a coarse sweep (a smoke test of the pipeline)")
+
+
 def _forces_args(p):
     p.add_argument("--out", default="out/forces", help="output folder")
 
@@ -145,6 +144,8 @@ COMMANDS = {
                "compute (or load) the force tables; Fig. 5 and Fig. 7 plots"),
     "equilibrium": (_equilibrium, _equilibrium_args, "theory equilibrium height z0 over v x MMF"),
     "modes": (_modes, _modes_args, "trim and Drake-linearised heave-pitch modes"),
+    "reproduce": (_reproduce, _reproduce_args,
+                  "the whole reproduction: tables, modes, beat runs, sweep, report.md"),
     "sweep": (_lazy("sweep", "run_from_args"), _sweep_args,
               "the traversing-method parameter sweep (paper §5.2)"),
 }
