@@ -137,26 +137,79 @@ def _read_case(path: Path, key: str) -> dict | None:
 
 # ----------------------------------------------------------------------------- worker side
 
+# Numeric results per case: name -> (units, long name). Heights in m, angles in rad (as the
+# runner's records); the modal peaks are those of z_ddot and pitch_ddot (lambda_1 < lambda_2).
+FIELDS = {
+    "z_mean": ("m", "mean of z(t), down +"),
+    "z_amp": ("m", "(max z - min z) / 2"),
+    "pitch_mean": ("rad", "mean of the pitch gamma(t), nose up +"),
+    "pitch_amp": ("rad", "(max gamma - min gamma) / 2"),
+    "z_mode1_hz": ("Hz", "lower modal peak of z_ddot"),
+    "z_mode2_hz": ("Hz", "upper modal peak of z_ddot"),
+    "pitch_mode1_hz": ("Hz", "lower modal peak of pitch_ddot"),
+    "pitch_mode2_hz": ("Hz", "upper modal peak of pitch_ddot"),
+    "z_beat_hz": ("Hz", "beat frequency of z (envelope)"),
+    "pitch_beat_hz": ("Hz", "beat frequency of the pitch (envelope)"),
+    "steps": ("1", "integrator steps"),
+    "wall_time": ("s", "wall time of the whole case in its worker (build, run, summary)"),
+}
+STRINGS = ("status", "message")
 
-def _default_case_fn():
-    from .simulate import run_case
 
-    return run_case
+def _flat(summary: dict) -> dict:
+    """The sweep's fields from a :func:`maglev_drake.simulate.run_summary` dict."""
+    out = {k: summary.get(k) for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp")}
+    for sig in ("z", "pitch"):
+        peaks = summary.get("modal_peaks", {}).get(f"{sig}_ddot", [])
+        for i in (0, 1):
+            out[f"{sig}_mode{i + 1}_hz"] = peaks[i]["freq_hz"] if i < len(peaks) else None
+        out[f"{sig}_beat_hz"] = summary.get("beat_hz", {}).get(sig)
+    out["steps"] = summary.get("steps")
+    out.update(status=summary["status"], message=summary.get("message", ""))
+    return _plain(out)
+
+
+def _plain(result: dict) -> dict:
+    """JSON-safe copy: numpy scalars to Python numbers, non-finite floats to None."""
+    out = {}
+    for k, v in result.items():
+        if isinstance(v, np.generic):
+            v = v.item()
+        if isinstance(v, float) and not math.isfinite(v):
+            v = None
+        out[k] = v
+    return out
 
 
 def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
             keep_series: bool) -> tuple[dict, xr.Dataset | None]:
-    """Run one case in a worker; never raises: an exception becomes status ``"error"``."""
+    """Run one case in a worker: (sweep fields, time series or None). Never raises: an
+    exception becomes status ``"error"`` with its type, text and the line that raised it.
+
+    ``case_fn`` None means :func:`maglev_drake.simulate.run_case`; with ``keep_series`` the same
+    two steps it takes (``simulate`` then ``run_summary``), keeping the record.
+    """
     t0 = time.perf_counter()
+    series = None
     try:
-        out = case_fn(cfg, model, case.v, case.mmf, case.z0_mm, duration=duration, dof=DOF)
-        series = out.pop("dataset", None) if keep_series else None
-        out.pop("dataset", None)
-        return out, series
+        if case_fn is not None:
+            summary = case_fn(cfg, model, case.v, case.mmf, case.z0_mm, duration=duration, dof=DOF)
+        else:
+            from .simulate import run_case, run_summary, simulate
+
+            if keep_series:
+                res = simulate(cfg, model, case.v, case.mmf, case.z0_mm, duration, DOF)
+                summary, series = run_summary(res), res.dataset
+            else:
+                summary = run_case(cfg, model, case.v, case.mmf, case.z0_mm, duration, DOF)
+        out = _flat(summary)
     except Exception as e:  # recorded, the sweep goes on
         tb = traceback.extract_tb(e.__traceback__)[-1]
-        msg = f"{type(e).__name__}: {e} ({Path(tb.filename).name}:{tb.lineno})"
-        return {"status": "error", "message": msg, "wall_time": time.perf_counter() - t0}, None
+        out = {"status": "error",
+               "message": f"{type(e).__name__}: {e} ({Path(tb.filename).name}:{tb.lineno})"}
+        series = None
+    out["wall_time"] = time.perf_counter() - t0
+    return out, series
 
 
 # ----------------------------------------------------------------------------- the sweep
@@ -189,9 +242,10 @@ def _executor(workers: int | None, scheduler: str | None, case_fn):
             f"dask scheduler {scheduler}"
     n = workers or len(os.sched_getaffinity(0))
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload([case_fn.__module__])
+    ctx.set_forkserver_preload(["maglev_drake.simulate" if case_fn is None else case_fn.__module__])
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
-    return pool.submit, as_completed, pool.shutdown, f"{n} local workers"
+    return pool.submit, as_completed, lambda: pool.shutdown(cancel_futures=True), \
+        f"{n} local workers"
 
 
 def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 51.0),
@@ -218,15 +272,17 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
     keep_series : bool
         Also write each case's time series to ``out_dir/series/<key>.nc``.
     case_fn : callable, optional
-        Picklable module-level replacement for :func:`maglev_drake.simulate.run_case`.
+        Picklable module-level replacement for :func:`maglev_drake.simulate.run_case` (same
+        call and result); not with ``keep_series``.
     progress : bool
         Log line and tqdm progress bar (ETA) on stderr.
 
     Returns
     -------
     xarray.Dataset
-        Dims ``z0`` (mm), ``v``, ``mmf``; the metrics of ``run_case``, ``status``, ``message``,
-        ``wall_time``; ``z0_theory`` (v, mmf). Also written to ``sweep.nc`` and ``sweep.csv``.
+        Dims ``z0`` (mm), ``v``, ``mmf``; the :data:`FIELDS` (metrics of ``run_case`` in m and
+        rad, modal and beat frequencies, steps, wall time), ``status`` and ``message`` (strings);
+        ``z0_theory`` (v, mmf), m. Also written to ``sweep.nc`` and ``sweep.csv``.
     """
     from tqdm.auto import tqdm
 
@@ -240,7 +296,8 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
     speeds = np.asarray(cfg.numerics.speeds if speeds is None else speeds, float)
     mmfs = np.asarray(cfg.numerics.mmfs_kat if mmfs is None else mmfs, float)
     z0_mm = np.asarray(z0_mm, float)
-    case_fn = _default_case_fn() if case_fn is None else case_fn
+    if case_fn is not None and keep_series:
+        raise ValueError("keep_series needs the default case function (simulate.simulate)")
     out = Path(out_dir)
     (out / "cases").mkdir(parents=True, exist_ok=True)
     if keep_series:
@@ -282,7 +339,7 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
                     rec = {"key": keys[c], "format": CASE_FORMAT, "model": model,
                            "duration": duration, "config_digest": digest,
                            "case": {"z0_mm": c.z0_mm, "v": c.v, "mmf": c.mmf},
-                           "result": _plain(result)}
+                           "result": result}
                     _write_atomic(out / "cases" / f"{keys[c]}.json", json.dumps(rec, indent=1))
                     records[c] = rec
                     bar.update()
@@ -307,39 +364,29 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
     return ds
 
 
-def _plain(result: dict) -> dict:
-    """JSON-safe copy: numpy scalars to Python numbers, non-finite floats to None."""
-    out = {}
-    for k, v in result.items():
-        if isinstance(v, (np.generic,)):
-            v = v.item()
-        if isinstance(v, float) and not math.isfinite(v):
-            v = None
-        out[k] = v
-    return out
-
-
 def _assemble(records: dict, z0_mm, speeds, mmfs) -> xr.Dataset:
-    """Records {Case: record} -> Dataset on (z0, v, mmf); numbers as float (NaN if missing)."""
+    """Records {Case: record} -> Dataset on (z0, v, mmf); a missing number is NaN."""
     shape = (len(z0_mm), len(speeds), len(mmfs))
-    names = sorted({k for r in records.values() for k in r["result"]})
-    strings = {k for r in records.values() for k, v in r["result"].items() if isinstance(v, str)}
-    data = {k: np.full(shape, "" if k in strings else np.nan, object if k in strings else float)
-            for k in names}
-    index = {(float(z), float(v), float(m)): (i, j, l) for i, z in enumerate(z0_mm)
+    data = {k: np.full(shape, np.nan) for k in FIELDS}
+    text = {k: np.full(shape, "", object) for k in STRINGS}
+    where = {(float(z), float(v), float(m)): (i, j, l) for i, z in enumerate(z0_mm)
              for j, v in enumerate(speeds) for l, m in enumerate(mmfs)}
-    for c, r in records.items():
-        ijl = index[(c.z0_mm, c.v, c.mmf)]
-        for k, v in r["result"].items():
-            data[k][ijl] = ("" if v is None else v) if k in strings else \
-                (np.nan if v is None else v)
-    ds = xr.Dataset({k: (("z0", "v", "mmf"), a.astype(str) if k in strings else a)
-                     for k, a in data.items()},
-                    coords={"z0": ("z0", np.asarray(z0_mm, float),
-                                   {"units": "mm", "long_name": "initial height z(0), down +"}),
-                            "v": ("v", np.asarray(speeds, float), {"units": "m/s"}),
-                            "mmf": ("mmf", np.asarray(mmfs, float), {"units": "kA"})})
-    return ds
+    for c, rec in records.items():
+        ijl = where[(c.z0_mm, c.v, c.mmf)]
+        for k, val in rec["result"].items():
+            if k in text:
+                text[k][ijl] = val
+            elif val is not None:
+                data[k][ijl] = val
+    dims = ("z0", "v", "mmf")
+    variables = {k: (dims, a, {"units": FIELDS[k][0], "long_name": FIELDS[k][1]})
+                 for k, a in data.items()}
+    variables.update({k: (dims, a.astype(str)) for k, a in text.items()})
+    return xr.Dataset(variables, coords={
+        "z0": ("z0", np.asarray(z0_mm, float),
+               {"units": "mm", "long_name": "initial height z(0), down +"}),
+        "v": ("v", np.asarray(speeds, float), {"units": "m/s"}),
+        "mmf": ("mmf", np.asarray(mmfs, float), {"units": "kA"})})
 
 
 def _csv(ds: xr.Dataset) -> str:
