@@ -238,7 +238,8 @@ def _executor(workers: int | None, scheduler: str | None, case_fn):
         from distributed import as_completed as dask_completed
 
         client = Client(scheduler, set_as_default=False)
-        return (lambda *a: client.submit(*a, pure=False)), dask_completed, client.close, \
+        return (lambda *a: client.submit(*a, pure=False)), \
+            (lambda fs: dask_completed(fs, loop=client.loop)), client.close, \
             f"dask scheduler {scheduler}"
     n = workers or len(os.sched_getaffinity(0))
     ctx = multiprocessing.get_context("forkserver")
