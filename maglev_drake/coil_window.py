@@ -6,6 +6,10 @@ overlap (about 7e-5 of its peak at |dx| = reach + 1 m for the reference geometry
 is coupled with the ``n_slots`` consecutive coils starting at the rearmost one with
 dx < reach + margin (:func:`first_slot`). The window is a discrete choice made from float
 positions; a coil leaves it where the coupling is negligible, and enters it with no current.
+The coupling is tapered to zero over the last ``taper_width`` at both window ends by a
+C-infinity step, so that coils enter and leave without a jump in di/dt, force or any of their
+derivatives: an error-controlled integrator rejects steps at such jumps (a C2 taper, or none,
+roughly doubled the RK5 steps at accuracy 1e-5; bench/bench_coupled.py).
 
 Coupling dM/dx and dM/dz of the window:
 
@@ -15,7 +19,7 @@ Coupling dM/dx and dM/dz of the window:
   depends only on the SCM height, the abscissa of the vertical edges only on dx), and
   asinh(u/d) is sign(u) ln((|u| + r)/d) with r = sqrt(u^2 + d^2), which the other half of the
   gradient needs anyway. Float only; equal to ``circuit.coupling`` to 1e-12.
-* :class:`CouplingTable`: a bicubic (Catmull-Rom, C1) interpolation of the same on a fine
+* :class:`CouplingTable`: a bicubic spline (C2) interpolation of the same on a fine
   (dx, z) grid, a few numpy calls per evaluation instead of ~30 on 1000-element arrays; the
   coupled model's derivative uses it (error < 1e-5 of the peak, tested; typically 1e-7).
 """
@@ -27,6 +31,7 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+from scipy.ndimage import spline_filter
 
 from .circuit import CoilParameters
 from .inductance import MU0
@@ -131,17 +136,21 @@ def window_coupling(t: _Terms, turns: int, dx: np.ndarray, z: np.ndarray):
     return dMx, dMz
 
 
-# Catmull-Rom weights of the stencil (-1, 0, 1, 2): [1, t, t^2, t^3] @ _CR
-_CR = 0.5 * np.array([[0.0, 2.0, 0.0, 0.0], [-1.0, 0.0, 1.0, 0.0],
-                      [2.0, -5.0, 4.0, -1.0], [-1.0, 3.0, -3.0, 1.0]])
-_POW = np.arange(4)
+def _bspline(t: float):
+    """Uniform cubic B-spline weights of the stencil (-1, 0, 1, 2) at fraction t in [0, 1)."""
+    t2 = t * t
+    t3 = t2 * t
+    u = 1.0 - t
+    return (u * u * u / 6.0, (3 * t3 - 6 * t2 + 4) / 6.0, (-3 * t3 + 3 * t2 + 3 * t + 1) / 6.0,
+            t3 / 6.0)
 
 
 class CouplingTable:
-    """dM/dx, dM/dz of the window, interpolated (bicubic Catmull-Rom, C1) from a fine grid.
+    """dM/dx, dM/dz of the window, interpolated (bicubic spline, C2) from a fine grid.
 
-    The grid steps are ``pitch / steps_per_pitch`` along dx, so that the n_slots coils of one
-    SCM (dx = delta - m p) share their interpolation weights, and ``hz`` along z over
+    Values are tapered (:meth:`taper`). The grid steps are ``pitch / steps_per_pitch`` along
+    dx, so that the n_slots coils of one SCM (dx = delta - m p) share their interpolation
+    weights, and ``hz`` along z over
     ``z_range``. Heights outside it fall back to :func:`window_coupling` (exact). The
     interpolation error is below 1e-5 of the peak coupling for the default steps (tested).
 
@@ -153,9 +162,9 @@ class CouplingTable:
     n_slots : int
     """
 
-    def __init__(self, par: CoilParameters, cut: float, n_slots: int, steps_per_pitch=360,
-                 hz=1e-3, z_range=(-0.03, 0.12)):
-        self.par, self.n_slots = par, n_slots
+    def __init__(self, par: CoilParameters, cut: float, n_slots: int, taper_width=0.5,
+                 steps_per_pitch=360, hz=1e-3, z_range=(-0.03, 0.12)):
+        self.par, self.n_slots, self.cut, self.taper_width = par, n_slots, cut, taper_width
         self.terms = coupling_terms(par)
         self.hx = par.pitch / steps_per_pitch
         self.step = steps_per_pitch
@@ -170,6 +179,9 @@ class CouplingTable:
             gx, gz = window_coupling(self.terms, par.turns,
                                      np.broadcast_to(dx, (len(zg[c:c + 8]), nx)), zg[c:c + 8])
             table[:, c:c + 8, 0], table[:, c:c + 8, 1] = gx.T, gz.T
+        table *= self.taper(dx)[:, None, None]
+        for c in range(2):   # interpolating cubic spline: B-spline coefficients of the values
+            table[..., c] = spline_filter(table[..., c], order=3, mode="mirror")
         self.table = table.reshape(nx * nz, 2)
         self.nz, self.z_max_index = nz, nz - 3
         a, b = np.meshgrid(np.arange(4) - 1, np.arange(4) - 1, indexing="ij")
@@ -181,7 +193,7 @@ class CouplingTable:
         """dM/dx, dM/dz stacked, (n_scm, n_slots, 2), for slot-0 offsets ``delta`` and SCM
         heights ``z`` (sequences of n_scm floats). Slot m of SCM k has dx = delta_k - m pitch.
         """
-        base, wx, wz = [], [], []
+        base, w = [], []
         for d, zk in zip(delta, z):
             uz = (zk - self.z0) / self.hz
             iz = int(uz)
@@ -190,15 +202,26 @@ class CouplingTable:
             ux = (d - self.x0) / self.hx
             ix = int(ux)
             base.append(ix * self.nz + iz)
-            wx.append(ux - ix)
-            wz.append(uz - iz)
-        wx = np.power.outer(wx, _POW) @ _CR                                  # (n, 4)
-        wz = np.power.outer(wz, _POW) @ _CR
-        w = (wx[:, :, None] * wz[:, None, :]).reshape(-1, 1, 1, 16)
-        g = np.take(self.table, np.add.outer(base, self.offsets), axis=0)  # (n, m, 16, 2)
-        return (w @ g)[:, :, 0]
+            wz = _bspline(uz - iz)
+            w.append([a * b for a in _bspline(ux - ix) for b in wz])
+        g = np.take(self.table, self.offsets + np.array(base)[:, None, None], axis=0)
+        return (np.array(w)[:, None, None, :] @ g)[:, :, 0]            # (n, m, 2)
 
     def exact(self, delta, z):
-        """The same from :func:`window_coupling` (no table)."""
+        """The same from :func:`window_coupling` (no table), tapered."""
         dx = np.subtract.outer(delta, self.par.pitch * np.arange(self.n_slots))
-        return np.stack(window_coupling(self.terms, self.par.turns, dx, np.asarray(z)), axis=-1)
+        g = np.stack(window_coupling(self.terms, self.par.turns, dx, np.asarray(z)), axis=-1)
+        return g * self.taper(dx)[..., None]
+
+    def taper(self, dx):
+        """Window weight: 1 inside, a smooth (C-infinity) step to 0 over ``taper_width`` at both
+        window ends (dx = cut, where a coil leaves, and cut - n_slots pitch, where one enters)."""
+        lo = self.cut - self.n_slots * self.par.pitch
+        t = np.clip(np.minimum(self.cut - dx, dx - lo) / self.taper_width, 0.0, 1.0)
+        a, b = _psi(t), _psi(1.0 - t)
+        return a / (a + b)
+
+
+def _psi(t):
+    """exp(-1/t) for t > 0, 0 otherwise: smooth, with all derivatives 0 at t = 0."""
+    return np.where(t > 0, np.exp(-1.0 / np.maximum(t, 1e-300)), 0.0)

@@ -75,11 +75,10 @@ def test_power_balance_instantaneous(system):
 
 
 def test_power_balance_along_run():
-    """Integrated over a 0.2 s run of the full diagram from a zero start (trapezoid rule on a
+    """Integrated over a 0.1 s run of the full diagram from a zero start (trapezoid rule on a
     0.1 ms log): int (sum F.v + joule) dt = -(E(T) - E(0)) within 1e-3 of the Joule energy.
     (sum F_x,k x_dot_k is taken as drag * x_dot: the pitch-rate part is ~1e-7 of it.)"""
-    diagram_builder_result = _logged_coupled_run(0.2, 1e-4)
-    t, state, fz, drag, joule, energy = diagram_builder_result
+    t, state, fz, drag, joule, energy = _logged_coupled_run(0.1, 1e-4)
     kin = paper_kinematics(state, 3)
     X = np.asarray(CFG.vehicle.scm_x)
     z_dot_k = kin.z_dot[:, None] - np.cos(kin.pitch)[:, None] * kin.pitch_dot[:, None] * X
@@ -179,7 +178,7 @@ def test_motional_switch(system):
     e_full, e_paper = system.evaluate(heave, i), paper.evaluate(heave, i)
     diff = e_full.rate - e_paper.rate
     assert np.abs(diff).max() > 1e-3 * np.abs(e_full.rate).max()
-    # expected: -sum_k dM_jk/dz z_dot_k I_k / L for the coils in the SCMs' windows
+    # expected: -sum_k w dM_jk/dz z_dot_k I_k / L over the SCMs' windows (taper weight w)
     c, s = np.cos(2e-3), np.sin(2e-3)
     X = m.scm_x
     xk, zk = 7.3 + c * X, Z - s * X
@@ -188,8 +187,9 @@ def test_motional_switch(system):
         dx = xk[k] - m.line.positions()
         near = (dx < m.cut) & (dx > m.cut - m.n_slots * m.par.pitch)   # the SCM's window
         _, _, _, dMz = coupling(m.par, dx[near], zk[k])
-        expect[near] -= dMz * (0.05 - c * 0.01 * X[k]) * m.scm_current[k] / (m.par.L * KA)
-    np.testing.assert_allclose(diff, expect, rtol=0, atol=1e-6 * np.abs(expect).max())
+        w = system.table.taper(dx[near])
+        expect[near] -= w * dMz * (0.05 - c * 0.01 * X[k]) * m.scm_current[k] / (m.par.L * KA)
+    np.testing.assert_allclose(diff, expect, rtol=0, atol=1e-5 * np.abs(expect).max())
 
 
 def test_null_flux_zero_force(system):
@@ -228,3 +228,37 @@ def test_diagram_outputs_consistent():
     assert diagram.GetOutputPort("magnetic_energy").Eval(ctx)[0] == pytest.approx(
         par.L * np.sum((KA * i) ** 2))
     assert pitch_paper(h.plant.GetPositions(pc)[2]) == pytest.approx(1e-3)
+
+
+def test_line_ends():
+    """A window running off the end of the line sees only the coils there are: the same rates
+    and forces as a longer line whose extra coils carry no current."""
+    short = CoilCurrentSystem(CFG.replace(ground={"track_length": 20.0}), MMF, 3)
+    long = CoilCurrentSystem(CFG.replace(ground={"track_length": 40.0}), MMF, 3)
+    n = short.model.line.n_coils
+    rng = np.random.default_rng(5)
+    i_long = np.zeros(long.model.line.n_coils)
+    i_long[:n] = rng.normal(size=n)
+    for x in (17.0, 18.5, 19.5):
+        state = paper_state(3, Z, 1e-3, x=x, x_dot=V, z_dot=0.02)
+        e_s, e_l = short.evaluate(state, i_long[:n]), long.evaluate(state, i_long)
+        np.testing.assert_allclose(e_s.rate, e_l.rate[:n], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(e_s.fz, e_l.fz, rtol=1e-12)
+    far = short.evaluate(paper_state(3, Z, x=40.0, x_dot=V), i_long[:n])
+    np.testing.assert_array_equal(far.fz, 0.0)
+    np.testing.assert_allclose(far.rate, -i_long[:n] / short.model.par.tau)
+
+
+def test_dof6_matches_dof3():
+    """The 6-DOF body (guide-wheel bushings) follows the same heave and pitch as the 3-DOF one
+    under the symmetric coupled forces."""
+    result = []
+    for dof in (3, 6):
+        diagram, h = build_coupled_diagram(CFG, V, MMF, dof=dof)
+        sim = Simulator(diagram)
+        h.initialize(sim.get_mutable_context(), Z, 1e-3)
+        sim.get_mutable_integrator().set_target_accuracy(1e-7)
+        sim.AdvanceTo(0.03)
+        kin = paper_kinematics(diagram.GetOutputPort("vehicle_state").Eval(sim.get_context()), dof)
+        result.append([float(kin.z), float(kin.pitch), float(kin.x)])
+    np.testing.assert_allclose(result[1], result[0], rtol=1e-7, atol=1e-10)

@@ -39,6 +39,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -107,8 +108,7 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
         emf_scale=np.outer(-current / (KA * par.L), [1.0, float(motional)]))
 
 
-@dataclass(frozen=True)
-class Evaluation:
+class Evaluation(NamedTuple):
     """One evaluation of the coupled model (one side; the outputs double it)."""
 
     fx: np.ndarray       # (n,) per-SCM F_x (N), drag < 0
@@ -155,7 +155,7 @@ def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, 
     else:
         for k, j in enumerate(j0):
             rate[j:j + n_s] += e[k]
-    return Evaluation(fx=f[:, 0], fz=f[:, 1], x_dot=vel[:, 0], z_dot=vel[:, 1], rate=rate)
+    return Evaluation(f[:, 0], f[:, 1], vel[:, 0], vel[:, 1], rate)
 
 
 def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=0.0):
@@ -186,8 +186,9 @@ def fast_generalized_force(fz, x_k, pitch, dof, yaw=0.0):
     function is general and ~100x slower): dof=3 gives [0, F_z,d, tau_y,d]; dof=6
     [tau_d, 0, 0, F_z,d], with the Drake angles from the paper's (roll = 0).
     """
-    f = 2.0 * float(np.sum(fz))
-    mx = 2.0 * float(np.dot(x_k, fz)) * math.cos(pitch)   # sum X f cos(pitch), both sides
+    fz = [float(f) for f in fz]
+    f = 2.0 * sum(fz)
+    mx = 2.0 * math.cos(pitch) * sum(x * fk for x, fk in zip(x_k, fz))   # both sides
     if dof == 3:
         return np.array([0.0, -f, mx])
     yaw_d = pitch_paper(yaw)
@@ -216,6 +217,7 @@ class CoilCurrentSystem(LeafSystem):
         self.cfg, self.dof = cfg, dof
         self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first)
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
+        self._scm_x = [float(x) for x in self.model.scm_x]
         n = self.model.n_scm
         state = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
         self.DeclareContinuousState(self.model.line.n_coils)
@@ -257,8 +259,7 @@ class CoilCurrentSystem(LeafSystem):
         i_ka = context.get_continuous_state_vector().CopyToVector()
         *motion, yaw = self.body_motion(state)
         e = evaluate(self.model, self.table, i_ka, *motion)
-        value.set_value((fast_generalized_force(e.fz, self.model.scm_x, motion[2], self.dof, yaw),
-                         e))
+        value.set_value((fast_generalized_force(e.fz, self._scm_x, motion[2], self.dof, yaw), e))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         derivatives.get_mutable_vector().SetFromVector(self._eval.Eval(context)[1].rate)
