@@ -1,0 +1,426 @@
+"""Time-domain runs of one levitation model through Drake's Simulator, resampled to 2000 Hz.
+
+A run starts from rest in heave and pitch: body height z(0) = z0 (paper z, down), pitch 0,
+z_dot = pitch_dot = 0 and x_dot = v (x is free: the paper assumes propulsion balances drag).
+Models: ``"table"`` (per-SCM steady-state force tables, :func:`builders.build_table_diagram`),
+``"mean"`` (their Fourier means as nonlinear springs, :func:`builders.build_mean_force_diagram`)
+and ``"coupled"`` (coil currents as state, ``builders.build_coupled_diagram``).
+
+Integration: explicit Runge-Kutta with error control (:data:`INTEGRATOR`). Every step is logged
+by a Simulator monitor (time, the diagram's continuous state and its time derivative), so
+logging never shortens a step; the record is then resampled at ``cfg.numerics.sample_rate`` by
+piecewise cubic Hermite interpolation of the state with its exact derivatives, which is
+4th-order accurate like the steps themselves. The accelerations and output forces are the
+model's own at each resampled state: generalized accelerations from the plant's time
+derivatives (with the force systems' applied generalized force), not differences of z.
+
+Termination: the monitor checks every accepted step. A run stops with status
+
+* ``"touchdown"`` when an SCM reaches ``cfg.vehicle.touchdown_z`` (landing wheels on the track),
+* ``"out_of_range"`` when an SCM leaves the force model's z range (the table system's
+  ``range_margin`` output turns negative, or the height leaves the grid of the other models),
+* ``"solver_failure"`` when Drake's integrator throws,
+
+otherwise ``"ok"``. The crossing time is located inside the last step on the Hermite
+interpolant, and the record is kept up to it. Accelerations from the plant are in Drake's
+world axes and converted to the paper's (z down, pitch nose up) by :mod:`maglev_drake.vehicle`.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+import xarray as xr
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import EventStatus
+from scipy.interpolate import CubicHermiteSpline
+from scipy.optimize import brentq
+
+from . import spectra
+from .config import Config, ConfigError
+from .force_tables import save_atomic, table_for
+from .table_force import both_sides
+from .vehicle import DOFS, N_STATE, paper_kinematics, scm_heights_lr, set_initial_state
+
+MODELS = ("table", "mean", "coupled")
+STATUSES = ("ok", "out_of_range", "touchdown", "solver_failure")
+# Integrator per model: Drake scheme, largest step (s) and default accuracy (error control).
+# Table model (bench/bench_table.py; 10 s at 14 m/s, 310 kAt, z0 = 30, 40, 50 mm): RK5's error
+# estimate lets steps grow past the 78 Hz force harmonic and the slow modes drift (mm errors at
+# accuracy 1e-4..1e-6 uncapped); at a tighter accuracy it rejects many steps instead. Capped at
+# 8 ms with accuracy 1e-4 it takes every step at the cap, ~880 derivative evaluations per
+# simulated second, within 1.3 um / 0.5 urad of a tight reference; RK3 needs as many
+# evaluations for 3-30 um. The mean model has no harmonics; the coupled model's choice is
+# bench/bench_coupled.py's.
+INTEGRATOR = {
+    "table": ("runge_kutta5", 0.008, 1e-4),
+    "mean": ("runge_kutta5", 0.008, 1e-4),
+    "coupled": ("runge_kutta5", 0.01, 1e-4),
+}
+# Records shorter than this get the sweep metrics only, no spectral summary (the beat analysis
+# trims 1 s at each end and needs several beat periods).
+MIN_SPECTRAL_S = 4.0
+
+
+@dataclass
+class SimResult:
+    """One run: the resampled record and how it ended.
+
+    ``dataset`` has coordinate ``time`` (s) and variables ``z`` (m, down), ``pitch`` (rad, nose
+    up), ``z_ddot`` (m/s^2), ``pitch_ddot`` (rad/s^2), ``fz_scm`` (N, paper sign; scm 1..4 left,
+    5..8 right) and, for the coupled model, ``drag`` (N) and ``joule_power`` (W).
+    ``wall_time`` (s) covers the whole call (build, integration, resampling); ``stats`` holds the
+    integrator settings, the integration's own wall time ``integration_s``, steps, derivative
+    evaluations and step shrinkages from error control.
+    """
+
+    dataset: xr.Dataset
+    status: str
+    message: str
+    wall_time: float
+    stats: dict = field(default_factory=dict)
+
+
+def _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range):
+    """Raise :class:`ConfigError` for the first bad input; return the duration in s."""
+    if model not in MODELS:
+        raise ConfigError("model", model, f"must be one of {MODELS}")
+    if dof not in DOFS:
+        raise ConfigError("dof", dof, f"must be one of {DOFS}")
+    if not (np.isfinite(v) and v > 0):
+        raise ConfigError("v", v, "must be a finite speed > 0 m/s")
+    if not (np.isfinite(mmf_kat) and mmf_kat > 0):
+        raise ConfigError("mmf_kat", mmf_kat, "must be a finite MMF > 0 kAt")
+    lo, hi = 1e3 * z_range[0], 1e3 * z_range[1]
+    if not (np.isfinite(z0_mm) and lo <= z0_mm <= hi):
+        raise ConfigError("z0_mm", z0_mm, f"must lie in the force table's range [{lo:g}, {hi:g}] mm")
+    duration = cfg.numerics.duration if duration is None else duration
+    if not (np.isfinite(duration) and duration > 0):
+        raise ConfigError("duration", duration, "must be a finite time > 0 s")
+    if accuracy is not None and not 0 < accuracy < 1e-2:
+        raise ConfigError("accuracy", accuracy, "must be in (0, 1e-2)")
+    return float(duration)
+
+
+@dataclass
+class _Model:
+    """A built diagram and what the runner needs to know about it."""
+
+    diagram: object
+    plant: object
+    z_range: tuple
+    levitation: object = None   # batch state -> (scm forces, generalized force), or None
+    margin_port: object = None  # diagram output reporting the force model's own range check
+    outputs: tuple = ()         # extra scalar outputs recorded (coupled model)
+    initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
+
+
+def _build(cfg, model, v, mmf_kat, dof, tables):
+    from . import builders
+
+    if model == "coupled":
+        diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof)
+        z = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
+        return _Model(diagram, handles.plant, (z[0], z[-1]), outputs=("drag", "joule_power"),
+                      initialize=handles.initialize)
+    ds = table_for(cfg, v, mmf_kat) if tables is None else tables
+    z_range = (float(ds.z[0]), float(ds.z[-1]))
+    if model == "table":
+        diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds)
+        lev = handles.force.levitation
+
+        def forces(states):
+            r = lev(states)
+            return both_sides(r.f), r.tau
+
+        return _Model(diagram, handles.plant, z_range, forces,
+                      diagram.GetOutputPort("range_margin"))
+    from .mean_force import MeanForceCurves, mean_force_model
+
+    curves = MeanForceCurves(ds.z.values, ds.fz_mean.transpose("scm", "z").values)
+    diagram, handles = builders.build_mean_force_diagram(cfg, curves, dof)
+    return _Model(diagram, handles.plant, z_range,
+                  lambda s: mean_force_model(s, cfg.vehicle, curves, dof))
+
+
+def _plant_index(m: _Model):
+    """Positions of the plant's state inside the diagram's continuous state vector."""
+    ctx = m.diagram.CreateDefaultContext()
+    n = ctx.num_continuous_states()
+    ctx.SetContinuousState(np.arange(n, dtype=float))
+    idx = m.plant.GetMyContextFromRoot(ctx).get_continuous_state_vector().CopyToVector()
+    return idx.astype(int)
+
+
+def _heights(plant_state, cfg, dof):
+    """SCM heights (..., 2n), paper z down, left 1..n then right 1..n."""
+    kin = paper_kinematics(plant_state, dof)
+    h = scm_heights_lr(kin, cfg.vehicle.scm_x, cfg.vehicle.scm_y)
+    return h.reshape(h.shape[:-2] + (-1,))
+
+
+def _interpolant(t, x, xd):
+    """Cubic Hermite interpolant of the logged states (a constant for a single record)."""
+    if len(t) == 1:
+        return lambda tt: np.broadcast_to(x[0], np.shape(tt) + x[0].shape).copy()
+    return CubicHermiteSpline(t, x, xd, axis=0)
+
+
+def _limit_crossing(spline, t0, t1, pidx, cfg, dof, z_range):
+    """Earliest (time, scm, kind, limit) at which an SCM is at or beyond a height limit in
+    [t0, t1] (the monitor found one at t1); the time is a root of the Hermite interpolant."""
+    n = len(cfg.vehicle.scm_x)
+    limits = (("touchdown", cfg.vehicle.touchdown_z, +1), ("out_of_range", z_range[1], +1),
+              ("out_of_range", z_range[0], -1))
+    best = None
+    for kind, lim, sign in limits:
+        for k in range(2 * n):
+            def g(t, k=k, lim=lim, sign=sign):
+                return sign * (_heights(spline(t)[pidx], cfg, dof)[k] - lim)
+            if g(t1) < 0:
+                continue
+            tc = t0 if g(t0) >= 0 or t0 == t1 else brentq(g, t0, t1, xtol=1e-12)
+            if best is None or tc < best[0]:
+                best = (tc, k, kind, lim)
+    return best
+
+
+def _scm_name(k, n):
+    return f"SCM {k % n + 1} ({'left' if k < n else 'right'})"
+
+
+def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
+             duration: float | None = None, dof: int = 3, accuracy: float | None = None,
+             progress: bool = False, *, tables: xr.Dataset | None = None,
+             pitch0_mrad: float = 0.0) -> SimResult:
+    """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
+
+    Parameters
+    ----------
+    cfg : Config
+    model : {"table", "mean", "coupled"}
+    v : float
+        Speed, m/s.
+    mmf_kat : float
+        SCM magnetomotive force, kA-turns.
+    z0_mm : float
+        Initial body height (paper z, down), mm.
+    duration : float, optional
+        Simulated time, s (default ``cfg.numerics.duration``).
+    dof : 3 or 6
+    accuracy : float, optional
+        Drake integrator accuracy (default: the model's entry in :data:`INTEGRATOR`, chosen by
+        measurement; ``cfg.numerics.accuracy`` is not used here).
+    progress : bool
+        Show a tqdm bar of simulated time.
+    tables : xarray.Dataset, optional
+        Force tables replacing ``table_for(cfg, v, mmf_kat)`` (table and mean models).
+    pitch0_mrad : float
+        Initial pitch, mrad (nose up); the paper's runs start at 0.
+
+    Returns
+    -------
+    SimResult
+    """
+    if model in ("table", "mean") and tables is not None:
+        z_range = (float(tables.z[0]), float(tables.z[-1]))
+    else:
+        zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
+        z_range = (zg[0], zg[-1])
+    duration = _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range)
+    fs = cfg.numerics.sample_rate
+    t_start = _time.perf_counter()
+    m = _build(cfg, model, v, mmf_kat, dof, tables)
+    diagram, plant = m.diagram, m.plant
+    pidx = _plant_index(m)
+
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    if m.initialize is not None:  # the coupled model starts from its periodic steady currents
+        m.initialize(context, 1e-3 * z0_mm, 1e-3 * pitch0_mrad)
+    else:
+        set_initial_state(plant, plant.GetMyMutableContextFromRoot(context), dof, 1e-3 * z0_mm,
+                          1e-3 * pitch0_mrad, v)
+    scheme, max_step, default_accuracy = INTEGRATOR[model]
+    accuracy = default_accuracy if accuracy is None else accuracy
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
+                                         accuracy=accuracy, use_error_control=True), simulator)
+    log_t, log_x, log_xd = [], [], []
+    stop = []
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=duration, unit="s", desc=f"{model} v={v:g} z0={z0_mm:g}mm")
+
+    def monitor(ctx):
+        t = ctx.get_time()
+        if log_t and t <= log_t[-1]:
+            return EventStatus.DidNothing()
+        x = ctx.get_continuous_state_vector().CopyToVector()
+        log_t.append(t)
+        log_x.append(x)
+        log_xd.append(diagram.EvalTimeDerivatives(ctx).CopyToVector())
+        if bar is not None:
+            bar.update(t - bar.n)
+        h = _heights(x[pidx], cfg, dof)
+        if m.margin_port is not None:
+            outside = m.margin_port.Eval(ctx).min() < 0
+        else:
+            outside = h.min() < z_range[0] or h.max() > z_range[1]
+        if outside or h.max() >= cfg.vehicle.touchdown_z:
+            stop.append(t)
+            return EventStatus.ReachedTermination(diagram, "SCM height limit")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    status, message = "ok", ""
+    t_wall = _time.perf_counter()
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration)
+    except (RuntimeError, ValueError) as e:  # Drake integrator failures, force-model errors
+        text = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        if "outside the mean-force grid" in text:
+            status = "out_of_range"
+        else:
+            status = "solver_failure"
+        t_fail = log_t[-1] if log_t else 0.0
+        message = f"{text} (stopped at t = {t_fail:.6f} s)"
+    wall = _time.perf_counter() - t_wall
+    if not log_t:  # failed before the first monitor call: keep the initial state
+        log_t.append(context.get_time())
+        log_x.append(context.get_continuous_state_vector().CopyToVector())
+        log_xd.append(np.zeros_like(log_x[0]))
+    if bar is not None:
+        bar.close()
+    integ = simulator.get_integrator()
+    stats = {"integrator": scheme, "accuracy": float(accuracy), "max_step_s": float(max_step),
+             "integration_s": float(wall),
+             "steps": int(integ.get_num_steps_taken()),
+             "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
+             "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control())}
+
+    t_log, x_log, xd_log = np.asarray(log_t), np.asarray(log_x), np.asarray(log_xd)
+    spline = _interpolant(t_log, x_log, xd_log)
+    t_end = duration if status == "ok" else t_log[-1]
+    if stop:
+        t0 = t_log[-2] if len(t_log) > 1 else t_log[-1]
+        t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], pidx, cfg, dof, z_range)
+        what = "touchdown height" if status == "touchdown" else "force-table z limit"
+        message = (f"{_scm_name(k, len(cfg.vehicle.scm_x))} reached the {what} "
+                   f"{1e3 * lim:g} mm at t = {t_end:.6f} s")
+    n_samp = int(round(duration * fs)) + 1 if status == "ok" else int(np.floor(t_end * fs + 1e-9)) + 1
+    t = np.arange(n_samp) / fs
+    states = spline(t)
+    ds = _record(m, states, pidx, t, cfg, dof)
+    ds.attrs.update(v_mps=float(v), mmf_kat=float(mmf_kat), model=model, dof=int(dof),
+                    pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm), status=status,
+                    message=message, duration_s=float(duration), integrator=scheme,
+                    accuracy=float(accuracy))
+    return SimResult(ds, status, message, _time.perf_counter() - t_start, stats)
+
+
+def _record(m: _Model, states, pidx, t, cfg, dof):
+    """Dataset of the resampled run: pose, paper accelerations and SCM forces at each state."""
+    plant = m.plant
+    ps = states[:, pidx]
+    nq = plant.num_positions()
+    extra = {name: np.empty(len(t)) for name in m.outputs}
+    if m.levitation is not None:  # forces in one batch, then the plant alone per sample
+        f, tau = m.levitation(ps)
+        pctx = plant.CreateDefaultContext()
+        fixed = plant.get_applied_generalized_force_input_port().FixValue(pctx, tau[0])
+        xdot = np.empty_like(ps)
+        for i in range(len(t)):
+            pctx.SetContinuousState(ps[i])
+            fixed.GetMutableData().get_mutable_value().SetFromVector(tau[i])
+            xdot[i] = plant.EvalTimeDerivatives(pctx).CopyToVector()
+    else:  # the whole diagram per sample
+        ctx = m.diagram.CreateDefaultContext()
+        pctx = plant.GetMyContextFromRoot(ctx)
+        port = m.diagram.GetOutputPort("scm_forces")
+        ports = {name: m.diagram.GetOutputPort(name) for name in m.outputs}
+        f = np.empty((len(t), port.size()))
+        xdot = np.empty_like(ps)
+        for i in range(len(t)):
+            ctx.SetContinuousState(states[i])
+            xdot[i] = plant.EvalTimeDerivatives(pctx).CopyToVector()
+            f[i] = port.Eval(ctx)
+            for name, p in ports.items():
+                extra[name][i] = p.Eval(ctx)[0]
+    kin = paper_kinematics(ps, dof)
+    acc = _paper_accelerations(ps, xdot, nq, dof)
+    ds = xr.Dataset(
+        {
+            "z": ("time", np.asarray(kin.z, float), {"units": "m", "long_name": "body height, down +"}),
+            "pitch": ("time", np.asarray(kin.pitch, float), {"units": "rad", "long_name": "pitch, nose up +"}),
+            "z_ddot": ("time", acc[0], {"units": "m/s^2"}),
+            "pitch_ddot": ("time", acc[1], {"units": "rad/s^2"}),
+            "fz_scm": (("time", "scm"), f,
+                       {"units": "N", "long_name": "SCM vertical force, paper sign (levitation < 0)"}),
+        },
+        coords={"time": ("time", t, {"units": "s"}),
+                "scm": ("scm", np.arange(1, f.shape[1] + 1),
+                        {"long_name": "1..n left, n+1..2n right, front to rear"})},
+    )
+    units = {"drag": "N", "joule_power": "W"}
+    for name, val in extra.items():
+        ds[name] = ("time", val, {"units": units.get(name, "")})
+    return ds
+
+
+def _paper_accelerations(ps, xdot, nq, dof):
+    """(z_ddot, pitch_ddot) in paper axes from plant states and their exact time derivatives.
+
+    The paper rates are linear in the plant velocities, r = A(q) v (:func:`paper_kinematics`),
+    so r_dot = A(q) v_dot + (dA/dq q_dot) v. The first term is exact; the second (zero for dof=3,
+    products of small rates for dof=6) is a central difference of A along q_dot.
+    """
+    q, v = ps[:, :nq], ps[:, nq:]
+    qdot, vdot = xdot[:, :nq], xdot[:, nq:]
+    h = 1e-6
+    first = paper_kinematics(np.concatenate([q, vdot], axis=1), dof)
+    plus = paper_kinematics(np.concatenate([q + h * qdot, v], axis=1), dof)
+    minus = paper_kinematics(np.concatenate([q - h * qdot, v], axis=1), dof)
+    return tuple(np.asarray(getattr(first, k), float)
+                 + (np.asarray(getattr(plus, k)) - np.asarray(getattr(minus, k))) / (2 * h)
+                 for k in ("z_dot", "pitch_dot"))
+
+
+def run_summary(result: SimResult, modal_hz=None) -> dict:
+    """JSON-ready summary of a run: :func:`maglev_drake.spectra.run_summary` of its record
+    (z_mean, z_amp, pitch_mean, pitch_amp, modal and harmonic peaks, beat), with the run's
+    status, message, wall time (s, the whole call) and integrator statistics. A record shorter
+    than :data:`MIN_SPECTRAL_S` (a run stopped early) gets the four metrics only."""
+    ds = result.dataset
+    out = {"status": result.status, "message": result.message,
+           "wall_time": float(result.wall_time), "dof": int(ds.attrs["dof"]),
+           "z0_mm": float(ds.attrs["z0_mm"]), **result.stats}
+    if float(ds.time[-1] - ds.time[0]) >= MIN_SPECTRAL_S:
+        out.update(spectra.run_summary(ds, modal_hz))
+    else:
+        out.update(model=ds.attrs["model"], v_mps=float(ds.attrs["v_mps"]),
+                   mmf_kat=float(ds.attrs["mmf_kat"]), pitch_m=float(ds.attrs["pitch_m"]))
+        out.update(spectra.summary_metrics(ds["z"].values, ds["pitch"].values))
+    return out
+
+
+def run_case(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
+             duration: float | None = None, dof: int = 3) -> dict:
+    """One sweep case in a worker process: :func:`simulate` then :func:`run_summary`.
+
+    Inputs and output are plain picklable values; the diagram lives only inside the call.
+    """
+    return run_summary(simulate(cfg, model, v, mmf_kat, z0_mm, duration, dof))
+
+
+def save_run(result: SimResult, path) -> None:
+    """Write the run's record to NetCDF atomically, with status, message, wall time and the
+    integrator statistics as attributes."""
+    ds = result.dataset.copy()
+    ds.attrs.update(status=result.status, message=result.message,
+                    wall_time_s=float(result.wall_time),
+                    **{f"stats_{k}": v for k, v in result.stats.items()})
+    save_atomic(ds, path)

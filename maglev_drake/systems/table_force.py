@@ -1,0 +1,58 @@
+"""Force-table levitation acting on the car body (paper §4 (1), the decoupled model).
+
+Input ``vehicle_state`` (the plant's state). Each SCM's force is read from its own steady-state
+table at its own track position and height (:class:`maglev_drake.table_force.TableLevitation`).
+Outputs, computed once per context in a shared cache entry:
+
+* ``generalized_force`` (nv): J^T F of both sides, to the plant's applied_generalized_force port;
+* ``scm_forces`` (2n): left 1..n then right 1..n, N, paper sign (levitation < 0);
+* ``range_margin`` (2n): each SCM's distance inside the table's z range, m; negative means the
+  force is being extrapolated and the run must stop (the runner's monitor checks it).
+
+Float only: the table model depends on x and has no equilibrium to linearise about.
+"""
+
+from __future__ import annotations
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem, ValueProducer
+
+from ..table_force import ForceTable, TableLevitation, both_sides
+from ..vehicle import N_STATE, N_V
+
+
+class TableForceSystem(LeafSystem):
+    """SCM forces interpolated from per-SCM force tables F_z,i(x, z).
+
+    Parameters
+    ----------
+    vehicle : VehicleConfig
+        SCM positions (``scm_x``, ``scm_y``).
+    table : ForceTable
+        One table per SCM (the same on both sides).
+    dof : 3 or 6
+        The plant model (:func:`maglev_drake.vehicle.add_vehicle`).
+    """
+
+    def __init__(self, vehicle, table: ForceTable, dof: int = 3):
+        super().__init__()
+        self.vehicle, self.table, self.dof = vehicle, table, dof
+        self.levitation = TableLevitation(vehicle, table, dof)
+        n = len(vehicle.scm_x)
+        state = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
+        self._forces = self.DeclareCacheEntry(
+            "table_forces",
+            ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc),
+            {state.ticket()})
+        self.DeclareVectorOutputPort(
+            "generalized_force", N_V[dof],
+            lambda c, out: out.SetFromVector(self._forces.Eval(c).tau))
+        self.DeclareVectorOutputPort(
+            "scm_forces", 2 * n,
+            lambda c, out: out.SetFromVector(both_sides(self._forces.Eval(c).f)))
+        self.DeclareVectorOutputPort(
+            "range_margin", 2 * n,
+            lambda c, out: out.SetFromVector(both_sides(table.margin(self._forces.Eval(c).z_scm))))
+
+    def _calc(self, context, value):
+        value.set_value(self.levitation(self.get_input_port(0).Eval(context)))
