@@ -37,3 +37,41 @@ def build_mean_force_diagram(cfg: Config, curves: MeanForceCurves, dof: int = 3)
     diagram = builder.Build()
     diagram.set_name(f"mean_force_{dof}dof")
     return diagram, MeanForceHandles(dof=dof, plant=plant, vehicle=vehicle, force=force)
+
+@dataclass(frozen=True)
+class TableHandles:
+    """Subsystems of the force-table diagram. The diagram exports the outputs
+    ``vehicle_state`` (plant state), ``scm_forces`` (8 values, paper sign) and
+    ``range_margin`` (8 values, m; negative = outside the table's z range)."""
+
+    dof: int
+    plant: object
+    vehicle: VehicleHandles
+    force: object
+
+
+def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tables=None):
+    """Car body + :class:`TableForceSystem` (paper §4 (1)); return ``(diagram, TableHandles)``.
+
+    ``tables`` (an xarray Dataset like :func:`maglev_drake.force_tables.table_for`'s, with
+    ``fz`` on dims scm, z, x and attribute ``pitch``) replaces the tables of ``cfg`` at (v, MMF).
+    """
+    from .force_tables import table_for
+    from .systems.table_force import TableForceSystem
+    from .table_force import ForceTable
+
+    ds = table_for(cfg, v, mmf_kat) if tables is None else tables
+    builder = DiagramBuilder()
+    plant, vehicle = add_vehicle(builder, cfg, dof)
+    force = builder.AddSystem(TableForceSystem(cfg.vehicle, ForceTable.from_dataset(ds), dof))
+    force.set_name("table_force")
+    builder.Connect(plant.get_state_output_port(), force.GetInputPort("vehicle_state"))
+    builder.Connect(force.GetOutputPort("generalized_force"),
+                    plant.get_applied_generalized_force_input_port())
+    builder.ExportOutput(plant.get_state_output_port(), "vehicle_state")
+    builder.ExportOutput(force.GetOutputPort("scm_forces"), "scm_forces")
+    builder.ExportOutput(force.GetOutputPort("range_margin"), "range_margin")
+    diagram = builder.Build()
+    diagram.set_name(f"table_force_{dof}dof")
+    return diagram, TableHandles(dof=dof, plant=plant, vehicle=vehicle, force=force)
+
