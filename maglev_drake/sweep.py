@@ -32,6 +32,7 @@ front, in the calling process; local workers read them from the shared cache.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -181,13 +182,22 @@ def _plain(result: dict) -> dict:
     return out
 
 
+@functools.lru_cache(maxsize=16)
+def _tables(cfg: Config, v: float, mmf: float) -> xr.Dataset:
+    """Force tables of one (v, MMF), loaded once per worker process (cfg is hashable)."""
+    from .force_tables import table_for
+
+    return table_for(cfg, v, mmf)
+
+
 def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
             keep_series: bool) -> tuple[dict, xr.Dataset | None]:
     """Run one case in a worker: (sweep fields, time series or None). Never raises: an
     exception becomes status ``"error"`` with its type, text and the line that raised it.
 
-    ``case_fn`` None means :func:`maglev_drake.simulate.run_case`; with ``keep_series`` the same
-    two steps it takes (``simulate`` then ``run_summary``), keeping the record.
+    ``case_fn`` None means the two steps of :func:`maglev_drake.simulate.run_case`
+    (``simulate`` then ``run_summary``), here with the worker's cached force tables and the
+    record kept for ``keep_series``.
     """
     t0 = time.perf_counter()
     series = None
@@ -195,13 +205,13 @@ def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
         if case_fn is not None:
             summary = case_fn(cfg, model, case.v, case.mmf, case.z0_mm, duration=duration, dof=DOF)
         else:
-            from .simulate import run_case, run_summary, simulate
+            from .simulate import run_summary, simulate
 
-            if keep_series:
-                res = simulate(cfg, model, case.v, case.mmf, case.z0_mm, duration, DOF)
-                summary, series = run_summary(res), res.dataset
-            else:
-                summary = run_case(cfg, model, case.v, case.mmf, case.z0_mm, duration, DOF)
+            tables = _tables(cfg, case.v, case.mmf) if model == "table" else None
+            res = simulate(cfg, model, case.v, case.mmf, case.z0_mm, duration, DOF,
+                           tables=tables)
+            summary = run_summary(res)
+            series = res.dataset if keep_series else None
         out = _flat(summary)
     except Exception as e:  # recorded, the sweep goes on
         tb = traceback.extract_tb(e.__traceback__)[-1]
