@@ -204,7 +204,7 @@ class CouplingTable:
             base.append(ix * self.nz + iz)
             wz = _bspline(uz - iz)
             w.append([a * b for a in _bspline(ux - ix) for b in wz])
-        g = np.take(self.table, self.offsets + np.array(base)[:, None, None], axis=0)
+        g = self.table.take(self.offsets + np.array(base)[:, None, None], axis=0)
         return (np.array(w)[:, None, None, :] @ g)[:, :, 0]            # (n, m, 2)
 
     def exact(self, delta, z):

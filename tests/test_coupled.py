@@ -126,7 +126,7 @@ def _held_vehicle(coils, x0, z, v):
 
 def test_converges_to_steady_state_tables():
     """Vehicle held at z = 40 mm, zero start: after 12 tau the mean forces over one pitch match
-    force_tables.steady_forces within 1 % (fz per SCM, total drag, Joule loss)."""
+    force_tables.steady_forces within 0.1 % (fz per SCM, total drag, Joule loss; brief: 1 %)."""
     coils = CoilCurrentSystem(CFG, MMF, 3)
     diagram, ctx, sys, logs = _held_vehicle(coils, 0.0, Z, V)
     sim = Simulator(diagram, ctx)
@@ -144,10 +144,10 @@ def test_converges_to_steady_state_tables():
     I2 = (MMF * KA) ** 2
     fz_ref = I2 * ref["fz"][0].mean(axis=-1)
     drag_ref = 2 * I2 * ref["fx"][0].mean(axis=-1).sum()
-    np.testing.assert_allclose(mean[:4], fz_ref, rtol=0.01)
-    np.testing.assert_allclose(mean[4:8], fz_ref, rtol=0.01)
-    np.testing.assert_allclose(mean[8], drag_ref, rtol=0.01)
-    np.testing.assert_allclose(mean[9], 2 * I2 * ref["joule"][0], rtol=0.01)
+    np.testing.assert_allclose(mean[:4], fz_ref, rtol=1e-3)   # measured 1e-4
+    np.testing.assert_allclose(mean[4:8], fz_ref, rtol=1e-3)
+    np.testing.assert_allclose(mean[8], drag_ref, rtol=1e-3)
+    np.testing.assert_allclose(mean[9], 2 * I2 * ref["joule"][0], rtol=1e-3)
     assert fz_ref.max() < 0 and drag_ref < 0
 
 

@@ -21,17 +21,29 @@ per SCM, 8 for the reference); every other coil obeys di/dt = -i/tau exactly (a 
 scale of the whole state). Compared with a ring buffer indexed by coil number mod W, this keeps
 the state continuous without any reset event when a coil leaves the window (its current simply
 keeps decaying), keeps the whole wake in the energy balance, and costs a few microseconds for
-the 556-vector operations. The window is a discrete choice taken from the float x.
+the 556-vector operations. The window is a discrete choice taken from the float x; the coupling
+dM/dx, dM/dz of the window comes from :class:`maglev_drake.coil_window.CouplingTable` (C2
+spline of the closed form, tapered smoothly to zero at the window ends, so the derivative is
+smooth in time and an error-controlled integrator is not tripped by coils entering/leaving).
+The per-SCM scalars are plain Python floats (four SCMs: cheaper than numpy calls).
 
 One cache entry per context holds the evaluation (generalized force, SCM forces, drag, Joule
 power, magnetic energy and di/dt); the outputs and the derivative share it. Float only: the
 coupled model cannot be linearised about a moving x anyway (DESIGN §5); the mean-force model
 serves for linearisation.
 
-Initial currents: zero by default (the magnets meet idle coils: a start transient of a few
-tau), or the periodic steady state of the vehicle at a fixed pose and speed,
+Initial currents: zero in a default context (the magnets meet idle coils: a start transient
+of a few tau), or the periodic steady state of the vehicle at a fixed pose and speed,
 :func:`steady_currents` / :meth:`CoilCurrentSystem.set_steady_currents`, superposed from the
 single-SCM response kernel of :func:`maglev_drake.force_tables.current_kernel`.
+``builders.CoupledHandles.initialize`` uses the steady state by default.
+
+Integration (bench/bench_coupled.py, 10 s at 14 m/s, 310 kAt): RK5 with fixed 5 ms steps and
+no error control is within 4 um in z and 1 urad in pitch of a 0.5 ms reference at t = 10 s
+with 14014 evaluations; RK5 with error control rejects about every other step (Drake's step
+controller) and is slower for the same accuracy. Note: with the motional EMF the heave-pitch
+oscillation of the reference vehicle grows slowly (negative magnetic damping, e-folding time
+~6 s); without it (``motional=False``) the vehicle is unstable within ~2 s.
 """
 
 from __future__ import annotations
@@ -70,6 +82,7 @@ class CoupledModel:
     motional: bool
     cut: float               # coupling cut: reach + margin (m)
     n_slots: int
+    slots: np.ndarray        # arange(n_slots)
     force_scale: np.ndarray  # (n, 1): F_k = force_scale_k sum_j i_j[kA] (dM/dx, dM/dz)_jk
     emf_scale: np.ndarray    # (n, 2): di/dt[kA/s] += (dM/dx, dM/dz) . (x_dot, z_dot)_k emf_scale_k
 
@@ -101,10 +114,11 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
         x_first = scm_x.min() - cut - par.pitch
     line = CoilLine(float(x_first), par.pitch, int(cfg.ground.track_length / par.pitch) + 1)
     current = np.asarray(veh.polarity, float) * mmf_kat * KA
+    n_slots = window_slots(par, margin)
     motional = cfg.numerics.motional_emf if motional is None else bool(motional)
     return CoupledModel(
         par=par, line=line, scm_x=scm_x, scm_current=current, motional=motional, cut=cut,
-        n_slots=window_slots(par, margin), force_scale=(KA * current)[:, None],
+        n_slots=n_slots, slots=np.arange(n_slots), force_scale=(KA * current)[:, None],
         emf_scale=np.outer(-current / (KA * par.L), [1.0, float(motional)]))
 
 
@@ -141,20 +155,18 @@ def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, 
         vel.append((x_dot - s * pitch_dot * X, z_dot - c * pitch_dot * X))
     g = table(delta, zk)                                   # (n, m, [dM/dx, dM/dz])
     vel = np.array(vel)
-    J = np.add.outer(j0, np.arange(n_s))
-    ends = min(j0) < 0 or max(j0) + n_s > line.n_coils
-    if ends:                                               # the window runs off the line
+    J = np.add.outer(j0, model.slots)
+    j_lo = min(j0)
+    if j_lo < 0 or max(j0) + n_s > line.n_coils:           # the window runs off the line
         off = (J < 0) | (J >= line.n_coils)
         g = np.where(off[..., None], 0.0, g)
         J = np.clip(J, 0, line.n_coils - 1)
-    f = (np.take(i_ka, J)[:, None, :] @ g)[:, 0] * model.force_scale     # (n, [fx, fz])
-    e = (g @ (vel * model.emf_scale)[:, :, None])[..., 0]                # (n, m) kA/s
+        j_lo = int(J.min())
+    f = (i_ka[J][:, None, :] @ g)[:, 0] * model.force_scale              # (n, [fx, fz])
+    e = g @ (vel * model.emf_scale)[:, :, None]                          # (n, m, 1) kA/s
     rate = i_ka * (-1.0 / model.par.tau)
-    if ends:
-        np.add.at(rate, J, e)
-    else:
-        for k, j in enumerate(j0):
-            rate[j:j + n_s] += e[k]
+    band = np.bincount((J - j_lo).ravel(), e.ravel())
+    rate[j_lo:j_lo + len(band)] += band
     return Evaluation(f[:, 0], f[:, 1], vel[:, 0], vel[:, 1], rate)
 
 
