@@ -38,6 +38,7 @@ def build_mean_force_diagram(cfg: Config, curves: MeanForceCurves, dof: int = 3)
     diagram.set_name(f"mean_force_{dof}dof")
     return diagram, MeanForceHandles(dof=dof, plant=plant, vehicle=vehicle, force=force)
 
+
 @dataclass(frozen=True)
 class TableHandles:
     """Subsystems of the force-table diagram. The diagram exports the outputs
@@ -75,3 +76,53 @@ def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tab
     diagram.set_name(f"table_force_{dof}dof")
     return diagram, TableHandles(dof=dof, plant=plant, vehicle=vehicle, force=force)
 
+
+@dataclass(frozen=True)
+class CoupledHandles:
+    """Subsystems of the coupled diagram. The diagram exports the outputs ``vehicle_state``
+    (plant state), ``scm_forces`` (8 values, paper sign), ``drag`` (N), ``joule_power`` (W) and
+    ``magnetic_energy`` (J), both sides."""
+
+    dof: int
+    v: float
+    plant: object
+    vehicle: VehicleHandles
+    coils: object
+
+    def initialize(self, diagram_context, z0, pitch0=0.0, start="steady"):
+        """Set, in a root context, the body at (z0, pitch0) moving at ``v`` and the coil
+        currents: ``"steady"`` (the periodic steady state at that pose, the default: no start
+        transient, for the comparison with the table model) or ``"zero"`` (idle coils, a start
+        transient)."""
+        from .vehicle import set_initial_state
+
+        set_initial_state(self.plant, self.plant.GetMyMutableContextFromRoot(diagram_context),
+                          self.dof, z0, pitch0, self.v)
+        coil_context = self.coils.GetMyMutableContextFromRoot(diagram_context)
+        if start == "steady":
+            self.coils.set_steady_currents(coil_context, z0, self.v, pitch0)
+        elif start == "zero":
+            coil_context.get_mutable_continuous_state_vector().SetZero()
+        else:
+            raise ValueError(f"start must be 'steady' or 'zero', got {start!r}")
+
+
+def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None):
+    """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
+    return ``(diagram, CoupledHandles)``. ``motional=None`` takes ``cfg.numerics.motional_emf``.
+    Initialise a context with :meth:`CoupledHandles.initialize`."""
+    from .systems.coil_currents import CoilCurrentSystem
+
+    builder = DiagramBuilder()
+    plant, vehicle = add_vehicle(builder, cfg, dof)
+    coils = builder.AddSystem(CoilCurrentSystem(cfg, mmf_kat, dof, motional))
+    coils.set_name("coil_currents")
+    builder.Connect(plant.get_state_output_port(), coils.GetInputPort("vehicle_state"))
+    builder.Connect(coils.GetOutputPort("generalized_force"),
+                    plant.get_applied_generalized_force_input_port())
+    builder.ExportOutput(plant.get_state_output_port(), "vehicle_state")
+    for name in ("scm_forces", "drag", "joule_power", "magnetic_energy"):
+        builder.ExportOutput(coils.GetOutputPort(name), name)
+    diagram = builder.Build()
+    diagram.set_name(f"coupled_{dof}dof")
+    return diagram, CoupledHandles(dof=dof, v=float(v), plant=plant, vehicle=vehicle, coils=coils)
