@@ -96,6 +96,55 @@ def _modes_args(p):
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
+def _simulate(args) -> int:
+    from .simulate import run_summary, save_run, simulate
+
+    cfg = load_config(args.config)
+    res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
+                   progress=not args.json)
+    if args.out:
+        save_run(res, args.out)
+    summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"{args.model} model, v = {args.v} m/s, MMF = {args.mmf} kAt, z(0) = {args.z0_mm} mm:"
+              f" {res.status} ({res.wall_time:.2f} s wall)")
+        for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp"):
+            print(f"  {k:10s} {summary[k]:+.6f}")
+        if "beat_hz" in summary:
+            print(f"  beat (z)   {summary['beat_hz']['z']:.3f} Hz; modal peaks of z'': " + ", ".join(
+                f"{p['freq_hz']:.3f} Hz" for p in summary["modal_peaks"]["z_ddot"]))
+        if args.out:
+            print(f"  wrote {args.out}")
+    if res.status != "ok":
+        raise RunStopped(f"{res.status}: {res.message}" + (f" (data up to then in {args.out})"
+                                                          if args.out else ""))
+    return 0
+
+
+def _modal_hz(cfg, args):
+    """Linearised modal frequencies of the mean-force model at the run's (v, MMF)."""
+    from .mean_force import curves_for
+    from .modes import linearize_modes
+
+    try:
+        return [m.freq_hz for m in linearize_modes(cfg, curves_for(cfg, args.v, args.mmf)).modes]
+    except ValueError:  # no stable trim inside the table: fall back to the measured peaks
+        return None
+
+
+def _simulate_args(p):
+    p.add_argument("--model", choices=["table", "coupled", "mean"], default="table")
+    p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
+    p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
+    p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
+    p.add_argument("--dof", type=int, choices=[3, 6], default=3)
+    p.add_argument("--out", default=None, help="NetCDF file for the time series")
+    p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
+
+
 def _reproduce(args) -> int:
     from .report import reproduce
 
@@ -144,6 +193,7 @@ COMMANDS = {
                "compute (or load) the force tables; Fig. 5 and Fig. 7 plots"),
     "equilibrium": (_equilibrium, _equilibrium_args, "theory equilibrium height z0 over v x MMF"),
     "modes": (_modes, _modes_args, "trim and Drake-linearised heave-pitch modes"),
+    "simulate": (_simulate, _simulate_args, "one time-domain run sampled at 2000 Hz"),
     "reproduce": (_reproduce, _reproduce_args,
                   "the whole reproduction: tables, modes, beat runs, sweep, report.md"),
     "sweep": (_lazy("sweep", "run_from_args"), _sweep_args,
