@@ -9,10 +9,18 @@ and ``"coupled"`` (coil currents as state, ``builders.build_coupled_diagram``).
 Integration: explicit Runge-Kutta with error control (:data:`INTEGRATOR`). Every step is logged
 by a Simulator monitor (time, the diagram's continuous state and its time derivative), so
 logging never shortens a step; the record is then resampled at ``cfg.numerics.sample_rate`` by
-piecewise cubic Hermite interpolation of the state with its exact derivatives, which is
-4th-order accurate like the steps themselves. The accelerations and output forces are the
-model's own at each resampled state: generalized accelerations from the plant's time
-derivatives (with the force systems' applied generalized force), not differences of z.
+piecewise Hermite interpolation with the exact derivatives: quintic for the positions whose
+rate is a plant velocity (q, q_dot = v, q_ddot = v_dot at both step ends; all of dof=3, the
+translation of dof=6), cubic (x, x_dot) for the other states. Steps are several ms long, so
+this matters for the force harmonics (78 Hz at 14 m/s): with 8 ms steps a cubic would distort
+their few-um contribution to z by tens of percent, the quintic by a few (dof=6 pitch keeps the
+cubic). The accelerations and output forces are the model's own at each resampled state:
+generalized accelerations from the plant's time derivatives (with the force system's applied
+generalized force), not differences of z. Cost: 8764 derivative evaluations for 10 s of the
+table model; the resampling adds ~0.9 s (one plant evaluation per sample).
+
+The table and mean models stop at the mean-force grid's own range error too (a Runge-Kutta
+stage outside the grid raises there before the step ends).
 
 Termination: the monitor checks every accepted step. A run stops with status
 
@@ -35,14 +43,14 @@ import numpy as np
 import xarray as xr
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
-from scipy.interpolate import CubicHermiteSpline
+from scipy.interpolate import BPoly, CubicHermiteSpline
 from scipy.optimize import brentq
 
 from . import spectra
 from .config import Config, ConfigError
 from .force_tables import save_atomic, table_for
 from .table_force import both_sides
-from .vehicle import DOFS, N_STATE, paper_kinematics, scm_heights_lr, set_initial_state
+from .vehicle import DOFS, paper_kinematics, scm_heights_lr, set_initial_state
 
 MODELS = ("table", "mean", "coupled")
 STATUSES = ("ok", "out_of_range", "touchdown", "solver_failure")
@@ -95,7 +103,8 @@ def _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_rang
         raise ConfigError("mmf_kat", mmf_kat, "must be a finite MMF > 0 kAt")
     lo, hi = 1e3 * z_range[0], 1e3 * z_range[1]
     if not (np.isfinite(z0_mm) and lo <= z0_mm <= hi):
-        raise ConfigError("z0_mm", z0_mm, f"must lie in the force table's range [{lo:g}, {hi:g}] mm")
+        raise ConfigError("z0_mm", z0_mm,
+                          f"must lie in the force table's range [{lo:g}, {hi:g}] mm")
     duration = cfg.numerics.duration if duration is None else duration
     if not (np.isfinite(duration) and duration > 0):
         raise ConfigError("duration", duration, "must be a finite time > 0 s")
@@ -110,7 +119,6 @@ class _Model:
 
     diagram: object
     plant: object
-    z_range: tuple
     levitation: object = None   # batch state -> (scm forces, generalized force), or None
     margin_port: object = None  # diagram output reporting the force model's own range check
     outputs: tuple = ()         # extra scalar outputs recorded (coupled model)
@@ -122,11 +130,9 @@ def _build(cfg, model, v, mmf_kat, dof, tables):
 
     if model == "coupled":
         diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof)
-        z = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
-        return _Model(diagram, handles.plant, (z[0], z[-1]), outputs=("drag", "joule_power"),
+        return _Model(diagram, handles.plant, outputs=("drag", "joule_power"),
                       initialize=handles.initialize)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
-    z_range = (float(ds.z[0]), float(ds.z[-1]))
     if model == "table":
         diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds)
         lev = handles.force.levitation
@@ -135,13 +141,13 @@ def _build(cfg, model, v, mmf_kat, dof, tables):
             r = lev(states)
             return both_sides(r.f), r.tau
 
-        return _Model(diagram, handles.plant, z_range, forces,
+        return _Model(diagram, handles.plant, forces,
                       diagram.GetOutputPort("range_margin"))
     from .mean_force import MeanForceCurves, mean_force_model
 
     curves = MeanForceCurves(ds.z.values, ds.fz_mean.transpose("scm", "z").values)
     diagram, handles = builders.build_mean_force_diagram(cfg, curves, dof)
-    return _Model(diagram, handles.plant, z_range,
+    return _Model(diagram, handles.plant,
                   lambda s: mean_force_model(s, cfg.vehicle, curves, dof))
 
 
@@ -161,11 +167,42 @@ def _heights(plant_state, cfg, dof):
     return h.reshape(h.shape[:-2] + (-1,))
 
 
-def _interpolant(t, x, xd):
-    """Cubic Hermite interpolant of the logged states (a constant for a single record)."""
+def _second_order_pairs(plant, pidx):
+    """Diagram-state indices (position j, velocity i) of the plant's positions with q_dot_j = v_i
+    identically (dof=3: all three; dof=6: the translation), so that q_ddot_j = v_dot_i."""
+    ctx = plant.CreateDefaultContext()
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    rows = []
+    for q in np.random.default_rng(0).uniform(-0.3, 0.3, (2, nq)):
+        plant.SetPositions(ctx, q)
+        rows.append(np.column_stack([plant.MapVelocityToQDot(ctx, e) for e in np.eye(nv)]))
+    pairs = []
+    for j in range(nq):
+        hit = np.flatnonzero(rows[0][j] == 1.0)
+        if (len(hit) == 1 and np.count_nonzero(rows[0][j]) == 1
+                and np.array_equal(rows[0][j], rows[1][j])):
+            pairs.append((pidx[j], pidx[nq + hit[0]]))
+    return pairs
+
+
+def _interpolant(t, x, xd, pairs):
+    """Interpolant of the logged states: quintic Hermite (value, first and second derivative)
+    for the positions in ``pairs``, cubic Hermite (value, derivative) for the rest; a constant
+    for a single record."""
     if len(t) == 1:
         return lambda tt: np.broadcast_to(x[0], np.shape(tt) + x[0].shape).copy()
-    return CubicHermiteSpline(t, x, xd, axis=0)
+    cubic = CubicHermiteSpline(t, x, xd, axis=0)
+    if not pairs:
+        return cubic
+    j, i = np.array(pairs).T
+    quintic = BPoly.from_derivatives(t, np.stack([x[:, j], xd[:, j], xd[:, i]], axis=1))
+
+    def evaluate(tt):
+        out = cubic(tt)
+        out[..., j] = quintic(tt)
+        return out
+
+    return evaluate
 
 
 def _limit_crossing(spline, t0, t1, pidx, cfg, dof, z_range):
@@ -303,7 +340,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control())}
 
     t_log, x_log, xd_log = np.asarray(log_t), np.asarray(log_x), np.asarray(log_xd)
-    spline = _interpolant(t_log, x_log, xd_log)
+    spline = _interpolant(t_log, x_log, xd_log, _second_order_pairs(plant, pidx))
     t_end = duration if status == "ok" else t_log[-1]
     if stop:
         t0 = t_log[-2] if len(t_log) > 1 else t_log[-1]
@@ -311,7 +348,10 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         what = "touchdown height" if status == "touchdown" else "force-table z limit"
         message = (f"{_scm_name(k, len(cfg.vehicle.scm_x))} reached the {what} "
                    f"{1e3 * lim:g} mm at t = {t_end:.6f} s")
-    n_samp = int(round(duration * fs)) + 1 if status == "ok" else int(np.floor(t_end * fs + 1e-9)) + 1
+    if status == "ok":
+        n_samp = int(round(duration * fs)) + 1
+    else:
+        n_samp = int(np.floor(t_end * fs + 1e-9)) + 1
     t = np.arange(n_samp) / fs
     states = spline(t)
     ds = _record(m, states, pidx, t, cfg, dof)
@@ -354,12 +394,15 @@ def _record(m: _Model, states, pidx, t, cfg, dof):
     acc = _paper_accelerations(ps, xdot, nq, dof)
     ds = xr.Dataset(
         {
-            "z": ("time", np.asarray(kin.z, float), {"units": "m", "long_name": "body height, down +"}),
-            "pitch": ("time", np.asarray(kin.pitch, float), {"units": "rad", "long_name": "pitch, nose up +"}),
+            "z": ("time", np.asarray(kin.z, float),
+                  {"units": "m", "long_name": "body height, down +"}),
+            "pitch": ("time", np.asarray(kin.pitch, float),
+                      {"units": "rad", "long_name": "pitch, nose up +"}),
             "z_ddot": ("time", acc[0], {"units": "m/s^2"}),
             "pitch_ddot": ("time", acc[1], {"units": "rad/s^2"}),
             "fz_scm": (("time", "scm"), f,
-                       {"units": "N", "long_name": "SCM vertical force, paper sign (levitation < 0)"}),
+                       {"units": "N",
+                        "long_name": "SCM vertical force, paper sign (levitation < 0)"}),
         },
         coords={"time": ("time", t, {"units": "s"}),
                 "scm": ("scm", np.arange(1, f.shape[1] + 1),
