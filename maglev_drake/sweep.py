@@ -27,7 +27,10 @@ one process, DESIGN.md §5), forked from a server that has the simulator importe
 with ``scheduler``, the tasks of an existing ``dask.distributed`` cluster. Workers get the
 config dataclass and return plain values; all files are written by the calling process, so a
 remote cluster needs no shared file system. Force tables are computed (or loaded) once, up
-front, in the calling process; local workers read them from the shared cache.
+front, in the calling process; each worker loads a (v, MMF) table once from the shared cache.
+Dask workers are not recycled by the sweep: each case leaves ~5 MB behind in its worker (the
+leaked diagram holds its spline table), so for long sweeps start the workers with
+``--lifetime ... --lifetime-restart``. All runs use the 3-DOF vehicle (x, heave, pitch).
 """
 
 from __future__ import annotations
@@ -42,7 +45,8 @@ import sys
 import tempfile
 import time
 import traceback
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -241,22 +245,46 @@ def _theory(cfg: Config, speeds, mmfs) -> xr.DataArray:
                         attrs={"units": "m", "long_name": "theory equilibrium height (paper §3)"})
 
 
-def _executor(workers: int | None, scheduler: str | None, case_fn):
-    """(submit(fn, *args) -> future, as_completed, close(), description)."""
-    if scheduler is not None:
-        from distributed import Client
-        from distributed import as_completed as dask_completed
+def _outcome(fut) -> tuple[dict, xr.Dataset | None]:
+    try:
+        return fut.result()
+    except Exception as e:  # its worker process died: recorded, retried next run
+        return {"status": "error", "message": f"{type(e).__name__}: {e}"}, None
 
-        client = Client(scheduler, set_as_default=False)
-        return (lambda *a: client.submit(*a, pure=False)), \
-            (lambda fs: dask_completed(fs, loop=client.loop)), client.close, \
-            f"dask scheduler {scheduler}"
+
+def _run_local(todo, args, workers, case_fn):
+    """Yield (case, outcome) as local worker processes finish them.
+
+    At most one case per worker is in flight: with a queued backlog, CPython 3.11-3.14's
+    ProcessPoolExecutor stops replacing workers that reached ``max_tasks_per_child`` and hangs
+    (python/cpython#115634); submitting as cases finish never builds that backlog.
+    """
     n = workers or len(os.sched_getaffinity(0))
     ctx = multiprocessing.get_context("forkserver")
     ctx.set_forkserver_preload(["maglev_drake.simulate" if case_fn is None else case_fn.__module__])
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
-    return pool.submit, as_completed, lambda: pool.shutdown(cancel_futures=True), \
-        f"{n} local workers"
+    queue, running = iter(todo), {}
+    try:
+        while True:
+            while len(running) < n and (c := next(queue, None)) is not None:
+                running[pool.submit(run_one, *args(c))] = c
+            if not running:
+                return
+            done, _ = wait(running, return_when=FIRST_COMPLETED)
+            for fut in done:
+                yield running.pop(fut), _outcome(fut)
+    finally:
+        pool.shutdown(cancel_futures=True)
+
+
+def _run_dask(todo, args, scheduler):
+    """Yield (case, outcome) as the tasks of a dask.distributed cluster finish them."""
+    from distributed import Client, as_completed
+
+    with Client(scheduler, set_as_default=False) as client:
+        futures = {client.submit(run_one, *args(c), pure=False): c for c in todo}
+        for fut in as_completed(futures, loop=client.loop):
+            yield futures[fut], _outcome(fut)
 
 
 def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 51.0),
@@ -325,37 +353,28 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
             records[c] = rec
     todo = [c for c in cases if c not in records]
     n_reused = len(records)
-    if todo:
-        submit, completed, close, where = _executor(workers, scheduler, case_fn)
-    else:
-        where = "nothing to run"
+    where = f"dask scheduler {scheduler}" if scheduler else \
+        f"{workers or len(os.sched_getaffinity(0))} local workers"
     if progress:
         print(f"sweep: {len(cases)} cases, {n_reused} cases done, {len(todo)} to run "
               f"({where}) -> {out}", file=sys.stderr, flush=True)
     if todo:
-        try:
-            futures = {submit(run_one, case_fn, cfg, model, c, duration, keep_series): c
-                       for c in todo}
-            with tqdm(total=len(todo), desc="sweep", unit="case", disable=not progress,
-                      file=sys.stderr) as bar:
-                for fut in completed(futures):
-                    c = futures[fut]
-                    try:
-                        result, series = fut.result()
-                    except Exception as e:  # the task itself died (e.g. a killed dask worker)
-                        result, series = {"status": "error",
-                                          "message": f"{type(e).__name__}: {e}"}, None
-                    if series is not None:
-                        save_atomic(series, out / "series" / f"{keys[c]}.nc")
-                    rec = {"key": keys[c], "format": CASE_FORMAT, "model": model,
-                           "duration": duration, "config_digest": digest,
-                           "case": {"z0_mm": c.z0_mm, "v": c.v, "mmf": c.mmf},
-                           "result": result}
-                    _write_atomic(out / "cases" / f"{keys[c]}.json", json.dumps(rec, indent=1))
-                    records[c] = rec
-                    bar.update()
-        finally:
-            close()
+        def args(c):
+            return case_fn, cfg, model, c, duration, keep_series
+
+        runs = _run_dask(todo, args, scheduler) if scheduler else \
+            _run_local(todo, args, workers, case_fn)
+        with closing(runs), tqdm(total=len(todo), desc="sweep", unit="case", file=sys.stderr,
+                                 disable=not progress) as bar:
+            for c, (result, series) in runs:
+                if series is not None:
+                    save_atomic(series, out / "series" / f"{keys[c]}.nc")
+                rec = {"key": keys[c], "format": CASE_FORMAT, "model": model,
+                       "duration": duration, "config_digest": digest,
+                       "case": {"z0_mm": c.z0_mm, "v": c.v, "mmf": c.mmf}, "result": result}
+                _write_atomic(out / "cases" / f"{keys[c]}.json", json.dumps(rec, indent=1))
+                records[c] = rec
+                bar.update()
 
     ds = _assemble(records, z0_mm, speeds, mmfs)
     ds["z0_theory"] = z0_theory.assign_coords(v=speeds, mmf=mmfs)

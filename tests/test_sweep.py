@@ -29,6 +29,11 @@ def failing_case(cfg, model, v, mmf_kat, z0_mm, duration=None, dof=3):
     raise RuntimeError(f"injected failure at z0 = {z0_mm} mm")
 
 
+def pid_case(cfg, model, v, mmf_kat, z0_mm, duration=None, dof=3):
+    """Stands in for run_case: reports the worker's process id."""
+    return {"status": "ok", "message": str(os.getpid()), "z_mean": z0_mm * 1e-3}
+
+
 @pytest.fixture(scope="module")
 def local(ref_cfg, tmp_path_factory):
     out = tmp_path_factory.mktemp("sweep_local")
@@ -88,6 +93,18 @@ def test_worker_exception_recorded_then_retried(ref_cfg, tmp_path):
     # an exception is not a physical outcome: the next run computes the case again
     again = run_sweep(ref_cfg, tmp_path, workers=1, progress=False, **grid)
     assert again.attrs["cases_computed"] == 1 and again.status.item() == "ok"
+
+
+def test_workers_recycled(ref_cfg, tmp_path, monkeypatch):
+    """8 cases, 1 worker replaced every 2 cases: 4 processes, and no hang (CPython #115634)."""
+    import maglev_drake.sweep as sweep
+
+    monkeypatch.setattr(sweep, "MAX_TASKS_PER_CHILD", 2)
+    ds = run_sweep(ref_cfg, tmp_path, workers=1, case_fn=pid_case, progress=False,
+                   **{**GRID, "z0_mm": [30.0, 31.0, 32.0, 33.0], "speeds": [13.0, 14.0],
+                      "mmfs": [300.0]})
+    assert (ds.status == "ok").all()
+    assert len(set(ds.message.values.ravel())) == 4
 
 
 def test_plots(local, tmp_path):
