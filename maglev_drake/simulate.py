@@ -19,7 +19,7 @@ generalized accelerations from the plant's time derivatives (with the force syst
 generalized force), not differences of z. Cost: 8764 derivative evaluations for 10 s of the
 table model; the resampling adds ~0.9 s (one plant evaluation per sample).
 
-The table and mean models stop at the mean-force grid's own range error too (a Runge-Kutta
+The mean model also stops on its curves' own range error (a Runge-Kutta
 stage outside the grid raises there before the step ends).
 
 Termination: the monitor checks every accepted step. A run stops with status
