@@ -73,19 +73,21 @@ def cached_run(cfg, spec):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", nargs="+",
-                    default=["runge_kutta5:fixed:5e-3", "runge_kutta5:fixed:4e-3",
-                             "runge_kutta5:fixed:3e-3", "runge_kutta5:1e-4:0.01",
-                             "runge_kutta5:1e-5:1.3e-3", "runge_kutta3:fixed:2e-3"])
+                    default=["runge_kutta5:fixed:5e-3", "runge_kutta5:fixed:6e-3",
+                             "runge_kutta5:fixed:4e-3", "runge_kutta5:1e-3:5e-3",
+                             "runge_kutta5:1e-4:0.01", "runge_kutta5:1e-5:1.3e-3",
+                             "runge_kutta3:fixed:2e-3"])
     a = ap.parse_args()
     cfg = load_config(None)
     ref = cached_run(cfg, "runge_kutta5:fixed:5e-4")
     check = cached_run(cfg, "runge_kutta5:fixed:1e-3")
-    print(f"reference RK5 fixed 0.5 ms: {int(ref['evals'])} evaluations, {float(ref['wall']):.1f} s "
-          "wall; " + ", ".join(f"t={t:g} s: z={z * 1e3:.4f} mm pitch={p * 1e3:.4f} mrad"
-                               for t, z, p in zip(TIMES, ref["z"], ref["pitch"])))
-    print("reference error estimate (|1 ms - 0.5 ms| / 32): "
-          + ", ".join(f"t={t:g} s: {dz * 1e6 / 32:.3f} um, {dp * 1e6 / 32:.3f} urad" for t, dz, dp
-                      in zip(TIMES, np.abs(check["z"] - ref["z"]), np.abs(check["pitch"] - ref["pitch"]))))
+    print(f"reference RK5 fixed 0.5 ms: {int(ref['evals'])} evaluations, "
+          f"{float(ref['wall']):.1f} s wall; " + ", ".join(
+              f"t={t:g} s: z={z * 1e3:.4f} mm pitch={p * 1e3:.4f} mrad"
+              for t, z, p in zip(TIMES, ref["z"], ref["pitch"])))
+    dz, dp = np.abs(check["z"] - ref["z"]) / 32, np.abs(check["pitch"] - ref["pitch"]) / 32
+    print("reference error estimate (|1 ms - 0.5 ms| / 32): " + ", ".join(
+        f"t={t:g} s: {a * 1e9:.3f} nm, {b * 1e9:.3f} nrad" for t, a, b in zip(TIMES, dz, dp)))
     head = " ".join(f"{f'dz{t:g} um':>9} {f'dp{t:g} urad':>10}" for t in TIMES)
     print(f"{'run':>26} {'wall s':>7} {'evals':>7} {'steps':>6} {'us/eval':>7} {head} "
           f"{'speed-up':>8}")

@@ -1,7 +1,8 @@
 """Draw the coupled diagram (car body + coil-current system) as Graphviz DOT, and SVG if `dot`
 exists.
 
-    python diagrams/coupled.py --out diagrams/out [--dof 3|6] [--v 14] [--mmf 310] [--config my.toml]
+    python diagrams/coupled.py --out diagrams/out [--dof 3|6] [--v 14] [--mmf 310]
+        [--config my.toml]
 """
 
 from __future__ import annotations

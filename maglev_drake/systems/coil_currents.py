@@ -231,7 +231,7 @@ class CoilCurrentSystem(LeafSystem):
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
         self._scm_x = [float(x) for x in self.model.scm_x]
         n = self.model.n_scm
-        state = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
+        state = self._state_port = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
         self.DeclareContinuousState(self.model.line.n_coils)
         self._eval = self.DeclareCacheEntry(
             "coupled_evaluation",
@@ -248,7 +248,8 @@ class CoilCurrentSystem(LeafSystem):
             "drag", 1, lambda c, out: out.SetAtIndex(0, 2.0 * np.sum(self._eval.Eval(c)[1].fx)),
             deps)
         par = self.model.par
-        for name, coef in (("joule_power", 2.0 * par.R * KA * KA), ("magnetic_energy", par.L * KA * KA)):
+        for name, coef in (("joule_power", 2.0 * par.R * KA * KA),
+                           ("magnetic_energy", par.L * KA * KA)):
             self.DeclareVectorOutputPort(
                 name, 1, lambda c, out, a=coef: out.SetAtIndex(0, a * _squares(c)),
                 {self.xc_ticket()})
@@ -256,7 +257,7 @@ class CoilCurrentSystem(LeafSystem):
     def body_motion(self, state):
         """(x, z, pitch, x_dot, z_dot, pitch_dot, yaw), paper convention, of a plant state."""
         if self.dof == 3:
-            x, zd, pd, xd, zdd, pdd = (float(a) for a in state)
+            x, zd, pd, xd, zdd, pdd = state.tolist()
             return x, z_paper(zd), pitch_paper(pd), xd, z_paper(zdd), pitch_paper(pdd), 0.0
         k = paper_kinematics(state, self.dof)
         return (float(k.x), float(k.z), float(k.pitch), float(k.x_dot), float(k.z_dot),
@@ -267,7 +268,7 @@ class CoilCurrentSystem(LeafSystem):
         return evaluate(self.model, self.table, i_ka, *self.body_motion(state)[:6])
 
     def _calc(self, context, value):
-        state = self.get_input_port(0).Eval(context)
+        state = self._state_port.Eval(context)
         i_ka = context.get_continuous_state_vector().CopyToVector()
         *motion, yaw = self.body_motion(state)
         e = evaluate(self.model, self.table, i_ka, *motion)
