@@ -98,7 +98,6 @@ class NumericsConfig:
     motional_emf: bool = True
     duration: float = 10.0
     sample_rate: float = 2000.0
-    accuracy: float = 1e-6
 
 
 @dataclass(frozen=True)
@@ -267,8 +266,6 @@ def validate(cfg: Config) -> None:
         raise ConfigError("numerics.harmonics", n.harmonics, f"must be in [1, {n.x_points // 2})")
     _positive("numerics.duration", n.duration)
     _positive("numerics.sample_rate", n.sample_rate)
-    if not 0 < n.accuracy < 1e-2:
-        raise ConfigError("numerics.accuracy", n.accuracy, "must be in (0, 1e-2)")
 
 
 def reference_path() -> Path:

@@ -29,6 +29,8 @@ Forces are per SCM on ONE side (left = right: the sides are not connected), pape
 
 from __future__ import annotations
 
+import hashlib
+import json
 import os
 import tempfile
 from pathlib import Path
@@ -189,15 +191,15 @@ def compute_tables(cfg: Config, progress: bool = False) -> xr.Dataset:
 
 
 def table_key(cfg: Config) -> str:
-    """Hash of everything the tables depend on."""
-    num = cfg.numerics
-    sub = cfg.replace(numerics={"duration": 1.0, "sample_rate": 1.0, "accuracy": 1e-6,
-                                "motional_emf": True},
-                      vehicle={"mass": 1.0, "inertia": [1.0, 1.0, 1.0], "cg_z": 0.0,
-                               "gravity": 1.0},
-                      guide_wheels={})
-    del num
-    return f"{TABLE_FORMAT}-{sub.digest('vehicle', 'scm', 'ground', 'numerics')}"
+    """Hash of everything the tables depend on (and nothing else)."""
+    d = cfg.to_dict()
+    used = {"scm_x": d["vehicle"]["scm_x"], "polarity": d["vehicle"]["polarity"],
+            "scm": d["scm"], "ground": d["ground"], "front_margin": FRONT_MARGIN,
+            "numerics": {k: d["numerics"][k] for k in ("z_grid_mm", "x_points", "kernel_step",
+                                                        "kernel_span", "speeds", "mmfs_kat",
+                                                        "harmonics")}}
+    text = json.dumps(used, sort_keys=True).encode()
+    return f"{TABLE_FORMAT}-{hashlib.sha256(text).hexdigest()[:16]}"
 
 
 def cache_dir() -> Path:

@@ -257,11 +257,14 @@ def envelope_power(signal, fs, band=_BEAT_BAND, order=4, trim_s=1.0):
         P(t) = |analytic signal|^2, in signal units squared.
     """
     x = np.asarray(signal, dtype=float)
+    k = int(round(trim_s * fs))
+    if x.size - 2 * k < int(2 * fs / band[0]):
+        raise ValueError(f"record of {x.size / fs:g} s too short for an envelope: needs more than "
+                         f"2 x {trim_s:g} s trimmed + {2 / band[0]:g} s")
     sos = scipy.signal.butter(order, band, btype="bandpass", fs=fs, output="sos")
     padlen = min(x.size - 1, int(3 * fs / band[0]))
     y = scipy.signal.sosfiltfilt(sos, x - x.mean(), padlen=padlen)
     power = np.abs(scipy.signal.hilbert(y)) ** 2
-    k = int(round(trim_s * fs))
     t = np.arange(x.size) / fs
     return t[k : x.size - k], power[k : x.size - k]
 

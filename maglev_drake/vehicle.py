@@ -241,6 +241,13 @@ def generalized_force_from_scm(fz_paper, kin: PaperKinematics, scm_x, dof: int, 
     xs = np.asarray(scm_x, float)
     n = len(xs)
     f = np.asarray(fz_paper)
+    if dof == 3 and f.shape[-1] in (n, 2 * n):
+        # planar: Q = (0, F_z,d, M_y,d) with world lever arm X cos(pitch); no points needed
+        both = 2.0 if f.shape[-1] == n else 1.0
+        fx = f if f.shape[-1] == n else f[..., :n] + f[..., n:]
+        total = np.sum(fx, axis=-1)
+        moment = np.sum(fx * xs, axis=-1) * np.cos(kin.pitch)
+        return np.stack([0.0 * total, -both * total, both * moment], axis=-1)
     if f.shape[-1] == n:
         f = np.concatenate([f, f], axis=-1)
         scm_y = 0.0 if scm_y is None else scm_y

@@ -153,3 +153,10 @@ def test_run_summary():
     assert_allclose(list(s["envelope_rate_per_s"].values()), [0.0, 0.0], atol=1e-3)
     assert s["drag_mean_n"] == 350.0
     assert "joule_power_mean_w" not in s
+
+
+def test_short_record_gives_a_clear_error():
+    fs = 2000.0
+    t = np.arange(0, 2.0, 1 / fs)
+    with pytest.raises(ValueError, match="too short"):
+        spectra.beat_frequency(np.sin(2 * np.pi * 2 * t), fs)
