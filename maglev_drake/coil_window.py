@@ -194,18 +194,20 @@ class CouplingTable:
         heights ``z`` (sequences of n_scm floats). Slot m of SCM k has dx = delta_k - m pitch.
         """
         base, w = [], []
+        z0, hz, x0, hx = self.z0, self.hz, self.x0, self.hx
         for d, zk in zip(delta, z):
-            uz = (zk - self.z0) / self.hz
+            uz = (zk - z0) / hz
             iz = int(uz)
             if not 1 <= iz <= self.z_max_index:
                 return self.exact(delta, z)
-            ux = (d - self.x0) / self.hx
+            ux = (d - x0) / hx
             ix = int(ux)
             base.append(ix * self.nz + iz)
             wz = _bspline(uz - iz)
-            w.append([a * b for a in _bspline(ux - ix) for b in wz])
+            for a in _bspline(ux - ix):
+                w.extend((a * wz[0], a * wz[1], a * wz[2], a * wz[3]))
         g = self.table.take(self.offsets + np.array(base)[:, None, None], axis=0)
-        return (np.array(w)[:, None, None, :] @ g)[:, :, 0]            # (n, m, 2)
+        return (np.array(w).reshape(-1, 1, 1, 16) @ g)[:, :, 0]        # (n, m, 2)
 
     def exact(self, delta, z):
         """The same from :func:`window_coupling` (no table), tapered."""

@@ -83,6 +83,7 @@ class CoupledModel:
     cut: float               # coupling cut: reach + margin (m)
     n_slots: int
     slots: np.ndarray        # arange(n_slots)
+    scm_x_list: tuple        # scm_x as Python floats
     force_scale: np.ndarray  # (n, 1): F_k = force_scale_k sum_j i_j[kA] (dM/dx, dM/dz)_jk
     emf_scale: np.ndarray    # (n, 2): di/dt[kA/s] += (dM/dx, dM/dz) . (x_dot, z_dot)_k emf_scale_k
 
@@ -118,7 +119,8 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
     motional = cfg.numerics.motional_emf if motional is None else bool(motional)
     return CoupledModel(
         par=par, line=line, scm_x=scm_x, scm_current=current, motional=motional, cut=cut,
-        n_slots=n_slots, slots=np.arange(n_slots), force_scale=(KA * current)[:, None],
+        n_slots=n_slots, slots=np.arange(n_slots), scm_x_list=tuple(scm_x.tolist()),
+        force_scale=(KA * current)[:, None],
         emf_scale=np.outer(-current / (KA * par.L), [1.0, float(motional)]))
 
 
@@ -149,12 +151,15 @@ def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, 
     line, n_s = model.line, model.n_slots
     c, s = math.cos(pitch), math.sin(pitch)
     j0, delta, zk, vel = [], [], [], []
-    for X in model.scm_x:
+    for X in model.scm_x_list:
         j, d = first_slot(line, x + c * X, model.cut)
-        j0.append(j), delta.append(d), zk.append(z - s * X)
-        vel.append((x_dot - s * pitch_dot * X, z_dot - c * pitch_dot * X))
+        j0.append(j)
+        delta.append(d)
+        zk.append(z - s * X)
+        vel.append(x_dot - s * pitch_dot * X)
+        vel.append(z_dot - c * pitch_dot * X)
     g = table(delta, zk)                                   # (n, m, [dM/dx, dM/dz])
-    vel = np.array(vel)
+    vel = np.array(vel).reshape(-1, 2)
     J = np.add.outer(j0, model.slots)
     j_lo = min(j0)
     if j_lo < 0 or max(j0) + n_s > line.n_coils:           # the window runs off the line
@@ -198,7 +203,7 @@ def fast_generalized_force(fz, x_k, pitch, dof, yaw=0.0):
     function is general and ~100x slower): dof=3 gives [0, F_z,d, tau_y,d]; dof=6
     [tau_d, 0, 0, F_z,d], with the Drake angles from the paper's (roll = 0).
     """
-    fz = [float(f) for f in fz]
+    fz = np.asarray(fz).tolist()
     f = 2.0 * sum(fz)
     mx = 2.0 * math.cos(pitch) * sum(x * fk for x, fk in zip(x_k, fz))   # both sides
     if dof == 3:
