@@ -6,7 +6,8 @@ Models: ``"table"`` (per-SCM steady-state force tables, :func:`builders.build_ta
 ``"mean"`` (their Fourier means as nonlinear springs, :func:`builders.build_mean_force_diagram`)
 and ``"coupled"`` (coil currents as state, ``builders.build_coupled_diagram``).
 
-Integration: explicit Runge-Kutta with error control (:data:`INTEGRATOR`). Every step is logged
+Integration: explicit Runge-Kutta, per model with error control or fixed steps
+(:data:`INTEGRATOR`). Every step is logged
 by a Simulator monitor (time, the diagram's continuous state and its time derivative), so
 logging never shortens a step; the record is then resampled at ``cfg.numerics.sample_rate`` by
 piecewise Hermite interpolation with the exact derivatives: quintic for the positions whose
@@ -60,12 +61,15 @@ STATUSES = ("ok", "out_of_range", "touchdown", "solver_failure")
 # accuracy 1e-4..1e-6 uncapped); at a tighter accuracy it rejects many steps instead. Capped at
 # 8 ms with accuracy 1e-4 it takes every step at the cap, ~880 derivative evaluations per
 # simulated second, within 1.3 um / 0.5 urad of a tight reference; RK3 needs as many
-# evaluations for 3-30 um. The mean model has no harmonics; the coupled model's choice is
-# bench/bench_coupled.py's.
+# evaluations for 3-30 um. The mean model has no harmonics. Coupled model
+# (bench/bench_coupled.py): RK5 with error control rejects about every other step and drifts
+# (-263 um at 1e-4); fixed 5 ms RK5 steps stay within 4 um / 1 urad of a 0.5 ms reference.
+# Entries: scheme, largest (or fixed) step in s, accuracy, error control. An explicit
+# ``accuracy`` argument always turns error control on.
 INTEGRATOR = {
-    "table": ("runge_kutta5", 0.008, 1e-4),
-    "mean": ("runge_kutta5", 0.008, 1e-4),
-    "coupled": ("runge_kutta5", 0.01, 1e-4),
+    "table": ("runge_kutta5", 0.008, 1e-4, True),
+    "mean": ("runge_kutta5", 0.008, 1e-4, True),
+    "coupled": ("runge_kutta5", 0.005, 1e-4, False),
 }
 # Records shorter than this get the sweep metrics only, no spectral summary (the beat analysis
 # trims 1 s at each end and needs several beat periods).
@@ -280,10 +284,14 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     else:
         set_initial_state(plant, plant.GetMyMutableContextFromRoot(context), dof, 1e-3 * z0_mm,
                           1e-3 * pitch0_mrad, v)
-    scheme, max_step, default_accuracy = INTEGRATOR[model]
-    accuracy = default_accuracy if accuracy is None else accuracy
+    scheme, max_step, default_accuracy, error_control = INTEGRATOR[model]
+    if accuracy is None:
+        accuracy = default_accuracy
+    else:
+        error_control = True
     ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
-                                         accuracy=accuracy, use_error_control=True), simulator)
+                                         accuracy=accuracy, use_error_control=error_control),
+                         simulator)
     log_t, log_x, log_xd = [], [], []
     stop = []
     bar = None
@@ -333,7 +341,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     if bar is not None:
         bar.close()
     integ = simulator.get_integrator()
-    stats = {"integrator": scheme, "accuracy": float(accuracy), "max_step_s": float(max_step),
+    stats = {"integrator": scheme, "error_control": int(error_control),
+             "accuracy": float(accuracy), "max_step_s": float(max_step),
              "integration_s": float(wall),
              "steps": int(integ.get_num_steps_taken()),
              "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
