@@ -17,6 +17,8 @@ $(STAMP): pyproject.toml
 env: $(STAMP)
 
 reproduce: $(STAMP)
+	@command -v dot >/dev/null || apt-get install -y -q graphviz >/dev/null 2>&1 || \
+		echo "note: Graphviz 'dot' not available: diagrams are written as DOT only"
 	$(BIN)/maglev-drake reproduce --out $(OUT)
 
 test: $(STAMP)

@@ -3,7 +3,8 @@
 Stages, each writing into the output folder as it finishes:
 
 1. force tables and theory equilibrium (paper §2.3, §3; Figs. 5, 7);
-2. trim and Drake-linearised modes for every (v, MMF) (the beat's two frequencies);
+2. trim and Drake-linearised modes for every (v, MMF) (the beat's two frequencies), and the
+   wiring of the three Drake diagrams (the analogue of the paper's Fig. 8 model);
 3. the beat runs at v = 14 m/s, 310 kAt, z(0) = 40 mm (paper §5.1; Figs. 9-11): the paper's
    decoupled table model and the coupled coil-current model side by side;
 4. the traversing-method sweep (paper §5.2; Figs. 12-14);
@@ -321,8 +322,11 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     res: dict = {}
     _log("force tables and equilibrium")
     res["forces"] = stage_forces(cfg, out)
-    _log("modes")
+    _log("modes and model diagrams (Fig. 8 analogue)")
     res["modes"] = stage_modes(cfg)
+    from .graphviz import write_model_diagrams
+
+    res["diagrams"] = [str(p) for p in write_model_diagrams(cfg, out / "diagrams")]
     res_path.write_text(json.dumps(res, indent=1))
     m = next(r for r in res["modes"] if (r["v_mps"], r["mmf_kat"]) == (BEAT_CASE["v"],
                                                                        BEAT_CASE["mmf"]))
