@@ -2,8 +2,9 @@
 
     python bench/bench_sweep.py [--duration 10] [--workers N]
 
-Sweep: :func:`maglev_drake.sweep.run_sweep` (Drake, all cores, fresh output folder, force tables
-already cached), z(0) = 30..50 mm x v = 13, 14, 15 m/s x MMF = 300, 310, 320 kAt, 10 s each.
+Sweep: :func:`maglev_drake.sweep.run_sweep` (Drake, all cores, force tables already cached),
+z(0) = 30..50 mm x v = 13, 14, 15 m/s x MMF = 300, 310, 320 kAt, 10 s each, into the emptied
+folder out/bench_sweep (its Figs. 12-14 are drawn there afterwards, outside the timing).
 
 Baseline, what a user would write instead: the same 3-DOF model (body-origin heave z, pitch,
 x free with x(0) = 0, x'(0) = v, the C.G. offset coupling them through the full mass matrix;
@@ -19,7 +20,7 @@ bench/results/sweep.json. Targets on the 2-core machine: sweep <= 60 s, >= 5x th
 
 import argparse
 import json
-import tempfile
+import shutil
 import time
 from pathlib import Path
 
@@ -28,6 +29,7 @@ from scipy.integrate import solve_ivp
 
 from maglev_drake.config import load_config
 from maglev_drake.force_tables import load_tables, table_for
+from maglev_drake.plots_sweep import plot_sweep
 from maglev_drake.spectra import summary_metrics
 from maglev_drake.sweep import run_sweep
 from maglev_drake.table_force import ForceTable
@@ -72,11 +74,13 @@ def main():
     load_tables(cfg)  # both sides start from cached tables
     z0_mm = np.arange(30.0, 51.0)
 
-    with tempfile.TemporaryDirectory() as d:
-        t0 = time.perf_counter()
-        ds = run_sweep(cfg, d, model="table", z0_mm=z0_mm, duration=duration,
-                       workers=args.workers)
-        t_sweep = time.perf_counter() - t0
+    run_dir = Path(__file__).resolve().parents[1] / "out" / "bench_sweep"
+    shutil.rmtree(run_dir, ignore_errors=True)  # a fresh sweep, nothing to resume
+    t0 = time.perf_counter()
+    ds = run_sweep(cfg, run_dir, model="table", z0_mm=z0_mm, duration=duration,
+                   workers=args.workers)
+    t_sweep = time.perf_counter() - t0
+    plot_sweep(ds, run_dir)
 
     t0 = time.perf_counter()
     base = {k: np.full(ds.z_mean.shape, np.nan) for k in METRICS}

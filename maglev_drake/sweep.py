@@ -2,8 +2,9 @@
 
 For every case of the grid z(0) x v x MMF (the paper's 21 x 3 x 3 = 189 by default) the vehicle
 starts at rest in heave and pitch at height z(0) and runs at constant speed for ``duration`` s;
-:func:`maglev_drake.simulate.run_case` reduces the run to the §5.2 metrics z_mean = mean z(t),
-z_amp = (max z - min z) / 2, the same for the pitch, and the dominant frequencies.
+the two steps of :func:`maglev_drake.simulate.run_case` (``simulate``, ``run_summary``) reduce the
+run to the §5.2 metrics z_mean = mean z(t), z_amp = (max z - min z) / 2, the same for the pitch,
+and the dominant (modal and beat) frequencies.
 
 Guarantees
 ----------
