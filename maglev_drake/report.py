@@ -85,8 +85,7 @@ def stage_modes(cfg: Config) -> list[dict]:
 
 def stage_beat(cfg: Config, out: Path, modal_hz, duration: float) -> dict:
     from . import plots
-    from .simulate import save_run, simulate
-    from .spectra import run_summary
+    from .simulate import run_summary, save_run, simulate
 
     runs, summaries = {}, {}
     for model in ("table", "coupled"):
@@ -95,9 +94,7 @@ def stage_beat(cfg: Config, out: Path, modal_hz, duration: float) -> dict:
                      duration=duration)
         save_run(r, out / f"beat_{model}.nc")
         runs[model] = r.dataset
-        summaries[model] = {"status": r.status, "message": r.message,
-                            "wall_time_s": r.wall_time,
-                            **(run_summary(r.dataset, modal_hz) if r.status == "ok" else {})}
+        summaries[model] = {"wall_time_s": r.wall_time, **run_summary(r, modal_hz)}
     ds = runs["table"]
     plots.plot_time_response(ds, out / "fig09_time_response.png")
     plots.plot_accelerations(ds, out / "fig10_accelerations.png")
@@ -331,7 +328,7 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     m = next(r for r in res["modes"] if (r["v_mps"], r["mmf_kat"]) == (BEAT_CASE["v"],
                                                                        BEAT_CASE["mmf"]))
     modal_hz = [mm["freq_hz"] for mm in m["modes"]]
-    duration = 3.0 if quick else cfg.numerics.duration
+    duration = 5.0 if quick else cfg.numerics.duration
     res["beat"] = stage_beat(cfg, out, modal_hz, duration)
     res_path.write_text(json.dumps(res, indent=1))
     _log("sweep")
