@@ -1,31 +1,14 @@
-"""Build the mean-force model (car body + the SCMs' mean-force springs; Drake can linearise it) and draw its wiring.
+"""Build the mean-force model (car body + the SCMs' Fourier-mean springs, linearisable) and draw it.
 
     python diagrams/mean_force.py [--out diagrams/out] [--dof 3|6] [--v 14] [--mmf 310] [--config FILE]
 
 Writes mean_force_<dof>dof.dot, and .svg/.png where Graphviz's `dot` is installed.
 """
 
-import argparse
-
 from maglev_drake.builders import build_mean_force_diagram
+from maglev_drake.graphviz import diagram_script
 from maglev_drake.mean_force import curves_for
-from maglev_drake.config import load_config
-from maglev_drake.graphviz import write_graphviz
-
-
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", default="diagrams/out", help="output folder")
-    ap.add_argument("--dof", type=int, choices=(3, 6), default=3)
-    ap.add_argument("--v", type=float, default=14.0, help="speed, m/s")
-    ap.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt")
-    ap.add_argument("--config", default=None, help="TOML over the reference vehicle")
-    args = ap.parse_args(argv)
-    cfg = load_config(args.config)
-    diagram, _ = build_mean_force_diagram(cfg, curves_for(cfg, args.v, args.mmf), args.dof)
-    for path in write_graphviz(diagram, f"{args.out}/mean_force_{args.dof}dof"):
-        print(path)
-
 
 if __name__ == "__main__":
-    main()
+    diagram_script("mean_force", lambda cfg, v, mmf, dof: build_mean_force_diagram(
+        cfg, curves_for(cfg, v, mmf), dof)[0], __doc__)

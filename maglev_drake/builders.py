@@ -12,6 +12,23 @@ from .systems.mean_force import MeanForceSystem
 from .vehicle import VehicleHandles, add_vehicle
 
 
+def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagram_name=None):
+    """Close the loop plant state -> force system -> plant generalized force; export outputs."""
+    builder = DiagramBuilder()
+    plant, vehicle = add_vehicle(builder, cfg, dof)
+    builder.AddSystem(force)
+    force.set_name(name)
+    builder.Connect(plant.get_state_output_port(), force.GetInputPort("vehicle_state"))
+    builder.Connect(force.GetOutputPort("generalized_force"),
+                    plant.get_applied_generalized_force_input_port())
+    builder.ExportOutput(plant.get_state_output_port(), "vehicle_state")
+    for port in outputs:
+        builder.ExportOutput(force.GetOutputPort(port), port)
+    diagram = builder.Build()
+    diagram.set_name(f"{diagram_name or name}_{dof}dof")
+    return diagram, plant, vehicle
+
+
 @dataclass(frozen=True)
 class MeanForceHandles:
     """Subsystems of the mean-force diagram. The diagram exports the outputs
@@ -25,17 +42,8 @@ class MeanForceHandles:
 
 def build_mean_force_diagram(cfg: Config, curves: MeanForceCurves, dof: int = 3):
     """Car body + :class:`MeanForceSystem` springs; return ``(diagram, MeanForceHandles)``."""
-    builder = DiagramBuilder()
-    plant, vehicle = add_vehicle(builder, cfg, dof)
-    force = builder.AddSystem(MeanForceSystem(cfg.vehicle, curves, dof))
-    force.set_name("mean_force")
-    builder.Connect(plant.get_state_output_port(), force.GetInputPort("vehicle_state"))
-    builder.Connect(force.GetOutputPort("generalized_force"),
-                    plant.get_applied_generalized_force_input_port())
-    builder.ExportOutput(plant.get_state_output_port(), "vehicle_state")
-    builder.ExportOutput(force.GetOutputPort("scm_forces"), "scm_forces")
-    diagram = builder.Build()
-    diagram.set_name(f"mean_force_{dof}dof")
+    force = MeanForceSystem(cfg.vehicle, curves, dof)
+    diagram, plant, vehicle = _vehicle_with_force(cfg, dof, force, "mean_force", ["scm_forces"])
     return diagram, MeanForceHandles(dof=dof, plant=plant, vehicle=vehicle, force=force)
 
 
@@ -62,18 +70,9 @@ def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tab
     from .table_force import ForceTable
 
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
-    builder = DiagramBuilder()
-    plant, vehicle = add_vehicle(builder, cfg, dof)
-    force = builder.AddSystem(TableForceSystem(cfg.vehicle, ForceTable.from_dataset(ds), dof))
-    force.set_name("table_force")
-    builder.Connect(plant.get_state_output_port(), force.GetInputPort("vehicle_state"))
-    builder.Connect(force.GetOutputPort("generalized_force"),
-                    plant.get_applied_generalized_force_input_port())
-    builder.ExportOutput(plant.get_state_output_port(), "vehicle_state")
-    builder.ExportOutput(force.GetOutputPort("scm_forces"), "scm_forces")
-    builder.ExportOutput(force.GetOutputPort("range_margin"), "range_margin")
-    diagram = builder.Build()
-    diagram.set_name(f"table_force_{dof}dof")
+    force = TableForceSystem(cfg.vehicle, ForceTable.from_dataset(ds), dof)
+    diagram, plant, vehicle = _vehicle_with_force(cfg, dof, force, "table_force",
+                                                  ["scm_forces", "range_margin"])
     return diagram, TableHandles(dof=dof, plant=plant, vehicle=vehicle, force=force)
 
 
@@ -113,16 +112,8 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
     Initialise a context with :meth:`CoupledHandles.initialize`."""
     from .systems.coil_currents import CoilCurrentSystem
 
-    builder = DiagramBuilder()
-    plant, vehicle = add_vehicle(builder, cfg, dof)
-    coils = builder.AddSystem(CoilCurrentSystem(cfg, mmf_kat, dof, motional))
-    coils.set_name("coil_currents")
-    builder.Connect(plant.get_state_output_port(), coils.GetInputPort("vehicle_state"))
-    builder.Connect(coils.GetOutputPort("generalized_force"),
-                    plant.get_applied_generalized_force_input_port())
-    builder.ExportOutput(plant.get_state_output_port(), "vehicle_state")
-    for name in ("scm_forces", "drag", "joule_power", "magnetic_energy"):
-        builder.ExportOutput(coils.GetOutputPort(name), name)
-    diagram = builder.Build()
-    diagram.set_name(f"coupled_{dof}dof")
+    coils = CoilCurrentSystem(cfg, mmf_kat, dof, motional)
+    diagram, plant, vehicle = _vehicle_with_force(
+        cfg, dof, coils, "coil_currents", ["scm_forces", "drag", "joule_power", "magnetic_energy"],
+        diagram_name="coupled")
     return diagram, CoupledHandles(dof=dof, v=float(v), plant=plant, vehicle=vehicle, coils=coils)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import shutil
 import subprocess
 from pathlib import Path
@@ -35,3 +36,19 @@ def write_model_diagrams(cfg, out_dir, v: float = 14.0, mmf_kat: float = 310.0,
         "coupled": build_coupled_diagram(cfg, v, mmf_kat, dof)[0],
     }
     return [p for name, d in built.items() for p in write_graphviz(d, out_dir / f"{name}_{dof}dof")]
+
+
+def diagram_script(name: str, build, doc: str, argv=None) -> None:
+    """Command line of the diagrams/ scripts: ``build(cfg, v, mmf_kat, dof) -> diagram``."""
+    from .config import load_config
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    ap.add_argument("--out", default="diagrams/out", help="output folder")
+    ap.add_argument("--dof", type=int, choices=(3, 6), default=3)
+    ap.add_argument("--v", type=float, default=14.0, help="speed, m/s")
+    ap.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt")
+    ap.add_argument("--config", default=None, help="TOML over the reference vehicle")
+    args = ap.parse_args(argv)
+    diagram = build(load_config(args.config), args.v, args.mmf, args.dof)
+    for path in write_graphviz(diagram, f"{args.out}/{name}_{args.dof}dof"):
+        print(path)
