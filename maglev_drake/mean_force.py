@@ -35,6 +35,10 @@ def _values(z):
     return z.astype(float)
 
 
+class OutsideGrid(ValueError):
+    """An SCM height left the grid of the force curves (never extrapolated)."""
+
+
 class MeanForceCurves:
     """Per-side, per-SCM mean vertical force ``F_i(z)`` on a z grid.
 
@@ -73,7 +77,7 @@ class MeanForceCurves:
         out = (val < self.z[0]) | (val > self.z[-1]) | ~np.isfinite(val)
         if np.any(out):
             idx = np.argwhere(out)[0]
-            raise ValueError(
+            raise OutsideGrid(
                 f"SCM {idx[-1] + 1} at z = {1e3 * val[tuple(idx)]:.3f} mm is outside the "
                 f"mean-force grid [{1e3 * self.z[0]:g}, {1e3 * self.z[-1]:g}] mm")
         j = np.clip(np.searchsorted(self.z, val, side="right") - 1, 0, len(self.z) - 2)
@@ -104,8 +108,8 @@ def mean_force_model(state, vehicle, curves: MeanForceCurves, dof: int):
     for k, side in enumerate(("left", "right")):
         try:
             sides.append(curves.force(heights[..., k, :]))
-        except ValueError as e:
-            raise ValueError(f"{side} {e}") from None
+        except OutsideGrid as e:
+            raise OutsideGrid(f"{side} {e}") from None
     f = np.concatenate(sides, axis=-1)
     return f, generalized_force_from_scm(f, kin, vehicle.scm_x, dof, vehicle.scm_y)
 

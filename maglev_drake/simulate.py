@@ -50,6 +50,7 @@ from scipy.optimize import brentq
 from . import spectra
 from .config import Config, ConfigError
 from .force_tables import save_atomic, table_for
+from .mean_force import OutsideGrid
 from .table_force import both_sides
 from .vehicle import DOFS, paper_kinematics, scm_heights_lr, set_initial_state
 
@@ -327,10 +328,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         simulator.AdvanceTo(duration)
     except (RuntimeError, ValueError) as e:  # Drake integrator failures, force-model errors
         text = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        if "outside the mean-force grid" in text:
-            status = "out_of_range"
-        else:
-            status = "solver_failure"
+        status = "out_of_range" if isinstance(e, OutsideGrid) else "solver_failure"
         t_fail = log_t[-1] if log_t else 0.0
         message = f"{text} (stopped at t = {t_fail:.6f} s)"
     wall = _time.perf_counter() - t_wall
