@@ -41,7 +41,7 @@ REFERENCE = ("runge_kutta5", 0.001, 1e-10)
 def run(cfg, z0_mm, scheme, max_step, accuracy):
     """simulate() with the table model's integrator set to (scheme, max_step, accuracy)."""
     saved = sim_mod.INTEGRATOR["table"]
-    sim_mod.INTEGRATOR["table"] = (scheme, max_step, accuracy)
+    sim_mod.INTEGRATOR["table"] = (scheme, max_step, accuracy, True)
     try:
         c0 = time.process_time()
         r = sim_mod.simulate(cfg, "table", V, MMF, z0_mm, duration=T)
@@ -53,7 +53,7 @@ def run(cfg, z0_mm, scheme, max_step, accuracy):
 
 def _table_simulator(cfg, z0_mm, log_period=None):
     """Simulator of the table diagram with the default integrator; optionally a state logger."""
-    scheme, max_step, acc = sim_mod.INTEGRATOR["table"]
+    scheme, max_step, acc, _ = sim_mod.INTEGRATOR["table"]
     b = DiagramBuilder()
     plant, _ = add_vehicle(b, cfg, 3)
     force = b.AddSystem(TableForceSystem(cfg.vehicle,
@@ -113,12 +113,12 @@ def main():
         r, cpu = run(cfg, a.z0, scheme, max_step, acc)
         dz = 1e6 * abs(float(r.dataset.z[-1]) - zr)
         dp = 1e6 * abs(float(r.dataset.pitch[-1]) - pr)
-        mark = " <- default" if (scheme, max_step, acc) == sim_mod.INTEGRATOR["table"] else ""
+        mark = " <- default" if (scheme, max_step, acc, True) == sim_mod.INTEGRATOR["table"] else ""
         print(f"{scheme:>13} {max_step:8.3f} {acc:6.0e} {r.stats['integration_s']:8.2f} "
               f"{r.wall_time:7.2f} {cpu:6.2f} {r.stats['derivative_evaluations']:6d} "
               f"{r.stats['steps']:5d} {dz:8.3f} {dp:8.3f} "
               f"{ref_wall / r.stats['integration_s']:7.1f}{mark}", flush=True)
-    d, cpu = run(cfg, a.z0, *sim_mod.INTEGRATOR["table"])
+    d, cpu = run(cfg, a.z0, *sim_mod.INTEGRATOR["table"][:3])
     print(f"\nlogging, default integrator: monitor every step + Hermite resampling "
           f"{d.stats['integration_s']:.2f} s integration, {d.wall_time:.2f} s whole simulate() "
           f"(incl. forces and plant accelerations at the 20001 samples)")
