@@ -22,8 +22,17 @@ Guarantees
   (one row per case), both written atomically; each case's time series only with
   ``keep_series`` (``DIR/series/<key>.nc``).
 
+Batching: table-model cases at one speed run together, many vehicles in one Drake diagram
+(:func:`maglev_drake.batch.simulate_batch`, same integrator and metrics as a single run): the
+missing cases are grouped by speed and split into batches of at most :data:`MAX_BATCH`, at
+least two per worker slot so that the slots stay busy and a killed sweep keeps finished
+batches. Each case's file is still written on its own when its batch returns, so resuming
+works per case. A batch in which any vehicle fails runs its cases one by one (see
+:mod:`maglev_drake.batch`). Single cases, the coupled model, ``case_fn`` and ``keep_series``
+(the full record of a single run) go through :func:`maglev_drake.simulate.run_case`'s steps.
+
 Execution: locally, a ``ProcessPoolExecutor`` on all cores whose worker processes are replaced
-every :data:`MAX_TASKS_PER_CHILD` cases (Drake's Python LeafSystems leak across diagrams built in
+every :data:`MAX_TASKS_PER_CHILD` tasks (Drake's Python LeafSystems leak across diagrams built in
 one process, DESIGN.md §5), forked from a server that has the simulator imported already; or,
 with ``scheduler``, the tasks of an existing ``dask.distributed`` cluster. Workers get the
 config dataclass and return plain values; all files are written by the calling process, so a
@@ -59,6 +68,7 @@ from .config import Config, ConfigError, load_config
 
 CASE_FORMAT = 1
 MAX_TASKS_PER_CHILD = 24
+MAX_BATCH = 64  # table-model cases per diagram (a 63-vehicle batch of 10 s: ~12 s, 3 s fixed)
 MODELS = ("table", "coupled")
 FINAL = ("ok", "out_of_range", "touchdown", "solver_failure")
 DOF = 3
@@ -157,7 +167,8 @@ FIELDS = {
     "z_beat_hz": ("Hz", "beat frequency of z (envelope)"),
     "pitch_beat_hz": ("Hz", "beat frequency of the pitch (envelope)"),
     "steps": ("1", "integrator steps"),
-    "wall_time": ("s", "wall time of the whole case in its worker (build, run, summary)"),
+    "wall_time": ("s", "wall time of the case in its worker (build, run, summary; a batched "
+                       "case: its share of the batch)"),
 }
 STRINGS = ("status", "message")
 
@@ -227,6 +238,50 @@ def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
     return out, series
 
 
+def run_batch(cfg: Config, cases: tuple, duration: float) -> list[tuple[dict, None]]:
+    """Run table-model cases of one speed in one diagram in a worker: per case (sweep fields,
+    None), ``wall_time`` the case's share of the batch. Never raises (like :func:`run_one`)."""
+    t0 = time.perf_counter()
+    try:
+        from .batch import simulate_batch
+
+        v = cases[0].v
+        if any(c.v != v for c in cases):
+            raise ValueError("a batch holds cases of one speed")
+        summaries = simulate_batch(cfg, v, [c.mmf for c in cases], [c.z0_mm for c in cases],
+                                   duration, tables=_tables(cfg, v, cases[0].mmf))
+        outs = [_flat(s) for s in summaries]
+    except Exception as e:  # recorded for every case of the batch, the sweep goes on
+        tb = traceback.extract_tb(e.__traceback__)[-1]
+        outs = [{"status": "error",
+                 "message": f"{type(e).__name__}: {e} ({Path(tb.filename).name}:{tb.lineno})"}
+                for _ in cases]
+    share = (time.perf_counter() - t0) / len(cases)
+    return [({**o, "wall_time": share}, None) for o in outs]
+
+
+def run_task(case_fn, cfg: Config, model: str, cases: tuple, duration: float,
+             keep_series: bool) -> list[tuple[dict, xr.Dataset | None]]:
+    """One worker task: a single case (:func:`run_one`) or a batch (:func:`run_batch`)."""
+    if len(cases) == 1:
+        return [run_one(case_fn, cfg, model, cases[0], duration, keep_series)]
+    return run_batch(cfg, cases, duration)
+
+
+def _tasks(todo, model, batched, slots):
+    """Tuples of cases, one per worker task: singletons, or for the batched table model
+    same-speed groups split evenly into batches of at most ``min(MAX_BATCH, n / (2 slots))``."""
+    if not (batched and model == "table"):
+        return [(c,) for c in todo]
+    size = max(1, min(MAX_BATCH, math.ceil(len(todo) / (2 * slots))))
+    tasks = []
+    for v in dict.fromkeys(c.v for c in todo):
+        group = [c for c in todo if c.v == v]
+        n_batch = math.ceil(len(group) / size)
+        tasks += [tuple(b) for b in np.array_split(np.array(group, dtype=object), n_batch)]
+    return tasks
+
+
 # ----------------------------------------------------------------------------- the sweep
 
 
@@ -246,46 +301,51 @@ def _theory(cfg: Config, speeds, mmfs) -> xr.DataArray:
                         attrs={"units": "m", "long_name": "theory equilibrium height (paper §3)"})
 
 
-def _outcome(fut) -> tuple[dict, xr.Dataset | None]:
+def _outcomes(fut, cases) -> list[tuple[dict, xr.Dataset | None]]:
     try:
         return fut.result()
     except Exception as e:  # its worker process died: recorded, retried next run
-        return {"status": "error", "message": f"{type(e).__name__}: {e}"}, None
+        return [({"status": "error", "message": f"{type(e).__name__}: {e}"}, None)
+                for _ in cases]
 
 
-def _run_local(todo, args, workers, case_fn):
-    """Yield (case, outcome) as local worker processes finish them.
+def _run_local(make_tasks, args, workers, case_fn):
+    """Yield (case, outcome) as local worker processes finish their tasks.
 
-    At most one case per worker is in flight: with a queued backlog, CPython 3.11-3.14's
+    At most one task per worker is in flight: with a queued backlog, CPython 3.11-3.14's
     ProcessPoolExecutor stops replacing workers that reached ``max_tasks_per_child`` and hangs
-    (python/cpython#115634); submitting as cases finish never builds that backlog.
+    (python/cpython#115634); submitting as tasks finish never builds that backlog.
     """
     n = workers or len(os.sched_getaffinity(0))
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["maglev_drake.simulate" if case_fn is None else case_fn.__module__])
+    ctx.set_forkserver_preload(["maglev_drake.batch" if case_fn is None else case_fn.__module__])
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
-    queue, running = iter(todo), {}
+    queue, running = iter(make_tasks(n)), {}
     try:
         while True:
-            while len(running) < n and (c := next(queue, None)) is not None:
-                running[pool.submit(run_one, *args(c))] = c
+            while len(running) < n and (task := next(queue, None)) is not None:
+                running[pool.submit(run_task, *args(task))] = task
             if not running:
                 return
             done, _ = wait(running, return_when=FIRST_COMPLETED)
             for fut in done:
-                yield running.pop(fut), _outcome(fut)
+                task = running.pop(fut)
+                yield from zip(task, _outcomes(fut, task))
     finally:
         pool.shutdown(cancel_futures=True)
 
 
-def _run_dask(todo, args, scheduler):
+def _run_dask(make_tasks, args, scheduler):
     """Yield (case, outcome) as the tasks of a dask.distributed cluster finish them."""
     from distributed import Client, as_completed
 
     with Client(scheduler, set_as_default=False) as client:
-        futures = {client.submit(run_one, *args(c), pure=False): c for c in todo}
+        slots = max(1, sum(client.nthreads().values()))
+        futures = {client.submit(run_task, *args(task), pure=False): task
+                   for task in make_tasks(slots)}
         for fut in as_completed(futures, loop=client.loop):
-            yield futures[fut], _outcome(fut)
+            task = futures[fut]
+            yield from zip(task, _outcomes(fut, task))
 
 
 def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 51.0),
@@ -360,11 +420,13 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
         print(f"sweep: {len(cases)} cases, {n_reused} cases done, {len(todo)} to run "
               f"({where}) -> {out}", file=sys.stderr, flush=True)
     if todo:
-        def args(c):
-            return case_fn, cfg, model, c, duration, keep_series
+        def args(task):
+            return case_fn, cfg, model, task, duration, keep_series
 
-        runs = _run_dask(todo, args, scheduler) if scheduler else \
-            _run_local(todo, args, workers, case_fn)
+        batched = case_fn is None and not keep_series
+        make_tasks = functools.partial(_tasks, todo, model, batched)
+        runs = _run_dask(make_tasks, args, scheduler) if scheduler else \
+            _run_local(make_tasks, args, workers, case_fn)
         with closing(runs), tqdm(total=len(todo), desc="sweep", unit="case", file=sys.stderr,
                                  disable=not progress) as bar:
             for c, (result, series) in runs:

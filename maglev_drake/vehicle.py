@@ -42,6 +42,7 @@ from pydrake.multibody.tree import (
     RotationalInertia,
     RpyFloatingJoint,
     SpatialInertia,
+    default_model_instance,
 )
 from pydrake.math import RigidTransform
 
@@ -97,22 +98,13 @@ def add_vehicle(builder, cfg: Config, dof: int = 3):
     plant = builder.AddSystem(MultibodyPlant(time_step=0.0))
     plant.set_name("plant")
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -veh.gravity])
-    inertia = SpatialInertia.MakeFromCentralInertia(
-        veh.mass, paper_to_drake([0.0, 0.0, veh.cg_z]), RotationalInertia(*veh.inertia))
-    body = plant.AddRigidBody("car_body", inertia)
+    inertia = _spatial_inertia(veh)
     world = plant.world_frame()
     bushings = ()
     if dof == 3:
-        slide_x = plant.AddRigidBody("slider_x", SpatialInertia.Zero())
-        slide_z = plant.AddRigidBody("slider_z", SpatialInertia.Zero())
-        joints = (
-            plant.AddJoint(PrismaticJoint("x", world, slide_x.body_frame(), [1.0, 0.0, 0.0])),
-            plant.AddJoint(PrismaticJoint("z", slide_x.body_frame(), slide_z.body_frame(),
-                                          [0.0, 0.0, 1.0])),
-            plant.AddJoint(RevoluteJoint("pitch", slide_z.body_frame(), body.body_frame(),
-                                         [0.0, 1.0, 0.0])),
-        )
+        body, joints = _add_planar_body(plant, inertia, default_model_instance())
     else:
+        body = plant.AddRigidBody("car_body", inertia)
         joints = (plant.AddJoint(RpyFloatingJoint("floating", world, body.body_frame())),)
         gw = cfg.guide_wheels
         k = [0.0, gw.lateral_stiffness, 0.0]
@@ -130,6 +122,59 @@ def add_vehicle(builder, cfg: Config, dof: int = 3):
     assert [j.position_start() for j in joints] == ([0, 1, 2] if dof == 3 else [0])
     assert plant.num_multibody_states() == N_STATE[dof]
     return plant, VehicleHandles(dof=dof, body=body, joints=joints, bushings=bushings)
+
+
+def _spatial_inertia(veh: VehicleConfig):
+    return SpatialInertia.MakeFromCentralInertia(
+        veh.mass, paper_to_drake([0.0, 0.0, veh.cg_z]), RotationalInertia(*veh.inertia))
+
+
+def _add_planar_body(plant, inertia, instance):
+    """Car body on the x -> z -> pitch joint chain (dof=3) in model instance ``instance``."""
+    body = plant.AddRigidBody("car_body", instance, inertia)
+    slide_x = plant.AddRigidBody("slider_x", instance, SpatialInertia.Zero())
+    slide_z = plant.AddRigidBody("slider_z", instance, SpatialInertia.Zero())
+    joints = (
+        plant.AddJoint(PrismaticJoint("x", plant.world_frame(), slide_x.body_frame(),
+                                      [1.0, 0.0, 0.0])),
+        plant.AddJoint(PrismaticJoint("z", slide_x.body_frame(), slide_z.body_frame(),
+                                      [0.0, 0.0, 1.0])),
+        plant.AddJoint(RevoluteJoint("pitch", slide_z.body_frame(), body.body_frame(),
+                                     [0.0, 1.0, 0.0])),
+    )
+    return body, joints
+
+
+def add_planar_vehicles(builder, cfg: Config, n: int):
+    """Add a continuous MultibodyPlant holding ``n`` independent 3-DOF car bodies, vehicle k in
+    its own model instance ``"vehicle_k"``; return ``(plant, [VehicleHandles] * n)``.
+
+    Each vehicle is the ``dof=3`` body of :func:`add_vehicle`. The vehicles' states are not
+    assumed contiguous in the plant's state: read vehicle k's ``[x, z_d, theta_d]`` at the
+    joints' ``position_start()`` and its rates at ``num_positions() + velocity_start()``
+    (:func:`planar_state_index`).
+    """
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n!r}")
+    plant = builder.AddSystem(MultibodyPlant(time_step=0.0))
+    plant.set_name("plant")
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -cfg.vehicle.gravity])
+    inertia = _spatial_inertia(cfg.vehicle)
+    handles = []
+    for k in range(n):
+        body, joints = _add_planar_body(plant, inertia, plant.AddModelInstance(f"vehicle_{k}"))
+        handles.append(VehicleHandles(dof=3, body=body, joints=joints, bushings=()))
+    plant.Finalize()
+    assert plant.num_multibody_states() == n * N_STATE[3]
+    return plant, handles
+
+
+def planar_state_index(plant, handles):
+    """Indices (n, 6) into the plant's state of each vehicle's ``[x, z_d, theta_d, x_dot,
+    z_dot_d, theta_dot_d]`` (the order :func:`paper_kinematics` reads for ``dof=3``)."""
+    nq = plant.num_positions()
+    return np.array([[j.position_start() for j in h.joints]
+                     + [nq + j.velocity_start() for j in h.joints] for h in handles], dtype=int)
 
 
 def paper_kinematics(state, dof: int) -> PaperKinematics:

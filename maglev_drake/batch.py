@@ -1,0 +1,224 @@
+"""Many table-model runs in one Drake diagram: N vehicles on one speed's force tables.
+
+The sweep's table-model cases at one speed differ only in z(0) and MMF. Here N independent
+3-DOF car bodies (:func:`maglev_drake.vehicle.add_planar_vehicles`, one model instance each)
+share one continuous MultibodyPlant and one
+:class:`maglev_drake.systems.batch_table_force.BatchTableForceSystem`, which evaluates all N x 4
+SCM forces per derivative in one numpy call; vehicle k runs at its own MMF through the exact
+scaling F ∝ MMF^2 of the tables. The vehicles do not interact: the plant's mass matrix is block
+diagonal.
+
+Integration: the table model's settings of :data:`maglev_drake.simulate.INTEGRATOR` (RK5, steps
+capped at 8 ms, accuracy 1e-4). Drake's error control takes the infinity norm of the weighted
+error over all states, i.e. the worst vehicle's, so every vehicle gets at least the accuracy of
+its single run; at the reference settings the single runs take every step at the cap, and so
+does the batch (same steps, same trajectories to round-off: ``tests/test_batch.py``).
+
+Record: a monitor logs every step (time, the plant state, its derivative). z and the pitch are
+resampled at ``cfg.numerics.sample_rate`` by the quintic Hermite interpolant of
+:mod:`maglev_drake.simulate` (z, z_dot, z_ddot at both step ends), for all vehicles in one
+vectorised evaluation. The accelerations z_ddot, pitch_ddot (for the modal peaks of
+:func:`maglev_drake.spectra.run_summary`) are that interpolant's second derivative: the plant's
+exact accelerations at the step ends, C2 in between (no per-sample plant evaluation).
+
+Failures: when any vehicle leaves the table's z range or reaches touchdown (the monitor's check
+of :func:`maglev_drake.simulate.simulate`), or Drake's integrator throws, the batch stops and
+every one of its cases is run again on its own through :func:`maglev_drake.simulate.run_case`
+(with the same tables), so a failing vehicle gets exactly the status and message of a single
+run and does not affect the others. On the paper's grid this never happens.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass
+
+import numpy as np
+import xarray as xr
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from scipy.interpolate import BPoly
+
+from .config import Config
+from .frames import pitch_paper, z_paper
+from .simulate import (INTEGRATOR, SimResult, _check_inputs, _heights, _Model, _plant_index,
+                       run_case, run_summary, simulate)
+from .vehicle import add_planar_vehicles, paper_state, planar_state_index
+
+
+@dataclass(frozen=True)
+class BatchHandles:
+    """Subsystems of the batched table diagram. ``state_index`` (N, 6): plant-state indices of
+    each vehicle's ``[x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d]``; ``mmf_table``: the MMF of
+    the tables the force system holds (vehicle k's forces are scaled by (MMF_k / it)^2). The
+    diagram exports ``vehicle_states`` (the plant state) and ``range_margin`` (N x 8, m)."""
+
+    plant: object
+    vehicles: tuple
+    force: object
+    state_index: np.ndarray
+    mmf_table: float
+
+
+def _tables(cfg, v, mmf_kats, tables):
+    from .force_tables import table_for
+
+    ds = table_for(cfg, v, float(mmf_kats[0])) if tables is None else tables
+    return ds, float(ds.attrs["mmf"])
+
+
+def build_batch_table_diagram(cfg: Config, v: float, mmf_kats, dof: int = 3, tables=None):
+    """N vehicles (one per entry of ``mmf_kats``, kAt) + :class:`BatchTableForceSystem` on the
+    tables at speed ``v``; return ``(diagram, BatchHandles)``.
+
+    ``tables`` (like :func:`maglev_drake.force_tables.table_for`'s output, with attribute
+    ``mmf``) replaces ``table_for(cfg, v, mmf_kats[0])``. Only ``dof=3``.
+    """
+    from .systems.batch_table_force import BatchTableForceSystem
+    from .table_force import ForceTable
+
+    if dof != 3:
+        raise ValueError(f"the batched table model is 3-DOF only, got dof={dof!r}")
+    mmf_kats = np.atleast_1d(np.asarray(mmf_kats, float))
+    ds, mmf_table = _tables(cfg, v, mmf_kats, tables)
+    builder = DiagramBuilder()
+    plant, vehicles = add_planar_vehicles(builder, cfg, len(mmf_kats))
+    index = planar_state_index(plant, vehicles)
+    force = builder.AddSystem(BatchTableForceSystem(
+        cfg.vehicle, ForceTable.from_dataset(ds), (mmf_kats / mmf_table) ** 2, index))
+    force.set_name("batch_table_force")
+    builder.Connect(plant.get_state_output_port(), force.GetInputPort("plant_state"))
+    builder.Connect(force.GetOutputPort("generalized_force"),
+                    plant.get_applied_generalized_force_input_port())
+    builder.ExportOutput(plant.get_state_output_port(), "vehicle_states")
+    builder.ExportOutput(force.GetOutputPort("range_margin"), "range_margin")
+    diagram = builder.Build()
+    diagram.set_name(f"batch_table_force_{len(mmf_kats)}x3dof")
+    return diagram, BatchHandles(plant=plant, vehicles=tuple(vehicles), force=force,
+                                 state_index=index, mmf_table=mmf_table)
+
+
+def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | None = None,
+                   tables: xr.Dataset | None = None) -> list[dict]:
+    """Run N table-model cases at speed ``v`` in one diagram; see the module docstring.
+
+    Parameters
+    ----------
+    cfg : Config
+    v : float
+        Speed, m/s (all vehicles).
+    mmf_kats, z0_mm : array_like (N,)
+        Each vehicle's MMF (kAt) and initial height (mm, paper z down); it starts from rest in
+        heave and pitch like :func:`maglev_drake.simulate.simulate`.
+    duration : float, optional
+        Simulated time, s (default ``cfg.numerics.duration``).
+    tables : xarray.Dataset, optional
+        Force tables at speed ``v`` for the MMF in their attribute ``mmf``.
+
+    Returns
+    -------
+    list of dict
+        Per vehicle, what :func:`maglev_drake.simulate.run_summary` gives for its single run
+        (status, message, the four metrics, modal and harmonic peaks, beat, ...), with
+        ``wall_time`` the vehicle's share (1/N) of the whole call, the batch's integrator
+        statistics and ``batch_size`` N.
+    """
+    mmf_kats = np.atleast_1d(np.asarray(mmf_kats, float))
+    z0_mm = np.atleast_1d(np.asarray(z0_mm, float))
+    if mmf_kats.shape != z0_mm.shape or mmf_kats.ndim != 1:
+        raise ValueError(f"mmf_kats and z0_mm must be 1-D of equal length, got "
+                         f"{mmf_kats.shape} and {z0_mm.shape}")
+    t_start = _time.perf_counter()
+    ds, mmf_table = _tables(cfg, v, mmf_kats, tables)
+    z_range = (float(ds.z[0]), float(ds.z[-1]))
+    for mmf, z0 in zip(mmf_kats, z0_mm):
+        duration_s = _check_inputs(cfg, "table", v, mmf, z0, duration, 3, None, z_range)
+    n = len(z0_mm)
+    diagram, h = build_batch_table_diagram(cfg, v, mmf_kats, tables=ds)
+    plant = h.plant
+    pidx = _plant_index(_Model(diagram, plant))
+    col = pidx[h.state_index]  # (N, 6): diagram-state index of each vehicle's state
+
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    x0 = np.zeros(plant.num_multibody_states())
+    for k, z0 in enumerate(z0_mm):
+        x0[h.state_index[k]] = paper_state(3, 1e-3 * z0, x_dot=v)
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
+    scheme, max_step, accuracy, error_control = INTEGRATOR["table"]
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
+                                         accuracy=accuracy, use_error_control=error_control),
+                         simulator)
+    margin_port = diagram.GetOutputPort("range_margin")
+    touchdown = cfg.vehicle.touchdown_z
+    log_t, log_x, log_xd, stop = [], [], [], []
+
+    def monitor(ctx):
+        t = ctx.get_time()
+        if log_t and t <= log_t[-1]:
+            return EventStatus.DidNothing()
+        x = ctx.get_continuous_state_vector().CopyToVector()
+        log_t.append(t)
+        log_x.append(x)
+        log_xd.append(diagram.EvalTimeDerivatives(ctx).CopyToVector())
+        if margin_port.Eval(ctx).min() < 0 or _heights(x[col], cfg, 3).max() >= touchdown:
+            stop.append(t)
+            return EventStatus.ReachedTermination(diagram, "SCM height limit")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    t_wall = _time.perf_counter()
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration_s)
+    except (RuntimeError, ValueError):  # Drake integrator failure: the single runs tell
+        stop.append(context.get_time())
+    if stop:
+        return _one_by_one(cfg, v, mmf_kats, z0_mm, duration_s, tables, ds, mmf_table)
+    wall = _time.perf_counter() - t_wall
+    integ = simulator.get_integrator()
+    stats = {"integrator": scheme, "error_control": int(error_control),
+             "accuracy": float(accuracy), "max_step_s": float(max_step),
+             "integration_s": float(wall) / n,
+             "steps": int(integ.get_num_steps_taken()),
+             "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
+             "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control()),
+             "batch_size": n}
+
+    # Quintic Hermite of (z_d, theta_d) of all vehicles: q, q_dot = v, q_ddot = v_dot.
+    t_log, x_log, xd_log = np.asarray(log_t), np.asarray(log_x), np.asarray(log_xd)
+    pos, vel = col[:, 1:3].ravel(), col[:, 4:6].ravel()
+    quintic = BPoly.from_derivatives(
+        t_log, np.stack([x_log[:, pos], xd_log[:, pos], xd_log[:, vel]], axis=1))
+    fs = cfg.numerics.sample_rate
+    t = np.arange(int(round(duration_s * fs)) + 1) / fs
+    q = quintic(t).reshape(len(t), n, 2)
+    qdd = quintic.derivative(2)(t).reshape(len(t), n, 2)
+    share = (_time.perf_counter() - t_start) / n
+    out = []
+    for k in range(n):
+        rec = xr.Dataset(
+            {"z": ("time", z_paper(q[:, k, 0]), {"units": "m", "long_name": "body height, down +"}),
+             "pitch": ("time", pitch_paper(q[:, k, 1]),
+                       {"units": "rad", "long_name": "pitch, nose up +"}),
+             "z_ddot": ("time", z_paper(qdd[:, k, 0]), {"units": "m/s^2"}),
+             "pitch_ddot": ("time", pitch_paper(qdd[:, k, 1]), {"units": "rad/s^2"})},
+            coords={"time": ("time", t, {"units": "s"})},
+            attrs=dict(v_mps=float(v), mmf_kat=float(mmf_kats[k]), model="table", dof=3,
+                       pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm[k]), status="ok",
+                       message="", duration_s=duration_s, integrator=scheme,
+                       accuracy=float(accuracy)))
+        out.append(run_summary(SimResult(rec, "ok", "", share, dict(stats))))
+    return out
+
+
+def _one_by_one(cfg, v, mmf_kats, z0_mm, duration, tables, ds, mmf_table):
+    """The batch's cases as single runs (:func:`run_case`, with ``tables`` scaled per MMF)."""
+    out = []
+    for mmf, z0 in zip(mmf_kats, z0_mm):
+        if tables is None:
+            out.append(run_case(cfg, "table", v, mmf, z0, duration))
+        else:
+            own = ds.assign(fz=ds.fz * (mmf / mmf_table) ** 2)
+            out.append(run_summary(simulate(cfg, "table", v, mmf, z0, duration, tables=own)))
+    return out
