@@ -72,8 +72,13 @@ class ForceTable:
         cz = np.concatenate([cz, cz[..., :1]], axis=-1)
         cxz = CubicSpline(xp, cz, axis=-1, bc_type="periodic").c  # (4_x, n_x, 4_z, n_z-1, scm)
         # c[j_z, j_x, i] is the 4 x 4 block of SCM i's cell: F = sum_ab c[a, b] dz^(3-a) dx^(3-b).
-        self._c = np.ascontiguousarray(np.transpose(cxz, (3, 1, 4, 2, 0)))
+        c = np.ascontiguousarray(np.transpose(cxz, (3, 1, 4, 2, 0)))
+        # one flat row of 16 coefficients per (z cell, x cell, SCM): a single gather per call
+        self._c = c.reshape(-1, 4, 4)
         self._scm = np.arange(fz.shape[0])
+        self._nx = nx
+        hz = np.diff(z)
+        self._inv_hz = 1.0 / hz[0] if np.allclose(hz, hz[0], rtol=1e-12, atol=0) else None
 
     @classmethod
     def from_dataset(cls, ds):
@@ -100,11 +105,14 @@ class ForceTable:
         if z_i.shape[-1:] != (self.n_scm,):
             raise ValueError(f"the last axis must hold the {self.n_scm} SCMs, got {z_i.shape}")
         q, dx = np.divmod(x_t, self.hx)
-        jx = q.astype(np.intp) % len(self.x)
-        jz = np.searchsorted(self.z, z_i, side="right") - 1
+        jx = q.astype(np.intp) % self._nx
+        if self._inv_hz is not None:  # uniform grid (the paper's 2 mm): no search
+            jz = np.floor((z_i - self.z[0]) * self._inv_hz).astype(np.intp)
+        else:
+            jz = np.searchsorted(self.z, z_i, side="right") - 1
         jz = np.minimum(np.maximum(jz, 0), len(self.z) - 2)  # (ufuncs: np.clip costs ~10 us)
         dz = z_i - self.z[jz]
-        c = self._c[jz, jx, self._scm]  # (..., n_scm, 4, 4)
+        c = self._c[(jz * self._nx + jx) * self.n_scm + self._scm]  # (..., n_scm, 4_z, 4_x)
         cz = c @ (dx[..., None] ** _POWERS)[..., None]  # (..., n_scm, 4, 1): polynomial in dz
         return (dz[..., None, None] ** _POWERS @ cz)[..., 0, 0]
 
@@ -158,17 +166,22 @@ class TableLevitation:
 
     def __call__(self, state) -> "TableForces":
         """Forces at plant state(s) ``state`` (batch axes first); see :class:`TableForces`."""
-        kin = paper_kinematics(state, self.dof)
         x = self.scm_x
+        if self.dof == 3:  # left and right are equal; paper (x, z, pitch) = (q0, -q1, -q2)
+            s = np.asarray(state, float)
+            pitch = -s[..., 2:3]
+            cp, sp = np.cos(pitch), np.sin(pitch)
+            x_t = s[..., 0:1] + x * (cp - 1)
+            z1 = -s[..., 1:2] - x * sp
+            f1 = self.table.force(x_t, z1)
+            g = f1 @ self._basis
+            nv = g.shape[-1] // 3
+            tau = g[..., :nv] + cp * g[..., nv:2 * nv] + sp * g[..., 2 * nv:]
+            return TableForces(tau, f1[..., None, :], z1[..., None, :])
+        kin = paper_kinematics(state, self.dof)
         pitch = np.asarray(kin.pitch)[..., None]
         cp, sp = np.cos(pitch), np.sin(pitch)
         x_t = np.asarray(kin.x)[..., None] + x * (cp - 1)
-        if self.dof == 3:  # left and right are equal
-            z1 = np.asarray(kin.z)[..., None] - x * sp
-            f1 = self.table.force(x_t, z1)
-            g = (f1 @ self._basis).reshape(f1.shape[:-1] + (3, -1))
-            tau = g[..., 0, :] + cp * g[..., 1, :] + sp * g[..., 2, :]
-            return TableForces(tau, f1[..., None, :], z1[..., None, :])
         z_lr = scm_heights_lr(kin, x, self.vehicle.scm_y)  # (..., 2, n)
         f = self.table.force(x_t[..., None, :], z_lr)
         tau = generalized_force_from_scm(both_sides(f), kin, x, self.dof, self.vehicle.scm_y)

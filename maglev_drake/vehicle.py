@@ -184,11 +184,11 @@ def paper_kinematics(state, dof: int) -> PaperKinematics:
     if s.shape[-1] != N_STATE[dof]:
         raise ValueError(f"state must have {N_STATE[dof]} entries for dof={dof}, "
                          f"got {s.shape[-1]}")
-    s = np.moveaxis(s, -1, 0)
+    s = [s[..., k] for k in range(s.shape[-1])]  # views; cheaper than moveaxis in a callback
     if dof == 3:
         return PaperKinematics(x=s[0], z=z_paper(s[1]), pitch=pitch_paper(s[2]), x_dot=s[3],
                                z_dot=z_paper(s[4]), pitch_dot=pitch_paper(s[5]))
-    roll, pitch, yaw = np.moveaxis(paper_to_drake(np.moveaxis(s[:3], 0, -1)), -1, 0)  # exact
+    roll, pitch, yaw = np.moveaxis(paper_to_drake(np.stack(s[:3], axis=-1)), -1, 0)  # exact
     # Drake's angular velocity in world -> roll-pitch-yaw rates (R = Rz(y) Ry(p) Rx(r)).
     p_d, y_d = s[1], s[2]
     wx, wy, wz = s[6], s[7], s[8]
