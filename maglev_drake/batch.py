@@ -41,8 +41,8 @@ from scipy.interpolate import BPoly
 
 from .config import Config
 from .frames import pitch_paper, z_paper
-from .simulate import (INTEGRATOR, SimResult, _check_inputs, _heights, _Model, _plant_index,
-                       run_case, run_summary, simulate)
+from .simulate import (INTEGRATOR, SimResult, StepLog, _check_inputs, _heights, _Model,
+                       _plant_index, run_case, run_summary, simulate)
 from .vehicle import add_planar_vehicles, paper_state, planar_state_index
 
 
@@ -151,16 +151,13 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
                          simulator)
     margin_port = diagram.GetOutputPort("range_margin")
     touchdown = cfg.vehicle.touchdown_z
-    log_t, log_x, log_xd, stop = [], [], [], []
+    log, stop = StepLog(diagram), []
 
     def monitor(ctx):
-        t = ctx.get_time()
-        if log_t and t <= log_t[-1]:
+        x = log.record(ctx)
+        if x is None:
             return EventStatus.DidNothing()
-        x = ctx.get_continuous_state_vector().CopyToVector()
-        log_t.append(t)
-        log_x.append(x)
-        log_xd.append(diagram.EvalTimeDerivatives(ctx).CopyToVector())
+        t = log.t[-1]
         if margin_port.Eval(ctx).min() < 0 or _heights(x[col], cfg, 3).max() >= touchdown:
             stop.append(t)
             return EventStatus.ReachedTermination(diagram, "SCM height limit")
@@ -186,7 +183,7 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
              "batch_size": n}
 
     # Quintic Hermite of (z_d, theta_d) of all vehicles: q, q_dot = v, q_ddot = v_dot.
-    t_log, x_log, xd_log = np.asarray(log_t), np.asarray(log_x), np.asarray(log_xd)
+    t_log, x_log, xd_log = log.arrays()
     pos, vel = col[:, 1:3].ravel(), col[:, 4:6].ravel()
     quintic = BPoly.from_derivatives(
         t_log, np.stack([x_log[:, pos], xd_log[:, pos], xd_log[:, vel]], axis=1))

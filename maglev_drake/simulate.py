@@ -96,6 +96,28 @@ class SimResult:
     stats: dict = field(default_factory=dict)
 
 
+class StepLog:
+    """Time, continuous state and its derivative at every accepted step (a Simulator monitor's
+    record: logging this way never shortens a step)."""
+
+    def __init__(self, diagram):
+        self.diagram, self.t, self.x, self.xd = diagram, [], [], []
+
+    def record(self, ctx):
+        """Log the step at ``ctx``; returns its state, or None when the time was logged already."""
+        t = ctx.get_time()
+        if self.t and t <= self.t[-1]:
+            return None
+        x = ctx.get_continuous_state_vector().CopyToVector()
+        self.t.append(t)
+        self.x.append(x)
+        self.xd.append(self.diagram.EvalTimeDerivatives(ctx).CopyToVector())
+        return x
+
+    def arrays(self):
+        return np.asarray(self.t), np.asarray(self.x), np.asarray(self.xd)
+
+
 def _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range):
     """Raise :class:`ConfigError` for the first bad input; return the duration in s."""
     if model not in MODELS:
@@ -293,7 +315,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
                                          accuracy=accuracy, use_error_control=error_control),
                          simulator)
-    log_t, log_x, log_xd = [], [], []
+    log = StepLog(diagram)
     stop = []
     bar = None
     if progress:
@@ -301,13 +323,10 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         bar = tqdm(total=duration, unit="s", desc=f"{model} v={v:g} z0={z0_mm:g}mm")
 
     def monitor(ctx):
-        t = ctx.get_time()
-        if log_t and t <= log_t[-1]:
+        x = log.record(ctx)
+        if x is None:
             return EventStatus.DidNothing()
-        x = ctx.get_continuous_state_vector().CopyToVector()
-        log_t.append(t)
-        log_x.append(x)
-        log_xd.append(diagram.EvalTimeDerivatives(ctx).CopyToVector())
+        t = log.t[-1]
         if bar is not None:
             bar.update(t - bar.n)
         h = _heights(x[pidx], cfg, dof)
@@ -329,13 +348,13 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     except (RuntimeError, ValueError) as e:  # Drake integrator failures, force-model errors
         text = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         status = "out_of_range" if isinstance(e, OutsideGrid) else "solver_failure"
-        t_fail = log_t[-1] if log_t else 0.0
+        t_fail = log.t[-1] if log.t else 0.0
         message = f"{text} (stopped at t = {t_fail:.6f} s)"
     wall = _time.perf_counter() - t_wall
-    if not log_t:  # failed before the first monitor call: keep the initial state
-        log_t.append(context.get_time())
-        log_x.append(context.get_continuous_state_vector().CopyToVector())
-        log_xd.append(np.zeros_like(log_x[0]))
+    if not log.t:  # failed before the first monitor call: keep the initial state
+        log.t.append(context.get_time())
+        log.x.append(context.get_continuous_state_vector().CopyToVector())
+        log.xd.append(np.zeros_like(log.x[0]))
     if bar is not None:
         bar.close()
     integ = simulator.get_integrator()
@@ -346,7 +365,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
              "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control())}
 
-    t_log, x_log, xd_log = np.asarray(log_t), np.asarray(log_x), np.asarray(log_xd)
+    t_log, x_log, xd_log = log.arrays()
     spline = _interpolant(t_log, x_log, xd_log, _second_order_pairs(plant, pidx))
     t_end = duration if status == "ok" else t_log[-1]
     if stop:
