@@ -1,0 +1,85 @@
+"""The command line end to end: JSON contracts, exit statuses, and the reproduction pipeline."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+import xarray as xr
+
+from maglev_drake.config import load_config
+from maglev_drake.frames import scm_heights
+
+
+def cli(*args):
+    return subprocess.run([sys.executable, "-m", "maglev_drake.cli", *args],
+                          capture_output=True, text=True)
+
+
+def test_modes_json_contract():
+    r = cli("modes", "--v", "14", "--mmf", "310", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert len(out["modes"]) == 2
+    for m in out["modes"]:
+        assert {"freq_hz", "damping_ratio", "heave", "pitch"} <= set(m)
+    # the issue's acceptance band: within 10 % of the paper's 2.0 and 2.4 Hz
+    f = [m["freq_hz"] for m in out["modes"]]
+    assert abs(f[0] - 2.0) <= 0.2 and abs(f[1] - 2.4) <= 0.24
+    assert out["hand_2dof_freq_hz"] == pytest.approx(f, rel=1e-9)
+
+
+def test_simulate_json_and_netcdf(tmp_path):
+    nc = tmp_path / "run.nc"
+    r = cli("simulate", "--model", "table", "--v", "14", "--mmf", "310", "--z0-mm", "40",
+            "--duration", "5", "--out", str(nc), "--json")
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert {"z_mean", "z_amp", "pitch_mean", "pitch_amp", "modal_peaks", "harmonic_peaks",
+            "beat_hz"} <= set(s)
+    ds = xr.open_dataset(nc)
+    assert {"z", "pitch", "z_ddot", "pitch_ddot", "fz_scm"} <= set(ds.data_vars)
+    assert ds.sizes["time"] == 5 * 2000 + 1
+
+
+def test_simulate_touchdown_exits_1_and_keeps_data(tmp_path):
+    """A vehicle that is too heavy for its magnets sinks onto its wheels: exit 1, message,
+    and the record up to that moment on disk."""
+    nc = tmp_path / "sink.nc"
+    r = cli("simulate", "--model", "table", "--mmf", "150", "--z0-mm", "60", "--duration", "5",
+            "--out", str(nc))
+    assert r.returncode == 1
+    assert "touchdown" in r.stderr and "Traceback" not in r.stderr
+    ds = xr.open_dataset(nc)
+    assert ds.attrs["status"] == "touchdown"
+    assert 0 < float(ds.time[-1]) < 5.0
+    h = scm_heights(ds.z.values[-1], ds.pitch.values[-1], load_config().vehicle.scm_x)
+    # the record ends at the last 2000 Hz sample before the crossing: within 0.5 ms of sinking
+    # at well under 2 m/s, i.e. less than 1 mm short of the 95 mm touchdown height
+    assert 0.094 < float(h.max()) <= 0.095
+
+
+@pytest.mark.parametrize("args, field", [
+    (("simulate", "--z0-mm", "150"), "z0_mm"),
+    (("simulate", "--duration", "-1"), "duration"),
+    (("modes", "--mmf", "0"), "--mmf"),
+])
+def test_bad_input_exits_2_naming_the_field(args, field):
+    r = cli(*args)
+    assert r.returncode == 2
+    assert field in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.slow
+def test_reproduce_quick_writes_the_report(tmp_path):
+    r = cli("reproduce", "--quick", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr[-2000:]
+    claims = json.loads((tmp_path / "claims.json").read_text())
+    assert len(claims) >= 20 and all({"claim", "paper", "model", "holds"} <= set(c)
+                                     for c in claims)
+    for f in ("report.md", "fig09_time_response.png", "fig11_spectra.png",
+              "compare_table_coupled.png", "fig12_mmf300.png", "forces/fig07_equilibrium.png",
+              "diagrams/coupled_3dof.dot", "sweep/sweep.nc"):
+        assert (tmp_path / f).exists(), f
+    # the calibration targets hold in any mode
+    assert claims[0]["holds"]
