@@ -9,7 +9,8 @@ coil j per ampere of SCM k (``inductance.figure8_mutual``, scaled by the coil's 
 
 The first term is the paper's v G I (G = dM/dx); the second, the motional EMF of heave and pitch,
 is switchable (``motional=False`` gives the paper's form). L is the coils' inductance: a scalar
-(diagonal L, the default: coils are not connected) or an (n, n) matrix.
+(diagonal L: the coils are not connected and their mutual inductance is neglected; the paper's
+Eq. 9 allows a full L matrix, which these kernels accept but the models do not build).
 
 Forces on SCM k by virtual work at constant currents (paper Eq. 10-12):
 
@@ -113,29 +114,3 @@ def magnetic_energy(i, L):
     if np.ndim(L) == 0:
         return 0.5 * L * np.sum(i * i, axis=-1)
     return 0.5 * np.einsum("...i,ij,...j->...", i, L, i)
-
-
-def neighbour_inductance_matrix(cfg: Config, n: int) -> np.ndarray:
-    """Banded L matrix of n equally spaced coils with coil-coil mutual inductances.
-
-    Coils of one side lie in one plane; M between coils j and j+m follows from the same
-    rectangle formula (four loop pairs, each signed by the loops' winding sense).
-    """
-    from .inductance import rect_mutual
-
-    par = coil_parameters(cfg)
-    g = cfg.ground
-    Lm = np.zeros(n)
-    Lm[0] = par.L
-    for m in range(1, n):
-        dx = m * g.pitch
-        tot = 0.0
-        for s1, z1 in ((1, -par.loop_zc), (-1, par.loop_zc)):
-            for s2, z2 in ((1, -par.loop_zc), (-1, par.loop_zc)):
-                tot += s1 * s2 * float(rect_mutual(dx, 0.0, z2 - z1, par.loop_w, par.loop_h,
-                                                   par.loop_w, par.loop_h, grad=False))
-        Lm[m] = par.turns**2 * tot
-        if abs(Lm[m]) < 1e-4 * par.L:
-            break
-    idx = np.abs(np.subtract.outer(np.arange(n), np.arange(n)))
-    return Lm[idx]

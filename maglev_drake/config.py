@@ -65,7 +65,6 @@ class GroundCoilConfig:
     inductance: float = 0.0
     lateral_gap: float = 0.06
     track_length: float = 200.0
-    neighbour_coupling: bool = False
 
     @property
     def loop_zc(self) -> float:

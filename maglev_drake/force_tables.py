@@ -142,9 +142,6 @@ def compute_tables(cfg: Config, progress: bool = False) -> xr.Dataset:
     from tqdm.auto import tqdm
 
     num, veh = cfg.numerics, cfg.vehicle
-    if cfg.ground.neighbour_coupling:
-        raise ConfigError("ground.neighbour_coupling", True,
-                          "steady-state tables assume a diagonal L (false); use the coupled model")
     par = coil_parameters(cfg)
     z = np.asarray(num.z_grid_mm) * 1e-3
     x = np.arange(num.x_points) * cfg.ground.pitch / num.x_points

@@ -59,7 +59,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from ..circuit import CoilParameters, coil_parameters
 from ..coil_window import CoilLine, CouplingTable, first_slot, window_slots
-from ..config import Config, ConfigError
+from ..config import Config
 from ..force_tables import current_kernel
 from ..frames import pitch_paper, z_paper
 from ..vehicle import N_STATE, N_V, paper_kinematics
@@ -104,9 +104,6 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
     x_first : position of coil 0 in the vehicle's x (default: the rear SCM at x = 0 has coils
         behind it out to the cut, so a steady start sees its whole wake)
     """
-    if cfg.ground.neighbour_coupling:
-        raise ConfigError("ground.neighbour_coupling", True,
-                          "the coupled model uses a diagonal L (coils not connected)")
     par = coil_parameters(cfg)
     veh = cfg.vehicle
     scm_x = np.asarray(veh.scm_x, float)
