@@ -35,15 +35,6 @@ def _equilibrium(args) -> int:
     cfg = load_config(args.config)
     tables = load_tables(cfg, progress=True)  # tqdm writes to stderr
     eq = equilibrium_table(tables, cfg.vehicle.mass, cfg.vehicle.gravity)
-    mean = tables.fz_mean
-    eq["coil"] = {"L_H": tables.attrs["L"], "R_ohm": tables.attrs["R"],
-                  "tau_s": tables.attrs["tau"], "lateral_gap_m": cfg.ground.lateral_gap}
-    eq["null_flux_max_abs_fz_N"] = float(abs(tables.fz.sel(z=0.0)).max())
-    eq["front_vs_rear_mean_N"] = [
-        {"v_mps": float(v), "mmf_kat": float(m), "z_mm": 40.0,
-         "scm_mean_N": [round(float(f), 2) for f in
-                        -mean.sel(v=v, mmf=m).sel(z=0.04, method="nearest").values]}
-        for v in tables.v.values for m in tables.mmf.values]
     if args.json:
         print(json.dumps(eq))
         return 0
@@ -61,7 +52,6 @@ def _modes(args) -> int:
     from .modes import hand_modes, linearize_modes
 
     cfg = load_config(args.config)
-    _check_case(args.v, args.mmf)
     curves = curves_for(cfg, args.v, args.mmf)
     table = linearize_modes(cfg, curves, args.dof)
     out = {"v_mps": args.v, "mmf_kat": args.mmf, **table.to_dict(),
@@ -80,13 +70,6 @@ def _modes(args) -> int:
     lever = max(abs(x) for x in cfg.vehicle.scm_x)
     print(f"  heave: body-origin z share; pitch: rad, scaled so heave^2 + ({lever} m pitch)^2 = 1")
     return 0
-
-
-def _check_case(v, mmf):
-    if not (v > 0):
-        raise ConfigError("--v", v, "must be > 0 m/s")
-    if not (mmf > 0):
-        raise ConfigError("--mmf", mmf, "must be > 0 kAt")
 
 
 def _modes_args(p):

@@ -69,11 +69,21 @@ def equilibria(tables: xr.Dataset, mass: float, gravity: float) -> list[Equilibr
 
 
 def equilibrium_table(tables: xr.Dataset, mass: float, gravity: float) -> dict:
-    """JSON-ready z0 table: {"z0_mm": [{"v_mps", "mmf_kat", "z0_mm"}, ...], ...}."""
+    """JSON-ready z0 table: {"z0_mm": [{"v_mps", "mmf_kat", "z0_mm"}, ...], ...}, with the
+    cubic fits, the coil constants, the null-flux residual and each SCM's mean lift at 40 mm."""
     eqs = equilibria(tables, mass, gravity)
     rows = [{"v_mps": e.v, "mmf_kat": e.mmf,
              "z0_mm": None if e.z0 is None else round(e.z0 * 1e3, 3)} for e in eqs]
     fits = [{"v_mps": e.v, "mmf_kat": e.mmf, "a1_N_per_m3": e.coeffs[0],
              "a2_N_per_m2": e.coeffs[1], "a3_N_per_m": e.coeffs[2],
              "fit_z_mm": [round(1e3 * q, 3) for q in e.fit_z], "reason": e.reason} for e in eqs]
-    return {"z0_mm": rows, "cubic_fits": fits, "weight_N": mass * gravity}
+    lift = -tables.fz_mean.sel(z=0.04, method="nearest")  # levitation, up positive
+    return {"z0_mm": rows, "cubic_fits": fits, "weight_N": mass * gravity,
+            "coil": {"L_H": tables.attrs["L"], "R_ohm": tables.attrs["R"],
+                     "tau_s": tables.attrs["tau"]},
+            "null_flux_max_abs_fz_N": float(abs(tables.fz.sel(z=0.0)).max()),
+            "max_abs_fz_N": float(abs(tables.fz).max()),
+            "scm_mean_lift_40mm_N": [
+                {"v_mps": float(v), "mmf_kat": float(m),
+                 "lift_N": [round(float(f), 2) for f in lift.sel(v=v, mmf=m).values]}
+                for v in tables.v.values for m in tables.mmf.values]}

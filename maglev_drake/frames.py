@@ -21,8 +21,6 @@ def paper_to_drake(vec):
     return np.asarray(vec) * _FLIP
 
 
-drake_to_paper = paper_to_drake
-
 
 def z_paper(z_drake):
     """Vertical coordinate (or its derivatives), Drake z-up to paper z-down; its own inverse."""

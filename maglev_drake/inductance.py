@@ -28,8 +28,6 @@ Self inductance of a rectangle a x b of round wire radius r << a, b (Grover, uni
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 MU0 = 4e-7 * np.pi
@@ -70,14 +68,6 @@ def _filament_terms(a1, a2, b1, b2, d):
                 - _asinh((a2 - b2) / d) + _asinh((a1 - b2) / d))
     dd = _K * (_G(a2 - b1, d) - _G(a1 - b1, d) - _G(a2 - b2, d) + _G(a1 - b2, d))
     return m, ds, dd
-
-
-@dataclass(frozen=True)
-class Rect:
-    """Rectangular loop: centre (x, y, z), extent ``w`` along x and ``h`` along z (m)."""
-
-    w: float
-    h: float
 
 
 def rect_mutual(dx, dy, dz, w1, h1, w2, h2, grad=True):

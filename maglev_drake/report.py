@@ -53,22 +53,6 @@ def write_forces(cfg: Config, out: Path, progress: bool = True) -> dict:
     return eq
 
 
-def stage_forces(cfg: Config, out: Path) -> dict:
-    from .force_tables import load_tables
-
-    eq = write_forces(cfg, out / "forces")
-    tab = load_tables(cfg)
-    at = (-tab.fz_mean).sel(z=0.04, method="nearest")  # levitation, up positive
-    return {
-        "z0_mm": eq["z0_mm"],
-        "null_flux_max_abs_fz_N": float(abs(tab.fz.sel(z=0.0)).max()),
-        "max_abs_fz_N": float(abs(tab.fz).max()),
-        "scm_mean_lift_40mm_N": {f"{v:g}/{m:g}": [float(f) for f in at.sel(v=v, mmf=m).values]
-                                 for v in tab.v.values for m in tab.mmf.values},
-        "coil": {"L_H": tab.attrs["L"], "R_ohm": tab.attrs["R"], "tau_s": tab.attrs["tau"]},
-    }
-
-
 def stage_modes(cfg: Config) -> list[dict]:
     from .mean_force import curves_for
     from .modes import hand_modes, linearize_modes
@@ -156,7 +140,8 @@ def evaluate_claims(res: dict) -> list[dict]:
                       f"{f['null_flux_max_abs_fz_N']:.1e} N (peak table force "
                       f"{f['max_abs_fz_N']:.0f} N)",
                       f["null_flux_max_abs_fz_N"] < 1e-9 * f["max_abs_fz_N"]))
-    lift = np.array(f["scm_mean_lift_40mm_N"]["14/310"])
+    lift = np.array(next(r["lift_N"] for r in f["scm_mean_lift_40mm_N"]
+                         if (r["v_mps"], r["mmf_kat"]) == (14.0, 310.0)))
     out.append(_claim("§4, §5.2", "mean force on rear SCMs 3+4 exceeds front SCMs 1+2 "
                       "(v = 14, 310 kAt, z = 40 mm)", "3+4 > 1+2",
                       f"{lift[2] + lift[3]:.0f} N vs {lift[0] + lift[1]:.0f} N",
@@ -235,22 +220,28 @@ def _sweep_claims(s: dict) -> list[dict]:
                       max(near) <= 2.5 * (z0[1] - z0[0])))
     mean_z0 = {k: np.nanmean(np.where(ok, v, np.nan), axis=0) for k, v in
                (("z_mean", zm), ("z_amp", za), ("|pitch_mean|", np.abs(pm)), ("pitch_amp", pa))}
-    for key in ("z_mean", "z_amp", "|pitch_mean|"):
-        d = np.diff(mean_z0[key], axis=0)
-        out.append(_claim("§5.2 (2)", f"{key} decreases as v grows (mean over z(0))", "decreasing",
-                          f"{int((d < 0).sum())} of {d.size} steps decrease", (d < 0).all()))
-    for key in ("z_mean", "z_amp", "|pitch_mean|", "pitch_amp"):
-        d = np.diff(mean_z0[key], axis=1)
-        out.append(_claim("§5.2 (3)", f"{key} decreases as MMF grows (mean over z(0))",
-                          "decreasing", f"{int((d < 0).sum())} of {d.size} steps decrease",
-                          (d < 0).all()))
+    def along(arr, axis):
+        """z_amp at the lowest and highest z(0), along v (first MMF) or MMF (first v)."""
+        row = (lambda a: a[:, 0]) if axis == 0 else (lambda a: a[0])
+        return "".join(f"; z(0) = {z0[k]:g} mm: " + " → ".join(f"{x:.1f}" for x in row(arr[k]))
+                       + " mm" for k in (0, -1))
+
+    for axis, sec, what, keys in (
+            (0, "§5.2 (2)", "v", ("z_mean", "z_amp", "|pitch_mean|")),
+            (1, "§5.2 (3)", "MMF", ("z_mean", "z_amp", "|pitch_mean|", "pitch_amp"))):
+        for key in keys:
+            d = np.diff(mean_z0[key], axis=axis)
+            extra = along(za, axis) if key == "z_amp" else ""
+            out.append(_claim(sec, f"{key} decreases as {what} grows (mean over z(0))",
+                              "decreasing", f"{int((d < 0).sum())} of {d.size} steps decrease"
+                              + extra, (d < 0).all()))
     out.append(_claim("§5.2", "mean pitch negative in every case", "< 0",
                       f"max {np.nanmax(np.where(ok, pm, np.nan)) * 1e3:.2f} mrad",
                       (np.where(ok, pm, -1) < 0).all()))
-    shapes = [("z_mean first decreases then increases with z(0)", zm, False),
-              ("|pitch_mean| first increases then decreases with z(0)", -np.abs(pm), False),
-              ("pitch_amp first decreases then increases with z(0)", pa, False)]
-    for text, arr, _ in shapes:
+    shapes = [("z_mean first decreases then increases with z(0)", zm),
+              ("|pitch_mean| first increases then decreases with z(0)", -np.abs(pm)),
+              ("pitch_amp first decreases then increases with z(0)", pa)]
+    for text, arr in shapes:
         inner = [_interior(np.where(ok[:, i, j], arr[:, i, j], np.nan))
                  for i in range(th.shape[0]) for j in range(th.shape[1])]
         out.append(_claim("§5.2 (1)", text, "yes", f"{sum(inner)} of {len(inner)} (v, MMF)",
@@ -318,7 +309,7 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     res_path = out / "results.json"
     res: dict = {}
     _log("force tables and equilibrium")
-    res["forces"] = stage_forces(cfg, out)
+    res["forces"] = write_forces(cfg, out / "forces")
     _log("modes and model diagrams (Fig. 8 analogue)")
     res["modes"] = stage_modes(cfg)
     from .graphviz import write_model_diagrams

@@ -55,7 +55,6 @@ from .table_force import both_sides
 from .vehicle import DOFS, paper_kinematics, scm_heights_lr, set_initial_state
 
 MODELS = ("table", "mean", "coupled")
-STATUSES = ("ok", "out_of_range", "touchdown", "solver_failure")
 # Integrator per model: Drake scheme, largest step (s) and default accuracy (error control).
 # Table model (bench/bench_table.py; 10 s at 14 m/s, 310 kAt, z0 = 30, 40, 50 mm): RK5's error
 # estimate lets steps grow past the 78 Hz force harmonic and the slow modes drift (mm errors at

@@ -262,3 +262,30 @@ def test_dof6_matches_dof3():
         kin = paper_kinematics(diagram.GetOutputPort("vehicle_state").Eval(sim.get_context()), dof)
         result.append([float(kin.z), float(kin.pitch), float(kin.x)])
     np.testing.assert_allclose(result[1], result[0], rtol=1e-7, atol=1e-10)
+
+
+def test_fast_path_matches_the_reference_circuit_equations(system):
+    """The hand-regrouped evaluation equals circuit.py's equations over the whole line:
+    e = -(dM/dx x_dot_k + dM/dz z_dot_k) I_k, di/dt = (e - R i)/L, F_k = I_k sum_j i_j dM_jk."""
+    from maglev_drake.circuit import coil_emf, current_rate, scm_forces
+    from maglev_drake.systems.coil_currents import scm_motion
+
+    m, par = system.model, system.model.par
+    rng = np.random.default_rng(7)
+    x, z, pitch, zd, pd = 20.0, 0.038, -2e-3, 0.05, 0.02
+    state = paper_state(3, z, pitch, x, V, zd, pd)
+    i_ka = rng.normal(size=m.line.n_coils) * 5.0
+    fast = system.evaluate(state, i_ka)
+    xk, zk, xdk, zdk = scm_motion(m, x, z, pitch, V, zd, pd)
+    _, dMx, _, dMz = coupling(par, xk[None, :] - m.line.positions()[:, None], zk[None, :])
+    emf = coil_emf(dMx, dMz, m.scm_current, xdk, zdk)
+    rate = current_rate(KA * i_ka, emf, par.R, par.L) / KA
+    fz = scm_forces(KA * i_ka, m.scm_current, dMz)
+    fx = scm_forces(KA * i_ka, m.scm_current, dMx)
+    # the fast path keeps coils within reach + 1 m, tapered over its last 0.5 m, and tabulates
+    # the closed form (~1e-7 of the peak): what it leaves out is the coupling's far tail,
+    # measured 1.5e-4 of the peak force and 6e-5 of the peak rate
+    scale_f, scale_r = np.abs(fz).max(), np.abs(rate).max()
+    np.testing.assert_allclose(fast.fz, fz, rtol=0, atol=5e-4 * scale_f)
+    np.testing.assert_allclose(fast.fx, fx, rtol=0, atol=5e-4 * scale_f)
+    np.testing.assert_allclose(fast.rate, rate, rtol=0, atol=5e-4 * scale_r)

@@ -57,7 +57,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from ..circuit import CoilParameters, coil_parameters
+from ..circuit import CoilParameters, coil_parameters, joule_power, magnetic_energy
 from ..coil_window import CoilLine, CouplingTable, first_slot, window_slots
 from ..config import Config
 from ..force_tables import current_kernel
@@ -250,11 +250,11 @@ class CoilCurrentSystem(LeafSystem):
             "drag", 1, lambda c, out: out.SetAtIndex(0, 2.0 * np.sum(self._eval.Eval(c)[1].fx)),
             deps)
         par = self.model.par
-        for name, coef in (("joule_power", 2.0 * par.R * KA * KA),
-                           ("magnetic_energy", par.L * KA * KA)):
-            self.DeclareVectorOutputPort(
-                name, 1, lambda c, out, a=coef: out.SetAtIndex(0, a * _squares(c)),
-                {self.xc_ticket()})
+        for name, law, const in (("joule_power", joule_power, par.R),
+                                 ("magnetic_energy", magnetic_energy, par.L)):
+            self.DeclareVectorOutputPort(  # both sides: twice one side's
+                name, 1, lambda c, out, f=law, k=const: out.SetAtIndex(
+                    0, 2.0 * float(f(KA * _currents(c), k))), {self.xc_ticket()})
 
     def body_motion(self, state):
         """(x, z, pitch, x_dot, z_dot, pitch_dot, yaw), paper convention, of a plant state."""
@@ -285,10 +285,9 @@ class CoilCurrentSystem(LeafSystem):
             steady_currents(self.model, self.cfg, v, z0, pitch0, x0))
 
 
-def _squares(context):
-    """sum i^2 of the coil currents in ``context`` (kA^2)."""
-    i = context.get_continuous_state_vector().CopyToVector()
-    return float(i @ i)
+def _currents(context):
+    """The coil currents in ``context`` (kA)."""
+    return context.get_continuous_state_vector().CopyToVector()
 
 
 @functools.lru_cache(maxsize=4)
