@@ -22,8 +22,8 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from maglev_drake.config import load_config, reference_path
-from maglev_drake.equilibrium import equilibria
-from maglev_drake.force_tables import compute_tables
+from maglev_drake.em.equilibrium import equilibria
+from maglev_drake.em.force_tables import compute_tables
 
 TARGET_V = (13.0, 14.0, 15.0)
 TARGET_Z0_MM = np.array([43.5, 41.4, 39.8])

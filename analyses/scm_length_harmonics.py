@@ -17,7 +17,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from maglev_drake.config import load_config
-from maglev_drake.force_tables import steady_forces
+from maglev_drake.em.force_tables import steady_forces
 
 V, MMF, Z = 14.0, 310.0, 0.038
 

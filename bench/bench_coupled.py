@@ -21,12 +21,12 @@ from pathlib import Path
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from maglev_drake import coil_window
-from maglev_drake.builders import build_coupled_diagram
+from maglev_drake.em import coil_window
+from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.config import load_config
-from maglev_drake.force_tables import cache_dir
-from maglev_drake.frames import pitch_paper, z_paper
-from maglev_drake.systems import coil_currents
+from maglev_drake.em.force_tables import cache_dir
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
+from maglev_drake.dynamics.systems import coil_current_system as coil_currents
 
 V, MMF, Z0 = 14.0, 310.0, 0.040
 TIMES = (2.0, 5.0, 10.0)

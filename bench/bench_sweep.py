@@ -2,18 +2,18 @@
 
     python bench/bench_sweep.py [--duration 10] [--workers N]
 
-Sweep: :func:`maglev_drake.sweep.run_sweep` (Drake, all cores, force tables already cached; the
-table cases run in same-speed batches of vehicles in one diagram, :mod:`maglev_drake.batch`),
+Sweep: :func:`maglev_drake.studies.sweep.run_sweep` (Drake, all cores, force tables already cached; the
+table cases run in same-speed batches of vehicles in one diagram, :mod:`maglev_drake.studies.batch_simulate`),
 z(0) = 30..50 mm x v = 13, 14, 15 m/s x MMF = 300, 310, 320 kAt, 10 s each, into the emptied
 folder out/bench_sweep (its Figs. 12-14 are drawn there afterwards, outside the timing).
 
 Baseline, what a user would write instead: the same 3-DOF model (body-origin heave z, pitch,
 x free with x(0) = 0, x'(0) = v, the C.G. offset coupling them through the full mass matrix;
 each SCM's force F_z,i interpolated at its own track position and height from the same force
-tables with the project's interpolation kernel :class:`maglev_drake.table_force.ForceTable`),
+tables with the project's interpolation kernel :class:`maglev_drake.dynamics.table_levitation.ForceTable`),
 integrated case by case, serially, by ``scipy.integrate.solve_ivp(method="RK45", rtol=1e-8)``
 (default atol 1e-6), sampled at ``cfg.numerics.sample_rate``, reduced with
-:func:`maglev_drake.spectra.summary_metrics`.
+:func:`maglev_drake.studies.spectra.summary_metrics`.
 
 Prints both wall times, their ratio and the largest differences between the metrics; writes
 bench/results/sweep.json. Targets on the 2-core machine: sweep <= 60 s, >= 5x the baseline.
@@ -29,11 +29,11 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from maglev_drake.config import load_config
-from maglev_drake.force_tables import load_tables, table_for
-from maglev_drake.plots_sweep import plot_sweep
-from maglev_drake.spectra import summary_metrics
-from maglev_drake.sweep import run_sweep
-from maglev_drake.table_force import ForceTable
+from maglev_drake.em.force_tables import load_tables, table_for
+from maglev_drake.output.plots_sweep import plot_sweep
+from maglev_drake.studies.spectra import summary_metrics
+from maglev_drake.studies.sweep import run_sweep
+from maglev_drake.dynamics.table_levitation import ForceTable
 
 METRICS = ("z_mean", "z_amp", "pitch_mean", "pitch_amp")
 

@@ -1,7 +1,7 @@
 """Benchmark of the force-table model: wall time, derivative evaluations and accuracy.
 
 10 s simulated at v = 14 m/s, 310 kAt from z(0) = 40 mm, pitch 0, through
-:func:`maglev_drake.simulate.simulate` (Drake's Simulator, every step logged by the monitor,
+:func:`maglev_drake.studies.simulate.simulate` (Drake's Simulator, every step logged by the monitor,
 resampled to 2000 Hz) for a few integrator settings. z and pitch at t = 10 s are compared with a
 tight-tolerance reference run of the same model (RK5, 1 ms cap, accuracy 1e-10). Targets:
 integration <= 1.5 s wall, errors <= 10 um and <= 10 urad. Wall times depend on the machine's
@@ -24,12 +24,12 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-import maglev_drake.simulate as sim_mod
+import maglev_drake.studies.simulate as sim_mod
 from maglev_drake.config import load_config
-from maglev_drake.force_tables import table_for
-from maglev_drake.systems.table_force import TableForceSystem
-from maglev_drake.table_force import ForceTable
-from maglev_drake.vehicle import add_vehicle, set_initial_state
+from maglev_drake.em.force_tables import table_for
+from maglev_drake.dynamics.systems.table_force_system import TableForceSystem
+from maglev_drake.dynamics.table_levitation import ForceTable
+from maglev_drake.dynamics.vehicle import add_vehicle, set_initial_state
 
 V, MMF, T = 14.0, 310.0, 10.0
 RUNS = [("runge_kutta5", 0.008, 1e-4), ("runge_kutta5", 0.004, 1e-4),

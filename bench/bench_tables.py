@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 from maglev_drake.config import load_config
-from maglev_drake.force_tables import load_tables
+from maglev_drake.em.force_tables import load_tables
 
 
 def main():

@@ -5,9 +5,9 @@
 Writes mean_force_<dof>dof.dot, and .svg/.png where Graphviz's `dot` is installed.
 """
 
-from maglev_drake.builders import build_mean_force_diagram
-from maglev_drake.graphviz import diagram_script
-from maglev_drake.mean_force import curves_for
+from maglev_drake.dynamics.builders import build_mean_force_diagram
+from maglev_drake.output.graphviz import diagram_script
+from maglev_drake.dynamics.mean_levitation import curves_for
 
 if __name__ == "__main__":
     diagram_script("mean_force", lambda cfg, v, mmf, dof: build_mean_force_diagram(

@@ -5,8 +5,8 @@
 Writes table_force_<dof>dof.dot, and .svg/.png where Graphviz's `dot` is installed.
 """
 
-from maglev_drake.builders import build_table_diagram
-from maglev_drake.graphviz import diagram_script
+from maglev_drake.dynamics.builders import build_table_diagram
+from maglev_drake.output.graphviz import diagram_script
 
 if __name__ == "__main__":
     diagram_script("table_force", lambda cfg, v, mmf, dof: build_table_diagram(

@@ -11,7 +11,7 @@ import json
 import sys
 from pathlib import Path
 
-from .config import ConfigError, load_config
+from maglev_drake.config import ConfigError, load_config
 
 
 class RunStopped(Exception):
@@ -19,7 +19,7 @@ class RunStopped(Exception):
 
 
 def _forces(args) -> int:
-    from .report import write_forces
+    from maglev_drake.output.report import write_forces
 
     out = Path(args.out)
     write_forces(load_config(args.config), out)
@@ -29,8 +29,8 @@ def _forces(args) -> int:
 
 
 def _equilibrium(args) -> int:
-    from .equilibrium import equilibrium_table
-    from .force_tables import load_tables
+    from maglev_drake.em.equilibrium import equilibrium_table
+    from maglev_drake.em.force_tables import load_tables
 
     cfg = load_config(args.config)
     tables = load_tables(cfg, progress=True)  # tqdm writes to stderr
@@ -48,8 +48,8 @@ def _equilibrium(args) -> int:
 
 
 def _modes(args) -> int:
-    from .mean_force import curves_for
-    from .modes import hand_modes, linearize_modes
+    from maglev_drake.dynamics.mean_levitation import curves_for
+    from maglev_drake.studies.modes import hand_modes, linearize_modes
 
     cfg = load_config(args.config)
     curves = curves_for(cfg, args.v, args.mmf)
@@ -80,7 +80,7 @@ def _modes_args(p):
 
 
 def _simulate(args) -> int:
-    from .simulate import run_summary, save_run, simulate
+    from maglev_drake.studies.simulate import run_summary, save_run, simulate
 
     cfg = load_config(args.config)
     res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
@@ -108,8 +108,8 @@ def _simulate(args) -> int:
 
 def _modal_hz(cfg, args):
     """Linearised modal frequencies of the mean-force model at the run's (v, MMF)."""
-    from .mean_force import curves_for
-    from .modes import linearize_modes
+    from maglev_drake.dynamics.mean_levitation import curves_for
+    from maglev_drake.studies.modes import linearize_modes
 
     try:
         return [m.freq_hz for m in linearize_modes(cfg, curves_for(cfg, args.v, args.mmf)).modes]
@@ -129,7 +129,7 @@ def _simulate_args(p):
 
 
 def _reproduce(args) -> int:
-    from .report import reproduce
+    from maglev_drake.output.report import reproduce
 
     return reproduce(args.config, args.out, quick=args.quick)
 
@@ -148,6 +148,33 @@ def _equilibrium_args(p):
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
+def _sweep(args) -> int:
+    """Run or resume the sweep, write its results and Figs. 12-14.
+
+    Exit status 0 when every case is ``"ok"``, 1 when some failed (they are recorded).
+    """
+    from maglev_drake.output.plots_sweep import plot_sweep
+    from maglev_drake.studies.sweep import parse_list, parse_range, run_sweep
+
+    cfg = load_config(args.config)
+    z_max = float(cfg.numerics.z_grid_mm[-1])
+    z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
+    speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, 1000.0)
+    mmfs = parse_list(args.mmf, "--mmf", cfg.numerics.mmfs_kat, 0.0, 10000.0)
+    if args.duration is not None and not args.duration > 0:
+        raise ConfigError("--duration", args.duration, "must be > 0 s")
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", args.workers, "must be >= 1")
+    if args.workers is not None and args.scheduler is not None:
+        raise ConfigError("--workers", args.workers, "cannot be combined with --scheduler")
+    ds = run_sweep(cfg, args.out, model=args.model, z0_mm=z0, speeds=speeds, mmfs=mmfs,
+                   duration=args.duration, workers=args.workers, scheduler=args.scheduler,
+                   keep_series=args.keep_series)
+    paths = plot_sweep(ds, args.out)
+    print("wrote " + ", ".join(str(p) for p in paths), file=sys.stderr)
+    return 0 if ds.attrs["cases_failed"] == 0 else 1
+
+
 def _sweep_args(p):
     p.add_argument("--model", choices=["table", "coupled"], default="table")
     p.add_argument("--z0-mm", default="30:50:1", metavar="START:STOP:STEP",
@@ -161,15 +188,6 @@ def _sweep_args(p):
     p.add_argument("--out", required=True, help="output folder (resumable)")
 
 
-def _lazy(module: str, name: str):
-    """A command living in another module, imported only when it runs."""
-    def call(args):
-        from importlib import import_module
-
-        return getattr(import_module(f"maglev_drake.{module}"), name)(args)
-    return call
-
-
 # name: (run(args) -> exit status, add_arguments(parser), help)
 COMMANDS = {
     "forces": (_forces, _forces_args,
@@ -179,7 +197,7 @@ COMMANDS = {
     "simulate": (_simulate, _simulate_args, "one time-domain run sampled at 2000 Hz"),
     "reproduce": (_reproduce, _reproduce_args,
                   "the whole reproduction: tables, modes, beat runs, sweep, report.md"),
-    "sweep": (_lazy("sweep", "run_from_args"), _sweep_args,
+    "sweep": (_sweep, _sweep_args,
               "the traversing-method parameter sweep (paper §5.2)"),
 }
 

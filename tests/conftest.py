@@ -19,6 +19,6 @@ def ref_cfg():
 @pytest.fixture(scope="session")
 def ref_tables(ref_cfg):
     """The reference vehicle's nine force tables (computed once, then from the cache)."""
-    from maglev_drake.force_tables import load_tables
+    from maglev_drake.em.force_tables import load_tables
 
     return load_tables(ref_cfg)

@@ -1,15 +1,15 @@
 """Batched table model: N vehicles in one diagram give the single runs' results.
 
 2 s runs at 14 m/s on the reference tables; every single run goes through
-:func:`maglev_drake.simulate.simulate`.
+:func:`maglev_drake.studies.simulate.simulate`.
 """
 
 import numpy as np
 import pytest
 
-from maglev_drake.batch import build_batch_table_diagram, simulate_batch
-from maglev_drake.simulate import run_summary, simulate
-from maglev_drake.sweep import Case, _tasks, run_sweep
+from maglev_drake.studies.batch_simulate import build_batch_table_diagram, simulate_batch
+from maglev_drake.studies.simulate import run_summary, simulate
+from maglev_drake.studies.sweep import Case, _tasks, run_sweep
 
 V = 14.0
 METRICS = ("z_mean", "z_amp", "pitch_mean", "pitch_amp")

@@ -8,7 +8,7 @@ import pytest
 import xarray as xr
 
 from maglev_drake.config import load_config
-from maglev_drake.frames import scm_heights
+from maglev_drake.dynamics.frames import scm_heights
 
 
 def cli(*args):

@@ -7,15 +7,15 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import AffineSystem, LogVectorOutput
 
-from maglev_drake.builders import build_coupled_diagram
-from maglev_drake.circuit import coil_parameters, coupling
-from maglev_drake.coil_window import coupling_terms, window_coupling
+from maglev_drake.dynamics.builders import build_coupled_diagram
+from maglev_drake.em.circuit import coil_parameters, coupling
+from maglev_drake.em.coil_window import coupling_terms, window_coupling
 from maglev_drake.config import load_config
-from maglev_drake.force_tables import steady_forces
-from maglev_drake.frames import pitch_paper, z_paper
-from maglev_drake.systems.coil_currents import (KA, CoilCurrentSystem, fast_generalized_force,
+from maglev_drake.em.force_tables import steady_forces
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
+from maglev_drake.dynamics.systems.coil_current_system import (KA, CoilCurrentSystem, fast_generalized_force,
                                                 steady_currents)
-from maglev_drake.vehicle import generalized_force_from_scm, paper_kinematics, paper_state
+from maglev_drake.dynamics.vehicle import generalized_force_from_scm, paper_kinematics, paper_state
 
 CFG = load_config(None)
 V, MMF, Z = 14.0, 310.0, 0.040
@@ -267,8 +267,8 @@ def test_dof6_matches_dof3():
 def test_fast_path_matches_the_reference_circuit_equations(system):
     """The hand-regrouped evaluation equals circuit.py's equations over the whole line:
     e = -(dM/dx x_dot_k + dM/dz z_dot_k) I_k, di/dt = (e - R i)/L, F_k = I_k sum_j i_j dM_jk."""
-    from maglev_drake.circuit import coil_emf, current_rate, scm_forces
-    from maglev_drake.systems.coil_currents import scm_motion
+    from maglev_drake.em.circuit import coil_emf, current_rate, scm_forces
+    from maglev_drake.dynamics.systems.coil_current_system import scm_motion
 
     m, par = system.model, system.model.par
     rng = np.random.default_rng(7)

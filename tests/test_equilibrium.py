@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from maglev_drake.equilibrium import cubic_equilibrium, equilibria, total_levitation
+from maglev_drake.em.equilibrium import cubic_equilibrium, equilibria, total_levitation
 
 PAPER_Z0_300 = {13.0: 43.5, 14.0: 41.4, 15.0: 39.8}
 

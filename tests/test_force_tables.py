@@ -6,8 +6,8 @@ import pytest
 import xarray as xr
 from numpy.testing import assert_allclose
 
-from maglev_drake import force_tables as ft
-from maglev_drake.circuit import coil_parameters, coupling
+from maglev_drake.em import force_tables as ft
+from maglev_drake.em.circuit import coil_parameters, coupling
 from maglev_drake.config import ConfigError
 
 

@@ -1,6 +1,6 @@
 """The diagram drawings show the wiring the builders promise."""
 
-from maglev_drake.graphviz import write_model_diagrams
+from maglev_drake.output.graphviz import write_model_diagrams
 
 
 def test_model_diagrams_show_their_systems(ref_cfg, tmp_path):

@@ -1,4 +1,4 @@
-"""Independent-oracle verification of maglev_drake.inductance.
+"""Independent-oracle verification of maglev_drake.em.inductance.
 
 Oracles (none of them uses the closed form under test):
 
@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from maglev_drake import inductance as ind
+from maglev_drake.em import inductance as ind
 
 MU0 = 4e-7 * np.pi  # the module's convention (exact pre-2019 SI value)
 K = MU0 / (4 * np.pi)

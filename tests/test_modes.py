@@ -5,8 +5,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from maglev_drake.config import load_config
-from maglev_drake.mean_force import MeanForceCurves
-from maglev_drake.modes import hand_modes, linearize_modes, trim
+from maglev_drake.dynamics.mean_levitation import MeanForceCurves
+from maglev_drake.studies.modes import hand_modes, linearize_modes, trim
 
 CFG = load_config()
 VEH = CFG.vehicle

@@ -5,7 +5,7 @@ import pytest
 import xarray as xr
 from numpy.testing import assert_allclose
 
-from maglev_drake import plots
+from maglev_drake.output import plots_run as plots
 
 FS, V, P = 2000.0, 14.0, 0.36
 T = np.arange(20000) / FS

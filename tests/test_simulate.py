@@ -9,8 +9,8 @@ import pytest
 import xarray as xr
 
 from maglev_drake.config import ConfigError, load_config
-from maglev_drake.simulate import run_case, run_summary, save_run, simulate
-from maglev_drake.spectra import amplitude_spectrum
+from maglev_drake.studies.simulate import run_case, run_summary, save_run, simulate
+from maglev_drake.studies.spectra import amplitude_spectrum
 
 V, MMF = 14.0, 310.0
 

@@ -7,7 +7,7 @@ import pytest
 import xarray as xr
 from numpy.testing import assert_allclose
 
-from maglev_drake import spectra
+from maglev_drake.studies import spectra
 
 FS = 2000.0
 T = np.arange(20000) / FS

@@ -1,7 +1,7 @@
 """The traversing-method sweep: complete results, resume after SIGKILL, failures, Dask, CLI input.
 
 Small grids and short runs (table model, 3-DOF); every run goes through the real
-:func:`maglev_drake.simulate.run_case` in worker processes.
+:func:`maglev_drake.studies.simulate.run_case` in worker processes.
 """
 
 import json
@@ -18,7 +18,7 @@ import xarray as xr
 
 from maglev_drake.cli import main
 from maglev_drake.config import ConfigError
-from maglev_drake.sweep import parse_list, parse_range, run_sweep
+from maglev_drake.studies.sweep import parse_list, parse_range, run_sweep
 
 METRICS = ("z_mean", "z_amp", "pitch_mean", "pitch_amp")
 GRID = dict(z0_mm=[38.0, 99.0], speeds=[14.0], mmfs=[300.0, 320.0], duration=0.5)
@@ -97,7 +97,7 @@ def test_worker_exception_recorded_then_retried(ref_cfg, tmp_path):
 
 def test_workers_recycled(ref_cfg, tmp_path, monkeypatch):
     """8 cases, 1 worker replaced every 2 cases: 4 processes, and no hang (CPython #115634)."""
-    import maglev_drake.sweep as sweep
+    import maglev_drake.studies.sweep as sweep
 
     monkeypatch.setattr(sweep, "MAX_TASKS_PER_CHILD", 2)
     ds = run_sweep(ref_cfg, tmp_path, workers=1, case_fn=pid_case, progress=False,
@@ -108,7 +108,7 @@ def test_workers_recycled(ref_cfg, tmp_path, monkeypatch):
 
 
 def test_plots(local, tmp_path):
-    from maglev_drake.plots_sweep import plot_sweep
+    from maglev_drake.output.plots_sweep import plot_sweep
 
     _, ds = local
     paths = plot_sweep(ds, tmp_path)

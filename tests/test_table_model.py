@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from maglev_drake.builders import build_table_diagram
+from maglev_drake.dynamics.builders import build_table_diagram
 from maglev_drake.config import load_config
-from maglev_drake.force_tables import steady_forces, table_for
-from maglev_drake.simulate import simulate
-from maglev_drake.table_force import ForceTable, TableLevitation, both_sides
-from maglev_drake.vehicle import generalized_force_from_scm, paper_kinematics, paper_state
+from maglev_drake.em.force_tables import steady_forces, table_for
+from maglev_drake.studies.simulate import simulate
+from maglev_drake.dynamics.table_levitation import ForceTable, TableLevitation, both_sides
+from maglev_drake.dynamics.vehicle import generalized_force_from_scm, paper_kinematics, paper_state
 
 V, MMF = 14.0, 310.0
 

@@ -9,11 +9,11 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from maglev_drake.builders import build_mean_force_diagram
+from maglev_drake.dynamics.builders import build_mean_force_diagram
 from maglev_drake.config import load_config
-from maglev_drake.frames import paper_to_drake, scm_heights
-from maglev_drake.mean_force import MeanForceCurves, mean_force_model
-from maglev_drake.vehicle import (
+from maglev_drake.dynamics.frames import paper_to_drake, scm_heights
+from maglev_drake.dynamics.mean_levitation import MeanForceCurves, mean_force_model
+from maglev_drake.dynamics.vehicle import (
     N_STATE,
     generalized_force_from_scm,
     gravity_generalized_force,
@@ -21,7 +21,7 @@ from maglev_drake.vehicle import (
     paper_state,
     set_initial_state,
 )
-from maglev_drake.vehicle import add_vehicle as _add_vehicle
+from maglev_drake.dynamics.vehicle import add_vehicle as _add_vehicle
 
 CFG = load_config()
 VEH = CFG.vehicle

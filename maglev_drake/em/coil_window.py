@@ -13,7 +13,7 @@ roughly doubled the RK5 steps at accuracy 1e-5; bench/bench_coupled.py).
 
 Coupling dM/dx and dM/dz of the window:
 
-* :func:`window_coupling`: the closed form of :mod:`maglev_drake.inductance`
+* :func:`window_coupling`: the closed form of :mod:`maglev_drake.em.inductance`
   (``circuit.coupling``) regrouped for speed: the edge-pair sums of both rectangles of a
   figure-eight are one broadcast over all 32 terms (the distance of the horizontal edges
   depends only on the SCM height, the abscissa of the vertical edges only on dx), and
@@ -33,8 +33,8 @@ import math
 import numpy as np
 from scipy.ndimage import spline_filter
 
-from .circuit import CoilParameters
-from .inductance import MU0
+from maglev_drake.em.circuit import CoilParameters
+from maglev_drake.em.inductance import MU0
 
 _K = MU0 / (4 * np.pi)
 # filament endpoint combinations (a2-b1, a1-b1, a2-b2, a1-b2) of _filament_terms: weights

@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .config import Config
-from .inductance import figure8_mutual, figure8_self_inductance
+from maglev_drake.config import Config
+from maglev_drake.em.inductance import figure8_mutual, figure8_self_inductance
 
 
 @dataclass(frozen=True)

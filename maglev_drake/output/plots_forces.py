@@ -10,7 +10,7 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
-from .equilibrium import cubic_equilibrium, total_levitation
+from maglev_drake.em.equilibrium import cubic_equilibrium, total_levitation
 
 
 def plot_line_forces(line: xr.Dataset, path=None) -> Figure:

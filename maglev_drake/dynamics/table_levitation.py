@@ -15,12 +15,12 @@ Interpolation: a tensor-product cubic spline per SCM, periodic in x (the table i
 integrator's steps long, and it is 4th-order accurate: on the 2 mm x 2 mm grid a harmonic of
 order n of the 0.36 m pitch has a relative interpolation error ~ (2 pi n h / p)^4 / 384, 1.6e-5
 for n = 8. Flat in x, it reduces exactly to the not-a-knot z-spline of
-:class:`maglev_drake.mean_force.MeanForceCurves`; a table linear in z is reproduced exactly.
+:class:`maglev_drake.dynamics.mean_levitation.MeanForceCurves`; a table linear in z is reproduced exactly.
 
 Range: outside the table's z range the edge cell's polynomial continues (it is never clamped,
 so the vector field stays smooth within an integrator step), and :meth:`ForceTable.margin`
 reports each SCM's distance inside the range (negative outside). Callers must stop on a negative
-margin: :mod:`maglev_drake.simulate` does.
+margin: :mod:`maglev_drake.studies.simulate` does.
 
 Forces are per SCM on one side, paper sign (levitation < 0); left and right tables are equal.
 """
@@ -32,7 +32,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .vehicle import generalized_force_from_scm, paper_kinematics, paper_state, scm_heights_lr
+from maglev_drake.dynamics.vehicle import generalized_force_from_scm, paper_kinematics, paper_state, scm_heights_lr
 
 _POWERS = np.array([3, 2, 1, 0])
 
@@ -82,7 +82,7 @@ class ForceTable:
 
     @classmethod
     def from_dataset(cls, ds):
-        """From :func:`maglev_drake.force_tables.table_for` output (``fz`` on dims scm, z, x)."""
+        """From :func:`maglev_drake.em.force_tables.table_for` output (``fz`` on dims scm, z, x)."""
         fz = ds["fz"].transpose("scm", "z", "x")
         return cls(ds["z"].values, ds["x"].values, fz.values, ds.attrs["pitch"])
 
@@ -154,7 +154,7 @@ class TableLevitation:
     table : ForceTable
         One table per SCM (the same on both sides).
     dof : 3 or 6
-        The plant model (:func:`maglev_drake.vehicle.add_vehicle`).
+        The plant model (:func:`maglev_drake.dynamics.vehicle.add_vehicle`).
     """
 
     def __init__(self, vehicle, table: ForceTable, dof: int):

@@ -1,7 +1,7 @@
 """Mean-force levitation: every SCM is a nonlinear spring F_i(z_i) (no x dependence, no damping).
 
 Input ``vehicle_state`` (the plant's state); the physics is
-:func:`maglev_drake.mean_force.mean_force_model`.
+:func:`maglev_drake.dynamics.mean_levitation.mean_force_model`.
 Outputs ``generalized_force`` (J^T F, to the plant's applied_generalized_force port) and
 ``scm_forces`` (8 values, paper sign, left 1..4 then right 1..4), computed once per context in
 a shared cache entry. Scalar types float and AutoDiffXd, so a diagram holding it can be
@@ -15,8 +15,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ..mean_force import mean_force_model
-from ..vehicle import N_STATE, N_V
+from maglev_drake.dynamics.mean_levitation import mean_force_model
+from maglev_drake.dynamics.vehicle import N_STATE, N_V
 
 
 @TemplateSystem.define("MeanForceSystem_", T_list=[float, AutoDiffXd])
@@ -32,7 +32,7 @@ def MeanForceSystem_(T):
         curves : MeanForceCurves
             One curve per SCM (the same on both sides).
         dof : 3 or 6
-            The plant model (:func:`maglev_drake.vehicle.add_vehicle`).
+            The plant model (:func:`maglev_drake.dynamics.vehicle.add_vehicle`).
         """
 
         def _construct(self, vehicle, curves, dof=3, converter=None):

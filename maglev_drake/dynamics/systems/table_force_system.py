@@ -1,7 +1,7 @@
 """Force-table levitation acting on the car body (paper §4 (1), the decoupled model).
 
 Input ``vehicle_state`` (the plant's state). Each SCM's force is read from its own steady-state
-table at its own track position and height (:class:`maglev_drake.table_force.TableLevitation`).
+table at its own track position and height (:class:`maglev_drake.dynamics.table_levitation.TableLevitation`).
 Outputs, computed once per context in a shared cache entry:
 
 * ``generalized_force`` (nv): J^T F of both sides, to the plant's applied_generalized_force port;
@@ -17,8 +17,8 @@ from __future__ import annotations
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from ..table_force import ForceTable, TableLevitation, both_sides
-from ..vehicle import N_STATE, N_V
+from maglev_drake.dynamics.table_levitation import ForceTable, TableLevitation, both_sides
+from maglev_drake.dynamics.vehicle import N_STATE, N_V
 
 
 class TableForceSystem(LeafSystem):
@@ -31,7 +31,7 @@ class TableForceSystem(LeafSystem):
     table : ForceTable
         One table per SCM (the same on both sides).
     dof : 3 or 6
-        The plant model (:func:`maglev_drake.vehicle.add_vehicle`).
+        The plant model (:func:`maglev_drake.dynamics.vehicle.add_vehicle`).
     """
 
     def __init__(self, vehicle, table: ForceTable, dof: int = 3):

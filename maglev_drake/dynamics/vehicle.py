@@ -46,8 +46,8 @@ from pydrake.multibody.tree import (
 )
 from pydrake.math import RigidTransform
 
-from .config import Config, VehicleConfig
-from .frames import paper_to_drake, pitch_paper, z_paper
+from maglev_drake.config import Config, VehicleConfig
+from maglev_drake.dynamics.frames import paper_to_drake, pitch_paper, z_paper
 
 DOFS = (3, 6)
 N_STATE = {3: 6, 6: 12}

@@ -26,8 +26,8 @@ def write_graphviz(diagram, stem) -> list[Path]:
 def write_model_diagrams(cfg, out_dir, v: float = 14.0, mmf_kat: float = 310.0,
                          dof: int = 3) -> list[Path]:
     """Draw the mean-force, table-force and coupled diagrams of ``cfg`` into ``out_dir``."""
-    from .builders import build_coupled_diagram, build_mean_force_diagram, build_table_diagram
-    from .mean_force import curves_for
+    from maglev_drake.dynamics.builders import build_coupled_diagram, build_mean_force_diagram, build_table_diagram
+    from maglev_drake.dynamics.mean_levitation import curves_for
 
     out_dir = Path(out_dir)
     built = {
@@ -40,7 +40,7 @@ def write_model_diagrams(cfg, out_dir, v: float = 14.0, mmf_kat: float = 310.0,
 
 def diagram_script(name: str, build, doc: str, argv=None) -> None:
     """Command line of the diagrams/ scripts: ``build(cfg, v, mmf_kat, dof) -> diagram``."""
-    from .config import load_config
+    from maglev_drake.config import load_config
 
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     ap.add_argument("--out", default="diagrams/out", help="output folder")

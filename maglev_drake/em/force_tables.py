@@ -39,9 +39,9 @@ import numpy as np
 import xarray as xr
 from scipy.signal import lfilter
 
-from . import __version__
-from .circuit import CoilParameters, coil_parameters, coupling
-from .config import Config, ConfigError
+from maglev_drake import __version__
+from maglev_drake.em.circuit import CoilParameters, coil_parameters, coupling
+from maglev_drake.config import Config, ConfigError
 
 # Coils farther than this beyond the SCM-coil overlap are left out (the figure-eight coupling
 # falls off like a quadrupole; tests/test_force_tables.py checks that doubling it is invisible).

@@ -1,6 +1,6 @@
 """Coupled electromechanical model: ground-coil currents as continuous Drake state.
 
-Circuit of one side (``maglev_drake.circuit``; left and right are identical and not connected,
+Circuit of one side (``maglev_drake.em.circuit``; left and right are identical and not connected,
 so one side is simulated and its vertical forces doubled), for coil j and SCM k:
 
     L di_j/dt = -R i_j - sum_k (dM_jk/dx x_dot_k + dM_jk/dz z_dot_k) I_k
@@ -22,7 +22,7 @@ scale of the whole state). Compared with a ring buffer indexed by coil number mo
 the state continuous without any reset event when a coil leaves the window (its current simply
 keeps decaying), keeps the whole wake in the energy balance, and costs a few microseconds for
 the 556-vector operations. The window is a discrete choice taken from the float x; the coupling
-dM/dx, dM/dz of the window comes from :class:`maglev_drake.coil_window.CouplingTable` (C2
+dM/dx, dM/dz of the window comes from :class:`maglev_drake.em.coil_window.CouplingTable` (C2
 spline of the closed form, tapered smoothly to zero at the window ends, so the derivative is
 smooth in time and an error-controlled integrator is not tripped by coils entering/leaving).
 The per-SCM scalars are plain Python floats (four SCMs: cheaper than numpy calls).
@@ -35,7 +35,7 @@ serves for linearisation.
 Initial currents: zero in a default context (the magnets meet idle coils: a start transient
 of a few tau), or the periodic steady state of the vehicle at a fixed pose and speed,
 :func:`steady_currents` / :meth:`CoilCurrentSystem.set_steady_currents`, superposed from the
-single-SCM response kernel of :func:`maglev_drake.force_tables.current_kernel`.
+single-SCM response kernel of :func:`maglev_drake.em.force_tables.current_kernel`.
 ``builders.CoupledHandles.initialize`` uses the steady state by default.
 
 Integration (bench/bench_coupled.py, 10 s at 14 m/s, 310 kAt): RK5 with fixed 5 ms steps and
@@ -57,12 +57,12 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from ..circuit import CoilParameters, coil_parameters, joule_power, magnetic_energy
-from ..coil_window import CoilLine, CouplingTable, first_slot, window_slots
-from ..config import Config
-from ..force_tables import current_kernel
-from ..frames import pitch_paper, z_paper
-from ..vehicle import N_STATE, N_V, paper_kinematics
+from maglev_drake.em.circuit import CoilParameters, coil_parameters, joule_power, magnetic_energy
+from maglev_drake.em.coil_window import CoilLine, CouplingTable, first_slot, window_slots
+from maglev_drake.config import Config
+from maglev_drake.em.force_tables import current_kernel
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
+from maglev_drake.dynamics.vehicle import N_STATE, N_V, paper_kinematics
 
 KA = 1e3  # state unit of the currents, A
 # Coupling kept to |dx| < reach + MARGIN: the coupling there is ~7e-5 of its peak (the force

@@ -1,9 +1,9 @@
 """Force-table levitation of N independent 3-DOF vehicles in one plant (batched table model).
 
 Input ``plant_state``: the state of a plant built by
-:func:`maglev_drake.vehicle.add_planar_vehicles`. Vehicle k's state is gathered at its rows of
-``state_index`` (:func:`maglev_drake.vehicle.planar_state_index`) and all N x n SCM forces come
-from one vectorised call of :class:`maglev_drake.table_force.TableLevitation` on the batch
+:func:`maglev_drake.dynamics.vehicle.add_planar_vehicles`. Vehicle k's state is gathered at its rows of
+``state_index`` (:func:`maglev_drake.dynamics.vehicle.planar_state_index`) and all N x n SCM forces come
+from one vectorised call of :class:`maglev_drake.dynamics.table_levitation.TableLevitation` on the batch
 (every vehicle on the same speed's table). Vehicle k runs at its own MMF through the exact
 scaling F ∝ MMF^2: its generalized force is ``scale[k]`` times that of the table, J^T F being
 linear in the SCM forces. Outputs, computed once per context in a shared cache entry:
@@ -13,7 +13,7 @@ linear in the SCM forces. Outputs, computed once per context in a shared cache e
 * ``range_margin`` (N x 2n, vehicle-major): each SCM's distance inside the table's z range, m
   (negative: extrapolated, the runner must stop).
 
-Float only, like :class:`maglev_drake.systems.table_force.TableForceSystem`.
+Float only, like :class:`maglev_drake.dynamics.systems.table_force_system.TableForceSystem`.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from ..table_force import ForceTable, TableLevitation, both_sides
+from maglev_drake.dynamics.table_levitation import ForceTable, TableLevitation, both_sides
 
 
 class BatchTableForceSystem(LeafSystem):

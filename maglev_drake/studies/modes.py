@@ -6,7 +6,7 @@ Trim: heave and pitch balance of the SCM springs against the weight, in paper te
     -2 sum_i X_i cos(gamma) F_i(z_i) - m g Z_cg sin(gamma) = 0,      z_i = z - X_i sin(gamma),
 
 evaluated through the same pure functions the Drake systems call (generalized SCM and gravity
-forces of :mod:`maglev_drake.vehicle`), solved with scipy.
+forces of :mod:`maglev_drake.dynamics.vehicle`), solved with scipy.
 
 Modes: Drake ``Linearize`` of the mean-force diagram at the trim with every velocity zero (the
 model does not depend on x, so this is an equilibrium). Eigenvalues of A: the rigid-body x mode
@@ -39,10 +39,10 @@ import scipy.optimize
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
-from .builders import build_mean_force_diagram
-from .config import Config
-from .mean_force import MeanForceCurves, mean_force_model
-from .vehicle import gravity_generalized_force, paper_kinematics, paper_state, set_initial_state
+from maglev_drake.dynamics.builders import build_mean_force_diagram
+from maglev_drake.config import Config
+from maglev_drake.dynamics.mean_levitation import MeanForceCurves, mean_force_model
+from maglev_drake.dynamics.vehicle import gravity_generalized_force, paper_kinematics, paper_state, set_initial_state
 
 # Velocity index of the heave and pitch generalized forces, and position indices of the
 # vertical-plane (x, z, pitch) and lateral (y, roll, yaw) coordinates, per model.

@@ -1,14 +1,14 @@
 """Many table-model runs in one Drake diagram: N vehicles on one speed's force tables.
 
 The sweep's table-model cases at one speed differ only in z(0) and MMF. Here N independent
-3-DOF car bodies (:func:`maglev_drake.vehicle.add_planar_vehicles`, one model instance each)
+3-DOF car bodies (:func:`maglev_drake.dynamics.vehicle.add_planar_vehicles`, one model instance each)
 share one continuous MultibodyPlant and one
-:class:`maglev_drake.systems.batch_table_force.BatchTableForceSystem`, which evaluates all N x 4
+:class:`maglev_drake.dynamics.systems.batch_table_force_system.BatchTableForceSystem`, which evaluates all N x 4
 SCM forces per derivative in one numpy call; vehicle k runs at its own MMF through the exact
 scaling F ∝ MMF^2 of the tables. The vehicles do not interact: the plant's mass matrix is block
 diagonal.
 
-Integration: the table model's settings of :data:`maglev_drake.simulate.INTEGRATOR` (RK5, steps
+Integration: the table model's settings of :data:`maglev_drake.studies.simulate.INTEGRATOR` (RK5, steps
 capped at 8 ms, accuracy 1e-4). Drake's error control takes the infinity norm of the weighted
 error over all states, i.e. the worst vehicle's, so every vehicle gets at least the accuracy of
 its single run; at the reference settings the single runs take every step at the cap, and so
@@ -16,14 +16,14 @@ does the batch (same steps, same trajectories to round-off: ``tests/test_batch.p
 
 Record: a monitor logs every step (time, the plant state, its derivative). z and the pitch are
 resampled at ``cfg.numerics.sample_rate`` by the quintic Hermite interpolant of
-:mod:`maglev_drake.simulate` (z, z_dot, z_ddot at both step ends), for all vehicles in one
+:mod:`maglev_drake.studies.simulate` (z, z_dot, z_ddot at both step ends), for all vehicles in one
 vectorised evaluation. The accelerations z_ddot, pitch_ddot (for the modal peaks of
-:func:`maglev_drake.spectra.run_summary`) are that interpolant's second derivative: the plant's
+:func:`maglev_drake.studies.spectra.run_summary`) are that interpolant's second derivative: the plant's
 exact accelerations at the step ends, C2 in between (no per-sample plant evaluation).
 
 Failures: when any vehicle leaves the table's z range or reaches touchdown (the monitor's check
-of :func:`maglev_drake.simulate.simulate`), or Drake's integrator throws, the batch stops and
-every one of its cases is run again on its own through :func:`maglev_drake.simulate.run_case`
+of :func:`maglev_drake.studies.simulate.simulate`), or Drake's integrator throws, the batch stops and
+every one of its cases is run again on its own through :func:`maglev_drake.studies.simulate.run_case`
 (with the same tables), so a failing vehicle gets exactly the status and message of a single
 run and does not affect the others. On the paper's grid this never happens.
 """
@@ -39,11 +39,11 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 from scipy.interpolate import BPoly
 
-from .config import Config
-from .frames import pitch_paper, z_paper
-from .simulate import (INTEGRATOR, SimResult, StepLog, _check_inputs, _heights, _Model,
+from maglev_drake.config import Config
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
+from maglev_drake.studies.simulate import (INTEGRATOR, SimResult, StepLog, _check_inputs, _heights, _Model,
                        _plant_index, run_case, run_summary, simulate)
-from .vehicle import add_planar_vehicles, paper_state, planar_state_index
+from maglev_drake.dynamics.vehicle import add_planar_vehicles, paper_state, planar_state_index
 
 
 @dataclass(frozen=True)
@@ -61,7 +61,7 @@ class BatchHandles:
 
 
 def _tables(cfg, v, mmf_kats, tables):
-    from .force_tables import table_for
+    from maglev_drake.em.force_tables import table_for
 
     ds = table_for(cfg, v, float(mmf_kats[0])) if tables is None else tables
     return ds, float(ds.attrs["mmf"])
@@ -71,11 +71,11 @@ def build_batch_table_diagram(cfg: Config, v: float, mmf_kats, dof: int = 3, tab
     """N vehicles (one per entry of ``mmf_kats``, kAt) + :class:`BatchTableForceSystem` on the
     tables at speed ``v``; return ``(diagram, BatchHandles)``.
 
-    ``tables`` (like :func:`maglev_drake.force_tables.table_for`'s output, with attribute
+    ``tables`` (like :func:`maglev_drake.em.force_tables.table_for`'s output, with attribute
     ``mmf``) replaces ``table_for(cfg, v, mmf_kats[0])``. Only ``dof=3``.
     """
-    from .systems.batch_table_force import BatchTableForceSystem
-    from .table_force import ForceTable
+    from maglev_drake.dynamics.systems.batch_table_force_system import BatchTableForceSystem
+    from maglev_drake.dynamics.table_levitation import ForceTable
 
     if dof != 3:
         raise ValueError(f"the batched table model is 3-DOF only, got dof={dof!r}")
@@ -109,7 +109,7 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
         Speed, m/s (all vehicles).
     mmf_kats, z0_mm : array_like (N,)
         Each vehicle's MMF (kAt) and initial height (mm, paper z down); it starts from rest in
-        heave and pitch like :func:`maglev_drake.simulate.simulate`.
+        heave and pitch like :func:`maglev_drake.studies.simulate.simulate`.
     duration : float, optional
         Simulated time, s (default ``cfg.numerics.duration``).
     tables : xarray.Dataset, optional
@@ -118,7 +118,7 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
     Returns
     -------
     list of dict
-        Per vehicle, what :func:`maglev_drake.simulate.run_summary` gives for its single run
+        Per vehicle, what :func:`maglev_drake.studies.simulate.run_summary` gives for its single run
         (status, message, the four metrics, modal and harmonic peaks, beat, ...), with
         ``wall_time`` the vehicle's share (1/N) of the whole call, the batch's integrator
         statistics and ``batch_size`` N.

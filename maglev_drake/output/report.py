@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import Config, load_config
+from maglev_drake.config import Config, load_config
 
 BEAT_CASE = {"v": 14.0, "mmf": 310.0, "z0_mm": 40.0}
 PAPER_Z0_300 = {13.0: 43.5, 14.0: 41.4, 15.0: 39.8}
@@ -35,9 +35,9 @@ def _log(msg: str) -> None:
 
 def write_forces(cfg: Config, out: Path, progress: bool = True) -> dict:
     """Force tables, equilibrium table and Figs. 5 and 7 into ``out``; returns the z0 table."""
-    from .equilibrium import equilibrium_table
-    from .force_tables import line_forces, load_tables, save_atomic
-    from .plots_forces import plot_equilibrium, plot_line_forces, plot_table_periods
+    from maglev_drake.em.equilibrium import equilibrium_table
+    from maglev_drake.em.force_tables import line_forces, load_tables, save_atomic
+    from maglev_drake.output.plots_forces import plot_equilibrium, plot_line_forces, plot_table_periods
 
     out.mkdir(parents=True, exist_ok=True)
     tables = load_tables(cfg, progress=progress)
@@ -54,8 +54,8 @@ def write_forces(cfg: Config, out: Path, progress: bool = True) -> dict:
 
 
 def stage_modes(cfg: Config) -> list[dict]:
-    from .mean_force import curves_for
-    from .modes import hand_modes, linearize_modes
+    from maglev_drake.dynamics.mean_levitation import curves_for
+    from maglev_drake.studies.modes import hand_modes, linearize_modes
 
     rows = []
     for v in cfg.numerics.speeds:
@@ -68,8 +68,8 @@ def stage_modes(cfg: Config) -> list[dict]:
 
 
 def stage_beat(cfg: Config, out: Path, modal_hz, duration: float) -> dict:
-    from . import plots
-    from .simulate import run_summary, save_run, simulate
+    from maglev_drake.output import plots_run as plots
+    from maglev_drake.studies.simulate import run_summary, save_run, simulate
 
     runs, summaries = {}, {}
     for model in ("table", "coupled"):
@@ -90,8 +90,8 @@ def stage_beat(cfg: Config, out: Path, modal_hz, duration: float) -> dict:
 
 
 def stage_sweep(cfg: Config, out: Path, quick: bool, duration: float) -> dict:
-    from .plots_sweep import plot_sweep
-    from .sweep import run_sweep
+    from maglev_drake.output.plots_sweep import plot_sweep
+    from maglev_drake.studies.sweep import run_sweep
 
     z0 = np.arange(30.0, 51.0, 5.0 if quick else 1.0)
     ds = run_sweep(cfg, out / "sweep", model="table", z0_mm=z0, duration=duration)
@@ -312,7 +312,7 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     res["forces"] = write_forces(cfg, out / "forces")
     _log("modes and model diagrams (Fig. 8 analogue)")
     res["modes"] = stage_modes(cfg)
-    from .graphviz import write_model_diagrams
+    from maglev_drake.output.graphviz import write_model_diagrams
 
     res["diagrams"] = [str(p) for p in write_model_diagrams(cfg, out / "diagrams")]
     res_path.write_text(json.dumps(res, indent=1))

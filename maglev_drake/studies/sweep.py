@@ -2,7 +2,7 @@
 
 For every case of the grid z(0) x v x MMF (the paper's 21 x 3 x 3 = 189 by default) the vehicle
 starts at rest in heave and pitch at height z(0) and runs at constant speed for ``duration`` s;
-the two steps of :func:`maglev_drake.simulate.run_case` (``simulate``, ``run_summary``) reduce the
+the two steps of :func:`maglev_drake.studies.simulate.run_case` (``simulate``, ``run_summary``) reduce the
 run to the §5.2 metrics z_mean = mean z(t), z_amp = (max z - min z) / 2, the same for the pitch,
 and the dominant (modal and beat) frequencies.
 
@@ -18,18 +18,18 @@ Guarantees
   ``"solver_failure"``) is final.
 * A failing case never stops the sweep: its status and reason are recorded and counted.
 * Results: ``DIR/sweep.nc`` (one Dataset on dims z0, v, mmf, with the theory equilibrium
-  ``z0_theory`` on v, mmf from :func:`maglev_drake.equilibrium.equilibria`) and ``DIR/sweep.csv``
+  ``z0_theory`` on v, mmf from :func:`maglev_drake.em.equilibrium.equilibria`) and ``DIR/sweep.csv``
   (one row per case), both written atomically; each case's time series only with
   ``keep_series`` (``DIR/series/<key>.nc``).
 
 Batching: table-model cases at one speed run together, many vehicles in one Drake diagram
-(:func:`maglev_drake.batch.simulate_batch`, same integrator and metrics as a single run): the
+(:func:`maglev_drake.studies.batch_simulate.simulate_batch`, same integrator and metrics as a single run): the
 missing cases are grouped by speed and split into batches of at most :data:`MAX_BATCH`, at
 least two per worker slot so that the slots stay busy and a killed sweep keeps finished
 batches. Each case's file is still written on its own when its batch returns, so resuming
 works per case. A batch in which any vehicle fails runs its cases one by one (see
-:mod:`maglev_drake.batch`). Single cases, the coupled model, ``case_fn`` and ``keep_series``
-(the full record of a single run) go through :func:`maglev_drake.simulate.run_case`'s steps.
+:mod:`maglev_drake.studies.batch_simulate`). Single cases, the coupled model, ``case_fn`` and ``keep_series``
+(the full record of a single run) go through :func:`maglev_drake.studies.simulate.run_case`'s steps.
 
 Execution: locally, a ``ProcessPoolExecutor`` on all cores whose worker processes are replaced
 every :data:`MAX_TASKS_PER_CHILD` tasks (Drake's Python LeafSystems leak across diagrams built in
@@ -63,8 +63,8 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from . import __version__
-from .config import Config, ConfigError, load_config
+from maglev_drake import __version__
+from maglev_drake.config import Config, ConfigError
 
 CASE_FORMAT = 1
 MAX_TASKS_PER_CHILD = 24
@@ -174,7 +174,7 @@ STRINGS = ("status", "message")
 
 
 def _flat(summary: dict) -> dict:
-    """The sweep's fields from a :func:`maglev_drake.simulate.run_summary` dict."""
+    """The sweep's fields from a :func:`maglev_drake.studies.simulate.run_summary` dict."""
     out = {k: summary.get(k) for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp")}
     for sig in ("z", "pitch"):
         peaks = summary.get("modal_peaks", {}).get(f"{sig}_ddot", [])
@@ -201,7 +201,7 @@ def _plain(result: dict) -> dict:
 @functools.lru_cache(maxsize=16)
 def _tables(cfg: Config, v: float, mmf: float) -> xr.Dataset:
     """Force tables of one (v, MMF), loaded once per worker process (cfg is hashable)."""
-    from .force_tables import table_for
+    from maglev_drake.em.force_tables import table_for
 
     return table_for(cfg, v, mmf)
 
@@ -211,7 +211,7 @@ def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
     """Run one case in a worker: (sweep fields, time series or None). Never raises: an
     exception becomes status ``"error"`` with its type, text and the line that raised it.
 
-    ``case_fn`` None means the two steps of :func:`maglev_drake.simulate.run_case`
+    ``case_fn`` None means the two steps of :func:`maglev_drake.studies.simulate.run_case`
     (``simulate`` then ``run_summary``), here with the worker's cached force tables and the
     record kept for ``keep_series``.
     """
@@ -221,7 +221,7 @@ def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
         if case_fn is not None:
             summary = case_fn(cfg, model, case.v, case.mmf, case.z0_mm, duration=duration, dof=DOF)
         else:
-            from .simulate import run_summary, simulate
+            from maglev_drake.studies.simulate import run_summary, simulate
 
             tables = _tables(cfg, case.v, case.mmf) if model == "table" else None
             res = simulate(cfg, model, case.v, case.mmf, case.z0_mm, duration, DOF,
@@ -243,7 +243,7 @@ def run_batch(cfg: Config, cases: tuple, duration: float) -> list[tuple[dict, No
     None), ``wall_time`` the case's share of the batch. Never raises (like :func:`run_one`)."""
     t0 = time.perf_counter()
     try:
-        from .batch import simulate_batch
+        from maglev_drake.studies.batch_simulate import simulate_batch
 
         v = cases[0].v
         if any(c.v != v for c in cases):
@@ -287,8 +287,8 @@ def _tasks(todo, model, batched, slots):
 
 def _theory(cfg: Config, speeds, mmfs) -> xr.DataArray:
     """Theory equilibrium z0 (m) per (v, MMF); also computes/loads every table up front."""
-    from .equilibrium import equilibria
-    from .force_tables import table_for
+    from maglev_drake.em.equilibrium import equilibria
+    from maglev_drake.em.force_tables import table_for
 
     z0 = np.full((len(speeds), len(mmfs)), np.nan)
     for i, v in enumerate(speeds):
@@ -318,7 +318,7 @@ def _run_local(make_tasks, args, workers, case_fn):
     """
     n = workers or len(os.sched_getaffinity(0))
     ctx = multiprocessing.get_context("forkserver")
-    ctx.set_forkserver_preload(["maglev_drake.batch" if case_fn is None else case_fn.__module__])
+    ctx.set_forkserver_preload(["maglev_drake.studies.batch_simulate" if case_fn is None else case_fn.__module__])
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
     queue, running = iter(make_tasks(n)), {}
     try:
@@ -372,7 +372,7 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
     keep_series : bool
         Also write each case's time series to ``out_dir/series/<key>.nc``.
     case_fn : callable, optional
-        Picklable module-level replacement for :func:`maglev_drake.simulate.run_case` (same
+        Picklable module-level replacement for :func:`maglev_drake.studies.simulate.run_case` (same
         call and result); not with ``keep_series``.
     progress : bool
         Log line and tqdm progress bar (ETA) on stderr.
@@ -386,7 +386,7 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
     """
     from tqdm.auto import tqdm
 
-    from .force_tables import save_atomic
+    from maglev_drake.em.force_tables import save_atomic
 
     if model not in MODELS:
         raise ConfigError("model", model, f"must be one of {MODELS}")
@@ -488,32 +488,3 @@ def _csv(ds: xr.Dataset) -> str:
     df = ds[names].to_dataframe().reset_index()
     df = df.rename(columns={"z0": "z0_mm", "v": "v_mps", "mmf": "mmf_kat"})
     return df.to_csv(index=False, float_format="%.10g")
-
-
-# ----------------------------------------------------------------------------- CLI
-
-
-def run_from_args(args) -> int:
-    """``maglev-drake sweep``: run or resume the sweep, write results and Figs. 12-14.
-
-    Exit status 0 when every case is ``"ok"``, 1 when some failed (they are recorded).
-    """
-    from .plots_sweep import plot_sweep
-
-    cfg = load_config(args.config)
-    z_max = float(cfg.numerics.z_grid_mm[-1])
-    z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
-    speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, 1000.0)
-    mmfs = parse_list(args.mmf, "--mmf", cfg.numerics.mmfs_kat, 0.0, 10000.0)
-    if args.duration is not None and not args.duration > 0:
-        raise ConfigError("--duration", args.duration, "must be > 0 s")
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError("--workers", args.workers, "must be >= 1")
-    if args.workers is not None and args.scheduler is not None:
-        raise ConfigError("--workers", args.workers, "cannot be combined with --scheduler")
-    ds = run_sweep(cfg, args.out, model=args.model, z0_mm=z0, speeds=speeds, mmfs=mmfs,
-                   duration=args.duration, workers=args.workers, scheduler=args.scheduler,
-                   keep_series=args.keep_series)
-    paths = plot_sweep(ds, args.out)
-    print("wrote " + ", ".join(str(p) for p in paths), file=sys.stderr)
-    return 0 if ds.attrs["cases_failed"] == 0 else 1

@@ -26,7 +26,7 @@ FIRST_FIGURE = 12
 
 
 def plot_sweep_mmf(ds: xr.Dataset, mmf: float, path=None) -> Figure:
-    """The four §5.2 panels for one MMF of a :func:`maglev_drake.sweep.run_sweep` Dataset."""
+    """The four §5.2 panels for one MMF of a :func:`maglev_drake.studies.sweep.run_sweep` Dataset."""
     d = ds.sel(mmf=mmf)
     z0 = d.z0.values
     fig = Figure(figsize=(10, 7), layout="constrained")

@@ -5,7 +5,7 @@ paper convention z down; ``pitch`` in rad, nose up positive; ``z_ddot`` in m/s^2
 ``pitch_ddot`` in rad/s^2; attributes ``v_mps``, ``mmf_kat``, ``model``, ``pitch_m``), returns a
 :class:`matplotlib.figure.Figure` and writes it when given a path. Figures are built on the Agg
 canvas directly (no pyplot state), so they work headless and in worker processes. Heights are
-drawn in mm and pitch in mrad. Spectra are :func:`maglev_drake.spectra.amplitude_spectrum`
+drawn in mm and pitch in mrad. Spectra are :func:`maglev_drake.studies.spectra.amplitude_spectrum`
 (Hann, coherent-gain corrected: a sinusoid of amplitude A peaks at A); vertical markers show
 the modal frequencies lambda_k passed in (e.g. Drake's linearisation), the passing frequencies
 n v / p and their sidebands n v / p +- lambda_k.
@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from maglev_drake.spectra import amplitude_spectrum, sample_rate
+from maglev_drake.studies.spectra import amplitude_spectrum, sample_rate
 
 _LOW_HZ = 5.0
 _FULL_HZ = 200.0

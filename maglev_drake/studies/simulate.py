@@ -32,7 +32,7 @@ Termination: the monitor checks every accepted step. A run stops with status
 
 otherwise ``"ok"``. The crossing time is located inside the last step on the Hermite
 interpolant, and the record is kept up to it. Accelerations from the plant are in Drake's
-world axes and converted to the paper's (z down, pitch nose up) by :mod:`maglev_drake.vehicle`.
+world axes and converted to the paper's (z down, pitch nose up) by :mod:`maglev_drake.dynamics.vehicle`.
 """
 
 from __future__ import annotations
@@ -47,12 +47,12 @@ from pydrake.systems.framework import EventStatus
 from scipy.interpolate import BPoly, CubicHermiteSpline
 from scipy.optimize import brentq
 
-from . import spectra
-from .config import Config, ConfigError
-from .force_tables import save_atomic, table_for
-from .mean_force import OutsideGrid
-from .table_force import both_sides
-from .vehicle import DOFS, paper_kinematics, scm_heights_lr, set_initial_state
+from maglev_drake.studies import spectra
+from maglev_drake.config import Config, ConfigError
+from maglev_drake.em.force_tables import save_atomic, table_for
+from maglev_drake.dynamics.mean_levitation import OutsideGrid
+from maglev_drake.dynamics.table_levitation import both_sides
+from maglev_drake.dynamics.vehicle import DOFS, paper_kinematics, scm_heights_lr, set_initial_state
 
 MODELS = ("table", "mean", "coupled")
 # Integrator per model: Drake scheme, largest step (s) and default accuracy (error control).
@@ -152,7 +152,7 @@ class _Model:
 
 
 def _build(cfg, model, v, mmf_kat, dof, tables):
-    from . import builders
+    from maglev_drake.dynamics import builders
 
     if model == "coupled":
         diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof)
@@ -169,7 +169,7 @@ def _build(cfg, model, v, mmf_kat, dof, tables):
 
         return _Model(diagram, handles.plant, forces,
                       diagram.GetOutputPort("range_margin"))
-    from .mean_force import MeanForceCurves, mean_force_model
+    from maglev_drake.dynamics.mean_levitation import MeanForceCurves, mean_force_model
 
     curves = MeanForceCurves(ds.z.values, ds.fz_mean.transpose("scm", "z").values)
     diagram, handles = builders.build_mean_force_diagram(cfg, curves, dof)
@@ -458,7 +458,7 @@ def _paper_accelerations(ps, xdot, nq, dof):
 
 
 def run_summary(result: SimResult, modal_hz=None) -> dict:
-    """JSON-ready summary of a run: :func:`maglev_drake.spectra.run_summary` of its record
+    """JSON-ready summary of a run: :func:`maglev_drake.studies.spectra.run_summary` of its record
     (z_mean, z_amp, pitch_mean, pitch_amp, modal and harmonic peaks, beat), with the run's
     status, message, wall time (s, the whole call) and integrator statistics. A record shorter
     than :data:`MIN_SPECTRAL_S` (a run stopped early) gets the four metrics only."""

@@ -14,7 +14,7 @@ then evaluated on z itself, so the functions run on floats, batch arrays and Aut
 arrays alike. Heights outside the grid raise a ValueError; the spline is never extrapolated.
 
 In the vehicle (:func:`mean_force_model`) each SCM's height follows from the body pose
-(:func:`maglev_drake.vehicle.scm_heights_lr`; left and right differ only when the dof=6 body
+(:func:`maglev_drake.dynamics.vehicle.scm_heights_lr`; left and right differ only when the dof=6 body
 rolls) and each side's SCM i carries ``F_i`` at its own height.
 """
 
@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .vehicle import generalized_force_from_scm, paper_kinematics, scm_heights_lr
+from maglev_drake.dynamics.vehicle import generalized_force_from_scm, paper_kinematics, scm_heights_lr
 
 
 def _values(z):
@@ -116,7 +116,7 @@ def mean_force_model(state, vehicle, curves: MeanForceCurves, dof: int):
 
 def curves_for(cfg, v: float, mmf_kat: float) -> MeanForceCurves:
     """The Fourier-mean curves F_z_mean,i(z) of the force tables at (v, MMF)."""
-    from .force_tables import table_for
+    from maglev_drake.em.force_tables import table_for
 
     tab = table_for(cfg, v, mmf_kat)
     return MeanForceCurves(tab.z.values, tab.fz_mean.values)

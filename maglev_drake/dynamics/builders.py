@@ -1,4 +1,4 @@
-"""Diagram builders: each wires a force system to the car body of :mod:`maglev_drake.vehicle`."""
+"""Diagram builders: each wires a force system to the car body of :mod:`maglev_drake.dynamics.vehicle`."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ from dataclasses import dataclass
 
 from pydrake.systems.framework import DiagramBuilder
 
-from .config import Config
-from .mean_force import MeanForceCurves
-from .systems.mean_force import MeanForceSystem
-from .vehicle import VehicleHandles, add_vehicle
+from maglev_drake.config import Config
+from maglev_drake.dynamics.mean_levitation import MeanForceCurves
+from maglev_drake.dynamics.systems.mean_force_system import MeanForceSystem
+from maglev_drake.dynamics.vehicle import VehicleHandles, add_vehicle
 
 
 def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagram_name=None):
@@ -62,12 +62,12 @@ class TableHandles:
 def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tables=None):
     """Car body + :class:`TableForceSystem` (paper §4 (1)); return ``(diagram, TableHandles)``.
 
-    ``tables`` (an xarray Dataset like :func:`maglev_drake.force_tables.table_for`'s, with
+    ``tables`` (an xarray Dataset like :func:`maglev_drake.em.force_tables.table_for`'s, with
     ``fz`` on dims scm, z, x and attribute ``pitch``) replaces the tables of ``cfg`` at (v, MMF).
     """
-    from .force_tables import table_for
-    from .systems.table_force import TableForceSystem
-    from .table_force import ForceTable
+    from maglev_drake.em.force_tables import table_for
+    from maglev_drake.dynamics.systems.table_force_system import TableForceSystem
+    from maglev_drake.dynamics.table_levitation import ForceTable
 
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     force = TableForceSystem(cfg.vehicle, ForceTable.from_dataset(ds), dof)
@@ -93,7 +93,7 @@ class CoupledHandles:
         currents: ``"steady"`` (the periodic steady state at that pose, the default: no start
         transient, for the comparison with the table model) or ``"zero"`` (idle coils, a start
         transient)."""
-        from .vehicle import set_initial_state
+        from maglev_drake.dynamics.vehicle import set_initial_state
 
         set_initial_state(self.plant, self.plant.GetMyMutableContextFromRoot(diagram_context),
                           self.dof, z0, pitch0, self.v)
@@ -110,7 +110,7 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
     """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
     return ``(diagram, CoupledHandles)``. ``motional=None`` takes ``cfg.numerics.motional_emf``.
     Initialise a context with :meth:`CoupledHandles.initialize`."""
-    from .systems.coil_currents import CoilCurrentSystem
+    from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
 
     coils = CoilCurrentSystem(cfg, mmf_kat, dof, motional)
     diagram, plant, vehicle = _vehicle_with_force(

@@ -1,1 +1,0 @@
-"""Drake LeafSystems: thin wrappers over the numpy physics kernels."""
