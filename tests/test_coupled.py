@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import AffineSystem, LogVectorOutput
+from pydrake.systems.primitives import AffineSystem, LogVectorOutput, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.em.circuit import coil_parameters, coupling
@@ -30,10 +31,12 @@ def test_window_coupling_matches_circuit():
     par = coil_parameters(CFG)
     rng = np.random.default_rng(0)
     dx, z = rng.uniform(-1.6, 1.6, (4, 8)), rng.uniform(-0.05, 0.12, 4)
-    _, ex, _, ez = coupling(par, dx, z[:, None])
+    M, ex, _, ez = coupling(par, dx, z[:, None])
     gx, gz = window_coupling(coupling_terms(par), par.turns, dx, z)
     np.testing.assert_allclose(gx, ex, rtol=0, atol=1e-12 * np.abs(ex).max())
     np.testing.assert_allclose(gz, ez, rtol=0, atol=1e-12 * np.abs(ez).max())
+    gm = window_coupling(coupling_terms(par), par.turns, dx, z, mutual=True)[2]   # M as well
+    np.testing.assert_allclose(gm, M, rtol=0, atol=1e-12 * np.abs(M).max())
 
 
 def test_coupling_table_matches_exact(system):
@@ -74,26 +77,39 @@ def test_power_balance_instantaneous(system):
         assert abs(p_mech + joule + d_energy) < 1e-10 * joule
 
 
-def test_power_balance_along_run():
+@pytest.mark.parametrize("ramp", [False, True])
+def test_power_balance_along_run(ramp):
     """Integrated over a 0.1 s run of the full diagram from a zero start (trapezoid rule on a
-    0.1 ms log): int (sum F.v + joule) dt = -(E(T) - E(0)) within 1e-3 of the Joule energy.
-    (sum F_x,k x_dot_k is taken as drag * x_dot: the pitch-rate part is ~1e-7 of it.)"""
-    t, state, fz, drag, joule, energy = _logged_coupled_run(0.1, 1e-4)
+    0.1 ms log): int (sum F.v + joule - P_scm) dt = -(E(T) - E(0)) within 1e-3 of the Joule
+    energy, with constant SCM currents (P_scm = 0) and with the SCM currents ramped down 20 %
+    in the 0.1 s (a TrajectorySource with its derivative). (sum F_x,k x_dot_k is taken as
+    drag * x_dot: the pitch-rate part is ~1e-7 of it.)"""
+    source = None
+    if ramp:
+        u0 = np.asarray(CFG.vehicle.polarity, float) * MMF
+        traj = PiecewisePolynomial.FirstOrderHold([0.0, 0.1], np.column_stack([u0, 0.8 * u0]))
+        source = TrajectorySource(traj, 1)
+    t, state, fz, drag, joule, energy, p_scm = _logged_coupled_run(0.1, 1e-4, source)
     kin = paper_kinematics(state, 3)
     X = np.asarray(CFG.vehicle.scm_x)
     z_dot_k = kin.z_dot[:, None] - np.cos(kin.pitch)[:, None] * kin.pitch_dot[:, None] * X
     p_mech = drag * kin.x_dot + 2 * np.sum(fz[:, :4] * z_dot_k, axis=1)
-    work = np.trapezoid(p_mech + joule, t)
+    work = np.trapezoid(p_mech + joule - p_scm, t)
     assert energy[-1] > 0 and np.trapezoid(joule, t) > 0
     assert abs(work + energy[-1] - energy[0]) < 1e-3 * np.trapezoid(joule, t)
+    if ramp:   # the source term matters at this tolerance
+        assert abs(np.trapezoid(p_scm, t)) > 0.05 * np.trapezoid(joule, t)
+    else:
+        np.testing.assert_array_equal(p_scm, 0.0)
 
 
-def _logged_coupled_run(t_end, period):
-    diagram, h = build_coupled_diagram(CFG, V, MMF)
+def _logged_coupled_run(t_end, period, source=None):
+    diagram, h = build_coupled_diagram(CFG, V, MMF, scm_current_source=source)
     builder = DiagramBuilder()
     sys = builder.AddSystem(diagram)
     logs = [LogVectorOutput(sys.GetOutputPort(n), builder, publish_period=period)
-            for n in ("vehicle_state", "scm_forces", "drag", "joule_power", "magnetic_energy")]
+            for n in ("vehicle_state", "scm_forces", "drag", "joule_power", "magnetic_energy",
+                      "scm_power")]
     root = builder.Build()
     sim = Simulator(root)
     ctx = sim.get_mutable_context()
@@ -106,8 +122,9 @@ def _logged_coupled_run(t_end, period):
             *(o.data()[0] for o in out[2:]))
 
 
-def _held_vehicle(coils, x0, z, v):
-    """Diagram of ``coils`` fed by a vehicle held at height z, pitch 0, moving at speed v."""
+def _held_vehicle(coils, x0, z, v, source=None):
+    """Diagram of ``coils`` fed by a vehicle held at height z, pitch 0, moving at speed v
+    (``source``: a system feeding the ``scm_currents`` input; default unconnected)."""
     builder = DiagramBuilder()
     c = np.zeros((6, 1))
     c[0, 0] = 1.0
@@ -116,6 +133,9 @@ def _held_vehicle(coils, x0, z, v):
                                          np.zeros((6, 0)), y0))
     sys = builder.AddSystem(coils)
     builder.Connect(src.get_output_port(), sys.get_input_port(0))
+    if source is not None:
+        builder.AddSystem(source)
+        builder.Connect(source.get_output_port(0), sys.GetInputPort("scm_currents"))
     logs = [LogVectorOutput(sys.GetOutputPort(n), builder, publish_period=1e9)
             for n in ("scm_forces", "drag", "joule_power")]
     diagram = builder.Build()

@@ -12,8 +12,10 @@ from maglev_drake.dynamics.systems.mean_force_system import MeanForceSystem
 from maglev_drake.dynamics.vehicle import VehicleHandles, add_vehicle
 
 
-def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagram_name=None):
-    """Close the loop plant state -> force system -> plant generalized force; export outputs."""
+def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagram_name=None,
+                        inputs=None):
+    """Close the loop plant state -> force system -> plant generalized force; export outputs.
+    ``inputs`` maps further input ports of ``force`` to source systems feeding them."""
     builder = DiagramBuilder()
     plant, vehicle = add_vehicle(builder, cfg, dof)
     builder.AddSystem(force)
@@ -21,6 +23,9 @@ def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagra
     builder.Connect(plant.get_state_output_port(), force.GetInputPort("vehicle_state"))
     builder.Connect(force.GetOutputPort("generalized_force"),
                     plant.get_applied_generalized_force_input_port())
+    for port, source in (inputs or {}).items():
+        builder.AddSystem(source)
+        builder.Connect(source.get_output_port(0), force.GetInputPort(port))
     builder.ExportOutput(plant.get_state_output_port(), "vehicle_state")
     for port in outputs:
         builder.ExportOutput(force.GetOutputPort(port), port)
@@ -79,14 +84,16 @@ def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tab
 @dataclass(frozen=True)
 class CoupledHandles:
     """Subsystems of the coupled diagram. The diagram exports the outputs ``vehicle_state``
-    (plant state), ``scm_forces`` (8 values, paper sign), ``drag`` (N), ``joule_power`` (W) and
-    ``magnetic_energy`` (J), both sides."""
+    (plant state), ``scm_forces`` (8 values, paper sign), ``drag`` (N), ``joule_power`` (W),
+    ``magnetic_energy`` (J) and ``scm_power`` (W), both sides. ``scm_source`` feeds the coils'
+    ``scm_currents`` input."""
 
     dof: int
     v: float
     plant: object
     vehicle: VehicleHandles
     coils: object
+    scm_source: object = None
 
     def initialize(self, diagram_context, z0, pitch0=0.0, start="steady"):
         """Set, in a root context, the body at (z0, pitch0) moving at ``v`` and the coil
@@ -106,14 +113,33 @@ class CoupledHandles:
             raise ValueError(f"start must be 'steady' or 'zero', got {start!r}")
 
 
-def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None):
+def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None,
+                          coil_offsets=None, scm_current_source=None):
     """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
-    return ``(diagram, CoupledHandles)``. ``motional=None`` takes ``cfg.numerics.motional_emf``.
-    Initialise a context with :meth:`CoupledHandles.initialize`."""
+    return ``(diagram, CoupledHandles)``. Initialise a context with
+    :meth:`CoupledHandles.initialize`.
+
+    Parameters
+    ----------
+    motional : None takes ``cfg.numerics.motional_emf``
+    coil_offsets : (n_coils,) vertical offsets of the coils of the line (m, paper z down);
+        None = zeros
+    scm_current_source : a Drake system whose output port 0 gives the 2n values of the coils'
+        ``scm_currents`` input (currents of one side's SCMs in kAt, then their rates in kAt/s,
+        e.g. ``TrajectorySource(traj, output_derivative_order=1)``); default a
+        ``ConstantVectorSource`` of [polarity * MMF, 0]
+    """
+    from pydrake.systems.primitives import ConstantVectorSource
+
     from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
 
-    coils = CoilCurrentSystem(cfg, mmf_kat, dof, motional)
+    coils = CoilCurrentSystem(cfg, mmf_kat, dof, motional, coil_offsets=coil_offsets)
+    if scm_current_source is None:
+        scm_current_source = ConstantVectorSource(coils.model.scm_inputs)
+    scm_current_source.set_name("scm_currents")
     diagram, plant, vehicle = _vehicle_with_force(
-        cfg, dof, coils, "coil_currents", ["scm_forces", "drag", "joule_power", "magnetic_energy"],
-        diagram_name="coupled")
-    return diagram, CoupledHandles(dof=dof, v=float(v), plant=plant, vehicle=vehicle, coils=coils)
+        cfg, dof, coils, "coil_currents",
+        ["scm_forces", "drag", "joule_power", "magnetic_energy", "scm_power"],
+        diagram_name="coupled", inputs={"scm_currents": scm_current_source})
+    return diagram, CoupledHandles(dof=dof, v=float(v), plant=plant, vehicle=vehicle, coils=coils,
+                                   scm_source=scm_current_source)

@@ -19,9 +19,11 @@ Coupling dM/dx and dM/dz of the window:
   depends only on the SCM height, the abscissa of the vertical edges only on dx), and
   asinh(u/d) is sign(u) ln((|u| + r)/d) with r = sqrt(u^2 + d^2), which the other half of the
   gradient needs anyway. Float only; equal to ``circuit.coupling`` to 1e-12.
-* :class:`CouplingTable`: a bicubic spline (C2) interpolation of the same on a fine
-  (dx, z) grid, a few numpy calls per evaluation instead of ~30 on 1000-element arrays; the
-  coupled model's derivative uses it (error < 1e-5 of the peak, tested; typically 1e-7).
+* :class:`CouplingTable`: a bicubic spline (C2) interpolation of the same, and of M itself
+  (the transformer EMF of changing SCM currents needs it), on a fine (dx, z) grid, a few
+  numpy calls per evaluation instead of ~30 on 1000-element arrays; the coupled model's
+  derivative uses it (error < 1e-5 of the peak, tested; typically 1e-7). With vertical coil
+  offsets every slot has its own height (:meth:`CouplingTable.per_slot`).
 """
 
 from __future__ import annotations
@@ -107,8 +109,10 @@ def _asinh_terms(u, r, d):
     return np.copysign(np.log((np.abs(u) + r) / d), u)
 
 
-def window_coupling(t: _Terms, turns: int, dx: np.ndarray, z: np.ndarray):
-    """dM/dx and dM/dz (H/m) of figure-eight coils with SCMs, same as ``circuit.coupling``.
+def window_coupling(t: _Terms, turns: int, dx: np.ndarray, z: np.ndarray, mutual=False):
+    """dM/dx and dM/dz (H/m) of figure-eight coils with SCMs, same as ``circuit.coupling``;
+    with ``mutual`` also M itself (H per SCM ampere), from the same terms:
+    M = K turns (sum_h w F(u, d) + sum_v w F(u, d)), F(u, d) = u asinh(u/d) - sqrt(u^2 + d^2).
 
     Parameters
     ----------
@@ -124,16 +128,21 @@ def window_coupling(t: _Terms, turns: int, dx: np.ndarray, z: np.ndarray):
     d2 = t.gap2 + ez * ez
     u = t.cx - dx3                                          # (n, m, 32)
     r = np.sqrt(u * u + d2[:, None, :])
-    dMx = _asinh_terms(u, r, np.sqrt(d2)[:, None, :]) @ (k * t.wx)
+    ash = _asinh_terms(u, r, np.sqrt(d2)[:, None, :])
+    dMx = ash @ (k * t.wx)
     dMz = (r @ (k * t.wx * ez / d2)[..., None])[..., 0]
     # vertical edges: abscissa per (SCM, term), distance per (SCM, slot, term)
     uz = (t.cz - z[:, None])[:, None, :]                    # (n, 1, 32)
     ex = dx3 + t.ox                                         # (n, m, 32)
     d2v = t.gap2 + ex * ex
     rv = np.sqrt(uz * uz + d2v)
-    dMz += _asinh_terms(uz, rv, np.sqrt(d2v)) @ (k * t.wz)
+    ashv = _asinh_terms(uz, rv, np.sqrt(d2v))
+    dMz += ashv @ (k * t.wz)
     dMx += (rv * ex / d2v) @ (k * t.wz)
-    return dMx, dMz
+    if not mutual:
+        return dMx, dMz
+    M = -((u * ash - r) @ (k * t.wx) + (uz * ashv - rv) @ (k * t.wz))
+    return dMx, dMz, M
 
 
 def _bspline(t: float):
@@ -174,15 +183,16 @@ class CouplingTable:
         nz = int(round((z_range[1] - z_range[0]) / hz)) + 3
         dx = self.x0 + self.hx * np.arange(nx)
         zg = self.z0 + hz * np.arange(nz)
-        table = np.empty((nx, nz, 2))
+        table = np.empty((nx, nz, 3))
         for c in range(0, nz, 8):
-            gx, gz = window_coupling(self.terms, par.turns,
-                                     np.broadcast_to(dx, (len(zg[c:c + 8]), nx)), zg[c:c + 8])
-            table[:, c:c + 8, 0], table[:, c:c + 8, 1] = gx.T, gz.T
+            g = window_coupling(self.terms, par.turns,
+                                np.broadcast_to(dx, (len(zg[c:c + 8]), nx)), zg[c:c + 8], True)
+            for ch in range(3):
+                table[:, c:c + 8, ch] = g[ch].T
         table *= self.taper(dx)[:, None, None]
-        for c in range(2):   # interpolating cubic spline: B-spline coefficients of the values
+        for c in range(3):   # interpolating cubic spline: B-spline coefficients of the values
             table[..., c] = spline_filter(table[..., c], order=3, mode="mirror")
-        self.table = table.reshape(nx * nz, 2)
+        self.table = table.reshape(nx * nz, 3)
         self.nz, self.z_max_index = nz, nz - 3
         a, b = np.meshgrid(np.arange(4) - 1, np.arange(4) - 1, indexing="ij")
         # flat table index of (slot, stencil point) relative to slot 0's base point
@@ -190,7 +200,7 @@ class CouplingTable:
                                     (a * nz + b).ravel())                   # (n_slots, 16)
 
     def __call__(self, delta, z):
-        """dM/dx, dM/dz stacked, (n_scm, n_slots, 2), for slot-0 offsets ``delta`` and SCM
+        """dM/dx, dM/dz, M stacked, (n_scm, n_slots, 3), for slot-0 offsets ``delta`` and SCM
         heights ``z`` (sequences of n_scm floats). Slot m of SCM k has dx = delta_k - m pitch.
         """
         base, w = [], []
@@ -207,12 +217,34 @@ class CouplingTable:
             for a in _bspline(ux - ix):
                 w.extend((a * wz[0], a * wz[1], a * wz[2], a * wz[3]))
         g = self.table.take(self.offsets + np.array(base)[:, None, None], axis=0)
-        return (np.array(w).reshape(-1, 1, 1, 16) @ g)[:, :, 0]        # (n, m, 2)
+        return (np.array(w).reshape(-1, 1, 1, 16) @ g)[:, :, 0]        # (n, m, 3)
+
+    def per_slot(self, delta, z):
+        """The same with a height per slot: ``z`` (n_scm, n_slots) arrays of the SCM height
+        relative to each coil (vertical coil offsets), vectorised over all slots."""
+        delta, z = np.asarray(delta, float), np.asarray(z, float)
+        uz = (z - self.z0) / self.hz
+        iz = np.floor(uz).astype(int)
+        if iz.min() < 1 or iz.max() > self.z_max_index:
+            return self.exact_per_slot(delta, z)
+        ux = (delta - self.x0) / self.hx
+        ix = np.floor(ux).astype(int)
+        wx = np.stack(_bspline(ux - ix), axis=-1)                      # (n, 4)
+        wz = np.stack(_bspline(uz - iz), axis=-1)                      # (n, m, 4)
+        w = (wx[:, None, :, None] * wz[:, :, None, :]).reshape(z.shape + (16,))
+        g = self.table[self.offsets + (ix[:, None] * self.nz + iz)[..., None]]  # (n, m, 16, 3)
+        return np.einsum("nms,nmsc->nmc", w, g)
 
     def exact(self, delta, z):
         """The same from :func:`window_coupling` (no table), tapered."""
+        return self.exact_per_slot(delta, np.broadcast_to(np.asarray(z, float)[:, None],
+                                                          (len(z), self.n_slots)))
+
+    def exact_per_slot(self, delta, z):
+        """:meth:`per_slot` from :func:`window_coupling` (no table), tapered."""
         dx = np.subtract.outer(delta, self.par.pitch * np.arange(self.n_slots))
-        g = np.stack(window_coupling(self.terms, self.par.turns, dx, np.asarray(z)), axis=-1)
+        g = window_coupling(self.terms, self.par.turns, dx.reshape(-1, 1), z.reshape(-1), True)
+        g = np.stack([c.reshape(dx.shape) for c in g], axis=-1)
         return g * self.taper(dx)[..., None]
 
     def taper(self, dx):

@@ -3,13 +3,26 @@
 Circuit of one side (``maglev_drake.em.circuit``; left and right are identical and not connected,
 so one side is simulated and its vertical forces doubled), for coil j and SCM k:
 
-    L di_j/dt = -R i_j - sum_k (dM_jk/dx x_dot_k + dM_jk/dz z_dot_k) I_k
-    F_{x,z;k} = I_k sum_j i_j dM_jk/d(x, z)
+    L di_j/dt = -R i_j - sum_k (dM_jk/dx x_dot_k + dM_jk/dz z_dot_k) I_k - sum_k M_jk dI_k/dt
+    F_{x,z;k} = I_k sum_j i_j dM_jk/d(x, z),    M_jk = M(x_k - x_j, z_k - delta_j)
 
 with SCM k at paper position x_k = x + X_k cos(pitch), z_k = z - X_k sin(pitch) and velocities
 x_dot_k = x_dot - X_k sin(pitch) pitch_dot, z_dot_k = z_dot - X_k cos(pitch) pitch_dot
 (z DOWN, levitation F_z < 0, pitch nose-up positive). ``motional=False`` drops the z_dot term
-(the paper's v G I). I_k = polarity_k * MMF. The vertical forces drive the plant through its
+(the paper's v G I).
+
+SCM currents: input port ``scm_currents``, 2n values (n = 4 SCMs of ONE side, front to rear;
+the other side carries the same, as the model assumes): I_1..I_n in kA-turns with their polarity
+sign, then dI_1/dt..dI_n/dt in kAt/s (a ``TrajectorySource`` with ``output_derivative_order=1``
+gives exactly this layout). The forces use the instantaneous I_k; the rates drive the
+transformer EMF -M_jk dI_k/dt. ``builders.build_coupled_diagram`` feeds [polarity * MMF, 0] from
+a ``ConstantVectorSource`` by default. Power balance (one side):
+sum_k F_k . v_k + sum_j R i_j^2 + d/dt(1/2 L sum i^2) = P_scm = -sum_jk i_j M_jk dI_k/dt,
+the power the changing SCM currents feed into the ground coils (output ``scm_power``).
+
+Coil offsets: ``coil_offsets`` delta_j (m, paper z down, one per coil of the line; default
+None = zeros) shift coil j vertically, for guideway irregularity: the SCM's height relative to
+the coil is z_k - delta_j. A uniform delta equals the vehicle at height z - delta (tested). The vertical forces drive the plant through its
 ``applied_generalized_force`` port (J^T F of both sides); the drag F_x is an output only (the
 paper: propulsion balances it, x is free). Roll is not modelled here (left = right); with the
 6-DOF body the symmetric forces keep roll and yaw at zero.
@@ -35,7 +48,8 @@ serves for linearisation.
 Initial currents: zero in a default context (the magnets meet idle coils: a start transient
 of a few tau), or the periodic steady state of the vehicle at a fixed pose and speed,
 :func:`steady_currents` / :meth:`CoilCurrentSystem.set_steady_currents`, superposed from the
-single-SCM response kernel of :func:`maglev_drake.em.force_tables.current_kernel`.
+single-SCM response kernel of :func:`maglev_drake.em.force_tables.current_kernel` (with coil
+offsets, each coil's kernel at its own relative heights: still exact for a held pose).
 ``builders.CoupledHandles.initialize`` uses the steady state by default.
 
 Integration (bench/bench_coupled.py, 10 s at 14 m/s, 310 kAt): RK5 with fixed 5 ms steps and
@@ -59,7 +73,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from maglev_drake.em.circuit import CoilParameters, coil_parameters, joule_power, magnetic_energy
 from maglev_drake.em.coil_window import CoilLine, CouplingTable, first_slot, window_slots
-from maglev_drake.config import Config
+from maglev_drake.config import Config, ConfigError
 from maglev_drake.em.force_tables import current_kernel
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.vehicle import N_STATE, N_V, paper_kinematics
@@ -84,8 +98,8 @@ class CoupledModel:
     n_slots: int
     slots: np.ndarray        # arange(n_slots)
     scm_x_list: tuple        # scm_x as Python floats
-    force_scale: np.ndarray  # (n, 1): F_k = force_scale_k sum_j i_j[kA] (dM/dx, dM/dz)_jk
-    emf_scale: np.ndarray    # (n, 2): di/dt[kA/s] += (dM/dx, dM/dz) . (x_dot, z_dot)_k emf_scale_k
+    offsets: np.ndarray | None  # (n_coils,) vertical coil offsets delta_j (m, down), or None
+    scm_inputs: np.ndarray   # (2n,) default ``scm_currents`` input: [polarity * MMF (kAt), 0]
 
     @property
     def n_scm(self) -> int:
@@ -93,7 +107,8 @@ class CoupledModel:
 
 
 def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
-                  margin: float = MARGIN, x_first: float | None = None) -> CoupledModel:
+                  margin: float = MARGIN, x_first: float | None = None,
+                  coil_offsets=None) -> CoupledModel:
     """Model constants from a config.
 
     Parameters
@@ -103,6 +118,7 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
     margin : coupling kept to |dx| < reach + margin (m)
     x_first : position of coil 0 in the vehicle's x (default: the rear SCM at x = 0 has coils
         behind it out to the cut, so a steady start sees its whole wake)
+    coil_offsets : (n_coils,) vertical coil offsets delta_j (m, paper z down); None = zeros
     """
     par = coil_parameters(cfg)
     veh = cfg.vehicle
@@ -111,14 +127,19 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
     if x_first is None:
         x_first = scm_x.min() - cut - par.pitch
     line = CoilLine(float(x_first), par.pitch, int(cfg.ground.track_length / par.pitch) + 1)
-    current = np.asarray(veh.polarity, float) * mmf_kat * KA
+    current_kat = np.asarray(veh.polarity, float) * mmf_kat
     n_slots = window_slots(par, margin)
     motional = cfg.numerics.motional_emf if motional is None else bool(motional)
+    if coil_offsets is not None:
+        coil_offsets = np.asarray(coil_offsets, float)
+        if coil_offsets.shape != (line.n_coils,) or not np.all(np.isfinite(coil_offsets)):
+            raise ConfigError("coil_offsets", f"shape {coil_offsets.shape}",
+                              f"must be {line.n_coils} finite offsets (m), one per coil")
     return CoupledModel(
-        par=par, line=line, scm_x=scm_x, scm_current=current, motional=motional, cut=cut,
-        n_slots=n_slots, slots=np.arange(n_slots), scm_x_list=tuple(scm_x.tolist()),
-        force_scale=(KA * current)[:, None],
-        emf_scale=np.outer(-current / (KA * par.L), [1.0, float(motional)]))
+        par=par, line=line, scm_x=scm_x, scm_current=current_kat * KA, motional=motional,
+        cut=cut, n_slots=n_slots, slots=np.arange(n_slots), scm_x_list=tuple(scm_x.tolist()),
+        offsets=coil_offsets,
+        scm_inputs=np.concatenate([current_kat, np.zeros_like(current_kat)]))
 
 
 class Evaluation(NamedTuple):
@@ -129,6 +150,7 @@ class Evaluation(NamedTuple):
     x_dot: np.ndarray    # (n,) SCM velocities (m/s)
     z_dot: np.ndarray
     rate: np.ndarray     # di/dt of every coil (kA/s)
+    scm_power: float     # P_scm = -sum_jk i_j M_jk dI_k/dt (W, one side)
 
 
 def scm_motion(model: CoupledModel, x, z, pitch, x_dot, z_dot, pitch_dot):
@@ -139,12 +161,21 @@ def scm_motion(model: CoupledModel, x, z, pitch, x_dot, z_dot, pitch_dot):
 
 
 def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, pitch, x_dot,
-             z_dot, pitch_dot) -> Evaluation:
+             z_dot, pitch_dot, scm_inputs=None) -> Evaluation:
     """Forces on the SCMs and the rate of every coil current for a body pose and rates.
 
     Float only; the per-SCM scalars are plain Python (four SCMs: cheaper than numpy calls).
-    ``table`` is the :class:`CouplingTable` of ``model``.
+    ``table`` is the :class:`CouplingTable` of ``model``; ``scm_inputs`` the ``scm_currents``
+    input (2n: kAt, kAt/s; default ``model.scm_inputs``).
     """
+    if scm_inputs is None:
+        scm_inputs = model.scm_inputs
+    n = model.n_scm
+    cur = scm_inputs[:n] * KA                              # I_k (A)
+    emf_scale = np.empty((n, 3))                           # rate[kA/s] = g . (.., .., ..)
+    emf_scale[:, 0] = -cur / (KA * model.par.L)
+    emf_scale[:, 1] = emf_scale[:, 0] * float(model.motional)
+    emf_scale[:, 2] = scm_inputs[n:] * (-1.0 / model.par.L)
     line, n_s = model.line, model.n_slots
     c, s = math.cos(pitch), math.sin(pitch)
     j0, delta, zk, vel = [], [], [], []
@@ -155,41 +186,68 @@ def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, 
         zk.append(z - s * X)
         vel.append(x_dot - s * pitch_dot * X)
         vel.append(z_dot - c * pitch_dot * X)
-    g = table(delta, zk)                                   # (n, m, [dM/dx, dM/dz])
-    vel = np.array(vel).reshape(-1, 2)
     J = np.add.outer(j0, model.slots)
+    if model.offsets is None:
+        g = table(delta, zk)                               # (n, m, [dM/dx, dM/dz, M])
+    else:
+        off = model.offsets[np.clip(J, 0, line.n_coils - 1)]
+        g = table.per_slot(delta, np.asarray(zk)[:, None] - off)
+    vel = np.array(vel).reshape(-1, 2)
+    vel3 = np.column_stack([vel, np.ones(n)])
     j_lo = min(j0)
     if j_lo < 0 or max(j0) + n_s > line.n_coils:           # the window runs off the line
         off = (J < 0) | (J >= line.n_coils)
         g = np.where(off[..., None], 0.0, g)
         J = np.clip(J, 0, line.n_coils - 1)
         j_lo = int(J.min())
-    f = (i_ka[J][:, None, :] @ g)[:, 0] * model.force_scale              # (n, [fx, fz])
-    e = g @ (vel * model.emf_scale)[:, :, None]                          # (n, m, 1) kA/s
+    f = (i_ka[J][:, None, :] @ g)[:, 0]                  # (n, [sum i dM/dx, .. dM/dz, .. M])
+    e = g @ (vel3 * emf_scale)[:, :, None]                 # (n, m, 1) kA/s
     rate = i_ka * (-1.0 / model.par.tau)
     band = np.bincount((J - j_lo).ravel(), e.ravel())
     rate[j_lo:j_lo + len(band)] += band
-    return Evaluation(f[:, 0], f[:, 1], vel[:, 0], vel[:, 1], rate)
+    fs = cur * KA                                          # F = I_k sum_j i_j[A] dM_jk
+    p_scm = -KA * KA * float(scm_inputs[n:] @ f[:, 2])
+    return Evaluation(f[:, 0] * fs, f[:, 1] * fs, vel[:, 0], vel[:, 1], rate, p_scm)
 
 
-def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=0.0):
+def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=0.0,
+                    scm_current_kat=None):
     """Periodic steady-state coil currents (kA) for the vehicle at a fixed pose, speed v.
 
     Each coil's current is the superposition of the single-SCM response kernel of every SCM at
-    its own height (exact for a diagonal L), extended past the kernel's span by its exponential
-    decay; coils ahead of the coupling carry none.
+    its height relative to the coil, z_k - delta_j (exact for a diagonal L and a held pose: a
+    coil's history depends on its own offset only), extended past the kernel's span by its
+    exponential decay; coils ahead of the coupling carry none. One kernel per distinct relative
+    height that a coil behind the front of the coupling sees (4 without offsets). SCM currents
+    ``scm_current_kat`` (n, kAt with polarity; default the model's).
     """
     par = model.par
     xk, zk, _, _ = scm_motion(model, x, z, pitch, v, 0.0, 0.0)
     h = cfg.numerics.kernel_step
     s = np.arange(-model.cut - par.pitch, cfg.numerics.kernel_span + h, h)
-    kern = current_kernel(par, v, zk, s)                    # (n, ns), A per SCM ampere
     dx = xk[:, None] - model.line.positions()               # (n, n_coils)
+    heights = np.broadcast_to(zk[:, None], dx.shape)
+    if model.offsets is not None:
+        heights = heights - model.offsets
+    behind = dx >= s[0]                                     # coils the SCM has reached
+    uniq, inv = np.unique(heights[behind], return_inverse=True)
+    kern = current_kernel(par, v, uniq, s)                  # (nu, ns), A per SCM ampere
+    row = np.zeros(dx.shape, int)
+    row[behind] = inv.ravel()
+    current = (model.scm_current if scm_current_kat is None
+               else np.asarray(scm_current_kat, float) * KA)
     i = np.zeros(model.line.n_coils)
     for k in range(model.n_scm):
-        tail = kern[k, -1] * np.exp(-(dx[k] - s[-1]) / (v * par.tau))
-        ik = np.where(dx[k] > s[-1], tail, np.interp(dx[k], s, kern[k], left=0.0))
-        i += model.scm_current[k] * ik
+        ik = np.zeros(model.line.n_coils)
+        inside = behind[k] & (dx[k] <= s[-1])
+        r = row[k, inside]
+        u = (dx[k, inside] - s[0]) / h
+        lo = np.minimum(u.astype(int), len(s) - 2)
+        w = u - lo
+        ik[inside] = (1 - w) * kern[r, lo] + w * kern[r, lo + 1]
+        past = dx[k] > s[-1]
+        ik[past] = kern[row[k, past], -1] * np.exp(-(dx[k, past] - s[-1]) / (v * par.tau))
+        i += current[k] * ik
     return i / KA
 
 
@@ -212,33 +270,37 @@ def fast_generalized_force(fz, x_k, pitch, dof, yaw=0.0):
 class CoilCurrentSystem(LeafSystem):
     """Ground-coil currents of one side driven by the car body's motion; forces on the body.
 
-    Input ``vehicle_state`` (the plant's state). Continuous state: every coil current (kA).
-    Outputs ``generalized_force`` (to the plant), ``scm_forces`` (8 fz, paper sign, left 1..4
-    then right 1..4, equal), ``drag`` (total F_x of both sides, N), ``joule_power`` (both sides,
-    W), ``magnetic_energy`` (1/2 L sum i^2, both sides, J).
+    Inputs ``vehicle_state`` (the plant's state) and ``scm_currents`` (2n: SCM currents of one
+    side in kAt with polarity, then their rates in kAt/s; see the module docstring; left
+    unconnected it reads [polarity * MMF, 0]). Continuous
+    state: every coil current (kA). Outputs ``generalized_force`` (to the plant),
+    ``scm_forces`` (8 fz, paper sign, left 1..4 then right 1..4, equal), ``drag`` (total F_x of
+    both sides, N), ``joule_power`` (both sides, W), ``magnetic_energy`` (1/2 L sum i^2, both
+    sides, J), ``scm_power`` (P_scm of both sides, W).
 
     Parameters
     ----------
     cfg : Config
-    mmf_kat : SCM MMF (kA-turns)
+    mmf_kat : SCM MMF (kA-turns): the default input and the steady start
     dof : 3 or 6, the plant model
-    motional, margin, x_first : see :func:`coupled_model`
+    motional, margin, x_first, coil_offsets : see :func:`coupled_model`
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, dof: int = 3, motional=None,
-                 margin: float = MARGIN, x_first=None):
+                 margin: float = MARGIN, x_first=None, coil_offsets=None):
         super().__init__()
         self.cfg, self.dof = cfg, dof
-        self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first)
+        self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first, coil_offsets)
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
         self._scm_x = [float(x) for x in self.model.scm_x]
         n = self.model.n_scm
         state = self._state_port = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
+        scm = self._scm_port = self.DeclareVectorInputPort("scm_currents", 2 * n)
         self.DeclareContinuousState(self.model.line.n_coils)
         self._eval = self.DeclareCacheEntry(
             "coupled_evaluation",
             ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc),
-            {state.ticket(), self.xc_ticket()})
+            {state.ticket(), scm.ticket(), self.xc_ticket()})
         deps = {self._eval.ticket()}
         self.DeclareVectorOutputPort(
             "generalized_force", N_V[dof],
@@ -248,6 +310,9 @@ class CoilCurrentSystem(LeafSystem):
                 np.tile(self._eval.Eval(c)[1].fz, 2)), deps)
         self.DeclareVectorOutputPort(
             "drag", 1, lambda c, out: out.SetAtIndex(0, 2.0 * np.sum(self._eval.Eval(c)[1].fx)),
+            deps)
+        self.DeclareVectorOutputPort(
+            "scm_power", 1, lambda c, out: out.SetAtIndex(0, 2.0 * self._eval.Eval(c)[1].scm_power),
             deps)
         par = self.model.par
         for name, law, const in (("joule_power", joule_power, par.R),
@@ -265,24 +330,26 @@ class CoilCurrentSystem(LeafSystem):
         return (float(k.x), float(k.z), float(k.pitch), float(k.x_dot), float(k.z_dot),
                 float(k.pitch_dot), float(k.yaw))
 
-    def evaluate(self, state, i_ka) -> Evaluation:
-        """:func:`evaluate` for a plant state and coil currents (kA)."""
-        return evaluate(self.model, self.table, i_ka, *self.body_motion(state)[:6])
+    def evaluate(self, state, i_ka, scm_inputs=None) -> Evaluation:
+        """:func:`evaluate` for a plant state, coil currents (kA) and ``scm_currents`` input."""
+        return evaluate(self.model, self.table, i_ka, *self.body_motion(state)[:6], scm_inputs)
 
     def _calc(self, context, value):
         state = self._state_port.Eval(context)
         i_ka = context.get_continuous_state_vector().CopyToVector()
         *motion, yaw = self.body_motion(state)
-        e = evaluate(self.model, self.table, i_ka, *motion)
+        scm = self._scm_port.Eval(context) if self._scm_port.HasValue(context) else None
+        e = evaluate(self.model, self.table, i_ka, *motion, scm)
         value.set_value((fast_generalized_force(e.fz, self._scm_x, motion[2], self.dof, yaw), e))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         derivatives.get_mutable_vector().SetFromVector(self._eval.Eval(context)[1].rate)
 
-    def set_steady_currents(self, context, z0, v, pitch0=0.0, x0=0.0):
-        """Set this system's currents in ``context`` to the periodic steady state at a pose."""
+    def set_steady_currents(self, context, z0, v, pitch0=0.0, x0=0.0, scm_current_kat=None):
+        """Set this system's currents in ``context`` to the periodic steady state at a pose
+        (coil offsets included; SCM currents ``scm_current_kat``, default the model's)."""
         context.get_mutable_continuous_state_vector().SetFromVector(
-            steady_currents(self.model, self.cfg, v, z0, pitch0, x0))
+            steady_currents(self.model, self.cfg, v, z0, pitch0, x0, scm_current_kat))
 
 
 def _currents(context):
