@@ -219,3 +219,144 @@ def _one_by_one(cfg, v, mmf_kats, z0_mm, duration, tables, ds, mmf_table):
             own = ds.assign(fz=ds.fz * (mmf / mmf_table) ** 2)
             out.append(run_summary(simulate(cfg, "table", v, mmf, z0, duration, tables=own)))
     return out
+
+
+# ----------------------------------------------------------------------------- coupled model
+
+
+def build_batch_coupled_diagram(cfg: Config, mmf_kats):
+    """N 3-DOF vehicles (one per entry of ``mmf_kats``, kAt) +
+    :class:`maglev_drake.dynamics.systems.batch_coil_current_system.BatchCoilCurrentSystem`;
+    return ``(diagram, plant, coils, state_index)``. The diagram exports ``vehicle_states``."""
+    from maglev_drake.dynamics.systems.batch_coil_current_system import BatchCoilCurrentSystem
+
+    mmf_kats = np.atleast_1d(np.asarray(mmf_kats, float))
+    builder = DiagramBuilder()
+    plant, vehicles = add_planar_vehicles(builder, cfg, len(mmf_kats))
+    index = planar_state_index(plant, vehicles)
+    coils = builder.AddSystem(BatchCoilCurrentSystem(cfg, mmf_kats, index))
+    coils.set_name("batch_coil_currents")
+    builder.Connect(plant.get_state_output_port(), coils.GetInputPort("plant_state"))
+    builder.Connect(coils.GetOutputPort("generalized_force"),
+                    plant.get_applied_generalized_force_input_port())
+    builder.ExportOutput(plant.get_state_output_port(), "vehicle_states")
+    diagram = builder.Build()
+    diagram.set_name(f"batch_coupled_{len(mmf_kats)}x3dof")
+    return diagram, plant, coils, index
+
+
+def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | None = None,
+                           keep_records: bool = False):
+    """Run N coupled-model cases (each its own speed, MMF and z(0)) in one diagram.
+
+    Every vehicle starts like :func:`maglev_drake.studies.simulate.simulate`'s coupled run (at
+    rest in heave and pitch, periodic steady coil currents), on the same fixed RK5 steps, so its
+    trajectory equals the single run's to round-off; its record is made by the same recorder
+    (forces at every sample from the step log, exact accelerations). A vehicle reaching a
+    height limit gets the single run's status, message and record up to the crossing (located
+    on the same step's interpolant), and is then set inactive in the batch; the others go on.
+    When the integrator throws, the batch's cases run one by one.
+
+    Returns
+    -------
+    list of dict
+        Per case, :func:`maglev_drake.studies.simulate.run_summary` of its run (``wall_time`` its
+        1/N share, the batch's integrator statistics and ``batch_size``); with ``keep_records``
+        a list of (summary, record Dataset).
+    """
+    from maglev_drake.studies.simulate import _interpolant, _record, coupled_recorder, stopped_at
+
+    n = len(np.atleast_1d(z0_mm))
+    v, mmf_kats, z0_mm = (np.broadcast_to(np.asarray(a, float), (n,)).copy()
+                          for a in (v, mmf_kats, z0_mm))
+    zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
+    z_range = (zg[0], zg[-1])
+    for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
+        duration_s = _check_inputs(cfg, "coupled", vk, mmf, z0, duration, 3, None, z_range)
+    t_start = _time.perf_counter()
+    diagram, plant, coils, index = build_batch_coupled_diagram(cfg, mmf_kats)
+    pidx = _plant_index(_Model(diagram, plant))
+    col = pidx[index]
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    x0 = np.zeros(plant.num_multibody_states())
+    for k in range(n):
+        x0[index[k]] = paper_state(3, 1e-3 * z0_mm[k], x_dot=v[k])
+    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
+    coils.set_steady_currents(coils.GetMyMutableContextFromRoot(context), 1e-3 * z0_mm, v)
+    scheme, max_step, accuracy, error_control = INTEGRATOR["coupled"]
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
+                                         accuracy=accuracy, use_error_control=error_control),
+                         simulator)
+    touchdown = cfg.vehicle.touchdown_z
+    log, stop = StepLog(diagram), []
+    last = np.full(n, -1)            # index of each stopped vehicle's last logged step
+
+    def monitor(ctx):
+        x = log.record(ctx)
+        if x is None:
+            return EventStatus.DidNothing()
+        h = _heights(x[col], cfg, 3)                          # (N, 8)
+        out = (h.min(axis=1) < z_range[0]) | (h.max(axis=1) > z_range[1]) | (
+            h.max(axis=1) >= touchdown)
+        new = out & coils.active
+        if new.any():
+            last[new] = len(log.t) - 1
+            coils.active = coils.active & ~new
+            if not coils.active.any():
+                return EventStatus.ReachedTermination(diagram, "SCM height limit")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    t_wall = _time.perf_counter()
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration_s)
+    except (RuntimeError, ValueError):
+        stop.append(context.get_time())
+    if stop:
+        return [_single_coupled(cfg, vk, m, z0, duration_s, keep_records)
+                for vk, m, z0 in zip(v, mmf_kats, z0_mm)]
+    wall = _time.perf_counter() - t_wall
+    integ = simulator.get_integrator()
+    stats = {"integrator": scheme, "error_control": int(error_control),
+             "accuracy": float(accuracy), "max_step_s": float(max_step),
+             "integration_s": float(wall) / n,
+             "steps": int(integ.get_num_steps_taken()),
+             "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
+             "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control()),
+             "batch_size": n}
+    ctx = diagram.CreateDefaultContext()
+    ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
+    coil0 = int(coils.GetMyContextFromRoot(ctx).get_continuous_state_vector().GetAtIndex(0))
+    t_log, x_log, xd_log = log.arrays()
+    fs = cfg.numerics.sample_rate
+    t = np.arange(int(round(duration_s * fs)) + 1) / fs
+    records, ends = [], []
+    for k in range(n):
+        q = len(t_log) if last[k] < 0 else last[k] + 1          # the vehicle's own log
+        tk, xk, xdk = t_log[:q], x_log[:q], xd_log[:q]
+        spline = _interpolant(tk, xk[:, col[k]], xdk[:, col[k]], ((0, 3), (1, 4), (2, 5)))
+        status, message, tk_s = "ok", "", t
+        if last[k] >= 0:
+            t_end, status, message = stopped_at(spline, tk, cfg, 3, z_range)
+            tk_s = t[:int(np.floor(t_end * fs + 1e-9)) + 1]
+        m = _Model(diagram, plant, record=coupled_recorder(
+            coils.models[k], coils.table, coils.kernel_args, coil0 + k * coils.n_coils, 3))
+        rec = _record(m, spline(tk_s), tk_s, cfg, 3, (tk, xk, xdk))
+        rec.attrs.update(v_mps=float(v[k]), mmf_kat=float(mmf_kats[k]), model="coupled", dof=3,
+                         pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm[k]), status=status,
+                         message=message, duration_s=duration_s, integrator=scheme,
+                         accuracy=float(accuracy))
+        records.append(rec)
+        ends.append((status, message))
+    share = (_time.perf_counter() - t_start) / n
+    out = [run_summary(SimResult(rec, st, msg, share, dict(stats)))
+           for rec, (st, msg) in zip(records, ends)]
+    return list(zip(out, records)) if keep_records else out
+
+
+def _single_coupled(cfg, v, mmf, z0, duration, keep_records):
+    res = simulate(cfg, "coupled", float(v), float(mmf), float(z0), duration)
+    summary = run_summary(res)
+    return (summary, res.dataset) if keep_records else summary

@@ -44,7 +44,7 @@ import numpy as np
 import xarray as xr
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import EventStatus
-from scipy.interpolate import BPoly, CubicHermiteSpline
+from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import brentq
 
 from maglev_drake.studies import spectra
@@ -52,7 +52,8 @@ from maglev_drake.config import Config, ConfigError
 from maglev_drake.em.force_tables import save_atomic, table_for
 from maglev_drake.dynamics.mean_levitation import OutsideGrid
 from maglev_drake.dynamics.table_levitation import both_sides
-from maglev_drake.dynamics.vehicle import DOFS, paper_kinematics, scm_heights_lr, set_initial_state
+from maglev_drake.dynamics.vehicle import (DOFS, N_STATE, paper_kinematics, planar_accelerations,
+                                           scm_heights_lr, set_initial_state)
 
 MODELS = ("table", "mean", "coupled")
 # Integrator per model: Drake scheme, largest step (s) and default accuracy (error control).
@@ -74,6 +75,8 @@ INTEGRATOR = {
 # Records shorter than this get the sweep metrics only, no spectral summary (the beat analysis
 # trims 1 s at each end and needs several beat periods).
 MIN_SPECTRAL_S = 4.0
+# run_summary also gives z_amp over the first HALF_WINDOW_S of a record (the paper's 10 s / 2)
+HALF_WINDOW_S = 5.0
 
 
 @dataclass
@@ -147,7 +150,7 @@ class _Model:
     plant: object
     levitation: object = None   # batch state -> (scm forces, generalized force), or None
     margin_port: object = None  # diagram output reporting the force model's own range check
-    outputs: tuple = ()         # extra scalar outputs recorded (coupled model)
+    record: object = None       # coupled: (t, plant states, step log) -> (f, tau, {name: values})
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
 
 
@@ -156,8 +159,13 @@ def _build(cfg, model, v, mmf_kat, dof, tables):
 
     if model == "coupled":
         diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof)
-        return _Model(diagram, handles.plant, outputs=("drag", "joule_power"),
-                      initialize=handles.initialize)
+        coils = handles.coils
+        ctx = diagram.CreateDefaultContext()
+        ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
+        cidx = coils.GetMyContextFromRoot(ctx).get_continuous_state_vector().CopyToVector()
+        assert np.array_equal(cidx, cidx[0] + np.arange(len(cidx)))
+        record = coupled_recorder(coils.model, coils.table, coils.kernel_args, int(cidx[0]), dof)
+        return _Model(diagram, handles.plant, record=record, initialize=handles.initialize)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     if model == "table":
         diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds)
@@ -175,6 +183,58 @@ def _build(cfg, model, v, mmf_kat, dof, tables):
     diagram, handles = builders.build_mean_force_diagram(cfg, curves, dof)
     return _Model(diagram, handles.plant,
                   lambda s: mean_force_model(s, cfg.vehicle, curves, dof))
+
+
+def coupled_recorder(model, table, args, coil0, dof):
+    """Recording of a coupled run: per-SCM forces, drag and Joule power at all samples in one
+    call of :func:`maglev_drake.em.coupled_kernel.window_forces` (the window currents
+    interpolated from the step log, diagram-state columns ``coil0 + j``, by the cubic Hermite
+    of the other states); the generalized force from them as the system computes it.
+    ``model``, ``table``, ``args``: the coil system's ``model``, ``table``, ``kernel_args``."""
+    from maglev_drake.dynamics.systems.coil_current_system import (KA, evaluate,
+                                                                    fast_generalized_force)
+    from maglev_drake.em.coupled_kernel import window_forces
+
+    n = model.n_scm
+
+    def record(t, ps, t_log, x_log, xd_log):
+        kin = paper_kinematics(ps, dof)
+        col = np.column_stack([np.asarray(getattr(kin, k), float)
+                               for k in ("x", "z", "pitch", "x_dot", "z_dot", "pitch_dot")])
+        seg = np.clip(np.searchsorted(t_log, t, side="right") - 1, 0, max(len(t_log) - 2, 0))
+        u = np.broadcast_to(model.scm_inputs, (len(t), 2 * n))
+        fz, fx = np.empty((len(t), n)), np.empty((len(t), n))
+        p_scm, joule, i2 = (np.empty(len(t)) for _ in range(3))
+        if len(t_log) < 2:   # a run stopped before its first step: the initial state
+            t_log, x_log, xd_log = (np.concatenate([a, a]) for a in (t_log, x_log, xd_log))
+            t_log = t_log + np.array([0.0, 1.0])
+        done = window_forces(args[0], args[1], args[2], args[3], np.ascontiguousarray(u),
+                             t_log, x_log, xd_log, np.ascontiguousarray(col), coil0, t, seg,
+                             model.par.R, fz, fx, p_scm, joule, i2)
+        for i in range(done, len(t)):   # a height outside the coupling table: the reference
+            h = (t[i] - t_log[seg[i]]) / (t_log[seg[i] + 1] - t_log[seg[i]])
+            i_ka = _hermite(x_log, xd_log, t_log, seg[i], h)[coil0:coil0 + model.line.n_coils]
+            e = evaluate(model, table, i_ka, *col[i])
+            fz[i], fx[i] = e.fz, e.fx
+            joule[i] = model.par.R * KA * KA * np.sum(i_ka * i_ka)
+        if dof == 3:
+            mx = 2.0 * np.cos(col[:, 2]) * (fz @ model.scm_x)
+            tau = np.column_stack([np.zeros(len(t)), -2.0 * fz.sum(axis=1), mx])
+        else:
+            yaw = np.asarray(kin.yaw, float)
+            tau = np.array([fast_generalized_force(fz[i], model.scm_x_list, col[i, 2], dof,
+                                                   yaw[i]) for i in range(len(t))])
+        return (np.concatenate([fz, fz], axis=1), tau,
+                {"drag": 2.0 * fx.sum(axis=1), "joule_power": 2.0 * joule})
+
+    return record
+
+
+def _hermite(x_log, xd_log, t_log, q, r):
+    """Cubic Hermite of the logged states on step q at fraction r."""
+    h = t_log[q + 1] - t_log[q]
+    return ((2 * r ** 3 - 3 * r ** 2 + 1) * x_log[q] + (r ** 3 - 2 * r ** 2 + r) * h * xd_log[q]
+            + (-2 * r ** 3 + 3 * r ** 2) * x_log[q + 1] + (r ** 3 - r ** 2) * h * xd_log[q + 1])
 
 
 def _plant_index(m: _Model):
@@ -221,19 +281,39 @@ def _interpolant(t, x, xd, pairs):
     if not pairs:
         return cubic
     j, i = np.array(pairs).T
-    quintic = BPoly.from_derivatives(t, np.stack([x[:, j], xd[:, j], xd[:, i]], axis=1))
 
     def evaluate(tt):
         out = cubic(tt)
-        out[..., j] = quintic(tt)
+        out[..., j] = quintic_hermite(t, x[:, j], xd[:, j], xd[:, i], tt)
         return out
 
     return evaluate
 
 
-def _limit_crossing(spline, t0, t1, pidx, cfg, dof, z_range):
+def quintic_hermite(t, y, dy, d2y, tt):
+    """Piecewise quintic Hermite interpolant of values, first and second derivatives given at
+    the knots ``t`` (along axis 0), at times ``tt`` (a scalar or 1-D, inside [t[0], t[-1]]):
+    the same polynomials as ``BPoly.from_derivatives`` with all three orders, vectorised."""
+    if np.ndim(tt) == 0:
+        return quintic_hermite(t, y, dy, d2y, [tt])[0]
+    tt = np.asarray(tt, float)
+    q = np.clip(np.searchsorted(t, tt, side="right") - 1, 0, len(t) - 2)
+    h = (t[q + 1] - t[q])[:, None]
+    r = ((tt - t[q]) / h[:, 0])[:, None]
+    r2 = r * r
+    r3 = r2 * r
+    r4, r5 = r3 * r, r3 * r2
+    h5 = 10 * r3 - 15 * r4 + 6 * r5
+    return ((1 - h5) * y[q] + h5 * y[q + 1]
+            + h * ((r - 6 * r3 + 8 * r4 - 3 * r5) * dy[q] + (-4 * r3 + 7 * r4 - 3 * r5) * dy[q + 1])
+            + h * h * (0.5 * (r2 - 3 * r3 + 3 * r4 - r5) * d2y[q]
+                       + 0.5 * (r3 - 2 * r4 + r5) * d2y[q + 1]))
+
+
+def _limit_crossing(spline, t0, t1, cfg, dof, z_range):
     """Earliest (time, scm, kind, limit) at which an SCM is at or beyond a height limit in
-    [t0, t1] (the monitor found one at t1); the time is a root of the Hermite interpolant."""
+    [t0, t1] (the monitor found one at t1); the time is a root of the Hermite interpolant of
+    the plant state."""
     n = len(cfg.vehicle.scm_x)
     limits = (("touchdown", cfg.vehicle.touchdown_z, +1), ("out_of_range", z_range[1], +1),
               ("out_of_range", z_range[0], -1))
@@ -241,13 +321,23 @@ def _limit_crossing(spline, t0, t1, pidx, cfg, dof, z_range):
     for kind, lim, sign in limits:
         for k in range(2 * n):
             def g(t, k=k, lim=lim, sign=sign):
-                return sign * (_heights(spline(t)[pidx], cfg, dof)[k] - lim)
+                return sign * (_heights(spline(t), cfg, dof)[k] - lim)
             if g(t1) < 0:
                 continue
             tc = t0 if g(t0) >= 0 or t0 == t1 else brentq(g, t0, t1, xtol=1e-12)
             if best is None or tc < best[0]:
                 best = (tc, k, kind, lim)
     return best
+
+
+def stopped_at(spline, t_log, cfg, dof, z_range):
+    """(t_end, status, message) of a run whose monitor stopped it at its last logged step."""
+    t0 = t_log[-2] if len(t_log) > 1 else t_log[-1]
+    t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range)
+    what = "touchdown height" if status == "touchdown" else "force-table z limit"
+    message = (f"{_scm_name(k, len(cfg.vehicle.scm_x))} reached the {what} "
+               f"{1e3 * lim:g} mm at t = {t_end:.6f} s")
+    return t_end, status, message
 
 
 def _scm_name(k, n):
@@ -365,21 +455,18 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control())}
 
     t_log, x_log, xd_log = log.arrays()
-    spline = _interpolant(t_log, x_log, xd_log, _second_order_pairs(plant, pidx))
+    local = np.arange(len(pidx))
+    spline = _interpolant(t_log, x_log[:, pidx], xd_log[:, pidx],
+                          _second_order_pairs(plant, local))
     t_end = duration if status == "ok" else t_log[-1]
     if stop:
-        t0 = t_log[-2] if len(t_log) > 1 else t_log[-1]
-        t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], pidx, cfg, dof, z_range)
-        what = "touchdown height" if status == "touchdown" else "force-table z limit"
-        message = (f"{_scm_name(k, len(cfg.vehicle.scm_x))} reached the {what} "
-                   f"{1e3 * lim:g} mm at t = {t_end:.6f} s")
+        t_end, status, message = stopped_at(spline, t_log, cfg, dof, z_range)
     if status == "ok":
         n_samp = int(round(duration * fs)) + 1
     else:
         n_samp = int(np.floor(t_end * fs + 1e-9)) + 1
     t = np.arange(n_samp) / fs
-    states = spline(t)
-    ds = _record(m, states, pidx, t, cfg, dof)
+    ds = _record(m, spline(t), t, cfg, dof, (t_log, x_log, xd_log))
     ds.attrs.update(v_mps=float(v), mmf_kat=float(mmf_kat), model=model, dof=int(dof),
                     pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm), status=status,
                     message=message, duration_s=float(duration), integrator=scheme,
@@ -387,14 +474,23 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     return SimResult(ds, status, message, _time.perf_counter() - t_start, stats)
 
 
-def _record(m: _Model, states, pidx, t, cfg, dof):
-    """Dataset of the resampled run: pose, paper accelerations and SCM forces at each state."""
+def _record(m: _Model, ps, t, cfg, dof, steps):
+    """Dataset of the resampled run: pose, paper accelerations and SCM forces at the plant
+    states ``ps`` sampled at ``t``, all samples at once: the model's forces at every sample
+    (``m.levitation``, or the coupled model's ``m.record`` from the step log ``steps``), then
+    the generalized accelerations in closed form for dof=3
+    (:func:`maglev_drake.dynamics.vehicle.planar_accelerations`), from the plant per sample for
+    dof=6."""
     plant = m.plant
-    ps = states[:, pidx]
-    nq = plant.num_positions()
-    extra = {name: np.empty(len(t)) for name in m.outputs}
-    if m.levitation is not None:  # forces in one batch, then the plant alone per sample
+    nq = N_STATE[dof] // 2
+    extra = {}
+    if m.levitation is not None:
         f, tau = m.levitation(ps)
+    else:
+        f, tau, extra = m.record(t, ps, *steps)
+    if dof == 3:
+        xdot = np.concatenate([ps[:, nq:], planar_accelerations(cfg.vehicle, ps, tau)], axis=1)
+    else:
         pctx = plant.CreateDefaultContext()
         fixed = plant.get_applied_generalized_force_input_port().FixValue(pctx, tau[0])
         xdot = np.empty_like(ps)
@@ -402,19 +498,6 @@ def _record(m: _Model, states, pidx, t, cfg, dof):
             pctx.SetContinuousState(ps[i])
             fixed.GetMutableData().get_mutable_value().SetFromVector(tau[i])
             xdot[i] = plant.EvalTimeDerivatives(pctx).CopyToVector()
-    else:  # the whole diagram per sample
-        ctx = m.diagram.CreateDefaultContext()
-        pctx = plant.GetMyContextFromRoot(ctx)
-        port = m.diagram.GetOutputPort("scm_forces")
-        ports = {name: m.diagram.GetOutputPort(name) for name in m.outputs}
-        f = np.empty((len(t), port.size()))
-        xdot = np.empty_like(ps)
-        for i in range(len(t)):
-            ctx.SetContinuousState(states[i])
-            xdot[i] = plant.EvalTimeDerivatives(pctx).CopyToVector()
-            f[i] = port.Eval(ctx)
-            for name, p in ports.items():
-                extra[name][i] = p.Eval(ctx)[0]
     kin = paper_kinematics(ps, dof)
     acc = _paper_accelerations(ps, xdot, nq, dof)
     ds = xr.Dataset(
@@ -468,6 +551,9 @@ def run_summary(result: SimResult, modal_hz=None) -> dict:
            "z0_mm": float(ds.attrs["z0_mm"]), **result.stats}
     if float(ds.time[-1] - ds.time[0]) >= MIN_SPECTRAL_S:
         out.update(spectra.run_summary(ds, modal_hz))
+    if float(ds.time[-1]) >= HALF_WINDOW_S:   # a growing oscillation's z_amp depends on the window
+        first = ds.sel(time=slice(None, HALF_WINDOW_S))
+        out["z_amp_5s"] = spectra.summary_metrics(first["z"].values, first["pitch"].values)["z_amp"]
     else:
         out.update(model=ds.attrs["model"], v_mps=float(ds.attrs["v_mps"]),
                    mmf_kat=float(ds.attrs["mmf_kat"]), pitch_m=float(ds.attrs["pitch_m"]))

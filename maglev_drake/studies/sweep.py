@@ -23,13 +23,18 @@ Guarantees
   ``keep_series`` (``DIR/series/<key>.nc``).
 
 Batching: table-model cases at one speed run together, many vehicles in one Drake diagram
-(:func:`maglev_drake.studies.batch_simulate.simulate_batch`, same integrator and metrics as a single run): the
-missing cases are grouped by speed and split into batches of at most :data:`MAX_BATCH`, at
-least two per worker slot so that the slots stay busy and a killed sweep keeps finished
-batches. Each case's file is still written on its own when its batch returns, so resuming
-works per case. A batch in which any vehicle fails runs its cases one by one (see
-:mod:`maglev_drake.studies.batch_simulate`). Single cases, the coupled model, ``case_fn`` and ``keep_series``
-(the full record of a single run) go through :func:`maglev_drake.studies.simulate.run_case`'s steps.
+(:func:`maglev_drake.studies.batch_simulate.simulate_batch`, same integrator and metrics as a
+single run): the missing cases are grouped by speed and split into batches of at most
+:data:`MAX_BATCH`, at least two per worker slot so that the slots stay busy and a killed sweep
+keeps finished batches. Coupled-model cases of any speed and MMF run together
+(:func:`maglev_drake.studies.batch_simulate.simulate_batch_coupled`, each vehicle on its own
+coil line, bitwise the single run's metrics) in batches of ``ceil(n / (KILL_SHARE slots))``, so
+the batches in flight when a sweep is killed hold at most ~1/:data:`KILL_SHARE` of the work.
+Each case's file is still written on its own when its batch returns, so resuming works per
+case. A table batch in which any vehicle fails runs its cases one by one (see
+:mod:`maglev_drake.studies.batch_simulate`); a coupled batch ends a failing vehicle's run where
+its single run ends and goes on. Single cases, ``case_fn`` and ``keep_series`` (the full record
+of a single run) go through :func:`maglev_drake.studies.simulate.run_case`'s steps.
 
 Execution: locally, a ``ProcessPoolExecutor`` on all cores whose worker processes are replaced
 every :data:`MAX_TASKS_PER_CHILD` tasks (Drake's Python LeafSystems leak across diagrams built in
@@ -70,6 +75,7 @@ CASE_FORMAT = 1
 MAX_TASKS_PER_CHILD = 24
 MAX_BATCH = 64  # table-model cases per diagram (a 63-vehicle batch of 10 s: ~12 s, 3 s fixed)
 MODELS = ("table", "coupled")
+KILL_SHARE = 10  # coupled model: a killed sweep loses at most ~1/KILL_SHARE of its cases
 FINAL = ("ok", "out_of_range", "touchdown", "solver_failure")
 DOF = 3
 
@@ -166,6 +172,9 @@ FIELDS = {
     "pitch_mode2_hz": ("Hz", "upper modal peak of pitch_ddot"),
     "z_beat_hz": ("Hz", "beat frequency of z (envelope)"),
     "pitch_beat_hz": ("Hz", "beat frequency of the pitch (envelope)"),
+    "z_growth_per_s": ("1/s", "growth rate sigma of the envelope of z, exp(sigma t)"),
+    "pitch_growth_per_s": ("1/s", "growth rate sigma of the envelope of the pitch"),
+    "z_amp_5s": ("m", "z_amp over the first 5 s of the run"),
     "steps": ("1", "integrator steps"),
     "wall_time": ("s", "wall time of the case in its worker (build, run, summary; a batched "
                        "case: its share of the batch)"),
@@ -181,6 +190,8 @@ def _flat(summary: dict) -> dict:
         for i in (0, 1):
             out[f"{sig}_mode{i + 1}_hz"] = peaks[i]["freq_hz"] if i < len(peaks) else None
         out[f"{sig}_beat_hz"] = summary.get("beat_hz", {}).get(sig)
+        out[f"{sig}_growth_per_s"] = summary.get("envelope_rate_per_s", {}).get(sig)
+    out["z_amp_5s"] = summary.get("z_amp_5s")
     out["steps"] = summary.get("steps")
     out.update(status=summary["status"], message=summary.get("message", ""))
     return _plain(out)
@@ -238,18 +249,24 @@ def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
     return out, series
 
 
-def run_batch(cfg: Config, cases: tuple, duration: float) -> list[tuple[dict, None]]:
-    """Run table-model cases of one speed in one diagram in a worker: per case (sweep fields,
-    None), ``wall_time`` the case's share of the batch. Never raises (like :func:`run_one`)."""
+def run_batch(cfg: Config, cases: tuple, duration: float,
+              model: str = "table") -> list[tuple[dict, None]]:
+    """Run cases in one diagram in a worker (table model: cases of one speed; coupled model:
+    any): per case (sweep fields, None), ``wall_time`` the case's share of the batch. Never
+    raises (like :func:`run_one`)."""
     t0 = time.perf_counter()
     try:
-        from maglev_drake.studies.batch_simulate import simulate_batch
+        from maglev_drake.studies.batch_simulate import simulate_batch, simulate_batch_coupled
 
         v = cases[0].v
-        if any(c.v != v for c in cases):
-            raise ValueError("a batch holds cases of one speed")
-        summaries = simulate_batch(cfg, v, [c.mmf for c in cases], [c.z0_mm for c in cases],
-                                   duration, tables=_tables(cfg, v, cases[0].mmf))
+        if model == "coupled":
+            summaries = simulate_batch_coupled(cfg, [c.v for c in cases], [c.mmf for c in cases],
+                                               [c.z0_mm for c in cases], duration)
+        elif any(c.v != v for c in cases):
+            raise ValueError("a table-model batch holds cases of one speed")
+        else:
+            summaries = simulate_batch(cfg, v, [c.mmf for c in cases], [c.z0_mm for c in cases],
+                                       duration, tables=_tables(cfg, v, cases[0].mmf))
         outs = [_flat(s) for s in summaries]
     except Exception as e:  # recorded for every case of the batch, the sweep goes on
         tb = traceback.extract_tb(e.__traceback__)[-1]
@@ -265,14 +282,20 @@ def run_task(case_fn, cfg: Config, model: str, cases: tuple, duration: float,
     """One worker task: a single case (:func:`run_one`) or a batch (:func:`run_batch`)."""
     if len(cases) == 1:
         return [run_one(case_fn, cfg, model, cases[0], duration, keep_series)]
-    return run_batch(cfg, cases, duration)
+    return run_batch(cfg, cases, duration, model)
 
 
 def _tasks(todo, model, batched, slots):
-    """Tuples of cases, one per worker task: singletons, or for the batched table model
-    same-speed groups split evenly into batches of at most ``min(MAX_BATCH, n / (2 slots))``."""
-    if not (batched and model == "table"):
+    """Tuples of cases, one per worker task: singletons; for the batched table model same-speed
+    groups split evenly into batches of at most ``min(MAX_BATCH, n / (2 slots))``; for the
+    batched coupled model (any speeds together) batches of ``ceil(n / (KILL_SHARE slots))``
+    cases, so that the batches in flight when a sweep is killed hold at most about
+    1/KILL_SHARE of the work."""
+    if not batched:
         return [(c,) for c in todo]
+    if model == "coupled":
+        size = max(1, math.ceil(len(todo) / (KILL_SHARE * slots)))
+        return [tuple(todo[i:i + size]) for i in range(0, len(todo), size)]
     size = max(1, min(MAX_BATCH, math.ceil(len(todo) / (2 * slots))))
     tasks = []
     for v in dict.fromkeys(c.v for c in todo):

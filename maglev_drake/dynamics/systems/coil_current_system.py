@@ -79,6 +79,8 @@ from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.vehicle import N_STATE, N_V, paper_kinematics
 
 KA = 1e3  # state unit of the currents, A
+_INDEX3 = np.arange(6)[None]          # the 3-DOF plant state as a batch of one vehicle
+_ACTIVE = np.ones(1, bool)
 # Coupling kept to |dx| < reach + MARGIN: the coupling there is ~7e-5 of its peak (the force
 # tables keep more, force_tables.FRONT_MARGIN; the difference in mean force is measured in
 # tests/test_coupled.py and bench/bench_coupled.py).
@@ -210,6 +212,32 @@ def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, 
     return Evaluation(f[:, 0] * fs, f[:, 1] * fs, vel[:, 0], vel[:, 1], rate, p_scm)
 
 
+def kernel_args(model: CoupledModel, table: CouplingTable) -> tuple:
+    """Constant leading arguments of :func:`maglev_drake.em.coupled_kernel.evaluate_fast`."""
+    from maglev_drake.em.coupled_kernel import pack
+
+    offsets = np.zeros(0) if model.offsets is None else model.offsets
+    return (table.table, pack(model.line, model.cut, model.n_slots, table),
+            np.ascontiguousarray(model.scm_x), offsets, 1.0 / model.par.tau, 1.0 / model.par.L,
+            float(model.motional))
+
+
+def evaluate_compiled(model: CoupledModel, table: CouplingTable, args: tuple, i_ka, x, z,
+                      pitch, x_dot, z_dot, pitch_dot, scm_inputs=None) -> Evaluation:
+    """:func:`evaluate` through the compiled kernel (``args`` from :func:`kernel_args`); the
+    numpy reference where a height leaves the coupling table."""
+    from maglev_drake.em.coupled_kernel import evaluate_fast
+
+    u = model.scm_inputs if scm_inputs is None else np.asarray(scm_inputs, float)
+    rate = np.empty(model.line.n_coils)
+    f = np.empty((model.n_scm, 5))
+    if not evaluate_fast(*args, i_ka, x, z, pitch, x_dot, z_dot, pitch_dot, u, rate, f):
+        return evaluate(model, table, i_ka, x, z, pitch, x_dot, z_dot, pitch_dot, u)
+    n = model.n_scm
+    return Evaluation(f[:, 0], f[:, 1], f[:, 3], f[:, 4], rate,
+                      -KA * KA * float(u[n:] @ f[:, 2]))
+
+
 def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=0.0,
                     scm_current_kat=None):
     """Periodic steady-state coil currents (kA) for the vehicle at a fixed pose, speed v.
@@ -284,14 +312,19 @@ class CoilCurrentSystem(LeafSystem):
     mmf_kat : SCM MMF (kA-turns): the default input and the steady start
     dof : 3 or 6, the plant model
     motional, margin, x_first, coil_offsets : see :func:`coupled_model`
+    fast : evaluate with the compiled kernel :func:`maglev_drake.em.coupled_kernel.evaluate_fast`
+        (the numpy :func:`evaluate` where a height leaves the coupling table, or with
+        ``fast=False``)
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, dof: int = 3, motional=None,
-                 margin: float = MARGIN, x_first=None, coil_offsets=None):
+                 margin: float = MARGIN, x_first=None, coil_offsets=None, fast: bool = True):
         super().__init__()
         self.cfg, self.dof = cfg, dof
         self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first, coil_offsets)
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
+        self.fast = fast
+        self.kernel_args = kernel_args(self.model, self.table)
         self._scm_x = [float(x) for x in self.model.scm_x]
         n = self.model.n_scm
         state = self._state_port = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
@@ -330,16 +363,40 @@ class CoilCurrentSystem(LeafSystem):
         return (float(k.x), float(k.z), float(k.pitch), float(k.x_dot), float(k.z_dot),
                 float(k.pitch_dot), float(k.yaw))
 
-    def evaluate(self, state, i_ka, scm_inputs=None) -> Evaluation:
-        """:func:`evaluate` for a plant state, coil currents (kA) and ``scm_currents`` input."""
-        return evaluate(self.model, self.table, i_ka, *self.body_motion(state)[:6], scm_inputs)
+    def evaluate(self, state, i_ka, scm_inputs=None, fast=None) -> Evaluation:
+        """:func:`evaluate` (or with ``fast``, default this system's choice, the compiled
+        kernel) for a plant state, coil currents (kA) and ``scm_currents`` input."""
+        fast = self.fast if fast is None else fast
+        motion = self.body_motion(state)[:6]
+        if fast:
+            return evaluate_compiled(self.model, self.table, self.kernel_args, i_ka, *motion,
+                                     scm_inputs)
+        return evaluate(self.model, self.table, i_ka, *motion, scm_inputs)
 
     def _calc(self, context, value):
         state = self._state_port.Eval(context)
         i_ka = context.get_continuous_state_vector().CopyToVector()
         *motion, yaw = self.body_motion(state)
         scm = self._scm_port.Eval(context) if self._scm_port.HasValue(context) else None
-        e = evaluate(self.model, self.table, i_ka, *motion, scm)
+        if self.fast and self.dof == 3:   # one compiled call from the plant state on
+            from maglev_drake.em.coupled_kernel import evaluate_batch
+
+            m, n = self.model, self.model.n_scm
+            u = m.scm_inputs if scm is None else scm
+            rate, f, tau = np.empty(m.line.n_coils), np.empty((1, n, 5)), np.empty(3)
+            ok = np.empty(1, np.bool_)
+            evaluate_batch(*self.kernel_args, state, _INDEX3, _INDEX3[:, :3], i_ka, u[None],
+                           _ACTIVE, rate, f, tau, ok)
+            if ok[0]:
+                f = f[0]
+                value.set_value((tau, Evaluation(f[:, 0], f[:, 1], f[:, 3], f[:, 4], rate,
+                                                 -KA * KA * float(u[n:] @ f[:, 2]))))
+                return
+            e = evaluate(self.model, self.table, i_ka, *motion, scm)
+        elif self.fast:
+            e = evaluate_compiled(self.model, self.table, self.kernel_args, i_ka, *motion, scm)
+        else:
+            e = evaluate(self.model, self.table, i_ka, *motion, scm)
         value.set_value((fast_generalized_force(e.fz, self._scm_x, motion[2], self.dof, yaw), e))
 
     def DoCalcTimeDerivatives(self, context, derivatives):

@@ -1,0 +1,232 @@
+"""Compiled (numba) float fast path of the coupled model's evaluation.
+
+The same equations as the numpy reference
+:func:`maglev_drake.dynamics.systems.coil_current_system.evaluate` (which is tested against
+``circuit.py``), in one loop over the SCMs and their window slots, with the bicubic lookup of
+:class:`maglev_drake.em.coil_window.CouplingTable` inlined (same table, same B-spline weights):
+for SCM k at x_k = x + X_k cos(pitch), z_k = z - X_k sin(pitch) and coil j of its window,
+
+    g_jk = (dM/dx, dM/dz, M)(x_k - x_j, z_k - delta_j)             (tapered table)
+    di_j/dt [kA/s] = -i_j / tau + sum_k g_jk . (-I_k x_dot_k, -I_k z_dot_k [motional], -dI_k/dt) / L
+    F_{x,z;k} = I_k sum_j i_j dM_jk/d(x, z),   S_k = sum_j i_j M_jk
+
+(I_k in A, dI_k/dt in A/s, i in A; the state is kA). It returns False, with nothing
+meaningful written, when a slot's height leaves the table's z range: the caller then uses the
+reference (the table falls back to the exact closed form there). ``tests/test_coupled_fast.py``
+checks it against the reference to 1e-12 relative.
+
+:func:`window_forces` is the same force computation for many sampled states at once, with the
+window currents interpolated from an integrator's step log (cubic Hermite of state and
+derivative): the fast recording of a coupled run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+KA = 1e3
+
+
+@njit(cache=True, inline="always")
+def _bspline(t, w):
+    t2 = t * t
+    t3 = t2 * t
+    u = 1.0 - t
+    w[0] = u * u * u / 6.0
+    w[1] = (3 * t3 - 6 * t2 + 4) / 6.0
+    w[2] = (-3 * t3 + 3 * t2 + 3 * t + 1) / 6.0
+    w[3] = t3 / 6.0
+
+
+@njit(cache=True)
+def _window(tab, geo, x, z, pitch, scm_x, offsets, k, wx, wz, j_out, g_out):
+    """Slots of SCM k: coil indices (j_out, -1 off the line) and g (n_slots, 3). False when a
+    height is outside the table."""
+    x_first, pitch_c, cut, n_coils, n_slots = geo[0], geo[1], geo[2], int(geo[3]), int(geo[4])
+    tx0, thx, tz0, thz, nz, iz_max, steps = (geo[5], geo[6], geo[7], geo[8], int(geo[9]),
+                                             int(geo[10]), int(geo[11]))
+    X = scm_x[k]
+    xk = x + math.cos(pitch) * X
+    zk = z - math.sin(pitch) * X
+    j0 = math.ceil((xk - cut - x_first) / pitch_c)
+    delta = xk - x_first - pitch_c * j0
+    ux = (delta - tx0) / thx
+    ix = int(ux)
+    _bspline(ux - ix, wx)
+    have_z = False
+    iz = 0
+    for m in range(n_slots):
+        j = j0 + m
+        if j < 0 or j >= n_coils:
+            j_out[m] = -1
+            continue
+        j_out[m] = j
+        if offsets.size > 0 or not have_z:
+            zz = zk - offsets[j] if offsets.size > 0 else zk
+            uz = (zz - tz0) / thz
+            iz = int(uz)
+            if iz < 1 or iz > iz_max:
+                return False
+            _bspline(uz - iz, wz)
+            have_z = True
+        base = (ix - steps * m) * nz + iz
+        g0 = g1 = g2 = 0.0
+        for a in range(4):
+            row = base + (a - 1) * nz - 1
+            for b in range(4):
+                w = wx[a] * wz[b]
+                g0 += w * tab[row + b, 0]
+                g1 += w * tab[row + b, 1]
+                g2 += w * tab[row + b, 2]
+        g_out[m, 0] = g0
+        g_out[m, 1] = g1
+        g_out[m, 2] = g2
+    return True
+
+
+@njit(cache=True)
+def evaluate_fast(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, i_ka, x, z, pitch, x_dot,
+                  z_dot, pitch_dot, u, rate, f):
+    """One evaluation into ``rate`` (n_coils, kA/s) and ``f`` (n, 5): F_x, F_z, S_k (A H),
+    x_dot_k, z_dot_k. ``geo`` packs the line and table constants (:func:`pack`), ``u`` the
+    ``scm_currents`` input (2n). Returns False when a height leaves the table."""
+    n = scm_x.size
+    n_slots = int(geo[4])
+    wx = np.empty(4)
+    wz = np.empty(4)
+    J = np.empty(n_slots, np.int64)
+    g = np.empty((n_slots, 3))
+    c, s = math.cos(pitch), math.sin(pitch)
+    for j in range(i_ka.size):
+        rate[j] = -i_ka[j] * inv_tau
+    for k in range(n):
+        if not _window(tab, geo, x, z, pitch, scm_x, offsets, k, wx, wz, J, g):
+            return False
+        X = scm_x[k]
+        xdk = x_dot - s * pitch_dot * X
+        zdk = z_dot - c * pitch_dot * X
+        cur = u[k] * KA
+        a0 = -cur * inv_L / KA
+        a1 = a0 * motional
+        a2 = -u[n + k] * inv_L
+        sx = sz = sm = 0.0
+        for m in range(n_slots):
+            j = J[m]
+            if j < 0:
+                continue
+            ij = i_ka[j]
+            sx += ij * g[m, 0]
+            sz += ij * g[m, 1]
+            sm += ij * g[m, 2]
+            rate[j] += g[m, 0] * (xdk * a0) + g[m, 1] * (zdk * a1) + g[m, 2] * a2
+        fs = cur * KA
+        f[k, 0] = sx * fs
+        f[k, 1] = sz * fs
+        f[k, 2] = sm
+        f[k, 3] = xdk
+        f[k, 4] = zdk
+    return True
+
+
+@njit(cache=True)
+def evaluate_batch(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, plant_state, index,
+                   v_index, i_ka, U, active, rate, f, tau, ok):
+    """:func:`evaluate_fast` for N 3-DOF vehicles on their own coil lines, from the plant
+    state: vehicle v's Drake ``[x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d]`` at
+    ``plant_state[index[v]]`` (paper z = -z_d, pitch = -theta_d), currents ``i_ka`` and
+    ``rate`` (N n_coils, vehicle-major), inputs ``U`` (N, 2n), ``f`` (N, n, 5) and the
+    generalized force J^T F of both sides into ``tau`` at ``v_index[v]``:
+    [0, -2 sum_k F_z,k, 2 cos(pitch) sum_k X_k F_z,k]. An inactive vehicle gets zero rates and
+    force; ``ok[v]`` False where vehicle v left the table (its outputs are then not
+    meaningful)."""
+    nc = int(geo[3])
+    for v in range(index.shape[0]):
+        rv = rate[v * nc:(v + 1) * nc]
+        ok[v] = True
+        if not active[v]:
+            rv[:] = 0.0
+            f[v] = 0.0
+            for c in range(3):
+                tau[v_index[v, c]] = 0.0
+            continue
+        ix = index[v]
+        pitch = -plant_state[ix[2]]
+        ok[v] = evaluate_fast(tab, geo, scm_x, offsets, inv_tau, inv_L, motional,
+                              i_ka[v * nc:(v + 1) * nc], plant_state[ix[0]],
+                              -plant_state[ix[1]], pitch, plant_state[ix[3]],
+                              -plant_state[ix[4]], -plant_state[ix[5]], U[v], rv, f[v])
+        ftot = 0.0
+        mom = 0.0
+        for k in range(scm_x.size):
+            ftot += f[v, k, 1]
+            mom += scm_x[k] * f[v, k, 1]
+        tau[v_index[v, 0]] = 0.0
+        tau[v_index[v, 1]] = -2.0 * ftot
+        tau[v_index[v, 2]] = 2.0 * math.cos(pitch) * mom
+
+
+@njit(cache=True)
+def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0, t, seg, R,
+                  fz, fx, scm_power, joule, energy_sum):
+    """Per-SCM F_z, F_x (one side), the SCM source power and sum R i^2, sum i^2 (A^2) at sample
+    times ``t`` with body poses ``col`` (len(t), 6: x, z, pitch, x_dot, z_dot, pitch_dot, paper)
+    and the coil currents (kA, at diagram-state columns coil0 + j) interpolated from the step
+    log (cubic Hermite on the step ``seg[i]`` containing ``t[i]``). ``u`` (len(t), 2n): the
+    ``scm_currents`` input at the samples. Returns the index of the first sample whose height
+    leaves the table (len(t) when none)."""
+    n = scm_x.size
+    n_slots = int(geo[4])
+    n_coils = int(geo[3])
+    wx = np.empty(4)
+    wz = np.empty(4)
+    J = np.empty(n_slots, np.int64)
+    g = np.empty((n_slots, 3))
+    for i in range(t.size):
+        q = seg[i]
+        h = t_log[q + 1] - t_log[q]
+        r = (t[i] - t_log[q]) / h
+        r2 = r * r
+        r3 = r2 * r
+        h00 = 2 * r3 - 3 * r2 + 1
+        h10 = (r3 - 2 * r2 + r) * h
+        h01 = -2 * r3 + 3 * r2
+        h11 = (r3 - r2) * h
+        s2 = 0.0
+        for j in range(n_coils):
+            c = coil0 + j
+            ij = (h00 * x_log[q, c] + h10 * xd_log[q, c] + h01 * x_log[q + 1, c]
+                  + h11 * xd_log[q + 1, c])
+            s2 += ij * ij
+        joule[i] = R * KA * KA * s2
+        energy_sum[i] = KA * KA * s2
+        x, z, pitch = col[i, 0], col[i, 1], col[i, 2]
+        p = 0.0
+        for k in range(n):
+            if not _window(tab, geo, x, z, pitch, scm_x, offsets, k, wx, wz, J, g):
+                return i
+            sx = sz = sm = 0.0
+            for m in range(n_slots):
+                j = J[m]
+                if j < 0:
+                    continue
+                c = coil0 + j
+                ij = (h00 * x_log[q, c] + h10 * xd_log[q, c] + h01 * x_log[q + 1, c]
+                      + h11 * xd_log[q + 1, c])
+                sx += ij * g[m, 0]
+                sz += ij * g[m, 1]
+                sm += ij * g[m, 2]
+            fs = u[i, k] * KA * KA
+            fx[i, k] = sx * fs
+            fz[i, k] = sz * fs
+            p -= KA * KA * u[i, n + k] * sm
+        scm_power[i] = p
+    return t.size
+
+
+def pack(line, cut, n_slots, table) -> np.ndarray:
+    """Float vector of the line and table constants :func:`evaluate_fast` reads."""
+    return np.array([line.x_first, line.pitch, cut, line.n_coils, n_slots, table.x0, table.hx,
+                     table.z0, table.hz, table.nz, table.z_max_index, table.step], float)
