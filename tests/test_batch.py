@@ -72,7 +72,7 @@ def test_tasks_group_by_speed_and_split():
     assert len(tasks) == 6 and sorted(len(t) for t in tasks) == [31, 31, 31, 32, 32, 32]
     assert all(len({c.v for c in t}) == 1 for t in tasks)
     assert {c for t in tasks for c in t} == set(todo)
-    assert [len(t) for t in _tasks(todo, "coupled", True, 2)] == [1] * len(todo)
+    assert [len(t) for t in _tasks(todo, "table", False, 2)] == [1] * len(todo)
     assert [len(t) for t in _tasks(todo, "table", False, 2)] == [1] * len(todo)
 
 

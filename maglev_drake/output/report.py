@@ -7,7 +7,8 @@ Stages, each writing into the output folder as it finishes:
    wiring of the three Drake diagrams (the analogue of the paper's Fig. 8 model);
 3. the beat runs at v = 14 m/s, 310 kAt, z(0) = 40 mm (paper §5.1; Figs. 9-11): the paper's
    decoupled table model and the coupled coil-current model side by side;
-4. the traversing-method sweep (paper §5.2; Figs. 12-14);
+4. the traversing-method sweep (paper §5.2; Figs. 12-14), then the same 189 cases with the
+   coupled model and the §5.2 claims re-judged on it (:mod:`.report_coupled_sweep`);
 5. ``report.md``: every quantitative and qualitative claim of the paper against this model, and
    ``results.json`` with every number the report quotes.
 
@@ -193,9 +194,15 @@ def _beat_claims(beat: dict, fm) -> list[dict]:
     return out
 
 
+def _nanargmin(arr):
+    """Index of the smallest finite value, or None when there is none (every case failed)."""
+    arr = np.asarray(arr, float)
+    return None if np.isnan(arr).all() else int(np.nanargmin(arr))
+
+
 def _interior(arr) -> bool:
-    k = int(np.nanargmin(arr))
-    return 0 < k < len(arr) - 1
+    k = _nanargmin(arr)
+    return k is not None and 0 < k < len(arr) - 1
 
 
 def _sweep_claims(s: dict) -> list[dict]:
@@ -213,8 +220,9 @@ def _sweep_claims(s: dict) -> list[dict]:
                       "(median over z(0), each v, MMF)", "slightly larger",
                       f"+{np.nanmin(dz):.2f} to +{np.nanmax(dz):.2f} mm", (dz > 0).all() and
                       (dz < 3).all()))
-    near = [abs(z0[int(np.nanargmin(np.where(ok[:, i, j], za[:, i, j], np.nan)))] - th[i, j])
-            for i in range(th.shape[0]) for j in range(th.shape[1])]
+    arg = [_nanargmin(np.where(ok[:, i, j], za[:, i, j], np.nan))
+           for i in range(th.shape[0]) for j in range(th.shape[1])]
+    near = [np.inf if k is None else abs(z0[k] - t) for k, t in zip(arg, th.ravel())]
     out.append(_claim("§5.2, Figs. 12-14b", "z_amp smallest for z(0) near z0, larger away",
                       "min near z0", f"argmin within {max(near):.1f} mm of z0",
                       max(near) <= 2.5 * (z0[1] - z0[0])))
@@ -328,6 +336,11 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     claims = evaluate_claims(res)
     write_report(res, claims, out / "report.md")
     (out / "claims.json").write_text(json.dumps(claims, indent=1))
+    _log("coupled-model sweep")
+    from maglev_drake.output.report_coupled_sweep import append_coupled_sweep
+
+    append_coupled_sweep(cfg, out, quick, 2.0 if quick else cfg.numerics.duration, res,
+                         out / "report.md")
     _log(f"wrote {out / 'report.md'}: {sum(c['holds'] for c in claims)} of {len(claims)} "
          "claims hold")
     return 0

@@ -1,0 +1,130 @@
+"""The coupled model's fast paths: compiled kernel = numpy reference, fast recording = direct
+evaluation of the diagram at the sampled states, batched runs = single runs, the closed-form
+planar accelerations = the plant."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, EventStatus
+from scipy.interpolate import CubicHermiteSpline
+from test_coupled import CFG, MMF, V, Z, system  # noqa: F401 (fixture)
+
+from maglev_drake.dynamics.builders import build_coupled_diagram
+from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
+from maglev_drake.dynamics.vehicle import add_vehicle, paper_state, planar_accelerations
+from maglev_drake.studies.batch_simulate import simulate_batch_coupled
+from maglev_drake.studies.simulate import StepLog, _build, _interpolant, _plant_index, _record
+from maglev_drake.studies.simulate import run_summary, simulate
+from maglev_drake.studies.sweep import KILL_SHARE, Case, _tasks
+
+
+@pytest.mark.parametrize("offsets", [False, True])
+def test_compiled_kernel_equals_numpy_reference(offsets):
+    """evaluate_fast (numba) = evaluate (numpy) to 1e-12 of each quantity's peak, on random
+    states, currents and SCM current inputs, with and without coil offsets (same table, same
+    weights: only the summation order differs)."""
+    rng = np.random.default_rng(20)
+    n = CoilCurrentSystem(CFG, MMF, 3).model.line.n_coils
+    sys = CoilCurrentSystem(CFG, MMF, 3,
+                            coil_offsets=rng.normal(size=n) * 2e-3 if offsets else None)
+    m = sys.model
+    for _ in range(10):
+        state = paper_state(3, rng.uniform(0.02, 0.07), rng.normal() * 3e-3,
+                            rng.uniform(-2, 200), V, rng.normal() * 0.05, rng.normal() * 0.02)
+        i = rng.normal(size=n) * 5.0
+        u = np.concatenate([m.scm_inputs[:4] * rng.uniform(0.7, 1.3, 4), rng.normal(size=4) * 50])
+        a, b = sys.evaluate(state, i, u, fast=False), sys.evaluate(state, i, u, fast=True)
+        for k in ("fx", "fz", "x_dot", "z_dot", "rate"):
+            ref = np.asarray(getattr(a, k))
+            np.testing.assert_allclose(getattr(b, k), ref, rtol=0,
+                                       atol=1e-12 * max(np.abs(ref).max(), 1e-300))
+        assert b.scm_power == pytest.approx(a.scm_power, rel=1e-12)
+
+
+def test_planar_accelerations_equal_the_plant():
+    """The closed-form 3-DOF dynamics = the MultibodyPlant's, at random states and forces
+    (1e-12 relative: round-off)."""
+    plant, _ = add_vehicle(DiagramBuilder(), CFG, 3)
+    ctx = plant.CreateDefaultContext()
+    port = plant.get_applied_generalized_force_input_port()
+    rng = np.random.default_rng(21)
+    states = rng.normal(size=(8, 6)) * [1, 0.05, 0.3, 10, 0.1, 0.5]
+    taus = rng.normal(size=(8, 3)) * [1e3, 3e4, 1e4]
+    ref = []
+    for s, t in zip(states, taus):
+        plant.SetPositionsAndVelocities(ctx, s)
+        port.FixValue(ctx, t)
+        ref.append(plant.EvalTimeDerivatives(ctx).CopyToVector()[3:])
+    got = planar_accelerations(CFG.vehicle, states, taus)
+    np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+
+
+def test_recording_equals_direct_evaluation():
+    """The fast record of a coupled run (forces, drag, Joule power and accelerations at every
+    sample, from the step log) equals the diagram evaluated at the sampled full state (plant
+    state from the run's interpolant, coil currents from a cubic Hermite spline of the logged
+    states): 1e-9 of each quantity's peak (the compiled kernel vs the diagram's own call)."""
+    cfg = CFG
+    m = _build(cfg, "coupled", V, MMF, 3, None)
+    pidx = _plant_index(m)
+    sim = Simulator(m.diagram)
+    ctx = sim.get_mutable_context()
+    m.initialize(ctx, Z, 1e-3)
+    sim.get_mutable_integrator().set_fixed_step_mode(True)
+    sim.get_mutable_integrator().set_maximum_step_size(5e-3)
+    log = StepLog(m.diagram)
+    sim.set_monitor(lambda c: (log.record(c), EventStatus.Succeeded())[1])
+    sim.Initialize()
+    sim.AdvanceTo(0.2)
+    t_log, x_log, xd_log = log.arrays()
+    local = np.arange(len(pidx))
+    spline = _interpolant(t_log, x_log[:, pidx], xd_log[:, pidx],
+                          ((0, 3), (1, 4), (2, 5)))
+    t = np.arange(0, 401) / 2000.0
+    ds = _record(m, spline(t), t, cfg, 3, (t_log, x_log, xd_log))
+    full = CubicHermiteSpline(t_log, x_log, xd_log, axis=0)(t[::37])
+    full[:, pidx] = spline(t[::37])[:, local]
+    direct = {k: [] for k in ("scm_forces", "drag", "joule_power")}
+    acc = []
+    ev = m.diagram.CreateDefaultContext()
+    pctx = m.plant.GetMyContextFromRoot(ev)
+    for x in full:
+        ev.SetContinuousState(x)
+        for k in direct:
+            direct[k].append(m.diagram.GetOutputPort(k).Eval(ev).copy())
+        acc.append(m.plant.EvalTimeDerivatives(pctx).CopyToVector()[3:])
+    acc = np.array(acc)
+    pairs = (("fz_scm", np.array(direct["scm_forces"])), ("drag", np.array(direct["drag"])[:, 0]),
+             ("joule_power", np.array(direct["joule_power"])[:, 0]),
+             ("z_ddot", -acc[:, 1]), ("pitch_ddot", -acc[:, 2]))
+    for name, ref in pairs:
+        np.testing.assert_allclose(ds[name].values[::37], ref, rtol=0,
+                                   atol=1e-9 * np.abs(ref).max(), err_msg=name)
+
+
+def test_batched_coupled_equals_single_runs():
+    """N vehicles of different speed, MMF and z(0) in one diagram: per-case status, message and
+    the sweep metrics equal the single runs' within 1e-6 relative (they are the same fixed RK5
+    steps: measured bitwise); a case touching down at 1.89 s stops there, the others go on."""
+    cases = [(13.0, 300.0, 30.0), (14.0, 310.0, 40.0), (15.0, 320.0, 44.0)]
+    batch = simulate_batch_coupled(CFG, *np.array(cases).T, duration=2.5)
+    assert batch[0]["status"] == "touchdown"
+    for c, b in zip(cases, batch):
+        s = run_summary(simulate(CFG, "coupled", *c, duration=2.5))
+        assert (b["status"], b["message"]) == (s["status"], s["message"])
+        for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp", "z_amp_5s"):
+            if k in s:
+                assert b[k] == pytest.approx(s[k], rel=1e-6), k
+        assert b["batch_size"] == 3
+
+
+def test_coupled_tasks_lose_at_most_a_tenth():
+    """The paper's 189 cases on 2 slots: the batches in flight (one per slot) hold at most
+    ~1/KILL_SHARE of the cases; every case is in exactly one batch."""
+    todo = [Case(float(z), v, m) for z in range(30, 51) for v in (13.0, 14.0, 15.0)
+            for m in (300.0, 310.0, 320.0)]
+    for slots in (1, 2, 8):
+        tasks = _tasks(todo, "coupled", True, slots)
+        assert [c for t in tasks for c in t] == todo
+        in_flight = slots * max(len(t) for t in tasks)
+        assert in_flight <= len(todo) / KILL_SHARE + slots
