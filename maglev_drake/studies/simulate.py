@@ -15,10 +15,15 @@ rate is a plant velocity (q, q_dot = v, q_ddot = v_dot at both step ends; all of
 translation of dof=6), cubic (x, x_dot) for the other states. Steps are several ms long, so
 this matters for the force harmonics (78 Hz at 14 m/s): with 8 ms steps a cubic would distort
 their few-um contribution to z by tens of percent, the quintic by a few (dof=6 pitch keeps the
-cubic). The accelerations and output forces are the model's own at each resampled state:
-generalized accelerations from the plant's time derivatives (with the force system's applied
-generalized force), not differences of z. Cost: 8764 derivative evaluations for 10 s of the
-table model; the resampling adds ~0.9 s (one plant evaluation per sample).
+cubic). The accelerations and output forces are the model's own at each resampled state, all
+samples at once: the forces from the force model's vectorised call (table, mean) or, for the
+coupled model, from the compiled kernel
+:func:`maglev_drake.em.coupled_kernel.window_forces` with each window coil's current
+interpolated from the step log (cubic Hermite of current and rate, like the other states), and
+the generalized accelerations from the closed-form 3-DOF rigid-body equations
+(:func:`maglev_drake.dynamics.vehicle.planar_accelerations`, equal to the plant's; dof=6: the
+plant per sample), not differences of z. ``tests/test_coupled_fast.py`` checks the coupled
+record against the diagram evaluated at the sampled states (1e-9).
 
 The mean model also stops on its curves' own range error (a Runge-Kutta
 stage outside the grid raises there before the step ends).

@@ -38,7 +38,11 @@ the 556-vector operations. The window is a discrete choice taken from the float 
 dM/dx, dM/dz of the window comes from :class:`maglev_drake.em.coil_window.CouplingTable` (C2
 spline of the closed form, tapered smoothly to zero at the window ends, so the derivative is
 smooth in time and an error-controlled integrator is not tripped by coils entering/leaving).
-The per-SCM scalars are plain Python floats (four SCMs: cheaper than numpy calls).
+The per-SCM scalars are plain Python floats (four SCMs: cheaper than numpy calls). This numpy
+:func:`evaluate` is the reference; the system evaluates through the compiled kernel of
+:mod:`maglev_drake.em.coupled_kernel` (the same equations and table, tested equal to 1e-12;
+``fast=False`` selects the reference), for dof=3 in one call from the plant state to the
+generalized force.
 
 One cache entry per context holds the evaluation (generalized force, SCM forces, drag, Joule
 power, magnetic energy and di/dt); the outputs and the derivative share it. Float only: the
