@@ -89,7 +89,7 @@ def append_coupled_sweep(cfg: Config, out: Path, quick: bool, duration: float, r
     from maglev_drake.output.report import _sweep_claims
     from maglev_drake.studies.sweep import run_sweep
 
-    z0 = np.arange(30.0, 51.0, 5.0 if quick else 1.0)
+    z0 = np.arange(30.0, 51.0, 10.0 if quick else 1.0)     # quick: a smoke test, 27 cases
     coupled = run_sweep(cfg, out / "sweep_coupled", model="coupled", z0_mm=z0,
                         duration=duration)
     table = xr.open_dataset(out / "sweep" / "sweep.nc").load()
