@@ -107,7 +107,7 @@ def _asinh_terms(u, r, d):
     return np.copysign(np.log((np.abs(u) + r) / d), u)
 
 
-def window_coupling(t: _Terms, turns: int, dx: np.ndarray, z: np.ndarray):
+def window_coupling(t: _Terms, turns: int, dx: np.ndarray, z: np.ndarray, hessian=False):
     """dM/dx and dM/dz (H/m) of figure-eight coils with SCMs, same as ``circuit.coupling``.
 
     Parameters
@@ -116,6 +116,13 @@ def window_coupling(t: _Terms, turns: int, dx: np.ndarray, z: np.ndarray):
     turns : coil turns (``CoilParameters.turns``)
     dx : (n_scm, n_slots) x_scm - x_coil (m)
     z : (n_scm,) SCM heights (paper, down, m)
+    hessian : also return d2M/dx2, d2M/dxdz, d2M/dz2 (H/m^2), exact: with F(u, d) the
+        filament term, r = sqrt(u^2 + d^2), d^2 = gap^2 + e^2 (e the offset that moves),
+        d/du asinh(u/d) = 1/r and d/de (-r e/d^2) = -e^2/(r d^2) - r/d^2 + 2 r e^2/d^4.
+
+    Returns
+    -------
+    (dM/dx, dM/dz) or (dM/dx, dM/dz, d2M/dx2, d2M/dxdz, d2M/dz2), each shaped like ``dx``.
     """
     k = -_K * turns
     dx3 = dx[..., None]
@@ -133,7 +140,17 @@ def window_coupling(t: _Terms, turns: int, dx: np.ndarray, z: np.ndarray):
     rv = np.sqrt(uz * uz + d2v)
     dMz += _asinh_terms(uz, rv, np.sqrt(d2v)) @ (k * t.wz)
     dMx += (rv * ex / d2v) @ (k * t.wz)
-    return dMx, dMz
+    if not hessian:
+        return dMx, dMz
+    ir, irv = 1.0 / r, 1.0 / rv
+    ezn = (ez * ez / d2)[:, None, :]                        # e^2 / d^2 of the horizontal edges
+    exn = ex * ex / d2v
+    dMxx = -(ir @ (k * t.wx)) + ((rv * (1.0 - 2.0 * exn) + ex * ex * irv) / d2v) @ (k * t.wz)
+    dMxz = -((u * ir) @ (k * t.wx * ez / d2)[..., None])[..., 0] \
+        - ((uz * ex * irv) / d2v) @ (k * t.wz)
+    dMzz = (((r * (1.0 - 2.0 * ezn) + ez[:, None, :] ** 2 * ir) / d2[:, None, :])
+            @ (k * t.wx)) - irv @ (k * t.wz)
+    return dMx, dMz, dMxx, dMxz, dMzz
 
 
 def _bspline(t: float):

@@ -1,0 +1,445 @@
+"""Electromechanical heave-pitch modes from the moving-frame response H(Omega): trim, stability map,
+onset speeds, mechanism and the damping that cures it.
+
+Vehicle (paper axes: z DOWN, pitch gamma nose-up positive; both sides equal): generalized
+coordinates q = (z, gamma) of the body origin; SCM k at height z_k = z - X_k sin(gamma). x is
+free and carries no force (the paper: propulsion balances drag), so with the C.G. at body point
+(0, 0, c) (c = ``vehicle.cg_z``) its equation m x'' + m c cos(gamma) gamma'' = 0 gives, for an
+oscillation, dx = -c cos(gamma) dgamma, and the reduced mass matrix (the Schur complement of
+``modes.hand_matrices``' 3x3 M)
+
+    M = [[m, -m c sin g], [-m c sin g, J_yy + m c^2 sin^2 g]].
+
+SCM k then moves by dz_k = dz - X_k cos(g) dgamma (rows of B_z = [1, -X_k cos g]) and, with the
+body, along x by dx_k = -(c cos g + X_k sin g) dgamma (rows of B_x = [0, -(c cos g + X_k sin g)];
+``surge=False`` drops it: at the trim it changes the speed of every SCM by c gamma', which
+modulates the lift). Dynamic stiffness, both sides:
+
+    K(Omega) = 2 B_z^T (H_z(Omega) B_z + H_x(Omega) B_x) + diag(0, -2 sin g sum_k X_k F_k + m g c cos g)
+
+with H_z, H_x of :mod:`maglev_drake.em.harmonic_response` at the trim heights, F_k the trim
+forces per side, the last term the geometric stiffness of ``modes.hand_matrices``. Modes:
+det(-Omega^2 M + K(Omega)) = 0 with complex Omega, motion ~ e^{i Omega t}; solved by the fixed
+point Omega^2 = eig(M^-1 K(Omega)) (branch nearest the iterate, Re Omega > 0) accelerated by
+secant steps. sigma = -Im Omega (> 0: growing), f = Re Omega / 2 pi, zeta = -sigma / |Omega|
+(= -Re(lambda)/|lambda| for lambda = i Omega, as ``modes.py``). The modal shapes are the null
+vector (heave m, pitch rad), normalised as ``modes.py`` (|heave|^2 + |l pitch|^2 = 1, l the
+largest |X_k|, the larger share real and positive), as [re, im] pairs.
+
+Variants (the mechanism): ``wake=False`` keeps only the diagonal of H_z and H_x (each SCM sees
+only its own currents), ``lag=False`` uses H(0) at every Omega (quasi-static, conservative).
+``damping`` c (N s/m) is an ideal skyhook at each SCM position, both sides: a force -c z_k' is
+H += i Omega c on the diagonal.
+
+Coupled trim (:func:`coupled_trim`): every SCM at its own height with all wakes, 2 sum F_k + m g
+= 0 and -2 cos g sum X_k F_k - m g c sin g = 0 (``modes.trim``'s balance), Newton steps with
+K(0). It starts from the lowest height where the level body's lift passes the weight (scanned
+on 0 .. 100 mm); if the lift nowhere reaches the weight there, ``levitates`` is False.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+import xarray as xr
+
+from maglev_drake.config import Config, ConfigError
+from maglev_drake.em.harmonic_response import SideResponse, side_response
+
+Z_SCAN = np.linspace(0.0, 0.100, 11)   # heights (m) scanned for the lowest lift = weight
+TRIM_TOL = 1e-9                        # residual, relative to the weight
+MODE_TOL = 1e-11                       # relative change of Omega that ends the iteration
+
+
+def _check(v, mmf_kat, damping=0.0):
+    if not (np.isfinite(v) and v > 0):
+        raise ConfigError("v", v, "must be > 0 m/s")
+    if not (np.isfinite(mmf_kat) and mmf_kat > 0):
+        raise ConfigError("mmf", mmf_kat, "must be > 0 kAt")
+    if not (np.isfinite(damping) and damping >= 0):
+        raise ConfigError("damping", damping, "must be >= 0 N s/m")
+
+
+class Operating:
+    """One side's response at SCM heights ``z_scm``, scaled to ``mmf_kat`` (forces in N)."""
+
+    def __init__(self, cfg: Config, v: float, mmf_kat: float, z_scm):
+        self.cfg, self.v, self.mmf = cfg, float(v), float(mmf_kat)
+        self.scale = (1e3 * mmf_kat) ** 2
+        self.z_scm = np.asarray(z_scm, float)
+        self.side: SideResponse = side_response(cfg, v, self.z_scm)
+        self.forces = {k: self.scale * x for k, x in self.side.mean_forces().items()}
+        self._cache = {}
+
+    def H(self, omega: complex, source: str = "z") -> np.ndarray:
+        """One side's 4x4 response (N/m) at one Omega, memoised."""
+        key = (complex(omega), source)
+        if key not in self._cache:
+            self._cache[key] = self.scale * self.side.response(
+                omega, source, self.cfg.numerics.motional_emf)
+        return self._cache[key]
+
+
+def _balance(cfg: Config, op: Operating, pitch: float):
+    """Heave and pitch generalized-force residuals (N, N m) of the coupled model."""
+    veh = cfg.vehicle
+    X, f = np.asarray(veh.scm_x), op.forces["fz"]
+    w = veh.mass * veh.gravity
+    return np.array([2 * f.sum() + w,
+                     -2 * math.cos(pitch) * (X * f).sum() - w * veh.cg_z * math.sin(pitch)])
+
+
+def _heights(cfg: Config, z: float, pitch: float) -> np.ndarray:
+    return z - np.asarray(cfg.vehicle.scm_x) * math.sin(pitch)
+
+
+def _level_lift_gap(cfg, v, mmf_kat, z):
+    """Total lift of the level body at height z minus the weight (N, > 0 carries it)."""
+    veh = cfg.vehicle
+    f = Operating(cfg, v, mmf_kat, np.full(len(veh.scm_x), z)).forces["fz"]
+    return -2 * f.sum() - veh.mass * veh.gravity
+
+
+def coupled_trim(cfg: Config, v: float, mmf_kat: float) -> dict:
+    """Static equilibrium of the coupled model (module docstring).
+
+    Returns ``z_m``, ``pitch_rad``, ``z_scm_m`` (4 heights), ``levitates`` and, when it
+    levitates, ``fz_n`` (trim force per SCM, one side) and ``drag_n``, ``joule_w`` (both
+    sides). If the magnets cannot carry the weight anywhere in 0 .. 100 mm the numbers are None.
+    """
+    _check(v, mmf_kat)
+    veh = cfg.vehicle
+    gap = np.array([_level_lift_gap(cfg, v, mmf_kat, z) if z > 0 else -1.0 for z in Z_SCAN])
+    up = np.flatnonzero((gap[:-1] < 0) & (gap[1:] >= 0))
+    if len(up):
+        lo, hi = Z_SCAN[up[0]], Z_SCAN[up[0] + 1]
+    else:  # the peak may lie between scan points: look for it next to the best one
+        b = int(np.argmax(gap))
+        a_, b_ = Z_SCAN[max(b - 1, 0)], Z_SCAN[min(b + 1, len(Z_SCAN) - 1)]
+        r = scipy.optimize.minimize_scalar(lambda z: -_level_lift_gap(cfg, v, mmf_kat, z),
+                                           bounds=(a_, b_), method="bounded",
+                                           options={"xatol": 1e-6})
+        if -r.fun < 0:
+            return {"z_m": None, "pitch_rad": None, "z_scm_m": None, "levitates": False}
+        lo, hi = (a_, r.x)
+    z0 = scipy.optimize.brentq(lambda z: _level_lift_gap(cfg, v, mmf_kat, z), lo, hi,
+                               xtol=1e-10)
+    q = np.array([z0, 0.0])
+    weight = veh.mass * veh.gravity
+    for _ in range(30):
+        op = Operating(cfg, v, mmf_kat, _heights(cfg, *q))
+        res = _balance(cfg, op, q[1])
+        if np.max(np.abs(res)) < TRIM_TOL * weight:
+            break
+        q = q + np.linalg.solve(_stiffness(cfg, op, q[1], 0.0, surge=False).real, res)
+    else:
+        raise RuntimeError(f"coupled trim did not converge at v = {v}, {mmf_kat} kAt: {res}")
+    return {"z_m": float(q[0]), "pitch_rad": float(q[1]), "z_scm_m": op.z_scm.tolist(),
+            "levitates": True, "fz_n": op.forces["fz"].tolist(),
+            "drag_n": float(2 * op.forces["fx"].sum()), "joule_w": float(2 * op.forces["joule"]),
+            "_op": op}
+
+
+def mass_matrix(cfg: Config, pitch: float) -> np.ndarray:
+    """Reduced 2x2 mass matrix in (z, gamma) with the free x eliminated (module docstring)."""
+    veh = cfg.vehicle
+    m, c, s = veh.mass, veh.cg_z, math.sin(pitch)
+    return np.array([[m, -m * c * s], [-m * c * s, veh.inertia[1] + m * c * c * s * s]])
+
+
+def scm_maps(cfg: Config, pitch: float):
+    """B_z, B_x (n, 2): SCM heave and surge per unit (z, gamma) of the body (x eliminated)."""
+    veh = cfg.vehicle
+    X = np.asarray(veh.scm_x)
+    c, s = math.cos(pitch), math.sin(pitch)
+    Bz = np.column_stack([np.ones_like(X), -X * c])
+    Bx = np.column_stack([np.zeros_like(X), -(veh.cg_z * c + X * s)])
+    return Bz, Bx
+
+
+def _stiffness(cfg: Config, op: Operating, pitch: float, omega: complex, damping: float = 0.0,
+               wake: bool = True, lag: bool = True, surge: bool = True) -> np.ndarray:
+    """K(Omega) (2x2 complex, both sides) of the module docstring."""
+    veh = cfg.vehicle
+    w = omega if lag else 0.0
+    Bz, Bx = scm_maps(cfg, pitch)
+    Hz = op.H(w, "z")
+    Hx = op.H(w, "x") if surge else np.zeros_like(Hz)
+    if not wake:
+        Hz, Hx = np.diag(np.diag(Hz)), np.diag(np.diag(Hx))
+    Hz = Hz + 1j * omega * damping * np.eye(len(Hz))
+    X, f = np.asarray(veh.scm_x), op.forces["fz"]
+    geo = -2 * math.sin(pitch) * (X * f).sum() + veh.mass * veh.gravity * veh.cg_z * math.cos(pitch)
+    return 2 * Bz.T @ (Hz @ Bz + Hx @ Bx) + np.diag([0.0, geo])
+
+
+def _fixed_point(Kfun, M, omega):
+    """One step Omega -> sqrt(eig(M^-1 K(Omega))) on the branch nearest Omega; and the vector."""
+    lam, vec = scipy.linalg.eig(Kfun(omega), M)
+    j = int(np.argmin(np.abs(lam - omega**2)))
+    root = np.sqrt(complex(lam[j]))
+    return (root if root.real >= 0 else -root), vec[:, j]
+
+
+def solve_mode(Kfun, M, omega0: complex, maxit: int = 60):
+    """Root Omega of det(K(Omega) - Omega^2 M) near ``omega0``, and its null vector (heave,
+    pitch). Fixed point with secant acceleration on g(Omega) = phi(Omega) - Omega."""
+    w0 = complex(omega0)
+    p0, _ = _fixed_point(Kfun, M, w0)
+    g0 = p0 - w0
+    w1 = p0
+    for _ in range(maxit):
+        p1, vec = _fixed_point(Kfun, M, w1)
+        g1 = p1 - w1
+        if abs(g1) <= MODE_TOL * abs(w1):
+            return p1, vec
+        w_next = w1 - g1 * (w1 - w0) / (g1 - g0) if g1 != g0 else p1
+        w0, g0, w1 = w1, g1, w_next
+    raise RuntimeError(f"mode iteration did not converge near Omega = {omega0}")
+
+
+def _shape(vec, lever: float) -> dict:
+    share = np.array([vec[0], lever * vec[1]])
+    big = share[np.argmax(np.abs(share))]
+    hp = vec * abs(big) / big
+    hp = hp / np.hypot(abs(hp[0]), lever * abs(hp[1]))
+    return {"heave": [float(hp[0].real), float(hp[0].imag)],
+            "pitch": [float(hp[1].real), float(hp[1].imag)]}
+
+
+def _mode_dict(n, omega, vec, lever):
+    sigma = -omega.imag
+    return {"mode": n, "f_hz": omega.real / (2 * np.pi), "sigma_per_s": sigma + 0.0,
+            "zeta": -sigma / abs(omega) + 0.0, "omega": [omega.real, omega.imag],
+            "shape": _shape(vec, lever), "levitates": True}
+
+
+def _empty_modes():
+    return [{"mode": n, "f_hz": None, "sigma_per_s": None, "zeta": None, "omega": None,
+             "shape": None, "levitates": False} for n in (1, 2)]
+
+
+def modes_at(cfg: Config, trim: dict, damping: float = 0.0, *, wake: bool = True,
+             lag: bool = True, surge: bool = True) -> list[dict]:
+    """The two heave-pitch modes at a :func:`coupled_trim` result (see :func:`harmonic_modes`)."""
+    if not trim["levitates"]:
+        return _empty_modes()
+    op, pitch = trim["_op"], trim["pitch_rad"]
+    M = mass_matrix(cfg, pitch)
+
+    def Kfun(w):
+        return _stiffness(cfg, op, pitch, w, damping, wake, lag, surge)
+
+    lam0 = np.sort(scipy.linalg.eigvals(Kfun(0.0).real, M).real)
+    if np.any(lam0 <= 0):
+        raise ValueError(f"statically unstable trim: Omega^2 = {lam0}")
+    lever = float(np.max(np.abs(cfg.vehicle.scm_x)))
+    found = [solve_mode(Kfun, M, math.sqrt(l0)) for l0 in lam0]
+    found.sort(key=lambda r: r[0].real)
+    return [_mode_dict(n, w, vec, lever) for n, (w, vec) in enumerate(found, start=1)]
+
+
+def harmonic_modes(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, *,
+                   wake: bool = True, lag: bool = True, surge: bool = True) -> list[dict]:
+    """Heave-pitch modes at the coupled trim from det(-Omega^2 M + K(Omega)) = 0.
+
+    Returns two dicts sorted by frequency: ``mode`` (1, 2), ``f_hz``, ``sigma_per_s`` (> 0
+    growing), ``zeta``, ``omega`` ([re, im] rad/s), ``shape`` ({"heave": [re, im], "pitch":
+    [re, im]}, m and rad), ``levitates``; all None when the magnets cannot carry the weight.
+    ``damping``: skyhook c (N s/m) at every SCM, both sides; ``wake``, ``lag``, ``surge``: the
+    variants of the module docstring.
+    """
+    _check(v, mmf_kat, damping)
+    return modes_at(cfg, coupled_trim(cfg, v, mmf_kat), damping, wake=wake, lag=lag,
+                    surge=surge)
+
+
+def quasi_static_frequencies(cfg: Config, trim: dict) -> np.ndarray:
+    """Natural frequencies (Hz) of the conservative model K(0) = 2 B^T Re H(0) B + geometric."""
+    op, pitch = trim["_op"], trim["pitch_rad"]
+    K = _stiffness(cfg, op, pitch, 0.0).real
+    return np.sqrt(np.sort(scipy.linalg.eigvals(K, mass_matrix(cfg, pitch)).real)) / (2 * np.pi)
+
+
+def oscillation_energy(cfg: Config, trim: dict, mode: dict) -> dict:
+    """Power balance of one mode's motion (heave and pitch only, at real frequency Re Omega).
+
+    The mode's shape q (heave, pitch) at amplitude 1 m of the normalised vector moves SCM k by
+    a_k = (B_z q)_k. Returns, both sides, W: ``fed_balance`` (extra propulsion - extra Joule,
+    from the first-order currents) and ``fed_force`` (-(Omega/2) Im a^H H a), the modal energy
+    ``energy_j`` = 1/2 Omega^2 q^H M q and ``sigma_energy`` = fed / (2 E) (first order in the
+    damping: the growth rate the energy flow implies).
+    """
+    op, pitch = trim["_op"], trim["pitch_rad"]
+    w = mode["omega"][0]
+    q = np.array([complex(*mode["shape"]["heave"]), complex(*mode["shape"]["pitch"])])
+    a = scm_maps(cfg, pitch)[0] @ q
+    p = op.side.oscillation_power(w, a)
+    fed_b, fed_f = 2 * op.scale * p["fed_balance"], 2 * op.scale * p["fed_force"]
+    energy = 0.5 * w * w * float(np.real(np.conj(q) @ mass_matrix(cfg, pitch) @ q))
+    return {"fed_balance": fed_b, "fed_force": fed_f, "energy_j": energy,
+            "sigma_energy": fed_b / (2 * energy)}
+
+
+def public_trim(trim: dict) -> dict:
+    """The JSON-able part of a :func:`coupled_trim` result."""
+    return {k: val for k, val in trim.items() if not k.startswith("_")}
+
+
+@dataclass(frozen=True)
+class MapPoint:
+    v: float
+    mmf: float
+    trim: dict
+    modes: list
+
+
+def map_point(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, **variant) -> MapPoint:
+    trim = coupled_trim(cfg, v, mmf_kat)
+    return MapPoint(float(v), float(mmf_kat), trim, modes_at(cfg, trim, damping, **variant))
+
+
+def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: bool = False,
+                  **variant) -> xr.Dataset:
+    """Modes over speeds x MMFs, re-trimmed at every point (xarray Dataset, dims mmf, v, mode).
+
+    Points where the magnets cannot carry the weight keep NaN modes and ``levitates`` False.
+    """
+    from tqdm.auto import tqdm
+
+    speeds, mmfs = [float(v) for v in speeds], [float(m) for m in mmfs]
+    for v in speeds:
+        _check(v, mmfs[0] if mmfs else 1.0, damping)
+    for m in mmfs:
+        _check(1.0, m)
+    shape = (len(mmfs), len(speeds))
+    f, sig, zeta = (np.full(shape + (2,), np.nan) for _ in range(3))
+    om = np.full(shape + (2,), np.nan, complex)
+    shp = np.full(shape + (2, 2), np.nan, complex)
+    z, pitch = np.full(shape, np.nan), np.full(shape, np.nan)
+    lev = np.zeros(shape, bool)
+    bar = tqdm(total=len(speeds) * len(mmfs), desc="stability map", unit="point",
+               disable=not progress)
+    for i, m in enumerate(mmfs):
+        for j, v in enumerate(speeds):
+            pt = map_point(cfg, v, m, damping, **variant)
+            lev[i, j] = pt.trim["levitates"]
+            if lev[i, j]:
+                z[i, j], pitch[i, j] = pt.trim["z_m"], pt.trim["pitch_rad"]
+                for n, md in enumerate(pt.modes):
+                    f[i, j, n], sig[i, j, n], zeta[i, j, n] = (md["f_hz"], md["sigma_per_s"],
+                                                               md["zeta"])
+                    om[i, j, n] = complex(*md["omega"])
+                    shp[i, j, n] = [complex(*md["shape"]["heave"]), complex(*md["shape"]["pitch"])]
+            bar.update()
+    bar.close()
+    dims = ("mmf", "v", "mode")
+    return xr.Dataset(
+        {"f_hz": (dims, f, {"units": "Hz", "long_name": "modal frequency Re(Omega)/2pi"}),
+         "sigma_per_s": (dims, sig, {"units": "1/s", "long_name": "growth rate -Im(Omega), > 0 grows"}),
+         "zeta": (dims, zeta, {"long_name": "damping ratio -sigma/|Omega|"}),
+         "omega_re": (dims, om.real, {"units": "rad/s"}),
+         "omega_im": (dims, om.imag, {"units": "rad/s"}),
+         "shape_re": (dims + ("dof",), shp.real, {"long_name": "mode shape (heave m, pitch rad)"}),
+         "shape_im": (dims + ("dof",), shp.imag),
+         "z_mm": (("mmf", "v"), 1e3 * z, {"units": "mm", "long_name": "coupled trim height"}),
+         "pitch_mrad": (("mmf", "v"), 1e3 * pitch, {"units": "mrad"}),
+         "levitates": (("mmf", "v"), lev)},
+        coords={"mmf": ("mmf", mmfs, {"units": "kAt"}), "v": ("v", speeds, {"units": "m/s"}),
+                "mode": ("mode", [1, 2]), "dof": ("dof", ["heave", "pitch"])},
+        attrs={"damping_ns_per_m": float(damping), **{k: int(b) for k, b in variant.items()}})
+
+
+def _sigma(cfg, v, mmf, mode, damping, variant):
+    pt = map_point(cfg, v, mmf, damping, **variant)
+    return pt.modes[mode - 1]["sigma_per_s"] if pt.trim["levitates"] else None
+
+
+def crossings(cfg: Config, ds: xr.Dataset, tol: float = 0.05) -> list[dict]:
+    """Speeds where sigma changes sign between grid speeds, refined by bisection to ``tol``.
+
+    One dict per crossing: ``mmf_kat``, ``mode``, ``v_mps``, ``direction`` ("unstable" when
+    sigma turns positive with rising speed, "stable" when it turns negative).
+    """
+    variant = {k: bool(ds.attrs[k]) for k in ("wake", "lag", "surge") if k in ds.attrs}
+    damping = float(ds.attrs.get("damping_ns_per_m", 0.0))
+    out = []
+    v = ds.v.values
+    for m in ds.mmf.values:
+        for mode in (1, 2):
+            s = ds.sigma_per_s.sel(mmf=m, mode=mode).values
+            for j in range(len(v) - 1):
+                if not (np.isfinite(s[j]) and np.isfinite(s[j + 1])) or (s[j] > 0) == (s[j + 1] > 0):
+                    continue
+                lo, hi, s_lo = v[j], v[j + 1], s[j]
+                while hi - lo > tol:
+                    mid = 0.5 * (lo + hi)
+                    s_mid = _sigma(cfg, mid, m, mode, damping, variant)
+                    if (s_mid > 0) == (s_lo > 0):
+                        lo, s_lo = mid, s_mid
+                    else:
+                        hi = mid
+                out.append({"mmf_kat": float(m), "mode": mode, "v_mps": 0.5 * (lo + hi),
+                            "direction": "unstable" if s[j] <= 0 else "stable"})
+    return out
+
+
+def onset(ds: xr.Dataset, cross: list[dict]) -> list[dict]:
+    """Per MMF and mode: the first speed where the mode turns unstable (None if it never does
+    within the map), the speed and value of its strongest growth, whether it is unstable at the
+    lowest and at the highest speed of the map (restabilised: unstable somewhere, stable at the
+    top)."""
+    out = []
+    for m in ds.mmf.values:
+        for mode in (1, 2):
+            s = ds.sigma_per_s.sel(mmf=m, mode=mode)
+            up = [c["v_mps"] for c in cross if c["mmf_kat"] == float(m) and c["mode"] == mode
+                  and c["direction"] == "unstable"]
+            ok = s.dropna("v")
+            if len(ok) == 0:
+                out.append({"mmf_kat": float(m), "mode": mode, "v_mps": None,
+                            "v_max_growth_mps": None, "sigma_max_per_s": None,
+                            "unstable_at_lowest": None, "unstable_at_highest": None,
+                            "restabilises": None})
+                continue
+            k = int(ok.argmax())
+            low, top = bool(ok[0] > 0), bool(ok[-1] > 0)
+            out.append({"mmf_kat": float(m), "mode": mode, "v_mps": up[0] if up else None,
+                        "v_max_growth_mps": float(ok.v[k]), "sigma_max_per_s": float(ok[k]),
+                        "unstable_at_lowest": low, "unstable_at_highest": top,
+                        "restabilises": bool((ok > 0).any()) and not top})
+    return out
+
+
+def min_damping(cfg: Config, speeds, mmfs, zeta_min: float = 0.02, c_max: float = 2e4,
+                tol: float = 1.0, progress: bool = False) -> dict:
+    """Smallest skyhook c (N s/m) with both modes zeta >= ``zeta_min`` at every (v, MMF).
+
+    Bisection on c over the worst point of the grid (zeta grows monotonically with c at each
+    point; the worst point is re-taken at every trial). Trims are computed once.
+    """
+    from tqdm.auto import tqdm
+
+    trims = [coupled_trim(cfg, v, m) for m in tqdm(list(mmfs), desc="trims", disable=not progress)
+             for v in speeds]
+
+    def worst(c):
+        z = [min(md["zeta"] for md in modes_at(cfg, t, c)) for t in trims if t["levitates"]]
+        return min(z)
+
+    lo, hi = 0.0, c_max
+    if worst(hi) < zeta_min:
+        raise ValueError(f"even c = {c_max} N s/m leaves zeta < {zeta_min}")
+    if worst(lo) >= zeta_min:
+        return {"c_ns_per_m": 0.0, "zeta_worst": worst(lo)}
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if worst(mid) >= zeta_min:
+            hi = mid
+        else:
+            lo = mid
+    return {"c_ns_per_m": hi, "zeta_worst": worst(hi)}
