@@ -188,6 +188,75 @@ def _sweep_args(p):
     p.add_argument("--out", required=True, help="output folder (resumable)")
 
 
+def _stability(args) -> int:
+    """Modes from H(Omega) at the coupled trim over speeds x MMFs; onset speeds."""
+    import math
+
+    from maglev_drake.studies import stability as st
+    from maglev_drake.studies.sweep import parse_list, parse_range
+
+    cfg = load_config(args.config)
+    speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
+              else parse_list(args.v, "--v", None, 0.0, 1000.0))
+    mmfs = parse_list(args.mmf, "--mmf", None, 0.0, 10000.0)
+    if not (math.isfinite(args.damping) and args.damping >= 0):
+        raise ConfigError("--damping", args.damping, "must be >= 0 N s/m")
+    out = None
+    if args.out is not None:
+        out = Path(args.out)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ConfigError("--out", args.out, f"must be a writable folder ({e})") from None
+    ds = st.stability_map(cfg, speeds, mmfs, args.damping, progress=len(speeds) * len(mmfs) > 1,
+                          h_freqs_hz=None if out is None else H_FREQS_HZ)
+    cross = st.crossings(cfg, ds)
+    summary = st.map_summary(ds, cross)
+    if out is not None:
+        from maglev_drake.em.force_tables import save_atomic
+        from maglev_drake.output.plots_stability import plot_stability
+
+        h_vars = [k for k in ds.data_vars if k.startswith("H_")]
+        save_atomic(ds.drop_vars(h_vars + ["freq", "l", "k"]), out / "stability_map.nc")
+        save_atomic(ds[h_vars + ["levitates", "z_mm", "pitch_mrad"]], out / "stability_H.nc")
+        paths = plot_stability(ds, out)
+        (out / "stability.json").write_text(json.dumps(summary, indent=1, allow_nan=False))
+        print(f"wrote {out}/stability_map.nc, stability_H.nc, stability.json, "
+              + ", ".join(p.name for p in paths), file=sys.stderr)
+    if args.json:
+        print(json.dumps(summary, allow_nan=False))
+        return 0
+    print(f"{'v (m/s)':>8} {'MMF':>6} {'z (mm)':>8} {'pitch (mrad)':>13}   "
+          "f1 (Hz)  sigma1 (1/s)  zeta1    f2 (Hz)  sigma2 (1/s)  zeta2")
+    by = {(r["v_mps"], r["mmf_kat"]): r for r in summary["trim"]}
+    for key, tr in by.items():
+        md = [r for r in summary["modes"] if (r["v_mps"], r["mmf_kat"]) == key]
+        if tr["z_mm"] is None:
+            print(f"{key[0]:8.2f} {key[1]:6.0f}   cannot carry the weight in 0-100 mm")
+            continue
+        print(f"{key[0]:8.2f} {key[1]:6.0f} {tr['z_mm']:8.3f} {tr['pitch_mrad']:13.4f}   "
+              + "   ".join(f"{r['f_hz']:7.4f}  {r['sigma_per_s']:+12.4f}  {r['zeta']:+.4f}"
+                         for r in md))
+    for r in summary["onset"]:
+        print(f"onset {r['mmf_kat']:g} kAt mode {r['mode']}: "
+              + ("none in the range" if r["v_mps"] is None else f"{r['v_mps']:.2f} m/s"))
+    return 0
+
+
+# real frequencies (Hz) at which `stability --out` stores H
+H_FREQS_HZ = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
+
+
+def _stability_args(p):
+    p.add_argument("--v", required=True, metavar="V | START:STOP:STEP | V1,V2",
+                   help="speed(s), m/s (STOP included)")
+    p.add_argument("--mmf", default="310", help="comma-separated MMFs, kAt (default 310)")
+    p.add_argument("--damping", type=float, default=0.0,
+                   help="skyhook damping c at every SCM, both sides, N s/m (default 0)")
+    p.add_argument("--out", default=None, help="folder for NetCDF, figures and JSON")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
 # name: (run(args) -> exit status, add_arguments(parser), help)
 COMMANDS = {
     "forces": (_forces, _forces_args,
@@ -199,6 +268,8 @@ COMMANDS = {
                   "the whole reproduction: tables, modes, beat runs, sweep, report.md"),
     "sweep": (_sweep, _sweep_args,
               "the traversing-method parameter sweep (paper §5.2)"),
+    "stability": (_stability, _stability_args,
+                  "electromechanical modes from H(Omega): growth, onset speeds, damping"),
 }
 
 

@@ -64,7 +64,12 @@ finite differences of the steady state).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
+import hashlib
+import json
+import os
+import tempfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,12 +77,13 @@ import numpy as np
 from maglev_drake.config import Config, ConfigError
 from maglev_drake.em.circuit import CoilParameters, coil_parameters
 from maglev_drake.em.coil_window import coupling_terms, window_coupling
-from maglev_drake.em.force_tables import FRONT_MARGIN, relaxation_filter
+from maglev_drake.em.force_tables import FRONT_MARGIN, cache_dir, relaxation_filter
 
 NAMES = ("x", "z", "xx", "xz", "zz")
 # height grid of the coupling samples (m) and its step
 Z_RANGE = (-0.010, 0.110)
 HZ = 1e-3
+GRID_FORMAT = 1
 
 
 class CouplingGrid:
@@ -90,13 +96,16 @@ class CouplingGrid:
     cut : couplings kept for |dx| <= cut (m)
     """
 
-    def __init__(self, par: CoilParameters, h: float, cut: float):
+    def __init__(self, par: CoilParameters, h: float, cut: float, table=None):
         self.par, self.h, self.cut = par, h, cut
         self.n_half = int(np.floor(cut / h + 1e-9))
         self.terms = coupling_terms(par)
         self._dx = h * np.arange(self.n_half + 1)
         n_z = int(round((Z_RANGE[1] - Z_RANGE[0]) / HZ)) + 1
         self.z = Z_RANGE[0] + HZ * np.arange(n_z)
+        if table is not None and table.shape == (5, n_z, self.n_half + 1):
+            self.table = table
+            return
         self.table = np.empty((5, n_z, self.n_half + 1))
         for c in range(0, n_z, 8):
             zc = self.z[c:c + 8]
@@ -141,8 +150,26 @@ class CouplingGrid:
 
 @functools.lru_cache(maxsize=4)
 def coupling_grid(par: CoilParameters, h: float, cut: float) -> CouplingGrid:
-    """:class:`CouplingGrid` shared in one process (~2-4 s to build on this machine)."""
-    return CouplingGrid(par, h, cut)
+    """:class:`CouplingGrid` shared in one process and cached on disk (``force_tables.cache_dir``,
+    ~20 MB, keyed by a hash of the geometry and the grid); building it takes ~3 s here."""
+    key = json.dumps({"par": dataclasses.asdict(par), "h": h, "cut": cut, "z": Z_RANGE, "hz": HZ,
+                      "format": GRID_FORMAT}, sort_keys=True).encode()
+    path = cache_dir() / f"coupling-grid-{hashlib.sha256(key).hexdigest()[:16]}.npy"
+    try:
+        return CouplingGrid(par, h, cut, np.load(path))
+    except (OSError, ValueError):
+        pass
+    grid = CouplingGrid(par, h, cut)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npy.part")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.save(f, grid.table)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return grid
 
 
 @dataclass(frozen=True)

@@ -104,12 +104,19 @@ def _level_lift_gap(cfg, v, mmf_kat, z):
     return -2 * f.sum() - veh.mass * veh.gravity
 
 
+def _no_trim(reason: str) -> dict:
+    return {"z_m": None, "pitch_rad": None, "z_scm_m": None, "levitates": False, "reason": reason}
+
+
 def coupled_trim(cfg: Config, v: float, mmf_kat: float) -> dict:
     """Static equilibrium of the coupled model (module docstring).
 
     Returns ``z_m``, ``pitch_rad``, ``z_scm_m`` (4 heights), ``levitates`` and, when it
-    levitates, ``fz_n`` (trim force per SCM, one side) and ``drag_n``, ``joule_w`` (both
-    sides). If the magnets cannot carry the weight anywhere in 0 .. 100 mm the numbers are None.
+    levitates, ``fz_n`` (trim force per SCM, one side), ``drag_n``, ``joule_w`` (both sides).
+    ``levitates`` is False (numbers None, ``reason`` says why) when the level body's lift stays
+    below the weight everywhere in 0 .. 100 mm, or when it does somewhere but no heave-and-pitch
+    balance with every SCM in 0 .. 100 mm and a positive-definite K(0) exists (near the
+    levitation speed the lightly loaded front SCMs would have to sit past the lift's peak).
     """
     _check(v, mmf_kat)
     veh = cfg.vehicle
@@ -124,20 +131,36 @@ def coupled_trim(cfg: Config, v: float, mmf_kat: float) -> dict:
                                            bounds=(a_, b_), method="bounded",
                                            options={"xatol": 1e-6})
         if -r.fun < 0:
-            return {"z_m": None, "pitch_rad": None, "z_scm_m": None, "levitates": False}
+            return _no_trim("the lift stays below the weight at every height in 0-100 mm")
         lo, hi = (a_, r.x)
     z0 = scipy.optimize.brentq(lambda z: _level_lift_gap(cfg, v, mmf_kat, z), lo, hi,
                                xtol=1e-10)
     q = np.array([z0, 0.0])
     weight = veh.mass * veh.gravity
-    for _ in range(30):
-        op = Operating(cfg, v, mmf_kat, _heights(cfg, *q))
-        res = _balance(cfg, op, q[1])
+    op = Operating(cfg, v, mmf_kat, _heights(cfg, *q))
+    res = _balance(cfg, op, q[1])
+    for _ in range(40):  # Newton with K(0), step halved until the residual falls
         if np.max(np.abs(res)) < TRIM_TOL * weight:
             break
-        q = q + np.linalg.solve(_stiffness(cfg, op, q[1], 0.0, surge=False).real, res)
+        K = _stiffness(cfg, op, q[1], 0.0, surge=False).real
+        step = np.linalg.solve(K, res)
+        for _ in range(12):
+            q_new = q + step
+            op_new = Operating(cfg, v, mmf_kat, _heights(cfg, *q_new))
+            res_new = _balance(cfg, op_new, q_new[1])
+            if np.linalg.norm(res_new) < np.linalg.norm(res):
+                break
+            step = 0.5 * step
+        else:
+            return _no_trim("no heave-and-pitch balance: the level body carries the weight, "
+                            "the pitch moment cannot be balanced")
+        q, op, res = q_new, op_new, res_new
     else:
-        raise RuntimeError(f"coupled trim did not converge at v = {v}, {mmf_kat} kAt: {res}")
+        return _no_trim("no heave-and-pitch balance (Newton did not converge)")
+    if not (np.all(op.z_scm >= 0) and np.all(op.z_scm <= Z_SCAN[-1])):
+        return _no_trim("the balance needs an SCM outside 0-100 mm")
+    if np.any(np.linalg.eigvalsh(_stiffness(cfg, op, q[1], 0.0, surge=False).real) <= 0):
+        return _no_trim("the balance is statically unstable (K(0) not positive definite)")
     return {"z_m": float(q[0]), "pitch_rad": float(q[1]), "z_scm_m": op.z_scm.tolist(),
             "levitates": True, "fz_n": op.forces["fz"].tolist(),
             "drag_n": float(2 * op.forces["fx"].sum()), "joule_w": float(2 * op.forces["joule"]),
@@ -270,7 +293,9 @@ def oscillation_energy(cfg: Config, trim: dict, mode: dict) -> dict:
 
     The mode's shape q (heave, pitch) at amplitude 1 m of the normalised vector moves SCM k by
     a_k = (B_z q)_k. Returns, both sides, W: ``fed_balance`` (extra propulsion - extra Joule,
-    from the first-order currents) and ``fed_force`` (-(Omega/2) Im a^H H a), the modal energy
+    from the first-order currents) and ``fed_force`` (-(Omega/2) Im a^H H a) split into
+    ``fed_self`` (diagonal of H: each SCM's own currents) and ``fed_wake`` (off-diagonal: the
+    currents other SCMs left in the coils), the modal energy
     ``energy_j`` = 1/2 Omega^2 q^H M q and ``sigma_energy`` = fed / (2 E) (first order in the
     damping: the growth rate the energy flow implies).
     """
@@ -281,8 +306,47 @@ def oscillation_energy(cfg: Config, trim: dict, mode: dict) -> dict:
     p = op.side.oscillation_power(w, a)
     fed_b, fed_f = 2 * op.scale * p["fed_balance"], 2 * op.scale * p["fed_force"]
     energy = 0.5 * w * w * float(np.real(np.conj(q) @ mass_matrix(cfg, pitch) @ q))
-    return {"fed_balance": fed_b, "fed_force": fed_f, "energy_j": energy,
+    terms = -w * np.imag(np.conj(a)[:, None] * op.H(w) * a[None, :])   # both sides: 2 x 1/2
+    self_ = float(np.trace(terms))
+    return {"fed_balance": fed_b, "fed_force": fed_f, "fed_self": self_,
+            "fed_wake": float(terms.sum()) - self_, "energy_j": energy,
             "sigma_energy": fed_b / (2 * energy)}
+
+
+def headline(cfg: Config, v: float = 14.0, mmf_kat: float = 310.0, f_h_hz: float = 2.0) -> dict:
+    """Everything the report states at one operating point (JSON-able).
+
+    Coupled trim and the paper-style trim (uniform-height tables, ``modes.trim``), one side's
+    H_z(0) and H_z(2 pi f_h) (N/m), the modes (full, without wake, without lag, without
+    surge), the quasi-static frequencies from K(0) beside the mean-force model's
+    (``modes.hand_modes``), and each mode's power balance (heave/pitch motion of the modes
+    without surge, whose growth it explains to first order).
+    """
+    from maglev_drake.dynamics.mean_levitation import curves_for
+    from maglev_drake.studies.modes import hand_modes, trim as paper_trim
+
+    _check(v, mmf_kat)
+    tr = coupled_trim(cfg, v, mmf_kat)
+    if not tr["levitates"]:
+        return {"v_mps": v, "mmf_kat": mmf_kat, "trim": public_trim(tr)}
+    curves = curves_for(cfg, v, mmf_kat)
+    zp, pp = paper_trim(cfg, curves)
+    op = tr["_op"]
+    variants = {"full": {}, "no_wake": {"wake": False}, "no_lag": {"lag": False},
+                "no_surge": {"surge": False}}
+    modes = {name: modes_at(cfg, tr, **kw) for name, kw in variants.items()}
+    cplx = lambda H: {"re": H.real.tolist(), "im": H.imag.tolist()}  # noqa: E731
+    return {
+        "v_mps": v, "mmf_kat": mmf_kat, "trim": public_trim(tr),
+        "paper_trim": {"z_m": zp, "pitch_rad": pp,
+                       "z_scm_m": (zp - np.asarray(cfg.vehicle.scm_x) * math.sin(pp)).tolist()},
+        "H0": cplx(op.H(0.0)), "H_f": cplx(op.H(2 * np.pi * f_h_hz)), "f_h_hz": f_h_hz,
+        "Hx0": cplx(op.H(0.0, "x")), "Hx_f": cplx(op.H(2 * np.pi * f_h_hz, "x")),
+        "modes": modes,
+        "quasi_static_hz": quasi_static_frequencies(cfg, tr).tolist(),
+        "mean_force_hz": [float(f) for f in hand_modes(cfg, curves)],
+        "energy": [oscillation_energy(cfg, tr, md) for md in modes["no_surge"]],
+    }
 
 
 def public_trim(trim: dict) -> dict:
@@ -304,10 +368,12 @@ def map_point(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, **var
 
 
 def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: bool = False,
-                  **variant) -> xr.Dataset:
+                  h_freqs_hz=None, **variant) -> xr.Dataset:
     """Modes over speeds x MMFs, re-trimmed at every point (xarray Dataset, dims mmf, v, mode).
 
     Points where the magnets cannot carry the weight keep NaN modes and ``levitates`` False.
+    ``h_freqs_hz``: also store one side's H_z and H_x at the trim for these real frequencies
+    (variables ``H_z_re``, ``H_z_im``, ``H_x_re``, ``H_x_im``, dims mmf, v, freq, l, k; N/m).
     """
     from tqdm.auto import tqdm
 
@@ -322,6 +388,9 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
     shp = np.full(shape + (2, 2), np.nan, complex)
     z, pitch = np.full(shape, np.nan), np.full(shape, np.nan)
     lev = np.zeros(shape, bool)
+    fh = np.asarray([] if h_freqs_hz is None else h_freqs_hz, float)
+    n_scm = len(cfg.vehicle.scm_x)
+    Hs = {q: np.full(shape + (len(fh), n_scm, n_scm), np.nan, complex) for q in ("z", "x")}
     bar = tqdm(total=len(speeds) * len(mmfs), desc="stability map", unit="point",
                disable=not progress)
     for i, m in enumerate(mmfs):
@@ -335,9 +404,20 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
                                                                md["zeta"])
                     om[i, j, n] = complex(*md["omega"])
                     shp[i, j, n] = [complex(*md["shape"]["heave"]), complex(*md["shape"]["pitch"])]
+                for q in Hs:
+                    for n, fq in enumerate(fh):
+                        Hs[q][i, j, n] = pt.trim["_op"].H(2 * np.pi * fq, q)
             bar.update()
     bar.close()
     dims = ("mmf", "v", "mode")
+    hdims = ("mmf", "v", "freq", "l", "k")
+    hvars = {} if h_freqs_hz is None else {
+        f"H_{q}_{part}": (hdims, getattr(Hs[q], attr), {
+            "units": "N/m", "long_name": f"one side's -dF_z,l/d{q}_k at the trim ({attr} part)"})
+        for q in Hs for part, attr in (("re", "real"), ("im", "imag"))}
+    hcoords = {} if h_freqs_hz is None else {
+        "freq": ("freq", fh, {"units": "Hz"}), "l": ("l", np.arange(1, n_scm + 1)),
+        "k": ("k", np.arange(1, n_scm + 1))}
     return xr.Dataset(
         {"f_hz": (dims, f, {"units": "Hz", "long_name": "modal frequency Re(Omega)/2pi"}),
          "sigma_per_s": (dims, sig, {"units": "1/s", "long_name": "growth rate -Im(Omega), > 0 grows"}),
@@ -348,71 +428,128 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
          "shape_im": (dims + ("dof",), shp.imag),
          "z_mm": (("mmf", "v"), 1e3 * z, {"units": "mm", "long_name": "coupled trim height"}),
          "pitch_mrad": (("mmf", "v"), 1e3 * pitch, {"units": "mrad"}),
-         "levitates": (("mmf", "v"), lev)},
+         "levitates": (("mmf", "v"), lev), **hvars},
         coords={"mmf": ("mmf", mmfs, {"units": "kAt"}), "v": ("v", speeds, {"units": "m/s"}),
-                "mode": ("mode", [1, 2]), "dof": ("dof", ["heave", "pitch"])},
+                "mode": ("mode", [1, 2]), "dof": ("dof", ["heave", "pitch"]), **hcoords},
         attrs={"damping_ns_per_m": float(damping), **{k: int(b) for k, b in variant.items()}})
 
 
 def _sigma(cfg, v, mmf, mode, damping, variant):
+    """sigma of one mode at (v, MMF), None where the magnets cannot carry the weight."""
     pt = map_point(cfg, v, mmf, damping, **variant)
     return pt.modes[mode - 1]["sigma_per_s"] if pt.trim["levitates"] else None
+
+
+def _bisect(f, lo, hi, tol):
+    """Shrink [lo, hi] to ``tol`` keeping f(lo) != f(hi) (boolean f); returns (lo, hi)."""
+    f_lo = f(lo)
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        if f(mid) == f_lo:
+            lo = mid
+        else:
+            hi = mid
+    return lo, hi
+
+
+def levitation_speed(cfg: Config, mmf_kat: float, v_low: float, v_high: float,
+                     tol: float = 0.05) -> float:
+    """Lowest speed (to ``tol``) at which the magnets carry the weight, between a speed where
+    they do not (``v_low``) and one where they do (``v_high``)."""
+    return _bisect(lambda v: coupled_trim(cfg, v, mmf_kat)["levitates"], v_low, v_high, tol)[1]
 
 
 def crossings(cfg: Config, ds: xr.Dataset, tol: float = 0.05) -> list[dict]:
     """Speeds where sigma changes sign between grid speeds, refined by bisection to ``tol``.
 
-    One dict per crossing: ``mmf_kat``, ``mode``, ``v_mps``, ``direction`` ("unstable" when
-    sigma turns positive with rising speed, "stable" when it turns negative).
+    One dict per crossing: ``mmf_kat``, ``mode``, ``v_mps`` (mid-point of the final bracket),
+    ``direction`` ("unstable" when sigma turns positive with rising speed, "stable" when it
+    turns negative). Between a grid speed that does not levitate and one that does, the
+    levitation speed is found first (``direction`` "levitates", with the sign of sigma just
+    above it in ``unstable``) and a crossing searched between it and the levitating speed.
     """
     variant = {k: bool(ds.attrs[k]) for k in ("wake", "lag", "surge") if k in ds.attrs}
     damping = float(ds.attrs.get("damping_ns_per_m", 0.0))
     out = []
     v = ds.v.values
     for m in ds.mmf.values:
+        lev = ds.levitates.sel(mmf=m).values
+        thresholds = {j: levitation_speed(cfg, m, v[j], v[j + 1], tol)
+                      for j in range(len(v) - 1) if not lev[j] and lev[j + 1]}
         for mode in (1, 2):
-            s = ds.sigma_per_s.sel(mmf=m, mode=mode).values
-            for j in range(len(v) - 1):
-                if not (np.isfinite(s[j]) and np.isfinite(s[j + 1])) or (s[j] > 0) == (s[j + 1] > 0):
+            s = list(ds.sigma_per_s.sel(mmf=m, mode=mode).values)
+            vs = list(v)
+            for j, v_lev in thresholds.items():  # levitation speeds join the grid
+                s_lev = _sigma(cfg, v_lev, m, mode, damping, variant)
+                out.append({"mmf_kat": float(m), "mode": mode, "v_mps": v_lev,
+                            "direction": "levitates", "unstable": bool(s_lev > 0)})
+                pos = vs.index(v[j + 1])
+                vs.insert(pos, v_lev)
+                s.insert(pos, s_lev)
+            for j in range(len(vs) - 1):
+                a, b = s[j], s[j + 1]
+                if a is None or b is None or not (np.isfinite(a) and np.isfinite(b)) \
+                        or (a > 0) == (b > 0):
                     continue
-                lo, hi, s_lo = v[j], v[j + 1], s[j]
-                while hi - lo > tol:
-                    mid = 0.5 * (lo + hi)
-                    s_mid = _sigma(cfg, mid, m, mode, damping, variant)
-                    if (s_mid > 0) == (s_lo > 0):
-                        lo, s_lo = mid, s_mid
-                    else:
-                        hi = mid
+                lo, hi = _bisect(lambda x: _sigma(cfg, x, m, mode, damping, variant) > 0,
+                                 vs[j], vs[j + 1], tol)
                 out.append({"mmf_kat": float(m), "mode": mode, "v_mps": 0.5 * (lo + hi),
-                            "direction": "unstable" if s[j] <= 0 else "stable"})
+                            "direction": "unstable" if a <= 0 else "stable"})
     return out
 
 
 def onset(ds: xr.Dataset, cross: list[dict]) -> list[dict]:
-    """Per MMF and mode: the first speed where the mode turns unstable (None if it never does
-    within the map), the speed and value of its strongest growth, whether it is unstable at the
-    lowest and at the highest speed of the map (restabilised: unstable somewhere, stable at the
-    top)."""
+    """Per MMF and mode: ``v_mps``, the lowest speed from which the mode grows (a crossing to
+    unstable, or the levitation speed when it grows as soon as the vehicle levitates; None if
+    it never grows in the map), ``onset_at_levitation``, the speed of the strongest growth on
+    the grid and that growth, whether it still grows at the highest speed, ``restabilises``
+    (it grows somewhere but not at the top of the map)."""
     out = []
     for m in ds.mmf.values:
         for mode in (1, 2):
-            s = ds.sigma_per_s.sel(mmf=m, mode=mode)
-            up = [c["v_mps"] for c in cross if c["mmf_kat"] == float(m) and c["mode"] == mode
-                  and c["direction"] == "unstable"]
-            ok = s.dropna("v")
-            if len(ok) == 0:
-                out.append({"mmf_kat": float(m), "mode": mode, "v_mps": None,
-                            "v_max_growth_mps": None, "sigma_max_per_s": None,
-                            "unstable_at_lowest": None, "unstable_at_highest": None,
-                            "restabilises": None})
-                continue
-            k = int(ok.argmax())
-            low, top = bool(ok[0] > 0), bool(ok[-1] > 0)
-            out.append({"mmf_kat": float(m), "mode": mode, "v_mps": up[0] if up else None,
-                        "v_max_growth_mps": float(ok.v[k]), "sigma_max_per_s": float(ok[k]),
-                        "unstable_at_lowest": low, "unstable_at_highest": top,
-                        "restabilises": bool((ok > 0).any()) and not top})
+            ok = ds.sigma_per_s.sel(mmf=m, mode=mode).dropna("v")
+            mine = [c for c in cross if c["mmf_kat"] == float(m) and c["mode"] == mode]
+            starts = [(c["v_mps"], c["direction"] == "levitates") for c in mine
+                      if c["direction"] == "unstable"
+                      or (c["direction"] == "levitates" and c["unstable"])]
+            row = {"mmf_kat": float(m), "mode": mode,
+                   "v_mps": min(starts)[0] if starts else None,
+                   "onset_at_levitation": min(starts)[1] if starts else None,
+                   "v_max_growth_mps": None, "sigma_max_per_s": None,
+                   "unstable_at_highest": None, "restabilises": None}
+            if len(ok):
+                k = int(np.argmax(ok.values))
+                top = bool(ok.values[-1] > 0)
+                row.update(v_max_growth_mps=float(ok.v[k]), sigma_max_per_s=float(ok.values[k]),
+                           unstable_at_highest=top,
+                           restabilises=bool((ok.values > 0).any()) and not top)
+            out.append(row)
     return out
+
+
+def _num(x):
+    x = float(x)
+    return x if np.isfinite(x) else None
+
+
+def map_summary(ds: xr.Dataset, cross: list[dict]) -> dict:
+    """The JSON object of ``maglev-drake stability --json`` (module docstring; strict JSON:
+    None where a value does not exist)."""
+    modes, trims = [], []
+    for m in ds.mmf.values:
+        for v in ds.v.values:
+            d = ds.sel(mmf=m, v=v)
+            lev = bool(d.levitates)
+            trims.append({"v_mps": float(v), "mmf_kat": float(m),
+                          "z_mm": _num(d.z_mm) if lev else None,
+                          "pitch_mrad": _num(d.pitch_mrad) if lev else None})
+            for mode in (1, 2):
+                dm = d.sel(mode=mode)
+                modes.append({"v_mps": float(v), "mmf_kat": float(m), "mode": mode,
+                              "f_hz": _num(dm.f_hz), "sigma_per_s": _num(dm.sigma_per_s),
+                              "zeta": _num(dm.zeta), "levitates": lev})
+    return {"modes": modes, "onset": onset(ds, cross), "crossings": cross, "trim": trims,
+            "damping_ns_per_m": float(ds.attrs.get("damping_ns_per_m", 0.0))}
 
 
 def min_damping(cfg: Config, speeds, mmfs, zeta_min: float = 0.02, c_max: float = 2e4,
