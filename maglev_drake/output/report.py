@@ -327,6 +327,11 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     res_path.write_text(json.dumps(res, indent=1))
     claims = evaluate_claims(res)
     write_report(res, claims, out / "report.md")
+    _log("electromechanical stability (H(Omega), map, onset, damping)")
+    from maglev_drake.output.report_stability import append_stability_section
+
+    res["stability"] = append_stability_section(cfg, out, quick)
+    res_path.write_text(json.dumps(res, indent=1, allow_nan=False))
     (out / "claims.json").write_text(json.dumps(claims, indent=1))
     _log(f"wrote {out / 'report.md'}: {sum(c['holds'] for c in claims)} of {len(claims)} "
          "claims hold")

@@ -123,19 +123,19 @@ def coupled_trim(cfg: Config, v: float, mmf_kat: float) -> dict:
     gap = np.array([_level_lift_gap(cfg, v, mmf_kat, z) if z > 0 else -1.0 for z in Z_SCAN])
     up = np.flatnonzero((gap[:-1] < 0) & (gap[1:] >= 0))
     if len(up):
-        lo, hi = Z_SCAN[up[0]], Z_SCAN[up[0] + 1]
+        j = up[0]
+        lo, hi, g_lo, g_hi = Z_SCAN[j], Z_SCAN[j + 1], gap[j], gap[j + 1]
     else:  # the peak may lie between scan points: look for it next to the best one
         b = int(np.argmax(gap))
-        a_, b_ = Z_SCAN[max(b - 1, 0)], Z_SCAN[min(b + 1, len(Z_SCAN) - 1)]
+        lo, hi = Z_SCAN[max(b - 1, 0)], Z_SCAN[min(b + 1, len(Z_SCAN) - 1)]
         r = scipy.optimize.minimize_scalar(lambda z: -_level_lift_gap(cfg, v, mmf_kat, z),
-                                           bounds=(a_, b_), method="bounded",
+                                           bounds=(lo, hi), method="bounded",
                                            options={"xatol": 1e-6})
         if -r.fun < 0:
             return _no_trim("the lift stays below the weight at every height in 0-100 mm")
-        lo, hi = (a_, r.x)
-    z0 = scipy.optimize.brentq(lambda z: _level_lift_gap(cfg, v, mmf_kat, z), lo, hi,
-                               xtol=1e-10)
-    q = np.array([z0, 0.0])
+        hi, g_lo, g_hi = r.x, _level_lift_gap(cfg, v, mmf_kat, lo), -r.fun
+    # start: the level-body crossing interpolated in the bracket (Newton does the rest)
+    q = np.array([lo + (hi - lo) * g_lo / (g_lo - g_hi), 0.0])
     weight = veh.mass * veh.gravity
     op = Operating(cfg, v, mmf_kat, _heights(cfg, *q))
     res = _balance(cfg, op, q[1])
@@ -552,31 +552,53 @@ def map_summary(ds: xr.Dataset, cross: list[dict]) -> dict:
             "damping_ns_per_m": float(ds.attrs.get("damping_ns_per_m", 0.0))}
 
 
-def min_damping(cfg: Config, speeds, mmfs, zeta_min: float = 0.02, c_max: float = 2e4,
-                tol: float = 1.0, progress: bool = False) -> dict:
-    """Smallest skyhook c (N s/m) with both modes zeta >= ``zeta_min`` at every (v, MMF).
+def _required_damping(cfg: Config, trim: dict, zeta_min: float, c_max: float,
+                      tol: float) -> float:
+    """Smallest skyhook c with both modes zeta >= zeta_min at one trim (brentq on c)."""
+    def margin(c):
+        return min(md["zeta"] for md in modes_at(cfg, trim, c)) - zeta_min
 
-    Bisection on c over the worst point of the grid (zeta grows monotonically with c at each
-    point; the worst point is re-taken at every trial). Trims are computed once.
+    if margin(0.0) >= 0:
+        return 0.0
+    lo, hi = 0.0, min(1e3, c_max)
+    while margin(hi) < 0:
+        if hi >= c_max:
+            raise ValueError(f"even c = {c_max} N s/m leaves zeta < {zeta_min}")
+        lo, hi = hi, min(2 * hi, c_max)
+    return scipy.optimize.brentq(margin, lo, hi, xtol=tol)
+
+
+def min_damping(cfg: Config, speeds, mmfs, zeta_min: float = 0.02, c_max: float = 2e4,
+                tol: float = 0.5, progress: bool = False) -> dict:
+    """Smallest skyhook c (N s/m, every SCM, both sides) with both modes zeta >= ``zeta_min``
+    at every speed of [min(speeds), max(speeds)] and every MMF of ``mmfs``.
+
+    The required c is found per grid point (brentq to ``tol``), and its maximum over speed is
+    refined between the grid neighbours of the worst point (bounded scalar search, 0.05 m/s).
+    Returns ``c_ns_per_m``, the worst ``v_mps`` and ``mmf_kat``, ``zeta_worst`` there with that
+    c (>= zeta_min - 1e-4), and the per-point requirement ``by_point``.
     """
     from tqdm.auto import tqdm
 
-    trims = [coupled_trim(cfg, v, m) for m in tqdm(list(mmfs), desc="trims", disable=not progress)
-             for v in speeds]
-
-    def worst(c):
-        z = [min(md["zeta"] for md in modes_at(cfg, t, c)) for t in trims if t["levitates"]]
-        return min(z)
-
-    lo, hi = 0.0, c_max
-    if worst(hi) < zeta_min:
-        raise ValueError(f"even c = {c_max} N s/m leaves zeta < {zeta_min}")
-    if worst(lo) >= zeta_min:
-        return {"c_ns_per_m": 0.0, "zeta_worst": worst(lo)}
-    while hi - lo > tol:
-        mid = 0.5 * (lo + hi)
-        if worst(mid) >= zeta_min:
-            hi = mid
-        else:
-            lo = mid
-    return {"c_ns_per_m": hi, "zeta_worst": worst(hi)}
+    speeds, mmfs = sorted(float(v) for v in speeds), [float(m) for m in mmfs]
+    need = {}
+    for m in mmfs:
+        for v in tqdm(speeds, desc=f"damping {m:g} kAt", disable=not progress):
+            tr = coupled_trim(cfg, v, m)
+            if tr["levitates"]:
+                need[(v, m)] = _required_damping(cfg, tr, zeta_min, c_max, tol)
+    (v_w, m_w), c_w = max(need.items(), key=lambda kv: kv[1])
+    j = speeds.index(v_w)
+    lo, hi = speeds[max(j - 1, 0)], speeds[min(j + 1, len(speeds) - 1)]
+    if hi > lo:
+        r = scipy.optimize.minimize_scalar(
+            lambda v: -_required_damping(cfg, coupled_trim(cfg, v, m_w), zeta_min, c_max, tol),
+            bounds=(lo, hi), method="bounded", options={"xatol": 0.05})
+        if -r.fun > c_w:
+            v_w, c_w = float(r.x), float(-r.fun)
+    c = c_w + tol
+    zeta = min(md["zeta"] for md in modes_at(cfg, coupled_trim(cfg, v_w, m_w), c))
+    return {"c_ns_per_m": c, "v_mps": v_w, "mmf_kat": m_w, "zeta_worst": zeta,
+            "zeta_min": zeta_min,
+            "by_point": [{"v_mps": v, "mmf_kat": m, "c_ns_per_m": cc}
+                         for (v, m), cc in need.items()]}
