@@ -108,17 +108,23 @@ def _no_trim(reason: str) -> dict:
     return {"z_m": None, "pitch_rad": None, "z_scm_m": None, "levitates": False, "reason": reason}
 
 
-def coupled_trim(cfg: Config, v: float, mmf_kat: float) -> dict:
+def coupled_trim(cfg: Config, v: float, mmf_kat: float, guess=None) -> dict:
     """Static equilibrium of the coupled model (module docstring).
 
     Returns ``z_m``, ``pitch_rad``, ``z_scm_m`` (4 heights), ``levitates`` and, when it
     levitates, ``fz_n`` (trim force per SCM, one side), ``drag_n``, ``joule_w`` (both sides).
     ``levitates`` is False (numbers None, ``reason`` says why) when the level body's lift stays
     below the weight everywhere in 0 .. 100 mm, or when it does somewhere but no heave-and-pitch
-    balance with every SCM in 0 .. 100 mm and a positive-definite K(0) exists (near the
+    balance with every SCM in 0 .. 100 mm and M^-1 K(0) of positive eigenvalues exists (near the
     levitation speed the lightly loaded front SCMs would have to sit past the lift's peak).
+    ``guess``: a trim (z, pitch) to start Newton from instead of the scan (continuation along a
+    map; the scan is done if Newton fails from there).
     """
     _check(v, mmf_kat)
+    if guess is not None:
+        tr = _newton_trim(cfg, v, mmf_kat, np.asarray(guess, float))
+        if tr["levitates"]:
+            return tr
     veh = cfg.vehicle
     gap = np.array([_level_lift_gap(cfg, v, mmf_kat, z) if z > 0 else -1.0 for z in Z_SCAN])
     up = np.flatnonzero((gap[:-1] < 0) & (gap[1:] >= 0))
@@ -135,8 +141,12 @@ def coupled_trim(cfg: Config, v: float, mmf_kat: float) -> dict:
             return _no_trim("the lift stays below the weight at every height in 0-100 mm")
         hi, g_lo, g_hi = r.x, _level_lift_gap(cfg, v, mmf_kat, lo), -r.fun
     # start: the level-body crossing interpolated in the bracket (Newton does the rest)
-    q = np.array([lo + (hi - lo) * g_lo / (g_lo - g_hi), 0.0])
-    weight = veh.mass * veh.gravity
+    return _newton_trim(cfg, v, mmf_kat, np.array([lo + (hi - lo) * g_lo / (g_lo - g_hi), 0.0]))
+
+
+def _newton_trim(cfg: Config, v: float, mmf_kat: float, q: np.ndarray) -> dict:
+    """Newton iteration of the coupled balance from (z, pitch) ``q`` (see coupled_trim)."""
+    weight = cfg.vehicle.mass * cfg.vehicle.gravity
     op = Operating(cfg, v, mmf_kat, _heights(cfg, *q))
     res = _balance(cfg, op, q[1])
     for _ in range(40):  # Newton with K(0), step halved until the residual falls
@@ -159,8 +169,9 @@ def coupled_trim(cfg: Config, v: float, mmf_kat: float) -> dict:
         return _no_trim("no heave-and-pitch balance (Newton did not converge)")
     if not (np.all(op.z_scm >= 0) and np.all(op.z_scm <= Z_SCAN[-1])):
         return _no_trim("the balance needs an SCM outside 0-100 mm")
-    if np.any(np.linalg.eigvalsh(_stiffness(cfg, op, q[1], 0.0, surge=False).real) <= 0):
-        return _no_trim("the balance is statically unstable (K(0) not positive definite)")
+    K = _stiffness(cfg, op, q[1], 0.0, surge=False).real
+    if np.any(scipy.linalg.eigvals(K, mass_matrix(cfg, q[1])).real <= 0):
+        return _no_trim("the balance is statically unstable (an eigenvalue of M^-1 K(0) <= 0)")
     return {"z_m": float(q[0]), "pitch_rad": float(q[1]), "z_scm_m": op.z_scm.tolist(),
             "levitates": True, "fz_n": op.forces["fz"].tolist(),
             "drag_n": float(2 * op.forces["fx"].sum()), "joule_w": float(2 * op.forces["joule"]),
@@ -247,8 +258,11 @@ def _empty_modes():
 
 
 def modes_at(cfg: Config, trim: dict, damping: float = 0.0, *, wake: bool = True,
-             lag: bool = True, surge: bool = True) -> list[dict]:
-    """The two heave-pitch modes at a :func:`coupled_trim` result (see :func:`harmonic_modes`)."""
+             lag: bool = True, surge: bool = True, guess=None) -> list[dict]:
+    """The two heave-pitch modes at a :func:`coupled_trim` result (see :func:`harmonic_modes`).
+
+    The iteration starts from the quasi-static roots (K(0) without damping), or from ``guess``
+    (two complex Omega, e.g. the modes of a nearby damping or speed)."""
     if not trim["levitates"]:
         return _empty_modes()
     op, pitch = trim["_op"], trim["pitch_rad"]
@@ -261,7 +275,8 @@ def modes_at(cfg: Config, trim: dict, damping: float = 0.0, *, wake: bool = True
     if np.any(lam0 <= 0):
         raise ValueError(f"statically unstable trim: Omega^2 = {lam0}")
     lever = float(np.max(np.abs(cfg.vehicle.scm_x)))
-    found = [solve_mode(Kfun, M, math.sqrt(l0)) for l0 in lam0]
+    starts = [math.sqrt(l0) for l0 in lam0] if guess is None else list(guess)
+    found = [solve_mode(Kfun, M, w0) for w0 in starts]
     found.sort(key=lambda r: r[0].real)
     return [_mode_dict(n, w, vec, lever) for n, (w, vec) in enumerate(found, start=1)]
 
@@ -362,8 +377,10 @@ class MapPoint:
     modes: list
 
 
-def map_point(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, **variant) -> MapPoint:
-    trim = coupled_trim(cfg, v, mmf_kat)
+def map_point(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, guess=None,
+              **variant) -> MapPoint:
+    """Coupled trim and modes at one (v, MMF)."""
+    trim = coupled_trim(cfg, v, mmf_kat, guess)
     return MapPoint(float(v), float(mmf_kat), trim, modes_at(cfg, trim, damping, **variant))
 
 
@@ -394,8 +411,10 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
     bar = tqdm(total=len(speeds) * len(mmfs), desc="stability map", unit="point",
                disable=not progress)
     for i, m in enumerate(mmfs):
+        guess = None
         for j, v in enumerate(speeds):
-            pt = map_point(cfg, v, m, damping, **variant)
+            pt = map_point(cfg, v, m, damping, guess=guess, **variant)
+            guess = (pt.trim["z_m"], pt.trim["pitch_rad"]) if pt.trim["levitates"] else None
             lev[i, j] = pt.trim["levitates"]
             if lev[i, j]:
                 z[i, j], pitch[i, j] = pt.trim["z_m"], pt.trim["pitch_rad"]
@@ -434,9 +453,9 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
         attrs={"damping_ns_per_m": float(damping), **{k: int(b) for k, b in variant.items()}})
 
 
-def _sigma(cfg, v, mmf, mode, damping, variant):
+def _sigma(cfg, v, mmf, mode, damping, variant, guess=None):
     """sigma of one mode at (v, MMF), None where the magnets cannot carry the weight."""
-    pt = map_point(cfg, v, mmf, damping, **variant)
+    pt = map_point(cfg, v, mmf, damping, guess=guess, **variant)
     return pt.modes[mode - 1]["sigma_per_s"] if pt.trim["levitates"] else None
 
 
@@ -460,12 +479,15 @@ def levitation_speed(cfg: Config, mmf_kat: float, v_low: float, v_high: float,
 
 
 def crossings(cfg: Config, ds: xr.Dataset, tol: float = 0.05) -> list[dict]:
-    """Speeds where sigma changes sign between grid speeds, refined by bisection to ``tol``.
+    """Speeds where sigma changes sign between grid speeds, to ``tol`` (m/s).
 
-    One dict per crossing: ``mmf_kat``, ``mode``, ``v_mps`` (mid-point of the final bracket),
+    The sign change is bracketed by the grid and refined by Brent's method (bisection-safeguarded
+    inverse interpolation, root within tol/2: sigma(v) is smooth). One dict per crossing:
+    ``mmf_kat``, ``mode``, ``v_mps``,
     ``direction`` ("unstable" when sigma turns positive with rising speed, "stable" when it
     turns negative). Between a grid speed that does not levitate and one that does, the
-    levitation speed is found first (``direction`` "levitates", with the sign of sigma just
+    levitation speed is found first by bisection to ``tol`` (``direction`` "levitates", the
+    levitating end of the bracket, with the sign of sigma just
     above it in ``unstable``) and a crossing searched between it and the levitating speed.
     """
     variant = {k: bool(ds.attrs[k]) for k in ("wake", "lag", "surge") if k in ds.attrs}
@@ -491,9 +513,12 @@ def crossings(cfg: Config, ds: xr.Dataset, tol: float = 0.05) -> list[dict]:
                 if a is None or b is None or not (np.isfinite(a) and np.isfinite(b)) \
                         or (a > 0) == (b > 0):
                     continue
-                lo, hi = _bisect(lambda x: _sigma(cfg, x, m, mode, damping, variant) > 0,
-                                 vs[j], vs[j + 1], tol)
-                out.append({"mmf_kat": float(m), "mode": mode, "v_mps": 0.5 * (lo + hi),
+                near = ds.sel(mmf=m, v=vs[j + 1])          # levitating grid neighbour
+                g = (1e-3 * float(near.z_mm), 1e-3 * float(near.pitch_mrad))
+                root = scipy.optimize.brentq(
+                    lambda x: _sigma(cfg, x, m, mode, damping, variant, g), vs[j], vs[j + 1],
+                    xtol=0.5 * tol)
+                out.append({"mmf_kat": float(m), "mode": mode, "v_mps": float(root),
                             "direction": "unstable" if a <= 0 else "stable"})
     return out
 
