@@ -163,6 +163,9 @@ def test_cli_stability_json_and_out(tmp_path):
     (("--v", "0"), "--v"), (("--v", "14", "--mmf", "-3"), "--mmf"),
     (("--v", "14", "--damping", "-1"), "--damping"), (("--v", "20:10:2",), "--v"),
 ])
-def test_cli_stability_bad_input_exits_2(args, field):
-    r = cli("stability", *args)
-    assert r.returncode == 2 and field in r.stderr and "Traceback" not in r.stderr
+def test_cli_stability_bad_input_exits_2(args, field, capsys):
+    from maglev_drake.cli import main
+
+    assert main(["stability", *args]) == 2
+    err = capsys.readouterr().err
+    assert field in err and "Traceback" not in err

@@ -246,6 +246,7 @@ def _shape(vec, lever: float) -> dict:
 
 
 def _mode_dict(n, omega, vec, lever):
+    omega = complex(omega)
     sigma = -omega.imag
     return {"mode": n, "f_hz": omega.real / (2 * np.pi), "sigma_per_s": sigma + 0.0,
             "zeta": -sigma / abs(omega) + 0.0, "omega": [omega.real, omega.imag],
