@@ -54,12 +54,12 @@ first-order current amplitude,
 
     D(Omega, a) = (1/p) int [ -(v/2) Re( sum_k I_k conj(a_k) M_xz(s + X_k) i~ ) - (R/2) |i~|^2 ] ds
 
-is (drag-power minus Joule) of the first-order products; the second-order currents and the
-M_xzz terms add the same static Hessian to both powers (the steady state obeys
--v sum F_x = P_Joule at every height, so their Hessians are equal) except for the static
-first-order products, so P_fed = D(Omega, a) - sum_k |a_k|^2 D(0, e_k). Drag and Joule are
-computed apart (:meth:`oscillation_power` returns both with the common Hessian term, from
-finite differences of the steady state).
+is (propulsion power against the extra drag minus the extra Joule loss) of the first-order
+products. The second-order currents and the M_xzz terms add to each power the part of its
+static height Hessian (1/4) sum_k |a_k|^2 d2P/dz_k2 that is not a first-order product; the
+steady state obeys -v sum F_x = P_Joule at every height, so these parts are equal in both
+powers and cancel in the difference, leaving P_fed = D(Omega, a) - sum_k |a_k|^2 D(0, e_k)
+(:meth:`SideResponse.oscillation_power`; the two powers themselves are not returned).
 """
 
 from __future__ import annotations
