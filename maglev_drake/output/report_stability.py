@@ -6,8 +6,8 @@ frequencies, the power balance of each mode), the stability map over 8..100 m/s 
 kAt with onset speeds, and the smallest skyhook damping for zeta >= 2 % over 10..30 m/s x
 300..320 kAt, writes them to ``out/stability/`` (NetCDF, JSON, figures) and returns a JSON-able
 dict; :func:`section_lines` renders it as markdown; :func:`append_stability_section` does both
-and appends to the report. About 30-50 s on this 2-core machine (``quick``: coarser grids,
-~10 s).
+and appends to the report. 12.7 s CPU, 29 s wall at a load of ~5 on this 2-core machine
+(``quick``: coarser grids, a few s).
 """
 
 from __future__ import annotations
