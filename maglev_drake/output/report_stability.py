@@ -7,7 +7,7 @@ kAt with onset speeds, and the smallest skyhook damping for zeta >= 2 % over 10.
 300..320 kAt, writes them to ``out/stability/`` (NetCDF, JSON, figures) and returns a JSON-able
 dict; :func:`section_lines` renders it as markdown; :func:`append_stability_section` does both
 and appends to the report. 12.7 s CPU, 29 s wall at a load of ~5 on this 2-core machine
-(``quick``: coarser grids, a few s).
+(``quick``: coarser grids, 7.7 s CPU).
 """
 
 from __future__ import annotations
