@@ -173,14 +173,7 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
     if stop:
         return _one_by_one(cfg, v, mmf_kats, z0_mm, duration_s, tables, ds, mmf_table)
     wall = _time.perf_counter() - t_wall
-    integ = simulator.get_integrator()
-    stats = {"integrator": scheme, "error_control": int(error_control),
-             "accuracy": float(accuracy), "max_step_s": float(max_step),
-             "integration_s": float(wall) / n,
-             "steps": int(integ.get_num_steps_taken()),
-             "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
-             "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control()),
-             "batch_size": n}
+    stats = _batch_stats(simulator, INTEGRATOR["table"], wall, n)
 
     # Quintic Hermite of (z_d, theta_d) of all vehicles: q, q_dot = v, q_ddot = v_dot.
     t_log, x_log, xd_log = log.arrays()
@@ -207,6 +200,19 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
                        accuracy=float(accuracy)))
         out.append(run_summary(SimResult(rec, "ok", "", share, dict(stats))))
     return out
+
+
+def _batch_stats(simulator, integrator, wall, n):
+    """The integrator statistics of a batch run (``integration_s``: a vehicle's 1/n share)."""
+    scheme, max_step, accuracy, error_control = integrator
+    integ = simulator.get_integrator()
+    return {"integrator": scheme, "error_control": int(error_control),
+            "accuracy": float(accuracy), "max_step_s": float(max_step),
+            "integration_s": float(wall) / n,
+            "steps": int(integ.get_num_steps_taken()),
+            "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
+            "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control()),
+            "batch_size": n}
 
 
 def _one_by_one(cfg, v, mmf_kats, z0_mm, duration, tables, ds, mmf_table):
@@ -318,14 +324,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         return [_single_coupled(cfg, vk, m, z0, duration_s, keep_records)
                 for vk, m, z0 in zip(v, mmf_kats, z0_mm)]
     wall = _time.perf_counter() - t_wall
-    integ = simulator.get_integrator()
-    stats = {"integrator": scheme, "error_control": int(error_control),
-             "accuracy": float(accuracy), "max_step_s": float(max_step),
-             "integration_s": float(wall) / n,
-             "steps": int(integ.get_num_steps_taken()),
-             "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
-             "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control()),
-             "batch_size": n}
+    stats = _batch_stats(simulator, INTEGRATOR["coupled"], wall, n)
     ctx = diagram.CreateDefaultContext()
     ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
     coil0 = int(coils.GetMyContextFromRoot(ctx).get_continuous_state_vector().GetAtIndex(0))
