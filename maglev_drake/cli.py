@@ -47,18 +47,26 @@ def _equilibrium(args) -> int:
     return 0
 
 
+MEAN_MODES_LABEL = "mean-force model: the paper's quasi-static approximation (zeta = 0)"
+
+
 def _modes(args) -> int:
     from maglev_drake.dynamics.mean_levitation import curves_for
     from maglev_drake.studies.modes import hand_modes, linearize_modes
 
     cfg = load_config(args.config)
+    if args.model == "coupled":
+        return _modes_coupled(cfg, args)
+    if args.damping:
+        raise ConfigError("damping", args.damping, "skyhook dampers need --model coupled")
     curves = curves_for(cfg, args.v, args.mmf)
     table = linearize_modes(cfg, curves, args.dof)
-    out = {"v_mps": args.v, "mmf_kat": args.mmf, **table.to_dict(),
+    out = {"v_mps": args.v, "mmf_kat": args.mmf, "model": MEAN_MODES_LABEL, **table.to_dict(),
            "hand_2dof_freq_hz": [float(f) for f in hand_modes(cfg, curves)]}
     if args.json:
         print(json.dumps(out))
         return 0
+    print(MEAN_MODES_LABEL)
     print(f"trim: z = {table.z_eq * 1e3:.3f} mm (down), pitch = {table.pitch_eq * 1e3:.4f} mrad "
           f"(v = {args.v} m/s, MMF = {args.mmf} kAt, {args.dof}-DOF)")
     print(f"  {'mode':>4} {'eigenvalue':>26} {'f (Hz)':>8} {'zeta':>9} {'heave':>7} {'pitch':>7}"
@@ -72,10 +80,43 @@ def _modes(args) -> int:
     return 0
 
 
+def _modes_coupled(cfg, args) -> int:
+    """Floquet modes of the coupled Drake model (coil currents as state) at one point."""
+    from maglev_drake.studies.floquet import floquet_modes
+
+    res = floquet_modes(cfg, args.v, args.mmf, args.damping, args.dof)
+    out = res.to_dict()
+    if args.json:
+        print(json.dumps(out, allow_nan=False))
+        return 0
+    tr = res.trim
+    print(f"coupled model (coil currents as state), Floquet analysis of the Drake diagram; "
+          f"v = {args.v} m/s, MMF = {args.mmf} kAt, skyhook c = {args.damping:g} N s/m, "
+          f"{args.dof}-DOF")
+    print(f"periodic orbit (coupled trim): mean z = {tr['z_m'] * 1e3:.3f} mm (down), mean pitch = "
+          f"{tr['pitch_rad'] * 1e3:.4f} mrad; period {res.period_s * 1e3:.3f} ms in "
+          f"{res.steps_per_period} RK5 steps, {res.wall_time_s:.2f} s")
+    print(f"  {'mode':>4} {'f (Hz)':>8} {'sigma (1/s)':>12} {'zeta':>10} {'heave':>7} {'pitch':>7}"
+          f" {'|z/pitch| (mm/mrad)':>20} {'phase (deg)':>11}")
+    for m in res.modes:
+        sh = m["shape"]
+        print(f"  {m['mode']:>4} {m['f_hz']:8.4f} {m['sigma_per_s']:+12.4f} {m['zeta']:+10.5f} "
+              f"{sh['heave']:7.3f} {sh['pitch']:7.3f} {sh['heave_per_pitch_m_per_rad']:20.4f} "
+              f"{sh['phase_deg']:+11.1f}")
+    print("  sigma > 0: growing. heave, pitch: as the mean-force table (l = max |X_i|); "
+          "phase: of heave relative to pitch")
+    return 0
+
+
 def _modes_args(p):
     p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
     p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
     p.add_argument("--dof", type=int, choices=[3, 6], default=3)
+    p.add_argument("--model", choices=["mean", "coupled"], default="mean",
+                   help="mean: mean-force springs, Drake Linearize (the paper's quasi-static "
+                        "approximation, default); coupled: Floquet modes of the coupled model")
+    p.add_argument("--damping", type=float, default=0.0,
+                   help="skyhook damping c per SCM position and side, N s/m (coupled only)")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
@@ -84,7 +125,7 @@ def _simulate(args) -> int:
 
     cfg = load_config(args.config)
     res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
-                   progress=not args.json)
+                   progress=not args.json, damping=args.damping)
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
@@ -95,6 +136,9 @@ def _simulate(args) -> int:
               f" {res.status} ({res.wall_time:.2f} s wall)")
         for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp"):
             print(f"  {k:10s} {summary[k]:+.6f}")
+        if "damper_power_peak_w" in summary:
+            print(f"  skyhook c = {args.damping:g} N s/m: damper power mean "
+                  f"{summary['damper_power_mean_w']:.1f} W, peak {summary['damper_power_peak_w']:.1f} W")
         if "beat_hz" in summary:
             print(f"  beat (z)   {summary['beat_hz']['z']:.3f} Hz; modal peaks of z'': " + ", ".join(
                 f"{p['freq_hz']:.3f} Hz" for p in summary["modal_peaks"]["z_ddot"]))
@@ -124,6 +168,8 @@ def _simulate_args(p):
     p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down)")
     p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
     p.add_argument("--dof", type=int, choices=[3, 6], default=3)
+    p.add_argument("--damping", type=float, default=0.0,
+                   help="skyhook damping c per SCM position and side, N s/m (coupled only)")
     p.add_argument("--out", default=None, help="NetCDF file for the time series")
     p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
 

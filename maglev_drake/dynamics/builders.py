@@ -4,26 +4,43 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.mean_levitation import MeanForceCurves
 from maglev_drake.dynamics.systems.mean_force_system import MeanForceSystem
-from maglev_drake.dynamics.vehicle import VehicleHandles, add_vehicle
+from maglev_drake.dynamics.vehicle import N_V, VehicleHandles, add_vehicle
 
 
-def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagram_name=None):
-    """Close the loop plant state -> force system -> plant generalized force; export outputs."""
+def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagram_name=None,
+                        extra=()):
+    """Close the loop plant state -> force system -> plant generalized force; export outputs.
+
+    ``extra``: further ``(system, name, {port: exported name})`` force systems on the same
+    plant state, their ``generalized_force`` summed with ``force``'s by an Adder."""
     builder = DiagramBuilder()
     plant, vehicle = add_vehicle(builder, cfg, dof)
-    builder.AddSystem(force)
-    force.set_name(name)
-    builder.Connect(plant.get_state_output_port(), force.GetInputPort("vehicle_state"))
-    builder.Connect(force.GetOutputPort("generalized_force"),
-                    plant.get_applied_generalized_force_input_port())
+    systems = [(force, name, {port: port for port in outputs}), *extra]
+    for system, system_name, _ in systems:
+        builder.AddSystem(system)
+        system.set_name(system_name)
+        builder.Connect(plant.get_state_output_port(), system.GetInputPort("vehicle_state"))
+    if len(systems) == 1:
+        builder.Connect(force.GetOutputPort("generalized_force"),
+                        plant.get_applied_generalized_force_input_port())
+    else:
+        adder = builder.AddSystem(Adder(len(systems), N_V[dof]))
+        adder.set_name("generalized_force_sum")
+        for k, (system, _, _) in enumerate(systems):
+            builder.Connect(system.GetOutputPort("generalized_force"), adder.get_input_port(k))
+        builder.Connect(adder.get_output_port(), plant.get_applied_generalized_force_input_port())
     builder.ExportOutput(plant.get_state_output_port(), "vehicle_state")
-    for port in outputs:
-        builder.ExportOutput(force.GetOutputPort(port), port)
+    for system, _, exported in systems:
+        for port, export_name in exported.items():
+            builder.ExportOutput(system.GetOutputPort(port), export_name)
     diagram = builder.Build()
     diagram.set_name(f"{diagram_name or name}_{dof}dof")
     return diagram, plant, vehicle
@@ -80,13 +97,15 @@ def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tab
 class CoupledHandles:
     """Subsystems of the coupled diagram. The diagram exports the outputs ``vehicle_state``
     (plant state), ``scm_forces`` (8 values, paper sign), ``drag`` (N), ``joule_power`` (W) and
-    ``magnetic_energy`` (J), both sides."""
+    ``magnetic_energy`` (J), both sides; with skyhook dampers (``damper`` not None) also
+    ``damper_power`` (W, absorbed) and ``damper_forces`` (8 values, paper sign)."""
 
     dof: int
     v: float
     plant: object
     vehicle: VehicleHandles
     coils: object
+    damper: object = None
 
     def initialize(self, diagram_context, z0, pitch0=0.0, start="steady"):
         """Set, in a root context, the body at (z0, pitch0) moving at ``v`` and the coil
@@ -106,14 +125,27 @@ class CoupledHandles:
             raise ValueError(f"start must be 'steady' or 'zero', got {start!r}")
 
 
-def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None):
+def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None,
+                          damping: float = 0.0):
     """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
     return ``(diagram, CoupledHandles)``. ``motional=None`` takes ``cfg.numerics.motional_emf``.
+    ``damping`` > 0 adds a :class:`SkyhookDamperSystem` (c in N s/m per SCM position and side)
+    whose generalized force is summed with the coils'; 0 builds the diagram without it.
     Initialise a context with :meth:`CoupledHandles.initialize`."""
     from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
 
+    if not (np.isfinite(damping) and damping >= 0):
+        raise ValueError(f"damping must be a finite c >= 0 N s/m, got {damping!r}")
     coils = CoilCurrentSystem(cfg, mmf_kat, dof, motional)
+    extra, damper = (), None
+    if damping > 0:
+        from maglev_drake.dynamics.systems.skyhook_damper_system import SkyhookDamperSystem
+
+        damper = SkyhookDamperSystem(cfg.vehicle, damping, dof)
+        extra = ((damper, "skyhook_damper",
+                  {"damper_power": "damper_power", "scm_forces": "damper_forces"}),)
     diagram, plant, vehicle = _vehicle_with_force(
         cfg, dof, coils, "coil_currents", ["scm_forces", "drag", "joule_power", "magnetic_energy"],
-        diagram_name="coupled")
-    return diagram, CoupledHandles(dof=dof, v=float(v), plant=plant, vehicle=vehicle, coils=coils)
+        diagram_name="coupled", extra=extra)
+    return diagram, CoupledHandles(dof=dof, v=float(v), plant=plant, vehicle=vehicle, coils=coils,
+                                   damper=damper)

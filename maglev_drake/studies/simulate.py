@@ -117,10 +117,15 @@ class StepLog:
         return np.asarray(self.t), np.asarray(self.x), np.asarray(self.xd)
 
 
-def _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range):
+def _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
+                  damping=0.0):
     """Raise :class:`ConfigError` for the first bad input; return the duration in s."""
     if model not in MODELS:
         raise ConfigError("model", model, f"must be one of {MODELS}")
+    if not (np.isfinite(damping) and damping >= 0):
+        raise ConfigError("damping", damping, "must be a finite damping c >= 0 N s/m")
+    if damping > 0 and model != "coupled":
+        raise ConfigError("damping", damping, "skyhook dampers exist in the coupled model only")
     if dof not in DOFS:
         raise ConfigError("dof", dof, f"must be one of {DOFS}")
     if not (np.isfinite(v) and v > 0):
@@ -151,13 +156,13 @@ class _Model:
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
 
 
-def _build(cfg, model, v, mmf_kat, dof, tables):
+def _build(cfg, model, v, mmf_kat, dof, tables, damping=0.0):
     from maglev_drake.dynamics import builders
 
     if model == "coupled":
-        diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof)
-        return _Model(diagram, handles.plant, outputs=("drag", "joule_power"),
-                      initialize=handles.initialize)
+        diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof, damping=damping)
+        outputs = ("drag", "joule_power") + (("damper_power",) if damping > 0 else ())
+        return _Model(diagram, handles.plant, outputs=outputs, initialize=handles.initialize)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     if model == "table":
         diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds)
@@ -257,7 +262,7 @@ def _scm_name(k, n):
 def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
-             pitch0_mrad: float = 0.0) -> SimResult:
+             pitch0_mrad: float = 0.0, damping: float = 0.0) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
     Parameters
@@ -282,6 +287,10 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         Force tables replacing ``table_for(cfg, v, mmf_kat)`` (table and mean models).
     pitch0_mrad : float
         Initial pitch, mrad (nose up); the paper's runs start at 0.
+    damping : float
+        Skyhook damping c (N s/m per SCM position and side) added to the coupled model
+        (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
+        ``damper_power`` (W, absorbed). 0: none.
 
     Returns
     -------
@@ -292,10 +301,11 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     else:
         zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
         z_range = (zg[0], zg[-1])
-    duration = _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range)
+    duration = _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
+                             damping)
     fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
-    m = _build(cfg, model, v, mmf_kat, dof, tables)
+    m = _build(cfg, model, v, mmf_kat, dof, tables, damping)
     diagram, plant = m.diagram, m.plant
     pidx = _plant_index(m)
 
@@ -383,7 +393,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     ds.attrs.update(v_mps=float(v), mmf_kat=float(mmf_kat), model=model, dof=int(dof),
                     pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm), status=status,
                     message=message, duration_s=float(duration), integrator=scheme,
-                    accuracy=float(accuracy))
+                    accuracy=float(accuracy), damping_ns_per_m=float(damping))
     return SimResult(ds, status, message, _time.perf_counter() - t_start, stats)
 
 
@@ -433,7 +443,7 @@ def _record(m: _Model, states, pidx, t, cfg, dof):
                 "scm": ("scm", np.arange(1, f.shape[1] + 1),
                         {"long_name": "1..n left, n+1..2n right, front to rear"})},
     )
-    units = {"drag": "N", "joule_power": "W"}
+    units = {"drag": "N", "joule_power": "W", "damper_power": "W"}
     for name, val in extra.items():
         ds[name] = ("time", val, {"units": units.get(name, "")})
     return ds
@@ -472,6 +482,10 @@ def run_summary(result: SimResult, modal_hz=None) -> dict:
         out.update(model=ds.attrs["model"], v_mps=float(ds.attrs["v_mps"]),
                    mmf_kat=float(ds.attrs["mmf_kat"]), pitch_m=float(ds.attrs["pitch_m"]))
         out.update(spectra.summary_metrics(ds["z"].values, ds["pitch"].values))
+    if "damper_power" in ds:
+        out.update(damping_ns_per_m=float(ds.attrs["damping_ns_per_m"]),
+                   damper_power_mean_w=float(ds["damper_power"].mean()),
+                   damper_power_peak_w=float(ds["damper_power"].max()))
     return out
 
 

@@ -1,0 +1,118 @@
+"""Floquet modes of the coupled Drake model against its own free vibration; skyhook dampers.
+
+The Floquet route (monodromy of one coil period by finite differences through the Simulator,
+about the Newton-shot periodic orbit) and the free vibration (a long nonlinear run from the
+kicked orbit, sampled once per coil period, matrix-pencil fit) share only the diagram: one is
+an eigen-decomposition of a one-period Jacobian, the other a fit of hundreds of periods.
+"""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from maglev_drake.studies.floquet import floquet_modes
+from maglev_drake.studies.free_vibration import free_vibration
+
+# (v, MMF, expected sign of sigma of both modes). 9.5 m/s: both modes decay (below ~10 m/s the
+# current lag damps them); 14 m/s (the paper's point) and 20 m/s: both grow.
+# Skyhook c per SCM position and side (N s/m), see test_skyhook_cures_the_growing_beat.
+C_CURE = 450.0
+POINTS = [(9.5, 310.0, -1), (14.0, 310.0, +1), (20.0, 310.0, +1)]
+
+
+@pytest.mark.parametrize("v, mmf, sign", POINTS)
+def test_floquet_matches_free_vibration(ref_cfg, v, mmf, sign):
+    """Frequencies within 1 %, growth rates within 10 % (issue 8, item 3). The free vibration
+    runs 10 s here (20 s in bench/bench_floquet.py) to keep the suite short: with the
+    once-per-period sampling 10 s are ~400 samples and 20-30 modal periods, plenty for the
+    pencil (the 20 s fits agree with these to better than 1e-3)."""
+    fl = floquet_modes(ref_cfg, v, mmf)
+    fv = free_vibration(ref_cfg, v, mmf, duration=10.0, floquet=fl)
+    assert len(fl.modes) == 2 and len(fv.modes) == 2
+    for a, b in zip(fl.modes, fv.modes):
+        assert np.sign(a["sigma_per_s"]) == sign
+        assert abs(b["f_hz"] / a["f_hz"] - 1) < 0.01
+        assert abs(b["sigma_per_s"] / a["sigma_per_s"] - 1) < 0.10
+    # the two trivial multipliers (phase along the orbit, longitudinal momentum) are 1
+    mu = np.linalg.eigvals(fl.monodromy)
+    assert np.sum(np.abs(mu - 1) < 1e-4) == 2
+
+
+def test_skyhook_power_and_generalized_force(ref_cfg):
+    """J^T F of the damper forces against their power (virtual power: Q . v = sum f_k z_dot_k
+    for any state), and the heave sum -2 n c z_dot for a pure heave rate, dof 3 and 6."""
+    from maglev_drake.dynamics.systems.skyhook_damper_system import skyhook_forces
+
+    veh, c = ref_cfg.vehicle, 1234.0
+    rng = np.random.default_rng(1)
+    for dof, n in ((3, 6), (6, 12)):
+        for _ in range(5):
+            state = rng.normal(0.0, 0.05, n)
+            f, tau, power = skyhook_forces(state, veh, c, dof)
+            v = state[n // 2:]  # generalized velocities (dof=6: [w_W, v_WBo])
+            np.testing.assert_allclose(tau @ v, -power, rtol=1e-12)
+            assert power > 0
+    heave = np.zeros(6)
+    heave[1], heave[4] = -0.04, -0.01      # Drake z up: z_paper = 0.04 m, z_dot_paper = 0.01
+    f, tau, power = skyhook_forces(heave, veh, c, 3)
+    np.testing.assert_allclose(f, -c * 0.01)
+    np.testing.assert_allclose(tau[1], 2 * len(veh.scm_x) * c * 0.01)  # Drake +z: up
+    np.testing.assert_allclose(power, 2 * len(veh.scm_x) * c * 0.01 ** 2)
+
+
+def test_zero_damping_leaves_the_coupled_diagram_unchanged(ref_cfg):
+    from maglev_drake.dynamics.builders import build_coupled_diagram
+
+    d0, h0 = build_coupled_diagram(ref_cfg, 14.0, 310.0)
+    d1, h1 = build_coupled_diagram(ref_cfg, 14.0, 310.0, damping=500.0)
+    names0 = sorted(s.get_name() for s in d0.GetSystems())
+    assert names0 == ["coil_currents", "plant"] and h0.damper is None
+    assert sorted(s.get_name() for s in d1.GetSystems()) == sorted(
+        names0 + ["skyhook_damper", "generalized_force_sum"])
+    assert d1.HasOutputPort("damper_power") and not d0.HasOutputPort("damper_power")
+
+
+def test_skyhook_cures_the_growing_beat(ref_cfg):
+    """With C_CURE (the smallest c giving zeta >= 2 % for both modes at 14 m/s, 310 kAt, from
+    bench/bench_floquet.py, rounded up) both modes decay in the Floquet analysis and in the
+    free vibration, within 1 % / 10 % of each other."""
+    fl = floquet_modes(ref_cfg, 14.0, 310.0, damping=C_CURE)
+    assert all(m["zeta"] >= 0.02 for m in fl.modes)
+    fv = free_vibration(ref_cfg, 14.0, 310.0, C_CURE, duration=10.0, floquet=fl)
+    for a, b in zip(fl.modes, fv.modes):
+        assert b["sigma_per_s"] < 0
+        assert abs(b["f_hz"] / a["f_hz"] - 1) < 0.01
+        assert abs(b["sigma_per_s"] / a["sigma_per_s"] - 1) < 0.10
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "maglev_drake.cli", *args],
+                          capture_output=True, text=True)
+
+
+def test_cli_modes_coupled_json():
+    r = _cli("modes", "--model", "coupled", "--v", "14", "--mmf", "310", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    json.dumps(out, allow_nan=False)
+    assert [m["mode"] for m in out["modes"]] == [1, 2]
+    for m in out["modes"]:
+        assert set(m) >= {"mode", "f_hz", "sigma_per_s", "zeta", "shape"}
+    assert set(out["trim"]) >= {"z_m", "pitch_rad"}
+
+
+@pytest.mark.parametrize("args, key", [
+    (("modes", "--damping", "100"), "damping"),
+    (("modes", "--model", "coupled", "--damping", "-1"), "damping"),
+    (("simulate", "--model", "table", "--damping", "100"), "damping"),
+    (("simulate", "--model", "coupled", "--damping", "nan"), "damping"),
+])
+def test_cli_rejects_bad_damping(args, key, capsys):
+    from maglev_drake.cli import main
+
+    assert main(list(args)) == 2
+    err = capsys.readouterr()
+    assert key in err.err and err.out == ""
