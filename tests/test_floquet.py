@@ -116,3 +116,14 @@ def test_cli_rejects_bad_damping(args, key, capsys):
     assert main(list(args)) == 2
     err = capsys.readouterr()
     assert key in err.err and err.out == ""
+
+
+def test_floquet_6dof_body_gives_the_3dof_modes(ref_cfg):
+    """The floating body on guide-wheel bushings (dof=6) and the joint chain (dof=3) are two
+    Drake mechanisms of the same vertical-plane motion: the symmetric forces leave y, roll and
+    yaw at rest, so the heave-pitch exponents agree (1e-6 relative; ~1e-10 measured)."""
+    a = floquet_modes(ref_cfg, 14.0, 310.0, dof=3)
+    b = floquet_modes(ref_cfg, 14.0, 310.0, dof=6)
+    for ma, mb in zip(a.modes, b.modes):
+        np.testing.assert_allclose([mb["f_hz"], mb["sigma_per_s"]],
+                                   [ma["f_hz"], ma["sigma_per_s"]], rtol=1e-6)

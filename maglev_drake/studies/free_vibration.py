@@ -16,7 +16,10 @@ method (Hua & Sarkar 1990) fits with both channels sharing the poles: block-Hank
 the two channels (each scaled to unit RMS) stacked, SVD truncated to the model order
 (``order``: 4 = two conjugate pairs), poles = eigenvalues of pinv(V1) V2 of the shifted right
 singular vectors. lambda = ln(pole) / T, f = Im lambda / 2 pi, sigma = Re lambda. The first
-``skip`` seconds are dropped (the kick's electrical transients decay like exp(-t / tau)).
+``skip`` seconds are dropped (the kick's electrical transients decay like exp(-t / tau)), and
+the fit ends where the motion leaves the linear range: at the first sample with |dz| or
+l |dpitch| (l = max |X_i|) above ``linear_limit`` (1 mm by default; a growing mode with
+sigma = 0.28 1/s takes a 0.1 mm kick to 27 mm in 20 s, where the frequency has dropped 2 %).
 
 Integration: the same fixed-step RK5 of T / N as the Floquet map (steps land on every t_k);
 its error is measured there (N = 6 and 20 agree to 1e-5 in f and sigma, bench_floquet.py).
@@ -64,13 +67,15 @@ class FreeVibration:
 
     ``t`` (s), ``dz`` (m), ``dpitch`` (rad): the once-per-period samples minus the orbit's
     state. ``modes``: the fitted oscillatory poles, dicts ``mode`` (1, 2 by frequency),
-    ``f_hz``, ``sigma_per_s``, ``zeta``. ``floquet``: the Floquet result it started from.
+    ``f_hz``, ``sigma_per_s``, ``zeta``, fitted over [skip, ``fit_end_s``]. ``floquet``: the
+    Floquet result it started from.
     """
 
     t: np.ndarray
     dz: np.ndarray
     dpitch: np.ndarray
     modes: list
+    fit_end_s: float
     floquet: FloquetResult
     wall_time_s: float
 
@@ -78,27 +83,34 @@ class FreeVibration:
         return {"v_mps": self.floquet.v, "mmf_kat": self.floquet.mmf_kat,
                 "damping_ns_per_m": self.floquet.damping, "modes": self.modes,
                 "duration_s": float(self.t[-1]), "samples": int(len(self.t)),
+                "fit_end_s": self.fit_end_s,
                 "dz_max_m": float(np.max(np.abs(self.dz))),
                 "dpitch_max_rad": float(np.max(np.abs(self.dpitch))),
                 "wall_time_s": self.wall_time_s}
 
 
-def fit_modes(t, dz, dpitch, period, skip=0.5, order=4):
+def fit_modes(t, dz, dpitch, period, skip=0.5, order=4, linear_limit=np.inf, lever=1.0):
     """Fitted modes of once-per-period samples (see the module docstring)."""
-    keep = t >= skip
+    out = np.flatnonzero((np.abs(dz) > linear_limit) | (lever * np.abs(dpitch) > linear_limit))
+    end = t[out[0]] if len(out) else np.inf
+    keep = (t >= skip) & (t < end)
+    if not keep.any() or t[keep][-1] - skip < 3.0:
+        raise ValueError(f"the motion leaves the linear range ({linear_limit} m) at t = "
+                         f"{end:.2f} s, too early for a fit: kick less")
     poles = matrix_pencil(np.column_stack([dz[keep], dpitch[keep]]), order)
     lam = np.log(poles.astype(complex)) / period
-    modes = [{"f_hz": e.imag / (2 * np.pi), "sigma_per_s": e.real, "zeta": -e.real / abs(e)}
+    modes = [{"f_hz": float(e.imag / (2 * np.pi)), "sigma_per_s": float(e.real),
+              "zeta": float(-e.real / abs(e))}
              for e in lam if e.imag > 1e-6]
     modes.sort(key=lambda m: m["f_hz"])
     for i, m in enumerate(modes, 1):
         m["mode"] = i
-    return modes
+    return modes, float(t[keep][-1])
 
 
 def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, dof: int = 3,
                    duration: float = 20.0, kick_z: float = 1e-4, kick_pitch: float = 1e-4,
-                   skip: float = 0.5, order: int = 4,
+                   skip: float = 0.5, order: int = 4, linear_limit: float = 1e-3,
                    floquet: FloquetResult | None = None) -> FreeVibration:
     """Kick the coupled model off its periodic orbit and fit its free vibration.
 
@@ -109,6 +121,7 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
     kick_z, kick_pitch : initial displacement from the orbit, paper z (m, down) and pitch (rad)
     skip : seconds left out of the fit at the start
     order : matrix-pencil model order (4: the two heave-pitch pairs)
+    linear_limit : the fit ends where |dz| or l |dpitch| first exceeds this (m)
     floquet : a :func:`floquet_modes` result at the same point (computed when None)
     """
     check_point(v, mmf_kat, damping, dof)
@@ -147,5 +160,6 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
             simulator.AdvanceTo(t[k])
         kin = paper_kinematics(h.plant.GetPositionsAndVelocities(pctx), dof)
         dz[k], dp[k] = float(kin.z) - float(ref.z), float(kin.pitch) - float(ref.pitch)
-    modes = fit_modes(t, dz, dp, pmap.period, skip, order)
-    return FreeVibration(t, dz, dp, modes, fl, time.perf_counter() - t_wall)
+    lever = max(abs(x) for x in model.scm_x)
+    modes, fit_end = fit_modes(t, dz, dp, pmap.period, skip, order, linear_limit, lever)
+    return FreeVibration(t, dz, dp, modes, fit_end, fl, time.perf_counter() - t_wall)
