@@ -127,3 +127,20 @@ def test_floquet_6dof_body_gives_the_3dof_modes(ref_cfg):
     for ma, mb in zip(a.modes, b.modes):
         np.testing.assert_allclose([mb["f_hz"], mb["sigma_per_s"]],
                                    [ma["f_hz"], ma["sigma_per_s"]], rtol=1e-6)
+
+
+def test_simulate_with_skyhook_decays_and_reports_power(ref_cfg):
+    """`simulate --model coupled --damping C` from z(0) = 40 mm: without dampers this beat grows
+    (envelope +0.17 1/s, README); with C_CURE (sigma -0.29, -0.43 1/s) the swing of z in the
+    fourth second is expected at exp(-0.29 * 3) ~ 0.42 of the first one or less; < 0.6
+    asserted. The damper power is the absorbed c sum z_dot_k^2 >= 0."""
+    from maglev_drake.studies.simulate import run_summary, simulate
+
+    run = simulate(ref_cfg, "coupled", 14.0, 310.0, 40.0, 4.0, damping=C_CURE)
+    assert run.status == "ok"
+    z = run.dataset["z"]
+    first, last = (z.sel(time=slice(a, a + 1.0)).values for a in (0.0, 3.0))
+    assert np.ptp(last) < 0.6 * np.ptp(first)
+    s = run_summary(run)
+    assert s["damping_ns_per_m"] == C_CURE and s["damper_power_peak_w"] > 0
+    assert float(run.dataset["damper_power"].min()) >= 0

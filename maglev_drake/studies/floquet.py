@@ -40,8 +40,9 @@ one is not):
   (:func:`maglev_drake.studies.modes.trim`) with the periodic steady currents at that pose.
   The Jacobian is Phi - I from the first monodromy; chord iterations reuse it.
 * Phi by central finite differences, one Simulator run of one period per column and sign, with
-  steps scaled to the state's units (1 um / 1 urad, 10 um/s, 10 mA). The eigenproblem is solved
-  on D^-1 Phi D (D = those steps).
+  steps scaled to the state's units (1 um / 1 urad, 10 um/s, 10 mA); the modes change by
+  < 1e-7 relative when all steps are scaled by 0.1 or 10. The eigenproblem is solved on
+  D^-1 Phi D (D = those steps).
 * Multipliers: two at 1 (the phase along the orbit and the longitudinal momentum), one 0 per
   slot that always enters empty, the electrical ones near exp(-T / tau) and the two heave-pitch
   pairs. The two oscillatory pairs with the largest Re lambda are the heave-pitch modes (the
@@ -73,11 +74,13 @@ from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.systems.coil_current_system import steady_currents
 from maglev_drake.em.coil_window import first_slot
 from maglev_drake.dynamics.vehicle import DOFS, N_STATE, paper_kinematics, paper_state
-from maglev_drake.studies.modes import _shape
+from maglev_drake.studies.modes import _Q_VERTICAL, _shape
 
 # Position index of the plant's x, and of its x velocity, per dof (vehicle.py's layouts).
 X_INDEX = {3: 0, 6: 3}
 XDOT_INDEX = {3: 3, 6: 9}
+# Position indices of the body's z and pitch (Drake axes) in the plant's state, per dof.
+HEAVE_PITCH_Q = {dof: q[1:] for dof, q in _Q_VERTICAL.items()}
 # Finite-difference steps: positions (m, rad), velocities (m/s, rad/s), coil currents (kA).
 FD_STEP = (1e-6, 1e-5, 1e-5)
 # Newton shooting stops when every residual is below this many finite-difference steps.
@@ -145,9 +148,9 @@ class PeriodMap:
         self.n_coils = self.j_hi - self.j_lo + 1
         nq = self.handles.plant.num_positions()
         self.x_index, self.xdot_index = X_INDEX[dof], XDOT_INDEX[dof]
-        steps = np.concatenate([np.full(nq, FD_STEP[0]), np.full(self.n_plant - nq, FD_STEP[1]),
-                                np.full(self.n_coils, FD_STEP[2])])
-        self.fd_step = steps
+        self.fd_step = np.concatenate([np.full(nq, FD_STEP[0]),
+                                       np.full(self.n_plant - nq, FD_STEP[1]),
+                                       np.full(self.n_coils, FD_STEP[2])])
         self.evaluations = 0
 
     @property
@@ -160,8 +163,9 @@ class PeriodMap:
         i = steady_currents(self.model, self.cfg, self.v, z, pitch, self.x0)
         return np.concatenate([plant, i[self.j_lo:self.j_hi + 1]])
 
-    def load(self, s, context=None, plant_context=None, coil_context=None, coil_offset=None):
-        """Write reduced state ``s`` into a root context (default: this map's own)."""
+    def load(self, s, context=None, plant_context=None, coil_context=None):
+        """Write reduced state ``s`` into a root context (default: this map's own; another
+        diagram's needs a line with the same coil positions)."""
         ctx = self.context if context is None else context
         pctx = self.plant_context if plant_context is None else plant_context
         cctx = self.coil_context if coil_context is None else coil_context
@@ -170,8 +174,7 @@ class PeriodMap:
         plant[self.x_index] += self.x0
         pctx.get_mutable_continuous_state_vector().SetFromVector(plant)  # [q; v]
         i = np.zeros(cctx.num_continuous_states())
-        j = self.j_lo if coil_offset is None else coil_offset
-        i[j:j + self.n_coils] = s[self.n_plant:]
+        i[self.j_lo:self.j_hi + 1] = s[self.n_plant:]
         cctx.get_mutable_continuous_state_vector().SetFromVector(i)
 
     def __call__(self, s, record=None):
@@ -304,7 +307,7 @@ def select_modes(lam, vec, dof, lever, nq, n=2):
     if len(osc) < n:
         raise RuntimeError(f"found {len(osc)} oscillatory Floquet exponents, need {n}")
     modes = []
-    iq = {3: (1, 2), 6: (5, 1)}[dof]
+    iq = HEAVE_PITCH_Q[dof]
     for k in osc[:n]:
         e = complex(lam[k])
         heave, pitch = _shape(vec[:nq, k], dof, lever)

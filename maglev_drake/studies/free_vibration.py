@@ -37,8 +37,8 @@ from maglev_drake.config import Config, ConfigError
 from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.vehicle import paper_kinematics
-from maglev_drake.studies.floquet import (FloquetResult, check_point, fixed_step_config,
-                                          floquet_modes)
+from maglev_drake.studies.floquet import (HEAVE_PITCH_Q, FloquetResult, check_point,
+                                          fixed_step_config, floquet_modes)
 
 
 def matrix_pencil(y, order: int, pencil: int | None = None):
@@ -125,9 +125,11 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
     floquet : a :func:`floquet_modes` result at the same point (computed when None)
     """
     check_point(v, mmf_kat, damping, dof)
-    if not (np.isfinite(duration) and duration > skip + 1.0):
-        raise ConfigError("duration", duration, f"must be a finite time > skip + 1 = {skip + 1} s")
+    if not (np.isfinite(duration) and duration > skip + 3.0):
+        raise ConfigError("duration", duration, f"must be a finite time > skip + 3 = {skip + 3} s")
     fl = floquet_modes(cfg, v, mmf_kat, damping, dof) if floquet is None else floquet
+    if (fl.v, fl.mmf_kat, fl.damping, fl.dof) != (v, mmf_kat, damping, dof):
+        raise ValueError("the Floquet result belongs to another operating point")
     pmap = fl.period_map
     t_wall = time.perf_counter()
     model = pmap.model
@@ -139,14 +141,11 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
     if h.coils.model.line.x_first != model.line.x_first:
         raise RuntimeError("the lengthened line moved its coils")
     simulator = Simulator(diagram)
-    n_steps, sim_config = fixed_step_config(pmap.period)
-    if n_steps != pmap.steps:
-        raise RuntimeError("the free vibration and the Floquet map must share the step")
-    ApplySimulatorConfig(sim_config, simulator)
+    ApplySimulatorConfig(fixed_step_config(pmap.period, pmap.period / pmap.steps)[1], simulator)
     ctx = simulator.get_mutable_context()
     pctx = h.plant.GetMyMutableContextFromRoot(ctx)
     s = fl.orbit.copy()
-    iz, ip = {3: (1, 2), 6: (5, 1)}[dof]
+    iz, ip = HEAVE_PITCH_Q[dof]
     s[iz] += z_paper(kick_z)
     s[ip] += pitch_paper(kick_pitch)
     pmap.load(s, ctx, pctx, h.coils.GetMyMutableContextFromRoot(ctx))
