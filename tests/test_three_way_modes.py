@@ -7,7 +7,10 @@
   about its periodic orbit (Simulator, finite differences);
 * the free vibration of the same diagram: tests/test_floquet.py (1 % / 10 % against Floquet).
 
-The first two share no code beyond the coil parameters and the coupling closed form. Tolerance
+On the way to their results the first two share no code beyond the coil parameters and the
+coupling closed form (the Drake model interpolates it by a spline; its mechanics is Drake's
+plant, its integration Drake's RK5; the moving-frame side has its own mass matrix and exact
+first-order current response). Tolerance
 of the issue: frequencies within 0.5 %, sigma within 5 % (or 0.01 1/s where |sigma| is small);
 measured at these points: f to 2e-4, sigma to 8e-4 relative. Mode shapes: the complex ratio
 heave / pitch within 1 % in magnitude and 1 degree in phase (measured: 0.5 %, 0.2 degrees).
