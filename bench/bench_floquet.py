@@ -3,7 +3,8 @@
 1. Headline point (14 m/s, 310 kAt): wall time of ``floquet_modes`` first in the process (force
    tables from the cache, the coupling spline built) and again (warm); the same process's 10 s
    coupled ``simulate`` run as the baseline (ratio), and the machine load.
-2. Step convergence: the default RK5 step (T / N <= 5 ms) against T / 20.
+2. Step convergence: the default RK5 step (T / N, N >= 8, <= 5 ms) against T / 20 at the
+   headline point, and at 100 m/s the time-domain model's 5 ms (N = 1) against N = 8 and 16.
 3. Free vibration, 20 s from the kicked orbit (0.1 mm, 0.1 mrad), fitted, against Floquet at
    several speeds (issue 8, item 3).
 4. Skyhook dampers: the smallest c (bisection to 1 N s/m) with zeta >= 2 % for both modes at
@@ -49,13 +50,19 @@ def main():
     run_summary(simulate(cfg, "coupled", V, MMF, 40.0, 10.0))
     sim_s = time.perf_counter() - t
     fine = floquet_modes(cfg, V, MMF, max_step=first.period_s / 20)
+    T100 = cfg.ground.pitch / 100.0
+    high = [{"steps_per_period": r.steps_per_period, "modes": modes(r)}
+            for r in (floquet_modes(cfg, 100.0, MMF, max_step=step)
+                      for step in (0.005, T100 / 8, T100 / 16))]
+    print(f"100 m/s: {high}", flush=True)
     out["headline"] = {
         "v_mps": V, "mmf_kat": MMF, "first_call_s": cold, "warm_call_s": warm_s,
         "period_runs": warm.period_runs, "newton_iterations": warm.newton_iterations,
         "simulate_coupled_10s_s": sim_s, "warm_over_simulate": warm_s / sim_s,
         "result": first.to_dict(),
         "step_convergence": {"steps_per_period": [first.steps_per_period, fine.steps_per_period],
-                             "modes": [modes(first), modes(fine)]}}
+                             "modes": [modes(first), modes(fine)],
+                             "v_100_mps": high}}
     print(f"headline: first {cold:.2f} s, warm {warm_s:.2f} s ({warm.period_runs} one-period "
           f"runs); 10 s simulate {sim_s:.2f} s; modes {modes(first)}; T/20: {modes(fine)}",
           flush=True)

@@ -22,10 +22,10 @@ model of the physics (window, taper, wake, both EMF terms, the x-pitch inertia c
 3-DOF joints) that could disagree with it; the moving-frame matrix H(Omega) of
 :mod:`maglev_drake.studies.stability` is then an independent check, not a copy.
 
-What is computed, all through Drake's ``Simulator`` (fixed-step RK5, the coupled model's
-:data:`maglev_drake.studies.simulate.INTEGRATOR` step, rounded down to T / N so a period is
-N whole steps; a fixed-step map is a smooth function of its initial state, an error-controlled
-one is not):
+What is computed, all through Drake's ``Simulator`` (fixed-step RK5 of T / N, N >= 8 whole
+steps per period and no longer than the coupled model's time-domain step of
+:data:`maglev_drake.studies.simulate.INTEGRATOR`; a fixed-step map is a smooth function of its
+initial state, an error-controlled one is not):
 
 * The reduced state: the plant's state (x relative to the orbit's phase x0) and the currents
   of the coils j_lo .. j_hi that any SCM's coupling window (:func:`coil_window.first_slot`,
@@ -81,6 +81,11 @@ X_INDEX = {3: 0, 6: 3}
 XDOT_INDEX = {3: 3, 6: 9}
 # Position indices of the body's z and pitch (Drake axes) in the plant's state, per dof.
 HEAVE_PITCH_Q = {dof: q[1:] for dof, q in _Q_VERTICAL.items()}
+# Fewest RK5 steps per coil period. The coil currents are driven at n v / p: with the time-domain
+# model's 5 ms steps a period gets N = 6 at 14 m/s (sigma within 1e-4 of N = 20) but N = 3 at
+# 30 m/s (0.8 % off) and N = 1 at 100 m/s, where sigma even changes sign (-0.018 instead of
+# +0.022 1/s); from N = 8 on f and sigma change by < 1e-5 relative (N = 16) at 14-100 m/s.
+MIN_STEPS = 8
 # Finite-difference steps: positions (m, rad), velocities (m/s, rad/s), coil currents (kA).
 FD_STEP = (1e-6, 1e-5, 1e-5)
 # Newton shooting stops when every residual is below this many finite-difference steps.
@@ -104,11 +109,15 @@ def check_point(v, mmf_kat, damping, dof):
 
 
 def fixed_step_config(period: float, max_step: float | None = None):
-    """(steps per period N, SimulatorConfig) of fixed-step RK5 with step T / N <= max_step."""
+    """(steps per period N, SimulatorConfig) of fixed-step RK5 with step T / N <= max_step;
+    by default N >= :data:`MIN_STEPS` and T / N <= the coupled model's time-domain step."""
     from maglev_drake.studies.simulate import INTEGRATOR
 
     scheme, cap, _, _ = INTEGRATOR["coupled"]
-    n = max(1, math.ceil(period / (cap if max_step is None else max_step) - 1e-9))
+    if max_step is None:
+        n = max(MIN_STEPS, math.ceil(period / cap - 1e-9))
+    else:
+        n = max(1, math.ceil(period / max_step - 1e-9))
     return n, SimulatorConfig(integration_scheme=scheme, max_step_size=period / n,
                               use_error_control=False)
 
@@ -362,8 +371,8 @@ def floquet_modes(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, d
         Skyhook damping c per SCM position and side (N s/m); 0: none.
     dof : 3 or 6
     max_step : float, optional
-        Largest RK5 step (s); default the coupled model's time-domain step. The step used is
-        T / N with N = ceil(T / max_step).
+        Largest RK5 step (s): the step is T / N with N = ceil(T / max_step). Default: N >=
+        :data:`MIN_STEPS` and T / N <= the coupled model's time-domain step.
     x0 : float
         Body x at the orbit's phase (m); the coupling window must lie on the line.
 

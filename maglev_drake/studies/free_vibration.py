@@ -21,8 +21,9 @@ the fit ends where the motion leaves the linear range: at the first sample with 
 l |dpitch| (l = max |X_i|) above ``linear_limit`` (1 mm by default; a growing mode with
 sigma = 0.28 1/s takes a 0.1 mm kick to 27 mm in 20 s, where the frequency has dropped 2 %).
 
-Integration: the same fixed-step RK5 of T / N as the Floquet map (steps land on every t_k);
-its error is measured there (N = 6 and 20 agree to 1e-5 in f and sigma, bench_floquet.py).
+Integration: the same fixed-step RK5 of T / N as the Floquet map (steps land on every t_k), so
+both share its error (:data:`maglev_drake.studies.floquet.MIN_STEPS`: < 1e-5 from N = 8 on);
+the moving-frame modes of :mod:`maglev_drake.studies.stability` do not.
 """
 
 from __future__ import annotations
