@@ -12,7 +12,7 @@ coupling closed form (the Drake model interpolates it by a spline; its mechanics
 plant, its integration Drake's RK5; the moving-frame side has its own mass matrix and exact
 first-order current response). Tolerance
 of the issue: frequencies within 0.5 %, sigma within 5 % (or 0.01 1/s where |sigma| is small);
-measured at these points: f to 2e-4, sigma to 8e-4 relative. Mode shapes: the complex ratio
+measured: f to 2e-4, sigma to 8e-4 relative (100 m/s: sigma to 0.001 1/s). Mode shapes: the complex ratio
 heave / pitch within 1 % in magnitude and 1 degree in phase (measured: 0.5 %, 0.2 degrees).
 """
 
@@ -24,8 +24,10 @@ from maglev_drake.studies.stability import harmonic_modes
 
 
 @pytest.mark.parametrize("v, mmf, damping", [(14.0, 310.0, 0.0), (14.0, 310.0, 450.0),
-                                             (9.5, 310.0, 0.0)])
+                                             (9.5, 310.0, 0.0), (100.0, 310.0, 0.0)])
 def test_harmonic_matches_floquet(ref_cfg, v, mmf, damping):
+    """At 100 m/s a coil period is 3.6 ms: with fewer than ~4 RK5 steps per period the Floquet
+    sigma is wrong, even in sign (floquet.MIN_STEPS); this point guards that."""
     h = harmonic_modes(ref_cfg, v, mmf, damping)
     f = floquet_modes(ref_cfg, v, mmf, damping)
     for a, b in zip(h, f.modes):
@@ -42,7 +44,7 @@ def test_harmonic_matches_floquet(ref_cfg, v, mmf, damping):
 def test_coupled_trims_agree(ref_cfg):
     """The static coupled trim (each SCM at its own height, all wakes; moving-frame steady
     state) against the Floquet orbit's mean: they differ only by the ripple's nonlinear mean
-    (measured 2 um, 0.2 urad), against 0.3 mm / 50 urad from the mean-force trim."""
+    (measured 1.6 um, 0.2 urad), against 0.3 mm / 50 urad from the mean-force trim."""
     from maglev_drake.studies.stability import coupled_trim
 
     t = coupled_trim(ref_cfg, 14.0, 310.0)
