@@ -26,8 +26,9 @@ from maglev_drake.studies.stability import harmonic_modes
 @pytest.mark.parametrize("v, mmf, damping", [(14.0, 310.0, 0.0), (14.0, 310.0, 450.0),
                                              (9.5, 310.0, 0.0), (100.0, 310.0, 0.0)])
 def test_harmonic_matches_floquet(ref_cfg, v, mmf, damping):
-    """At 100 m/s a coil period is 3.6 ms: with fewer than ~4 RK5 steps per period the Floquet
-    sigma is wrong, even in sign (floquet.MIN_STEPS); this point guards that."""
+    """At 100 m/s a coil period is 3.6 ms: with one RK5 step per period (the time-domain
+    model's 5 ms) the Floquet sigma is wrong in sign (floquet.MIN_STEPS); this point guards
+    that."""
     h = harmonic_modes(ref_cfg, v, mmf, damping)
     f = floquet_modes(ref_cfg, v, mmf, damping)
     for a, b in zip(h, f.modes):
