@@ -144,3 +144,23 @@ def test_simulate_with_skyhook_decays_and_reports_power(ref_cfg):
     s = run_summary(run)
     assert s["damping_ns_per_m"] == C_CURE and s["damper_power_peak_w"] > 0
     assert float(run.dataset["damper_power"].min()) >= 0
+
+
+def test_skyhook_autodiff_damping_matrix(ref_cfg):
+    """The system converts to AutoDiffXd (so a diagram with it can be linearised); its velocity
+    Jacobian is the closed-form damping matrix of 2 n dampers: d Q_z / d z_dot = -2 n c,
+    d Q_pitch / d pitch_dot = -2 c cos^2(pitch) sum X_k^2 (Drake axes; 1e-12)."""
+    from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
+
+    from maglev_drake.dynamics.systems.skyhook_damper_system import SkyhookDamperSystem
+
+    veh, c = ref_cfg.vehicle, 1000.0
+    ad = SkyhookDamperSystem(veh, c, 3).ToAutoDiffXd()
+    ctx = ad.CreateDefaultContext()
+    x = np.array([0.0, -0.04, 0.002, 14.0, -0.01, 0.02])
+    ad.get_input_port(0).FixValue(ctx, InitializeAutoDiff(x).ravel())
+    grad = ExtractGradient(ad.GetOutputPort("generalized_force").Eval(ctx))
+    X = np.asarray(veh.scm_x)
+    np.testing.assert_allclose(grad[1, 4], -2 * len(X) * c, rtol=1e-12)
+    np.testing.assert_allclose(grad[2, 5], -2 * c * np.cos(0.002) ** 2 * np.sum(X ** 2),
+                               rtol=1e-12)
