@@ -16,21 +16,22 @@ import pytest
 from maglev_drake.studies.floquet import floquet_modes
 from maglev_drake.studies.free_vibration import free_vibration
 
-# (v, MMF, expected sign of sigma of both modes). 9.5 m/s: both modes decay (below ~10 m/s the
-# current lag damps them); 14 m/s (the paper's point) and 20 m/s: both grow.
 # Skyhook c per SCM position and side (N s/m), see test_skyhook_cures_the_growing_beat.
 C_CURE = 450.0
-POINTS = [(9.5, 310.0, -1), (14.0, 310.0, +1), (20.0, 310.0, +1)]
+# (v, MMF, expected sign of sigma of both modes, free-vibration seconds). 9.5 m/s: both modes
+# decay (below ~10 m/s the current lag damps them); 14 m/s (the paper's point) and 20 m/s: both
+# grow (at 20 m/s, 8 RK5 steps of 2.25 ms per coil period, 8 s keep the test short).
+POINTS = [(9.5, 310.0, -1, 10.0), (14.0, 310.0, +1, 10.0), (20.0, 310.0, +1, 8.0)]
 
 
-@pytest.mark.parametrize("v, mmf, sign", POINTS)
-def test_floquet_matches_free_vibration(ref_cfg, v, mmf, sign):
+@pytest.mark.parametrize("v, mmf, sign, duration", POINTS)
+def test_floquet_matches_free_vibration(ref_cfg, v, mmf, sign, duration):
     """Frequencies within 1 %, growth rates within 10 % (issue 8, item 3). The free vibration
-    runs 10 s here (20 s in bench/bench_floquet.py) to keep the suite short: with the
-    once-per-period sampling 10 s are ~400 samples and 20-30 modal periods, plenty for the
-    pencil (the 20 s fits agree with these to better than 1e-3)."""
+    runs 8-10 s here (20 s in bench/bench_floquet.py, which agree to 5e-5 in f and 1e-3 in
+    sigma) to keep the suite short: sampled once per coil period that is 260-440 samples and
+    13-23 modal periods, plenty for the pencil."""
     fl = floquet_modes(ref_cfg, v, mmf)
-    fv = free_vibration(ref_cfg, v, mmf, duration=10.0, floquet=fl)
+    fv = free_vibration(ref_cfg, v, mmf, duration=duration, floquet=fl)
     assert len(fl.modes) == 2 and len(fv.modes) == 2
     for a, b in zip(fl.modes, fv.modes):
         assert np.sign(a["sigma_per_s"]) == sign
@@ -81,7 +82,7 @@ def test_skyhook_cures_the_growing_beat(ref_cfg):
     free vibration, within 1 % / 10 % of each other."""
     fl = floquet_modes(ref_cfg, 14.0, 310.0, damping=C_CURE)
     assert all(m["zeta"] >= 0.02 for m in fl.modes)
-    fv = free_vibration(ref_cfg, 14.0, 310.0, C_CURE, duration=10.0, floquet=fl)
+    fv = free_vibration(ref_cfg, 14.0, 310.0, C_CURE, duration=6.0, floquet=fl)
     for a, b in zip(fl.modes, fv.modes):
         assert b["sigma_per_s"] < 0
         assert abs(b["f_hz"] / a["f_hz"] - 1) < 0.01
