@@ -82,9 +82,20 @@ def _modes(args) -> int:
 
 def _modes_coupled(cfg, args) -> int:
     """Floquet modes of the coupled Drake model (coil currents as state) at one point."""
-    from maglev_drake.studies.floquet import floquet_modes
+    from maglev_drake.studies.floquet import NoLevitation, floquet_modes
 
-    res = floquet_modes(cfg, args.v, args.mmf, args.damping, args.dof)
+    try:
+        res = floquet_modes(cfg, args.v, args.mmf, args.damping, args.dof)
+    except NoLevitation as e:  # like `stability`: a point without a trim has null modes
+        if args.json:
+            print(json.dumps({"v_mps": args.v, "mmf_kat": args.mmf,
+                              "damping_ns_per_m": args.damping, "dof": args.dof,
+                              "levitates": False, "trim": None,
+                              "modes": [{"mode": k, "f_hz": None, "sigma_per_s": None,
+                                         "zeta": None, "shape": None} for k in (1, 2)]}))
+        else:
+            print(f"coupled model, v = {args.v} m/s, MMF = {args.mmf} kAt: no modes ({e})")
+        return 0
     out = res.to_dict()
     if args.json:
         print(json.dumps(out, allow_nan=False))

@@ -105,6 +105,16 @@ def test_cli_modes_coupled_json():
     assert set(out["trim"]) >= {"z_m", "pitch_rad"}
 
 
+def test_cli_modes_coupled_without_levitation(capsys):
+    """Below the levitation speed (5 m/s: the weight exceeds the lift at every height) the
+    modes are null, as in `stability`."""
+    from maglev_drake.cli import main
+
+    assert main(["modes", "--model", "coupled", "--v", "5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["levitates"] is False and [m["f_hz"] for m in out["modes"]] == [None, None]
+
+
 @pytest.mark.parametrize("args, key", [
     (("modes", "--damping", "100"), "damping"),
     (("modes", "--model", "coupled", "--damping", "-1"), "damping"),

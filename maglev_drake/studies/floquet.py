@@ -248,6 +248,7 @@ class FloquetResult:
         """Strict-JSON-able summary (no arrays beyond short lists, no NaN)."""
         return {"v_mps": self.v, "mmf_kat": self.mmf_kat, "damping_ns_per_m": self.damping,
                 "dof": self.dof, "model": "coupled (Floquet, Drake Simulator)",
+                "levitates": True,
                 "period_s": self.period_s, "steps_per_period": self.steps_per_period,
                 "modes": self.modes, "trim": self.trim,
                 "electrical_exponents_per_s": self.electrical_exponents,
@@ -335,10 +336,15 @@ def select_modes(lam, vec, dof, lever, nq, n=2):
     return modes, others
 
 
+class NoLevitation(ValueError):
+    """The magnets cannot carry the weight at this point: no trim, no orbit, no modes."""
+
+
 def start_guess(cfg: Config, v: float, mmf_kat: float, dof: int = 3):
     """Paper (z, pitch) to start the shooting from: the mean-force trim; where its solver
     stalls (it does at some speeds, e.g. 20 m/s), a least-squares solve of the same balance
-    from the level-body heave balance. ValueError if the magnets cannot carry the weight."""
+    from the level-body heave balance. :class:`NoLevitation` if the magnets cannot carry the
+    weight."""
     from maglev_drake.dynamics.mean_levitation import curves_for
     from maglev_drake.studies.modes import _balance, trim
 
@@ -347,7 +353,7 @@ def start_guess(cfg: Config, v: float, mmf_kat: float, dof: int = 3):
         return trim(cfg, curves, dof)
     except ValueError as e:
         if "cannot carry" in str(e):
-            raise
+            raise NoLevitation(str(e)) from None
     veh = cfg.vehicle
     lift = np.array([2 * curves.force(np.full(len(veh.scm_x), z)).sum() for z in curves.z])
     z_level = curves.z[np.argmax(lift + veh.mass * veh.gravity <= 0)]
@@ -384,7 +390,7 @@ def floquet_modes(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, d
     ------
     ConfigError
         For a bad point (before any work).
-    ValueError
+    NoLevitation
         When the mean forces cannot carry the weight (no trim to start from).
     """
     check_point(v, mmf_kat, damping, dof)
