@@ -59,13 +59,15 @@ def test_planar_accelerations_equal_the_plant():
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
 
 
-def test_recording_equals_direct_evaluation():
+@pytest.mark.parametrize("damping", [0.0, 2e4])
+def test_recording_equals_direct_evaluation(damping):
     """The fast record of a coupled run (forces, drag, Joule power and accelerations at every
     sample, from the step log) equals the diagram evaluated at the sampled full state (plant
     state from the run's interpolant, coil currents from a cubic Hermite spline of the logged
-    states): 1e-9 of each quantity's peak (the compiled kernel vs the diagram's own call)."""
+    states): 1e-9 of each quantity's peak (the compiled kernel vs the diagram's own call);
+    with skyhook dampers also their absorbed power and their share of the accelerations."""
     cfg = CFG
-    m = _build(cfg, "coupled", V, MMF, 3, None)
+    m = _build(cfg, "coupled", V, MMF, 3, None, damping)
     pidx = _plant_index(m)
     sim = Simulator(m.diagram)
     ctx = sim.get_mutable_context()
@@ -84,7 +86,8 @@ def test_recording_equals_direct_evaluation():
     ds = _record(m, spline(t), t, cfg, 3, (t_log, x_log, xd_log))
     full = CubicHermiteSpline(t_log, x_log, xd_log, axis=0)(t[::37])
     full[:, pidx] = spline(t[::37])[:, local]
-    direct = {k: [] for k in ("scm_forces", "drag", "joule_power")}
+    names = ("scm_forces", "drag", "joule_power") + (("damper_power",) if damping else ())
+    direct = {k: [] for k in names}
     acc = []
     ev = m.diagram.CreateDefaultContext()
     pctx = m.plant.GetMyContextFromRoot(ev)
@@ -97,6 +100,8 @@ def test_recording_equals_direct_evaluation():
     pairs = (("fz_scm", np.array(direct["scm_forces"])), ("drag", np.array(direct["drag"])[:, 0]),
              ("joule_power", np.array(direct["joule_power"])[:, 0]),
              ("z_ddot", -acc[:, 1]), ("pitch_ddot", -acc[:, 2]))
+    if damping:
+        pairs += (("damper_power", np.array(direct["damper_power"])[:, 0]),)
     for name, ref in pairs:
         np.testing.assert_allclose(ds[name].values[::37], ref, rtol=0,
                                    atol=1e-9 * np.abs(ref).max(), err_msg=name)
