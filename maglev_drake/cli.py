@@ -1,28 +1,38 @@
 """Command-line interface: ``maglev-drake <command> [options]``.
 
-Exit status: 0 success, 1 a run stopped early (vehicle out of range, solver failure), 2 bad
-input (the message names the field and what is allowed).
+Exit status: 0 success; 1 a run stopped early (vehicle out of range, touchdown, solver
+failure), its data kept; 2 bad input: one line naming the option or key, its value and what
+is allowed (also for inputs whose estimated memory or time is over the limit); 3 an internal
+error (a bug: one line, ``--debug`` shows the traceback). Every command checks all its inputs
+and output paths before any work.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+import traceback
+import warnings
 from pathlib import Path
 
 from maglev_drake.config import ConfigError, load_config
+from maglev_drake.inputs import (RunStopped, check_duration, check_mmf, check_out_dir,
+                                 check_out_file, check_speed, to_json)
 
-
-class RunStopped(Exception):
-    """A run ended early for a physical reason; the data up to then was kept."""
+# Option name shown in errors, per parameter of the study functions (simulate, sweep).
+OPTION_NAMES = {"v": "--v", "mmf_kat": "--mmf", "z0_mm": "--z0-mm", "duration": "--duration",
+                "model": "--model", "dof": "--dof", "out_dir": "--out", "speeds": "--v",
+                "mmfs": "--mmf", "workers": "--workers", "scheduler": "--scheduler"}
+# File types `simulate --out` can write.
+RUN_SUFFIXES = (".nc",)
 
 
 def _forces(args) -> int:
     from maglev_drake.output.report import write_forces
 
-    out = Path(args.out)
-    write_forces(load_config(args.config), out)
+    cfg = load_config(args.config)
+    out = check_out_dir("--out", args.out)
+    write_forces(cfg, out)
     print(f"wrote {out}/force_tables.nc, fig05_line_forces.png, fig05b_steady_forces.png, "
           "fig07_equilibrium.png, equilibrium.json")
     return 0
@@ -36,7 +46,7 @@ def _equilibrium(args) -> int:
     tables = load_tables(cfg, progress=True)  # tqdm writes to stderr
     eq = equilibrium_table(tables, cfg.vehicle.mass, cfg.vehicle.gravity)
     if args.json:
-        print(json.dumps(eq))
+        print(to_json(eq))
         return 0
     print(f"theory equilibrium z0 (mm), weight m g = {eq['weight_N']:.0f} N")
     print("  v (m/s) " + "".join(f"{m:>10.0f} kAt" for m in tables.mmf.values))
@@ -51,13 +61,21 @@ def _modes(args) -> int:
     from maglev_drake.dynamics.mean_levitation import curves_for
     from maglev_drake.studies.modes import hand_modes, linearize_modes
 
+    from maglev_drake.studies.modes import NoTrim
+
     cfg = load_config(args.config)
-    curves = curves_for(cfg, args.v, args.mmf)
-    table = linearize_modes(cfg, curves, args.dof)
-    out = {"v_mps": args.v, "mmf_kat": args.mmf, **table.to_dict(),
-           "hand_2dof_freq_hz": [float(f) for f in hand_modes(cfg, curves)]}
+    v, mmf = check_speed("--v", args.v, cfg), check_mmf("--mmf", args.mmf)
+    curves = curves_for(cfg, v, mmf)
+    try:
+        table = linearize_modes(cfg, curves, args.dof)
+        hand = hand_modes(cfg, curves)
+    except NoTrim as e:
+        raise ConfigError("--mmf", mmf, f"{e}: choose another --mmf or --v (or vehicle.mass)",
+                          {"--v": v}) from None
+    out = {"v_mps": v, "mmf_kat": mmf, **table.to_dict(),
+           "hand_2dof_freq_hz": [float(f) for f in hand]}
     if args.json:
-        print(json.dumps(out))
+        print(to_json(out))
         return 0
     print(f"trim: z = {table.z_eq * 1e3:.3f} mm (down), pitch = {table.pitch_eq * 1e3:.4f} mrad "
           f"(v = {args.v} m/s, MMF = {args.mmf} kAt, {args.dof}-DOF)")
@@ -82,19 +100,25 @@ def _modes_args(p):
 def _simulate(args) -> int:
     from maglev_drake.studies.simulate import run_summary, save_run, simulate
 
+    from maglev_drake.studies.simulate import check_run
+
     cfg = load_config(args.config)
+    if args.out:
+        check_out_file("--out", args.out, RUN_SUFFIXES)
+    check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
+              names=OPTION_NAMES)
     res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
                    progress=not args.json)
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
     if args.json:
-        print(json.dumps(summary))
+        print(to_json(summary))
     else:
         print(f"{args.model} model, v = {args.v} m/s, MMF = {args.mmf} kAt, z(0) = {args.z0_mm} mm:"
               f" {res.status} ({res.wall_time:.2f} s wall)")
         for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp"):
-            print(f"  {k:10s} {summary[k]:+.6f}")
+            print(f"  {k:10s} {summary[k]:+.6f}" if summary.get(k) is not None else f"  {k:10s} none")
         if "beat_hz" in summary:
             print(f"  beat (z)   {summary['beat_hz']['z']:.3f} Hz; modal peaks of z'': " + ", ".join(
                 f"{p['freq_hz']:.3f} Hz" for p in summary["modal_peaks"]["z_ddot"]))
@@ -131,6 +155,8 @@ def _simulate_args(p):
 def _reproduce(args) -> int:
     from maglev_drake.output.report import reproduce
 
+    load_config(args.config)
+    check_out_dir("--out", args.out)
     return reproduce(args.config, args.out, quick=args.quick)
 
 
@@ -151,7 +177,7 @@ def _equilibrium_args(p):
 def _sweep(args) -> int:
     """Run or resume the sweep, write its results and Figs. 12-14.
 
-    Exit status 0 when every case is ``"ok"``, 1 when some failed (they are recorded).
+    Exit status 0 when every case is ``"ok"``, 1 when some stopped early (they are recorded).
     """
     from maglev_drake.output.plots_sweep import plot_sweep
     from maglev_drake.studies.sweep import parse_list, parse_range, run_sweep
@@ -159,20 +185,19 @@ def _sweep(args) -> int:
     cfg = load_config(args.config)
     z_max = float(cfg.numerics.z_grid_mm[-1])
     z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
-    speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, 1000.0)
-    mmfs = parse_list(args.mmf, "--mmf", cfg.numerics.mmfs_kat, 0.0, 10000.0)
-    if args.duration is not None and not args.duration > 0:
-        raise ConfigError("--duration", args.duration, "must be > 0 s")
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError("--workers", args.workers, "must be >= 1")
-    if args.workers is not None and args.scheduler is not None:
-        raise ConfigError("--workers", args.workers, "cannot be combined with --scheduler")
+    speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, float("inf"))
+    mmfs = parse_list(args.mmf, "--mmf", cfg.numerics.mmfs_kat, 0.0, float("inf"))
+    if args.duration is not None:
+        check_duration("--duration", args.duration)
     ds = run_sweep(cfg, args.out, model=args.model, z0_mm=z0, speeds=speeds, mmfs=mmfs,
                    duration=args.duration, workers=args.workers, scheduler=args.scheduler,
-                   keep_series=args.keep_series)
+                   keep_series=args.keep_series, names=OPTION_NAMES)
     paths = plot_sweep(ds, args.out)
     print("wrote " + ", ".join(str(p) for p in paths), file=sys.stderr)
-    return 0 if ds.attrs["cases_failed"] == 0 else 1
+    if ds.attrs["cases_failed"]:
+        raise RunStopped(f"{ds.attrs['cases_failed']} of {ds.attrs['cases']} cases stopped early "
+                         f"(status and reason of each recorded in {Path(args.out) / 'sweep.csv'})")
+    return 0
 
 
 def _sweep_args(p):
@@ -188,8 +213,36 @@ def _sweep_args(p):
     p.add_argument("--out", required=True, help="output folder (resumable)")
 
 
+def _check(args) -> int:
+    """Validate a configuration and estimate its force tables' cost, computing nothing."""
+    from maglev_drake.config import speed_limit
+    from maglev_drake.em.force_tables import _table_work, cache_dir, check_table_cost, table_key
+    from maglev_drake.inputs import memory_budget, time_budget
+
+    cfg = load_config(args.config)
+    check_table_cost(cfg)
+    work, tables, _ = _table_work(cfg)
+    out = {"valid": True, "config_digest": cfg.digest(), "table_key": table_key(cfg),
+           "tables_cached": (cache_dir() / f"tables-{table_key(cfg)}.nc").exists(),
+           "table_memory_bytes": work + tables, "speed_limit_mps": speed_limit(cfg),
+           "memory_limit_bytes": memory_budget(), "wall_time_limit_s": time_budget()}
+    if args.json:
+        print(to_json(out))
+    else:
+        print(f"valid configuration {out['config_digest']} (tables {out['table_key']}, "
+              f"{'cached' if out['tables_cached'] else 'not cached'}); speeds up to "
+              f"{out['speed_limit_mps']:g} m/s")
+    return 0
+
+
+def _check_args(p):
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+
+
 # name: (run(args) -> exit status, add_arguments(parser), help)
 COMMANDS = {
+    "check": (_check, _check_args,
+              "validate a configuration and estimate its cost, computing nothing"),
     "forces": (_forces, _forces_args,
                "compute (or load) the force tables; Fig. 5 and Fig. 7 plots"),
     "equilibrium": (_equilibrium, _equilibrium_args, "theory equilibrium height z0 over v x MMF"),
@@ -202,27 +255,67 @@ COMMANDS = {
 }
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its usage errors as one line (exit status 2)."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {_one_line(message)} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="maglev-drake", description=__doc__,
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = _Parser(prog="maglev-drake", description=__doc__,
+                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = ap.add_subparsers(dest="command", required=True)
     for name, (_, add_args, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
         p.add_argument("--config", help="TOML file layered over the reference vehicle")
+        p.add_argument("--debug", action="store_true",
+                       help="on an error, also print the traceback and any warnings")
         add_args(p)
     return ap
 
 
+def _one_line(text, limit: int = 400) -> str:
+    text = " ".join(str(text).split())
+    return text if len(text) <= limit else text[:limit - 5] + " ..."
+
+
+def run_command(run, args, debug: bool = False) -> int:
+    """The error boundary: ``run(args)``'s exit status, or one line on stderr and the exit
+    status of the failure (2 bad input, 1 run stopped, 3 internal error, 130 interrupted).
+    Warnings raised during the command are shown only with ``debug``."""
+    def fail(kind, e, status):
+        if debug:
+            traceback.print_exc()
+        print(f"maglev-drake: {kind}: {_one_line(e)}", file=sys.stderr)
+        return status
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            status = run(args)
+        except ConfigError as e:
+            status = fail("error", e, 2)
+        except RunStopped as e:
+            status = fail("run stopped", e, 1)
+        except KeyboardInterrupt:
+            status = fail("interrupted", "stopped by the user", 130)
+        except Exception as e:  # a bug: one line, the traceback with --debug
+            status = fail("internal error", f"{type(e).__name__}: {_one_line(e, 200)} (a bug; "
+                          "rerun with --debug for the traceback)", 3)
+    if debug:
+        for w in caught:
+            print(f"warning: {w.category.__name__}: {w.message} ({w.filename}:{w.lineno})",
+                  file=sys.stderr)
+    return status
+
+
 def main(argv=None) -> int:
-    args = build_parser().parse_args(argv)
     try:
-        return COMMANDS[args.command][0](args)
-    except ConfigError as e:
-        print(f"maglev-drake: error: {e}", file=sys.stderr)
-        return 2
-    except RunStopped as e:
-        print(f"maglev-drake: run stopped: {e}", file=sys.stderr)
-        return 1
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # --help (0) or a usage error (2), already printed
+        return e.code if isinstance(e.code, int) else 2
+    return run_command(COMMANDS[args.command][0], args, debug=args.debug)
 
 
 if __name__ == "__main__":

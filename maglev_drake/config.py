@@ -1,7 +1,9 @@
 """Typed configuration of the vehicle, the coils and the numerics, read from TOML.
 
 Every value is validated on load; a bad one raises :class:`ConfigError`, which names the key
-(dotted path), the value and what is allowed. Lengths are in metres, forces in newtons, MMF in
+(dotted path), the value and what is allowed (and, for a rule relating two keys, the other).
+The shipped ``data/reference.toml`` is the one source of default values: the dataclasses have
+none, and :func:`from_dict` fills what a dict leaves out from the reference. Lengths are in metres, forces in newtons, MMF in
 kA-turns, speeds in m/s, times in seconds. Positions follow the paper: x forward along the track,
 y lateral (to the right), z DOWN; the body origin is the centre of the plane through the SCM
 centre lines.
@@ -10,10 +12,13 @@ centre lines.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
+import math
+import os
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any, get_args, get_origin, get_type_hints
@@ -21,50 +26,66 @@ from typing import Any, get_args, get_origin, get_type_hints
 import numpy as np
 
 
-class ConfigError(ValueError):
-    """A configuration value is missing, of the wrong type or out of range."""
+def shorten(value: Any, limit: int = 80) -> str:
+    """``repr(value)`` cut to ``limit`` characters (a long list or text keeps its two ends)."""
+    text = repr(value)
+    if len(text) <= limit:
+        return text
+    keep = (limit - 5) // 2
+    return f"{text[:keep]} ... {text[-keep:]}"
 
-    def __init__(self, key: str, value: Any, allowed: str):
+
+class ConfigError(ValueError):
+    """A configuration value or command-line input is missing, of the wrong type or out of range.
+
+    ``key`` names the value (a dotted config path or a ``--option``), ``allowed`` says what is
+    allowed; ``others`` names the other values a cross-field rule involves, ``{key: value}``.
+    """
+
+    def __init__(self, key: str, value: Any, allowed: str, others: dict | None = None):
         self.key, self.value, self.allowed = key, value, allowed
-        super().__init__(f"invalid configuration value {key} = {value!r}: {allowed}")
+        self.others = dict(others or {})
+        with_ = ", ".join(f"{k} = {shorten(v, 40)}" for k, v in self.others.items())
+        with_ = f" (with {with_})" if with_ else ""
+        super().__init__(f"invalid value {key} = {shorten(value)}{with_}: {allowed}")
 
 
 @dataclass(frozen=True)
 class VehicleConfig:
     """Rigid car body and its magnets (paper Tables 1 and 2)."""
 
-    mass: float = 2935.0
-    inertia: tuple[float, float, float] = (2536.0, 4581.0, 6353.0)
-    cg_z: float = -0.118
-    scm_x: tuple[float, ...] = (1.35, 0.81, -0.81, -1.35)
-    scm_y: float = 1.033
-    polarity: tuple[int, ...] = (1, -1, 1, -1)
-    gravity: float = 9.81
-    touchdown_z: float = 0.095
+    mass: float
+    inertia: tuple[float, float, float]
+    cg_z: float
+    scm_x: tuple[float, ...]
+    scm_y: float
+    polarity: tuple[int, ...]
+    gravity: float
+    touchdown_z: float
 
 
 @dataclass(frozen=True)
 class SCMCoilConfig:
     """Superconducting magnet winding as a rectangular filament loop carrying the MMF."""
 
-    length: float = 0.40
-    height: float = 0.25
+    length: float
+    height: float
 
 
 @dataclass(frozen=True)
 class GroundCoilConfig:
     """Figure-eight null-flux ground coils on each side wall (single-turn equivalent)."""
 
-    pitch: float = 0.36
-    loop_length: float = 0.30
-    loop_height: float = 0.20
-    loop_separation: float = 0.04
-    turns: int = 1
-    wire_radius: float = 0.01
-    time_constant: float = 0.012
-    inductance: float = 0.0
-    lateral_gap: float = 0.06
-    track_length: float = 200.0
+    pitch: float
+    loop_length: float
+    loop_height: float
+    loop_separation: float
+    turns: int
+    wire_radius: float
+    time_constant: float
+    inductance: float
+    lateral_gap: float
+    track_length: float
 
     @property
     def loop_zc(self) -> float:
@@ -76,45 +97,47 @@ class GroundCoilConfig:
 class GuideWheelConfig:
     """Compliant guide wheels of the 6-DOF model (body-frame contact points, paper axes)."""
 
-    x: tuple[float, ...] = (1.0, 1.0, -1.0, -1.0)
-    y: tuple[float, ...] = (-1.2, 1.2, -1.2, 1.2)
-    z: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
-    lateral_stiffness: float = 2.0e7
-    lateral_damping: float = 2.0e4
+    x: tuple[float, ...]
+    y: tuple[float, ...]
+    z: tuple[float, ...]
+    lateral_stiffness: float
+    lateral_damping: float
 
 
 @dataclass(frozen=True)
 class NumericsConfig:
     """Force-table grids, the study grid and the time-domain settings."""
 
-    z_grid_mm: tuple[float, ...] = tuple(float(z) for z in range(0, 101, 2))
-    x_points: int = 180
-    kernel_step: float = 0.5e-3
-    kernel_span: float = 5.0
-    speeds: tuple[float, ...] = (13.0, 14.0, 15.0)
-    mmfs_kat: tuple[float, ...] = (300.0, 310.0, 320.0)
-    harmonics: int = 8
-    motional_emf: bool = True
-    duration: float = 10.0
-    sample_rate: float = 2000.0
+    z_grid_mm: tuple[float, ...]
+    x_points: int
+    kernel_step: float
+    kernel_span: float
+    speeds: tuple[float, ...]
+    mmfs_kat: tuple[float, ...]
+    harmonics: int
+    motional_emf: bool
+    duration: float
+    sample_rate: float
 
 
 @dataclass(frozen=True)
 class Config:
     """Everything a model depends on."""
 
-    vehicle: VehicleConfig = field(default_factory=VehicleConfig)
-    scm: SCMCoilConfig = field(default_factory=SCMCoilConfig)
-    ground: GroundCoilConfig = field(default_factory=GroundCoilConfig)
-    guide_wheels: GuideWheelConfig = field(default_factory=GuideWheelConfig)
-    numerics: NumericsConfig = field(default_factory=NumericsConfig)
+    vehicle: VehicleConfig
+    scm: SCMCoilConfig
+    ground: GroundCoilConfig
+    guide_wheels: GuideWheelConfig
+    numerics: NumericsConfig
 
     def replace(self, **sections: dict) -> "Config":
         """Copy with some fields changed: ``cfg.replace(ground={"lateral_gap": 0.07})``."""
         data = self.to_dict()
         for name, changes in sections.items():
             if name not in data:
-                raise ConfigError(name, changes, f"section must be one of {sorted(data)}")
+                raise ConfigError(name, changes, f"unknown section; allowed: {sorted(data)}")
+            if not isinstance(changes, dict):
+                raise ConfigError(name, changes, "must be a table (dict) of the keys to change")
             data[name] = {**data[name], **changes}
         return from_dict(data)
 
@@ -129,17 +152,22 @@ class Config:
 
 
 _SECTIONS = get_type_hints(Config)
+MAX_INT = 2**31 - 1      # integers beyond this are refused (numpy index arithmetic stays exact)
+MAX_LIST = 10_000        # entries of any list
+MMF_MAX_KAT = 10_000.0   # MMF rule: 0 < MMF <= 10 MA-turns (the paper runs 300-320 kAt)
+CONFIG_MAX_BYTES = 1_000_000  # a --config file larger than this is refused unread
 
 
 def _coerce(key: str, value: Any, typ: Any) -> Any:
-    origin = get_origin(typ)
-    if origin is tuple:
+    """TOML/Python value -> the field's type, or :class:`ConfigError`; total over all values."""
+    if get_origin(typ) is tuple:
         args = get_args(typ)
         if not isinstance(value, (list, tuple)):
             raise ConfigError(key, value, "must be a list")
-        item = args[0]
+        if len(value) > MAX_LIST:
+            raise ConfigError(key, value, f"must have at most {MAX_LIST} entries")
         if len(args) == 2 and args[1] is Ellipsis:
-            return tuple(_coerce(f"{key}[{i}]", v, item) for i, v in enumerate(value))
+            return tuple(_coerce(f"{key}[{i}]", v, args[0]) for i, v in enumerate(value))
         if len(value) != len(args):
             raise ConfigError(key, value, f"must be a list of {len(args)} numbers")
         return tuple(_coerce(f"{key}[{i}]", v, t) for i, (v, t) in enumerate(zip(value, args)))
@@ -150,37 +178,67 @@ def _coerce(key: str, value: Any, typ: Any) -> Any:
     if typ is int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(key, value, "must be an integer")
+        if abs(value) > MAX_INT:
+            raise ConfigError(key, value, f"must be an integer of magnitude <= {MAX_INT}")
         return value
     if typ is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(key, value, "must be a number")
-        if not np.isfinite(value):
-            raise ConfigError(key, value, "must be finite")
-        return float(value)
+        try:
+            out = float(value)
+        except OverflowError:
+            out = math.inf
+        if not math.isfinite(out):
+            raise ConfigError(key, value, "must be a finite number")
+        return out
     raise TypeError(typ)  # pragma: no cover - a dataclass field of an unsupported type
 
 
+@functools.lru_cache(maxsize=1)
+def _reference_text() -> str:
+    return reference_path().read_text(encoding="utf-8")
+
+
+def reference_dict() -> dict:
+    """The shipped reference configuration as nested dicts (a fresh copy): the one source of
+    every default value."""
+    return tomllib.loads(_reference_text())
+
+
 def from_dict(data: dict) -> Config:
-    """Build and validate a :class:`Config` from nested dicts (missing keys take defaults)."""
+    """Build and validate a :class:`Config` from nested dicts.
+
+    Keys and sections left out take the values of the shipped reference
+    (:func:`reference_dict`), the one source of defaults.
+    """
     if not isinstance(data, dict):
         raise ConfigError("<root>", data, "must be a table")
-    sections = {}
+    merged = reference_dict()
     for name, value in data.items():
         if name not in _SECTIONS:
-            raise ConfigError(name, value, f"unknown section; allowed: {sorted(_SECTIONS)}")
-        cls = _SECTIONS[name]
+            raise ConfigError(str(name), value, f"unknown section; allowed: {sorted(_SECTIONS)}")
         if not isinstance(value, dict):
             raise ConfigError(name, value, "must be a table")
-        hints = get_type_hints(cls)
-        kwargs = {}
-        for k, v in value.items():
+        hints = get_type_hints(_SECTIONS[name])
+        for k in value:
             if k not in hints:
-                raise ConfigError(f"{name}.{k}", v, f"unknown key; allowed: {sorted(hints)}")
-            kwargs[k] = _coerce(f"{name}.{k}", v, hints[k])
-        sections[name] = cls(**kwargs)
+                raise ConfigError(f"{name}.{k}", value[k], f"unknown key; allowed: {sorted(hints)}")
+        merged[name] = {**merged[name], **value}
+    sections = {}
+    for name, cls in _SECTIONS.items():
+        hints = get_type_hints(cls)
+        sections[name] = cls(**{k: _coerce(f"{name}.{k}", merged[name][k], t)
+                                for k, t in hints.items()})
     cfg = Config(**sections)
     validate(cfg)
     return cfg
+
+
+def _within(key, value, lo, hi, unit="", lo_open=True):
+    """``lo < value <= hi`` (``lo <= value`` with ``lo_open=False``)."""
+    if not ((lo < value if lo_open else lo <= value) and value <= hi):
+        raise ConfigError(key, value, f"must be {'>' if lo_open else '>='} {lo:g} and <= "
+                                      f"{hi:g}{' ' + unit if unit else ''}")
 
 
 def _positive(key, value):
@@ -188,83 +246,165 @@ def _positive(key, value):
         raise ConfigError(key, value, "must be > 0")
 
 
+def _bounded(key, value, hi):
+    if not abs(value) <= hi:
+        raise ConfigError(key, value, f"must be within [-{hi:g}, {hi:g}] m")
+
+
+def speed_limit(cfg: Config) -> float:
+    """The speed rule of every command: 0 < v <= p fs / 4 (m/s).
+
+    At that speed the force's second harmonic 2 v / p (the dominant excitation, paper §5.1)
+    reaches the Nyquist frequency fs / 2 of the record sampled at ``numerics.sample_rate``:
+    beyond it the record and its spectra alias the excitation. Reference: 180 m/s (648 km/h).
+    """
+    return cfg.ground.pitch * cfg.numerics.sample_rate / 4
+
+
+def check_speed(key: str, v: Any, cfg: Config) -> float:
+    """A speed (m/s) obeying :func:`speed_limit`, else :class:`ConfigError` naming ``key``."""
+    lim = speed_limit(cfg)
+    if isinstance(v, bool) or not isinstance(v, (int, float, np.floating, np.integer)) or \
+            not (math.isfinite(v) and 0 < v <= lim):
+        raise ConfigError(key, v, f"must be a speed > 0 and <= {lim:g} m/s (ground.pitch x "
+                                  "numerics.sample_rate / 4: the force's 2nd harmonic 2v/p below "
+                                  "the record's Nyquist frequency)")
+    return float(v)
+
+
+def check_mmf(key: str, mmf: Any) -> float:
+    """An MMF (kAt) with 0 < MMF <= :data:`MMF_MAX_KAT`, else :class:`ConfigError`."""
+    if isinstance(mmf, bool) or not isinstance(mmf, (int, float, np.floating, np.integer)) or \
+            not (math.isfinite(mmf) and 0 < mmf <= MMF_MAX_KAT):
+        raise ConfigError(key, mmf, f"must be an MMF > 0 and <= {MMF_MAX_KAT:g} kAt")
+    return float(mmf)
+
+
+def _distinct(key, values):
+    if not values:
+        raise ConfigError(key, values, "must list at least one value")
+    if len(set(values)) != len(values):
+        dup = next(x for x in values if values.count(x) > 1)
+        raise ConfigError(key, values, f"must not repeat a value ({dup!r} appears twice)")
+
+
 def validate(cfg: Config) -> None:
-    """Check physical plausibility; raise :class:`ConfigError` on the first violation."""
+    """Check physical plausibility; raise :class:`ConfigError` on the first violation.
+
+    Each key's own range is checked first, then the rules relating two keys (their errors
+    name both). The bounds are generous: they refuse only values no vehicle of this model has.
+    """
     v, s, g, w, n = cfg.vehicle, cfg.scm, cfg.ground, cfg.guide_wheels, cfg.numerics
-    _positive("vehicle.mass", v.mass)
+    # ---- each key on its own
+    _within("vehicle.mass", v.mass, 0, 1e6, "kg")
     for i, j in enumerate(v.inertia):
-        _positive(f"vehicle.inertia[{i}]", j)
-    _positive("vehicle.gravity", v.gravity)
-    _positive("vehicle.scm_y", v.scm_y)
+        _within(f"vehicle.inertia[{i}]", j, 0, 1e12, "kg m^2")
+    _within("vehicle.gravity", v.gravity, 0, 100, "m/s^2")
+    _within("vehicle.scm_y", v.scm_y, 0, 10, "m")
     if not 0 < v.touchdown_z < 0.5:
         raise ConfigError("vehicle.touchdown_z", v.touchdown_z, "must be in (0, 0.5) m")
     if not abs(v.cg_z) < 2.0:
         raise ConfigError("vehicle.cg_z", v.cg_z, "must be within (-2, 2) m")
-    if len(v.scm_x) < 1:
-        raise ConfigError("vehicle.scm_x", v.scm_x, "must list at least one SCM")
-    if len(v.polarity) != len(v.scm_x) or any(p not in (1, -1) for p in v.polarity):
-        raise ConfigError("vehicle.polarity", v.polarity,
-                          f"must be {len(v.scm_x)} entries, each +1 or -1")
-    xs = sorted(v.scm_x)
+    if not 1 <= len(v.scm_x) <= 64:
+        raise ConfigError("vehicle.scm_x", v.scm_x, "must list 1 to 64 SCMs")
+    for i, x in enumerate(v.scm_x):
+        _bounded(f"vehicle.scm_x[{i}]", x, 100)
+    if any(p not in (1, -1) for p in v.polarity):
+        raise ConfigError("vehicle.polarity", v.polarity, "each entry must be +1 or -1")
     for key, val in (("scm.length", s.length), ("scm.height", s.height)):
-        _positive(key, val)
+        _within(key, val, 0, 10, "m")
+    for key, hi in (("pitch", 100), ("loop_length", 100), ("loop_height", 10),
+                    ("wire_radius", 1), ("time_constant", 1e3), ("lateral_gap", 0.5),
+                    ("track_length", 1e7)):
+        _within(f"ground.{key}", getattr(g, key), 0, hi, {"time_constant": "s"}.get(key, "m"))
+    _within("ground.loop_separation", g.loop_separation, 0, 10, "m", lo_open=False)
+    _within("ground.turns", g.turns, 1, 10_000, lo_open=False)
+    _within("ground.inductance", g.inductance, 0, 1e3, "H (0 = Grover formula)", lo_open=False)
+    _within("guide_wheels.lateral_stiffness", w.lateral_stiffness, 0, 1e12, "N/m")
+    _within("guide_wheels.lateral_damping", w.lateral_damping, 0, 1e12, "N s/m", lo_open=False)
+    for axis in ("x", "y", "z"):
+        for i, c in enumerate(getattr(w, axis)):
+            _bounded(f"guide_wheels.{axis}[{i}]", c, 100)
+    zg = np.asarray(n.z_grid_mm)
+    if not 4 <= len(zg) <= MAX_LIST or np.any(np.diff(zg) <= 0) or zg[0] != 0:
+        raise ConfigError("numerics.z_grid_mm", n.z_grid_mm,
+                          "must start at 0 and increase strictly, with at least 4 points")
+    if n.x_points < 16:  # the table size (x_points, kernel_step, kernel_span, the grids) is
+        # bounded by the memory and time budget when the tables are computed (force_tables)
+        raise ConfigError("numerics.x_points", n.x_points, "must be >= 16 per pitch")
+    _within("numerics.kernel_step", n.kernel_step, 0, 1, "m")
+    _positive("numerics.kernel_span", n.kernel_span)
+    _within("numerics.sample_rate", n.sample_rate, 0, 1e6, "Hz")
+    _within("numerics.duration", n.duration, 0, 1e9, "s")
+    _distinct("numerics.speeds", list(n.speeds))
+    _distinct("numerics.mmfs_kat", list(n.mmfs_kat))
+    for i, m in enumerate(n.mmfs_kat):
+        check_mmf(f"numerics.mmfs_kat[{i}]", m)
+    # ---- rules relating keys: the error names the key and the others involved
+    jx, jy, jz = v.inertia
+    if not (jx + jy >= jz and jy + jz >= jx and jz + jx >= jy):
+        raise ConfigError("vehicle.inertia", v.inertia, "principal moments of a rigid body "
+                          "must satisfy the triangle inequality (each <= the sum of the others)")
+    if min(v.inertia) < 1e-6 * v.mass:
+        raise ConfigError("vehicle.inertia", v.inertia, "each moment must be >= 1e-6 m^2 x "
+                          "vehicle.mass (radius of gyration >= 1 mm)", {"vehicle.mass": v.mass})
+    if len(v.polarity) != len(v.scm_x):
+        raise ConfigError("vehicle.polarity", v.polarity,
+                          f"must have one entry per SCM ({len(v.scm_x)})",
+                          {"vehicle.scm_x": v.scm_x})
+    xs = sorted(v.scm_x)
     gaps = np.diff(xs)
     if len(gaps) and gaps.min() <= s.length:
         raise ConfigError("scm.length", s.length,
-                          f"SCMs overlap: must be < the smallest SCM spacing {gaps.min():.3f} m")
-    for key in ("pitch", "loop_length", "loop_height", "wire_radius", "time_constant",
-                "lateral_gap", "track_length"):
-        _positive(f"ground.{key}", getattr(g, key))
+                          f"SCMs overlap: must be < the smallest SCM spacing {gaps.min():.3f} m",
+                          {"vehicle.scm_x": v.scm_x})
     if not g.loop_separation >= 2 * g.wire_radius:
         raise ConfigError("ground.loop_separation", g.loop_separation,
                           f"conductors overlap: must be >= 2 * ground.wire_radius = "
-                          f"{2 * g.wire_radius}")
-    if g.turns < 1:
-        raise ConfigError("ground.turns", g.turns, "must be >= 1")
+                          f"{2 * g.wire_radius}", {"ground.wire_radius": g.wire_radius})
     if g.loop_length >= g.pitch:
         raise ConfigError("ground.loop_length", g.loop_length,
-                          f"adjacent ground coils overlap: must be < ground.pitch = {g.pitch}")
+                          f"adjacent ground coils overlap: must be < ground.pitch = {g.pitch}",
+                          {"ground.pitch": g.pitch})
     if g.wire_radius >= 0.25 * min(g.loop_length, g.loop_height):
         raise ConfigError("ground.wire_radius", g.wire_radius,
-                          "must be < a quarter of the loop's smaller side")
-    if g.inductance < 0:
-        raise ConfigError("ground.inductance", g.inductance, "must be >= 0 (0 = Grover formula)")
-    if g.lateral_gap > 0.5:
-        raise ConfigError("ground.lateral_gap", g.lateral_gap, "must be in (0, 0.5] m")
-    if g.track_length <= max(abs(x) for x in v.scm_x) * 2 + g.pitch:
-        raise ConfigError("ground.track_length", g.track_length, "must be longer than the vehicle")
-    _positive("guide_wheels.lateral_stiffness", w.lateral_stiffness)
-    if not w.lateral_damping >= 0:
-        raise ConfigError("guide_wheels.lateral_damping", w.lateral_damping, "must be >= 0")
-    if not (len(w.x) == len(w.y) == len(w.z) >= 3):
-        raise ConfigError("guide_wheels.x", w.x, "x, y, z must have the same length >= 3")
-    zg = np.asarray(n.z_grid_mm)
+                          "must be < a quarter of the loop's smaller side",
+                          {"ground.loop_length": g.loop_length,
+                           "ground.loop_height": g.loop_height})
+    vehicle_len = max(abs(x) for x in v.scm_x) * 2 + g.pitch
+    if g.track_length <= vehicle_len:
+        raise ConfigError("ground.track_length", g.track_length,
+                          f"must be longer than the vehicle (2 max|vehicle.scm_x| + "
+                          f"ground.pitch = {vehicle_len:g} m)",
+                          {"ground.pitch": g.pitch, "vehicle.scm_x": v.scm_x})
+    if not (len(w.x) == len(w.y) == len(w.z) and 3 <= len(w.x) <= 64):
+        raise ConfigError("guide_wheels.x", w.x, "x, y, z must have the same length, 3 to 64",
+                          {"guide_wheels.y": w.y, "guide_wheels.z": w.z})
     reach_mm = 1e3 * (g.loop_zc + 0.5 * g.loop_height)
-    if len(zg) < 4 or np.any(np.diff(zg) <= 0) or zg[0] != 0:
-        raise ConfigError("numerics.z_grid_mm", n.z_grid_mm,
-                          "must start at 0 and increase strictly, with at least 4 points")
     if zg[-1] > reach_mm:
         raise ConfigError("numerics.z_grid_mm", n.z_grid_mm,
                           f"must stay within the coil's reach: max <= {reach_mm:.1f} mm "
-                          "(bottom edge of the lower loop)")
-    if n.x_points < 16:
-        raise ConfigError("numerics.x_points", n.x_points, "must be >= 16 per pitch")
-    _positive("numerics.kernel_step", n.kernel_step)
+                          "(bottom edge of the lower loop)",
+                          {"ground.loop_height": g.loop_height,
+                           "ground.loop_separation": g.loop_separation})
     if n.kernel_step > g.pitch / 100:
         raise ConfigError("numerics.kernel_step", n.kernel_step,
-                          f"must be <= pitch/100 = {g.pitch / 100:.4f} m")
+                          f"must be <= ground.pitch/100 = {g.pitch / 100:.4g} m",
+                          {"ground.pitch": g.pitch})
     need = max(xs) - min(xs) + s.length + g.loop_length
     if n.kernel_span < need:
         raise ConfigError("numerics.kernel_span", n.kernel_span,
-                          f"must be >= vehicle length + SCM + loop length = {need:.2f} m")
-    for i, sp in enumerate(n.speeds):
-        _positive(f"numerics.speeds[{i}]", sp)
-    for i, m in enumerate(n.mmfs_kat):
-        _positive(f"numerics.mmfs_kat[{i}]", m)
+                          f"must be >= vehicle length + SCM + loop length = {need:.2f} m",
+                          {"vehicle.scm_x": v.scm_x, "scm.length": s.length,
+                           "ground.loop_length": g.loop_length})
     if not 1 <= n.harmonics < n.x_points // 2:
-        raise ConfigError("numerics.harmonics", n.harmonics, f"must be in [1, {n.x_points // 2})")
-    _positive("numerics.duration", n.duration)
-    _positive("numerics.sample_rate", n.sample_rate)
+        raise ConfigError("numerics.harmonics", n.harmonics,
+                          f"must be in [1, numerics.x_points // 2 = {n.x_points // 2})",
+                          {"numerics.x_points": n.x_points})
+    for i, sp in enumerate(n.speeds):
+        if not sp > 0:
+            raise ConfigError(f"numerics.speeds[{i}]", sp, "must be > 0 m/s")
+        check_speed(f"numerics.speeds[{i}]", sp, cfg)
 
 
 def reference_path() -> Path:
@@ -272,24 +412,39 @@ def reference_path() -> Path:
     return Path(str(resources.files("maglev_drake") / "data" / "reference.toml"))
 
 
+def read_toml(path: str | Path, key: str = "--config") -> dict:
+    """A TOML file's tables, or :class:`ConfigError` (naming ``key``) for anything that is not a
+    readable UTF-8 TOML file of at most :data:`CONFIG_MAX_BYTES` bytes."""
+    p = Path(path)
+    try:
+        if p.is_dir():
+            raise ConfigError(key, str(path), "is a directory: must be a TOML file")
+        if not p.exists() and not p.is_symlink():
+            raise ConfigError(key, str(path), "file does not exist")
+        os.stat(p)  # a broken symlink or a symlink loop raises here
+        if not p.is_file():  # a FIFO or a device would block or never end
+            raise ConfigError(key, str(path), "must be a regular TOML file")
+        with open(p, "rb") as f:
+            raw = f.read(CONFIG_MAX_BYTES + 1)
+    except OSError as e:  # a symlink loop, no permission, a name too long, ...
+        raise ConfigError(key, str(path), f"cannot be read ({e.strerror or e})") from None
+    if len(raw) > CONFIG_MAX_BYTES:
+        raise ConfigError(key, str(path), f"must be a TOML file of at most {CONFIG_MAX_BYTES} "
+                                          "bytes (a configuration is a few kB)")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError(key, str(path), f"must be UTF-8 text (byte 0x{raw[e.start]:02x} at "
+                                          f"offset {e.start} is not)") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise ConfigError(key, str(path), f"must be valid TOML ({e})") from None
+
+
 def load_config(path: str | Path | None = None) -> Config:
     """Read and validate a TOML file; ``None`` gives the reference vehicle.
 
     A user file is layered over the reference: keys it leaves out keep their reference values.
     """
-    with open(reference_path(), "rb") as f:
-        data = tomllib.load(f)
-    if path is not None:
-        try:
-            with open(path, "rb") as f:
-                user = tomllib.load(f)
-        except FileNotFoundError:
-            raise ConfigError("--config", str(path), "file does not exist") from None
-        except tomllib.TOMLDecodeError as e:
-            raise ConfigError("--config", str(path), f"must be valid TOML ({e})") from None
-        for sec, val in user.items():
-            if isinstance(val, dict) and isinstance(data.get(sec), dict):
-                data[sec] = {**data[sec], **val}
-            else:
-                data[sec] = val
-    return from_dict(data)
+    return from_dict({} if path is None else read_toml(path))

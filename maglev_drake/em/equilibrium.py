@@ -69,11 +69,12 @@ def equilibria(tables: xr.Dataset, mass: float, gravity: float) -> list[Equilibr
 
 
 def equilibrium_table(tables: xr.Dataset, mass: float, gravity: float) -> dict:
-    """JSON-ready z0 table: {"z0_mm": [{"v_mps", "mmf_kat", "z0_mm"}, ...], ...}, with the
-    cubic fits, the coil constants, the null-flux residual and each SCM's mean lift at 40 mm."""
+    """JSON-ready z0 table: {"z0_mm": [{"v_mps", "mmf_kat", "z0_mm"}, ...], ...} (z0_mm null
+    with a ``"reason"`` where there is no equilibrium; the fit's coefficients are then NaN,
+    null in strict JSON), with the cubic fits, the coil constants, the null-flux residual and each SCM's mean lift at 40 mm."""
     eqs = equilibria(tables, mass, gravity)
-    rows = [{"v_mps": e.v, "mmf_kat": e.mmf,
-             "z0_mm": None if e.z0 is None else round(e.z0 * 1e3, 3)} for e in eqs]
+    rows = [{"v_mps": e.v, "mmf_kat": e.mmf, "z0_mm": round(e.z0 * 1e3, 3)} if e.z0 is not None
+            else {"v_mps": e.v, "mmf_kat": e.mmf, "z0_mm": None, "reason": e.reason} for e in eqs]
     fits = [{"v_mps": e.v, "mmf_kat": e.mmf, "a1_N_per_m3": e.coeffs[0],
              "a2_N_per_m2": e.coeffs[1], "a3_N_per_m": e.coeffs[2],
              "fit_z_mm": [round(1e3 * q, 3) for q in e.fit_z], "reason": e.reason} for e in eqs]

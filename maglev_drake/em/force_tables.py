@@ -41,7 +41,7 @@ from scipy.signal import lfilter
 
 from maglev_drake import __version__
 from maglev_drake.em.circuit import CoilParameters, coil_parameters, coupling
-from maglev_drake.config import Config, ConfigError
+from maglev_drake.config import Config, check_mmf, check_speed
 
 # Coils farther than this beyond the SCM-coil overlap are left out (the figure-eight coupling
 # falls off like a quadrupole; tests/test_force_tables.py checks that doubling it is invisible).
@@ -137,9 +137,61 @@ def fourier(f: np.ndarray, n_harm: int):
     return mean, 2 * np.abs(cn) / n, np.angle(cn) + 0.5 * np.pi
 
 
+# Wall time of steady_forces for the reference grids (51 heights, 180 x points, 14601 kernel
+# points, 4 SCMs), one speed, measured on the 2-core reference machine under load (4.4 s).
+_REF_SPEED_S = 4.4
+_REF_WORK = None
+
+
+def _table_work(cfg: Config) -> tuple[float, float, dict]:
+    """(per-speed working-set bytes, output bytes, sizes) of :func:`compute_tables`."""
+    par = coil_parameters(cfg)
+    num, veh, p = cfg.numerics, cfg.vehicle, cfg.ground.pitch
+    nz, nx, nscm = len(num.z_grid_mm), num.x_points, len(veh.scm_x)
+    ns = (num.kernel_span + par.reach + FRONT_MARGIN) / num.kernel_step + 1
+    span = max(veh.scm_x) - min(veh.scm_x)
+    nj = (p + span + 2 * (par.reach + FRONT_MARGIN)) / p + 2
+    # coupling, kernel, passage currents: ~21 arrays (nz, ns); coil currents and the sampled
+    # gradients: ~14 arrays (nz, nx, nj); the tables fx, fy, fz and their copies: 6 per value
+    work = 8.0 * (21 * nz * ns + 14 * nz * nx * nj)
+    tables = 8.0 * 6 * len(num.speeds) * len(num.mmfs_kat) * nscm * nz * nx
+    return work, tables, {"numerics.kernel_step": ns / 14601, "numerics.x_points": nx / 180,
+                          "numerics.z_grid_mm": nz / 51, "numerics.kernel_span": ns / 14601}
+
+
+def check_table_cost(cfg: Config) -> None:
+    """Refuse (ConfigError) tables whose estimated memory or wall time exceeds the budget of
+    :mod:`maglev_drake.inputs`, naming the grid setting that grew most over the reference."""
+    from maglev_drake.inputs import check_budget
+
+    global _REF_WORK
+    if _REF_WORK is None:
+        from maglev_drake.config import load_config
+
+        _REF_WORK = _table_work(load_config())[0]
+    work, tables, growth = _table_work(cfg)
+    seconds = _REF_SPEED_S * work / _REF_WORK * len(cfg.numerics.speeds)
+    key = max(growth, key=growth.get)
+    if key == "numerics.kernel_span" and cfg.numerics.kernel_step <= 0.0005:
+        key = "numerics.kernel_step"
+    if key == "numerics.kernel_step" and cfg.numerics.kernel_span > 50:
+        key = "numerics.kernel_span"
+    n = cfg.numerics
+    ns = growth["numerics.kernel_step"] * 14601
+    check_budget(key, getattr(n, key.split(".")[1]),
+                 f"force tables of {len(n.speeds)} speeds x {len(n.z_grid_mm)} heights x "
+                 f"{n.x_points} x points on a {ns:.3g}-point kernel grid",
+                 nbytes=work + tables, seconds=seconds)
+
+
 def compute_tables(cfg: Config, progress: bool = False) -> xr.Dataset:
-    """All force tables of ``cfg.numerics`` (speeds x MMFs x SCMs x z grid x x grid)."""
+    """All force tables of ``cfg.numerics`` (speeds x MMFs x SCMs x z grid x x grid).
+
+    Refuses (:func:`check_table_cost`) tables beyond the memory or time budget before any work.
+    """
     from tqdm.auto import tqdm
+
+    check_table_cost(cfg)
 
     num, veh = cfg.numerics, cfg.vehicle
     par = coil_parameters(cfg)
@@ -240,10 +292,8 @@ def table_for(cfg: Config, v: float, mmf_kat: float, cache: Path | None = None,
     Forces scale exactly with MMF^2, so any MMF comes from the cached grid; a speed outside
     ``cfg.numerics.speeds`` gets (and caches) its own table.
     """
-    if not v > 0:
-        raise ConfigError("v", v, "must be > 0 m/s")
-    if not mmf_kat > 0:
-        raise ConfigError("mmf", mmf_kat, "must be > 0 kAt")
+    check_speed("v", v, cfg)
+    check_mmf("mmf", mmf_kat)
     speeds = cfg.numerics.speeds
     if not any(np.isclose(v, speeds)):
         cfg = cfg.replace(numerics={"speeds": [float(v)]})

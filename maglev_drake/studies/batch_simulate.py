@@ -41,7 +41,7 @@ from scipy.interpolate import BPoly
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.studies.simulate import (INTEGRATOR, SimResult, StepLog, _check_inputs, _heights, _Model,
+from maglev_drake.studies.simulate import (INTEGRATOR, SimResult, StepLog, check_run, _heights, _Model,
                        _plant_index, run_case, run_summary, simulate)
 from maglev_drake.dynamics.vehicle import add_planar_vehicles, paper_state, planar_state_index
 
@@ -132,7 +132,7 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
     ds, mmf_table = _tables(cfg, v, mmf_kats, tables)
     z_range = (float(ds.z[0]), float(ds.z[-1]))
     for mmf, z0 in zip(mmf_kats, z0_mm):
-        duration_s = _check_inputs(cfg, "table", v, mmf, z0, duration, 3, None, z_range)
+        duration_s = check_run(cfg, "table", v, mmf, z0, duration, 3, None, z_range)
     n = len(z0_mm)
     diagram, h = build_batch_table_diagram(cfg, v, mmf_kats, tables=ds)
     plant = h.plant

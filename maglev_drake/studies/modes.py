@@ -41,7 +41,7 @@ from pydrake.systems.primitives import Linearize
 
 from maglev_drake.dynamics.builders import build_mean_force_diagram
 from maglev_drake.config import Config
-from maglev_drake.dynamics.mean_levitation import MeanForceCurves, mean_force_model
+from maglev_drake.dynamics.mean_levitation import MeanForceCurves, OutsideGrid, mean_force_model
 from maglev_drake.dynamics.vehicle import gravity_generalized_force, paper_kinematics, paper_state, set_initial_state
 
 # Velocity index of the heave and pitch generalized forces, and position indices of the
@@ -51,6 +51,11 @@ _Q_VERTICAL = {3: (0, 1, 2), 6: (3, 5, 1)}
 _Q_LATERAL = {3: (), 6: (4, 0, 2)}
 # |lambda| below this (rad/s) is the rigid-body x mode.
 _RIGID_TOL = 1e-6
+
+
+class NoTrim(ValueError):
+    """The mean-force model has no (stable) static equilibrium at this speed, MMF and vehicle:
+    a property of the inputs, not a failure of the solver."""
 
 
 def _balance(zp, cfg: Config, curves: MeanForceCurves, dof: int):
@@ -66,8 +71,8 @@ def trim(cfg: Config, curves: MeanForceCurves, dof: int = 3):
 
     Starts from the level-body heave balance at the shallowest height where the total lift
     grows past the weight (a force curve peaks and falls again deep in the coil, which gives a
-    second, unstable crossing). Raises ValueError if the springs cannot carry the weight within
-    the curves' grid.
+    second, unstable crossing). Raises :class:`NoTrim` (a ValueError) if the springs cannot
+    carry the weight within the curves' grid or the trim solve fails.
     """
     veh = cfg.vehicle
     weight = veh.mass * veh.gravity
@@ -78,14 +83,17 @@ def trim(cfg: Config, curves: MeanForceCurves, dof: int = 3):
     grid = np.array([heave(z) for z in curves.z])
     lift = np.flatnonzero((grid[:-1] > 0) & (grid[1:] <= 0))  # the lowest stable crossing
     if len(lift) == 0:
-        raise ValueError(f"the mean forces cannot carry the weight {weight:.0f} N for a level "
+        raise NoTrim(f"the mean forces cannot carry the weight {weight:.0f} N for a level "
                          f"body within z = [{1e3 * curves.z[0]:g}, {1e3 * curves.z[-1]:g}] mm")
     z0 = scipy.optimize.brentq(heave, curves.z[lift[0]], curves.z[lift[0] + 1], xtol=1e-12)
-    sol = scipy.optimize.root(_balance, [z0, 0.0], args=(cfg, curves, dof), method="hybr",
-                              options={"xtol": 1e-13})
-    res = _balance(sol.x, cfg, curves, dof)
+    try:
+        sol = scipy.optimize.root(_balance, [z0, 0.0], args=(cfg, curves, dof), method="hybr",
+                                  options={"xtol": 1e-13})
+        res = _balance(sol.x, cfg, curves, dof)
+    except OutsideGrid as e:  # the pitch balance sends an SCM beyond the curves
+        raise NoTrim(f"no trim found near z = {1e3 * z0:.2f} mm: {e}") from None
     if not sol.success or np.max(np.abs(res)) > 1e-8 * weight:
-        raise ValueError(f"no trim found near z = {1e3 * z0:.2f} mm: {sol.message}")
+        raise NoTrim(f"no trim found near z = {1e3 * z0:.2f} mm: {sol.message}")
     return float(sol.x[0]), float(sol.x[1])
 
 
@@ -202,10 +210,10 @@ def hand_matrices(cfg: Config, curves: MeanForceCurves):
 def hand_modes(cfg: Config, curves: MeanForceCurves) -> np.ndarray:
     """Heave-pitch natural frequencies (Hz, ascending) from :func:`hand_matrices`.
 
-    Raises ValueError if a non-rigid root is not positive (statically unstable trim).
+    Raises :class:`NoTrim` if a non-rigid root is not positive (statically unstable trim).
     """
     w2 = np.sort(scipy.linalg.eigvals(*hand_matrices(cfg, curves)).real)
     w2 = np.delete(w2, np.argmin(np.abs(w2)))  # the free x
     if np.any(w2 <= 0):
-        raise ValueError(f"statically unstable trim: w^2 = {w2}")
+        raise NoTrim(f"statically unstable trim: w^2 = {w2}")
     return np.sqrt(w2) / (2 * np.pi)

@@ -117,26 +117,67 @@ class StepLog:
         return np.asarray(self.t), np.asarray(self.x), np.asarray(self.xd)
 
 
-def _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range):
-    """Raise :class:`ConfigError` for the first bad input; return the duration in s."""
+# Wall seconds per simulated second (build and resampling included), single runs at the
+# reference settings on the 2-core reference machine under load (bench/bench_table.py,
+# bench_coupled.py: 2.4 s and ~4 s per 10 s unloaded), doubled for dof=6; plus a fixed build cost.
+RUN_RATE_S = {"table": 0.3, "mean": 0.2, "coupled": 0.6}
+BUILD_S = 2.0
+
+
+def run_cost(cfg: Config, model: str, duration: float, dof: int = 3) -> tuple[float, float]:
+    """Estimated (peak bytes, wall seconds) of one :func:`simulate` run.
+
+    Memory: the step log (every accepted step: state and derivative as small arrays, about
+    16 n + 260 bytes) and the resampled record (the interpolated states, the plant states, their
+    derivatives and the SCM forces at ``duration * sample_rate`` samples, ~4 copies of each during
+    resampling). States: the plant's (6 for dof=3, 13 for dof=6) plus, for the coupled model,
+    one current per ground coil of the line (``track_length / pitch``).
+    """
+    nplant = 6 if dof == 3 else 13
+    nstate = nplant
+    if model == "coupled":
+        nstate += int(cfg.ground.track_length / cfg.ground.pitch) + 1
+    n_samp = duration * cfg.numerics.sample_rate + 1
+    n_steps = duration / INTEGRATOR.get(model, INTEGRATOR["table"])[1]
+    nscm = 2 * len(cfg.vehicle.scm_x)
+    nbytes = n_steps * (16 * nstate + 260) + n_samp * 8 * (4 * nstate + 4 * nplant + 2 * nscm + 12)
+    seconds = BUILD_S + duration * RUN_RATE_S.get(model, 1.0) * (1 if dof == 3 else 2)
+    return nbytes, seconds
+
+
+def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_range=None,
+              names=None) -> float:
+    """Check a run's inputs and its estimated cost (:func:`run_cost` against the budget of
+    :mod:`maglev_drake.inputs`) before any work; return the duration in s.
+
+    ``names`` maps a parameter to the name the caller shows (e.g. ``{"v": "--v"}``).
+    Raises :class:`ConfigError` for the first bad input.
+    """
+    from maglev_drake.inputs import (check_budget, check_duration, check_mmf, check_speed,
+                                     check_z0)
+
+    key = {k: k for k in ("model", "dof", "v", "mmf_kat", "z0_mm", "duration", "accuracy")}
+    key.update(names or {})
     if model not in MODELS:
-        raise ConfigError("model", model, f"must be one of {MODELS}")
+        raise ConfigError(key["model"], model, f"must be one of {MODELS}")
     if dof not in DOFS:
-        raise ConfigError("dof", dof, f"must be one of {DOFS}")
-    if not (np.isfinite(v) and v > 0):
-        raise ConfigError("v", v, "must be a finite speed > 0 m/s")
-    if not (np.isfinite(mmf_kat) and mmf_kat > 0):
-        raise ConfigError("mmf_kat", mmf_kat, "must be a finite MMF > 0 kAt")
-    lo, hi = 1e3 * z_range[0], 1e3 * z_range[1]
-    if not (np.isfinite(z0_mm) and lo <= z0_mm <= hi):
-        raise ConfigError("z0_mm", z0_mm,
-                          f"must lie in the force table's range [{lo:g}, {hi:g}] mm")
-    duration = cfg.numerics.duration if duration is None else duration
-    if not (np.isfinite(duration) and duration > 0):
-        raise ConfigError("duration", duration, "must be a finite time > 0 s")
+        raise ConfigError(key["dof"], dof, f"must be one of {DOFS}")
+    check_speed(key["v"], v, cfg)
+    check_mmf(key["mmf_kat"], mmf_kat)
+    if z_range is None:
+        check_z0(key["z0_mm"], z0_mm, cfg)
+    else:
+        lo, hi = 1e3 * z_range[0], 1e3 * z_range[1]
+        if not (np.isfinite(z0_mm) and lo <= z0_mm <= hi):
+            raise ConfigError(key["z0_mm"], z0_mm,
+                              f"must lie in the force table's range [{lo:g}, {hi:g}] mm")
+    duration = check_duration(key["duration"], duration, cfg)
     if accuracy is not None and not 0 < accuracy < 1e-2:
-        raise ConfigError("accuracy", accuracy, "must be in (0, 1e-2)")
-    return float(duration)
+        raise ConfigError(key["accuracy"], accuracy, "must be in (0, 1e-2)")
+    nbytes, seconds = run_cost(cfg, model, duration, dof)
+    check_budget(key["duration"], duration, f"a {duration:g} s {model}-model run (record of "
+                 f"{duration * cfg.numerics.sample_rate:.3g} samples)", nbytes, seconds)
+    return duration
 
 
 @dataclass
@@ -292,7 +333,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     else:
         zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
         z_range = (zg[0], zg[-1])
-    duration = _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range)
+    duration = check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range)
     fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
     m = _build(cfg, model, v, mmf_kat, dof, tables)

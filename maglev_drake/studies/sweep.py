@@ -72,6 +72,11 @@ MAX_BATCH = 64  # table-model cases per diagram (a 63-vehicle batch of 10 s: ~12
 MODELS = ("table", "coupled")
 FINAL = ("ok", "out_of_range", "touchdown", "solver_failure")
 DOF = 3
+MAX_VALUES = 10_000  # values of one grid axis
+# Core seconds per simulated case-second of the batched table model (bench/bench_sweep.py:
+# 189 cases x 10 s in 40.1 s on 2 cores) and per-process memory of a worker (Drake imported).
+BATCH_RATE_S = 0.045
+WORKER_BYTES = 4e8
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,8 @@ def parse_range(text: str, option: str, lo: float, hi: float) -> np.ndarray:
     n = (stop - start) / step
     if abs(n - round(n)) > 1e-6:
         raise ConfigError(option, text, form)
+    if n + 1 > MAX_VALUES:
+        raise ConfigError(option, text, f"gives {n + 1:.3g} values: at most {MAX_VALUES}")
     return np.round(start + step * np.arange(round(n) + 1), 9)
 
 
@@ -108,6 +115,8 @@ def parse_list(text: str | None, option: str, default, lo: float, hi: float) -> 
     if text is None:
         return np.asarray(default, float)
     form = f"must be a comma-separated list of distinct numbers in ({lo:g}, {hi:g})"
+    if text.count(",") >= MAX_VALUES:
+        raise ConfigError(option, text, f"must list at most {MAX_VALUES} values")
     try:
         vals = [float(p) for p in text.split(",")]
     except ValueError:
@@ -127,6 +136,89 @@ def case_key(cfg_digest: str, model: str, duration: float, case: Case) -> str:
                           "z0_mm": case.z0_mm, "v": case.v, "mmf": case.mmf}, sort_keys=True)
     h = hashlib.sha256(payload.encode()).hexdigest()[:16]
     return f"z{case.z0_mm:g}_v{case.v:g}_mmf{case.mmf:g}_{h}"
+
+
+def _check_scheduler(key: str, address) -> None:
+    """A ``tcp://HOST:PORT`` address must answer a TCP connection within 3 s (other schemes are
+    left to dask)."""
+    import socket
+    from urllib.parse import urlsplit
+
+    if not isinstance(address, str) or not address.strip():
+        raise ConfigError(key, address, "must be a scheduler address tcp://HOST:PORT")
+    u = urlsplit(address if "://" in address else f"tcp://{address}")
+    if u.scheme != "tcp":
+        return
+    try:
+        host, port = u.hostname, u.port
+    except ValueError:
+        host = port = None
+    if not host or port is None:
+        raise ConfigError(key, address, "must be a scheduler address tcp://HOST:PORT")
+    try:
+        socket.create_connection((host, port), timeout=3.0).close()
+    except OSError as e:
+        raise ConfigError(key, address, f"no scheduler answers at {host}:{port} within 3 s "
+                                        f"({e.strerror or type(e).__name__})") from None
+
+
+def check_sweep(cfg: Config, out_dir, model, z0_mm, speeds, mmfs, duration, workers,
+                scheduler, keep_series=False, case_fn=None, names=None):
+    """Check every input of :func:`run_sweep`, its output folder, the scheduler's address and
+    the estimated cost (memory per worker, wall time of all cases) before any work.
+
+    Returns ``(z0_mm, speeds, mmfs, duration)`` as arrays and a float. ``names`` maps a
+    parameter to the name the caller shows (``{"speeds": "--v", ...}``).
+    """
+    from maglev_drake.em.force_tables import check_table_cost
+    from maglev_drake.inputs import (check_budget, check_count, check_duration, check_mmf,
+                                     check_out_dir, check_speed, check_z0)
+    from maglev_drake.studies.simulate import RUN_RATE_S, run_cost
+
+    key = {k: k for k in ("out_dir", "model", "z0_mm", "speeds", "mmfs", "duration", "workers",
+                          "scheduler")}
+    key.update(names or {})
+    if model not in MODELS:
+        raise ConfigError(key["model"], model, f"must be one of {MODELS}")
+    duration = check_duration(key["duration"], duration, cfg)
+    grid = {}
+    for name, values, default in (("z0_mm", z0_mm, None), ("speeds", speeds, cfg.numerics.speeds),
+                                  ("mmfs", mmfs, cfg.numerics.mmfs_kat)):
+        values = default if values is None else values
+        try:
+            arr = np.atleast_1d(np.asarray(values, float))
+        except (TypeError, ValueError, OverflowError):
+            raise ConfigError(key[name], values, "must be a list of numbers") from None
+        if arr.ndim != 1 or not 1 <= len(arr) <= MAX_VALUES or len(set(arr.tolist())) != len(arr):
+            raise ConfigError(key[name], values, f"must list 1 to {MAX_VALUES} distinct numbers")
+        check = {"z0_mm": lambda k, x: check_z0(k, x, cfg),
+                 "speeds": lambda k, x: check_speed(k, x, cfg), "mmfs": check_mmf}[name]
+        for x in arr:
+            check(key[name], float(x))
+        grid[name] = arr
+    if scheduler is not None:
+        if workers is not None:
+            raise ConfigError(key["workers"], workers, f"cannot be combined with "
+                              f"{key['scheduler']}")
+        _check_scheduler(key["scheduler"], scheduler)
+        n_workers = 1
+    else:
+        n_workers = len(os.sched_getaffinity(0)) if workers is None else \
+            check_count(key["workers"], workers, 1, 256)
+    if case_fn is not None and keep_series:
+        raise ValueError("keep_series needs the default case function (simulate.simulate)")
+    check_out_dir(key["out_dir"], out_dir)
+    n_cases = len(grid["z0_mm"]) * len(grid["speeds"]) * len(grid["mmfs"])
+    batched = model == "table" and case_fn is None and not keep_series
+    per_case, _ = run_cost(cfg, model, duration, DOF)
+    in_flight = min(MAX_BATCH, n_cases) if batched else 1
+    rate = BATCH_RATE_S if batched else RUN_RATE_S[model]
+    check_budget(key["duration"], duration,
+                 f"a sweep of {n_cases} cases x {duration:g} s ({model} model, {n_workers} "
+                 "workers)", nbytes=n_workers * (WORKER_BYTES + in_flight * per_case),
+                 seconds=n_cases * duration * rate / n_workers)
+    check_table_cost(cfg.replace(numerics={"speeds": [float(v) for v in grid["speeds"]]}))
+    return grid["z0_mm"], grid["speeds"], grid["mmfs"], duration
 
 
 def _write_atomic(path: Path, text: str) -> None:
@@ -309,6 +401,34 @@ def _outcomes(fut, cases) -> list[tuple[dict, xr.Dataset | None]]:
                 for _ in cases]
 
 
+class _NoMainWorker(multiprocessing.context.ForkServerProcess):
+    """A forkserver worker that does not re-run the parent's ``__main__`` script.
+
+    multiprocessing starts each worker by importing the parent's main script (as
+    ``__mp_main__``) unless the main module has a spec; an unguarded script (no
+    ``if __name__ == "__main__":``) would then start the sweep again inside every worker.
+    The sweep's tasks live in this package, so while a worker is launched the main module
+    is given the spec name ``__main__``, which the child skips.
+    """
+
+    @staticmethod
+    def _Popen(process_obj):
+        import importlib.machinery
+
+        main = sys.modules["__main__"]
+        if getattr(main, "__spec__", None) is not None:
+            return multiprocessing.context.ForkServerProcess._Popen(process_obj)
+        main.__spec__ = importlib.machinery.ModuleSpec("__main__", None)
+        try:
+            return multiprocessing.context.ForkServerProcess._Popen(process_obj)
+        finally:
+            main.__spec__ = None
+
+
+class _NoMainContext(multiprocessing.context.ForkServerContext):
+    Process = _NoMainWorker
+
+
 def _run_local(make_tasks, args, workers, case_fn):
     """Yield (case, outcome) as local worker processes finish their tasks.
 
@@ -318,6 +438,8 @@ def _run_local(make_tasks, args, workers, case_fn):
     """
     n = workers or len(os.sched_getaffinity(0))
     ctx = multiprocessing.get_context("forkserver")
+    if case_fn is None or case_fn.__module__ != "__main__":
+        ctx = _NoMainContext()
     ctx.set_forkserver_preload(["maglev_drake.studies.batch_simulate" if case_fn is None else case_fn.__module__])
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
     queue, running = iter(make_tasks(n)), {}
@@ -339,7 +461,11 @@ def _run_dask(make_tasks, args, scheduler):
     """Yield (case, outcome) as the tasks of a dask.distributed cluster finish them."""
     from distributed import Client, as_completed
 
-    with Client(scheduler, set_as_default=False) as client:
+    try:
+        client = Client(scheduler, set_as_default=False, timeout="10s")
+    except (OSError, TimeoutError) as e:
+        raise ConfigError("scheduler", scheduler, f"no dask scheduler answered: {e}") from None
+    with client:
         slots = max(1, sum(client.nthreads().values()))
         futures = {client.submit(run_task, *args(task), pure=False): task
                    for task in make_tasks(slots)}
@@ -351,7 +477,7 @@ def _run_dask(make_tasks, args, scheduler):
 def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 51.0),
               speeds=None, mmfs=None, duration: float | None = None, workers: int | None = None,
               scheduler: str | None = None, keep_series: bool = False, case_fn=None,
-              progress: bool = True) -> xr.Dataset:
+              progress: bool = True, names: dict | None = None) -> xr.Dataset:
     """Run (or resume) the sweep into ``out_dir``; return the results Dataset.
 
     Parameters
@@ -376,6 +502,11 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
         call and result); not with ``keep_series``.
     progress : bool
         Log line and tqdm progress bar (ETA) on stderr.
+    names : dict, optional
+        Names to show in input errors, per parameter (the CLI's options).
+
+    Every input, the output folder, the scheduler address and the estimated cost are checked
+    (:func:`check_sweep`) before any work: a bad one raises ConfigError.
 
     Returns
     -------
@@ -388,16 +519,9 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
 
     from maglev_drake.em.force_tables import save_atomic
 
-    if model not in MODELS:
-        raise ConfigError("model", model, f"must be one of {MODELS}")
-    duration = float(cfg.numerics.duration if duration is None else duration)
-    if not duration > 0:
-        raise ConfigError("duration", duration, "must be > 0 s")
-    speeds = np.asarray(cfg.numerics.speeds if speeds is None else speeds, float)
-    mmfs = np.asarray(cfg.numerics.mmfs_kat if mmfs is None else mmfs, float)
-    z0_mm = np.asarray(z0_mm, float)
-    if case_fn is not None and keep_series:
-        raise ValueError("keep_series needs the default case function (simulate.simulate)")
+    z0_mm, speeds, mmfs, duration = check_sweep(cfg, out_dir, model, z0_mm, speeds, mmfs,
+                                                duration, workers, scheduler, keep_series,
+                                                case_fn, names)
     out = Path(out_dir)
     (out / "cases").mkdir(parents=True, exist_ok=True)
     if keep_series:
