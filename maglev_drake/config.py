@@ -358,7 +358,7 @@ def validate(cfg: Config) -> None:
         raise ConfigError("scm.length", s.length,
                           f"SCMs overlap: must be < the smallest SCM spacing {gaps.min():.3f} m",
                           {"vehicle.scm_x": v.scm_x})
-    if not g.loop_separation >= 2 * g.wire_radius:
+    if not 2 * g.loop_zc - g.loop_height >= 2 * g.wire_radius:  # em/inductance.py's test
         raise ConfigError("ground.loop_separation", g.loop_separation,
                           f"conductors overlap: must be >= 2 * ground.wire_radius = "
                           f"{2 * g.wire_radius}", {"ground.wire_radius": g.wire_radius})

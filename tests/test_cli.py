@@ -60,9 +60,9 @@ def test_simulate_touchdown_exits_1_and_keeps_data(tmp_path):
 
 
 @pytest.mark.parametrize("args, field", [
-    (("simulate", "--z0-mm", "150"), "z0_mm"),
-    (("simulate", "--duration", "-1"), "duration"),
-    (("modes", "--mmf", "0"), "mmf"),
+    (("simulate", "--z0-mm", "150"), "--z0-mm"),
+    (("simulate", "--duration", "-1"), "--duration"),
+    (("modes", "--mmf", "0"), "--mmf"),
 ])
 def test_bad_input_exits_2_naming_the_field(args, field):
     r = cli(*args)

@@ -171,13 +171,15 @@ def check_table_cost(cfg: Config) -> None:
         _REF_WORK = _table_work(load_config())[0]
     work, tables, growth = _table_work(cfg)
     seconds = _REF_SPEED_S * work / _REF_WORK * len(cfg.numerics.speeds)
-    key = max(growth, key=growth.get)
-    if key == "numerics.kernel_span" and cfg.numerics.kernel_step <= 0.0005:
-        key = "numerics.kernel_step"
-    if key == "numerics.kernel_step" and cfg.numerics.kernel_span > 50:
-        key = "numerics.kernel_span"
     n = cfg.numerics
     ns = growth["numerics.kernel_step"] * 14601
+    if n.kernel_span > 5.0 and n.kernel_step >= 0.0005:
+        growth["numerics.kernel_step"] = 0.0
+    else:
+        growth["numerics.kernel_span"] = 0.0
+    key = max(growth, key=growth.get)
+    if growth[key] < 1.05:  # no grid grew over the reference's: the number of speeds did it
+        key = "numerics.speeds"
     check_budget(key, getattr(n, key.split(".")[1]),
                  f"force tables of {len(n.speeds)} speeds x {len(n.z_grid_mm)} heights x "
                  f"{n.x_points} x points on a {ns:.3g}-point kernel grid",

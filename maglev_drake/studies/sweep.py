@@ -77,6 +77,7 @@ MAX_VALUES = 10_000  # values of one grid axis
 # 189 cases x 10 s in 40.1 s on 2 cores) and per-process memory of a worker (Drake imported).
 BATCH_RATE_S = 0.045
 WORKER_BYTES = 4e8
+POOL_START_S = 5.0  # local worker processes importing Drake, in parallel
 
 
 @dataclass(frozen=True)
@@ -216,7 +217,7 @@ def check_sweep(cfg: Config, out_dir, model, z0_mm, speeds, mmfs, duration, work
     check_budget(key["duration"], duration,
                  f"a sweep of {n_cases} cases x {duration:g} s ({model} model, {n_workers} "
                  "workers)", nbytes=n_workers * (WORKER_BYTES + in_flight * per_case),
-                 seconds=n_cases * duration * rate / n_workers)
+                 seconds=(0 if scheduler else POOL_START_S) + n_cases * duration * rate / n_workers)
     check_table_cost(cfg.replace(numerics={"speeds": [float(v) for v in grid["speeds"]]}))
     return grid["z0_mm"], grid["speeds"], grid["mmfs"], duration
 
