@@ -145,24 +145,26 @@ def config_file(draw, folder: Path):
     if kind == "none":
         return None, False
     if kind == "mutate":
-        data = {}
-        bad = False
+        data, bad_keys = {}, {}
         for _ in range(draw(st.integers(1, 3))):
             op = draw(st.sampled_from(["set"] * 6 + ["unknown_key", "drop_key", "drop_section"]))
             sec, key = draw(st.sampled_from(KEYS + VEHICLE_KEYS * 3))
             if op == "set":
                 val, b = draw(value_for(sec, key))
-                data.setdefault(sec, {})[key] = val
-                bad |= b
             elif op == "unknown_key":
-                data.setdefault(sec, {})[draw(st.sampled_from(["colour", "Mass", "mass "]))] = 1
-                bad = True
+                key, val, b = draw(st.sampled_from(["colour", "Mass", "mass "])), 1, True
             elif op == "drop_key":  # the reference fills it: a valid file
-                data.setdefault(sec, {})
+                data.setdefault(sec, {}).pop(key, None)
+                bad_keys.pop((sec, key), None)
+                continue
             else:
                 data.pop(sec, None)
+                bad_keys = {k: v for k, v in bad_keys.items() if k[0] != sec}
+                continue
+            data.setdefault(sec, {})[key] = val
+            bad_keys[(sec, key)] = b
         path.write_text(toml_text(data), encoding="utf-8")
-        return str(path), bad
+        return str(path), any(bad_keys.values())
     if kind == "missing":
         return str(folder / "missing.toml"), True
     if kind == "folder":
@@ -326,11 +328,14 @@ def violation(argv, bad, rc, out, err) -> str | None:
 
 
 def check_one(draw_input):
-    """Draw one input in a fresh folder, run it, return (argv, violation, rc, seconds)."""
+    """Draw one input in a fresh folder, run it; (argv, violation, exit status, seconds,
+    stderr, the --config text or None)."""
     with tempfile.TemporaryDirectory() as tmp:
         argv, bad = draw_input(Path(tmp))
         rc, out, err, dt = run(argv)
-        return argv, violation(argv, bad, rc, out, err), rc, dt, err
+        cfg = Path(tmp) / "c.toml"
+        text = cfg.read_text(errors="replace")[:2000] if cfg.is_file() else None
+        return argv, violation(argv, bad, rc, out, err), rc, dt, err, text
 
 
 def main(argv=None) -> int:
@@ -348,7 +353,7 @@ def main(argv=None) -> int:
               suppress_health_check=list(HealthCheck))
     @given(st.data())
     def fuzz(data):
-        argv_, why, rc, dt, err = check_one(lambda folder: data.draw(cli_input(folder)))
+        argv_, why, rc, dt, err, text = check_one(lambda folder: data.draw(cli_input(folder)))
         stats["inputs"] += 1
         key = str(rc if isinstance(rc, int) else type(rc).__name__)
         stats["exit"][key] = stats["exit"].get(key, 0) + 1
@@ -359,7 +364,7 @@ def main(argv=None) -> int:
         if why:
             stats["violations"] += 1
             if len(stats["examples"]) < 50:
-                stats["examples"].append({"argv": argv_, "violation": why,
+                stats["examples"].append({"argv": argv_, "violation": why, "config": text,
                                           "stderr_tail": err[-500:]})
             print(f"VIOLATION {why}: {argv_}", file=sys.__stderr__, flush=True)
         if stats["inputs"] % 250 == 0:

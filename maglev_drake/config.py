@@ -3,7 +3,16 @@
 Every value is validated on load; a bad one raises :class:`ConfigError`, which names the key
 (dotted path), the value and what is allowed (and, for a rule relating two keys, the other).
 The shipped ``data/reference.toml`` is the one source of default values: the dataclasses have
-none, and :func:`from_dict` fills what a dict leaves out from the reference. Lengths are in metres, forces in newtons, MMF in
+none, and :func:`from_dict` fills what a dict leaves out from the reference.
+
+Why hand-written and not pydantic v2 (weighed for issue 11): the coercion below is ~40 lines,
+total over every TOML value and strict (no string or bool taken for a number); what is hard is
+the physics, rules relating keys (SCM overlap, coil reach, kernel span vs vehicle length, the
+speed rule from pitch x sample rate), which pydantic would leave to hand-written
+``model_validator``s like these. Meanwhile the rest of the package relies on frozen, hashable,
+picklable dataclasses whose ``dataclasses.asdict`` digests key the force-table cache and the
+sweep's case files; a switch would add a compiled dependency and re-implement that contract
+for one gain, a JSON Schema of the config, which is not needed yet. Lengths are in metres, forces in newtons, MMF in
 kA-turns, speeds in m/s, times in seconds. Positions follow the paper: x forward along the track,
 y lateral (to the right), z DOWN; the body origin is the centre of the plane through the SCM
 centre lines.
@@ -148,7 +157,7 @@ class Config:
         """Stable hash of the named sections (all when none are named)."""
         data = self.to_dict()
         keep = {k: data[k] for k in (sections or data)}
-        return hashlib.sha256(json.dumps(keep, sort_keys=True).encode()).hexdigest()[:16]
+        return hashlib.sha256(json.dumps(keep, sort_keys=True, allow_nan=False).encode()).hexdigest()[:16]
 
 
 _SECTIONS = get_type_hints(Config)

@@ -42,8 +42,9 @@ def _run(argv):
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.data())
 def test_every_input_meets_the_contract(data):
-    argv, why, rc, _, err = fuzz.check_one(lambda folder: data.draw(fuzz.cli_input(folder)))
-    assert why is None, f"{argv}: {why}\n{err[-1500:]}"
+    argv, why, rc, _, err, text = fuzz.check_one(
+        lambda folder: data.draw(fuzz.cli_input(folder)))
+    assert why is None, f"{argv}: {why}\n{err[-1500:]}\n--config:\n{text}"
 
 
 def _write(tmp_path, text, name="c.toml"):
@@ -110,6 +111,11 @@ EXAMPLES = {
     "modes --v 1e9": (lambda t: ["modes", "--v", "1e9"], 2, "<= 180 m/s"),
     "scm_x of 3 entries": (lambda t: ["check", "--config", _write(
         t, "[vehicle]\nscm_x = [1.35, 0.0, -1.35]\n")], 2, "vehicle.scm_x"),
+    "a run that touches down": (lambda t: ["simulate", "--mmf", "150", "--z0-mm", "94",
+                                           "--duration", "0.5", "--out", str(t / "r.nc")], 1,
+                                "run stopped: touchdown"),
+    "a sweep naming its option": (lambda t: ["sweep", "--v", "14,14", "--out", str(t / "s")], 2,
+                                  "--v"),
     "x_points = 17": (lambda t: ["check", "--config", _write(t, "[numerics]\nx_points = 17\n")],
                       2, "numerics.x_points = 17"),
 }

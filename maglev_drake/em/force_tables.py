@@ -249,7 +249,7 @@ def table_key(cfg: Config) -> str:
             "numerics": {k: d["numerics"][k] for k in ("z_grid_mm", "x_points", "kernel_step",
                                                         "kernel_span", "speeds", "mmfs_kat",
                                                         "harmonics")}}
-    text = json.dumps(used, sort_keys=True).encode()
+    text = json.dumps(used, sort_keys=True, allow_nan=False).encode()
     return f"{TABLE_FORMAT}-{hashlib.sha256(text).hexdigest()[:16]}"
 
 

@@ -16,13 +16,13 @@ The claims are evaluated by :func:`evaluate_claims`, a pure function of ``result
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
 from maglev_drake.config import Config, load_config
+from maglev_drake.inputs import to_json
 
 BEAT_CASE = {"v": 14.0, "mmf": 310.0, "z0_mm": 40.0}
 PAPER_Z0_300 = {13.0: 43.5, 14.0: 41.4, 15.0: 39.8}
@@ -49,7 +49,7 @@ def write_forces(cfg: Config, out: Path, progress: bool = True) -> dict:
     plot_equilibrium(tables, cfg.vehicle.mass, cfg.vehicle.gravity,
                      path=out / "fig07_equilibrium.png")
     eq = equilibrium_table(tables, cfg.vehicle.mass, cfg.vehicle.gravity)
-    (out / "equilibrium.json").write_text(json.dumps(eq, indent=2))
+    (out / "equilibrium.json").write_text(to_json(eq, indent=2))
     return eq
 
 
@@ -315,19 +315,19 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     from maglev_drake.output.graphviz import write_model_diagrams
 
     res["diagrams"] = [str(p) for p in write_model_diagrams(cfg, out / "diagrams")]
-    res_path.write_text(json.dumps(res, indent=1))
+    res_path.write_text(to_json(res, indent=1))
     m = next(r for r in res["modes"] if (r["v_mps"], r["mmf_kat"]) == (BEAT_CASE["v"],
                                                                        BEAT_CASE["mmf"]))
     modal_hz = [mm["freq_hz"] for mm in m["modes"]]
     duration = 5.0 if quick else cfg.numerics.duration
     res["beat"] = stage_beat(cfg, out, modal_hz, duration)
-    res_path.write_text(json.dumps(res, indent=1))
+    res_path.write_text(to_json(res, indent=1))
     _log("sweep")
     res["sweep"] = stage_sweep(cfg, out, quick, 2.0 if quick else cfg.numerics.duration)
-    res_path.write_text(json.dumps(res, indent=1))
+    res_path.write_text(to_json(res, indent=1))
     claims = evaluate_claims(res)
     write_report(res, claims, out / "report.md")
-    (out / "claims.json").write_text(json.dumps(claims, indent=1))
+    (out / "claims.json").write_text(to_json(claims, indent=1))
     _log(f"wrote {out / 'report.md'}: {sum(c['holds'] for c in claims)} of {len(claims)} "
          "claims hold")
     return 0

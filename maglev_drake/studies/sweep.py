@@ -134,7 +134,8 @@ def case_key(cfg_digest: str, model: str, duration: float, case: Case) -> str:
     """File-name key of one case: readable prefix + hash of everything the result depends on."""
     payload = json.dumps({"format": CASE_FORMAT, "version": __version__, "config": cfg_digest,
                           "model": model, "duration": duration, "dof": DOF,
-                          "z0_mm": case.z0_mm, "v": case.v, "mmf": case.mmf}, sort_keys=True)
+                          "z0_mm": case.z0_mm, "v": case.v, "mmf": case.mmf}, sort_keys=True,
+                         allow_nan=False)
     h = hashlib.sha256(payload.encode()).hexdigest()[:16]
     return f"z{case.z0_mm:g}_v{case.v:g}_mmf{case.mmf:g}_{h}"
 
@@ -560,7 +561,8 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
                 rec = {"key": keys[c], "format": CASE_FORMAT, "model": model,
                        "duration": duration, "config_digest": digest,
                        "case": {"z0_mm": c.z0_mm, "v": c.v, "mmf": c.mmf}, "result": result}
-                _write_atomic(out / "cases" / f"{keys[c]}.json", json.dumps(rec, indent=1))
+                _write_atomic(out / "cases" / f"{keys[c]}.json",
+                              json.dumps(rec, indent=1, allow_nan=False))
                 records[c] = rec
                 bar.update()
 
