@@ -5,6 +5,13 @@ failure), its data kept; 2 bad input: one line naming the option or key, its val
 is allowed (also for inputs whose estimated memory or time is over the limit); 3 an internal
 error (a bug: one line, ``--debug`` shows the traceback). Every command checks all its inputs
 and output paths before any work.
+
+A new command inherits this: register it in :data:`COMMANDS` (it gets ``--config`` and
+``--debug``, and runs inside :func:`run_command`); check its options with the shared validators
+of :mod:`maglev_drake.inputs` (``check_speed``, ``check_mmf``, ``check_z0``, ``check_duration``,
+``check_out_file``, ``check_out_dir``, ``check_budget``) before any work, raise ``ConfigError``
+for bad input and ``RunStopped`` for a run that stopped early with its data kept, and print
+JSON with ``to_json``.
 """
 
 from __future__ import annotations
