@@ -223,15 +223,16 @@ def _sweep_args(p):
 def _check(args) -> int:
     """Validate a configuration and estimate its force tables' cost, computing nothing."""
     from maglev_drake.config import speed_limit
-    from maglev_drake.em.force_tables import _table_work, cache_dir, check_table_cost, table_key
+    from maglev_drake.em.force_tables import cache_dir, check_table_cost, table_cost, table_key
     from maglev_drake.inputs import memory_budget, time_budget
 
     cfg = load_config(args.config)
     check_table_cost(cfg)
-    work, tables, _ = _table_work(cfg)
+    nbytes, seconds = table_cost(cfg)
     out = {"valid": True, "config_digest": cfg.digest(), "table_key": table_key(cfg),
            "tables_cached": (cache_dir() / f"tables-{table_key(cfg)}.nc").exists(),
-           "table_memory_bytes": work + tables, "speed_limit_mps": speed_limit(cfg),
+           "table_memory_bytes": nbytes, "table_seconds": seconds,
+           "speed_limit_mps": speed_limit(cfg),
            "memory_limit_bytes": memory_budget(), "wall_time_limit_s": time_budget()}
     if args.json:
         print(to_json(out))

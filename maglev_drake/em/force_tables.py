@@ -159,18 +159,25 @@ def _table_work(cfg: Config) -> tuple[float, float, dict]:
                           "numerics.z_grid_mm": nz / 51, "numerics.kernel_span": ns / 14601}
 
 
-def check_table_cost(cfg: Config) -> None:
-    """Refuse (ConfigError) tables whose estimated memory or wall time exceeds the budget of
-    :mod:`maglev_drake.inputs`, naming the grid setting that grew most over the reference."""
-    from maglev_drake.inputs import check_budget
-
+def table_cost(cfg: Config) -> tuple[float, float]:
+    """Estimated (peak bytes, wall seconds) of :func:`compute_tables` for ``cfg``: the arrays
+    it allocates, and the reference grid's measured time scaled by the work."""
     global _REF_WORK
     if _REF_WORK is None:
         from maglev_drake.config import load_config
 
         _REF_WORK = _table_work(load_config())[0]
-    work, tables, growth = _table_work(cfg)
-    seconds = _REF_SPEED_S * work / _REF_WORK * len(cfg.numerics.speeds)
+    work, tables, _ = _table_work(cfg)
+    return work + tables, _REF_SPEED_S * work / _REF_WORK * len(cfg.numerics.speeds)
+
+
+def check_table_cost(cfg: Config) -> None:
+    """Refuse (ConfigError) tables whose estimated memory or wall time exceeds the budget of
+    :mod:`maglev_drake.inputs`, naming the grid setting that grew most over the reference."""
+    from maglev_drake.inputs import check_budget
+
+    nbytes, seconds = table_cost(cfg)
+    _, _, growth = _table_work(cfg)
     n = cfg.numerics
     ns = growth["numerics.kernel_step"] * 14601
     if n.kernel_span > 5.0 and n.kernel_step >= 0.0005:
@@ -183,7 +190,7 @@ def check_table_cost(cfg: Config) -> None:
     check_budget(key, getattr(n, key.split(".")[1]),
                  f"force tables of {len(n.speeds)} speeds x {len(n.z_grid_mm)} heights x "
                  f"{n.x_points} x points on a {ns:.3g}-point kernel grid",
-                 nbytes=work + tables, seconds=seconds)
+                 nbytes=nbytes, seconds=seconds)
 
 
 def compute_tables(cfg: Config, progress: bool = False) -> xr.Dataset:
