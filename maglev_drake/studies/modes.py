@@ -93,7 +93,7 @@ def trim(cfg: Config, curves: MeanForceCurves, dof: int = 3):
     except OutsideGrid as e:  # the pitch balance sends an SCM beyond the curves
         raise NoTrim(f"no trim found near z = {1e3 * z0:.2f} mm: {e}") from None
     if not sol.success or np.max(np.abs(res)) > 1e-8 * weight:
-        raise NoTrim(f"no trim found near z = {1e3 * z0:.2f} mm: {sol.message}")
+        raise NoTrim(f"no trim found near z = {1e3 * z0:.2f} mm ({sol.message.rstrip('.')})")
     return float(sol.x[0]), float(sol.x[1])
 
 
