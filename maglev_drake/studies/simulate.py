@@ -146,7 +146,7 @@ def run_cost(cfg: Config, model: str, duration: float, dof: int = 3) -> tuple[fl
 
 
 def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_range=None,
-              names=None) -> float:
+              names=None, damping=0.0) -> float:
     """Check a run's inputs and its estimated cost (:func:`run_cost` against the budget of
     :mod:`maglev_drake.inputs`) before any work; return the duration in s.
 
@@ -156,10 +156,16 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     from maglev_drake.inputs import (check_budget, check_duration, check_mmf, check_speed,
                                      check_z0)
 
-    key = {k: k for k in ("model", "dof", "v", "mmf_kat", "z0_mm", "duration", "accuracy")}
+    key = {k: k for k in ("model", "dof", "v", "mmf_kat", "z0_mm", "duration", "accuracy",
+                          "damping")}
     key.update(names or {})
     if model not in MODELS:
         raise ConfigError(key["model"], model, f"must be one of {MODELS}")
+    if not (np.isfinite(damping) and damping >= 0):
+        raise ConfigError(key["damping"], damping, "must be a finite damping c >= 0 N s/m")
+    if damping > 0 and model != "coupled":
+        raise ConfigError(key["damping"], damping,
+                          "skyhook dampers exist in the coupled model only")
     if dof not in DOFS:
         raise ConfigError(key["dof"], dof, f"must be one of {DOFS}")
     check_speed(key["v"], v, cfg)
@@ -192,13 +198,13 @@ class _Model:
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
 
 
-def _build(cfg, model, v, mmf_kat, dof, tables):
+def _build(cfg, model, v, mmf_kat, dof, tables, damping=0.0):
     from maglev_drake.dynamics import builders
 
     if model == "coupled":
-        diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof)
-        return _Model(diagram, handles.plant, outputs=("drag", "joule_power"),
-                      initialize=handles.initialize)
+        diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof, damping=damping)
+        outputs = ("drag", "joule_power") + (("damper_power",) if damping > 0 else ())
+        return _Model(diagram, handles.plant, outputs=outputs, initialize=handles.initialize)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     if model == "table":
         diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds)
@@ -298,7 +304,7 @@ def _scm_name(k, n):
 def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
-             pitch0_mrad: float = 0.0) -> SimResult:
+             pitch0_mrad: float = 0.0, damping: float = 0.0) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
     Parameters
@@ -323,6 +329,10 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         Force tables replacing ``table_for(cfg, v, mmf_kat)`` (table and mean models).
     pitch0_mrad : float
         Initial pitch, mrad (nose up); the paper's runs start at 0.
+    damping : float
+        Skyhook damping c (N s/m per SCM position and side) added to the coupled model
+        (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
+        ``damper_power`` (W, absorbed). 0: none.
 
     Returns
     -------
@@ -333,10 +343,11 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     else:
         zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
         z_range = (zg[0], zg[-1])
-    duration = check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range)
+    duration = check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
+                         damping=damping)
     fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
-    m = _build(cfg, model, v, mmf_kat, dof, tables)
+    m = _build(cfg, model, v, mmf_kat, dof, tables, damping)
     diagram, plant = m.diagram, m.plant
     pidx = _plant_index(m)
 
@@ -424,7 +435,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     ds.attrs.update(v_mps=float(v), mmf_kat=float(mmf_kat), model=model, dof=int(dof),
                     pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm), status=status,
                     message=message, duration_s=float(duration), integrator=scheme,
-                    accuracy=float(accuracy))
+                    accuracy=float(accuracy), damping_ns_per_m=float(damping))
     return SimResult(ds, status, message, _time.perf_counter() - t_start, stats)
 
 
@@ -474,7 +485,7 @@ def _record(m: _Model, states, pidx, t, cfg, dof):
                 "scm": ("scm", np.arange(1, f.shape[1] + 1),
                         {"long_name": "1..n left, n+1..2n right, front to rear"})},
     )
-    units = {"drag": "N", "joule_power": "W"}
+    units = {"drag": "N", "joule_power": "W", "damper_power": "W"}
     for name, val in extra.items():
         ds[name] = ("time", val, {"units": units.get(name, "")})
     return ds
@@ -513,6 +524,10 @@ def run_summary(result: SimResult, modal_hz=None) -> dict:
         out.update(model=ds.attrs["model"], v_mps=float(ds.attrs["v_mps"]),
                    mmf_kat=float(ds.attrs["mmf_kat"]), pitch_m=float(ds.attrs["pitch_m"]))
         out.update(spectra.summary_metrics(ds["z"].values, ds["pitch"].values))
+    if "damper_power" in ds:
+        out.update(damping_ns_per_m=float(ds.attrs["damping_ns_per_m"]),
+                   damper_power_mean_w=float(ds["damper_power"].mean()),
+                   damper_power_peak_w=float(ds["damper_power"].max()))
     return out
 
 
