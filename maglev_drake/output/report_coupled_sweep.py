@@ -17,13 +17,13 @@ is evaluated (a) on the table sweep, (b) on the coupled sweep over the cases tha
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
 from maglev_drake.config import Config
+from maglev_drake.inputs import to_json
 
 ROWS = (("z_mean", r"$z_{mean}$", 1e3, "mm"), ("z_amp", r"$z_{amp}$ (whole run)", 1e3, "mm"),
         ("z_amp_5s", r"$z_{amp}$ (first 5 s)", 1e3, "mm"),
@@ -116,7 +116,7 @@ def append_coupled_sweep(cfg: Config, out: Path, quick: bool, duration: float, r
         "wall_time_s": _f(np.nansum(coupled.wall_time.values)),
     }
     res["sweep_coupled"] = {"summary": summary, "claims": judged, "figures": figs}
-    (out / "results.json").write_text(json.dumps(res, indent=1, allow_nan=False, default=_f))
+    (out / "results.json").write_text(to_json(res, indent=1))
     report.write_text(report.read_text() + "\n".join(_section(summary, judged, figs, duration))
                       + "\n")
 
