@@ -51,7 +51,7 @@ def test_batch_equals_single_runs(cfg):
         for k in ("pitch_mean", "pitch_amp"):
             assert abs(b[k] - s[k]) < 1e-6, k            # rad
         assert b["z0_mm"] == z0 and b["mmf_kat"] == mmf and b["v_mps"] == V
-        assert 0 < b["wall_time"] < single.wall_time
+        assert b["wall_time"] > 0   # its share of the batch (no timed assertion in a test)
 
 
 def test_failing_vehicle_does_not_poison_the_batch(cfg):
