@@ -83,6 +83,7 @@ def _simulate(args) -> int:
     from maglev_drake.studies.simulate import run_summary, save_run, simulate
 
     cfg = load_config(args.config)
+    _check_out(args.out, (".nc", ".mat"))
     res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
                    progress=not args.json)
     if args.out:
@@ -98,12 +99,26 @@ def _simulate(args) -> int:
         if "beat_hz" in summary:
             print(f"  beat (z)   {summary['beat_hz']['z']:.3f} Hz; modal peaks of z'': " + ", ".join(
                 f"{p['freq_hz']:.3f} Hz" for p in summary["modal_peaks"]["z_ddot"]))
+        for loc, c in summary.get("comfort", {}).items():
+            if isinstance(c, dict):
+                print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f}, ISO 2631-1 a_w "
+                      f"{c['iso_aw_mps2']:.3f} m/s^2 ({c['iso_rating']})")
         if args.out:
             print(f"  wrote {args.out}")
     if res.status != "ok":
         raise RunStopped(f"{res.status}: {res.message}" + (f" (data up to then in {args.out})"
                                                           if args.out else ""))
     return 0
+
+
+def _check_out(path, suffixes):
+    """Refuse an output file of an unknown kind or in a missing folder before any work."""
+    if path is None:
+        return
+    if Path(path).suffix not in suffixes:
+        raise ConfigError("--out", path, f"must end in one of {', '.join(suffixes)}")
+    if not Path(path).resolve().parent.is_dir():
+        raise ConfigError("--out", path, "its folder must exist")
 
 
 def _modal_hz(cfg, args):
@@ -124,7 +139,8 @@ def _simulate_args(p):
     p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down)")
     p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
     p.add_argument("--dof", type=int, choices=[3, 6], default=3)
-    p.add_argument("--out", default=None, help="NetCDF file for the time series")
+    p.add_argument("--out", default=None,
+                   help="time series file: NetCDF (.nc) or MATLAB (.mat, same names and units)")
     p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
 
 

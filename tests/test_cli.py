@@ -40,6 +40,18 @@ def test_simulate_json_and_netcdf(tmp_path):
     ds = xr.open_dataset(nc)
     assert {"z", "pitch", "z_ddot", "pitch_ddot", "fz_scm"} <= set(ds.data_vars)
     assert ds.sizes["time"] == 5 * 2000 + 1
+    # ride comfort in the JSON: the index of the record the file holds (studies/comfort.py)
+    from maglev_drake.studies.comfort import iso_aw
+    assert s["comfort"]["centre"]["iso_aw_mps2"] == pytest.approx(
+        iso_aw(ds.z_ddot.values, 2000.0), rel=1e-12)
+    assert s["comfort"]["front"]["sperling_wz"] > 0
+
+
+def test_simulate_out_checked_before_work(tmp_path):
+    r = cli("simulate", "--duration", "5", "--out", str(tmp_path / "run.txt"))
+    assert r.returncode == 2 and "--out" in r.stderr
+    r = cli("simulate", "--duration", "5", "--out", str(tmp_path / "missing" / "run.mat"))
+    assert r.returncode == 2 and "folder" in r.stderr
 
 
 def test_simulate_touchdown_exits_1_and_keeps_data(tmp_path):

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import scipy.io
 import xarray as xr
 
 from maglev_drake.cli import main
@@ -67,6 +68,13 @@ def test_results_complete_and_failure_recorded(local, ref_cfg):
     on_disk = xr.open_dataset(out / "sweep.nc", engine="h5netcdf").load()
     xr.testing.assert_identical(on_disk[list(METRICS)], ds[list(METRICS)])
     assert list(on_disk.status.values.ravel()) == list(ds.status.values.ravel())
+    mat = scipy.io.loadmat(out / "sweep.mat", simplify_cells=True)
+    for k in METRICS + ("aw_centre", "wz_front"):
+        np.testing.assert_array_equal(np.reshape(mat[k], ds[k].shape), ds[k].values)
+        assert mat["units"][k] == ds[k].attrs["units"]
+    assert mat["dims"]["z_mean"] == "z0,v,mmf"
+    # comfort metrics of the cases that ran: ISO a_w and Sperling Wz positive and finite
+    assert np.all(ok.aw_centre.values > 0) and np.all(np.isfinite(ok.wz_rear.values))
     lines = (out / "sweep.csv").read_text().splitlines()
     assert len(lines) == 1 + 4 and lines[0].startswith("z0_mm,v_mps,mmf_kat,")
     series = sorted((out / "series").glob("*.nc"))

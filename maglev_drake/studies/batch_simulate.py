@@ -204,7 +204,7 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
             attrs=dict(v_mps=float(v), mmf_kat=float(mmf_kats[k]), model="table", dof=3,
                        pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm[k]), status="ok",
                        message="", duration_s=duration_s, integrator=scheme,
-                       accuracy=float(accuracy)))
+                       accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float)))
         out.append(run_summary(SimResult(rec, "ok", "", share, dict(stats))))
     return out
 

@@ -48,6 +48,8 @@ from scipy.interpolate import BPoly, CubicHermiteSpline
 from scipy.optimize import brentq
 
 from maglev_drake.studies import spectra
+from maglev_drake.studies.comfort import comfort_indices
+from maglev_drake.studies.matlab import save_mat
 from maglev_drake.config import Config, ConfigError
 from maglev_drake.em.force_tables import save_atomic, table_for
 from maglev_drake.dynamics.mean_levitation import OutsideGrid
@@ -383,7 +385,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     ds.attrs.update(v_mps=float(v), mmf_kat=float(mmf_kat), model=model, dof=int(dof),
                     pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm), status=status,
                     message=message, duration_s=float(duration), integrator=scheme,
-                    accuracy=float(accuracy))
+                    accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float))
     return SimResult(ds, status, message, _time.perf_counter() - t_start, stats)
 
 
@@ -460,8 +462,10 @@ def _paper_accelerations(ps, xdot, nq, dof):
 def run_summary(result: SimResult, modal_hz=None) -> dict:
     """JSON-ready summary of a run: :func:`maglev_drake.studies.spectra.run_summary` of its record
     (z_mean, z_amp, pitch_mean, pitch_amp, modal and harmonic peaks, beat), with the run's
-    status, message, wall time (s, the whole call) and integrator statistics. A record shorter
-    than :data:`MIN_SPECTRAL_S` (a run stopped early) gets the four metrics only."""
+    status, message, wall time (s, the whole call) and integrator statistics, and ``comfort``
+    (:func:`maglev_drake.studies.comfort.comfort_indices` of the whole record, when its
+    attributes carry ``scm_x_m``). A record shorter than :data:`MIN_SPECTRAL_S` (a run stopped
+    early) gets the four metrics only (and comfort)."""
     ds = result.dataset
     out = {"status": result.status, "message": result.message,
            "wall_time": float(result.wall_time), "dof": int(ds.attrs["dof"]),
@@ -472,6 +476,9 @@ def run_summary(result: SimResult, modal_hz=None) -> dict:
         out.update(model=ds.attrs["model"], v_mps=float(ds.attrs["v_mps"]),
                    mmf_kat=float(ds.attrs["mmf_kat"]), pitch_m=float(ds.attrs["pitch_m"]))
         out.update(spectra.summary_metrics(ds["z"].values, ds["pitch"].values))
+    if "scm_x_m" in ds.attrs and ds.time.size > 1:
+        out["comfort"] = comfort_indices(ds["z_ddot"].values, ds["pitch_ddot"].values,
+                                         spectra.sample_rate(ds), np.ravel(ds.attrs["scm_x_m"]))
     return out
 
 
@@ -485,10 +492,14 @@ def run_case(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
 
 
 def save_run(result: SimResult, path) -> None:
-    """Write the run's record to NetCDF atomically, with status, message, wall time and the
-    integrator statistics as attributes."""
+    """Write the run's record atomically, with status, message, wall time and the integrator
+    statistics as attributes: NetCDF, or a MATLAB file when ``path`` ends in ``.mat``
+    (:mod:`maglev_drake.studies.matlab`)."""
     ds = result.dataset.copy()
     ds.attrs.update(status=result.status, message=result.message,
                     wall_time_s=float(result.wall_time),
                     **{f"stats_{k}": v for k, v in result.stats.items()})
-    save_atomic(ds, path)
+    if str(path).endswith(".mat"):
+        save_mat(ds, path)
+    else:
+        save_atomic(ds, path)

@@ -19,7 +19,7 @@ Guarantees
 * A failing case never stops the sweep: its status and reason are recorded and counted.
 * Results: ``DIR/sweep.nc`` (one Dataset on dims z0, v, mmf, with the theory equilibrium
   ``z0_theory`` on v, mmf from :func:`maglev_drake.em.equilibrium.equilibria`) and ``DIR/sweep.csv``
-  (one row per case), both written atomically; each case's time series only with
+  (one row per case), and the Dataset as MATLAB ``DIR/sweep.mat``, all written atomically; each case's time series only with
   ``keep_series`` (``DIR/series/<key>.nc``).
 
 Batching: table-model cases at one speed run together, many vehicles in one Drake diagram
@@ -66,7 +66,7 @@ import xarray as xr
 from maglev_drake import __version__
 from maglev_drake.config import Config, ConfigError
 
-CASE_FORMAT = 1
+CASE_FORMAT = 2  # 2: comfort fields
 MAX_TASKS_PER_CHILD = 24
 MAX_BATCH = 64  # table-model cases per diagram (a 63-vehicle batch of 10 s: ~12 s, 3 s fixed)
 MODELS = ("table", "coupled")
@@ -166,6 +166,10 @@ FIELDS = {
     "pitch_mode2_hz": ("Hz", "upper modal peak of pitch_ddot"),
     "z_beat_hz": ("Hz", "beat frequency of z (envelope)"),
     "pitch_beat_hz": ("Hz", "beat frequency of the pitch (envelope)"),
+    **{f"{k}_{loc}": (u, f"{name} at the body {loc} (studies/comfort.py)")
+       for k, u, name in (("wz", "1", "Sperling ride index Wz"),
+                          ("aw", "m/s^2", "ISO 2631-1 Wk-weighted r.m.s. acceleration"))
+       for loc in ("centre", "front", "rear")},
     "steps": ("1", "integrator steps"),
     "wall_time": ("s", "wall time of the case in its worker (build, run, summary; a batched "
                        "case: its share of the batch)"),
@@ -181,6 +185,10 @@ def _flat(summary: dict) -> dict:
         for i in (0, 1):
             out[f"{sig}_mode{i + 1}_hz"] = peaks[i]["freq_hz"] if i < len(peaks) else None
         out[f"{sig}_beat_hz"] = summary.get("beat_hz", {}).get(sig)
+    comfort = summary.get("comfort", {})
+    for loc in ("centre", "front", "rear"):
+        out[f"wz_{loc}"] = comfort.get(loc, {}).get("sperling_wz")
+        out[f"aw_{loc}"] = comfort.get(loc, {}).get("iso_aw_mps2")
     out["steps"] = summary.get("steps")
     out.update(status=summary["status"], message=summary.get("message", ""))
     return _plain(out)
@@ -382,11 +390,13 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
     xarray.Dataset
         Dims ``z0`` (mm), ``v``, ``mmf``; the :data:`FIELDS` (metrics of ``run_case`` in m and
         rad, modal and beat frequencies, steps, wall time), ``status`` and ``message`` (strings);
-        ``z0_theory`` (v, mmf), m. Also written to ``sweep.nc`` and ``sweep.csv``.
+        ``z0_theory`` (v, mmf), m. Also written to ``sweep.nc``, ``sweep.mat``
+        (:mod:`maglev_drake.studies.matlab`) and ``sweep.csv``.
     """
     from tqdm.auto import tqdm
 
     from maglev_drake.em.force_tables import save_atomic
+    from maglev_drake.studies.matlab import save_mat
 
     if model not in MODELS:
         raise ConfigError("model", model, f"must be one of {MODELS}")
@@ -448,12 +458,14 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
                     cases_failed=len(cases) - n_ok, cases_reused=n_reused,
                     cases_computed=len(todo))
     save_atomic(ds, out / "sweep.nc")
+    save_mat(ds, out / "sweep.mat")
     _write_atomic(out / "sweep.csv", _csv(ds))
     if progress:
         kinds, counts = np.unique(status[status != "ok"], return_counts=True)
         detail = ", ".join(f"{k} {n}" for k, n in zip(kinds, counts))
         print(f"sweep: {n_ok} ok, {len(cases) - n_ok} failed{f' ({detail})' if detail else ''};"
-              f" wrote {out / 'sweep.nc'}, {out / 'sweep.csv'}", file=sys.stderr, flush=True)
+              f" wrote {out / 'sweep.nc'}, {out / 'sweep.mat'}, {out / 'sweep.csv'}",
+              file=sys.stderr, flush=True)
     return ds
 
 

@@ -1,0 +1,121 @@
+"""Ride comfort of a run: Sperling's ride index Wz and the ISO 2631-1 Wk-weighted r.m.s. value.
+
+Both are evaluated from vertical accelerations (m/s^2) sampled uniformly at rate ``fs``: at the
+body origin (z_ddot) and at the body's front and rear stations X_f = max(scm_x), X_r =
+min(scm_x) (the outermost SCMs; the paper gives no body length). With paper axes (z down,
+pitch gamma nose-up +) the point at body X has z_X = z - X sin(gamma), so, to first order in
+gamma (the dropped terms, X gamma_dot^2 gamma, are ~1e-9 of z_ddot here),
+
+    a_X = z_ddot - X gamma_ddot.
+
+Sign does not matter to either index.
+
+**Sperling** (Sperling & Betzhold 1956, as in GB 5599-85):
+one sinusoid of peak acceleration A (m/s^2) at frequency f (Hz) has
+
+    Wz = 0.896 (b^3 F(f) / f)^(1/10) = 3.567 (A^3 F(f) / f)^(1/10),   b = 100 A in cm/s^2
+
+with the vertical frequency correction F(f) = 0.325 f^2 (0.5 <= f < 5.9 Hz), 400 / f^2
+(5.9 <= f < 20 Hz), 1 (f >= 20 Hz); lines below 0.5 Hz are not rated (F = 0). A signal is split
+into the lines of its discrete Fourier transform over the whole record (mean removed,
+rectangular window: a sinusoid with a whole number of periods in the record is one line) and
+Wz = (sum_i Wz_i^10)^(1/10). Sperling's index is defined for discrete lines: for broadband
+content it depends on the frequency resolution (the record length), which is why ISO 2631 and
+EN 12299 replaced it; the signals here are dominated by the modal and harmonic lines.
+
+**ISO 2631-1:1997** (Annex A): the Wk weighting (vertical, seated/standing) is the product of a
+band limit, high pass f1 = 0.4 Hz and low pass f2 = 100 Hz (both Butterworth, Q = 1/sqrt 2), an
+acceleration-velocity transition H_t = (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2) with
+f3 = f4 = 12.5 Hz, Q4 = 0.63, and an upward step H_s = (1 + s/(Q5 w5) + s^2/w5^2) /
+(1 + s/(Q6 w6) + s^2/w6^2) (w5/w6)^2 with f5 = 2.37 Hz, Q5 = 0.91, f6 = 3.35 Hz, Q6 = 0.91
+(w = 2 pi f, s = j w). The weighted r.m.s. a_w = sqrt(mean(a_w(t)^2)) is taken over the whole
+record, applying |Wk(f)| to the same DFT lines (Parseval): for one sinusoid of peak A,
+a_w = |Wk(f)| A / sqrt 2. ISO 2631-1 Annex C rates a_w for public transport: < 0.315 m/s^2
+not uncomfortable, 0.315-0.63 a little, 0.5-1 fairly, 0.8-1.6 uncomfortable, 1.25-2.5 very,
+> 2 extremely uncomfortable.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SPERLING_FACTOR = 0.896 * 100 ** 0.3  # = 3.567 (GB 5599 rounds it to 3.57): A in m/s^2, not cm/s^2
+ISO_COMFORT = ((0.315, "not uncomfortable"), (0.63, "a little uncomfortable"),
+               (1.0, "fairly uncomfortable"), (1.6, "uncomfortable"),
+               (2.5, "very uncomfortable"), (np.inf, "extremely uncomfortable"))
+LOCATIONS = ("centre", "front", "rear")
+
+
+def sperling_correction(f):
+    """Vertical frequency correction factor F(f) of Sperling's index (0 below 0.5 Hz)."""
+    f = np.asarray(f, float)
+    return np.select([f < 0.5, f < 5.9, f < 20.0], [0.0, 0.325 * f ** 2, 400.0 / np.maximum(
+        f, 1e-300) ** 2], 1.0)
+
+
+def wk_weighting(f):
+    """Complex ISO 2631-1 Wk frequency weighting at frequencies ``f`` (Hz)."""
+    s = 2j * np.pi * np.asarray(f, float)
+    w = {k: 2 * np.pi * fk for k, fk in
+         {1: 0.4, 2: 100.0, 3: 12.5, 4: 12.5, 5: 2.37, 6: 3.35}.items()}
+    q = 1 / np.sqrt(2)
+    high = s ** 2 / (s ** 2 + w[1] * s / q + w[1] ** 2)
+    low = w[2] ** 2 / (s ** 2 + w[2] * s / q + w[2] ** 2)
+    transition = (1 + s / w[3]) / (1 + s / (0.63 * w[4]) + (s / w[4]) ** 2)
+    step = ((1 + s / (0.91 * w[5]) + (s / w[5]) ** 2)
+            / (1 + s / (0.91 * w[6]) + (s / w[6]) ** 2) * (w[5] / w[6]) ** 2)
+    return high * low * transition * step
+
+
+def _lines(a, fs):
+    """One-sided DFT lines of the mean-removed signal: frequencies (Hz) and peak amplitudes
+    (a sinusoid of peak A on a line gives A), plus the two-sided power per line for Parseval."""
+    a = np.asarray(a, float)
+    n = a.size
+    spec = np.fft.rfft(a - a.mean())
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    amp = 2 * np.abs(spec) / n
+    amp[0] = 0.0
+    if n % 2 == 0:
+        amp[-1] /= 2  # the Nyquist line has no mirror
+    return f, amp
+
+
+def sperling_wz(a, fs) -> float:
+    """Sperling's vertical ride index Wz of acceleration samples ``a`` (m/s^2) at ``fs`` Hz."""
+    f, amp = _lines(a, fs)
+    f, amp = f[1:], amp[1:]
+    total = np.sum(amp ** 3 * sperling_correction(f) / f)
+    return float(SPERLING_FACTOR * total ** 0.1)
+
+
+def iso_aw(a, fs) -> float:
+    """ISO 2631-1 Wk-weighted r.m.s. acceleration a_w (m/s^2) of samples ``a`` at ``fs`` Hz."""
+    f, amp = _lines(a, fs)
+    rms2 = np.sum((np.abs(wk_weighting(f)) * amp) ** 2) / 2
+    return float(np.sqrt(rms2))
+
+
+def iso_rating(aw: float) -> str:
+    """ISO 2631-1 Annex C comfort reaction for public transport (upper band edge used)."""
+    return next(label for lim, label in ISO_COMFORT if aw < lim)
+
+
+def body_accelerations(z_ddot, pitch_ddot, scm_x) -> dict:
+    """Vertical accelerations (m/s^2, down +) at the body origin and its front/rear stations."""
+    z_ddot, pitch_ddot = np.asarray(z_ddot, float), np.asarray(pitch_ddot, float)
+    x_front, x_rear = max(scm_x), min(scm_x)
+    return {"centre": z_ddot, "front": z_ddot - x_front * pitch_ddot,
+            "rear": z_ddot - x_rear * pitch_ddot}
+
+
+def comfort_indices(z_ddot, pitch_ddot, fs, scm_x) -> dict:
+    """Wz and a_w (m/s^2) at the centre, front and rear; plain floats, JSON-ready."""
+    acc = body_accelerations(z_ddot, pitch_ddot, scm_x)
+    out = {}
+    for loc in LOCATIONS:
+        aw = iso_aw(acc[loc], fs)
+        out[loc] = {"sperling_wz": sperling_wz(acc[loc], fs), "iso_aw_mps2": aw,
+                    "iso_rating": iso_rating(aw)}
+    out["x_front_m"], out["x_rear_m"] = float(max(scm_x)), float(min(scm_x))
+    return out
