@@ -22,6 +22,8 @@ reproduce: $(STAMP)
 	$(BIN)/maglev-drake reproduce --out $(OUT)
 
 test: $(STAMP)
+	@command -v chromium >/dev/null || apt-get install -y -q chromium >/dev/null 2>&1 || \
+		echo "note: Chromium not available: the browser check of the animation page is skipped"
 	$(BIN)/python -m pytest -n $(JOBS) -q
 
 bench: $(STAMP)

@@ -144,6 +144,50 @@ def _simulate_args(p):
     p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
 
 
+def _animate(args) -> int:
+    """Write a run (simulated now, or replayed ``--from`` a NetCDF record) as one HTML page."""
+    import xarray as xr
+
+    from maglev_drake.output.animation import write_animation
+    from maglev_drake.studies.simulate import simulate
+
+    cfg = load_config(args.config)
+    _check_out(args.out, (".html",))
+    if not args.scale > 0:
+        raise ConfigError("--scale", args.scale, "must be > 0")
+    status, message = "ok", ""
+    if args.from_:
+        if not Path(args.from_).is_file():
+            raise ConfigError("--from", args.from_, "must be an existing NetCDF run record")
+        with xr.open_dataset(args.from_, engine="h5netcdf") as f:
+            ds = f.load()
+        if not {"z", "pitch"} <= set(ds.data_vars) or "v_mps" not in ds.attrs:
+            raise ConfigError("--from", args.from_, "must be a run written by simulate --out")
+    else:
+        res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration,
+                       progress=True)  # 3-DOF
+        ds, status, message = res.dataset, res.status, res.message
+    size = write_animation(cfg, ds, args.out, scale=args.scale)
+    print(f"wrote {args.out} ({size / 1e6:.1f} MB, {float(ds.time[-1]):.2f} s of "
+          f"{ds.attrs.get('model', '?')} run, heave and pitch x{args.scale:g})")
+    if status != "ok":
+        raise RunStopped(f"{status}: {message} (the page shows the run up to then)")
+    return 0
+
+
+def _animate_args(p):
+    p.add_argument("--model", choices=["table", "coupled", "mean"], default="coupled")
+    p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
+    p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
+    p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
+    p.add_argument("--from", dest="from_", default=None, metavar="RUN.nc",
+                   help="replay a saved run (simulate --out) instead of simulating")
+    p.add_argument("--scale", type=float, default=50.0,
+                   help="exaggeration of heave and pitch about their means (default 50)")
+    p.add_argument("--out", required=True, help="the HTML page to write (self-contained)")
+
+
 def _reproduce(args) -> int:
     from maglev_drake.output.report import reproduce
 
@@ -211,6 +255,8 @@ COMMANDS = {
     "equilibrium": (_equilibrium, _equilibrium_args, "theory equilibrium height z0 over v x MMF"),
     "modes": (_modes, _modes_args, "trim and Drake-linearised heave-pitch modes"),
     "simulate": (_simulate, _simulate_args, "one time-domain run sampled at 2000 Hz"),
+    "animate": (_animate, _animate_args,
+                "a run as a Meshcat animation in one self-contained HTML page"),
     "reproduce": (_reproduce, _reproduce_args,
                   "the whole reproduction: tables, modes, beat runs, sweep, report.md"),
     "sweep": (_sweep, _sweep_args,

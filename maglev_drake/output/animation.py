@@ -1,0 +1,143 @@
+"""A run as a Meshcat animation saved to one self-contained HTML page (``Meshcat.StaticHtml()``).
+
+Scene (Drake's world axes, z up; paper z down and nose-up pitch are mapped by
+:mod:`maglev_drake.dynamics.frames`): the car body (a translucent box over the SCM plane), its
+eight SCMs at (X_k, -+scm_y, 0), and the two side walls of figure-eight ground coils (each loop a
+thin plate; the null plane, paper z = 0, is at world z = 0). The view rides with the vehicle:
+the body stays at x = 0 and the coil line slides backwards by x(t) mod pitch (x = v t), so the
+whole 10 s stay in view at full size; the ground coils shown are the ``window`` nearest the
+vehicle. Heave and pitch about their mean values are exaggerated by ``scale`` (the mean height
+and mean pitch themselves are true), as the page's caption says.
+
+Coil colours: the current of the coil under each plate, red for + and blue for - (upper
+loop; the lower loop carries the opposite), white for zero, scaled by the run's largest
+|current|. The currents are those of the coupled circuit along the recorded trajectory
+(:func:`maglev_drake.em.coil_replay.replay_currents`, coils at the coupled model's positions):
+for a coupled run these are its own state to ~1e-4 of the peak; for a table or mean-force run
+they are the currents the circuit behind the tables carries on that trajectory.
+"""
+
+from __future__ import annotations
+
+import html
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from maglev_drake.config import Config
+
+BODY_RGBA = (0.55, 0.62, 0.72, 0.45)
+SCM_RGBA = (0.95, 0.75, 0.1, 1.0)
+
+
+def _coil_colour(u):
+    """RGB of a normalised current u in [-1, 1]: blue - white - red."""
+    u = float(np.clip(u, -1.0, 1.0))
+    w = 1.0 - abs(u)
+    return [1.0, w, w] if u >= 0 else [w, w, 1.0]
+
+
+def coil_currents(cfg: Config, ds):
+    """(coil positions (m), currents (A, n_t x n_c)) of one side along the record ``ds``."""
+    from maglev_drake.dynamics.systems.coil_current_system import coupled_model
+    from maglev_drake.em.coil_replay import replay_currents
+
+    v = float(ds.attrs["v_mps"])
+    m = coupled_model(cfg, float(ds.attrs["mmf_kat"]))
+    t = ds.time.values
+    return replay_currents(m.par, m.line.x_first, m.cut, m.scm_x, m.scm_current, t, v * t,
+                           ds.z.values, ds.pitch.values, v)
+
+
+def animation_html(cfg: Config, ds, scale: float = 50.0, fps: float = 30.0,
+                   window: int = 9) -> str:
+    """The page's HTML for a run record ``ds`` (variables z, pitch; attrs v_mps, mmf_kat)."""
+    from pydrake.geometry import Box, Meshcat, MeshcatAnimation, Rgba
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from maglev_drake.dynamics.frames import pitch_paper, z_paper
+
+    veh, g = cfg.vehicle, cfg.ground
+    p = g.pitch
+    v = float(ds.attrs["v_mps"])
+    t = ds.time.values
+    fs = (len(t) - 1) / (t[-1] - t[0])
+    frames = np.arange(0, len(t), max(1, int(round(fs / fps))))
+    z, pitch = ds.z.values, ds.pitch.values
+    z_show = z.mean() + scale * (z - z.mean())
+    pitch_show = pitch.mean() + scale * (pitch - pitch.mean())
+    coil_x, cur = coil_currents(cfg, ds)
+    i_max = float(np.abs(cur).max()) or 1.0
+
+    meshcat = Meshcat()
+    meshcat.Delete()
+    scm_x = np.asarray(veh.scm_x, float)
+    length = scm_x.max() - scm_x.min() + cfg.scm.length + 0.4
+    width = 2 * veh.scm_y - 0.2
+    meshcat.SetObject("/vehicle/body", Box(length, width, 0.5), Rgba(*BODY_RGBA))
+    meshcat.SetTransform("/vehicle/body", RigidTransform([0.0, 0.0, 0.3]))
+    for side, y in (("left", veh.scm_y), ("right", -veh.scm_y)):  # Drake y = -paper y
+        for k, X in enumerate(scm_x):
+            path = f"/vehicle/scm_{side}_{k + 1}"
+            meshcat.SetObject(path, Box(cfg.scm.length, 0.06, cfg.scm.height), Rgba(*SCM_RGBA))
+            meshcat.SetTransform(path, RigidTransform([X, y, 0.0]))
+    wall_y = veh.scm_y + g.lateral_gap
+    upper_zc = g.loop_zc  # paper z (down) of the lower loop's centre is +loop_zc
+    slots = np.arange(-window, window + 1)
+    for side, y in (("left", wall_y), ("right", -wall_y)):
+        for s in slots:
+            for loop, zc in (("upper", -upper_zc), ("lower", upper_zc)):
+                path = f"/track/{side}/coil_{s + window}/{loop}"
+                meshcat.SetObject(path, Box(g.loop_length, 0.02, g.loop_height),
+                                  Rgba(0.9, 0.9, 0.9, 1.0))
+                meshcat.SetTransform(path, RigidTransform([s * p, y, z_paper(zc)]))
+    x0 = coil_x[0]
+    anim = MeshcatAnimation(frames_per_second=fps)
+    for f, n in enumerate(frames):
+        x = v * t[n]
+        pose = RigidTransform(RollPitchYaw(0.0, pitch_paper(pitch_show[n]), 0.0),
+                              [0.0, 0.0, z_paper(z_show[n])])
+        anim.SetTransform(f, "/vehicle", pose)
+        # coil nearest x (the vehicle's origin) sits at slot 0: index j, offset coil_x[j] - x
+        j = int(np.round((x - x0) / p))
+        anim.SetTransform(f, "/track", RigidTransform([coil_x[0] + j * p - x, 0.0, 0.0]))
+        for s in slots:
+            jj = j + s
+            u = cur[n, jj] / i_max if 0 <= jj < cur.shape[1] else 0.0
+            for side in ("left", "right"):
+                base = f"/track/{side}/coil_{s + window}"
+                # the mesh's material lives on the <object> node (an animated "color" on the
+                # path's own node has no material to act on)
+                anim.SetProperty(f, f"{base}/upper/<object>", "material.color", _coil_colour(u))
+                anim.SetProperty(f, f"{base}/lower/<object>", "material.color", _coil_colour(-u))
+    anim.set_loop_mode(MeshcatAnimation.LoopMode.kLoopRepeat)
+    meshcat.SetAnimation(anim)
+    meshcat.SetCameraPose([1.2, -4.2, 1.3], [0.0, 0.0, 0.0])
+    page = meshcat.StaticHtml()
+    caption = (f"maglev-drake: {html.escape(str(ds.attrs.get('model', '')))} model, "
+               f"v = {v:g} m/s, MMF = {float(ds.attrs['mmf_kat']):g} kAt, "
+               f"z(0) = {float(ds.attrs.get('z0_mm', np.nan)):g} mm, {t[-1]:.2f} s. "
+               f"Heave and pitch about their means exaggerated x{scale:g}; the view rides with "
+               f"the vehicle. Ground coils: red +, blue - current (largest |i| = "
+               f"{i_max / 1e3:.1f} kA).")
+    div = ('<div id="maglev-caption" style="position:fixed;top:6px;left:6px;z-index:10;'
+           'max-width:60%;padding:4px 8px;background:rgba(255,255,255,0.8);'
+           f'font:13px sans-serif;color:#111">{caption}</div>')
+    return page.replace("<body>", "<body>" + div, 1) if "<body>" in page else div + page
+
+
+def write_animation(cfg: Config, ds, path, scale: float = 50.0, fps: float = 30.0) -> int:
+    """Write :func:`animation_html` to ``path`` atomically; return its size in bytes."""
+    path = Path(path)
+    text = animation_html(cfg, ds, scale, fps)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".html.part")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path.stat().st_size
