@@ -85,7 +85,7 @@ def _simulate(args) -> int:
     cfg = load_config(args.config)
     _check_out(args.out, (".nc", ".mat"))
     res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
-                   progress=not args.json)
+                   progress=not args.json, **_scenario_kwargs(cfg, args))
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
@@ -109,6 +109,24 @@ def _simulate(args) -> int:
         raise RunStopped(f"{res.status}: {res.message}" + (f" (data up to then in {args.out})"
                                                           if args.out else ""))
     return 0
+
+
+def _scenario_kwargs(cfg, args) -> dict:
+    """``quench`` and ``coil_offsets`` for :func:`simulate` from the scenario flags."""
+    from maglev_drake.studies import scenarios
+
+    out = {}
+    if args.quench is not None:
+        out["quench"] = scenarios.parse_quench(args.quench, len(cfg.vehicle.scm_x))
+    if args.coil_offsets_mm is not None and args.coil_offsets is not None:
+        raise ConfigError("--coil-offsets", args.coil_offsets,
+                          "give either --coil-offsets FILE.csv or --coil-offsets-mm SIGMA[:SEED]")
+    if args.coil_offsets_mm is not None or args.coil_offsets is not None:
+        n = scenarios.line_coils(cfg)[1]
+        out["coil_offsets"] = (scenarios.parse_offsets(args.coil_offsets_mm, n)
+                               if args.coil_offsets is None
+                               else scenarios.read_offsets(args.coil_offsets, n))
+    return out
 
 
 def _check_out(path, suffixes):

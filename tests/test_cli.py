@@ -91,7 +91,8 @@ def test_reproduce_quick_writes_the_report(tmp_path):
                                      for c in claims)
     for f in ("report.md", "fig09_time_response.png", "fig11_spectra.png",
               "compare_table_coupled.png", "fig12_mmf300.png", "forces/fig07_equilibrium.png",
-              "diagrams/coupled_3dof.dot", "sweep/sweep.nc"):
+              "diagrams/coupled_3dof.dot", "sweep/sweep.nc", "sweep/sweep.mat",
+              "animation_coupled.html"):
         assert (tmp_path / f).exists(), f
     # the calibration targets hold in any mode
     assert claims[0]["holds"]

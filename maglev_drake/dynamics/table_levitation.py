@@ -155,12 +155,16 @@ class TableLevitation:
         One table per SCM (the same on both sides).
     dof : 3 or 6
         The plant model (:func:`maglev_drake.dynamics.vehicle.add_vehicle`).
+    height_offset : callable, optional
+        delta(x_k) (m, paper z down) of the guideway under an SCM at track position x_k: the
+        SCM reads its table at z_k - delta (:class:`maglev_drake.em.coil_offsets.OffsetProfile`).
     """
 
-    def __init__(self, vehicle, table: ForceTable, dof: int):
+    def __init__(self, vehicle, table: ForceTable, dof: int, height_offset=None):
         if table.n_scm != len(vehicle.scm_x):
             raise ValueError(f"table has {table.n_scm} SCMs, the vehicle {len(vehicle.scm_x)}")
         self.vehicle, self.table, self.dof = vehicle, table, dof
+        self.height_offset = height_offset
         self.scm_x = np.asarray(vehicle.scm_x, float)
         self._basis = _pitch_basis(self.scm_x) if dof == 3 else None
 
@@ -173,6 +177,8 @@ class TableLevitation:
             cp, sp = np.cos(pitch), np.sin(pitch)
             x_t = s[..., 0:1] + x * (cp - 1)
             z1 = -s[..., 1:2] - x * sp
+            if self.height_offset is not None:
+                z1 = z1 - self.height_offset(s[..., 0:1] + x * cp)
             f1 = self.table.force(x_t, z1)
             g = f1 @ self._basis
             nv = g.shape[-1] // 3
@@ -183,6 +189,8 @@ class TableLevitation:
         cp, sp = np.cos(pitch), np.sin(pitch)
         x_t = np.asarray(kin.x)[..., None] + x * (cp - 1)
         z_lr = scm_heights_lr(kin, x, self.vehicle.scm_y)  # (..., 2, n)
+        if self.height_offset is not None:
+            z_lr = z_lr - self.height_offset(x_t + x)[..., None, :]
         f = self.table.force(x_t[..., None, :], z_lr)
         tau = generalized_force_from_scm(both_sides(f), kin, x, self.dof, self.vehicle.scm_y)
         return TableForces(tau, f, z_lr)

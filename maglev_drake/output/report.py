@@ -327,6 +327,11 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     res_path.write_text(json.dumps(res, indent=1))
     claims = evaluate_claims(res)
     write_report(res, claims, out / "report.md")
+    from maglev_drake.output.report_scenarios import write_scenarios
+
+    _log("animation, ride comfort and scenarios")
+    res["scenarios"] = write_scenarios(cfg, out, res, quick)
+    res_path.write_text(json.dumps(res, indent=1))
     (out / "claims.json").write_text(json.dumps(claims, indent=1))
     _log(f"wrote {out / 'report.md'}: {sum(c['holds'] for c in claims)} of {len(claims)} "
          "claims hold")

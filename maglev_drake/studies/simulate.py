@@ -153,16 +153,24 @@ class _Model:
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
 
 
-def _build(cfg, model, v, mmf_kat, dof, tables):
+def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None):
     from maglev_drake.dynamics import builders
 
     if model == "coupled":
-        diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof)
+        source = None
+        if quench is not None:  # studies/scenarios.py
+            from maglev_drake.dynamics.systems.quench_source import QuenchSource
+
+            source = QuenchSource(np.asarray(cfg.vehicle.polarity, float) * mmf_kat,
+                                  quench.scm, quench.t_q, quench.tau)
+        diagram, handles = builders.build_coupled_diagram(
+            cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source)
         return _Model(diagram, handles.plant, outputs=("drag", "joule_power"),
                       initialize=handles.initialize)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     if model == "table":
-        diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds)
+        diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds,
+                                                        coil_offsets=coil_offsets)
         lev = handles.force.levitation
 
         def forces(states):
@@ -259,7 +267,7 @@ def _scm_name(k, n):
 def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
-             pitch0_mrad: float = 0.0) -> SimResult:
+             pitch0_mrad: float = 0.0, quench=None, coil_offsets=None) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
     Parameters
@@ -284,6 +292,11 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         Force tables replacing ``table_for(cfg, v, mmf_kat)`` (table and mean models).
     pitch0_mrad : float
         Initial pitch, mrad (nose up); the paper's runs start at 0.
+    quench : maglev_drake.studies.scenarios.Quench, optional
+        SCM quench (coupled model only).
+    coil_offsets : array (n_coils,), optional
+        Vertical ground-coil offsets, m, paper z down (coupled model; the table model by the
+        approximation of :mod:`maglev_drake.studies.scenarios`).
 
     Returns
     -------
@@ -295,9 +308,13 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
         z_range = (zg[0], zg[-1])
     duration = _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range)
+    if quench is not None and model != "coupled":
+        raise ConfigError("quench", quench, "needs the coupled model (SCM currents as input)")
+    if coil_offsets is not None and model == "mean":
+        raise ConfigError("coil_offsets", "given", "needs the coupled or the table model")
     fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
-    m = _build(cfg, model, v, mmf_kat, dof, tables)
+    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets)
     diagram, plant = m.diagram, m.plant
     pidx = _plant_index(m)
 

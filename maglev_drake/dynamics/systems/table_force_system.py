@@ -32,12 +32,14 @@ class TableForceSystem(LeafSystem):
         One table per SCM (the same on both sides).
     dof : 3 or 6
         The plant model (:func:`maglev_drake.dynamics.vehicle.add_vehicle`).
+    height_offset : callable, optional
+        Guideway offset under each SCM (:class:`TableLevitation`).
     """
 
-    def __init__(self, vehicle, table: ForceTable, dof: int = 3):
+    def __init__(self, vehicle, table: ForceTable, dof: int = 3, height_offset=None):
         super().__init__()
         self.vehicle, self.table, self.dof = vehicle, table, dof
-        self.levitation = TableLevitation(vehicle, table, dof)
+        self.levitation = TableLevitation(vehicle, table, dof, height_offset)
         n = len(vehicle.scm_x)
         state = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
         self._forces = self.DeclareCacheEntry(

@@ -1,0 +1,134 @@
+"""Fault and guideway scenarios of the coupled model: SCM quench and ground-coil irregularity.
+
+**Quench** (:class:`Quench`, ``simulate --quench SCM:T_Q[:TAU]``): SCM k's current decays from
+its MMF to 0 as exp(-(t - t_q)/tau) from t_q (default tau = 0.5 s; a real HTS quench takes
+seconds), fed to the coil-current system's ``scm_currents`` input by
+:class:`maglev_drake.dynamics.systems.quench_source.QuenchSource`. The coupled model keeps left
+= right, so "SCM k" is the pair k of both sides. :func:`quench_metrics` reduces a run to: the
+mean height and pitch before (the 2 s before t_q) and after (the last ``settle_s`` of the record,
+once the current has decayed), the peak heave and pitch excursions from the pre-quench means,
+whether an SCM touched down (the run then stops, status ``"touchdown"``), and the peak change
+of the drag from its pre-quench mean.
+
+**Irregularity** (``simulate --coil-offsets-mm SIGMA[:SEED]`` or ``--coil-offsets FILE.csv``):
+each ground coil j of the line is shifted vertically by delta_j (paper z down), drawn
+independently from N(0, sigma^2) with a seeded generator (numpy default_rng(seed)), or read
+from a CSV (one offset in mm per line, coil 0 = the rearmost coil of the line first; a
+shorter list leaves the remaining coils at 0). Both sides get the same offsets (left = right).
+The coupled model uses M_jk = M(x_k - x_j, z_k - delta_j) exactly. The table model has no
+coils; its approximation (:class:`maglev_drake.em.coil_offsets.OffsetProfile`) shifts each
+SCM's table height by the offset interpolated linearly between the two coils around it.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from maglev_drake.config import Config, ConfigError
+
+QUENCH_TAU_S = 0.5
+
+
+@dataclass(frozen=True)
+class Quench:
+    """SCM ``scm`` (1-based, front to rear, both sides) quenches at ``t_q`` s, decay ``tau`` s."""
+
+    scm: int
+    t_q: float
+    tau: float = QUENCH_TAU_S
+
+
+def parse_quench(text: str, n_scm: int) -> Quench:
+    """``"SCM:T_Q[:TAU]"`` -> :class:`Quench`; :class:`ConfigError` for anything else."""
+    form = f"must be SCM:T_Q[:TAU] with SCM in 1..{n_scm}, T_Q >= 0 s and TAU > 0 s"
+    parts = str(text).split(":")
+    try:
+        scm = int(parts[0])
+        t_q = float(parts[1])
+        tau = float(parts[2]) if len(parts) == 3 else QUENCH_TAU_S
+    except (ValueError, IndexError):
+        raise ConfigError("--quench", text, form) from None
+    if len(parts) > 3 or not (1 <= scm <= n_scm and math.isfinite(t_q) and t_q >= 0
+                              and math.isfinite(tau) and tau > 0):
+        raise ConfigError("--quench", text, form)
+    return Quench(scm, t_q, tau)
+
+
+def random_offsets(sigma_mm: float, seed: int, n_coils: int) -> np.ndarray:
+    """Offsets delta_j (m) drawn from N(0, sigma^2), ``numpy.random.default_rng(seed)``."""
+    return 1e-3 * sigma_mm * np.random.default_rng(seed).standard_normal(n_coils)
+
+
+def parse_offsets(text: str, n_coils: int) -> np.ndarray:
+    """``"SIGMA[:SEED]"`` (mm, seed default 0) -> offsets (m) for ``n_coils`` coils."""
+    form = "must be SIGMA[:SEED] with SIGMA >= 0 mm (at most 20) and SEED an integer >= 0"
+    parts = str(text).split(":")
+    try:
+        sigma = float(parts[0])
+        seed = int(parts[1]) if len(parts) == 2 else 0
+    except (ValueError, IndexError):
+        raise ConfigError("--coil-offsets-mm", text, form) from None
+    if len(parts) > 2 or not (math.isfinite(sigma) and 0 <= sigma <= 20 and seed >= 0):
+        raise ConfigError("--coil-offsets-mm", text, form)
+    return random_offsets(sigma, seed, n_coils)
+
+
+def read_offsets(path, n_coils: int) -> np.ndarray:
+    """Offsets (m) from a CSV of one value in mm per line (a non-numeric first line is a header),
+    coil 0 first, padded with zeros to ``n_coils``."""
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError("--coil-offsets", str(path), "must be an existing CSV file")
+    rows = [r for r in csv.reader(p.read_text().splitlines()) if r and r[0].strip()]
+    vals = []
+    for k, r in enumerate(rows):
+        try:
+            vals.append(float(r[-1]))
+        except ValueError:
+            if k == 0:
+                continue  # header
+            raise ConfigError("--coil-offsets", str(path),
+                              f"line {k + 1} ({r!r}) is not a number in mm") from None
+    a = np.asarray(vals, float)
+    if not (0 < len(a) <= n_coils and np.all(np.isfinite(a)) and np.all(np.abs(a) <= 50)):
+        raise ConfigError("--coil-offsets", str(path),
+                          f"must hold 1..{n_coils} finite offsets of at most 50 mm")
+    return 1e-3 * np.concatenate([a, np.zeros(n_coils - len(a))])
+
+
+def line_coils(cfg: Config) -> tuple[float, int]:
+    """(x of coil 0 (m), number of coils) of the coupled model's line."""
+    from maglev_drake.dynamics.systems.coil_current_system import coupled_model
+
+    line = coupled_model(cfg, 1.0).line
+    return line.x_first, line.n_coils
+
+
+def quench_metrics(ds, t_q: float, settle_s: float = 3.0) -> dict:
+    """Before/after means, peak excursions, touchdown and peak drag change of a quench run."""
+    t = ds.time.values
+    z, pitch = ds.z.values, ds.pitch.values
+    before = (t >= max(0.0, t_q - 2.0)) & (t < t_q)
+    after = t >= t_q
+    touchdown = ds.attrs.get("status") == "touchdown"
+    settled = t >= t[-1] - settle_s
+    z_b, p_b = float(z[before].mean()), float(pitch[before].mean())
+    out = {"t_q_s": float(t_q), "status": str(ds.attrs.get("status")),
+           "touchdown": bool(touchdown),
+           "t_end_s": float(t[-1]),
+           "z_mean_before_m": z_b, "pitch_mean_before_rad": p_b,
+           "z_mean_after_m": None if touchdown else float(z[settled].mean()),
+           "pitch_mean_after_rad": None if touchdown else float(pitch[settled].mean()),
+           "peak_heave_excursion_m": float(np.abs(z[after] - z_b).max()),
+           "peak_pitch_excursion_rad": float(np.abs(pitch[after] - p_b).max())}
+    if "drag" in ds:
+        d = ds.drag.values
+        d_b = float(d[before].mean())
+        k = int(np.argmax(np.abs(d[after] - d_b)))
+        out.update(drag_mean_before_n=d_b, peak_drag_change_n=float(d[after][k] - d_b))
+    return out
