@@ -160,6 +160,13 @@ def _simulate_args(p):
     p.add_argument("--out", default=None,
                    help="time series file: NetCDF (.nc) or MATLAB (.mat, same names and units)")
     p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
+    p.add_argument("--quench", default=None, metavar="SCM:T_Q[:TAU]",
+                   help="coupled model: SCM pair 1..4 loses its current from T_Q s with time "
+                        "constant TAU s (default 0.5)")
+    p.add_argument("--coil-offsets-mm", default=None, metavar="SIGMA[:SEED]",
+                   help="ground-coil vertical offsets drawn from N(0, SIGMA^2) mm (seed 0)")
+    p.add_argument("--coil-offsets", default=None, metavar="FILE.csv",
+                   help="measured ground-coil offsets, mm, one per line from the rearmost coil")
 
 
 def _animate(args) -> int:

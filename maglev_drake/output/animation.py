@@ -136,6 +136,7 @@ def write_animation(cfg: Config, ds, path, scale: float = 50.0, fps: float = 30.
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -56,6 +56,7 @@ def save_mat(ds: xr.Dataset, path) -> None:
     os.close(fd)
     try:
         scipy.io.savemat(tmp, data, oned_as="column", do_compression=True)
+        os.chmod(tmp, 0o644)  # mkstemp creates 0600
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

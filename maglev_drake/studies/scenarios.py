@@ -8,7 +8,7 @@ seconds), fed to the coil-current system's ``scm_currents`` input by
 mean height and pitch before (the 2 s before t_q) and after (the last ``settle_s`` of the record,
 once the current has decayed), the peak heave and pitch excursions from the pre-quench means,
 whether an SCM touched down (the run then stops, status ``"touchdown"``), and the peak change
-of the drag from its pre-quench mean.
+of the drag (reported as a positive force, -F_x of both sides) from its pre-quench mean.
 
 **Irregularity** (``simulate --coil-offsets-mm SIGMA[:SEED]`` or ``--coil-offsets FILE.csv``):
 each ground coil j of the line is shifted vertically by delta_j (paper z down), drawn
@@ -130,5 +130,75 @@ def quench_metrics(ds, t_q: float, settle_s: float = 3.0) -> dict:
         d = ds.drag.values
         d_b = float(d[before].mean())
         k = int(np.argmax(np.abs(d[after] - d_b)))
-        out.update(drag_mean_before_n=d_b, peak_drag_change_n=float(d[after][k] - d_b))
+        out.update(drag_mean_before_n=-d_b, peak_drag_change_n=-float(d[after][k] - d_b))
     return out
+
+
+def quench_study(cfg: Config, v: float = 14.0, mmf_kat: float = 310.0, z0_mm: float = 40.0,
+                 t_q: float = 2.0, tau: float = QUENCH_TAU_S, duration: float = 7.0):
+    """Each single-SCM quench (k = 1..n, both sides) of the coupled model: list of
+    (:func:`quench_metrics` with ``scm``, the run's Dataset)."""
+    from maglev_drake.studies.simulate import simulate
+
+    out = []
+    for k in range(1, len(cfg.vehicle.scm_x) + 1):
+        r = simulate(cfg, "coupled", v, mmf_kat, z0_mm, duration, quench=Quench(k, t_q, tau))
+        settle = min(2.0, max(0.5, duration - t_q - 6 * tau))
+        out.append(({"scm": k, "tau_s": tau, "message": r.message,
+                     **quench_metrics(r.dataset, t_q, settle)}, r.dataset))
+    return out
+
+
+def spectrum_change(perfect, irregular, v: float, pitch: float, band=(3.0, 30.0)) -> dict:
+    """How z_ddot changes from a perfect line to an irregular one: r.m.s., the amplitude of
+    Sperling Wz and ISO a_w at the body origin, the 1st and 2nd passing harmonics n v/p, the
+    largest modal peak (1-4 Hz), and the median
+    spectral amplitude in ``band`` (the floor between the lines: random offsets break the
+    line's periodicity and spread excitation over all frequencies), over the time both records
+    cover (``duration_s``). Amplitudes in m/s^2
+    (:func:`maglev_drake.studies.spectra.amplitude_spectrum`)."""
+    from maglev_drake.studies.comfort import iso_aw, sperling_wz
+    from maglev_drake.studies.spectra import amplitude_spectrum, sample_rate
+
+    out = {}
+    n = min(perfect.sizes["time"], irregular.sizes["time"])  # a run may stop early
+    for name, ds in (("perfect", perfect), ("irregular", irregular)):
+        ds = ds.isel(time=slice(0, n))
+        a = ds.z_ddot.values
+        f, amp = amplitude_spectrum(a, sample_rate(ds))
+        row = {"z_ddot_rms": float(np.sqrt(np.mean((a - a.mean()) ** 2))),
+               "iso_aw_centre": iso_aw(a, sample_rate(ds)),
+               "sperling_wz_centre": sperling_wz(a, sample_rate(ds))}
+        for order in (1, 2):
+            near = np.abs(f - order * v / pitch) < 0.5
+            row[f"harmonic{order}_amp"] = float(amp[near].max())
+        modal = (f > 1.0) & (f < 4.0)
+        row["modal_peak_amp"] = float(amp[modal].max())
+        row["modal_peak_hz"] = float(f[modal][np.argmax(amp[modal])])
+        row["floor_amp"] = float(np.median(amp[(f >= band[0]) & (f <= band[1])]))
+        out[name] = row
+    out["band_hz"] = list(band)
+    out["duration_s"] = float(perfect.time[n - 1] - perfect.time[0])
+    return out
+
+
+def quench_trim(cfg: Config, v: float, mmf_kat: float, scm: int) -> dict:
+    """Static trim of the mean-force model with SCM pair ``scm`` carrying nothing (its current
+    fully decayed): where the vehicle would settle if it did not touch down on the way.
+    ``z_eq_m``/``pitch_eq_rad`` None when no trim exists within the force grid;
+    ``max_scm_height_m`` against ``cfg.vehicle.touchdown_z`` tells whether it is levitated."""
+    from maglev_drake.dynamics.mean_levitation import MeanForceCurves, curves_for
+    from maglev_drake.dynamics.frames import scm_heights
+    from maglev_drake.studies.modes import trim
+
+    c = curves_for(cfg, v, mmf_kat)
+    f = c.f_mean.copy()
+    f[scm - 1] = 0.0
+    try:
+        z, p = trim(cfg, MeanForceCurves(c.z, f))
+    except ValueError as e:
+        return {"z_eq_m": None, "pitch_eq_rad": None, "max_scm_height_m": None,
+                "levitated": False, "reason": str(e).splitlines()[0]}
+    h = float(np.max(scm_heights(z, p, cfg.vehicle.scm_x)))
+    return {"z_eq_m": z, "pitch_eq_rad": p, "max_scm_height_m": h,
+            "levitated": h < cfg.vehicle.touchdown_z, "reason": ""}

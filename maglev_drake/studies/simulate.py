@@ -429,6 +429,7 @@ def _record(m: _Model, states, pidx, t, cfg, dof):
         f = np.empty((len(t), port.size()))
         xdot = np.empty_like(ps)
         for i in range(len(t)):
+            ctx.SetTime(t[i])  # time-dependent inputs (a quench programme)
             ctx.SetContinuousState(states[i])
             xdot[i] = plant.EvalTimeDerivatives(pctx).CopyToVector()
             f[i] = port.Eval(ctx)

@@ -1,0 +1,105 @@
+"""Quench and guideway-irregularity scenarios: input parsing, the quench current programme,
+exact equivalences (a uniform coil offset = a shifted vehicle; before t_q a quench run is the
+plain run), and the force of a fully quenched SCM vanishing."""
+
+import math
+
+import numpy as np
+import pytest
+
+from maglev_drake.config import ConfigError, load_config
+from maglev_drake.dynamics.systems.quench_source import QuenchSource
+from maglev_drake.em.coil_offsets import OffsetProfile
+from maglev_drake.studies import scenarios
+from maglev_drake.studies.simulate import simulate
+
+
+@pytest.fixture(scope="module")
+def cfg():
+    return load_config(None)
+
+
+def test_parsing_and_bad_input():
+    assert scenarios.parse_quench("2:1.5", 4) == scenarios.Quench(2, 1.5, 0.5)
+    assert scenarios.parse_quench("4:0:2", 4) == scenarios.Quench(4, 0.0, 2.0)
+    for bad in ("5:1", "0:1", "1", "1:x", "1:1:0", "1:-1", "1:1:1:1", "1:nan"):
+        with pytest.raises(ConfigError):
+            scenarios.parse_quench(bad, 4)
+    a = scenarios.parse_offsets("1.5:7", 1000)
+    assert a.shape == (1000,) and abs(a.std() - 1.5e-3) < 0.1e-3   # 1000 draws: ~2 % of sigma
+    np.testing.assert_array_equal(a, scenarios.parse_offsets("1.5:7", 1000))
+    assert not np.array_equal(a, scenarios.parse_offsets("1.5:8", 1000))
+    for bad in ("-1", "x", "1:-2", "1:2:3", "30"):
+        with pytest.raises(ConfigError):
+            scenarios.parse_offsets(bad, 10)
+
+
+def test_read_offsets_csv(tmp_path):
+    p = tmp_path / "off.csv"
+    p.write_text("offset_mm\n1.0\n-2.5\n0.5\n")
+    np.testing.assert_allclose(scenarios.read_offsets(p, 5), [1e-3, -2.5e-3, 0.5e-3, 0, 0])
+    p.write_text("1\nabc\n")
+    with pytest.raises(ConfigError):
+        scenarios.read_offsets(p, 5)
+    with pytest.raises(ConfigError):
+        scenarios.read_offsets(tmp_path / "missing.csv", 5)
+
+
+def test_quench_source_programme():
+    src = QuenchSource([310.0, -310.0, 310.0, -310.0], scm=2, t_q=1.0, tau=0.5)
+    ctx = src.CreateDefaultContext()
+    for t, expect in ((0.5, -310.0), (1.0, -310.0), (2.0, -310.0 * math.exp(-2.0))):
+        ctx.SetTime(t)
+        out = src.get_output_port(0).Eval(ctx)
+        assert out[1] == pytest.approx(expect, rel=1e-14)
+        assert out[5] == pytest.approx(0.0 if t < 1.0 else -expect / 0.5, rel=1e-14)
+        assert list(out[[0, 2, 3]]) == [310.0, 310.0, -310.0] and not out[[4, 6, 7]].any()
+
+
+def test_offset_profile_interpolates_between_coils():
+    prof = OffsetProfile([0.0, 1e-3, -1e-3], x_first=-0.5, pitch=0.36)
+    np.testing.assert_allclose(prof(np.array([-0.5, -0.32, -0.14, 0.04, 1.0])),
+                               [0.0, 0.5e-3, 1e-3, 0.0, -1e-3], atol=1e-15)
+
+
+def test_uniform_offset_is_a_shifted_vehicle_table_model(cfg):
+    """The table model with every coil 3 mm lower (paper z down) is the perfect-line vehicle
+    started 3 mm higher, shifted by 3 mm: exact (same equations, rounding only)."""
+    n = scenarios.line_coils(cfg)[1]
+    d = 0.003
+    a = simulate(cfg, "table", 14.0, 310.0, 40.0, duration=0.5, coil_offsets=np.full(n, d))
+    b = simulate(cfg, "table", 14.0, 310.0, 37.0, duration=0.5)
+    np.testing.assert_allclose(a.dataset.z.values - d, b.dataset.z.values, atol=1e-12)
+    np.testing.assert_allclose(a.dataset.pitch.values, b.dataset.pitch.values, atol=1e-12)
+
+
+def test_quench_run(cfg):
+    """Before t_q the quench run is the plain coupled run to rounding; once SCM pair 2 has lost
+    its current (tau = 5 ms, 40 tau later) the force on it is gone: F_k = I_k sum_j i_j dM_jk."""
+    q = scenarios.Quench(2, 0.1, 0.005)
+    a = simulate(cfg, "coupled", 14.0, 310.0, 40.0, duration=0.3, quench=q)
+    b = simulate(cfg, "coupled", 14.0, 310.0, 40.0, duration=0.3)
+    assert a.status in ("ok", "touchdown") and b.status == "ok"
+    before = a.dataset.time.values < 0.1 - 0.005  # the step straddling t_q sees the kink
+    n = int(before.sum())
+    np.testing.assert_allclose(a.dataset.z.values[:n], b.dataset.z.values[:n], atol=1e-13)
+    t_end = float(a.dataset.time[-1])
+    assert t_end > 0.1 + 20 * q.tau
+    f0 = abs(b.dataset.fz_scm.values[0, 1])
+    decay = math.exp(-(t_end - q.t_q) / q.tau)
+    assert abs(a.dataset.fz_scm.values[-1, 1]) <= 2 * decay * f0     # F_k is linear in I_k
+    assert abs(a.dataset.fz_scm.values[-1, 5]) <= 2 * decay * f0     # the right-hand twin
+    m = scenarios.quench_metrics(a.dataset, 0.1, settle_s=0.05)
+    assert m["peak_heave_excursion_m"] > 0 and m["peak_drag_change_n"] != 0
+    with pytest.raises(ConfigError):
+        simulate(cfg, "table", 14.0, 310.0, 40.0, duration=0.1, quench=q)
+
+
+@pytest.mark.parametrize("argv", [["--quench", "9:1"], ["--coil-offsets-mm", "abc"],
+                                  ["--coil-offsets", "/nonexistent.csv"],
+                                  ["--coil-offsets-mm", "1", "--coil-offsets", "x.csv"]])
+def test_cli_scenario_flags_bad_input_exit_2(argv, capsys):
+    from maglev_drake.cli import main
+
+    assert main(["simulate", "--model", "coupled", "--duration", "0.1", *argv]) == 2
+    assert "--" in capsys.readouterr().err
