@@ -76,12 +76,12 @@ def test_screenshot_shows_the_scene_and_no_js_error(pages):
     diff = np.abs(run - empty).max(axis=-1)[80:]
     assert (diff > 0.05).mean() > 0.05
     # coils coloured by current: saturated red and blue pixels, far more than the empty scene's
-    # axis triad has (~3e-4 of the image)
+    # axis triad has (~3e-4 of the image); measured 3e-3..1e-2 depending on the frame shown
     def share(img, a, b):
         return (img[..., a] - img[..., b] > 0.2).mean()
 
-    assert share(run, 0, 2) > 10 * share(empty, 0, 2) and share(run, 0, 2) > 3e-3
-    assert share(run, 2, 0) > 10 * share(empty, 2, 0) and share(run, 2, 0) > 3e-3
+    assert share(run, 0, 2) > 10 * share(empty, 0, 2) and share(run, 0, 2) > 1e-3
+    assert share(run, 2, 0) > 10 * share(empty, 2, 0) and share(run, 2, 0) > 1e-3
 
 
 def test_a_javascript_error_would_be_seen(tmp_path):

@@ -96,3 +96,18 @@ def test_reproduce_quick_writes_the_report(tmp_path):
         assert (tmp_path / f).exists(), f
     # the calibration targets hold in any mode
     assert claims[0]["holds"]
+
+
+def test_animate_from_a_saved_run(tmp_path, capsys):
+    from maglev_drake.cli import main
+
+    nc = tmp_path / "run.nc"
+    assert main(["simulate", "--model", "table", "--duration", "1", "--out", str(nc),
+                 "--json"]) == 0
+    page = tmp_path / "run.html"
+    assert main(["animate", "--from", str(nc), "--scale", "20", "--out", str(page)]) == 0
+    text = page.read_text()
+    assert "exaggerated x20" in text and "table model" in text
+    assert "MB" in capsys.readouterr().out
+    assert main(["animate", "--from", str(nc), "--out", str(tmp_path / "x.png")]) == 2
+    assert main(["animate", "--from", str(tmp_path / "none.nc"), "--out", str(page)]) == 2
