@@ -88,3 +88,10 @@ def test_body_end_accelerations_follow_the_pitch_lever():
     assert_allclose(out["front"]["iso_aw_mps2"], 1.35 * _wk_magnitude(2.0) / math.sqrt(2),
                     rtol=1e-9)
     assert out["centre"]["iso_aw_mps2"] == 0.0
+
+
+def test_lines_keep_the_mean_square():
+    # Parseval, odd and even lengths (the Nyquist line has no mirror)
+    for n in (1001, 1000):
+        x = np.random.default_rng(n).standard_normal(n)
+        assert_allclose(comfort._lines(x, 100.0)[2].sum(), x.var(), rtol=1e-12)

@@ -68,22 +68,25 @@ def wk_weighting(f):
 
 
 def _lines(a, fs):
-    """One-sided DFT lines of the mean-removed signal: frequencies (Hz) and peak amplitudes
-    (a sinusoid of peak A on a line gives A), plus the two-sided power per line for Parseval."""
+    """One-sided DFT lines of the mean-removed signal: frequencies (Hz), peak amplitudes (a
+    sinusoid of peak A on a line gives A) and each line's share of the mean square (Parseval:
+    their sum is the signal's variance)."""
     a = np.asarray(a, float)
     n = a.size
     spec = np.fft.rfft(a - a.mean())
     f = np.fft.rfftfreq(n, 1.0 / fs)
-    amp = 2 * np.abs(spec) / n
-    amp[0] = 0.0
+    power = np.abs(spec) ** 2 / n ** 2
+    power[1:] *= 2
     if n % 2 == 0:
-        amp[-1] /= 2  # the Nyquist line has no mirror
-    return f, amp
+        power[-1] /= 2  # the Nyquist line has no mirror
+    amp = np.sqrt(2 * power)
+    amp[0] = 0.0
+    return f, amp, power
 
 
 def sperling_wz(a, fs) -> float:
     """Sperling's vertical ride index Wz of acceleration samples ``a`` (m/s^2) at ``fs`` Hz."""
-    f, amp = _lines(a, fs)
+    f, amp, _ = _lines(a, fs)
     f, amp = f[1:], amp[1:]
     total = np.sum(amp ** 3 * sperling_correction(f) / f)
     return float(SPERLING_FACTOR * total ** 0.1)
@@ -91,9 +94,8 @@ def sperling_wz(a, fs) -> float:
 
 def iso_aw(a, fs) -> float:
     """ISO 2631-1 Wk-weighted r.m.s. acceleration a_w (m/s^2) of samples ``a`` at ``fs`` Hz."""
-    f, amp = _lines(a, fs)
-    rms2 = np.sum((np.abs(wk_weighting(f)) * amp) ** 2) / 2
-    return float(np.sqrt(rms2))
+    f, _, power = _lines(a, fs)
+    return float(np.sqrt(np.sum(np.abs(wk_weighting(f)) ** 2 * power)))
 
 
 def iso_rating(aw: float) -> str:
