@@ -56,6 +56,17 @@ def test_quench_source_programme():
         assert list(out[[0, 2, 3]]) == [310.0, 310.0, -310.0] and not out[[4, 6, 7]].any()
 
 
+def test_vectorised_programme_equals_the_port():
+    src = QuenchSource([310.0, -310.0, 310.0, -310.0], scm=4, t_q=0.2, tau=0.1)
+    ctx = src.CreateDefaultContext()
+    t = np.array([0.0, 0.1999, 0.2, 0.35, 1.0])
+    rows = []
+    for tt in t:
+        ctx.SetTime(tt)
+        rows.append(src.get_output_port(0).Eval(ctx))
+    np.testing.assert_allclose(src.inputs(t), rows, rtol=1e-15)
+
+
 def test_offset_profile_interpolates_between_coils():
     prof = OffsetProfile([0.0, 1e-3, -1e-3], x_first=-0.5, pitch=0.36)
     np.testing.assert_allclose(prof(np.array([-0.5, -0.32, -0.14, 0.04, 1.0])),
@@ -89,6 +100,14 @@ def test_quench_run(cfg):
     decay = math.exp(-(t_end - q.t_q) / q.tau)
     assert abs(a.dataset.fz_scm.values[-1, 1]) <= 2 * decay * f0     # F_k is linear in I_k
     assert abs(a.dataset.fz_scm.values[-1, 5]) <= 2 * decay * f0     # the right-hand twin
+    # the recorded accelerations come from the recorded forces: they must be the second
+    # derivative of the recorded z also after t_q (central differences at 2000 Hz: the 78 Hz
+    # harmonic is off by (w h)^2/12 = 0.5 %; a recording with the unquenched currents would be
+    # off by ~2 |F_2| / m ~ 2 m/s^2)
+    z, zdd = a.dataset.z.values, a.dataset.z_ddot.values
+    fd = (z[2:] - 2 * z[1:-1] + z[:-2]) * 2000.0 ** 2
+    late = a.dataset.time.values[1:-1] > q.t_q + 0.01
+    np.testing.assert_allclose(zdd[1:-1][late], fd[late], atol=0.02 * np.abs(zdd).max())
     m = scenarios.quench_metrics(a.dataset, 0.1, settle_s=0.05)
     assert m["peak_heave_excursion_m"] > 0 and m["peak_drag_change_n"] != 0
     with pytest.raises(ConfigError):

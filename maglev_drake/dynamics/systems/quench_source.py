@@ -45,6 +45,17 @@ class QuenchSource(LeafSystem):
             rate[k] = -i[k] / self.tau
         return i, rate
 
+    def inputs(self, t):
+        """The output at times ``t`` (N,): (N, 2n), vectorised (for recording a run)."""
+        t = np.asarray(t, float)[:, None]
+        i = np.broadcast_to(self.initial, (len(t), len(self.initial))).copy()
+        k = self.scm - 1
+        after = t[:, 0] >= self.t_q
+        i[after, k] *= np.exp(-(t[after, 0] - self.t_q) / self.tau)
+        rate = np.zeros_like(i)
+        rate[after, k] = -i[after, k] / self.tau
+        return np.concatenate([i, rate], axis=1)
+
     def _calc(self, context, out):
         i, rate = self.currents(context.get_time())
         out.SetFromVector(np.concatenate([i, rate]))
