@@ -347,7 +347,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         rec.attrs.update(v_mps=float(v[k]), mmf_kat=float(mmf_kats[k]), model="coupled", dof=3,
                          pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm[k]), status=status,
                          message=message, duration_s=duration_s, integrator=scheme,
-                         accuracy=float(accuracy))
+                         accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float))
         records.append(rec)
         ends.append((status, message))
     share = (_time.perf_counter() - t_start) / n
