@@ -47,11 +47,14 @@ def test_simulate_json_and_netcdf(tmp_path):
     assert s["comfort"]["front"]["sperling_wz"] > 0
 
 
-def test_simulate_out_checked_before_work(tmp_path):
-    r = cli("simulate", "--duration", "5", "--out", str(tmp_path / "run.txt"))
-    assert r.returncode == 2 and "--out" in r.stderr
-    r = cli("simulate", "--duration", "5", "--out", str(tmp_path / "missing" / "run.mat"))
-    assert r.returncode == 2 and "folder" in r.stderr
+def test_simulate_out_checked_before_work(tmp_path, capsys):
+    from maglev_drake.cli import main
+
+    assert main(["simulate", "--duration", "5", "--out", str(tmp_path / "run.txt")]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert main(["simulate", "--duration", "5", "--out",
+                 str(tmp_path / "missing" / "run.mat")]) == 2
+    assert "folder" in capsys.readouterr().err
 
 
 def test_simulate_touchdown_exits_1_and_keeps_data(tmp_path):
