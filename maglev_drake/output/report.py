@@ -340,6 +340,11 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     _log("animation, ride comfort and scenarios")
     res["scenarios"] = write_scenarios(cfg, out, res, quick)
     res_path.write_text(json.dumps(res, indent=1))
+    _log("electromechanical stability (H(Omega), map, onset, damping)")
+    from maglev_drake.output.report_stability import append_stability_section
+
+    res["stability"] = append_stability_section(cfg, out, quick)
+    res_path.write_text(json.dumps(res, indent=1, allow_nan=False))
     (out / "claims.json").write_text(json.dumps(claims, indent=1))
     _log("coupled-model sweep")
     from maglev_drake.output.report_coupled_sweep import append_coupled_sweep
