@@ -122,10 +122,15 @@ class StepLog:
         return np.asarray(self.t), np.asarray(self.x), np.asarray(self.xd)
 
 
-def _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range):
+def _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
+                  damping=0.0):
     """Raise :class:`ConfigError` for the first bad input; return the duration in s."""
     if model not in MODELS:
         raise ConfigError("model", model, f"must be one of {MODELS}")
+    if not (np.isfinite(damping) and damping >= 0):
+        raise ConfigError("damping", damping, "must be a finite damping c >= 0 N s/m")
+    if damping > 0 and model != "coupled":
+        raise ConfigError("damping", damping, "skyhook dampers exist in the coupled model only")
     if dof not in DOFS:
         raise ConfigError("dof", dof, f"must be one of {DOFS}")
     if not (np.isfinite(v) and v > 0):
@@ -156,7 +161,7 @@ class _Model:
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
 
 
-def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None):
+def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0):
     from maglev_drake.dynamics import builders
 
     if model == "coupled":
@@ -167,7 +172,8 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None):
             source = QuenchSource(np.asarray(cfg.vehicle.polarity, float) * mmf_kat,
                                   quench.scm, quench.t_q, quench.tau)
         diagram, handles = builders.build_coupled_diagram(
-            cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source)
+            cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source,
+            damping=damping)
         coils = handles.coils
         ctx = diagram.CreateDefaultContext()
         ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
@@ -175,6 +181,16 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None):
         assert np.array_equal(cidx, cidx[0] + np.arange(len(cidx)))
         record = coupled_recorder(coils.model, coils.table, coils.kernel_args, int(cidx[0]), dof,
                                   None if source is None else source.inputs)
+        if damping > 0:  # the skyhook dampers' force joins the coils' (their own numpy)
+            from maglev_drake.dynamics.systems.skyhook_damper_system import skyhook_forces
+
+            coil_record = record
+
+            def record(t, ps, *steps):
+                f, tau, extra = coil_record(t, ps, *steps)
+                _, tau_d, power = skyhook_forces(ps, cfg.vehicle, damping, dof)
+                return f, tau + tau_d, {**extra, "damper_power": power}
+
         return _Model(diagram, handles.plant, record=record, initialize=handles.initialize)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     if model == "table":
@@ -361,7 +377,8 @@ def _scm_name(k, n):
 def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
-             pitch0_mrad: float = 0.0, quench=None, coil_offsets=None) -> SimResult:
+             pitch0_mrad: float = 0.0, quench=None, coil_offsets=None,
+             damping: float = 0.0) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
     Parameters
@@ -391,6 +408,10 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     coil_offsets : array (n_coils,), optional
         Vertical ground-coil offsets, m, paper z down (coupled model; the table model by the
         approximation of :mod:`maglev_drake.studies.scenarios`).
+    damping : float
+        Skyhook damping c (N s/m per SCM position and side) added to the coupled model
+        (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
+        ``damper_power`` (W, absorbed). 0: none.
 
     Returns
     -------
@@ -401,14 +422,15 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     else:
         zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
         z_range = (zg[0], zg[-1])
-    duration = _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range)
+    duration = _check_inputs(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
+                             damping)
     if quench is not None and model != "coupled":
         raise ConfigError("quench", quench, "needs the coupled model (SCM currents as input)")
     if coil_offsets is not None and model == "mean":
         raise ConfigError("coil_offsets", "given", "needs the coupled or the table model")
     fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
-    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets)
+    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping)
     diagram, plant = m.diagram, m.plant
     pidx = _plant_index(m)
 
@@ -493,7 +515,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     ds.attrs.update(v_mps=float(v), mmf_kat=float(mmf_kat), model=model, dof=int(dof),
                     pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm), status=status,
                     message=message, duration_s=float(duration), integrator=scheme,
-                    accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float))
+                    accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float),
+                    damping_ns_per_m=float(damping))
     return SimResult(ds, status, message, _time.perf_counter() - t_start, stats)
 
 
@@ -539,7 +562,7 @@ def _record(m: _Model, ps, t, cfg, dof, steps):
                 "scm": ("scm", np.arange(1, f.shape[1] + 1),
                         {"long_name": "1..n left, n+1..2n right, front to rear"})},
     )
-    units = {"drag": "N", "joule_power": "W"}
+    units = {"drag": "N", "joule_power": "W", "damper_power": "W"}
     for name, val in extra.items():
         ds[name] = ("time", val, {"units": units.get(name, "")})
     return ds
@@ -586,6 +609,10 @@ def run_summary(result: SimResult, modal_hz=None) -> dict:
     if "scm_x_m" in ds.attrs and ds.time.size > 1:
         out["comfort"] = comfort_indices(ds["z_ddot"].values, ds["pitch_ddot"].values,
                                          spectra.sample_rate(ds), np.ravel(ds.attrs["scm_x_m"]))
+    if "damper_power" in ds:
+        out.update(damping_ns_per_m=float(ds.attrs["damping_ns_per_m"]),
+                   damper_power_mean_w=float(ds["damper_power"].mean()),
+                   damper_power_peak_w=float(ds["damper_power"].max()))
     return out
 
 
