@@ -70,7 +70,8 @@ def test_zero_damping_leaves_the_coupled_diagram_unchanged(ref_cfg):
     d0, h0 = build_coupled_diagram(ref_cfg, 14.0, 310.0)
     d1, h1 = build_coupled_diagram(ref_cfg, 14.0, 310.0, damping=500.0)
     names0 = sorted(s.get_name() for s in d0.GetSystems())
-    assert names0 == ["coil_currents", "plant"] and h0.damper is None
+    # the SCM-current source feeds the coils' scm_currents input (constant by default)
+    assert names0 == ["coil_currents", "plant", "scm_currents"] and h0.damper is None
     assert sorted(s.get_name() for s in d1.GetSystems()) == sorted(
         names0 + ["skyhook_damper", "generalized_force_sum"])
     assert d1.HasOutputPort("damper_power") and not d0.HasOutputPort("damper_power")
