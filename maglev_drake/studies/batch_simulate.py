@@ -272,7 +272,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
     zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
     z_range = (zg[0], zg[-1])
     for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
-        duration_s = _check_inputs(cfg, "coupled", vk, mmf, z0, duration, 3, None, z_range)
+        duration_s = check_run(cfg, "coupled", vk, mmf, z0, duration, 3, None, z_range)
     t_start = _time.perf_counter()
     diagram, plant, coils, index = build_batch_coupled_diagram(cfg, mmf_kats)
     pidx = _plant_index(_Model(diagram, plant))
