@@ -32,7 +32,7 @@ OPTION_NAMES = {"v": "--v", "mmf_kat": "--mmf", "z0_mm": "--z0-mm", "duration": 
                 "mmfs": "--mmf", "workers": "--workers", "scheduler": "--scheduler",
                 "damping": "--damping"}
 # File types `simulate --out` can write.
-RUN_SUFFIXES = (".nc",)
+RUN_SUFFIXES = (".nc", ".mat")  # .mat: studies/matlab.py
 
 
 def _forces(args) -> int:
@@ -168,7 +168,7 @@ def _simulate(args) -> int:
     check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
               names=OPTION_NAMES, damping=args.damping)
     res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
-                   progress=not args.json, damping=args.damping)
+                   progress=not args.json, damping=args.damping, **_scenario_kwargs(cfg, args))
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
@@ -185,12 +185,34 @@ def _simulate(args) -> int:
         if "beat_hz" in summary:
             print(f"  beat (z)   {summary['beat_hz']['z']:.3f} Hz; modal peaks of z'': " + ", ".join(
                 f"{p['freq_hz']:.3f} Hz" for p in summary["modal_peaks"]["z_ddot"]))
+        for loc, c in summary.get("comfort", {}).items():
+            if isinstance(c, dict):
+                print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f}, ISO 2631-1 a_w "
+                      f"{c['iso_aw_mps2']:.3f} m/s^2 ({c['iso_rating']})")
         if args.out:
             print(f"  wrote {args.out}")
     if res.status != "ok":
         raise RunStopped(f"{res.status}: {res.message}" + (f" (data up to then in {args.out})"
                                                           if args.out else ""))
     return 0
+
+
+def _scenario_kwargs(cfg, args) -> dict:
+    """``quench`` and ``coil_offsets`` for :func:`simulate` from the scenario flags."""
+    from maglev_drake.studies import scenarios
+
+    out = {}
+    if args.quench is not None:
+        out["quench"] = scenarios.parse_quench(args.quench, len(cfg.vehicle.scm_x))
+    if args.coil_offsets_mm is not None and args.coil_offsets is not None:
+        raise ConfigError("--coil-offsets", args.coil_offsets,
+                          "give either --coil-offsets FILE.csv or --coil-offsets-mm SIGMA[:SEED]")
+    if args.coil_offsets_mm is not None or args.coil_offsets is not None:
+        n = scenarios.line_coils(cfg)[1]
+        out["coil_offsets"] = (scenarios.parse_offsets(args.coil_offsets_mm, n)
+                               if args.coil_offsets is None
+                               else scenarios.read_offsets(args.coil_offsets, n))
+    return out
 
 
 def _modal_hz(cfg, args):
@@ -213,8 +235,60 @@ def _simulate_args(p):
     p.add_argument("--dof", type=int, choices=[3, 6], default=3)
     p.add_argument("--damping", type=float, default=0.0,
                    help="skyhook damping c per SCM position and side, N s/m (coupled only)")
-    p.add_argument("--out", default=None, help="NetCDF file for the time series")
+    p.add_argument("--out", default=None,
+                   help="time series file: NetCDF (.nc) or MATLAB (.mat, same names and units)")
     p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
+    p.add_argument("--quench", default=None, metavar="SCM:T_Q[:TAU]",
+                   help="coupled model: SCM pair 1..4 loses its current from T_Q s with time "
+                        "constant TAU s (default 0.5)")
+    p.add_argument("--coil-offsets-mm", default=None, metavar="SIGMA[:SEED]",
+                   help="ground-coil vertical offsets drawn from N(0, SIGMA^2) mm (seed 0)")
+    p.add_argument("--coil-offsets", default=None, metavar="FILE.csv",
+                   help="measured ground-coil offsets, mm, one per line from the rearmost coil")
+
+
+def _animate(args) -> int:
+    """Write a run (simulated now, or replayed ``--from`` a NetCDF record) as one HTML page."""
+    import xarray as xr
+
+    from maglev_drake.output.animation import write_animation
+    from maglev_drake.studies.simulate import simulate
+
+    cfg = load_config(args.config)
+    check_out_file("--out", args.out, (".html",))
+    if not args.scale > 0:
+        raise ConfigError("--scale", args.scale, "must be > 0")
+    status, message = "ok", ""
+    if args.from_:
+        if not Path(args.from_).is_file():
+            raise ConfigError("--from", args.from_, "must be an existing NetCDF run record")
+        with xr.open_dataset(args.from_, engine="h5netcdf") as f:
+            ds = f.load()
+        if not {"z", "pitch"} <= set(ds.data_vars) or "v_mps" not in ds.attrs:
+            raise ConfigError("--from", args.from_, "must be a run written by simulate --out")
+    else:
+        res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration,
+                       progress=True)  # 3-DOF
+        ds, status, message = res.dataset, res.status, res.message
+    size = write_animation(cfg, ds, args.out, scale=args.scale)
+    print(f"wrote {args.out} ({size / 1e6:.1f} MB, {float(ds.time[-1]):.2f} s of "
+          f"{ds.attrs.get('model', '?')} run, heave and pitch x{args.scale:g})")
+    if status != "ok":
+        raise RunStopped(f"{status}: {message} (the page shows the run up to then)")
+    return 0
+
+
+def _animate_args(p):
+    p.add_argument("--model", choices=["table", "coupled", "mean"], default="coupled")
+    p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
+    p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
+    p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
+    p.add_argument("--from", dest="from_", default=None, metavar="RUN.nc",
+                   help="replay a saved run (simulate --out) instead of simulating")
+    p.add_argument("--scale", type=float, default=50.0,
+                   help="exaggeration of heave and pitch about their means (default 50)")
+    p.add_argument("--out", required=True, help="the HTML page to write (self-contained)")
 
 
 def _reproduce(args) -> int:
@@ -384,6 +458,8 @@ COMMANDS = {
     "equilibrium": (_equilibrium, _equilibrium_args, "theory equilibrium height z0 over v x MMF"),
     "modes": (_modes, _modes_args, "trim and Drake-linearised heave-pitch modes"),
     "simulate": (_simulate, _simulate_args, "one time-domain run sampled at 2000 Hz"),
+    "animate": (_animate, _animate_args,
+                "a run as a Meshcat animation in one self-contained HTML page"),
     "reproduce": (_reproduce, _reproduce_args,
                   "the whole reproduction: tables, modes, beat runs, sweep, report.md"),
     "sweep": (_sweep, _sweep_args,

@@ -40,6 +40,21 @@ def test_simulate_json_and_netcdf(tmp_path):
     ds = xr.open_dataset(nc)
     assert {"z", "pitch", "z_ddot", "pitch_ddot", "fz_scm"} <= set(ds.data_vars)
     assert ds.sizes["time"] == 5 * 2000 + 1
+    # ride comfort in the JSON: the index of the record the file holds (studies/comfort.py)
+    from maglev_drake.studies.comfort import iso_aw
+    assert s["comfort"]["centre"]["iso_aw_mps2"] == pytest.approx(
+        iso_aw(ds.z_ddot.values, 2000.0), rel=1e-12)
+    assert s["comfort"]["front"]["sperling_wz"] > 0
+
+
+def test_simulate_out_checked_before_work(tmp_path, capsys):
+    from maglev_drake.cli import main
+
+    assert main(["simulate", "--duration", "5", "--out", str(tmp_path / "run.txt")]) == 2
+    assert "--out" in capsys.readouterr().err
+    assert main(["simulate", "--duration", "5", "--out",
+                 str(tmp_path / "missing" / "run.mat")]) == 2
+    assert "folder" in capsys.readouterr().err
 
 
 def test_simulate_touchdown_exits_1_and_keeps_data(tmp_path):
@@ -79,7 +94,23 @@ def test_reproduce_quick_writes_the_report(tmp_path):
                                      for c in claims)
     for f in ("report.md", "fig09_time_response.png", "fig11_spectra.png",
               "compare_table_coupled.png", "fig12_mmf300.png", "forces/fig07_equilibrium.png",
-              "diagrams/coupled_3dof.dot", "sweep/sweep.nc"):
+              "diagrams/coupled_3dof.dot", "sweep/sweep.nc", "sweep/sweep.mat",
+              "animation_coupled.html"):
         assert (tmp_path / f).exists(), f
     # the calibration targets hold in any mode
     assert claims[0]["holds"]
+
+
+def test_animate_from_a_saved_run(tmp_path, capsys):
+    from maglev_drake.cli import main
+
+    nc = tmp_path / "run.nc"
+    assert main(["simulate", "--model", "table", "--duration", "1", "--out", str(nc),
+                 "--json"]) == 0
+    page = tmp_path / "run.html"
+    assert main(["animate", "--from", str(nc), "--scale", "20", "--out", str(page)]) == 0
+    text = page.read_text()
+    assert "exaggerated x20" in text and "table model" in text
+    assert "MB" in capsys.readouterr().out
+    assert main(["animate", "--from", str(nc), "--out", str(tmp_path / "x.png")]) == 2
+    assert main(["animate", "--from", str(tmp_path / "none.nc"), "--out", str(page)]) == 2

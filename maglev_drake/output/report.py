@@ -335,6 +335,11 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     res_path.write_text(to_json(res, indent=1))
     claims = evaluate_claims(res)
     write_report(res, claims, out / "report.md")
+    from maglev_drake.output.report_scenarios import write_scenarios
+
+    _log("animation, ride comfort and scenarios")
+    res["scenarios"] = write_scenarios(cfg, out, res, quick)
+    res_path.write_text(to_json(res, indent=1))
     _log("electromechanical stability (H(Omega), map, onset, damping)")
     from maglev_drake.output.report_stability import append_stability_section
 

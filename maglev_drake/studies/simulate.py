@@ -53,6 +53,8 @@ from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import brentq
 
 from maglev_drake.studies import spectra
+from maglev_drake.studies.comfort import comfort_indices
+from maglev_drake.studies.matlab import save_mat
 from maglev_drake.config import Config, ConfigError
 from maglev_drake.em.force_tables import save_atomic, table_for
 from maglev_drake.dynamics.mean_levitation import OutsideGrid
@@ -206,22 +208,32 @@ class _Model:
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
 
 
-def _build(cfg, model, v, mmf_kat, dof, tables, damping=0.0):
+def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0):
     from maglev_drake.dynamics import builders
 
     if model == "coupled":
-        diagram, handles = builders.build_coupled_diagram(cfg, v, mmf_kat, dof, damping=damping)
+        source = None
+        if quench is not None:  # studies/scenarios.py
+            from maglev_drake.dynamics.systems.quench_source import QuenchSource
+
+            source = QuenchSource(np.asarray(cfg.vehicle.polarity, float) * mmf_kat,
+                                  quench.scm, quench.t_q, quench.tau)
+        diagram, handles = builders.build_coupled_diagram(
+            cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source,
+            damping=damping)
         coils = handles.coils
         ctx = diagram.CreateDefaultContext()
         ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
         cidx = coils.GetMyContextFromRoot(ctx).get_continuous_state_vector().CopyToVector()
         assert np.array_equal(cidx, cidx[0] + np.arange(len(cidx)))
         record = coupled_recorder(coils.model, coils.table, coils.kernel_args, int(cidx[0]), dof,
-                                  (cfg.vehicle, damping) if damping > 0 else None)
+                                  (cfg.vehicle, damping) if damping > 0 else None,
+                                  None if source is None else source.inputs)
         return _Model(diagram, handles.plant, record=record, initialize=handles.initialize)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     if model == "table":
-        diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds)
+        diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds,
+                                                        coil_offsets=coil_offsets)
         lev = handles.force.levitation
 
         def forces(states):
@@ -238,7 +250,7 @@ def _build(cfg, model, v, mmf_kat, dof, tables, damping=0.0):
                   lambda s: mean_force_model(s, cfg.vehicle, curves, dof))
 
 
-def coupled_recorder(model, table, args, coil0, dof, damper=None):
+def coupled_recorder(model, table, args, coil0, dof, damper=None, scm_inputs=None):
     """Recording of a coupled run: per-SCM forces, drag and Joule power at all samples in one
     call of :func:`maglev_drake.em.coupled_kernel.window_forces` (the window currents
     interpolated from the step log, diagram-state columns ``coil0 + j``, by the cubic Hermite
@@ -246,7 +258,9 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None):
     ``model``, ``table``, ``args``: the coil system's ``model``, ``table``, ``kernel_args``;
     ``damper``: (VehicleConfig, c) of skyhook dampers in the diagram, whose generalized force
     (``skyhook_damper_system.skyhook_forces``, vectorised) is added and whose absorbed power is
-    recorded as ``damper_power``."""
+    recorded as ``damper_power``;
+    ``scm_inputs``: times (N,) -> the ``scm_currents`` input (N, 2n) of a time-dependent source
+    (a quench), None for the constant currents."""
     from maglev_drake.dynamics.systems.coil_current_system import (KA, evaluate,
                                                                     fast_generalized_force)
     from maglev_drake.em.coupled_kernel import window_forces
@@ -258,7 +272,8 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None):
         col = np.column_stack([np.asarray(getattr(kin, k), float)
                                for k in ("x", "z", "pitch", "x_dot", "z_dot", "pitch_dot")])
         seg = np.clip(np.searchsorted(t_log, t, side="right") - 1, 0, max(len(t_log) - 2, 0))
-        u = np.broadcast_to(model.scm_inputs, (len(t), 2 * n))
+        u = (np.broadcast_to(model.scm_inputs, (len(t), 2 * n)) if scm_inputs is None
+             else scm_inputs(t))
         fz, fx = np.empty((len(t), n)), np.empty((len(t), n))
         p_scm, joule, i2 = (np.empty(len(t)) for _ in range(3))
         if len(t_log) < 2:   # a run stopped before its first step: the initial state
@@ -270,7 +285,7 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None):
         for i in range(done, len(t)):   # a height outside the coupling table: the reference
             h = (t[i] - t_log[seg[i]]) / (t_log[seg[i] + 1] - t_log[seg[i]])
             i_ka = _hermite(x_log, xd_log, t_log, seg[i], h)[coil0:coil0 + model.line.n_coils]
-            e = evaluate(model, table, i_ka, *col[i])
+            e = evaluate(model, table, i_ka, *col[i], scm_inputs=u[i])
             fz[i], fx[i] = e.fz, e.fx
             joule[i] = model.par.R * KA * KA * np.sum(i_ka * i_ka)
         if dof == 3:
@@ -408,7 +423,8 @@ def _scm_name(k, n):
 def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
-             pitch0_mrad: float = 0.0, damping: float = 0.0) -> SimResult:
+             pitch0_mrad: float = 0.0, quench=None, coil_offsets=None,
+             damping: float = 0.0) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
     Parameters
@@ -433,6 +449,11 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         Force tables replacing ``table_for(cfg, v, mmf_kat)`` (table and mean models).
     pitch0_mrad : float
         Initial pitch, mrad (nose up); the paper's runs start at 0.
+    quench : maglev_drake.studies.scenarios.Quench, optional
+        SCM quench (coupled model only).
+    coil_offsets : array (n_coils,), optional
+        Vertical ground-coil offsets, m, paper z down (coupled model; the table model by the
+        approximation of :mod:`maglev_drake.studies.scenarios`).
     damping : float
         Skyhook damping c (N s/m per SCM position and side) added to the coupled model
         (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
@@ -449,9 +470,13 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         z_range = (zg[0], zg[-1])
     duration = check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
                          damping=damping)
+    if quench is not None and model != "coupled":
+        raise ConfigError("quench", quench, "needs the coupled model (SCM currents as input)")
+    if coil_offsets is not None and model == "mean":
+        raise ConfigError("coil_offsets", "given", "needs the coupled or the table model")
     fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
-    m = _build(cfg, model, v, mmf_kat, dof, tables, damping)
+    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping)
     diagram, plant = m.diagram, m.plant
     pidx = _plant_index(m)
 
@@ -536,7 +561,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     ds.attrs.update(v_mps=float(v), mmf_kat=float(mmf_kat), model=model, dof=int(dof),
                     pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm), status=status,
                     message=message, duration_s=float(duration), integrator=scheme,
-                    accuracy=float(accuracy), damping_ns_per_m=float(damping))
+                    accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float),
+                    damping_ns_per_m=float(damping))
     return SimResult(ds, status, message, _time.perf_counter() - t_start, stats)
 
 
@@ -609,8 +635,10 @@ def _paper_accelerations(ps, xdot, nq, dof):
 def run_summary(result: SimResult, modal_hz=None) -> dict:
     """JSON-ready summary of a run: :func:`maglev_drake.studies.spectra.run_summary` of its record
     (z_mean, z_amp, pitch_mean, pitch_amp, modal and harmonic peaks, beat), with the run's
-    status, message, wall time (s, the whole call) and integrator statistics. A record shorter
-    than :data:`MIN_SPECTRAL_S` (a run stopped early) gets the four metrics only."""
+    status, message, wall time (s, the whole call) and integrator statistics, and ``comfort``
+    (:func:`maglev_drake.studies.comfort.comfort_indices` of the whole record, when its
+    attributes carry ``scm_x_m``). A record shorter than :data:`MIN_SPECTRAL_S` (a run stopped
+    early) gets the four metrics only (and comfort)."""
     ds = result.dataset
     out = {"status": result.status, "message": result.message,
            "wall_time": float(result.wall_time), "dof": int(ds.attrs["dof"]),
@@ -624,6 +652,9 @@ def run_summary(result: SimResult, modal_hz=None) -> dict:
         out.update(model=ds.attrs["model"], v_mps=float(ds.attrs["v_mps"]),
                    mmf_kat=float(ds.attrs["mmf_kat"]), pitch_m=float(ds.attrs["pitch_m"]))
         out.update(spectra.summary_metrics(ds["z"].values, ds["pitch"].values))
+    if "scm_x_m" in ds.attrs and ds.time.size > 1:
+        out["comfort"] = comfort_indices(ds["z_ddot"].values, ds["pitch_ddot"].values,
+                                         spectra.sample_rate(ds), np.ravel(ds.attrs["scm_x_m"]))
     if "damper_power" in ds:
         out.update(damping_ns_per_m=float(ds.attrs["damping_ns_per_m"]),
                    damper_power_mean_w=float(ds["damper_power"].mean()),
@@ -641,10 +672,14 @@ def run_case(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
 
 
 def save_run(result: SimResult, path) -> None:
-    """Write the run's record to NetCDF atomically, with status, message, wall time and the
-    integrator statistics as attributes."""
+    """Write the run's record atomically, with status, message, wall time and the integrator
+    statistics as attributes: NetCDF, or a MATLAB file when ``path`` ends in ``.mat``
+    (:mod:`maglev_drake.studies.matlab`)."""
     ds = result.dataset.copy()
     ds.attrs.update(status=result.status, message=result.message,
                     wall_time_s=float(result.wall_time),
                     **{f"stats_{k}": v for k, v in result.stats.items()})
-    save_atomic(ds, path)
+    if str(path).endswith(".mat"):
+        save_mat(ds, path)
+    else:
+        save_atomic(ds, path)
