@@ -67,7 +67,7 @@ def test_recording_equals_direct_evaluation(damping):
     states): 1e-9 of each quantity's peak (the compiled kernel vs the diagram's own call);
     with skyhook dampers also their absorbed power and their share of the accelerations."""
     cfg = CFG
-    m = _build(cfg, "coupled", V, MMF, 3, None, damping)
+    m = _build(cfg, "coupled", V, MMF, 3, None, damping=damping)
     pidx = _plant_index(m)
     sim = Simulator(m.diagram)
     ctx = sim.get_mutable_context()
