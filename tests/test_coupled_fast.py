@@ -133,3 +133,20 @@ def test_coupled_tasks_lose_at_most_a_tenth():
         assert [c for t in tasks for c in t] == todo
         in_flight = slots * max(len(t) for t in tasks)
         assert in_flight <= len(todo) / KILL_SHARE + slots
+
+
+def test_coupled_step_resolves_the_coil_period(ref_cfg):
+    """The fixed step is 5 ms up to p / (4 * 5 ms) = 18 m/s, then a quarter coil period, so that
+    every coil passage spans at least four RK5 steps (the Floquet exponents of bench_floquet
+    lose their sign at 100 m/s with 5 ms steps)."""
+    from maglev_drake.studies.simulate import coupled_step, integrator_for
+
+    p = ref_cfg.ground.pitch
+    assert coupled_step(ref_cfg, 14.0) == 0.005
+    assert coupled_step(ref_cfg, p / 0.02) == 0.005
+    assert coupled_step(ref_cfg, 60.0) == pytest.approx(p / 240.0, rel=1e-15)
+    assert coupled_step(ref_cfg, [13.0, 100.0]) == pytest.approx(p / 400.0, rel=1e-15)
+    assert integrator_for(ref_cfg, "table", 100.0)[1] == 0.008
+    res = simulate(ref_cfg, "coupled", 60.0, 310.0, 40.0, duration=0.05)
+    assert res.stats["max_step_s"] == pytest.approx(p / 240.0, rel=1e-15)
+    assert res.stats["steps"] >= 0.05 / (p / 240.0) - 1

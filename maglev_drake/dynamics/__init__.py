@@ -4,8 +4,10 @@ The one place where the paper's axes (z down) meet Drake's (z up) is ``frames``;
 builds the MultibodyPlant (3-DOF joints or a 6-DOF body on guide-wheel bushings); the levitation
 models in numpy are ``table_levitation`` (the paper's decoupled F_z,i(x, z) tables) and
 ``mean_levitation`` (their Fourier means as nonlinear springs); ``systems/`` holds the Drake
-LeafSystems that wrap them and the coil-current system of the coupled model; ``builders`` wires
-each into a Diagram.
+LeafSystems that wrap them, the coil-current systems of the coupled model (one vehicle, or a
+batch), the skyhook dampers and the SCM-quench current source; ``builders`` wires each into a
+Diagram.
 
-May import: :mod:`maglev_drake.config`, :mod:`maglev_drake.em` and ``maglev_drake.dynamics``.
+May import: :mod:`maglev_drake.config`, :mod:`maglev_drake.inputs`, :mod:`maglev_drake.em` and
+``maglev_drake.dynamics``.
 """

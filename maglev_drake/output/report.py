@@ -231,7 +231,8 @@ def _sweep_claims(s: dict) -> list[dict]:
     def along(arr, axis):
         """z_amp at the lowest and highest z(0), along v (first MMF) or MMF (first v)."""
         row = (lambda a: a[:, 0]) if axis == 0 else (lambda a: a[0])
-        return "".join(f"; z(0) = {z0[k]:g} mm: " + " → ".join(f"{x:.1f}" for x in row(arr[k]))
+        return "".join(f"; z(0) = {z0[k]:g} mm: "
+                       + " → ".join(f"{x:.1f}" if np.isfinite(x) else "n/a" for x in row(arr[k]))
                        + " mm" for k in (0, -1))
 
     for axis, sec, what, keys in (

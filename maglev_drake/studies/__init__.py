@@ -1,10 +1,14 @@
-"""Studies on the Drake models: trim and modes, time-domain runs, spectra, sweeps.
+"""Studies on the models: trims and modes, time-domain runs, spectra, scenarios, sweeps.
 
-``modes`` (trim, Drake linearisation), ``simulate`` (one run sampled at 2000 Hz),
+``modes`` (mean-force trim, Drake linearisation), ``stability`` (coupled trim, modes from
+H(Omega), speed map, onset, minimum damping), ``floquet`` (modes of the coupled Drake diagram),
+``free_vibration`` (their time-domain check), ``simulate`` (one run sampled at 2000 Hz),
 ``batch_simulate`` (many vehicles in one diagram), ``spectra`` (FFT peaks, beat, envelope),
-``sweep`` (the paper's 189-case traversing method). Results are plain values and xarray
-Datasets; drawing and writing reports is :mod:`maglev_drake.output`'s job.
+``comfort`` (Sperling Wz, ISO 2631-1 a_w), ``scenarios`` (SCM quench, guideway irregularity),
+``sweep`` (the paper's 189-case traversing method), ``matlab`` (.mat files of runs and sweeps).
+Results are plain values and xarray Datasets; figures and reports are :mod:`maglev_drake.output`'s.
 
-May import: :mod:`maglev_drake.config`, :mod:`maglev_drake.em`, :mod:`maglev_drake.dynamics` and
-``maglev_drake.studies``. Never :mod:`maglev_drake.output` or the CLI.
+May import: :mod:`maglev_drake.config`, :mod:`maglev_drake.inputs`, :mod:`maglev_drake.em`,
+:mod:`maglev_drake.dynamics` and ``maglev_drake.studies``. Never :mod:`maglev_drake.output` or
+the CLI.
 """

@@ -41,8 +41,9 @@ from scipy.interpolate import BPoly
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.studies.simulate import (INTEGRATOR, SimResult, StepLog, check_run, _heights, _Model,
-                       _plant_index, run_case, run_summary, simulate)
+from maglev_drake.studies.simulate import (INTEGRATOR, SimResult, StepLog, _heights, _Model,
+                                           _plant_index, check_run, integrator_for, run_case,
+                                           run_summary, simulate)
 from maglev_drake.dynamics.vehicle import add_planar_vehicles, paper_state, planar_state_index
 
 
@@ -290,7 +291,8 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         x0[index[k]] = paper_state(3, 1e-3 * z0_mm[k], x_dot=v[k])
     plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
     coils.set_steady_currents(coils.GetMyMutableContextFromRoot(context), 1e-3 * z0_mm, v)
-    scheme, max_step, accuracy, error_control = INTEGRATOR["coupled"]
+    integrator = integrator_for(cfg, "coupled", v)  # one step for the batch: its fastest case's
+    scheme, max_step, accuracy, error_control = integrator
     ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
                                          accuracy=accuracy, use_error_control=error_control),
                          simulator)
@@ -324,7 +326,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         return [_single_coupled(cfg, vk, m, z0, duration_s, keep_records)
                 for vk, m, z0 in zip(v, mmf_kats, z0_mm)]
     wall = _time.perf_counter() - t_wall
-    stats = _batch_stats(simulator, INTEGRATOR["coupled"], wall, n)
+    stats = _batch_stats(simulator, integrator, wall, n)
     ctx = diagram.CreateDefaultContext()
     ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
     coil0 = int(coils.GetMyContextFromRoot(ctx).get_continuous_state_vector().GetAtIndex(0))

@@ -79,6 +79,25 @@ INTEGRATOR = {
     "mean": ("runge_kutta5", 0.008, 1e-4, True),
     "coupled": ("runge_kutta5", 0.005, 1e-4, False),
 }
+# The coupled model's fixed step is also at most a quarter of the coil-passing period p / v: at
+# 5 ms a step spans more than a coil period above 72 m/s, and the Floquet exponents through the
+# same integrator were off by 8 % in sigma at 60 m/s and of the wrong sign at 100 m/s. The cap
+# binds only above p / (4 * 5 ms) = 18 m/s for the reference pitch.
+COUPLED_STEPS_PER_PERIOD = 4
+
+
+def coupled_step(cfg: Config, v) -> float:
+    """Fixed RK5 step (s) of the coupled model at speed(s) ``v``: min(5 ms, p / (4 max v))."""
+    v_max = float(np.max(np.asarray(v, float)))
+    return min(INTEGRATOR["coupled"][1], cfg.ground.pitch / (COUPLED_STEPS_PER_PERIOD * v_max))
+
+
+def integrator_for(cfg: Config, model: str, v):
+    """The model's :data:`INTEGRATOR` entry with the coupled model's step for speed(s) ``v``."""
+    scheme, max_step, accuracy, error_control = INTEGRATOR[model]
+    if model == "coupled":
+        max_step = coupled_step(cfg, v)
+    return scheme, max_step, accuracy, error_control
 # Records shorter than this get the sweep metrics only, no spectral summary (the beat analysis
 # trims 1 s at each end and needs several beat periods).
 MIN_SPECTRAL_S = 4.0
@@ -134,7 +153,8 @@ RUN_RATE_S = {"table": 0.3, "mean": 0.2, "coupled": 0.6}
 BUILD_S = 2.0
 
 
-def run_cost(cfg: Config, model: str, duration: float, dof: int = 3) -> tuple[float, float]:
+def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
+             v: float | None = None) -> tuple[float, float]:
     """Estimated (peak bytes, wall seconds) of one :func:`simulate` run.
 
     Memory: the step log (every accepted step: state and derivative as small arrays, about
@@ -148,7 +168,8 @@ def run_cost(cfg: Config, model: str, duration: float, dof: int = 3) -> tuple[fl
     if model == "coupled":
         nstate += int(cfg.ground.track_length / cfg.ground.pitch) + 1
     n_samp = duration * cfg.numerics.sample_rate + 1
-    n_steps = duration / INTEGRATOR.get(model, INTEGRATOR["table"])[1]
+    n_steps = duration / (coupled_step(cfg, v) if model == "coupled" and v is not None
+                          else INTEGRATOR.get(model, INTEGRATOR["table"])[1])
     nscm = 2 * len(cfg.vehicle.scm_x)
     nbytes = n_steps * (16 * nstate + 260) + n_samp * 8 * (4 * nstate + 4 * nplant + 2 * nscm + 12)
     seconds = BUILD_S + duration * RUN_RATE_S.get(model, 1.0) * (1 if dof == 3 else 2)
@@ -190,7 +211,7 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     duration = check_duration(key["duration"], duration, cfg)
     if accuracy is not None and not 0 < accuracy < 1e-2:
         raise ConfigError(key["accuracy"], accuracy, "must be in (0, 1e-2)")
-    nbytes, seconds = run_cost(cfg, model, duration, dof)
+    nbytes, seconds = run_cost(cfg, model, duration, dof, v)
     check_budget(key["duration"], duration, f"a {duration:g} s {model}-model run (record of "
                  f"{duration * cfg.numerics.sample_rate:.3g} samples)", nbytes, seconds)
     return duration
@@ -487,7 +508,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     else:
         set_initial_state(plant, plant.GetMyMutableContextFromRoot(context), dof, 1e-3 * z0_mm,
                           1e-3 * pitch0_mrad, v)
-    scheme, max_step, default_accuracy, error_control = INTEGRATOR[model]
+    scheme, max_step, default_accuracy, error_control = integrator_for(cfg, model, v)
     if accuracy is None:
         accuracy = default_accuracy
     else:
