@@ -5,6 +5,9 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 OUT     ?= out
 JOBS    ?= 2
+# Debian packages the outputs and the browser test use, installed when missing (a fresh machine
+# may have no package lists yet: update them once and retry)
+APT     = sh -c 'apt-get install -y -q "$$0" || { apt-get update -q && apt-get install -y -q "$$0"; }'
 
 .PHONY: reproduce test bench env clean
 
@@ -17,12 +20,12 @@ $(STAMP): pyproject.toml
 env: $(STAMP)
 
 reproduce: $(STAMP)
-	@command -v dot >/dev/null || apt-get install -y -q graphviz >/dev/null 2>&1 || \
+	@command -v dot >/dev/null || $(APT) graphviz >/dev/null 2>&1 || \
 		echo "note: Graphviz 'dot' not available: diagrams are written as DOT only"
 	$(BIN)/maglev-drake reproduce --out $(OUT)
 
 test: $(STAMP)
-	@command -v chromium >/dev/null || apt-get install -y -q chromium >/dev/null 2>&1 || \
+	@command -v chromium >/dev/null || $(APT) chromium >/dev/null 2>&1 || \
 		echo "note: Chromium not available: the browser check of the animation page is skipped"
 	$(BIN)/python -m pytest -n $(JOBS) -q
 

@@ -7,8 +7,7 @@
 
 Each DIR is new, so nothing is resumed. The machine load (1-minute load average) before and after
 each command is recorded with it: on a shared machine the wall times scale with it. Writes
-``bench/results/commands.json``. (The README's figures were taken with ``farm-bench``, which
-times the same commands from outside.)
+``bench/results/commands.json``; the README's figures are this script's.
 
     .venv/bin/python bench/bench_commands.py [--reproduce]
 """

@@ -12,7 +12,7 @@
   (``studies.modes.linearize_modes``, the paper's quasi-static modes), ``baseline_s``.
 
 The machine is shared: the 1-minute load average before and after is recorded. Whole-command
-wall times: ``farm-bench -- .venv/bin/maglev-drake stability --v 14 --mmf 310 --json``.
+wall times: ``/usr/bin/time .venv/bin/maglev-drake stability --v 14 --mmf 310 --json``.
 Writes bench/results/stability.json.
 """
 

@@ -158,9 +158,7 @@ def _modes_args(p):
 
 
 def _simulate(args) -> int:
-    from maglev_drake.studies.simulate import run_summary, save_run, simulate
-
-    from maglev_drake.studies.simulate import check_run
+    from maglev_drake.studies.simulate import check_run, run_summary, save_run, simulate
 
     cfg = load_config(args.config)
     if args.out:
@@ -252,7 +250,7 @@ def _animate(args) -> int:
     import xarray as xr
 
     from maglev_drake.output.animation import write_animation
-    from maglev_drake.studies.simulate import simulate
+    from maglev_drake.studies.simulate import check_run, simulate
 
     cfg = load_config(args.config)
     check_out_file("--out", args.out, (".html",))
@@ -267,6 +265,8 @@ def _animate(args) -> int:
         if not {"z", "pitch"} <= set(ds.data_vars) or "v_mps" not in ds.attrs:
             raise ConfigError("--from", args.from_, "must be a run written by simulate --out")
     else:
+        check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, 3,
+                  names=OPTION_NAMES)
         res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration,
                        progress=True)  # 3-DOF
         ds, status, message = res.dataset, res.status, res.message
