@@ -75,13 +75,14 @@ def test_screenshot_shows_the_scene_and_no_js_error(pages):
     # below the caption box: the scene changes many pixels of the empty scene's grid/background
     diff = np.abs(run - empty).max(axis=-1)[80:]
     assert (diff > 0.05).mean() > 0.05
-    # coils coloured by current: saturated red and blue pixels, far more than the empty scene's
-    # axis triad has (~3e-4 of the image); measured 3e-3..1e-2 depending on the frame shown
+    # coils coloured by current: saturated red and blue pixels, several times what the empty
+    # scene's axis triad has (~2.6e-4 of the image); measured 2.3e-3..1e-2 depending on the
+    # frame shown, which depends on how far the page's clock got within the virtual-time budget
     def share(img, a, b):
         return (img[..., a] - img[..., b] > 0.2).mean()
 
-    assert share(run, 0, 2) > 10 * share(empty, 0, 2) and share(run, 0, 2) > 1e-3
-    assert share(run, 2, 0) > 10 * share(empty, 2, 0) and share(run, 2, 0) > 1e-3
+    assert share(run, 0, 2) > 4 * share(empty, 0, 2) and share(run, 0, 2) > 1e-3
+    assert share(run, 2, 0) > 4 * share(empty, 2, 0) and share(run, 2, 0) > 1e-3
 
 
 def test_a_javascript_error_would_be_seen(tmp_path):
