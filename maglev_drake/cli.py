@@ -22,7 +22,7 @@ import traceback
 import warnings
 from pathlib import Path
 
-from maglev_drake.config import ConfigError, load_config
+from maglev_drake.config import ConfigError, check_damping, load_config
 from maglev_drake.inputs import (RunStopped, check_duration, check_mmf, check_out_dir,
                                  check_out_file, check_speed, to_json)
 
@@ -110,6 +110,7 @@ def _modes_coupled(cfg, args) -> int:
     """Floquet modes of the coupled Drake model (coil currents as state) at one point."""
     from maglev_drake.studies.floquet import NoLevitation, floquet_modes
 
+    check_damping("--damping", args.damping)
     try:
         res = floquet_modes(cfg, args.v, args.mmf, args.damping, args.dof)
     except NoLevitation as e:  # like `stability`: a point without a trim has null modes
@@ -381,8 +382,6 @@ def _check_args(p):
 
 def _stability(args) -> int:
     """Modes from H(Omega) at the coupled trim over speeds x MMFs; onset speeds."""
-    import math
-
     from maglev_drake.studies import stability as st
     from maglev_drake.studies.sweep import parse_list, parse_range
 
@@ -394,8 +393,7 @@ def _stability(args) -> int:
         check_speed("--v", float(v), cfg)
     for m in mmfs:
         check_mmf("--mmf", float(m))
-    if not (math.isfinite(args.damping) and args.damping >= 0):
-        raise ConfigError("--damping", args.damping, "must be >= 0 N s/m")
+    check_damping("--damping", args.damping)
     out = None
     if args.out is not None:
         out = check_out_dir("--out", args.out)

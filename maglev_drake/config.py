@@ -289,6 +289,14 @@ def check_mmf(key: str, mmf: Any) -> float:
     return float(mmf)
 
 
+def check_damping(key: str, c: Any) -> float:
+    """A skyhook damping c (N s/m per SCM position and side): finite and >= 0."""
+    if isinstance(c, bool) or not isinstance(c, (int, float, np.floating, np.integer)) or \
+            not (math.isfinite(c) and c >= 0):
+        raise ConfigError(key, c, "must be a finite damping c >= 0 N s/m")
+    return float(c)
+
+
 def _distinct(key, values):
     if not values:
         raise ConfigError(key, values, "must list at least one value")

@@ -9,7 +9,6 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from scipy.interpolate import CubicHermiteSpline
 from test_coupled import CFG, MMF, V, Z, system  # noqa: F401 (fixture)
 
-from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
 from maglev_drake.dynamics.vehicle import add_vehicle, paper_state, planar_accelerations
 from maglev_drake.studies.batch_simulate import simulate_batch_coupled

@@ -164,16 +164,9 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
             return EventStatus.ReachedTermination(diagram, "SCM height limit")
         return EventStatus.Succeeded()
 
-    simulator.set_monitor(monitor)
-    t_wall = _time.perf_counter()
-    try:
-        simulator.Initialize()
-        simulator.AdvanceTo(duration_s)
-    except (RuntimeError, ValueError):  # Drake integrator failure: the single runs tell
-        stop.append(context.get_time())
-    if stop:
+    wall = _advance(simulator, monitor, duration_s)
+    if wall is None or stop:
         return _one_by_one(cfg, v, mmf_kats, z0_mm, duration_s, tables, ds, mmf_table)
-    wall = _time.perf_counter() - t_wall
     stats = _batch_stats(simulator, INTEGRATOR["table"], wall, n)
 
     # Quintic Hermite of (z_d, theta_d) of all vehicles: q, q_dot = v, q_ddot = v_dot.
@@ -201,6 +194,19 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
                        accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float)))
         out.append(run_summary(SimResult(rec, "ok", "", share, dict(stats))))
     return out
+
+
+def _advance(simulator, monitor, duration_s):
+    """Run a batch to ``duration_s`` under ``monitor``: its wall time (s), or None when Drake's
+    integrator failed (the cases are then run one by one, whose runs tell why)."""
+    simulator.set_monitor(monitor)
+    t_wall = _time.perf_counter()
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration_s)
+    except (RuntimeError, ValueError):
+        return None
+    return _time.perf_counter() - t_wall
 
 
 def _batch_stats(simulator, integrator, wall, n):
@@ -297,7 +303,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
                                          accuracy=accuracy, use_error_control=error_control),
                          simulator)
     touchdown = cfg.vehicle.touchdown_z
-    log, stop = StepLog(diagram), []
+    log = StepLog(diagram)
     last = np.full(n, -1)            # index of each stopped vehicle's last logged step
 
     def monitor(ctx):
@@ -315,17 +321,10 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
                 return EventStatus.ReachedTermination(diagram, "SCM height limit")
         return EventStatus.Succeeded()
 
-    simulator.set_monitor(monitor)
-    t_wall = _time.perf_counter()
-    try:
-        simulator.Initialize()
-        simulator.AdvanceTo(duration_s)
-    except (RuntimeError, ValueError):
-        stop.append(context.get_time())
-    if stop:
+    wall = _advance(simulator, monitor, duration_s)
+    if wall is None:
         return [_single_coupled(cfg, vk, m, z0, duration_s, keep_records)
                 for vk, m, z0 in zip(v, mmf_kats, z0_mm)]
-    wall = _time.perf_counter() - t_wall
     stats = _batch_stats(simulator, integrator, wall, n)
     ctx = diagram.CreateDefaultContext()
     ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))

@@ -68,7 +68,7 @@ import numpy as np
 import scipy.optimize
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 
-from maglev_drake.config import Config, ConfigError
+from maglev_drake.config import Config, ConfigError, check_damping, check_mmf, check_speed
 from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.systems.coil_current_system import steady_currents
@@ -96,14 +96,11 @@ NEWTON_MAX = 20
 TRIVIAL = 0.1
 
 
-def check_point(v, mmf_kat, damping, dof):
+def check_point(cfg, v, mmf_kat, damping, dof):
     """Raise :class:`ConfigError` for a bad operating point (before any work)."""
-    if not (np.isfinite(v) and v > 0):
-        raise ConfigError("v", v, "must be a finite speed > 0 m/s")
-    if not (np.isfinite(mmf_kat) and mmf_kat > 0):
-        raise ConfigError("mmf_kat", mmf_kat, "must be a finite MMF > 0 kAt")
-    if not (np.isfinite(damping) and damping >= 0):
-        raise ConfigError("damping", damping, "must be a finite damping c >= 0 N s/m")
+    check_speed("v", v, cfg)
+    check_mmf("mmf_kat", mmf_kat)
+    check_damping("damping", damping)
     if dof not in DOFS:
         raise ConfigError("dof", dof, f"must be one of {DOFS}")
 
@@ -393,7 +390,7 @@ def floquet_modes(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, d
     NoLevitation
         When the mean forces cannot carry the weight (no trim to start from).
     """
-    check_point(v, mmf_kat, damping, dof)
+    check_point(cfg, v, mmf_kat, damping, dof)
     t0 = time.perf_counter()
     z_guess, pitch_guess = start_guess(cfg, v, mmf_kat, dof)
     pmap = PeriodMap(cfg, v, mmf_kat, damping, dof, x0, max_step)

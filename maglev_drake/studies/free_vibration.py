@@ -125,7 +125,7 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
     linear_limit : the fit ends where |dz| or l |dpitch| first exceeds this (m)
     floquet : a :func:`floquet_modes` result at the same point (computed when None)
     """
-    check_point(v, mmf_kat, damping, dof)
+    check_point(cfg, v, mmf_kat, damping, dof)
     if not (np.isfinite(duration) and duration > skip + 3.0):
         raise ConfigError("duration", duration, f"must be a finite time > skip + 3 = {skip + 3} s")
     fl = floquet_modes(cfg, v, mmf_kat, damping, dof) if floquet is None else floquet

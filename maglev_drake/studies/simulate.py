@@ -55,7 +55,7 @@ from scipy.optimize import brentq
 from maglev_drake.studies import spectra
 from maglev_drake.studies.comfort import comfort_indices
 from maglev_drake.studies.matlab import save_mat
-from maglev_drake.config import Config, ConfigError
+from maglev_drake.config import Config, ConfigError, check_damping
 from maglev_drake.em.force_tables import save_atomic, table_for
 from maglev_drake.dynamics.mean_levitation import OutsideGrid
 from maglev_drake.dynamics.table_levitation import both_sides
@@ -192,8 +192,7 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     key.update(names or {})
     if model not in MODELS:
         raise ConfigError(key["model"], model, f"must be one of {MODELS}")
-    if not (np.isfinite(damping) and damping >= 0):
-        raise ConfigError(key["damping"], damping, "must be a finite damping c >= 0 N s/m")
+    check_damping(key["damping"], damping)
     if damping > 0 and model != "coupled":
         raise ConfigError(key["damping"], damping,
                           "skyhook dampers exist in the coupled model only")

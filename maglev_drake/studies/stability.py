@@ -47,7 +47,7 @@ import scipy.linalg
 import scipy.optimize
 import xarray as xr
 
-from maglev_drake.config import Config, ConfigError
+from maglev_drake.config import Config, check_damping, check_mmf, check_speed
 from maglev_drake.em.harmonic_response import SideResponse, side_response
 
 Z_SCAN = np.linspace(0.0, 0.100, 11)   # heights (m) scanned for the lowest lift = weight
@@ -55,13 +55,10 @@ TRIM_TOL = 1e-9                        # residual, relative to the weight
 MODE_TOL = 1e-11                       # relative change of Omega that ends the iteration
 
 
-def _check(v, mmf_kat, damping=0.0):
-    if not (np.isfinite(v) and v > 0):
-        raise ConfigError("v", v, "must be > 0 m/s")
-    if not (np.isfinite(mmf_kat) and mmf_kat > 0):
-        raise ConfigError("mmf", mmf_kat, "must be > 0 kAt")
-    if not (np.isfinite(damping) and damping >= 0):
-        raise ConfigError("damping", damping, "must be >= 0 N s/m")
+def _check(cfg, v, mmf_kat, damping=0.0):
+    check_speed("v", v, cfg)
+    check_mmf("mmf_kat", mmf_kat)
+    check_damping("damping", damping)
 
 
 class Operating:
@@ -120,12 +117,11 @@ def coupled_trim(cfg: Config, v: float, mmf_kat: float, guess=None) -> dict:
     ``guess``: a trim (z, pitch) to start Newton from instead of the scan (continuation along a
     map; the scan is done if Newton fails from there).
     """
-    _check(v, mmf_kat)
+    _check(cfg, v, mmf_kat)
     if guess is not None:
         tr = _newton_trim(cfg, v, mmf_kat, np.asarray(guess, float))
         if tr["levitates"]:
             return tr
-    veh = cfg.vehicle
     gap = np.array([_level_lift_gap(cfg, v, mmf_kat, z) if z > 0 else -1.0 for z in Z_SCAN])
     up = np.flatnonzero((gap[:-1] < 0) & (gap[1:] >= 0))
     if len(up):
@@ -292,7 +288,7 @@ def harmonic_modes(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
     ``damping``: skyhook c (N s/m) at every SCM, both sides; ``wake``, ``lag``, ``surge``: the
     variants of the module docstring.
     """
-    _check(v, mmf_kat, damping)
+    _check(cfg, v, mmf_kat, damping)
     return modes_at(cfg, coupled_trim(cfg, v, mmf_kat), damping, wake=wake, lag=lag,
                     surge=surge)
 
@@ -341,7 +337,7 @@ def headline(cfg: Config, v: float = 14.0, mmf_kat: float = 310.0, f_h_hz: float
     from maglev_drake.dynamics.mean_levitation import curves_for
     from maglev_drake.studies.modes import hand_modes, trim as paper_trim
 
-    _check(v, mmf_kat)
+    _check(cfg, v, mmf_kat)
     tr = coupled_trim(cfg, v, mmf_kat)
     if not tr["levitates"]:
         return {"v_mps": v, "mmf_kat": mmf_kat, "trim": public_trim(tr)}
@@ -397,9 +393,9 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
 
     speeds, mmfs = [float(v) for v in speeds], [float(m) for m in mmfs]
     for v in speeds:
-        _check(v, mmfs[0] if mmfs else 1.0, damping)
+        _check(cfg, v, mmfs[0] if mmfs else 1.0, damping)
     for m in mmfs:
-        _check(1.0, m)
+        _check(cfg, 1.0, m)
     shape = (len(mmfs), len(speeds))
     f, sig, zeta = (np.full(shape + (2,), np.nan) for _ in range(3))
     om = np.full(shape + (2,), np.nan, complex)

@@ -329,6 +329,10 @@ class CoilCurrentSystem(LeafSystem):
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
         self.fast = fast
         self.kernel_args = kernel_args(self.model, self.table)
+        if fast:   # numba is imported only by a system that uses it
+            from maglev_drake.em.coupled_kernel import evaluate_batch
+
+            self._evaluate_batch = evaluate_batch
         self._scm_x = [float(x) for x in self.model.scm_x]
         n = self.model.n_scm
         state = self._state_port = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
@@ -380,26 +384,23 @@ class CoilCurrentSystem(LeafSystem):
     def _calc(self, context, value):
         state = self._state_port.Eval(context)
         i_ka = context.get_continuous_state_vector().CopyToVector()
-        *motion, yaw = self.body_motion(state)
         scm = self._scm_port.Eval(context) if self._scm_port.HasValue(context) else None
         if self.fast and self.dof == 3:   # one compiled call from the plant state on
-            from maglev_drake.em.coupled_kernel import evaluate_batch
-
             m, n = self.model, self.model.n_scm
             u = m.scm_inputs if scm is None else scm
             rate, f, tau = np.empty(m.line.n_coils), np.empty((1, n, 5)), np.empty(3)
             ok = np.empty(1, np.bool_)
-            evaluate_batch(*self.kernel_args, state, _INDEX3, _INDEX3[:, :3], i_ka, u[None],
-                           _ACTIVE, rate, f, tau, ok)
+            self._evaluate_batch(*self.kernel_args, state, _INDEX3, _INDEX3[:, :3], i_ka,
+                                 u[None], _ACTIVE, rate, f, tau, ok)
             if ok[0]:
                 f = f[0]
                 value.set_value((tau, Evaluation(f[:, 0], f[:, 1], f[:, 3], f[:, 4], rate,
                                                  -KA * KA * float(u[n:] @ f[:, 2]))))
                 return
-            e = evaluate(self.model, self.table, i_ka, *motion, scm)
-        elif self.fast:
+        *motion, yaw = self.body_motion(state)
+        if self.fast and self.dof != 3:
             e = evaluate_compiled(self.model, self.table, self.kernel_args, i_ka, *motion, scm)
-        else:
+        else:   # the numpy reference; also where the 3-DOF kernel left its coupling table
             e = evaluate(self.model, self.table, i_ka, *motion, scm)
         value.set_value((fast_generalized_force(e.fz, self._scm_x, motion[2], self.dof, yaw), e))
 
