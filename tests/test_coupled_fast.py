@@ -9,6 +9,7 @@ from pydrake.systems.framework import DiagramBuilder, EventStatus
 from scipy.interpolate import CubicHermiteSpline
 from test_coupled import CFG, MMF, V, Z, system  # noqa: F401 (fixture)
 
+from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
 from maglev_drake.dynamics.vehicle import add_vehicle, paper_state, planar_accelerations
 from maglev_drake.studies.batch_simulate import simulate_batch_coupled
@@ -38,6 +39,47 @@ def test_compiled_kernel_equals_numpy_reference(offsets):
             np.testing.assert_allclose(getattr(b, k), ref, rtol=0,
                                        atol=1e-12 * max(np.abs(ref).max(), 1e-300))
         assert b.scm_power == pytest.approx(a.scm_power, rel=1e-12)
+
+
+def test_compiled_derivative_equals_numpy_reference():
+    """The whole diagram's time derivative and the coils' generalized force through the
+    compiled 3-DOF path (each computed by its own kernel call) = the same through the numpy
+    reference (fast=False), to 1e-12 of each part's peak, at random poses and currents; at a
+    height outside the coupling table both take the reference (bitwise equal); a standalone
+    system with its scm_currents input left unconnected reads [polarity * MMF, 0]."""
+    diagram, h = build_coupled_diagram(CFG, V, MMF)
+    ctx = diagram.CreateDefaultContext()
+    h.initialize(ctx, Z)
+    pc, cc = (s.GetMyMutableContextFromRoot(ctx) for s in (h.plant, h.coils))
+    rng = np.random.default_rng(22)
+    n = h.coils.model.line.n_coils
+    gf = h.coils.GetOutputPort("generalized_force")
+    for k in range(6):
+        z = 0.5 if k == 5 else rng.uniform(0.02, 0.07)     # k = 5: below the table
+        h.plant.SetPositionsAndVelocities(pc, paper_state(
+            3, z, rng.normal() * 3e-3, rng.uniform(0, 100), V, rng.normal() * 0.05,
+            rng.normal() * 0.02))
+        cc.SetContinuousState(rng.normal(size=n) * 5.0)
+        got = []
+        for fast in (True, False):
+            h.coils.fast = fast
+            x = ctx.get_continuous_state_vector().CopyToVector()
+            ctx.SetContinuousState(x)   # invalidate the caches
+            got.append((diagram.EvalTimeDerivatives(ctx).CopyToVector(), gf.Eval(cc).copy()))
+        for a, b in zip(*got):
+            if k == 5:
+                np.testing.assert_array_equal(a, b)
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
+    lone = CoilCurrentSystem(CFG, MMF, 3)
+    lc = lone.CreateDefaultContext()
+    lone.get_input_port(0).FixValue(lc, paper_state(3, Z, x_dot=V))
+    lc.SetContinuousState(rng.normal(size=n))
+    ref = lone.evaluate(paper_state(3, Z, x_dot=V), lc.get_continuous_state_vector().CopyToVector(),
+                        lone.model.scm_inputs, fast=False)
+    np.testing.assert_allclose(lone.EvalTimeDerivatives(lc).CopyToVector(), ref.rate, rtol=0,
+                               atol=1e-12 * np.abs(ref.rate).max())
+    np.testing.assert_allclose(lone.GetOutputPort("generalized_force").Eval(lc)[1],
+                               -2.0 * ref.fz.sum(), rtol=1e-12)
 
 
 def test_planar_accelerations_equal_the_plant():

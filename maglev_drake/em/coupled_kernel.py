@@ -132,17 +132,38 @@ def evaluate_fast(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, i_ka, x, z
 
 
 @njit(cache=True)
+def evaluate_3dof(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, plant_state, i_ka, u,
+                  rate, f, tau):
+    """:func:`evaluate_fast` from a 3-DOF plant state ``[x, z_d, theta_d, x_dot, z_dot_d,
+    theta_dot_d]`` (paper z = -z_d, pitch = -theta_d) to ``rate``, ``f`` and the generalized
+    force J^T F of both sides into ``tau`` (3): [0, -2 sum_k F_z,k, 2 cos(pitch) sum_k X_k
+    F_z,k]. Returns False where a height leaves the table (outputs then not meaningful)."""
+    pitch = -plant_state[2]
+    if not evaluate_fast(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, i_ka,
+                         plant_state[0], -plant_state[1], pitch, plant_state[3],
+                         -plant_state[4], -plant_state[5], u, rate, f):
+        return False
+    ftot = 0.0
+    mom = 0.0
+    for k in range(scm_x.size):
+        ftot += f[k, 1]
+        mom += scm_x[k] * f[k, 1]
+    tau[0] = 0.0
+    tau[1] = -2.0 * ftot
+    tau[2] = 2.0 * math.cos(pitch) * mom
+    return True
+
+
+@njit(cache=True)
 def evaluate_batch(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, plant_state, index,
                    v_index, i_ka, U, active, rate, f, tau, ok):
-    """:func:`evaluate_fast` for N 3-DOF vehicles on their own coil lines, from the plant
-    state: vehicle v's Drake ``[x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d]`` at
-    ``plant_state[index[v]]`` (paper z = -z_d, pitch = -theta_d), currents ``i_ka`` and
-    ``rate`` (N n_coils, vehicle-major), inputs ``U`` (N, 2n), ``f`` (N, n, 5) and the
-    generalized force J^T F of both sides into ``tau`` at ``v_index[v]``:
-    [0, -2 sum_k F_z,k, 2 cos(pitch) sum_k X_k F_z,k]. An inactive vehicle gets zero rates and
-    force; ``ok[v]`` False where vehicle v left the table (its outputs are then not
-    meaningful)."""
+    """:func:`evaluate_3dof` for N vehicles on their own coil lines: vehicle v's plant state
+    at ``plant_state[index[v]]``, currents ``i_ka`` and ``rate`` (N n_coils, vehicle-major),
+    inputs ``U`` (N, 2n), ``f`` (N, n, 5), its generalized force into ``tau`` at
+    ``v_index[v]``. An inactive vehicle gets zero rates and force; ``ok[v]`` False where
+    vehicle v left the table (its outputs are then not meaningful)."""
     nc = int(geo[3])
+    tau_v = np.empty(3)
     for v in range(index.shape[0]):
         rv = rate[v * nc:(v + 1) * nc]
         ok[v] = True
@@ -152,20 +173,11 @@ def evaluate_batch(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, plant_sta
             for c in range(3):
                 tau[v_index[v, c]] = 0.0
             continue
-        ix = index[v]
-        pitch = -plant_state[ix[2]]
-        ok[v] = evaluate_fast(tab, geo, scm_x, offsets, inv_tau, inv_L, motional,
-                              i_ka[v * nc:(v + 1) * nc], plant_state[ix[0]],
-                              -plant_state[ix[1]], pitch, plant_state[ix[3]],
-                              -plant_state[ix[4]], -plant_state[ix[5]], U[v], rv, f[v])
-        ftot = 0.0
-        mom = 0.0
-        for k in range(scm_x.size):
-            ftot += f[v, k, 1]
-            mom += scm_x[k] * f[v, k, 1]
-        tau[v_index[v, 0]] = 0.0
-        tau[v_index[v, 1]] = -2.0 * ftot
-        tau[v_index[v, 2]] = 2.0 * math.cos(pitch) * mom
+        ok[v] = evaluate_3dof(tab, geo, scm_x, offsets, inv_tau, inv_L, motional,
+                              plant_state[index[v]], i_ka[v * nc:(v + 1) * nc], U[v], rv, f[v],
+                              tau_v)
+        for c in range(3):
+            tau[v_index[v, c]] = tau_v[c]
 
 
 @njit(cache=True)

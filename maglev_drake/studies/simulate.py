@@ -42,6 +42,7 @@ world axes and converted to the paper's (z down, pitch nose up) by :mod:`maglev_
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass, field
 
@@ -57,6 +58,7 @@ from maglev_drake.studies.comfort import comfort_indices
 from maglev_drake.studies.matlab import save_mat
 from maglev_drake.config import Config, ConfigError, check_damping
 from maglev_drake.em.force_tables import save_atomic, table_for
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.mean_levitation import OutsideGrid
 from maglev_drake.dynamics.table_levitation import both_sides
 from maglev_drake.dynamics.vehicle import (DOFS, N_STATE, paper_kinematics, planar_accelerations,
@@ -349,6 +351,25 @@ def _heights(plant_state, cfg, dof):
     return h.reshape(h.shape[:-2] + (-1,))
 
 
+def _height_extremes(cfg, dof):
+    """Function of a plant state giving the (lowest, highest) SCM height (paper z down), for the
+    per-step monitor: for dof=3 in plain floats (both sides equal and z - X sin(pitch) linear
+    in X, so the extremes are at the end SCMs; numpy calls cost more than the check itself),
+    else from :func:`_heights`."""
+    if dof != 3:
+        def extremes(state):
+            h = _heights(state, cfg, dof)
+            return h.min(), h.max()
+        return extremes
+    x_end = (float(min(cfg.vehicle.scm_x)), float(max(cfg.vehicle.scm_x)))
+
+    def extremes3(state):
+        z, s = float(z_paper(state[1])), math.sin(float(pitch_paper(state[2])))
+        a, b = z - x_end[0] * s, z - x_end[1] * s
+        return (a, b) if a <= b else (b, a)
+    return extremes3
+
+
 def _second_order_pairs(plant, pidx):
     """Diagram-state indices (position j, velocity i) of the plant's positions with q_dot_j = v_i
     identically (dof=3: all three; dof=6: the translation), so that q_ddot_j = v_dot_i."""
@@ -516,6 +537,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
                                          accuracy=accuracy, use_error_control=error_control),
                          simulator)
     log = StepLog(diagram)
+    extremes = _height_extremes(cfg, dof)
     stop = []
     bar = None
     if progress:
@@ -529,12 +551,12 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         t = log.t[-1]
         if bar is not None:
             bar.update(t - bar.n)
-        h = _heights(x[pidx], cfg, dof)
+        h_lo, h_hi = extremes(x[pidx])
         if m.margin_port is not None:
             outside = m.margin_port.Eval(ctx).min() < 0
         else:
-            outside = h.min() < z_range[0] or h.max() > z_range[1]
-        if outside or h.max() >= cfg.vehicle.touchdown_z:
+            outside = h_lo < z_range[0] or h_hi > z_range[1]
+        if outside or h_hi >= cfg.vehicle.touchdown_z:
             stop.append(t)
             return EventStatus.ReachedTermination(diagram, "SCM height limit")
         return EventStatus.Succeeded()

@@ -83,8 +83,6 @@ from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.vehicle import N_STATE, N_V, paper_kinematics
 
 KA = 1e3  # state unit of the currents, A
-_INDEX3 = np.arange(6)[None]          # the 3-DOF plant state as a batch of one vehicle
-_ACTIVE = np.ones(1, bool)
 # Coupling kept to |dx| < reach + MARGIN: the coupling there is ~7e-5 of its peak (the force
 # tables keep more, force_tables.FRONT_MARGIN; the difference in mean force is measured in
 # tests/test_coupled.py and bench/bench_coupled.py).
@@ -217,13 +215,14 @@ def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, 
 
 
 def kernel_args(model: CoupledModel, table: CouplingTable) -> tuple:
-    """Constant leading arguments of :func:`maglev_drake.em.coupled_kernel.evaluate_fast`."""
+    """Constant leading arguments of :func:`maglev_drake.em.coupled_kernel.evaluate_fast`
+    (the scalars as Python floats: numba types a numpy scalar argument ~0.6 us slower)."""
     from maglev_drake.em.coupled_kernel import pack
 
     offsets = np.zeros(0) if model.offsets is None else model.offsets
     return (table.table, pack(model.line, model.cut, model.n_slots, table),
-            np.ascontiguousarray(model.scm_x), offsets, 1.0 / model.par.tau, 1.0 / model.par.L,
-            float(model.motional))
+            np.ascontiguousarray(model.scm_x), offsets, float(1.0 / model.par.tau),
+            float(1.0 / model.par.L), float(model.motional))
 
 
 def evaluate_compiled(model: CoupledModel, table: CouplingTable, args: tuple, i_ka, x, z,
@@ -327,25 +326,23 @@ class CoilCurrentSystem(LeafSystem):
         self.cfg, self.dof = cfg, dof
         self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first, coil_offsets)
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
-        self.fast = fast
         self.kernel_args = kernel_args(self.model, self.table)
-        if fast:   # numba is imported only by a system that uses it
-            from maglev_drake.em.coupled_kernel import evaluate_batch
-
-            self._evaluate_batch = evaluate_batch
+        self.fast = fast
         self._scm_x = [float(x) for x in self.model.scm_x]
         n = self.model.n_scm
+        # scratch of the compiled 3-DOF path, overwritten by every call (never cached)
+        self._f, self._tau = np.empty((n, 5)), np.empty(3)
+        self._rate = np.empty(self.model.line.n_coils)
         state = self._state_port = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
         scm = self._scm_port = self.DeclareVectorInputPort("scm_currents", 2 * n)
         self.DeclareContinuousState(self.model.line.n_coils)
+        inputs = {state.ticket(), scm.ticket(), self.xc_ticket()}
         self._eval = self.DeclareCacheEntry(
             "coupled_evaluation",
-            ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc),
-            {state.ticket(), scm.ticket(), self.xc_ticket()})
+            ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc), inputs)
         deps = {self._eval.ticket()}
-        self.DeclareVectorOutputPort(
-            "generalized_force", N_V[dof],
-            lambda c, out: out.SetFromVector(self._eval.Eval(c)[0]), deps)
+        self.DeclareVectorOutputPort("generalized_force", N_V[dof], self._calc_generalized_force,
+                                     inputs)
         self.DeclareVectorOutputPort(
             "scm_forces", 2 * n, lambda c, out: out.SetFromVector(
                 np.tile(self._eval.Eval(c)[1].fz, 2)), deps)
@@ -361,6 +358,20 @@ class CoilCurrentSystem(LeafSystem):
             self.DeclareVectorOutputPort(  # both sides: twice one side's
                 name, 1, lambda c, out, f=law, k=const: out.SetAtIndex(
                     0, 2.0 * float(f(KA * _currents(c), k))), {self.xc_ticket()})
+
+    @property
+    def fast(self) -> bool:
+        """Evaluate through the compiled kernel (True) or the numpy reference (False)."""
+        return self._fast
+
+    @fast.setter
+    def fast(self, fast: bool):
+        self._fast = bool(fast)
+        self._compiled3 = self._fast and self.dof == 3
+        if self._compiled3:   # numba is imported only by a system that uses it
+            from maglev_drake.em.coupled_kernel import evaluate_3dof
+
+            self._kernel3 = functools.partial(evaluate_3dof, *self.kernel_args)
 
     def body_motion(self, state):
         """(x, z, pitch, x_dot, z_dot, pitch_dot, yaw), paper convention, of a plant state."""
@@ -381,31 +392,42 @@ class CoilCurrentSystem(LeafSystem):
                                      scm_inputs)
         return evaluate(self.model, self.table, i_ka, *motion, scm_inputs)
 
+    def _compiled_3dof(self, context, rate) -> bool:
+        """The compiled 3-DOF path: generalized force into ``self._tau``, SCM forces into
+        ``self._f``, di/dt into ``rate``; False (outputs meaningless) where a height leaves the
+        coupling table. The generalized force and the derivative each call it instead of
+        sharing a cache entry: a second kernel call costs less than the cache's Python
+        round trips (bench/profile_coupled.py)."""
+        u = (self._scm_port.Eval(context) if self._scm_port.HasValue(context)
+             else self.model.scm_inputs)
+        return self._kernel3(self._state_port.Eval(context),
+                             context.get_continuous_state_vector().value(), u, rate, self._f,
+                             self._tau)
+
+    def _calc_generalized_force(self, context, out):
+        if self._compiled3 and self._compiled_3dof(context, self._rate):
+            out.SetFromVector(self._tau)
+        else:
+            out.SetFromVector(self._eval.Eval(context)[0])
+
     def _calc(self, context, value):
+        """The cached evaluation: outputs other than the generalized force, the reference path
+        and dof=6."""
         state = self._state_port.Eval(context)
         i_ka = context.get_continuous_state_vector().CopyToVector()
         scm = self._scm_port.Eval(context) if self._scm_port.HasValue(context) else None
-        if self.fast and self.dof == 3:   # one compiled call from the plant state on
-            m, n = self.model, self.model.n_scm
-            u = m.scm_inputs if scm is None else scm
-            rate, f, tau = np.empty(m.line.n_coils), np.empty((1, n, 5)), np.empty(3)
-            ok = np.empty(1, np.bool_)
-            self._evaluate_batch(*self.kernel_args, state, _INDEX3, _INDEX3[:, :3], i_ka,
-                                 u[None], _ACTIVE, rate, f, tau, ok)
-            if ok[0]:
-                f = f[0]
-                value.set_value((tau, Evaluation(f[:, 0], f[:, 1], f[:, 3], f[:, 4], rate,
-                                                 -KA * KA * float(u[n:] @ f[:, 2]))))
-                return
         *motion, yaw = self.body_motion(state)
-        if self.fast and self.dof != 3:
+        if self.fast:   # the numpy reference where the kernel leaves its coupling table
             e = evaluate_compiled(self.model, self.table, self.kernel_args, i_ka, *motion, scm)
-        else:   # the numpy reference; also where the 3-DOF kernel left its coupling table
+        else:
             e = evaluate(self.model, self.table, i_ka, *motion, scm)
         value.set_value((fast_generalized_force(e.fz, self._scm_x, motion[2], self.dof, yaw), e))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        derivatives.get_mutable_vector().SetFromVector(self._eval.Eval(context)[1].rate)
+        if self._compiled3 and self._compiled_3dof(context, self._rate):
+            derivatives.get_mutable_vector().SetFromVector(self._rate)
+        else:
+            derivatives.get_mutable_vector().SetFromVector(self._eval.Eval(context)[1].rate)
 
     def set_steady_currents(self, context, z0, v, pitch0=0.0, x0=0.0, scm_current_kat=None):
         """Set this system's currents in ``context`` to the periodic steady state at a pose
