@@ -191,3 +191,23 @@ def test_coupled_step_resolves_the_coil_period(ref_cfg):
     res = simulate(ref_cfg, "coupled", 60.0, 310.0, 40.0, duration=0.05)
     assert res.stats["max_step_s"] == pytest.approx(p / 240.0, rel=1e-15)
     assert res.stats["steps"] >= 0.05 / (p / 240.0) - 1
+
+
+@pytest.mark.parametrize("offsets", [False, True])
+def test_cut_coil_line_is_the_same_run(monkeypatch, offsets):
+    """simulate() keeps only the coils a run can reach (coils_reached: 76 of 556 for 1 s at
+    14 m/s); the coils beyond never carry current, so the run equals the one on the whole line
+    bit for bit (record and integrator statistics), with and without coil offsets."""
+    from maglev_drake.dynamics.systems import coil_current_system as ccs
+
+    n_full = CoilCurrentSystem(CFG, MMF, 3).model.line.n_coils
+    assert ccs.coils_reached(CFG, V, 1.0) < n_full / 5
+    assert ccs.coils_reached(CFG, V, 100.0) == n_full
+    off = np.random.default_rng(23).normal(size=n_full) * 1e-3 if offsets else None
+    cut = simulate(CFG, "coupled", V, MMF, 40.0, duration=1.0, coil_offsets=off)
+    monkeypatch.setattr(ccs, "coils_reached", lambda cfg, v, duration, margin=0: n_full)
+    whole = simulate(CFG, "coupled", V, MMF, 40.0, duration=1.0, coil_offsets=off)
+    for name in ("z", "pitch", "z_ddot", "pitch_ddot", "fz_scm", "drag", "joule_power"):
+        np.testing.assert_array_equal(cut.dataset[name].values, whole.dataset[name].values,
+                                      err_msg=name)
+    assert cut.stats["steps"] == whole.stats["steps"]

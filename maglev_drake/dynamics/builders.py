@@ -142,7 +142,8 @@ class CoupledHandles:
 
 
 def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None,
-                          damping: float = 0.0, coil_offsets=None, scm_current_source=None):
+                          damping: float = 0.0, coil_offsets=None, scm_current_source=None,
+                          n_coils=None):
     """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
     return ``(diagram, CoupledHandles)``. Initialise a context with
     :meth:`CoupledHandles.initialize`.
@@ -158,8 +159,8 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
         ``scm_currents`` input (currents of one side's SCMs in kAt, then their rates in kAt/s,
         e.g. ``TrajectorySource(traj, output_derivative_order=1)``); default a
         ``ConstantVectorSource`` of [polarity * MMF, 0]
-    damping : > 0 adds a :class:`SkyhookDamperSystem` (c in N s/m per SCM position and side)
-        whose generalized force is summed with the coils'; 0 builds the diagram without it
+    n_coils : keep the first ``n_coils`` coils of the line only (default all; a run's own
+        reach: ``coil_current_system.coils_reached``)
     """
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -167,7 +168,8 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
 
     if not (np.isfinite(damping) and damping >= 0):
         raise ValueError(f"damping must be a finite c >= 0 N s/m, got {damping!r}")
-    coils = CoilCurrentSystem(cfg, mmf_kat, dof, motional, coil_offsets=coil_offsets)
+    coils = CoilCurrentSystem(cfg, mmf_kat, dof, motional, coil_offsets=coil_offsets,
+                              n_coils=n_coils)
     if scm_current_source is None:
         scm_current_source = ConstantVectorSource(coils.model.scm_inputs)
     scm_current_source.set_name("scm_currents")

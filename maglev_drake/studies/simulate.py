@@ -230,10 +230,15 @@ class _Model:
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
 
 
-def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0):
+def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0,
+           duration=None):
+    """The model's diagram; the coupled model's coil line cut after the coils a run of
+    ``duration`` can reach (``coil_current_system.coils_reached``; None: the whole line)."""
     from maglev_drake.dynamics import builders
 
     if model == "coupled":
+        from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+
         source = None
         if quench is not None:  # studies/scenarios.py
             from maglev_drake.dynamics.systems.quench_source import QuenchSource
@@ -242,7 +247,7 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
                                   quench.scm, quench.t_q, quench.tau)
         diagram, handles = builders.build_coupled_diagram(
             cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source,
-            damping=damping)
+            damping=damping, n_coils=None if duration is None else coils_reached(cfg, v, duration))
         coils = handles.coils
         ctx = diagram.CreateDefaultContext()
         ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
@@ -517,7 +522,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         raise ConfigError("coil_offsets", "given", "needs the coupled or the table model")
     fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
-    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping)
+    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping, duration)
     diagram, plant = m.diagram, m.plant
     pidx = _plant_index(m)
 
@@ -588,6 +593,10 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control())}
 
     t_log, x_log, xd_log = log.arrays()
+    if model == "coupled":   # the line cut by _build held every coil the run reached
+        from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK
+
+        assert float(paper_kinematics(x_log[-1, pidx], dof).x) <= v * duration + REACH_SLACK
     local = np.arange(len(pidx))
     spline = _interpolant(t_log, x_log[:, pidx], xd_log[:, pidx],
                           _second_order_pairs(plant, local))

@@ -87,6 +87,9 @@ KA = 1e3  # state unit of the currents, A
 # tables keep more, force_tables.FRONT_MARGIN; the difference in mean force is measured in
 # tests/test_coupled.py and bench/bench_coupled.py).
 MARGIN = 1.0
+# Slack (m) on the distance x = v t a run covers in :func:`coils_reached`: x_dot differs from v
+# only through the pitch acting on the offset C.G. (cg_z), by mm/s.
+REACH_SLACK = 5.0
 
 
 @dataclass(frozen=True)
@@ -112,7 +115,7 @@ class CoupledModel:
 
 def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
                   margin: float = MARGIN, x_first: float | None = None,
-                  coil_offsets=None) -> CoupledModel:
+                  coil_offsets=None, n_coils: int | None = None) -> CoupledModel:
     """Model constants from a config.
 
     Parameters
@@ -122,7 +125,10 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
     margin : coupling kept to |dx| < reach + margin (m)
     x_first : position of coil 0 in the vehicle's x (default: the rear SCM at x = 0 has coils
         behind it out to the cut, so a steady start sees its whole wake)
-    coil_offsets : (n_coils,) vertical coil offsets delta_j (m, paper z down); None = zeros
+    coil_offsets : (n_coils,) vertical coil offsets delta_j (m, paper z down) of the whole line
+        (``track_length / pitch + 1`` coils); None = zeros
+    n_coils : keep only the first ``n_coils`` coils of the line (default all; see
+        :func:`coils_reached`)
     """
     par = coil_parameters(cfg)
     veh = cfg.vehicle
@@ -130,20 +136,34 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
     cut = par.reach + margin
     if x_first is None:
         x_first = scm_x.min() - cut - par.pitch
-    line = CoilLine(float(x_first), par.pitch, int(cfg.ground.track_length / par.pitch) + 1)
+    full = int(cfg.ground.track_length / par.pitch) + 1
+    line = CoilLine(float(x_first), par.pitch, full if n_coils is None else min(int(n_coils), full))
     current_kat = np.asarray(veh.polarity, float) * mmf_kat
     n_slots = window_slots(par, margin)
     motional = cfg.numerics.motional_emf if motional is None else bool(motional)
     if coil_offsets is not None:
         coil_offsets = np.asarray(coil_offsets, float)
-        if coil_offsets.shape != (line.n_coils,) or not np.all(np.isfinite(coil_offsets)):
+        if coil_offsets.shape != (full,) or not np.all(np.isfinite(coil_offsets)):
             raise ConfigError("coil_offsets", f"shape {coil_offsets.shape}",
-                              f"must be {line.n_coils} finite offsets (m), one per coil")
+                              f"must be {full} finite offsets (m), one per coil")
+        coil_offsets = coil_offsets[:line.n_coils]
     return CoupledModel(
         par=par, line=line, scm_x=scm_x, scm_current=current_kat * KA, motional=motional,
         cut=cut, n_slots=n_slots, slots=np.arange(n_slots), scm_x_list=tuple(scm_x.tolist()),
         offsets=coil_offsets,
         scm_inputs=np.concatenate([current_kat, np.zeros_like(current_kat)]))
+
+
+def coils_reached(cfg: Config, v: float, duration: float, margin: float = MARGIN) -> int:
+    """Coils of the line, from coil 0, that a run of ``duration`` s from x = 0 at speed ``v``
+    can couple to: up to the last window slot of the front SCM at x = v duration +
+    :data:`REACH_SLACK` (the whole line when that is longer). The coils beyond never enter a
+    window, so in the full line too their current and its rate stay exactly zero: a run on the
+    first ``coils_reached`` coils is the same run to the bit (tests/test_coupled_fast.py), with
+    fewer states for the integrator's vector operations."""
+    m = coupled_model(cfg, 0.0, margin=margin)
+    j0, _ = first_slot(m.line, v * duration + REACH_SLACK + float(m.scm_x.max()), m.cut)
+    return int(min(m.line.n_coils, max(j0 + m.n_slots + 1, 1)))
 
 
 class Evaluation(NamedTuple):
@@ -314,17 +334,19 @@ class CoilCurrentSystem(LeafSystem):
     cfg : Config
     mmf_kat : SCM MMF (kA-turns): the default input and the steady start
     dof : 3 or 6, the plant model
-    motional, margin, x_first, coil_offsets : see :func:`coupled_model`
+    motional, margin, x_first, coil_offsets, n_coils : see :func:`coupled_model`
     fast : evaluate with the compiled kernel :func:`maglev_drake.em.coupled_kernel.evaluate_fast`
         (the numpy :func:`evaluate` where a height leaves the coupling table, or with
         ``fast=False``)
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, dof: int = 3, motional=None,
-                 margin: float = MARGIN, x_first=None, coil_offsets=None, fast: bool = True):
+                 margin: float = MARGIN, x_first=None, coil_offsets=None, fast: bool = True,
+                 n_coils: int | None = None):
         super().__init__()
         self.cfg, self.dof = cfg, dof
-        self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first, coil_offsets)
+        self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first, coil_offsets,
+                                   n_coils)
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
         self.kernel_args = kernel_args(self.model, self.table)
         self.fast = fast
