@@ -10,7 +10,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.em.circuit import coil_parameters, coupling
-from maglev_drake.em.coil_window import coupling_terms, window_coupling
+from maglev_drake.em.coil_window import CouplingTable, coupling_terms, window_coupling
 from maglev_drake.config import load_config
 from maglev_drake.em.force_tables import steady_forces
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
@@ -49,6 +49,22 @@ def test_coupling_table_matches_exact(system):
         np.testing.assert_allclose(tab(delta, z), tab.exact(delta, z), rtol=0, atol=1e-5 * peak)
     # outside the table's z range: the exact kernel
     np.testing.assert_array_equal(tab(delta, [0.2] * 4), tab.exact(delta, [0.2] * 4))
+
+
+def test_coupling_table_disk_cache(tmp_path, system):
+    """CouplingTable.cached builds the table once and writes it; later calls read the same
+    coefficients bit for bit; a damaged file is rebuilt."""
+    m = system.model
+    built = CouplingTable.cached(m.par, m.cut, m.n_slots, tmp_path)
+    (path,) = tmp_path.glob("coupling-*.npy")
+    np.testing.assert_array_equal(built.table, system.table.table)
+    again = CouplingTable.cached(m.par, m.cut, m.n_slots, tmp_path)
+    np.testing.assert_array_equal(again.table, built.table)
+    assert (again.nz, again.x0, again.hx) == (built.nz, built.x0, built.hx)
+    path.write_bytes(path.read_bytes()[:1000])
+    np.testing.assert_array_equal(CouplingTable.cached(m.par, m.cut, m.n_slots, tmp_path).table,
+                                  built.table)
+    assert np.load(path).shape == built.table.shape
 
 
 @pytest.mark.parametrize("dof", [3, 6])

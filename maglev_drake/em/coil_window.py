@@ -28,9 +28,12 @@ Coupling dM/dx and dM/dz of the window:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
+import hashlib
 import math
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import spline_filter
@@ -193,7 +196,7 @@ class CouplingTable:
     """
 
     def __init__(self, par: CoilParameters, cut: float, n_slots: int, taper_width=0.5,
-                 steps_per_pitch=360, hz=1e-3, z_range=(-0.03, 0.12)):
+                 steps_per_pitch=360, hz=1e-3, z_range=(-0.03, 0.12), table=None):
         self.par, self.n_slots, self.cut, self.taper_width = par, n_slots, cut, taper_width
         self.terms = coupling_terms(par)
         self.hx = par.pitch / steps_per_pitch
@@ -202,23 +205,60 @@ class CouplingTable:
         nx = n_slots * steps_per_pitch + 7
         self.z0, self.hz = z_range[0] - hz, hz
         nz = int(round((z_range[1] - z_range[0]) / hz)) + 3
+        self.nz, self.z_max_index = nz, nz - 3
+        if table is None:
+            table = self._build(nx, nz)
+        elif table.shape != (nx * nz, 3):
+            raise ValueError(f"table of shape {table.shape}, expected {(nx * nz, 3)}")
+        self.table = table
+        a, b = np.meshgrid(np.arange(4) - 1, np.arange(4) - 1, indexing="ij")
+        # flat table index of (slot, stencil point) relative to slot 0's base point
+        self.offsets = np.add.outer(-steps_per_pitch * nz * np.arange(n_slots),
+                                    (a * nz + b).ravel())                   # (n_slots, 16)
+
+    def _build(self, nx, nz):
+        """B-spline coefficients (nx nz, 3) of the tapered window coupling on the grid."""
         dx = self.x0 + self.hx * np.arange(nx)
-        zg = self.z0 + hz * np.arange(nz)
+        zg = self.z0 + self.hz * np.arange(nz)
         table = np.empty((nx, nz, 3))
         for c in range(0, nz, 8):
-            g = window_coupling(self.terms, par.turns,
+            g = window_coupling(self.terms, self.par.turns,
                                 np.broadcast_to(dx, (len(zg[c:c + 8]), nx)), zg[c:c + 8], True)
             for ch in range(3):
                 table[:, c:c + 8, ch] = g[ch].T
         table *= self.taper(dx)[:, None, None]
         for c in range(3):   # interpolating cubic spline: B-spline coefficients of the values
             table[..., c] = spline_filter(table[..., c], order=3, mode="mirror")
-        self.table = table.reshape(nx * nz, 3)
-        self.nz, self.z_max_index = nz, nz - 3
-        a, b = np.meshgrid(np.arange(4) - 1, np.arange(4) - 1, indexing="ij")
-        # flat table index of (slot, stencil point) relative to slot 0's base point
-        self.offsets = np.add.outer(-steps_per_pitch * nz * np.arange(n_slots),
-                                    (a * nz + b).ravel())                   # (n_slots, 16)
+        return table.reshape(nx * nz, 3)
+
+    @classmethod
+    def cached(cls, par: CoilParameters, cut: float, n_slots: int, cache) -> "CouplingTable":
+        """The default table of (par, cut, n_slots) from ``cache/coupling-<key>.npy``, built
+        and written atomically on first use (a damaged file is rebuilt). The key hashes the
+        arguments and the source of this module and of :mod:`maglev_drake.em.inductance`, so
+        a change of either builds a new table. Building takes ~1 s; reading, milliseconds."""
+        from maglev_drake.em import inductance
+
+        h = hashlib.sha256(repr((par, float(cut), int(n_slots))).encode())
+        for module in (__file__, inductance.__file__):
+            h.update(Path(module).read_bytes())
+        path = Path(cache) / f"coupling-{h.hexdigest()[:16]}.npy"
+        if path.exists():
+            try:
+                return cls(par, cut, n_slots, table=np.load(path))
+            except (OSError, ValueError, EOFError):
+                path.unlink(missing_ok=True)
+        table = cls(par, cut, n_slots)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npy.part")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.save(f, table.table)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+        return table
 
     def __call__(self, delta, z):
         """dM/dx, dM/dz, M stacked, (n_scm, n_slots, 3), for slot-0 offsets ``delta`` and SCM

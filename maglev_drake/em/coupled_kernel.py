@@ -188,7 +188,10 @@ def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0,
     and the coil currents (kA, at diagram-state columns coil0 + j) interpolated from the step
     log (cubic Hermite on the step ``seg[i]`` containing ``t[i]``). ``u`` (len(t), 2n): the
     ``scm_currents`` input at the samples. Returns the index of the first sample whose height
-    leaves the table (len(t) when none)."""
+    leaves the table (len(t) when none).
+
+    sum_j i_j^2 on step q is the quadratic form w^T G_q w of the four Hermite weights w(r) with
+    the Gram matrix G_q of the coils' (x_q, h xd_q, x_q+1, h xd_q+1), formed once per step."""
     n = scm_x.size
     n_slots = int(geo[4])
     n_coils = int(geo[3])
@@ -196,6 +199,10 @@ def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0,
     wz = np.empty(4)
     J = np.empty(n_slots, np.int64)
     g = np.empty((n_slots, 3))
+    gram = np.zeros((4, 4))
+    cj = np.empty(4)
+    w = np.empty(4)
+    q_gram = -1
     for i in range(t.size):
         q = seg[i]
         h = t_log[q + 1] - t_log[q]
@@ -206,12 +213,27 @@ def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0,
         h10 = (r3 - 2 * r2 + r) * h
         h01 = -2 * r3 + 3 * r2
         h11 = (r3 - r2) * h
+        if q != q_gram:
+            gram[:] = 0.0
+            for j in range(n_coils):
+                c = coil0 + j
+                cj[0] = x_log[q, c]
+                cj[1] = h * xd_log[q, c]
+                cj[2] = x_log[q + 1, c]
+                cj[3] = h * xd_log[q + 1, c]
+                for a in range(4):
+                    for b in range(a, 4):
+                        gram[a, b] += cj[a] * cj[b]
+            q_gram = q
+        w[0] = h00
+        w[1] = r3 - 2 * r2 + r
+        w[2] = h01
+        w[3] = r3 - r2
         s2 = 0.0
-        for j in range(n_coils):
-            c = coil0 + j
-            ij = (h00 * x_log[q, c] + h10 * xd_log[q, c] + h01 * x_log[q + 1, c]
-                  + h11 * xd_log[q + 1, c])
-            s2 += ij * ij
+        for a in range(4):
+            s2 += w[a] * w[a] * gram[a, a]
+            for b in range(a + 1, 4):
+                s2 += 2.0 * w[a] * w[b] * gram[a, b]
         joule[i] = R * KA * KA * s2
         energy_sum[i] = KA * KA * s2
         x, z, pitch = col[i, 0], col[i, 1], col[i, 2]

@@ -55,7 +55,6 @@ from scipy.optimize import brentq
 
 from maglev_drake.studies import spectra
 from maglev_drake.studies.comfort import comfort_indices
-from maglev_drake.studies.matlab import save_mat
 from maglev_drake.config import Config, ConfigError, check_damping
 from maglev_drake.em.force_tables import save_atomic, table_for
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
@@ -731,6 +730,8 @@ def save_run(result: SimResult, path) -> None:
                     wall_time_s=float(result.wall_time),
                     **{f"stats_{k}": v for k, v in result.stats.items()})
     if str(path).endswith(".mat"):
+        from maglev_drake.studies.matlab import save_mat   # scipy.io only when needed
+
         save_mat(ds, path)
     else:
         save_atomic(ds, path)

@@ -465,5 +465,8 @@ def _currents(context):
 
 @functools.lru_cache(maxsize=4)
 def coupling_table(par: CoilParameters, cut: float, n_slots: int) -> CouplingTable:
-    """:class:`CouplingTable` shared by the systems of one process (it takes ~1 s to build)."""
-    return CouplingTable(par, cut, n_slots)
+    """:class:`CouplingTable` shared by the systems of one process, read from the on-disk
+    cache (``force_tables.cache_dir()``; it takes ~1 s to build)."""
+    from maglev_drake.em.force_tables import cache_dir
+
+    return CouplingTable.cached(par, cut, n_slots, cache_dir())
