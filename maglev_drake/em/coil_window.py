@@ -30,8 +30,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -238,6 +236,7 @@ class CouplingTable:
         arguments and the source of this module and of :mod:`maglev_drake.em.inductance`, so
         a change of either builds a new table. Building takes ~1 s; reading, milliseconds."""
         from maglev_drake.em import inductance
+        from maglev_drake.em.force_tables import save_npy_atomic
 
         h = hashlib.sha256(repr((par, float(cut), int(n_slots))).encode())
         for module in (__file__, inductance.__file__):
@@ -249,15 +248,7 @@ class CouplingTable:
             except (OSError, ValueError, EOFError):
                 path.unlink(missing_ok=True)
         table = cls(par, cut, n_slots)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npy.part")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                np.save(f, table.table)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+        save_npy_atomic(table.table, path)
         return table
 
     def __call__(self, delta, z):

@@ -294,6 +294,21 @@ def save_atomic(ds: xr.Dataset, path: Path) -> None:
             os.unlink(tmp)
 
 
+def save_npy_atomic(array: np.ndarray, path: Path) -> None:
+    """Write ``array`` as ``.npy`` to a temporary file in the same folder, then rename over
+    ``path`` (creating the folder)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npy.part")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.save(f, array)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
 def table_for(cfg: Config, v: float, mmf_kat: float, cache: Path | None = None,
               progress: bool = False) -> xr.Dataset:
     """Force tables (scm, z, x) at one speed and MMF.

@@ -68,8 +68,6 @@ import dataclasses
 import functools
 import hashlib
 import json
-import os
-import tempfile
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,7 +75,8 @@ import numpy as np
 from maglev_drake.config import Config, ConfigError
 from maglev_drake.em.circuit import CoilParameters, coil_parameters
 from maglev_drake.em.coil_window import coupling_terms, window_coupling
-from maglev_drake.em.force_tables import FRONT_MARGIN, cache_dir, relaxation_filter
+from maglev_drake.em.force_tables import (FRONT_MARGIN, cache_dir, relaxation_filter,
+                                          save_npy_atomic)
 
 NAMES = ("x", "z", "xx", "xz", "zz")
 # height grid of the coupling samples (m) and its step
@@ -160,15 +159,7 @@ def coupling_grid(par: CoilParameters, h: float, cut: float) -> CouplingGrid:
     except (OSError, ValueError):
         pass
     grid = CouplingGrid(par, h, cut)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npy.part")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.save(f, grid.table)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    save_npy_atomic(grid.table, path)
     return grid
 
 
