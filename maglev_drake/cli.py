@@ -17,7 +17,9 @@ JSON with ``to_json``.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
+import threading
 import traceback
 import warnings
 from pathlib import Path
@@ -314,14 +316,25 @@ def _equilibrium_args(p):
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
+def _quiet_import(name: str) -> None:
+    """Import ``name`` ahead of its use (a background thread); an error shows at the real import."""
+    try:
+        importlib.import_module(name)
+    except Exception:  # noqa: BLE001 - raised again where the module is used
+        pass
+
+
 def _sweep(args) -> int:
     """Run or resume the sweep, write its results and Figs. 12-14.
 
     Exit status 0 when every case is ``"ok"``, 1 when some stopped early (they are recorded).
     """
-    from maglev_drake.output.plots_sweep import plot_sweep
     from maglev_drake.studies.sweep import parse_list, parse_range, run_sweep
 
+    # matplotlib (~2 s to import) is loaded while the workers run the cases
+    plots = threading.Thread(target=_quiet_import, args=("maglev_drake.output.plots_sweep",),
+                             daemon=True)
+    plots.start()
     cfg = load_config(args.config)
     z_max = float(cfg.numerics.z_grid_mm[-1])
     z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
@@ -332,6 +345,9 @@ def _sweep(args) -> int:
     ds = run_sweep(cfg, args.out, model=args.model, z0_mm=z0, speeds=speeds, mmfs=mmfs,
                    duration=args.duration, workers=args.workers, scheduler=args.scheduler,
                    keep_series=args.keep_series, names=OPTION_NAMES)
+    plots.join()
+    from maglev_drake.output.plots_sweep import plot_sweep
+
     paths = plot_sweep(ds, args.out)
     print("wrote " + ", ".join(str(p) for p in paths), file=sys.stderr)
     if ds.attrs["cases_failed"]:

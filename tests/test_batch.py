@@ -1,15 +1,18 @@
-"""Batched table model: N vehicles in one diagram give the single runs' results.
+"""Batched table model: N vehicles (any speeds and MMFs) in one diagram give the single runs'
+results.
 
-2 s runs at 14 m/s on the reference tables; every single run goes through
-:func:`maglev_drake.studies.simulate.simulate`.
+Short runs at 13-15 m/s on the reference tables; every single run goes through
+:func:`maglev_drake.studies.simulate.simulate` (the MultibodyPlant diagram).
 """
+
+import math
 
 import numpy as np
 import pytest
 
 from maglev_drake.studies.batch_simulate import build_batch_table_diagram, simulate_batch
 from maglev_drake.studies.simulate import run_summary, simulate
-from maglev_drake.studies.sweep import Case, _tasks, run_sweep
+from maglev_drake.studies.sweep import KILL_SHARE, Case, _tasks, run_sweep
 
 V = 14.0
 METRICS = ("z_mean", "z_amp", "pitch_mean", "pitch_amp")
@@ -20,29 +23,41 @@ def cfg(ref_cfg, ref_tables):
     return ref_cfg
 
 
-def test_diagram_vehicles_are_independent(cfg):
-    """Plant state indices are a permutation; vehicle k's force depends on its state only."""
-    diagram, h = build_batch_table_diagram(cfg, V, [300.0, 320.0])
-    assert sorted(h.state_index.ravel()) == list(range(12))
+def test_batch_derivatives_equal_the_plant_diagrams(cfg):
+    """Each vehicle's derivative (own speed's tables, own MMF) equals its single MultibodyPlant
+    table diagram's at the same state to 1e-12 (the same physics; round-off only), and depends
+    on its own state only."""
+    from maglev_drake.dynamics.builders import build_table_diagram
+
+    speeds, mmfs = [13.0, 15.0, 14.0], [300.0, 320.0, 310.0]
+    diagram, system = build_batch_table_diagram(cfg, speeds, mmfs)
     ctx = diagram.CreateDefaultContext()
-    plant_ctx = h.plant.GetMyMutableContextFromRoot(ctx)
-    x = np.zeros(12)
-    x[h.state_index[0]] = [0.1, -0.04, 0.002, V, 0.0, 0.0]
-    x[h.state_index[1]] = [0.1, -0.04, 0.002, V, 0.0, 0.0]
-    h.plant.SetPositionsAndVelocities(plant_ctx, x)
-    tau = h.force.GetOutputPort("generalized_force").Eval(h.force.GetMyContextFromRoot(ctx))
-    nq = h.plant.num_positions()
-    t0, t1 = tau[h.state_index[0, 3:] - nq], tau[h.state_index[1, 3:] - nq]
-    np.testing.assert_allclose(t1, t0 * (320.0 / 300.0) ** 2, rtol=1e-12)
-    assert t0[1] > 0  # levitation (Drake z up)
+    rng = np.random.default_rng(3)
+    x = np.column_stack([rng.uniform(0.0, 2.0, 3), -rng.uniform(0.03, 0.05, 3),
+                         rng.uniform(-3e-3, 3e-3, 3), speeds, rng.normal(0, 0.05, 3),
+                         rng.normal(0, 0.1, 3)])
+    system.set_states(system.GetMyMutableContextFromRoot(ctx), x)
+    xd = diagram.EvalTimeDerivatives(ctx).CopyToVector().reshape(3, 6)
+    for k, (v, mmf) in enumerate(zip(speeds, mmfs)):
+        single, h = build_table_diagram(cfg, v, mmf)
+        sctx = single.CreateDefaultContext()
+        h.plant.SetPositionsAndVelocities(h.plant.GetMyMutableContextFromRoot(sctx), x[k])
+        ref = single.EvalTimeDerivatives(sctx).CopyToVector()
+        np.testing.assert_allclose(xd[k], ref, rtol=1e-12, atol=1e-12 * np.abs(ref).max())
+    x2 = x.copy()
+    x2[0, 1:3] += [0.01, 1e-3]
+    system.set_states(system.GetMyMutableContextFromRoot(ctx), x2)
+    xd2 = diagram.EvalTimeDerivatives(ctx).CopyToVector().reshape(3, 6)
+    assert np.array_equal(xd2[1:], xd[1:]) and not np.array_equal(xd2[0], xd[0])
 
 
 def test_batch_equals_single_runs(cfg):
-    mmfs, z0s = [300.0, 310.0, 320.0], [32.0, 40.0, 47.0]
-    batch = simulate_batch(cfg, V, mmfs, z0s, duration=2.0)
+    """Mixed speeds and MMFs in one batch: every case's metrics equal its single run's."""
+    speeds, mmfs, z0s = [13.0, 14.0, 15.0], [300.0, 310.0, 320.0], [32.0, 40.0, 47.0]
+    batch = simulate_batch(cfg, speeds, mmfs, z0s, duration=2.0)
     assert len(batch) == 3
-    for mmf, z0, b in zip(mmfs, z0s, batch):
-        single = simulate(cfg, "table", V, mmf, z0, duration=2.0)
+    for v, mmf, z0, b in zip(speeds, mmfs, z0s, batch):
+        single = simulate(cfg, "table", v, mmf, z0, duration=2.0)
         s = run_summary(single)
         assert b["status"] == "ok" and b["message"] == "" and b["batch_size"] == 3
         assert b["steps"] == s["steps"]  # error control over all states: the same steps
@@ -50,7 +65,7 @@ def test_batch_equals_single_runs(cfg):
             assert abs(b[k] - s[k]) < 1e-6, k            # m
         for k in ("pitch_mean", "pitch_amp"):
             assert abs(b[k] - s[k]) < 1e-6, k            # rad
-        assert b["z0_mm"] == z0 and b["mmf_kat"] == mmf and b["v_mps"] == V
+        assert b["z0_mm"] == z0 and b["mmf_kat"] == mmf and b["v_mps"] == v
         assert b["wall_time"] > 0   # its share of the batch (no timed assertion in a test)
 
 
@@ -65,14 +80,16 @@ def test_failing_vehicle_does_not_poison_the_batch(cfg):
         assert abs(batch[0][k] - ok[k]) < 1e-9
 
 
-def test_tasks_group_by_speed_and_split():
+def test_tasks_mix_speeds_and_bound_the_kill_loss():
+    """The paper's 189 cases on 2 slots: 19 batches of <= 10 cases of mixed speeds, so the two
+    in flight when a sweep is killed hold <= 20 cases (~1/10 of the work)."""
     todo = [Case(z, v, m) for z in range(30, 51) for v in (13.0, 14.0, 15.0)
             for m in (300.0, 310.0, 320.0)]
     tasks = _tasks(todo, "table", True, 2)
-    assert len(tasks) == 6 and sorted(len(t) for t in tasks) == [31, 31, 31, 32, 32, 32]
-    assert all(len({c.v for c in t}) == 1 for t in tasks)
-    assert {c for t in tasks for c in t} == set(todo)
-    assert [len(t) for t in _tasks(todo, "table", False, 2)] == [1] * len(todo)
+    assert len(tasks) == 19 and max(len(t) for t in tasks) == 10
+    assert 2 * max(len(t) for t in tasks) <= math.ceil(len(todo) / KILL_SHARE) + 1
+    assert any(len({c.v for c in t}) > 1 for t in tasks)
+    assert [c for t in tasks for c in t] == todo
     assert [len(t) for t in _tasks(todo, "table", False, 2)] == [1] * len(todo)
 
 

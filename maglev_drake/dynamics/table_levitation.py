@@ -87,6 +87,16 @@ class ForceTable:
         return cls(ds["z"].values, ds["x"].values, fz.values, ds.attrs["pitch"])
 
     @property
+    def coefficients(self) -> np.ndarray:
+        """(n_z - 1) n_x n_scm blocks of 4 x 4 cell coefficients, row (j_z n_x + j_x) n_scm + i."""
+        return self._c
+
+    @property
+    def inv_hz(self) -> float | None:
+        """1 / z spacing of a uniform grid, else None."""
+        return self._inv_hz
+
+    @property
     def n_scm(self) -> int:
         return self.fz.shape[0]
 

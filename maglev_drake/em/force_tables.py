@@ -29,6 +29,7 @@ Forces are per SCM on ONE side (left = right: the sides are not connected), pape
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -37,7 +38,6 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
-from scipy.signal import lfilter
 
 from maglev_drake import __version__
 from maglev_drake.em.circuit import CoilParameters, coil_parameters, coupling
@@ -75,6 +75,8 @@ def relaxation_filter(f: np.ndarray, a: float, h: float) -> np.ndarray:
     e = np.exp(-a * h)
     phi1 = -np.expm1(-a * h) / a
     phi2 = (h - phi1) / (a * h)
+    from scipy.signal import lfilter  # (scipy.signal takes ~1 s to import: only when computing)
+
     return lfilter([phi2, phi1 - phi2], [1.0, -e], f, axis=-1)
 
 
@@ -269,15 +271,27 @@ def load_tables(cfg: Config, cache: Path | None = None, progress: bool = False) 
     """The force tables of ``cfg``, from the on-disk cache or freshly computed (then cached)."""
     cache = cache_dir() if cache is None else Path(cache)
     path = cache / f"tables-{table_key(cfg)}.nc"
-    if path.exists():
+    try:
+        st = path.stat()
+    except OSError:
+        st = None
+    if st is not None:
         try:
-            with xr.open_dataset(path, engine="h5netcdf") as ds:
-                return ds.load()
+            return _read_tables(str(path), st.st_mtime_ns, st.st_size).copy()
         except (OSError, ValueError):
             path.unlink(missing_ok=True)  # a damaged cache file is recomputed
     ds = compute_tables(cfg, progress=progress)
     save_atomic(ds, path)
     return ds
+
+
+@functools.lru_cache(maxsize=4)
+def _read_tables(path: str, mtime_ns: int, size: int) -> xr.Dataset:
+    """A cache file's tables, read once per process while the file is unchanged (its key
+    includes the modification time and size); callers get a shallow copy and must not modify
+    the arrays in place."""
+    with xr.open_dataset(path, engine="h5netcdf") as ds:
+        return ds.load()
 
 
 def save_atomic(ds: xr.Dataset, path: Path) -> None:
@@ -294,6 +308,24 @@ def save_atomic(ds: xr.Dataset, path: Path) -> None:
             os.unlink(tmp)
 
 
+def _table_config(cfg: Config, v: float) -> Config:
+    """The configuration whose cache file holds the tables at speed ``v``: ``cfg`` for one of
+    its speeds, else ``cfg`` with that speed alone."""
+    if any(np.isclose(v, cfg.numerics.speeds)):
+        return cfg
+    return cfg.replace(numerics={"speeds": [float(v)]})
+
+
+def ensure_tables(cfg: Config, speeds, cache: Path | None = None, progress: bool = False):
+    """Make sure the cache holds the tables at every speed of ``speeds`` (computing the missing
+    ones), without reading the files that exist."""
+    cache = cache_dir() if cache is None else Path(cache)
+    for v in speeds:
+        c = _table_config(cfg, float(v))
+        if not (cache / f"tables-{table_key(c)}.nc").exists():
+            load_tables(c, cache, progress)
+
+
 def table_for(cfg: Config, v: float, mmf_kat: float, cache: Path | None = None,
               progress: bool = False) -> xr.Dataset:
     """Force tables (scm, z, x) at one speed and MMF.
@@ -303,10 +335,7 @@ def table_for(cfg: Config, v: float, mmf_kat: float, cache: Path | None = None,
     """
     check_speed("v", v, cfg)
     check_mmf("mmf", mmf_kat)
-    speeds = cfg.numerics.speeds
-    if not any(np.isclose(v, speeds)):
-        cfg = cfg.replace(numerics={"speeds": [float(v)]})
-    tabs = load_tables(cfg, cache, progress)
+    tabs = load_tables(_table_config(cfg, v), cache, progress)
     ref = tabs.isel(mmf=0)
     vv = tabs.v.values[np.argmin(np.abs(tabs.v.values - v))]
     scale = (mmf_kat / float(ref.mmf)) ** 2

@@ -29,7 +29,8 @@ def plot_sweep_mmf(ds: xr.Dataset, mmf: float, path=None) -> Figure:
     """The four §5.2 panels for one MMF of a :func:`maglev_drake.studies.sweep.run_sweep` Dataset."""
     d = ds.sel(mmf=mmf)
     z0 = d.z0.values
-    fig = Figure(figsize=(10, 7), layout="constrained")
+    fig = Figure(figsize=(10, 7))  # fixed margins: constrained layout costs ~0.3 s a figure
+    fig.subplots_adjust(left=0.08, right=0.98, bottom=0.08, top=0.91, hspace=0.28, wspace=0.22)
     axes = fig.subplots(2, 2, sharex=True).ravel()
     colors = [f"C{k}" for k in range(d.sizes["v"])]
     for ax, (name, title, scale, unit) in zip(axes, PANELS):

@@ -1,120 +1,122 @@
-"""Many table-model runs in one Drake diagram: N vehicles on one speed's force tables.
+"""Many runs in one Drake diagram: the sweep's batches of table-model and coupled-model cases.
 
-The sweep's table-model cases at one speed differ only in z(0) and MMF. Here N independent
-3-DOF car bodies (:func:`maglev_drake.dynamics.vehicle.add_planar_vehicles`, one model instance each)
-share one continuous MultibodyPlant and one
-:class:`maglev_drake.dynamics.systems.batch_table_force_system.BatchTableForceSystem`, which evaluates all N x 4
-SCM forces per derivative in one numpy call; vehicle k runs at its own MMF through the exact
-scaling F ∝ MMF^2 of the tables. The vehicles do not interact: the plant's mass matrix is block
-diagonal.
+Table model: N independent 3-DOF vehicles, each at its own speed, MMF and z(0), in one
+:class:`maglev_drake.dynamics.systems.batch_table_vehicle_system.BatchTableVehicleSystem`, which
+evaluates all N x 2 x n SCM forces and the N bodies' accelerations per derivative in one compiled
+call; vehicle k reads the force tables of its speed and runs at its own MMF through the exact
+scaling F ∝ MMF^2. The vehicles do not interact.
 
-Integration: the table model's settings of :data:`maglev_drake.studies.simulate.INTEGRATOR` (RK5, steps
-capped at 8 ms, accuracy 1e-4). Drake's error control takes the infinity norm of the weighted
-error over all states, i.e. the worst vehicle's, so every vehicle gets at least the accuracy of
-its single run; at the reference settings the single runs take every step at the cap, and so
-does the batch (same steps, same trajectories to round-off: ``tests/test_batch.py``).
+Integration: the table model's settings of :data:`maglev_drake.studies.simulate.INTEGRATOR` (RK5,
+steps capped at 8 ms, accuracy 1e-4). Drake's error control takes the infinity norm of the
+weighted error over all states, i.e. the worst vehicle's, so every vehicle gets at least the
+accuracy of its single run; at the reference settings the single runs take every step at the
+cap, and so does the batch (same steps, same trajectories to round-off: ``tests/test_batch.py``).
 
-Record: a monitor logs every step (time, the plant state, its derivative). z and the pitch are
+Record: a monitor logs every step (time, the state, its derivative). z and the pitch are
 resampled at ``cfg.numerics.sample_rate`` by the quintic Hermite interpolant of
 :mod:`maglev_drake.studies.simulate` (z, z_dot, z_ddot at both step ends), for all vehicles in one
 vectorised evaluation. The accelerations z_ddot, pitch_ddot (for the modal peaks of
-:func:`maglev_drake.studies.spectra.run_summary`) are that interpolant's second derivative: the plant's
-exact accelerations at the step ends, C2 in between (no per-sample plant evaluation).
+:func:`maglev_drake.studies.spectra.run_summary`) are that interpolant's second derivative: the
+exact accelerations at the step ends, C2 in between (no per-sample evaluation).
 
 Failures: when any vehicle leaves the table's z range or reaches touchdown (the monitor's check
 of :func:`maglev_drake.studies.simulate.simulate`), or Drake's integrator throws, the batch stops and
 every one of its cases is run again on its own through :func:`maglev_drake.studies.simulate.run_case`
 (with the same tables), so a failing vehicle gets exactly the status and message of a single
 run and does not affect the others. On the paper's grid this never happens.
+
+Coupled model: :func:`simulate_batch_coupled` (N vehicles on their own coil lines, one plant).
 """
 
 from __future__ import annotations
 
 import time as _time
-from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import DiagramBuilder, EventStatus
-from scipy.interpolate import BPoly
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.studies.simulate import (INTEGRATOR, SimResult, StepLog, _heights, _Model,
-                                           _plant_index, check_run, integrator_for, run_case,
-                                           run_summary, simulate)
+                                           _plant_index, check_run, integrator_for, quintic_hermite,
+                                           run_case, run_summary, simulate)
 from maglev_drake.dynamics.vehicle import add_planar_vehicles, paper_state, planar_state_index
 
 
-@dataclass(frozen=True)
-class BatchHandles:
-    """Subsystems of the batched table diagram. ``state_index`` (N, 6): plant-state indices of
-    each vehicle's ``[x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d]``; ``mmf_table``: the MMF of
-    the tables the force system holds (vehicle k's forces are scaled by (MMF_k / it)^2). The
-    diagram exports ``vehicle_states`` (the plant state) and ``range_margin`` (N x 8, m)."""
-
-    plant: object
-    vehicles: tuple
-    force: object
-    state_index: np.ndarray
-    mmf_table: float
-
-
-def _tables(cfg, v, mmf_kats, tables):
+def _batch_tables(cfg, v, mmf_kats, tables):
+    """Per distinct speed its force-table Dataset (attribute ``mmf``): from ``tables`` (a mapping
+    speed -> Dataset) or :func:`maglev_drake.em.force_tables.table_for` at the speed's first MMF."""
     from maglev_drake.em.force_tables import table_for
 
-    ds = table_for(cfg, v, float(mmf_kats[0])) if tables is None else tables
-    return ds, float(ds.attrs["mmf"])
+    out = {}
+    for vk, mk in zip(v, mmf_kats):
+        if vk not in out:
+            out[vk] = table_for(cfg, vk, mk) if tables is None else tables[vk]
+    return out
 
 
-def build_batch_table_diagram(cfg: Config, v: float, mmf_kats, dof: int = 3, tables=None):
-    """N vehicles (one per entry of ``mmf_kats``, kAt) + :class:`BatchTableForceSystem` on the
-    tables at speed ``v``; return ``(diagram, BatchHandles)``.
+_KERNELS: dict = {}  # (cfg, (speed, id(Dataset)) ...) -> (the Datasets, TableKernel)
 
-    ``tables`` (like :func:`maglev_drake.em.force_tables.table_for`'s output, with attribute
-    ``mmf``) replaces ``table_for(cfg, v, mmf_kats[0])``. Only ``dof=3``.
-    """
-    from maglev_drake.dynamics.systems.batch_table_force_system import BatchTableForceSystem
+
+def _kernel(cfg, ds):
+    """The compiled tables of the Datasets ``ds`` (speed -> Dataset), built once per set of
+    Dataset objects (kept referenced with the entry, so an id is not reused while it lives; the
+    Datasets must not be modified): a sweep's worker reuses its tables' splines across batches."""
+    from maglev_drake.dynamics.table_kernel import TableKernel
     from maglev_drake.dynamics.table_levitation import ForceTable
 
-    if dof != 3:
-        raise ValueError(f"the batched table model is 3-DOF only, got dof={dof!r}")
+    key = (cfg, tuple((s, id(d)) for s, d in ds.items()))
+    if key not in _KERNELS:
+        if len(_KERNELS) >= 8:
+            _KERNELS.pop(next(iter(_KERNELS)))
+        _KERNELS[key] = (tuple(ds.values()),
+                         TableKernel(cfg.vehicle, [ForceTable.from_dataset(d) for d in ds.values()]))
+    return _KERNELS[key][1]
+
+
+def build_batch_table_diagram(cfg: Config, v, mmf_kats, tables=None):
+    """N 3-DOF vehicles (vehicle k at speed ``v[k]``, MMF ``mmf_kats[k]`` kAt; ``v`` may be one
+    speed for all) in a :class:`BatchTableVehicleSystem`; return ``(diagram, system)``.
+
+    ``tables`` (a mapping speed -> Dataset like :func:`maglev_drake.em.force_tables.table_for`'s,
+    with attribute ``mmf``) replaces ``table_for``. The diagram exports ``vehicle_states``.
+    """
+    from maglev_drake.dynamics.systems.batch_table_vehicle_system import BatchTableVehicleSystem
+
     mmf_kats = np.atleast_1d(np.asarray(mmf_kats, float))
-    ds, mmf_table = _tables(cfg, v, mmf_kats, tables)
+    v = np.broadcast_to(np.asarray(v, float), mmf_kats.shape)
+    ds = _batch_tables(cfg, v.tolist(), mmf_kats.tolist(), tables)
+    speeds = list(ds)
+    kernel = _kernel(cfg, ds)
+    ref_mmf = np.array([float(ds[vk].attrs["mmf"]) for vk in v.tolist()])
     builder = DiagramBuilder()
-    plant, vehicles = add_planar_vehicles(builder, cfg, len(mmf_kats))
-    index = planar_state_index(plant, vehicles)
-    force = builder.AddSystem(BatchTableForceSystem(
-        cfg.vehicle, ForceTable.from_dataset(ds), (mmf_kats / mmf_table) ** 2, index))
-    force.set_name("batch_table_force")
-    builder.Connect(plant.get_state_output_port(), force.GetInputPort("plant_state"))
-    builder.Connect(force.GetOutputPort("generalized_force"),
-                    plant.get_applied_generalized_force_input_port())
-    builder.ExportOutput(plant.get_state_output_port(), "vehicle_states")
-    builder.ExportOutput(force.GetOutputPort("range_margin"), "range_margin")
+    system = builder.AddSystem(BatchTableVehicleSystem(
+        kernel, [speeds.index(vk) for vk in v.tolist()], (mmf_kats / ref_mmf) ** 2))
+    system.set_name("batch_table_vehicles")
+    builder.ExportOutput(system.GetOutputPort("vehicle_states"), "vehicle_states")
     diagram = builder.Build()
-    diagram.set_name(f"batch_table_force_{len(mmf_kats)}x3dof")
-    return diagram, BatchHandles(plant=plant, vehicles=tuple(vehicles), force=force,
-                                 state_index=index, mmf_table=mmf_table)
+    diagram.set_name(f"batch_table_{len(mmf_kats)}x3dof")
+    return diagram, system
 
 
-def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | None = None,
-                   tables: xr.Dataset | None = None) -> list[dict]:
-    """Run N table-model cases at speed ``v`` in one diagram; see the module docstring.
+def simulate_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float | None = None,
+                   tables=None) -> list[dict]:
+    """Run N table-model cases in one diagram; see the module docstring.
 
     Parameters
     ----------
     cfg : Config
-    v : float
-        Speed, m/s (all vehicles).
+    v : float or array_like (N,)
+        Speed of each vehicle (or of all), m/s.
     mmf_kats, z0_mm : array_like (N,)
         Each vehicle's MMF (kAt) and initial height (mm, paper z down); it starts from rest in
         heave and pitch like :func:`maglev_drake.studies.simulate.simulate`.
     duration : float, optional
         Simulated time, s (default ``cfg.numerics.duration``).
-    tables : xarray.Dataset, optional
-        Force tables at speed ``v`` for the MMF in their attribute ``mmf``.
+    tables : mapping, optional
+        Speed -> force tables at that speed for the MMF in their attribute ``mmf``.
 
     Returns
     -------
@@ -129,55 +131,56 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
     if mmf_kats.shape != z0_mm.shape or mmf_kats.ndim != 1:
         raise ValueError(f"mmf_kats and z0_mm must be 1-D of equal length, got "
                          f"{mmf_kats.shape} and {z0_mm.shape}")
+    try:
+        v = np.broadcast_to(np.asarray(v, float), mmf_kats.shape).copy()
+    except ValueError:
+        raise ValueError(f"v must be one speed or one per case, got shape {np.shape(v)}") from None
     t_start = _time.perf_counter()
-    ds, mmf_table = _tables(cfg, v, mmf_kats, tables)
-    z_range = (float(ds.z[0]), float(ds.z[-1]))
-    for mmf, z0 in zip(mmf_kats, z0_mm):
-        duration_s = check_run(cfg, "table", v, mmf, z0, duration, 3, None, z_range)
+    ds = _batch_tables(cfg, v.tolist(), mmf_kats.tolist(), tables)
+    first = next(iter(ds.values()))
+    z_range = (float(first.z[0]), float(first.z[-1]))
+    for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
+        duration_s = check_run(cfg, "table", vk, mmf, z0, duration, 3, None, z_range)
     n = len(z0_mm)
-    diagram, h = build_batch_table_diagram(cfg, v, mmf_kats, tables=ds)
-    plant = h.plant
-    pidx = _plant_index(_Model(diagram, plant))
-    col = pidx[h.state_index]  # (N, 6): diagram-state index of each vehicle's state
+    diagram, system = build_batch_table_diagram(cfg, v, mmf_kats, tables=ds)
+    col = np.arange(6 * n).reshape(n, 6)
 
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    x0 = np.zeros(plant.num_multibody_states())
-    for k, z0 in enumerate(z0_mm):
-        x0[h.state_index[k]] = paper_state(3, 1e-3 * z0, x_dot=v)
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
+    system.set_states(system.GetMyMutableContextFromRoot(context),
+                      [paper_state(3, 1e-3 * z0, x_dot=vk) for vk, z0 in zip(v, z0_mm)])
     scheme, max_step, accuracy, error_control = INTEGRATOR["table"]
     ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
                                          accuracy=accuracy, use_error_control=error_control),
                          simulator)
-    margin_port = diagram.GetOutputPort("range_margin")
     touchdown = cfg.vehicle.touchdown_z
     log, stop = StepLog(diagram), []
+    scm_x = np.asarray(cfg.vehicle.scm_x, float)
 
     def monitor(ctx):
         x = log.record(ctx)
         if x is None:
             return EventStatus.DidNothing()
-        t = log.t[-1]
-        if margin_port.Eval(ctx).min() < 0 or _heights(x[col], cfg, 3).max() >= touchdown:
-            stop.append(t)
+        s = x.reshape(n, 6)
+        h = -s[:, 1:2] + scm_x * np.sin(s[:, 2:3])  # SCM heights, paper z (left = right)
+        if h.min() < z_range[0] or h.max() > z_range[1] or h.max() >= touchdown:
+            stop.append(log.t[-1])
             return EventStatus.ReachedTermination(diagram, "SCM height limit")
         return EventStatus.Succeeded()
 
     wall = _advance(simulator, monitor, duration_s)
     if wall is None or stop:
-        return _one_by_one(cfg, v, mmf_kats, z0_mm, duration_s, tables, ds, mmf_table)
+        return _one_by_one(cfg, v, mmf_kats, z0_mm, duration_s, tables, ds)
     stats = _batch_stats(simulator, INTEGRATOR["table"], wall, n)
 
     # Quintic Hermite of (z_d, theta_d) of all vehicles: q, q_dot = v, q_ddot = v_dot.
     t_log, x_log, xd_log = log.arrays()
     pos, vel = col[:, 1:3].ravel(), col[:, 4:6].ravel()
-    quintic = BPoly.from_derivatives(
-        t_log, np.stack([x_log[:, pos], xd_log[:, pos], xd_log[:, vel]], axis=1))
+    knots = (t_log, x_log[:, pos], xd_log[:, pos], xd_log[:, vel])
     fs = cfg.numerics.sample_rate
     t = np.arange(int(round(duration_s * fs)) + 1) / fs
-    q = quintic(t).reshape(len(t), n, 2)
-    qdd = quintic.derivative(2)(t).reshape(len(t), n, 2)
+    q = quintic_hermite(*knots, t).reshape(len(t), n, 2)
+    qdd = quintic_hermite(*knots, t, order=2).reshape(len(t), n, 2)
     share = (_time.perf_counter() - t_start) / n
     out = []
     for k in range(n):
@@ -188,7 +191,7 @@ def simulate_batch(cfg: Config, v: float, mmf_kats, z0_mm, duration: float | Non
              "z_ddot": ("time", z_paper(qdd[:, k, 0]), {"units": "m/s^2"}),
              "pitch_ddot": ("time", pitch_paper(qdd[:, k, 1]), {"units": "rad/s^2"})},
             coords={"time": ("time", t, {"units": "s"})},
-            attrs=dict(v_mps=float(v), mmf_kat=float(mmf_kats[k]), model="table", dof=3,
+            attrs=dict(v_mps=float(v[k]), mmf_kat=float(mmf_kats[k]), model="table", dof=3,
                        pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm[k]), status="ok",
                        message="", duration_s=duration_s, integrator=scheme,
                        accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float)))
@@ -222,15 +225,16 @@ def _batch_stats(simulator, integrator, wall, n):
             "batch_size": n}
 
 
-def _one_by_one(cfg, v, mmf_kats, z0_mm, duration, tables, ds, mmf_table):
+def _one_by_one(cfg, v, mmf_kats, z0_mm, duration, tables, ds):
     """The batch's cases as single runs (:func:`run_case`, with ``tables`` scaled per MMF)."""
     out = []
-    for mmf, z0 in zip(mmf_kats, z0_mm):
+    for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
         if tables is None:
-            out.append(run_case(cfg, "table", v, mmf, z0, duration))
+            out.append(run_case(cfg, "table", vk, mmf, z0, duration))
         else:
-            own = ds.assign(fz=ds.fz * (mmf / mmf_table) ** 2)
-            out.append(run_summary(simulate(cfg, "table", v, mmf, z0, duration, tables=own)))
+            tab = ds[float(vk)]
+            own = tab.assign(fz=tab.fz * (mmf / float(tab.attrs["mmf"])) ** 2)
+            out.append(run_summary(simulate(cfg, "table", vk, mmf, z0, duration, tables=own)))
     return out
 
 

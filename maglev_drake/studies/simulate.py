@@ -62,42 +62,9 @@ from maglev_drake.dynamics.table_levitation import both_sides
 from maglev_drake.dynamics.vehicle import (DOFS, N_STATE, paper_kinematics, planar_accelerations,
                                            scm_heights_lr, set_initial_state)
 
-MODELS = ("table", "mean", "coupled")
-# Integrator per model: Drake scheme, largest step (s) and default accuracy (error control).
-# Table model (bench/bench_table.py; 10 s at 14 m/s, 310 kAt, z0 = 30, 40, 50 mm): RK5's error
-# estimate lets steps grow past the 78 Hz force harmonic and the slow modes drift (mm errors at
-# accuracy 1e-4..1e-6 uncapped); at a tighter accuracy it rejects many steps instead. Capped at
-# 8 ms with accuracy 1e-4 it takes every step at the cap, ~880 derivative evaluations per
-# simulated second, within 1.3 um / 0.5 urad of a tight reference; RK3 needs as many
-# evaluations for 3-30 um. The mean model has no harmonics. Coupled model
-# (bench/bench_coupled.py): RK5 with error control rejects about every other step and drifts
-# (-263 um at 1e-4); fixed 5 ms RK5 steps stay within 4 um / 1 urad of a 0.5 ms reference.
-# Entries: scheme, largest (or fixed) step in s, accuracy, error control. An explicit
-# ``accuracy`` argument always turns error control on.
-INTEGRATOR = {
-    "table": ("runge_kutta5", 0.008, 1e-4, True),
-    "mean": ("runge_kutta5", 0.008, 1e-4, True),
-    "coupled": ("runge_kutta5", 0.005, 1e-4, False),
-}
-# The coupled model's fixed step is also at most a quarter of the coil-passing period p / v: at
-# 5 ms a step spans more than a coil period above 72 m/s, and the Floquet exponents through the
-# same integrator were off by 8 % in sigma at 60 m/s and of the wrong sign at 100 m/s. The cap
-# binds only above p / (4 * 5 ms) = 18 m/s for the reference pitch.
-COUPLED_STEPS_PER_PERIOD = 4
-
-
-def coupled_step(cfg: Config, v) -> float:
-    """Fixed RK5 step (s) of the coupled model at speed(s) ``v``: min(5 ms, p / (4 max v))."""
-    v_max = float(np.max(np.asarray(v, float)))
-    return min(INTEGRATOR["coupled"][1], cfg.ground.pitch / (COUPLED_STEPS_PER_PERIOD * v_max))
-
-
-def integrator_for(cfg: Config, model: str, v):
-    """The model's :data:`INTEGRATOR` entry with the coupled model's step for speed(s) ``v``."""
-    scheme, max_step, accuracy, error_control = INTEGRATOR[model]
-    if model == "coupled":
-        max_step = coupled_step(cfg, v)
-    return scheme, max_step, accuracy, error_control
+from maglev_drake.studies.run_settings import (BUILD_S, COUPLED_STEPS_PER_PERIOD,  # noqa: F401
+                                               INTEGRATOR, MODELS, RUN_RATE_S, coupled_step,
+                                               integrator_for, run_cost)
 # Records shorter than this get the sweep metrics only, no spectral summary (the beat analysis
 # trims 1 s at each end and needs several beat periods).
 MIN_SPECTRAL_S = 4.0
@@ -144,36 +111,6 @@ class StepLog:
 
     def arrays(self):
         return np.asarray(self.t), np.asarray(self.x), np.asarray(self.xd)
-
-
-# Wall seconds per simulated second (build and resampling included), single runs at the
-# reference settings on the 2-core reference machine under load (bench/bench_table.py,
-# bench_coupled.py: 2.4 s and ~4 s per 10 s unloaded), doubled for dof=6; plus a fixed build cost.
-RUN_RATE_S = {"table": 0.3, "mean": 0.2, "coupled": 0.6}
-BUILD_S = 2.0
-
-
-def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
-             v: float | None = None) -> tuple[float, float]:
-    """Estimated (peak bytes, wall seconds) of one :func:`simulate` run.
-
-    Memory: the step log (every accepted step: state and derivative as small arrays, about
-    16 n + 260 bytes) and the resampled record (the interpolated states, the plant states, their
-    derivatives and the SCM forces at ``duration * sample_rate`` samples, ~4 copies of each during
-    resampling). States: the plant's (6 for dof=3, 13 for dof=6) plus, for the coupled model,
-    one current per ground coil of the line (``track_length / pitch``).
-    """
-    nplant = 6 if dof == 3 else 13
-    nstate = nplant
-    if model == "coupled":
-        nstate += int(cfg.ground.track_length / cfg.ground.pitch) + 1
-    n_samp = duration * cfg.numerics.sample_rate + 1
-    n_steps = duration / (coupled_step(cfg, v) if model == "coupled" and v is not None
-                          else INTEGRATOR.get(model, INTEGRATOR["table"])[1])
-    nscm = 2 * len(cfg.vehicle.scm_x)
-    nbytes = n_steps * (16 * nstate + 260) + n_samp * 8 * (4 * nstate + 4 * nplant + 2 * nscm + 12)
-    seconds = BUILD_S + duration * RUN_RATE_S.get(model, 1.0) * (1 if dof == 3 else 2)
-    return nbytes, seconds
 
 
 def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_range=None,
@@ -386,18 +323,23 @@ def _interpolant(t, x, xd, pairs):
     return evaluate
 
 
-def quintic_hermite(t, y, dy, d2y, tt):
+def quintic_hermite(t, y, dy, d2y, tt, order=0):
     """Piecewise quintic Hermite interpolant of values, first and second derivatives given at
     the knots ``t`` (along axis 0), at times ``tt`` (a scalar or 1-D, inside [t[0], t[-1]]):
-    the same polynomials as ``BPoly.from_derivatives`` with all three orders, vectorised."""
+    the same polynomials as ``BPoly.from_derivatives`` with all three orders, vectorised;
+    ``order=2`` gives their second derivative."""
     if np.ndim(tt) == 0:
-        return quintic_hermite(t, y, dy, d2y, [tt])[0]
+        return quintic_hermite(t, y, dy, d2y, [tt], order)[0]
     tt = np.asarray(tt, float)
     q = np.clip(np.searchsorted(t, tt, side="right") - 1, 0, len(t) - 2)
     h = (t[q + 1] - t[q])[:, None]
     r = ((tt - t[q]) / h[:, 0])[:, None]
     r2 = r * r
     r3 = r2 * r
+    if order == 2:
+        return ((60 * r - 180 * r2 + 120 * r3) * (y[q + 1] - y[q]) / (h * h)
+                + ((-36 * r + 96 * r2 - 60 * r3) * dy[q] + (-24 * r + 84 * r2 - 60 * r3) * dy[q + 1]) / h
+                + (1 - 9 * r + 18 * r2 - 10 * r3) * d2y[q] + (3 * r - 12 * r2 + 10 * r3) * d2y[q + 1])
     r4, r5 = r3 * r, r3 * r2
     h5 = 10 * r3 - 15 * r4 + 6 * r5
     return ((1 - h5) * y[q] + h5 * y[q + 1]

@@ -22,14 +22,13 @@ Guarantees
   (one row per case), and the Dataset as MATLAB ``DIR/sweep.mat``, all written atomically; each case's time series only with
   ``keep_series`` (``DIR/series/<key>.nc``).
 
-Batching: table-model cases at one speed run together, many vehicles in one Drake diagram
-(:func:`maglev_drake.studies.batch_simulate.simulate_batch`, same integrator and metrics as a
-single run): the missing cases are grouped by speed and split into batches of at most
-:data:`MAX_BATCH`, at least two per worker slot so that the slots stay busy and a killed sweep
-keeps finished batches. Coupled-model cases of any speed and MMF run together
-(:func:`maglev_drake.studies.batch_simulate.simulate_batch_coupled`, each vehicle on its own
-coil line, bitwise the single run's metrics) in batches of ``ceil(n / (KILL_SHARE slots))``, so
-the batches in flight when a sweep is killed hold at most ~1/:data:`KILL_SHARE` of the work.
+Batching: cases of any speed and MMF run together, many vehicles in one Drake diagram, with
+the same integrator and metrics as a single run (table model:
+:func:`maglev_drake.studies.batch_simulate.simulate_batch`, each vehicle on its speed's tables;
+coupled model: :func:`maglev_drake.studies.batch_simulate.simulate_batch_coupled`, each vehicle
+on its own coil line, bitwise the single run's metrics), in batches of
+``ceil(n / (KILL_SHARE slots))`` cases, so the batches in flight when a sweep is killed hold at
+most ~1/:data:`KILL_SHARE` of the work.
 Each case's file is still written on its own when its batch returns, so resuming works per
 case. A table batch in which any vehicle fails runs its cases one by one (see
 :mod:`maglev_drake.studies.batch_simulate`); a coupled batch ends a failing vehicle's run where
@@ -41,7 +40,7 @@ every :data:`MAX_TASKS_PER_CHILD` tasks (Drake's Python LeafSystems leak across 
 one process, DESIGN.md §5), forked from a server that has the simulator imported already; or,
 with ``scheduler``, the tasks of an existing ``dask.distributed`` cluster. Workers get the
 config dataclass and return plain values; all files are written by the calling process, so a
-remote cluster needs no shared file system. Force tables are computed (or loaded) once, up
+remote cluster needs no shared file system. Missing force tables are computed once, up
 front, in the calling process; each worker loads a (v, MMF) table once from the shared cache.
 Dask workers are not recycled by the sweep: each case leaves ~5 MB behind in its worker (the
 leaked diagram holds its spline table), so for long sweeps start the workers with
@@ -73,9 +72,9 @@ from maglev_drake.config import Config, ConfigError
 
 CASE_FORMAT = 2  # 2: comfort fields
 MAX_TASKS_PER_CHILD = 24
-MAX_BATCH = 64  # table-model cases per diagram (a 63-vehicle batch of 10 s: ~12 s, 3 s fixed)
+MAX_BATCH = 64  # cases per diagram
 MODELS = ("table", "coupled")
-KILL_SHARE = 10  # coupled model: a killed sweep loses at most ~1/KILL_SHARE of its cases
+KILL_SHARE = 10  # a killed sweep loses at most ~1/KILL_SHARE of its cases
 FINAL = ("ok", "out_of_range", "touchdown", "solver_failure")
 DOF = 3
 MAX_VALUES = 10_000  # values of one grid axis
@@ -181,7 +180,7 @@ def check_sweep(cfg: Config, out_dir, model, z0_mm, speeds, mmfs, duration, work
     from maglev_drake.em.force_tables import check_table_cost
     from maglev_drake.inputs import (check_budget, check_count, check_duration, check_mmf,
                                      check_out_dir, check_speed, check_z0)
-    from maglev_drake.studies.simulate import RUN_RATE_S, run_cost
+    from maglev_drake.studies.run_settings import RUN_RATE_S, run_cost
 
     key = {k: k for k in ("out_dir", "model", "z0_mm", "speeds", "mmfs", "duration", "workers",
                           "scheduler")}
@@ -353,22 +352,18 @@ def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
 
 def run_batch(cfg: Config, cases: tuple, duration: float,
               model: str = "table") -> list[tuple[dict, None]]:
-    """Run cases in one diagram in a worker (table model: cases of one speed; coupled model:
-    any): per case (sweep fields, None), ``wall_time`` the case's share of the batch. Never
+    """Run cases (any speeds and MMFs) in one diagram in a worker: per case (sweep fields, None), ``wall_time`` the case's share of the batch. Never
     raises (like :func:`run_one`)."""
     t0 = time.perf_counter()
     try:
         from maglev_drake.studies.batch_simulate import simulate_batch, simulate_batch_coupled
 
-        v = cases[0].v
+        v, mmf, z0 = ([getattr(c, k) for c in cases] for k in ("v", "mmf", "z0_mm"))
         if model == "coupled":
-            summaries = simulate_batch_coupled(cfg, [c.v for c in cases], [c.mmf for c in cases],
-                                               [c.z0_mm for c in cases], duration)
-        elif any(c.v != v for c in cases):
-            raise ValueError("a table-model batch holds cases of one speed")
+            summaries = simulate_batch_coupled(cfg, v, mmf, z0, duration)
         else:
-            summaries = simulate_batch(cfg, v, [c.mmf for c in cases], [c.z0_mm for c in cases],
-                                       duration, tables=_tables(cfg, v, cases[0].mmf))
+            tables = {vk: _tables(cfg, vk, mmf[0]) for vk in dict.fromkeys(v)}  # F ∝ MMF^2
+            summaries = simulate_batch(cfg, v, mmf, z0, duration, tables=tables)
         outs = [_flat(s) for s in summaries]
     except Exception as e:  # recorded for every case of the batch, the sweep goes on
         tb = traceback.extract_tb(e.__traceback__)[-1]
@@ -388,30 +383,21 @@ def run_task(case_fn, cfg: Config, model: str, cases: tuple, duration: float,
 
 
 def _tasks(todo, model, batched, slots):
-    """Tuples of cases, one per worker task: singletons; for the batched table model same-speed
-    groups split evenly into batches of at most ``min(MAX_BATCH, n / (2 slots))``; for the
-    batched coupled model (any speeds together) batches of ``ceil(n / (KILL_SHARE slots))``
-    cases, so that the batches in flight when a sweep is killed hold at most about
+    """Tuples of cases, one per worker task: singletons, or (batched models: cases of any speed
+    and MMF together) batches of ``ceil(n / (KILL_SHARE slots))`` cases (at most
+    :data:`MAX_BATCH`), so that the batches in flight when a sweep is killed hold at most about
     1/KILL_SHARE of the work."""
     if not batched:
         return [(c,) for c in todo]
-    if model == "coupled":
-        size = max(1, math.ceil(len(todo) / (KILL_SHARE * slots)))
-        return [tuple(todo[i:i + size]) for i in range(0, len(todo), size)]
-    size = max(1, min(MAX_BATCH, math.ceil(len(todo) / (2 * slots))))
-    tasks = []
-    for v in dict.fromkeys(c.v for c in todo):
-        group = [c for c in todo if c.v == v]
-        n_batch = math.ceil(len(group) / size)
-        tasks += [tuple(b) for b in np.array_split(np.array(group, dtype=object), n_batch)]
-    return tasks
+    size = max(1, min(MAX_BATCH, math.ceil(len(todo) / (KILL_SHARE * slots))))
+    return [tuple(todo[i:i + size]) for i in range(0, len(todo), size)]
 
 
 # ----------------------------------------------------------------------------- the sweep
 
 
 def _theory(cfg: Config, speeds, mmfs) -> xr.DataArray:
-    """Theory equilibrium z0 (m) per (v, MMF); also computes/loads every table up front."""
+    """Theory equilibrium z0 (m) per (v, MMF)."""
     from maglev_drake.em.equilibrium import equilibria
     from maglev_drake.em.force_tables import table_for
 
@@ -473,7 +459,8 @@ def _run_local(make_tasks, args, workers, case_fn):
     ctx = multiprocessing.get_context("forkserver")
     if case_fn is None or case_fn.__module__ != "__main__":
         ctx = _NoMainContext()
-    ctx.set_forkserver_preload(["maglev_drake.studies.batch_simulate" if case_fn is None else case_fn.__module__])
+    ctx.set_forkserver_preload(["maglev_drake.studies.worker_preload" if case_fn is None
+                                else case_fn.__module__])
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
     queue, running = iter(make_tasks(n)), {}
     try:
@@ -551,7 +538,7 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
     """
     from tqdm.auto import tqdm
 
-    from maglev_drake.em.force_tables import save_atomic
+    from maglev_drake.em.force_tables import ensure_tables, save_atomic
     from maglev_drake.studies.matlab import save_mat
 
     z0_mm, speeds, mmfs, duration = check_sweep(cfg, out_dir, model, z0_mm, speeds, mmfs,
@@ -561,7 +548,8 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
     (out / "cases").mkdir(parents=True, exist_ok=True)
     if keep_series:
         (out / "series").mkdir(exist_ok=True)
-    z0_theory = _theory(cfg, speeds, mmfs)
+    ensure_tables(cfg, speeds)
+    z0_theory = None
 
     digest = cfg.digest()
     cases = [Case(float(z), float(v), float(m)) for z in z0_mm for v in speeds for m in mmfs]
@@ -598,6 +586,10 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
                               json.dumps(rec, indent=1, allow_nan=False))
                 records[c] = rec
                 bar.update()
+                if z0_theory is None:  # while the workers run the next tasks
+                    z0_theory = _theory(cfg, speeds, mmfs)
+    if z0_theory is None:
+        z0_theory = _theory(cfg, speeds, mmfs)
 
     ds = _assemble(records, z0_mm, speeds, mmfs)
     ds["z0_theory"] = z0_theory.assign_coords(v=speeds, mmf=mmfs)

@@ -9,7 +9,10 @@ Outputs, computed once per context in a shared cache entry:
 * ``range_margin`` (2n): each SCM's distance inside the table's z range, m; negative means the
   force is being extrapolated and the run must stop (the runner's monitor checks it).
 
-Float only: the table model depends on x and has no equilibrium to linearise about.
+Float only: the table model depends on x and has no equilibrium to linearise about. For dof=3
+without guideway offsets the forces come from the compiled kernel
+(:class:`maglev_drake.dynamics.table_kernel.TableKernel`, equal to the numpy reference to 1e-12);
+otherwise from the reference.
 """
 
 from __future__ import annotations
@@ -17,7 +20,9 @@ from __future__ import annotations
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
-from maglev_drake.dynamics.table_levitation import ForceTable, TableLevitation, both_sides
+import numpy as np
+
+from maglev_drake.dynamics.table_levitation import ForceTable, TableForces, TableLevitation, both_sides
 from maglev_drake.dynamics.vehicle import N_STATE, N_V
 
 
@@ -40,6 +45,12 @@ class TableForceSystem(LeafSystem):
         super().__init__()
         self.vehicle, self.table, self.dof = vehicle, table, dof
         self.levitation = TableLevitation(vehicle, table, dof, height_offset)
+        self.kernel = None
+        if dof == 3 and height_offset is None and table.inv_hz is not None:
+            from maglev_drake.dynamics.table_kernel import TableKernel
+
+            self.kernel = TableKernel(vehicle, [table])
+            self._id, self._one = np.zeros(1, np.int64), np.ones(1)
         n = len(vehicle.scm_x)
         state = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
         self._forces = self.DeclareCacheEntry(
@@ -57,4 +68,9 @@ class TableForceSystem(LeafSystem):
             lambda c, out: out.SetFromVector(both_sides(table.margin(self._forces.Eval(c).z_scm))))
 
     def _calc(self, context, value):
-        value.set_value(self.levitation(self.get_input_port(0).Eval(context)))
+        state = self.get_input_port(0).Eval(context)
+        if self.kernel is None:
+            value.set_value(self.levitation(state))
+            return
+        tau, f, z = self.kernel.forces(state[None, :3], self._id, self._one)
+        value.set_value(TableForces(tau[0], f, z))
