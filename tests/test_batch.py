@@ -69,6 +69,17 @@ def test_batch_equals_single_runs(cfg):
         assert b["wall_time"] > 0   # its share of the batch (no timed assertion in a test)
 
 
+def test_a_case_does_not_depend_on_its_batch(cfg):
+    """Vehicles share only the step sequence (all steps at the cap here): a case's metrics are
+    bitwise the same alone and among others, so a resumed sweep (other batches) equals the
+    uninterrupted one."""
+    alone = simulate_batch(cfg, 14.0, [310.0], [40.0], duration=1.0)[0]
+    among = simulate_batch(cfg, [13.0, 14.0, 15.0], [320.0, 310.0, 300.0], [33.0, 40.0, 47.0],
+                           duration=1.0)[1]
+    for k in METRICS + ("steps",):
+        assert among[k] == alone[k], k
+
+
 def test_failing_vehicle_does_not_poison_the_batch(cfg):
     """z(0) = 99 mm is past the 95 mm touchdown height: that case alone fails."""
     batch = simulate_batch(cfg, V, [300.0, 320.0, 310.0], [38.0, 99.0, 40.0], duration=0.5)

@@ -45,16 +45,15 @@ from maglev_drake.studies.simulate import (INTEGRATOR, SimResult, StepLog, _heig
 from maglev_drake.dynamics.vehicle import add_planar_vehicles, paper_state, planar_state_index
 
 
-def _batch_tables(cfg, v, mmf_kats, tables):
+def _batch_tables(cfg, v, tables):
     """Per distinct speed its force-table Dataset (attribute ``mmf``): from ``tables`` (a mapping
-    speed -> Dataset) or :func:`maglev_drake.em.force_tables.table_for` at the speed's first MMF."""
+    speed -> Dataset) or :func:`maglev_drake.em.force_tables.table_for` at the configuration's
+    first MMF (whatever the batch holds, so a case's forces do not depend on its batch)."""
     from maglev_drake.em.force_tables import table_for
 
-    out = {}
-    for vk, mk in zip(v, mmf_kats):
-        if vk not in out:
-            out[vk] = table_for(cfg, vk, mk) if tables is None else tables[vk]
-    return out
+    ref = float(cfg.numerics.mmfs_kat[0])
+    return {vk: table_for(cfg, vk, ref) if tables is None else tables[vk]
+            for vk in dict.fromkeys(v)}
 
 
 _KERNELS: dict = {}  # (cfg, (speed, id(Dataset)) ...) -> (the Datasets, TableKernel)
@@ -87,7 +86,7 @@ def build_batch_table_diagram(cfg: Config, v, mmf_kats, tables=None):
 
     mmf_kats = np.atleast_1d(np.asarray(mmf_kats, float))
     v = np.broadcast_to(np.asarray(v, float), mmf_kats.shape)
-    ds = _batch_tables(cfg, v.tolist(), mmf_kats.tolist(), tables)
+    ds = _batch_tables(cfg, v.tolist(), tables)
     speeds = list(ds)
     kernel = _kernel(cfg, ds)
     ref_mmf = np.array([float(ds[vk].attrs["mmf"]) for vk in v.tolist()])
@@ -136,7 +135,7 @@ def simulate_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float | None = Non
     except ValueError:
         raise ValueError(f"v must be one speed or one per case, got shape {np.shape(v)}") from None
     t_start = _time.perf_counter()
-    ds = _batch_tables(cfg, v.tolist(), mmf_kats.tolist(), tables)
+    ds = _batch_tables(cfg, v.tolist(), tables)
     first = next(iter(ds.values()))
     z_range = (float(first.z[0]), float(first.z[-1]))
     for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):

@@ -362,7 +362,10 @@ def run_batch(cfg: Config, cases: tuple, duration: float,
         if model == "coupled":
             summaries = simulate_batch_coupled(cfg, v, mmf, z0, duration)
         else:
-            tables = {vk: _tables(cfg, vk, mmf[0]) for vk in dict.fromkeys(v)}  # F ∝ MMF^2
+            # every batch scales the same tables (the cache's first MMF; F ∝ MMF^2), so a
+            # case's forces, hence its result, do not depend on which batch it is in
+            ref = float(cfg.numerics.mmfs_kat[0])
+            tables = {vk: _tables(cfg, vk, ref) for vk in dict.fromkeys(v)}
             summaries = simulate_batch(cfg, v, mmf, z0, duration, tables=tables)
         outs = [_flat(s) for s in summaries]
     except Exception as e:  # recorded for every case of the batch, the sweep goes on
