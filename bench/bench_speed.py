@@ -109,7 +109,10 @@ def main(argv=None):
     res = {}
     t_c, rc = best(lambda: simulate(cfg, "coupled", V, MMF, Z0), args.repeat)
     t_t, rt = best(lambda: simulate(cfg, "table", V, MMF, Z0), args.repeat)
+    from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+
     res["coupled_whole_call_s"] = t_c
+    res["coupled_coils_integrated"] = coils_reached(cfg, V, 10.0)
     res["coupled_integration_s"] = rc.stats["integration_s"]
     res["coupled_derivative_evaluations"] = rc.stats["derivative_evaluations"]
     res["coupled_evaluations_per_simulated_s"] = rc.stats["derivative_evaluations"] / 10.0

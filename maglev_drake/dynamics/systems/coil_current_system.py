@@ -27,7 +27,8 @@ the coil is z_k - delta_j. A uniform delta equals the vehicle at height z - delt
 paper: propulsion balances it, x is free). Roll is not modelled here (left = right); with the
 6-DOF body the symmetric forces keep roll and yaw at zero.
 
-State: the currents of ALL coils of the line (``track_length / pitch + 1``, 556 for 200 m), in
+State: the currents of ALL coils of the line (``track_length / pitch + 1``, 556 for 200 m; a
+run needs only those it can reach, :func:`coils_reached`, which ``studies.simulate`` keeps), in
 kA so that Drake's absolute error control sees O(1..10) numbers. Each derivative evaluates the
 coupling only inside the window of the coils within reach of an SCM (``coil_window``: n_slots
 per SCM, 8 for the reference); every other coil obeys di/dt = -i/tau exactly (a vectorised
@@ -44,8 +45,12 @@ The per-SCM scalars are plain Python floats (four SCMs: cheaper than numpy calls
 ``fast=False`` selects the reference), for dof=3 in one call from the plant state to the
 generalized force.
 
-One cache entry per context holds the evaluation (generalized force, SCM forces, drag, Joule
-power, magnetic energy and di/dt); the outputs and the derivative share it. Float only: the
+With the compiled kernel and dof=3 the generalized force (the plant's input) and the time
+derivative each make their own kernel call from the ports and the state
+(:func:`maglev_drake.em.coupled_kernel.evaluate_3dof`, a few us): cheaper than sharing a Python
+cache entry, whose round trips cost more than the kernel (bench/profile_coupled.py). One cache
+entry per context holds the evaluation for everything else (SCM forces, drag, SCM power, the
+numpy reference, dof=6, a height outside the coupling table). Float only: the
 coupled model cannot be linearised about a moving x anyway (DESIGN §5); the mean-force model
 serves for linearisation.
 
