@@ -3,7 +3,7 @@
     python bench/bench_sweep.py [--duration 10] [--workers N]
 
 Sweep: :func:`maglev_drake.studies.sweep.run_sweep` (Drake, all cores, force tables already cached; the
-table cases run in same-speed batches of vehicles in one diagram, :mod:`maglev_drake.studies.batch_simulate`),
+table cases run in mixed-speed batches of <= 10 vehicles in one vectorised system, :mod:`maglev_drake.studies.batch_simulate`),
 z(0) = 30..50 mm x v = 13, 14, 15 m/s x MMF = 300, 310, 320 kAt, 10 s each, into the emptied
 folder out/bench_sweep (its Figs. 12-14 are drawn there afterwards, outside the timing).
 

@@ -154,18 +154,19 @@ def test_resume_after_sigkill(tmp_path):
     assert sorted(p.name for p in out.glob("fig*.png")) == ["fig12_mmf310.png"]
 
 
-def test_dask_equals_local(local, ref_cfg, tmp_path):
+def test_dask_equals_local(ref_cfg, tmp_path):
+    """A Dask task is the local worker's batch: the same results, bitwise."""
     from distributed import LocalCluster
 
-    _, ds = local
     grid = {**GRID, "z0_mm": [38.0]}
+    ds = run_sweep(ref_cfg, tmp_path / "local", workers=1, progress=False, **grid)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster:
-        dd = run_sweep(ref_cfg, tmp_path, scheduler=cluster.scheduler_address,
+        dd = run_sweep(ref_cfg, tmp_path / "dask", scheduler=cluster.scheduler_address,
                        progress=False, **grid)
     assert (dd.status == "ok").all()
     for k in METRICS:
-        np.testing.assert_array_equal(dd[k].values, ds[k].sel(z0=[38.0]).values)
+        np.testing.assert_array_equal(dd[k].values, ds[k].values)
 
 
 @pytest.mark.parametrize("text", ["50:30:1", "30:50:0", "30:50:0.7", "30:50", "0:10:1",

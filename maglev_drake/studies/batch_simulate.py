@@ -21,9 +21,10 @@ exact accelerations at the step ends, C2 in between (no per-sample evaluation).
 
 Failures: when any vehicle leaves the table's z range or reaches touchdown (the monitor's check
 of :func:`maglev_drake.studies.simulate.simulate`), or Drake's integrator throws, the batch stops and
-every one of its cases is run again on its own through :func:`maglev_drake.studies.simulate.run_case`
-(with the same tables), so a failing vehicle gets exactly the status and message of a single
-run and does not affect the others. On the paper's grid this never happens.
+every one of its cases is run again in a batch of its own; a case that fails alone is run
+through :func:`maglev_drake.studies.simulate.run_case` (with the same tables), so a failing
+vehicle gets exactly the status and message of a single run and the others the results they
+have in any batch. On the paper's grid this never happens.
 
 Coupled model: :func:`simulate_batch_coupled` (N vehicles on their own coil lines, one plant).
 """
@@ -168,8 +169,11 @@ def simulate_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float | None = Non
         return EventStatus.Succeeded()
 
     wall = _advance(simulator, monitor, duration_s)
+    if (wall is None or stop) and n > 1:  # each case again in a batch of its own
+        return [simulate_batch(cfg, vk, [mmf], [z0], duration_s, ds)[0]
+                for vk, mmf, z0 in zip(v, mmf_kats, z0_mm)]
     if wall is None or stop:
-        return _one_by_one(cfg, v, mmf_kats, z0_mm, duration_s, tables, ds)
+        return _single(cfg, v[0], mmf_kats[0], z0_mm[0], duration_s, tables, ds)
     stats = _batch_stats(simulator, INTEGRATOR["table"], wall, n)
 
     # Quintic Hermite of (z_d, theta_d) of all vehicles: q, q_dot = v, q_ddot = v_dot.
@@ -224,17 +228,14 @@ def _batch_stats(simulator, integrator, wall, n):
             "batch_size": n}
 
 
-def _one_by_one(cfg, v, mmf_kats, z0_mm, duration, tables, ds):
-    """The batch's cases as single runs (:func:`run_case`, with ``tables`` scaled per MMF)."""
-    out = []
-    for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
-        if tables is None:
-            out.append(run_case(cfg, "table", vk, mmf, z0, duration))
-        else:
-            tab = ds[float(vk)]
-            own = tab.assign(fz=tab.fz * (mmf / float(tab.attrs["mmf"])) ** 2)
-            out.append(run_summary(simulate(cfg, "table", vk, mmf, z0, duration, tables=own)))
-    return out
+def _single(cfg, v, mmf, z0, duration, tables, ds):
+    """A failing case as a single run (:func:`run_case`, with ``tables`` scaled to its MMF), for
+    the single run's status and message."""
+    if tables is None:
+        return [run_case(cfg, "table", v, mmf, z0, duration)]
+    tab = ds[float(v)]
+    own = tab.assign(fz=tab.fz * (mmf / float(tab.attrs["mmf"])) ** 2)
+    return [run_summary(simulate(cfg, "table", v, mmf, z0, duration, tables=own))]
 
 
 # ----------------------------------------------------------------------------- coupled model

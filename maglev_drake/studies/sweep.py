@@ -32,8 +32,10 @@ most ~1/:data:`KILL_SHARE` of the work.
 Each case's file is still written on its own when its batch returns, so resuming works per
 case. A table batch in which any vehicle fails runs its cases one by one (see
 :mod:`maglev_drake.studies.batch_simulate`); a coupled batch ends a failing vehicle's run where
-its single run ends and goes on. Single cases, ``case_fn`` and ``keep_series`` (the full record
-of a single run) go through :func:`maglev_drake.studies.simulate.run_case`'s steps.
+its single run ends and goes on. ``case_fn`` and ``keep_series`` (the full record
+of a single run) run case by case through :func:`maglev_drake.studies.simulate.run_case`'s steps;
+every other case goes through a batch, even alone, so a resumed sweep (whose missing cases are
+split differently) equals the uninterrupted one bitwise.
 
 Execution: locally, a ``ProcessPoolExecutor`` on all cores whose worker processes are replaced
 every :data:`MAX_TASKS_PER_CHILD` tasks (Drake's Python LeafSystems leak across diagrams built in
@@ -379,9 +381,11 @@ def run_batch(cfg: Config, cases: tuple, duration: float,
 
 def run_task(case_fn, cfg: Config, model: str, cases: tuple, duration: float,
              keep_series: bool) -> list[tuple[dict, xr.Dataset | None]]:
-    """One worker task: a single case (:func:`run_one`) or a batch (:func:`run_batch`)."""
-    if len(cases) == 1:
-        return [run_one(case_fn, cfg, model, cases[0], duration, keep_series)]
+    """One worker task: a single case of ``case_fn`` or ``keep_series`` (:func:`run_one`), or a
+    batch of any size (:func:`run_batch`: even a lone case goes through the batch, so a case's
+    result never depends on how the missing cases of a resumed sweep were split)."""
+    if case_fn is not None or keep_series:
+        return [run_one(case_fn, cfg, model, c, duration, keep_series) for c in cases]
     return run_batch(cfg, cases, duration, model)
 
 
