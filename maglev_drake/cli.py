@@ -329,8 +329,11 @@ def _sweep(args) -> int:
 
     Exit status 0 when every case is ``"ok"``, 1 when some stopped early (they are recorded).
     """
-    from maglev_drake.studies.sweep import parse_list, parse_range, run_sweep
+    from maglev_drake.studies.sweep import (parse_list, parse_range, run_sweep,
+                                            start_local_workers)
 
+    if args.scheduler is None:
+        start_local_workers()  # they import the simulator while this process goes on
     # matplotlib (~2 s to import) is loaded while the workers run the cases
     plots = threading.Thread(target=_quiet_import, args=("maglev_drake.output.plots_sweep",),
                              daemon=True)

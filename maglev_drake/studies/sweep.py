@@ -65,12 +65,15 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from maglev_drake import __version__
 from maglev_drake.config import Config, ConfigError
+
+if TYPE_CHECKING:  # xarray is imported where it is used: the CLI starts the workers first
+    import xarray as xr
 
 CASE_FORMAT = 2  # 2: comfort fields
 MAX_TASKS_PER_CHILD = 24
@@ -405,6 +408,8 @@ def _tasks(todo, model, batched, slots):
 
 def _theory(cfg: Config, speeds, mmfs) -> xr.DataArray:
     """Theory equilibrium z0 (m) per (v, MMF)."""
+    import xarray as xr
+
     from maglev_drake.em.equilibrium import equilibria
     from maglev_drake.em.force_tables import table_for
 
@@ -425,6 +430,19 @@ def _outcomes(fut, cases) -> list[tuple[dict, xr.Dataset | None]]:
     except Exception as e:  # its worker process died: recorded, retried next run
         return [({"status": "error", "message": f"{type(e).__name__}: {e}"}, None)
                 for _ in cases]
+
+
+PRELOAD = "maglev_drake.studies.worker_preload"
+
+
+def start_local_workers() -> None:
+    """Start the local workers' fork server now, in the background: it imports the simulator
+    (~3 s) while the caller goes on (checks its inputs, imports the rest); the sweep's pool
+    then forks its workers from it. Without this call the pool starts it itself."""
+    from multiprocessing import forkserver
+
+    forkserver.set_forkserver_preload([PRELOAD])
+    forkserver.ensure_running()
 
 
 class _NoMainWorker(multiprocessing.context.ForkServerProcess):
@@ -466,8 +484,7 @@ def _run_local(make_tasks, args, workers, case_fn):
     ctx = multiprocessing.get_context("forkserver")
     if case_fn is None or case_fn.__module__ != "__main__":
         ctx = _NoMainContext()
-    ctx.set_forkserver_preload(["maglev_drake.studies.worker_preload" if case_fn is None
-                                else case_fn.__module__])
+    ctx.set_forkserver_preload([PRELOAD if case_fn is None else case_fn.__module__])
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
     queue, running = iter(make_tasks(n)), {}
     try:
@@ -620,6 +637,8 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
 
 def _assemble(records: dict, z0_mm, speeds, mmfs) -> xr.Dataset:
     """Records {Case: record} -> Dataset on (z0, v, mmf); a missing number is NaN."""
+    import xarray as xr
+
     shape = (len(z0_mm), len(speeds), len(mmfs))
     data = {k: np.full(shape, np.nan) for k in FIELDS}
     text = {k: np.full(shape, "", object) for k in STRINGS}
