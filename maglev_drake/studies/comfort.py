@@ -33,9 +33,15 @@ record, applying |Wk(f)| to the same DFT lines (Parseval): for one sinusoid of p
 a_w = |Wk(f)| A / sqrt 2. ISO 2631-1 Annex C rates a_w for public transport: < 0.315 m/s^2
 not uncomfortable, 0.315-0.63 a little, 0.5-1 fairly, 0.8-1.6 uncomfortable, 1.25-2.5 very,
 > 2 extremely uncomfortable.
+
+Evaluation: the DFT is linear, so the front and rear lines are those of the centre minus X times
+those of the pitch acceleration (two FFTs for the three stations); the weights F(f) / f and
+|Wk(f)|^2 on the DFT lines are cached per (record length, fs).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -67,35 +73,60 @@ def wk_weighting(f):
     return high * low * transition * step
 
 
-def _lines(a, fs):
-    """One-sided DFT lines of the mean-removed signal: frequencies (Hz), peak amplitudes (a
-    sinusoid of peak A on a line gives A) and each line's share of the mean square (Parseval:
-    their sum is the signal's variance)."""
+def _spectrum(a):
+    """One-sided DFT of the mean-removed signal along the last axis."""
     a = np.asarray(a, float)
-    n = a.size
-    spec = np.fft.rfft(a - a.mean())
-    f = np.fft.rfftfreq(n, 1.0 / fs)
+    return np.fft.rfft(a - a.mean(axis=-1, keepdims=True), axis=-1)
+
+
+def _line_amp_power(spec, n):
+    """Peak amplitudes (a sinusoid of peak A on a line gives A) and each line's share of the
+    mean square (Parseval: their sum is the signal's variance) of DFT lines ``spec`` of an
+    ``n``-sample record."""
     power = np.abs(spec) ** 2 / n ** 2
-    power[1:] *= 2
+    power[..., 1:] *= 2
     if n % 2 == 0:
-        power[-1] /= 2  # the Nyquist line has no mirror
+        power[..., -1] /= 2  # the Nyquist line has no mirror
     amp = np.sqrt(2 * power)
-    amp[0] = 0.0
-    return f, amp, power
+    amp[..., 0] = 0.0
+    return amp, power
+
+
+def _lines(a, fs):
+    """Frequencies (Hz), peak amplitudes and mean-square shares of the one-sided DFT lines of
+    the mean-removed signal (see :func:`_line_amp_power`)."""
+    a = np.asarray(a, float)
+    return (np.fft.rfftfreq(a.shape[-1], 1.0 / fs), *_line_amp_power(_spectrum(a), a.shape[-1]))
+
+
+@functools.lru_cache(maxsize=8)
+def _line_weights(n, fs):
+    """Sperling's F(f) / f (0 at DC) and |Wk(f)|^2 on the DFT lines of an ``n``-sample record."""
+    f = np.fft.rfftfreq(n, 1.0 / fs)
+    sperling = np.zeros_like(f)
+    sperling[1:] = sperling_correction(f[1:]) / f[1:]
+    out = sperling, np.abs(wk_weighting(f)) ** 2
+    for w in out:
+        w.flags.writeable = False
+    return out
+
+
+def _indices(spec, n, fs):
+    """(Wz, a_w) of each row of DFT lines ``spec`` of ``n``-sample records at ``fs`` Hz."""
+    amp, power = _line_amp_power(spec, n)
+    sperling, wk2 = _line_weights(n, float(fs))
+    wz = SPERLING_FACTOR * np.sum(amp ** 3 * sperling, axis=-1) ** 0.1
+    return wz, np.sqrt(np.sum(wk2 * power, axis=-1))
 
 
 def sperling_wz(a, fs) -> float:
     """Sperling's vertical ride index Wz of acceleration samples ``a`` (m/s^2) at ``fs`` Hz."""
-    f, amp, _ = _lines(a, fs)
-    f, amp = f[1:], amp[1:]
-    total = np.sum(amp ** 3 * sperling_correction(f) / f)
-    return float(SPERLING_FACTOR * total ** 0.1)
+    return float(_indices(_spectrum(a), np.size(a), fs)[0])
 
 
 def iso_aw(a, fs) -> float:
     """ISO 2631-1 Wk-weighted r.m.s. acceleration a_w (m/s^2) of samples ``a`` at ``fs`` Hz."""
-    f, _, power = _lines(a, fs)
-    return float(np.sqrt(np.sum(np.abs(wk_weighting(f)) ** 2 * power)))
+    return float(_indices(_spectrum(a), np.size(a), fs)[1])
 
 
 def iso_rating(aw: float) -> str:
@@ -113,11 +144,12 @@ def body_accelerations(z_ddot, pitch_ddot, scm_x) -> dict:
 
 def comfort_indices(z_ddot, pitch_ddot, fs, scm_x) -> dict:
     """Wz and a_w (m/s^2) at the centre, front and rear; plain floats, JSON-ready."""
-    acc = body_accelerations(z_ddot, pitch_ddot, scm_x)
-    out = {}
-    for loc in LOCATIONS:
-        aw = iso_aw(acc[loc], fs)
-        out[loc] = {"sperling_wz": sperling_wz(acc[loc], fs), "iso_aw_mps2": aw,
-                    "iso_rating": iso_rating(aw)}
-    out["x_front_m"], out["x_rear_m"] = float(max(scm_x)), float(min(scm_x))
+    x_front, x_rear = max(scm_x), min(scm_x)
+    zs, ps = _spectrum(np.stack([np.asarray(z_ddot, float), np.asarray(pitch_ddot, float)]))
+    # a_X = z_ddot - X gamma_ddot (body_accelerations), line by line
+    spec = np.stack([zs, zs - x_front * ps, zs - x_rear * ps])
+    wz, aw = _indices(spec, np.shape(z_ddot)[-1], fs)
+    out = {loc: {"sperling_wz": float(w), "iso_aw_mps2": float(a), "iso_rating": iso_rating(a)}
+           for loc, w, a in zip(LOCATIONS, wz, aw)}
+    out["x_front_m"], out["x_rear_m"] = float(x_front), float(x_rear)
     return out

@@ -42,9 +42,21 @@ beat periods, immune to the beat ripple that biases a straight-line fit of ln P.
 varies like exp(sigma t): negative = decaying. Measured on 10 s records with beats of 0.3-0.5 Hz,
 amplitude ratios 1 and 0.3: beat frequency within 2e-3 Hz and sigma within 2e-4 1/s for
 |sigma| <= 0.1 1/s; within 3e-3 1/s (1 %) at sigma = -0.3 1/s.
+
+Evaluation (the numbers above, computed cheaply): each spectrum is taken once per signal and
+shared by the modal and harmonic searches, and the envelope once per signal for the beat and the
+rate. Only the bins searched are evaluated, on the padded grid f_k = k fs / nfft itself: the
+chirp-z (Bluestein) identity k j = (k^2 + j^2 - (j - k)^2) / 2 turns the padded DFT at bins
+k0..k0+m-1 into one convolution of length next_fast_len(n + m - 1) instead of a real FFT of
+nfft = next_fast_len(pad n) (162 000 points for 20 001 samples), with the chirp phases reduced
+modulo 2 nfft in integers so that they stay exact for long records. Agreement with the full padded
+FFT is a rounding matter (tests/test_spectra.py). Windows, chirps and Butterworth sections are
+cached per length; every function takes signals along the last axis (several rows at once).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 import scipy.fft
@@ -52,6 +64,8 @@ import scipy.signal
 
 _MODAL_BAND = (0.5, 10.0)
 _BEAT_BAND = (1.0, 5.0)
+_N_HARMONICS = 3
+_HALF_WIDTH_HZ = 0.5
 _TINY = 1e-300
 
 
@@ -76,19 +90,91 @@ def summary_metrics(z, pitch):
     return out
 
 
-def amplitude_spectrum(signal, fs, window="hann", pad=8):
+@functools.lru_cache(maxsize=16)
+def _window(window, n):
+    """Window of length ``n`` (read-only) and its coherent-gain factor 2 / sum(w)."""
+    w = scipy.signal.get_window(window, n)
+    w.flags.writeable = False
+    return w, 2.0 / w.sum()
+
+
+@functools.lru_cache(maxsize=32)
+def _chirp(n, nfft, k0, length):
+    """Bluestein factors for the length-``nfft`` DFT of ``n`` samples at bins k0, k0 + 1, ...
+
+    X[k0 + j] = post[j] sum_i (x[i] pre[i]) h[j - i] with W = exp(-2 pi i / nfft),
+    pre[i] = W^(i k0 + i^2 / 2), h[d] = W^(-d^2 / 2), post[j] = W^(j^2 / 2); the convolution is
+    circular over ``length`` >= n + m - 1. Phases are reduced modulo 2 nfft in integers.
+    """
+    two = 2 * nfft
+    i = np.arange(n, dtype=np.int64)
+    pre = np.exp((-1j * np.pi / nfft) * ((i * i + 2 * k0 * i) % two))
+    d = np.arange(-(n - 1), length - n + 1, dtype=np.int64)
+    h = np.empty(length, complex)
+    h[d % length] = np.exp((1j * np.pi / nfft) * ((d * d) % two))
+    j = np.arange(length - n + 1, dtype=np.int64)
+    post = np.exp((-1j * np.pi / nfft) * ((j * j) % two))
+    out = pre, scipy.fft.fft(h), post
+    for a in out:
+        a.flags.writeable = False
+    return out
+
+
+def _czt(z, nfft, k0, m, length):
+    """Bins k0 .. k0 + m - 1 (k0 may be negative) of the length-``nfft`` DFT of the rows ``z``."""
+    pre, kernel, post = _chirp(z.shape[-1], nfft, k0, length)
+    conv = scipy.fft.ifft(scipy.fft.fft(z * pre, length, axis=-1) * kernel, axis=-1)
+    return conv[..., :m] * post[:m]
+
+
+def _padded_dft(y, nfft, k0, m):
+    """Bins k0 .. k0 + m - 1 of the real rows ``y`` zero padded to ``nfft`` and transformed.
+
+    Rows go in pairs as one complex signal u = y_a / s_a + i y_b / s_b (s: each row's largest
+    magnitude, so that neither drowns the other's rounding) over the bins -(k0 + m - 1) ..
+    k0 + m - 1; then Y_a(k) = s_a (U(k) + conj U(-k)) / 2 and Y_b(k) = s_b (U(k) - conj U(-k)) / 2i.
+    """
+    shape, n = y.shape, y.shape[-1]
+    rows = y.reshape(-1, n)
+    # Complex FFT points per row: a pair shares one transform pair of length n + 2 (k0 + m) - 2,
+    # a single row needs a pair of length n + m - 1; the real FFT of nfft costs ~ nfft / 2.
+    span = 2 * (k0 + m) - 1
+    paired = rows.shape[0] % 2 == 0 and (scipy.fft.next_fast_len(n + span - 1)
+                                         < 2 * scipy.fft.next_fast_len(n + m - 1))
+    if not paired:
+        span = m
+    length = scipy.fft.next_fast_len(n + span - 1)
+    if length * (1 if paired else 2) > nfft // 2:
+        return scipy.fft.rfft(y, nfft, axis=-1)[..., k0 : k0 + m]
+    if not paired:
+        return _czt(y, nfft, k0, m, length)
+    scale = np.max(np.abs(rows), axis=-1)
+    scale[scale == 0] = 1.0
+    sa, sb = scale[0::2, None], scale[1::2, None]
+    u = _czt(rows[0::2] / sa + 1j * (rows[1::2] / sb), nfft, -(k0 + m - 1), span, length)
+    pos, neg = u[:, k0 + m - 1 + k0 :], np.conj(u[:, m - 1 :: -1])
+    out = np.empty((rows.shape[0], m), complex)
+    out[0::2] = 0.5 * sa * (pos + neg)
+    out[1::2] = -0.5j * sb * (pos - neg)
+    return out.reshape(*shape[:-1], m)
+
+
+def amplitude_spectrum(signal, fs, window="hann", pad=8, band=None):
     """One-sided amplitude spectrum, window coherent-gain corrected, mean removed.
 
     Parameters
     ----------
     signal : array_like
-        Uniformly sampled signal.
+        Uniformly sampled signal, along the last axis (rows transformed independently).
     fs : float
         Sample rate, Hz.
     window : str or tuple, optional
         Any window accepted by :func:`scipy.signal.get_window`.
     pad : int, optional
         Zero-padding factor: the FFT length is the next fast length >= ``pad * len(signal)``.
+    band : (float, float), optional
+        Only the bins of the same grid from two below ``band[0]`` to two above ``band[1]``
+        (clipped to [0, fs / 2]), evaluated by a chirp-z transform (module docstring).
 
     Returns
     -------
@@ -98,14 +184,21 @@ def amplitude_spectrum(signal, fs, window="hann", pad=8):
         Amplitude in the units of ``signal``: a sinusoid of amplitude A peaks at A.
     """
     x = np.asarray(signal, dtype=float)
-    x = x - x.mean()
-    w = scipy.signal.get_window(window, x.size)
-    nfft = scipy.fft.next_fast_len(int(pad) * x.size, real=True)
-    amp = np.abs(scipy.fft.rfft(x * w, nfft)) * (2.0 / w.sum())
-    amp[0] *= 0.5
-    if nfft % 2 == 0:
-        amp[-1] *= 0.5
-    return scipy.fft.rfftfreq(nfft, 1.0 / fs), amp
+    x = x - x.mean(axis=-1, keepdims=True)
+    w, gain = _window(window, x.shape[-1])
+    nfft = scipy.fft.next_fast_len(int(pad) * x.shape[-1], real=True)
+    df = 1.0 / (nfft * (1.0 / fs))  # as scipy.fft.rfftfreq
+    k0, k1 = 0, nfft // 2
+    if band is not None:
+        k0 = int(np.clip(np.floor(band[0] / df) - 2, 0, k1))
+        if np.isfinite(band[1]):
+            k1 = int(np.clip(np.ceil(band[1] / df) + 2, k0, k1))
+    amp = np.abs(_padded_dft(x * w, nfft, k0, k1 - k0 + 1)) * gain
+    if k0 == 0:
+        amp[..., 0] *= 0.5
+    if nfft % 2 == 0 and k1 == nfft // 2:
+        amp[..., -1] *= 0.5
+    return np.arange(k0, k1 + 1) * df, amp
 
 
 def _interpolate(freq, amp, i):
@@ -125,7 +218,7 @@ def find_peaks_spectrum(freq, amp, n=5, fmin=0.0, fmax=np.inf, min_separation_hz
     Parameters
     ----------
     freq, amp : array_like
-        Uniform frequency grid and amplitude, e.g. from :func:`amplitude_spectrum`.
+        Uniform, increasing frequency grid and amplitude, e.g. from :func:`amplitude_spectrum`.
     n : int, optional
         Number of peaks returned (fewer if fewer exist).
     fmin, fmax : float, optional
@@ -140,15 +233,23 @@ def find_peaks_spectrum(freq, amp, n=5, fmin=0.0, fmax=np.inf, min_separation_hz
     """
     freq = np.asarray(freq, dtype=float)
     amp = np.asarray(amp, dtype=float)
-    (band,) = np.nonzero((freq >= fmin) & (freq <= fmax))
-    if band.size < 3:
+    lo, hi = np.searchsorted(freq, fmin, "left"), np.searchsorted(freq, fmax, "right")
+    if hi - lo < 3:
         return []
-    df = freq[1] - freq[0]
-    distance = max(1, int(np.ceil(min_separation_hz / df)))
-    idx, _ = scipy.signal.find_peaks(amp[band], distance=distance)
-    idx = band[idx[np.argsort(amp[band][idx])[::-1][:n]]]
+    a = amp[lo:hi]
+    distance = max(1, int(np.ceil(min_separation_hz / (freq[1] - freq[0]))))
+    if distance == 1 and not np.any(a[1:] == a[:-1]):  # scipy's maxima, without plateaus
+        idx = np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] > a[2:])) + 1
+    else:
+        idx, _ = scipy.signal.find_peaks(a, distance=distance)
+    idx = lo + idx[np.argsort(a[idx])[::-1][:n]]
     peaks = [_interpolate(freq, amp, i) for i in idx]
     return [{"freq_hz": f, "amp": a} for f, a in peaks]
+
+
+def _modal(freq, amp, band):
+    peaks = find_peaks_spectrum(freq, amp, n=2, fmin=band[0], fmax=band[1])
+    return sorted(peaks, key=lambda p: p["freq_hz"])
 
 
 def modal_peaks(signal, fs, band=_MODAL_BAND):
@@ -168,12 +269,36 @@ def modal_peaks(signal, fs, band=_MODAL_BAND):
     list of dict
         ``{"freq_hz", "amp"}`` sorted by frequency (lambda_1 first).
     """
-    freq, amp = amplitude_spectrum(signal, fs)
-    peaks = find_peaks_spectrum(freq, amp, n=2, fmin=band[0], fmax=band[1])
-    return sorted(peaks, key=lambda p: p["freq_hz"])
+    return _modal(*amplitude_spectrum(signal, fs, band=band), band)
 
 
-def harmonic_peaks(signal, fs, v, pitch, n_max=3, half_width_hz=0.5, modal_hz=None):
+def _harmonic_windows(v, pitch, n_max, half_width_hz, modal_hz):
+    """(n, offset, expected frequency, half-width) of every line :func:`harmonic_peaks` seeks."""
+    lam = np.asarray([] if modal_hz is None else modal_hz, dtype=float)
+    offsets = np.sort(np.concatenate([[0.0], lam, -lam]))
+    gap = np.abs(offsets[:, None] - offsets[None, :]) + np.diag(np.full(offsets.size, np.inf))
+    half_widths = np.minimum(half_width_hz, 0.5 * gap.min(axis=1))
+    return [(n, off, n * v / pitch + off, hw) for n in range(1, n_max + 1)
+            for off, hw in zip(offsets, half_widths)]
+
+
+def _harmonic_lines(freq, amp, windows):
+    out = []
+    for n, off, fe, hw in windows:
+        peaks = find_peaks_spectrum(freq, amp, n=1, fmin=fe - hw, fmax=fe + hw)
+        if peaks:
+            f, a = peaks[0]["freq_hz"], peaks[0]["amp"]
+        else:
+            (win,) = np.nonzero(np.abs(freq - fe) <= hw)
+            i = win[np.argmax(amp[win])]
+            f, a = float(freq[i]), float(amp[i])
+        out.append({"n": n, "offset_hz": float(off), "f_expected_hz": float(fe), "freq_hz": f,
+                    "amp": a})
+    return out
+
+
+def harmonic_peaks(signal, fs, v, pitch, n_max=_N_HARMONICS, half_width_hz=_HALF_WIDTH_HZ,
+                   modal_hz=None):
     """Spectral lines at the passing frequencies n v / p and their modal sidebands.
 
     For each n = 1..n_max the expected lines are f_n = n v / p and, if ``modal_hz`` is given,
@@ -205,32 +330,28 @@ def harmonic_peaks(signal, fs, v, pitch, n_max=3, half_width_hz=0.5, modal_hz=No
         (0 for the harmonic line, +-lambda for sidebands): the largest interpolated local maximum
         in the window, or the window's largest sample if it holds no local maximum.
     """
-    freq, amp = amplitude_spectrum(signal, fs)
-    lam = np.asarray([] if modal_hz is None else modal_hz, dtype=float)
-    offsets = np.sort(np.concatenate([[0.0], lam, -lam]))
-    gap = np.abs(offsets[:, None] - offsets[None, :]) + np.diag(np.full(offsets.size, np.inf))
-    half_widths = np.minimum(half_width_hz, 0.5 * gap.min(axis=1))
-    out = []
-    for n in range(1, n_max + 1):
-        for off, hw in zip(offsets, half_widths):
-            fe = n * v / pitch + off
-            peaks = find_peaks_spectrum(freq, amp, n=1, fmin=fe - hw, fmax=fe + hw)
-            if peaks:
-                f, a = peaks[0]["freq_hz"], peaks[0]["amp"]
-            else:
-                (win,) = np.nonzero(np.abs(freq - fe) <= hw)
-                i = win[np.argmax(amp[win])]
-                f, a = float(freq[i]), float(amp[i])
-            out.append(
-                {
-                    "n": n,
-                    "offset_hz": float(off),
-                    "f_expected_hz": float(fe),
-                    "freq_hz": f,
-                    "amp": a,
-                }
-            )
-    return out
+    windows = _harmonic_windows(v, pitch, n_max, half_width_hz, modal_hz)
+    band = (min(w[2] - w[3] for w in windows), max(w[2] + w[3] for w in windows))
+    return _harmonic_lines(*amplitude_spectrum(signal, fs, band=band), windows)
+
+
+@functools.lru_cache(maxsize=8)
+def _bandpass(order, band, fs):
+    """Butterworth band-pass sections (shared: callers must not modify them; sosfilt refuses a
+    read-only array)."""
+    return scipy.signal.butter(order, band, btype="bandpass", fs=fs, output="sos")
+
+
+def _hilbert_transform(y):
+    """H[y] along the last axis: the imaginary part of :func:`scipy.signal.hilbert` (the
+    analytic signal's spectrum is 2 X on positive bins, X at DC and Nyquist, 0 on negative
+    ones), as one real FFT pair."""
+    n = y.shape[-1]
+    spec = scipy.fft.rfft(y, axis=-1) * -1j
+    spec[..., 0] = 0.0
+    if n % 2 == 0:
+        spec[..., -1] = 0.0
+    return scipy.fft.irfft(spec, n, axis=-1)
 
 
 def envelope_power(signal, fs, band=_BEAT_BAND, order=4, trim_s=1.0):
@@ -239,7 +360,7 @@ def envelope_power(signal, fs, band=_BEAT_BAND, order=4, trim_s=1.0):
     Parameters
     ----------
     signal : array_like
-        Response.
+        Response, along the last axis.
     fs : float
         Sample rate, Hz.
     band : tuple of float, optional
@@ -254,19 +375,19 @@ def envelope_power(signal, fs, band=_BEAT_BAND, order=4, trim_s=1.0):
     t : ndarray
         Times from the start of the record, s.
     power : ndarray
-        P(t) = |analytic signal|^2, in signal units squared.
+        P(t) = |analytic signal|^2 = y^2 + H[y]^2, in signal units squared.
     """
     x = np.asarray(signal, dtype=float)
+    n = x.shape[-1]
     k = int(round(trim_s * fs))
-    if x.size - 2 * k < int(2 * fs / band[0]):
-        raise ValueError(f"record of {x.size / fs:g} s too short for an envelope: needs more than "
+    if n - 2 * k < int(2 * fs / band[0]):
+        raise ValueError(f"record of {n / fs:g} s too short for an envelope: needs more than "
                          f"2 x {trim_s:g} s trimmed + {2 / band[0]:g} s")
-    sos = scipy.signal.butter(order, band, btype="bandpass", fs=fs, output="sos")
-    padlen = min(x.size - 1, int(3 * fs / band[0]))
-    y = scipy.signal.sosfiltfilt(sos, x - x.mean(), padlen=padlen)
-    power = np.abs(scipy.signal.hilbert(y)) ** 2
-    t = np.arange(x.size) / fs
-    return t[k : x.size - k], power[k : x.size - k]
+    sos = _bandpass(order, (float(band[0]), float(band[1])), float(fs))
+    padlen = min(n - 1, int(3 * fs / band[0]))
+    y = scipy.signal.sosfiltfilt(sos, x - x.mean(axis=-1, keepdims=True), padlen=padlen, axis=-1)
+    power = y**2 + _hilbert_transform(y) ** 2
+    return np.arange(k, n - k) / fs, power[..., k : n - k]
 
 
 def beat_frequency(signal, fs, band=_BEAT_BAND, trim_s=1.0):
@@ -293,32 +414,54 @@ def beat_frequency(signal, fs, band=_BEAT_BAND, trim_s=1.0):
         |f2 - f1|, Hz; NaN when the envelope has no spectral peak.
     """
     t, power = envelope_power(signal, fs, band, trim_s=trim_s)
-    return _beat(t, power, fs, band)
+    return float(_beats(t, power[None], fs, band)[0])
 
 
-def _beat(t, power, fs, band):
-    """Beat frequency of an envelope power record, its exponential trend divided out."""
-    f_beat = _power_peak(t, power, fs, band)
-    if np.isfinite(f_beat):
-        rate = _power_rate(power, fs, 1.0 / f_beat)
-        f_beat = _power_peak(t, power * np.exp(-2.0 * rate * (t - t[0])), fs, band)
+def _beats(t, power, fs, band):
+    """Beat frequency of each row of ``power``, its exponential trend divided out."""
+    f_beat = _power_peaks(t, power, fs, band)
+    ok = np.isfinite(f_beat)
+    if ok.any():
+        trend = np.exp(-2.0 * _power_rates(power[ok], fs, 1.0 / f_beat[ok])[:, None] * (t - t[0]))
+        f_beat[ok] = _power_peaks(t, power[ok] * trend, fs, band)
     return f_beat
 
 
-def _power_peak(t, power, fs, band):
-    """Interpolated frequency of the largest peak of the envelope power spectrum."""
-    fmin = 1.5 / (t[-1] - t[0])
-    freq, amp = amplitude_spectrum(scipy.signal.detrend(power), fs)
-    peaks = find_peaks_spectrum(freq, amp, n=1, fmin=fmin, fmax=band[1] - band[0])
-    return peaks[0]["freq_hz"] if peaks else float("nan")
+def _beat_periods(t, f_beat):
+    """One beat period per row, or a quarter of the record where no beat was found."""
+    with np.errstate(divide="ignore"):
+        return np.where(np.isfinite(f_beat), 1.0 / f_beat, 0.25 * (t[-1] - t[0]))
 
 
-def _power_rate(power, fs, period_s):
-    """Rate sigma from the growth of the power integrated over ``period_s`` (see module doc)."""
-    m = max(1, min((power.size - 1) // 2, int(round(period_s * fs))))
-    cum = np.concatenate([[0.0], np.cumsum(power)])
-    log_e = np.log(np.maximum(cum[m:] - cum[:-m], _TINY))
-    return float(np.mean(log_e[m:] - log_e[:-m]) / (2.0 * m / fs))
+def _detrend(y):
+    """``y`` minus its least-squares straight line, along the last axis."""
+    s = np.arange(y.shape[-1]) - 0.5 * (y.shape[-1] - 1)
+    slope = (y * s).sum(axis=-1) / (s * s).sum()  # no BLAS: its threads stall on a busy machine
+    return y - y.mean(axis=-1, keepdims=True) - slope[..., None] * s
+
+
+def _power_peaks(t, power, fs, band):
+    """Interpolated frequency of the largest envelope-spectrum peak of each row (NaN: none)."""
+    fmin, fmax = 1.5 / (t[-1] - t[0]), band[1] - band[0]
+    freq, amp = amplitude_spectrum(_detrend(power), fs, band=(fmin, fmax))
+    out = np.full(amp.shape[0], np.nan)
+    for r, a in enumerate(amp):
+        peaks = find_peaks_spectrum(freq, a, n=1, fmin=fmin, fmax=fmax)
+        if peaks:
+            out[r] = peaks[0]["freq_hz"]
+    return out
+
+
+def _power_rates(power, fs, period_s):
+    """Rate sigma of each row from the growth of its power integrated over ``period_s``
+    (module docstring)."""
+    cum = np.concatenate([np.zeros((power.shape[0], 1)), np.cumsum(power, axis=-1)], axis=-1)
+    out = np.empty(power.shape[0])
+    for r, period in enumerate(np.broadcast_to(period_s, out.shape)):
+        m = max(1, min((power.shape[-1] - 1) // 2, int(round(period * fs))))
+        log_e = np.log(np.maximum(cum[r, m:] - cum[r, :-m], _TINY))
+        out[r] = np.mean(log_e[m:] - log_e[:-m]) / (2.0 * m / fs)
+    return out
 
 
 def envelope_decay_rate(signal, fs, band=_BEAT_BAND, period_s=None, trim_s=1.0):
@@ -345,9 +488,8 @@ def envelope_decay_rate(signal, fs, band=_BEAT_BAND, period_s=None, trim_s=1.0):
     """
     t, power = envelope_power(signal, fs, band, trim_s=trim_s)
     if period_s is None:
-        f_beat = _beat(t, power, fs, band)
-        period_s = 1.0 / f_beat if np.isfinite(f_beat) else 0.25 * (t[-1] - t[0])
-    return _power_rate(power, fs, period_s)
+        period_s = _beat_periods(t, _beats(t, power[None], fs, band))
+    return float(_power_rates(power[None], fs, period_s)[0])
 
 
 def sample_rate(ds):
@@ -380,17 +522,26 @@ def run_summary(ds, modal_hz=None):
     out = {k: ds.attrs[k] for k in ("model", "v_mps", "mmf_kat", "pitch_m") if k in ds.attrs}
     out = {k: (str(v) if k == "model" else float(v)) for k, v in out.items()}
     out.update(summary_metrics(ds["z"].values, ds["pitch"].values))
-    modal = {k: modal_peaks(ds[k].values, fs) for k in ("z_ddot", "pitch_ddot")}
+    # One spectrum per acceleration covers the modal band and every harmonic window (offsets
+    # up to the modal band's top when the modes come from the spectrum itself).
+    lam_top = _MODAL_BAND[1] if modal_hz is None else float(np.max(np.abs(modal_hz), initial=0))
+    top = _N_HARMONICS * out["v_mps"] / out["pitch_m"] + lam_top + _HALF_WIDTH_HZ
+    acc = ("z_ddot", "pitch_ddot")
+    freq, amp = amplitude_spectrum(np.stack([ds[k].values for k in acc]), fs,
+                                   band=(_MODAL_BAND[0], max(_MODAL_BAND[1], top)))
+    modal = {k: _modal(freq, a, _MODAL_BAND) for k, a in zip(acc, amp)}
     if modal_hz is None:
         modal_hz = [p["freq_hz"] for p in modal["z_ddot"]]
     out["modal_hz_used"] = [float(f) for f in modal_hz]
     out["modal_peaks"] = modal
-    out["harmonic_peaks"] = {
-        k: harmonic_peaks(ds[k].values, fs, out["v_mps"], out["pitch_m"], modal_hz=modal_hz)
-        for k in ("z_ddot", "pitch_ddot")
-    }
-    out["beat_hz"] = {k: beat_frequency(ds[k].values, fs) for k in ("z", "pitch")}
-    out["envelope_rate_per_s"] = {k: envelope_decay_rate(ds[k].values, fs) for k in ("z", "pitch")}
+    windows = _harmonic_windows(out["v_mps"], out["pitch_m"], _N_HARMONICS, _HALF_WIDTH_HZ,
+                                modal_hz)
+    out["harmonic_peaks"] = {k: _harmonic_lines(freq, a, windows) for k, a in zip(acc, amp)}
+    t, power = envelope_power(np.stack([ds["z"].values, ds["pitch"].values]), fs)
+    f_beat = _beats(t, power, fs, _BEAT_BAND)
+    rates = _power_rates(power, fs, _beat_periods(t, f_beat))
+    out["beat_hz"] = {"z": float(f_beat[0]), "pitch": float(f_beat[1])}
+    out["envelope_rate_per_s"] = {"z": float(rates[0]), "pitch": float(rates[1])}
     for k, unit in (("drag", "n"), ("joule_power", "w")):
         if k in ds:
             out[f"{k}_mean_{unit}"] = float(ds[k].mean())
