@@ -95,3 +95,19 @@ def test_lines_keep_the_mean_square():
     for n in (1001, 1000):
         x = np.random.default_rng(n).standard_normal(n)
         assert_allclose(comfort._lines(x, 100.0)[2].sum(), x.var(), rtol=1e-12)
+
+
+def test_stations_from_the_lines_of_two_signals_equal_their_own_indices():
+    # comfort_indices forms a front/rear station's DFT lines as those of z_ddot minus X times
+    # those of gamma_ddot (the DFT is linear): the same indices as transforming a_X itself, to
+    # rounding (1e-12), for a broadband record of odd length.
+    rng = np.random.default_rng(7)
+    zdd, gdd = rng.standard_normal((2, 2001)) * [[2.0], [0.7]]
+    x = [1.35, 0.81, -0.81, -1.35]
+    out = comfort.comfort_indices(zdd, gdd, FS, x)
+    acc = comfort.body_accelerations(zdd, gdd, x)
+    for loc in comfort.LOCATIONS:
+        assert_allclose([out[loc]["sperling_wz"], out[loc]["iso_aw_mps2"]],
+                        [comfort.sperling_wz(acc[loc], FS), comfort.iso_aw(acc[loc], FS)],
+                        rtol=1e-12)
+        assert out[loc]["iso_rating"] == comfort.iso_rating(out[loc]["iso_aw_mps2"])

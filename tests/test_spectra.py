@@ -4,10 +4,12 @@ import json
 
 import numpy as np
 import pytest
+import scipy.fft
+import scipy.signal
 import xarray as xr
 from numpy.testing import assert_allclose
 
-from maglev_drake.studies import spectra
+from maglev_drake.studies import comfort, spectra
 
 FS = 2000.0
 T = np.arange(20000) / FS
@@ -47,6 +49,25 @@ def test_amplitude_spectrum_on_bin_is_exact(window):
     assert amp[0] < 1e-12
 
 
+
+@pytest.mark.parametrize("rows, n, band", [(1, 20000, (0.5, 130.0)), (2, 20001, (0.0, 10.0)),
+                                           (3, 16001, (0.19, 4.0)), (1, 999, (900.0, np.inf)),
+                                           (2, 999, (0.0, np.inf))])
+def test_band_spectrum_is_the_full_spectrum_there(rows, n, band):
+    # Chirp-z bins (single rows, DC and Nyquist included; rows paired as one complex signal,
+    # scales 1:1e-3), or the real FFT where it is cheaper (the whole band), against the full
+    # padded FFT of each row: equal to rounding, <= 1e-12 of the row's largest value (measured
+    # < 1e-15).
+    x = np.random.default_rng(n).standard_normal((rows, n)) * np.array([[1.0], [1e-3], [30.0]])[:rows]
+    freq, amp = spectra.amplitude_spectrum(x, FS, band=band)
+    assert freq[0] <= max(band[0], 0.0) and freq[-1] >= min(band[1], FS / 2)
+    for r in range(rows):
+        f_all, a_all = spectra.amplitude_spectrum(x[r], FS)
+        i = np.searchsorted(f_all, freq[0])
+        assert_allclose(freq, f_all[i : i + freq.size], rtol=0, atol=0)
+        assert_allclose(amp[r], a_all[i : i + freq.size], rtol=0, atol=1e-12 * a_all.max())
+
+
 def test_modal_peaks_resolve_close_modes():
     # Module docstring: 4-bin separation biases frequency < 3e-3 Hz and amplitude < 1 % (1:2).
     peaks = spectra.modal_peaks(beat_signal(), FS)
@@ -66,6 +87,12 @@ def test_find_peaks_spectrum_separation_and_edges():
     peaks = spectra.find_peaks_spectrum(freq, amp, n=2, fmin=10.0)
     assert_allclose([p["freq_hz"] for p in peaks], [2 * F_H, F_H], atol=1e-4)
 
+    # A plateau (two equal samples) goes to scipy's peak finder: the plateau's left-middle
+    # sample 2, its parabola (log 1, log 3, log 3) puts the top half a sample right; then 5,
+    # through (log 1, log 2, log 0.5): delta = log 2 / (2 (-3 log 2)) = -1/6.
+    flat = np.array([0.0, 1.0, 3.0, 3.0, 1.0, 2.0, 0.5])
+    peaks = spectra.find_peaks_spectrum(np.arange(7.0), flat)
+    assert_allclose([p["freq_hz"] for p in peaks], [2.5, 5 - 1 / 6], rtol=1e-14)
 
 def test_harmonic_lines():
     # Isolated lines: interpolation error < 1e-5 Hz and 1e-5 relative (module docstring);
@@ -160,3 +187,117 @@ def test_short_record_gives_a_clear_error():
     t = np.arange(0, 2.0, 1 / fs)
     with pytest.raises(ValueError, match="too short"):
         spectra.beat_frequency(np.sin(2 * np.pi * 2 * t), fs)
+
+
+# The previous implementation, kept as the reference for the fast evaluation: every spectrum
+# the full 8x padded real FFT, scipy's peak finder, Hilbert transform and detrend, one call per
+# quantity (so the same spectra and envelopes were computed again), comfort one FFT per station.
+def _ref_spectrum(x, fs):
+    x = x - x.mean()
+    w = scipy.signal.get_window("hann", x.size)
+    nfft = scipy.fft.next_fast_len(8 * x.size, real=True)
+    amp = np.abs(scipy.fft.rfft(x * w, nfft)) * (2.0 / w.sum())
+    amp[0] *= 0.5
+    if nfft % 2 == 0:
+        amp[-1] *= 0.5
+    return scipy.fft.rfftfreq(nfft, 1.0 / fs), amp
+
+
+def _ref_peaks(freq, amp, n, fmin, fmax):
+    (band,) = np.nonzero((freq >= fmin) & (freq <= fmax))
+    idx, _ = scipy.signal.find_peaks(amp[band], distance=1)
+    out = []
+    for i in band[idx[np.argsort(amp[band][idx])[::-1][:n]]]:
+        ym, y0, yp = np.log(np.maximum(amp[i - 1 : i + 2], 1e-300))
+        curv = ym - 2.0 * y0 + yp
+        d = 0.5 * (ym - yp) / curv if curv < 0 else 0.0
+        out.append([freq[i] + d * (freq[i + 1] - freq[i]), np.exp(y0 - 0.25 * (ym - yp) * d)])
+    return out
+
+
+def _ref_harmonics(x, fs, v, p, lam):
+    freq, amp = _ref_spectrum(x, fs)
+    offsets = np.sort(np.concatenate([[0.0], lam, -lam]))
+    gap = np.abs(offsets[:, None] - offsets[None, :]) + np.diag(np.full(offsets.size, np.inf))
+    out = []
+    for n in (1, 2, 3):
+        for off, hw in zip(offsets, np.minimum(0.5, 0.5 * gap.min(axis=1))):
+            fe = n * v / p + off
+            peaks = _ref_peaks(freq, amp, 1, fe - hw, fe + hw)
+            if not peaks:
+                (win,) = np.nonzero(np.abs(freq - fe) <= hw)
+                i = win[np.argmax(amp[win])]
+                peaks = [[freq[i], amp[i]]]
+            out.append([n, off, fe, *peaks[0]])
+    return out
+
+
+def _ref_rate(power, fs, period_s):
+    m = max(1, min((power.size - 1) // 2, int(round(period_s * fs))))
+    cum = np.concatenate([[0.0], np.cumsum(power)])
+    log_e = np.log(np.maximum(cum[m:] - cum[:-m], 1e-300))
+    return np.mean(log_e[m:] - log_e[:-m]) / (2.0 * m / fs)
+
+
+def _ref_beat_rate(x, fs):
+    sos = scipy.signal.butter(4, (1.0, 5.0), btype="bandpass", fs=fs, output="sos")
+    y = scipy.signal.sosfiltfilt(sos, x - x.mean(), padlen=min(x.size - 1, int(3 * fs)))
+    k = int(round(fs))
+    power = (np.abs(scipy.signal.hilbert(y)) ** 2)[k : x.size - k]
+    t = (np.arange(x.size) / fs)[k : x.size - k]
+
+    def peak(p):
+        freq, amp = _ref_spectrum(scipy.signal.detrend(p), fs)
+        peaks = _ref_peaks(freq, amp, 1, 1.5 / (t[-1] - t[0]), 4.0)
+        return peaks[0][0] if peaks else np.nan
+
+    f = peak(power)
+    if np.isfinite(f):
+        f = peak(power * np.exp(-2.0 * _ref_rate(power, fs, 1.0 / f) * (t - t[0])))
+    return f, _ref_rate(power, fs, 1.0 / f if np.isfinite(f) else 0.25 * (t[-1] - t[0]))
+
+
+def _ref_comfort(a, fs):
+    f, amp, power = comfort._lines(a, fs)
+    wz = comfort.SPERLING_FACTOR * np.sum(amp[1:] ** 3 * comfort.sperling_correction(f[1:])
+                                          / f[1:]) ** 0.1
+    return wz, np.sqrt(np.sum(np.abs(comfort.wk_weighting(f)) ** 2 * power))
+
+
+@pytest.fixture(scope="module")
+def real_runs():
+    from maglev_drake.config import load_config
+    from maglev_drake.studies.simulate import simulate
+
+    cfg = load_config()
+    return {m: simulate(cfg, m, 14.0, 310.0, 40.0).dataset for m in ("table", "coupled")}
+
+
+@pytest.mark.parametrize("model, modal_hz", [("table", None), ("table", [2.0, 2.4]),
+                                             ("coupled", None)])
+def test_run_summary_equals_the_full_fft_reference_on_real_runs(real_runs, model, modal_hz):
+    # The chirp-z bins, the paired rows, the one-FFT Hilbert transform and the closed-form
+    # detrend change only rounding: measured <= 1e-12 relative on these runs and over the
+    # 189-case sweep (bench/bench_summary.py); 1e-9 leaves room for other BLAS/FFT builds.
+    ds = real_runs[model]
+    fs = spectra.sample_rate(ds)
+    s = spectra.run_summary(ds, modal_hz)
+    v, p = ds.attrs["v_mps"], ds.attrs["pitch_m"]
+    for k in ("z_ddot", "pitch_ddot"):
+        freq, amp = _ref_spectrum(ds[k].values, fs)
+        ref = sorted(_ref_peaks(freq, amp, 2, 0.5, 10.0))
+        assert_allclose([[d["freq_hz"], d["amp"]] for d in s["modal_peaks"][k]], ref, rtol=1e-9)
+    lam = np.asarray(s["modal_hz_used"])
+    for k in ("z_ddot", "pitch_ddot"):
+        got = [[d[f] for f in ("n", "offset_hz", "f_expected_hz", "freq_hz", "amp")]
+               for d in s["harmonic_peaks"][k]]
+        assert_allclose(got, _ref_harmonics(ds[k].values, fs, v, p, lam), rtol=1e-9)
+    for k in ("z", "pitch"):
+        f, rate = _ref_beat_rate(ds[k].values, fs)
+        assert_allclose(s["beat_hz"][k], f, rtol=1e-9)
+        assert_allclose(s["envelope_rate_per_s"][k], rate, rtol=1e-9, atol=1e-12)
+    got = comfort.comfort_indices(ds.z_ddot.values, ds.pitch_ddot.values, fs, ds.attrs["scm_x_m"])
+    acc = comfort.body_accelerations(ds.z_ddot.values, ds.pitch_ddot.values, ds.attrs["scm_x_m"])
+    for loc in comfort.LOCATIONS:
+        assert_allclose([got[loc]["sperling_wz"], got[loc]["iso_aw_mps2"]],
+                        _ref_comfort(acc[loc], fs), rtol=1e-9)
