@@ -663,11 +663,12 @@ def run_summary(result: SimResult, modal_hz=None) -> dict:
     out = {"status": result.status, "message": result.message,
            "wall_time": float(result.wall_time), "dof": int(ds.attrs["dof"]),
            "z0_mm": float(ds.attrs["z0_mm"]), **result.stats}
-    if float(ds.time[-1] - ds.time[0]) >= MIN_SPECTRAL_S:
+    t = ds["time"].values
+    if t[-1] - t[0] >= MIN_SPECTRAL_S:
         out.update(spectra.run_summary(ds, modal_hz))
-    if float(ds.time[-1]) >= HALF_WINDOW_S:   # a growing oscillation's z_amp depends on the window
-        first = ds.sel(time=slice(None, HALF_WINDOW_S))
-        out["z_amp_5s"] = spectra.summary_metrics(first["z"].values, first["pitch"].values)["z_amp"]
+    if t[-1] >= HALF_WINDOW_S:   # a growing oscillation's z_amp depends on the window
+        k = np.searchsorted(t, HALF_WINDOW_S, "right")  # as ds.sel(time=slice(None, 5.0))
+        out["z_amp_5s"] = spectra.summary_metrics(ds["z"].values[:k], ds["pitch"].values[:k])["z_amp"]
     else:
         out.update(model=ds.attrs["model"], v_mps=float(ds.attrs["v_mps"]),
                    mmf_kat=float(ds.attrs["mmf_kat"]), pitch_m=float(ds.attrs["pitch_m"]))

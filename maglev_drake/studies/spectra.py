@@ -51,7 +51,8 @@ k0..k0+m-1 into one convolution of length next_fast_len(n + m - 1) instead of a 
 nfft = next_fast_len(pad n) (162 000 points for 20 001 samples), with the chirp phases reduced
 modulo 2 nfft in integers so that they stay exact for long records. Agreement with the full padded
 FFT is a rounding matter (tests/test_spectra.py). Windows, chirps and Butterworth sections are
-cached per length; every function takes signals along the last axis (several rows at once).
+cached per length; :func:`amplitude_spectrum` and :func:`envelope_power` take signals along the
+last axis (several rows at once).
 """
 
 from __future__ import annotations
@@ -139,8 +140,9 @@ def _padded_dft(y, nfft, k0, m):
     # Complex FFT points per row: a pair shares one transform pair of length n + 2 (k0 + m) - 2,
     # a single row needs a pair of length n + m - 1; the real FFT of nfft costs ~ nfft / 2.
     span = 2 * (k0 + m) - 1
-    paired = rows.shape[0] % 2 == 0 and (scipy.fft.next_fast_len(n + span - 1)
-                                         < 2 * scipy.fft.next_fast_len(n + m - 1))
+    scale = np.max(np.abs(rows), axis=-1)
+    paired = (rows.shape[0] % 2 == 0 and np.all(np.isfinite(scale))  # a NaN stays in its row
+              and scipy.fft.next_fast_len(n + span - 1) < 2 * scipy.fft.next_fast_len(n + m - 1))
     if not paired:
         span = m
     length = scipy.fft.next_fast_len(n + span - 1)
@@ -148,7 +150,6 @@ def _padded_dft(y, nfft, k0, m):
         return scipy.fft.rfft(y, nfft, axis=-1)[..., k0 : k0 + m]
     if not paired:
         return _czt(y, nfft, k0, m, length)
-    scale = np.max(np.abs(rows), axis=-1)
     scale[scale == 0] = 1.0
     sa, sb = scale[0::2, None], scale[1::2, None]
     u = _czt(rows[0::2] / sa + 1j * (rows[1::2] / sb), nfft, -(k0 + m - 1), span, length)
