@@ -107,7 +107,8 @@ class Diff:
     SKIP = ("wall_time",)  # the run's wall time is not a result
 
     def __init__(self):
-        self.fields, self.absolute, self.worst, self.cases = {}, {}, (0.0, ""), 0
+        self.fields, self.absolute, self.cases = {}, {}, 0
+        self.worst, self.worst_not_rate = (0.0, ""), (0.0, "")
 
     def add(self, old, new):
         self.cases += 1
@@ -123,13 +124,16 @@ class Diff:
         for k in no:
             if not k.startswith("/" + self.SKIP[0]):
                 r = _rel(no[k], nn[k])
-                if r > self.worst[0]:
-                    self.worst = (r, k)
+                self.worst = max(self.worst, (r, k))
+                if not k.startswith("/envelope_rate"):
+                    self.worst_not_rate = max(self.worst_not_rate, (r, k))
 
     def json(self):
         return {"cases": self.cases, "max_rel_diff_by_sweep_field": self.fields,
                 "max_abs_diff_by_sweep_field": self.absolute,
-                "max_rel_diff_any_number": self.worst[0], "worst_number": self.worst[1]}
+                "max_rel_diff_any_number": self.worst[0], "worst_number": self.worst[1],
+                "max_rel_diff_but_envelope_rates": self.worst_not_rate[0],
+                "worst_number_but_envelope_rates": self.worst_not_rate[1]}
 
 
 def time_pair(result, reps):
