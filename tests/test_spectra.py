@@ -278,9 +278,9 @@ def real_runs():
 def test_run_summary_equals_the_full_fft_reference_on_real_runs(real_runs, model, modal_hz):
     # The chirp-z bins, the paired rows, the one-FFT Hilbert transform and the closed-form
     # detrend change only rounding: measured <= 1e-12 relative on these runs, and over the
-    # 189-case sweep (bench/bench_summary.py) <= 1e-14 relative in every field but the envelope
-    # rates, whose difference is <= 3e-16 1/s absolute (a mean of log differences: relative
-    # 4e-9 on a rate of ~1e-7 1/s). Rates get that absolute floor, with margin.
+    # 189-case sweep (bench/bench_summary.py) <= 1e-12 relative in every number but the
+    # envelope rates, whose difference is <= 3e-16 1/s absolute (a mean of log differences:
+    # relative 4e-9 on a rate of ~1e-7 1/s). Rates get that absolute floor, with margin.
     ds = real_runs[model]
     fs = spectra.sample_rate(ds)
     s = spectra.run_summary(ds, modal_hz)
