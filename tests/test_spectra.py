@@ -68,6 +68,16 @@ def test_band_spectrum_is_the_full_spectrum_there(rows, n, band):
         assert_allclose(amp[r], a_all[i : i + freq.size], rtol=0, atol=1e-12 * a_all.max())
 
 
+
+def test_band_spectrum_of_a_silent_row_is_zero():
+    # A row of zeros is never paired with another: its spectrum stays exactly 0, so no rounding
+    # noise can show up as peaks (e.g. a pitch that never moves).
+    x = np.stack([beat_signal(), np.zeros(T.size)])
+    freq, amp = spectra.amplitude_spectrum(x, FS, band=(0.5, 10.0))
+    assert np.all(amp[1] == 0.0) and spectra.find_peaks_spectrum(freq, amp[1]) == []
+    assert_allclose(amp[0], spectra.amplitude_spectrum(x[0], FS, band=(0.5, 10.0))[1], rtol=1e-12)
+
+
 def test_modal_peaks_resolve_close_modes():
     # Module docstring: 4-bin separation biases frequency < 3e-3 Hz and amplitude < 1 % (1:2).
     peaks = spectra.modal_peaks(beat_signal(), FS)

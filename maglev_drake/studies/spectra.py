@@ -49,10 +49,11 @@ rate. Only the bins searched are evaluated, on the padded grid f_k = k fs / nfft
 chirp-z (Bluestein) identity k j = (k^2 + j^2 - (j - k)^2) / 2 turns the padded DFT at bins
 k0..k0+m-1 into one convolution of length next_fast_len(n + m - 1) instead of a real FFT of
 nfft = next_fast_len(pad n) (162 000 points for 20 001 samples), with the chirp phases reduced
-modulo 2 nfft in integers so that they stay exact for long records. Agreement with the full padded
-FFT is a rounding matter (tests/test_spectra.py). Windows, chirps and Butterworth sections are
-cached per length; :func:`amplitude_spectrum` and :func:`envelope_power` take signals along the
-last axis (several rows at once).
+modulo 2 nfft in integers so that they stay exact for long records; two real rows (z_ddot and
+pitch_ddot, the two envelopes) share one complex transform. Agreement with the full padded FFT is
+a rounding matter (tests/test_spectra.py: <= 1e-12 relative on real runs). Windows, chirps and
+Butterworth sections are cached per length; :func:`amplitude_spectrum` and
+:func:`envelope_power` take signals along the last axis (several rows at once).
 """
 
 from __future__ import annotations
@@ -141,7 +142,8 @@ def _padded_dft(y, nfft, k0, m):
     # a single row needs a pair of length n + m - 1; the real FFT of nfft costs ~ nfft / 2.
     span = 2 * (k0 + m) - 1
     scale = np.max(np.abs(rows), axis=-1)
-    paired = (rows.shape[0] % 2 == 0 and np.all(np.isfinite(scale))  # a NaN stays in its row
+    # A NaN stays in its row and an all-zero row keeps its exact zeros (no partner's rounding).
+    paired = (rows.shape[0] % 2 == 0 and np.all(np.isfinite(scale) & (scale > 0))
               and scipy.fft.next_fast_len(n + span - 1) < 2 * scipy.fft.next_fast_len(n + m - 1))
     if not paired:
         span = m
@@ -150,7 +152,6 @@ def _padded_dft(y, nfft, k0, m):
         return scipy.fft.rfft(y, nfft, axis=-1)[..., k0 : k0 + m]
     if not paired:
         return _czt(y, nfft, k0, m, length)
-    scale[scale == 0] = 1.0
     sa, sb = scale[0::2, None], scale[1::2, None]
     u = _czt(rows[0::2] / sa + 1j * (rows[1::2] / sb), nfft, -(k0 + m - 1), span, length)
     pos, neg = u[:, k0 + m - 1 + k0 :], np.conj(u[:, m - 1 :: -1])
