@@ -32,8 +32,10 @@ most ~1/:data:`KILL_SHARE` of the work.
 Each case's file is still written on its own when its batch returns, so resuming works per
 case. A table batch in which any vehicle fails runs its cases one by one (see
 :mod:`maglev_drake.studies.batch_simulate`); a coupled batch ends a failing vehicle's run where
-its single run ends and goes on. Single cases, ``case_fn`` and ``keep_series`` (the full record
-of a single run) go through :func:`maglev_drake.studies.simulate.run_case`'s steps.
+its single run ends and goes on. ``case_fn`` and ``keep_series`` (the full record
+of a single run) run case by case through :func:`maglev_drake.studies.simulate.run_case`'s steps;
+every other case goes through a batch, even alone, so a resumed sweep (whose missing cases are
+split differently) equals the uninterrupted one bitwise.
 
 Execution: locally, a ``ProcessPoolExecutor`` on all cores whose worker processes are replaced
 every :data:`MAX_TASKS_PER_CHILD` tasks (Drake's Python LeafSystems leak across diagrams built in
@@ -63,12 +65,15 @@ from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import xarray as xr
 
 from maglev_drake import __version__
 from maglev_drake.config import Config, ConfigError
+
+if TYPE_CHECKING:  # xarray is imported where it is used: the CLI starts the workers first
+    import xarray as xr
 
 CASE_FORMAT = 2  # 2: comfort fields
 MAX_TASKS_PER_CHILD = 24
@@ -379,9 +384,11 @@ def run_batch(cfg: Config, cases: tuple, duration: float,
 
 def run_task(case_fn, cfg: Config, model: str, cases: tuple, duration: float,
              keep_series: bool) -> list[tuple[dict, xr.Dataset | None]]:
-    """One worker task: a single case (:func:`run_one`) or a batch (:func:`run_batch`)."""
-    if len(cases) == 1:
-        return [run_one(case_fn, cfg, model, cases[0], duration, keep_series)]
+    """One worker task: a single case of ``case_fn`` or ``keep_series`` (:func:`run_one`), or a
+    batch of any size (:func:`run_batch`: even a lone case goes through the batch, so a case's
+    result never depends on how the missing cases of a resumed sweep were split)."""
+    if case_fn is not None or keep_series:
+        return [run_one(case_fn, cfg, model, c, duration, keep_series) for c in cases]
     return run_batch(cfg, cases, duration, model)
 
 
@@ -401,6 +408,8 @@ def _tasks(todo, model, batched, slots):
 
 def _theory(cfg: Config, speeds, mmfs) -> xr.DataArray:
     """Theory equilibrium z0 (m) per (v, MMF)."""
+    import xarray as xr
+
     from maglev_drake.em.equilibrium import equilibria
     from maglev_drake.em.force_tables import table_for
 
@@ -421,6 +430,19 @@ def _outcomes(fut, cases) -> list[tuple[dict, xr.Dataset | None]]:
     except Exception as e:  # its worker process died: recorded, retried next run
         return [({"status": "error", "message": f"{type(e).__name__}: {e}"}, None)
                 for _ in cases]
+
+
+PRELOAD = "maglev_drake.studies.worker_preload"
+
+
+def start_local_workers() -> None:
+    """Start the local workers' fork server now, in the background: it imports the simulator
+    (~3 s) while the caller goes on (checks its inputs, imports the rest); the sweep's pool
+    then forks its workers from it. Without this call the pool starts it itself."""
+    from multiprocessing import forkserver
+
+    forkserver.set_forkserver_preload([PRELOAD])
+    forkserver.ensure_running()
 
 
 class _NoMainWorker(multiprocessing.context.ForkServerProcess):
@@ -462,8 +484,7 @@ def _run_local(make_tasks, args, workers, case_fn):
     ctx = multiprocessing.get_context("forkserver")
     if case_fn is None or case_fn.__module__ != "__main__":
         ctx = _NoMainContext()
-    ctx.set_forkserver_preload(["maglev_drake.studies.worker_preload" if case_fn is None
-                                else case_fn.__module__])
+    ctx.set_forkserver_preload([PRELOAD if case_fn is None else case_fn.__module__])
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
     queue, running = iter(make_tasks(n)), {}
     try:
@@ -616,6 +637,8 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
 
 def _assemble(records: dict, z0_mm, speeds, mmfs) -> xr.Dataset:
     """Records {Case: record} -> Dataset on (z0, v, mmf); a missing number is NaN."""
+    import xarray as xr
+
     shape = (len(z0_mm), len(speeds), len(mmfs))
     data = {k: np.full(shape, np.nan) for k in FIELDS}
     text = {k: np.full(shape, "", object) for k in STRINGS}
