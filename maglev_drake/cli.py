@@ -17,6 +17,7 @@ JSON with ``to_json``.
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import sys
 import threading
@@ -330,7 +331,7 @@ def _sweep(args) -> int:
     Exit status 0 when every case is ``"ok"``, 1 when some stopped early (they are recorded).
     """
     from maglev_drake.studies.sweep import (parse_list, parse_range, run_sweep,
-                                            start_local_workers)
+                                            start_local_workers, stop_local_workers)
 
     if args.scheduler is None:
         start_local_workers()  # they import the simulator while this process goes on
@@ -348,6 +349,7 @@ def _sweep(args) -> int:
     ds = run_sweep(cfg, args.out, model=args.model, z0_mm=z0, speeds=speeds, mmfs=mmfs,
                    duration=args.duration, workers=args.workers, scheduler=args.scheduler,
                    keep_series=args.keep_series, names=OPTION_NAMES)
+    stop_local_workers()  # the fork server's exit overlaps the figures
     plots.join()
     from maglev_drake.output.plots_sweep import plot_sweep
 
@@ -546,7 +548,11 @@ def main(argv=None) -> int:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # --help (0) or a usage error (2), already printed
         return e.code if isinstance(e.code, int) else 2
-    return run_command(COMMANDS[args.command][0], args, debug=args.debug)
+    code = run_command(COMMANDS[args.command][0], args, debug=args.debug)
+    # The process ends next: no final garbage collection of its ~10^6 objects (~0.4 s after a
+    # sweep); the operating system frees the memory.
+    gc.freeze()
+    return code
 
 
 if __name__ == "__main__":

@@ -445,6 +445,17 @@ def start_local_workers() -> None:
     forkserver.ensure_running()
 
 
+def stop_local_workers() -> None:
+    """Tell the local workers' fork server to exit now, without waiting for it (else it exits
+    with this process and holds the process's output streams while it tears down)."""
+    import threading
+    from multiprocessing import forkserver
+
+    stop = getattr(forkserver._forkserver, "_stop", None)  # CPython >= 3.8; it waits
+    if stop is not None:
+        threading.Thread(target=stop, name="forkserver-stop", daemon=True).start()
+
+
 class _NoMainWorker(multiprocessing.context.ForkServerProcess):
     """A forkserver worker that does not re-run the parent's ``__main__`` script.
 
