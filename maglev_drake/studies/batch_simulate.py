@@ -241,17 +241,18 @@ def _single(cfg, v, mmf, z0, duration, tables, ds):
 # ----------------------------------------------------------------------------- coupled model
 
 
-def build_batch_coupled_diagram(cfg: Config, mmf_kats):
+def build_batch_coupled_diagram(cfg: Config, mmf_kats, n_coils: int | None = None):
     """N 3-DOF vehicles (one per entry of ``mmf_kats``, kAt) +
-    :class:`maglev_drake.dynamics.systems.batch_coil_current_system.BatchCoilCurrentSystem`;
-    return ``(diagram, plant, coils, state_index)``. The diagram exports ``vehicle_states``."""
+    :class:`maglev_drake.dynamics.systems.batch_coil_current_system.BatchCoilCurrentSystem`,
+    each on the first ``n_coils`` coils of its line (default all); return
+    ``(diagram, plant, coils, state_index)``. The diagram exports ``vehicle_states``."""
     from maglev_drake.dynamics.systems.batch_coil_current_system import BatchCoilCurrentSystem
 
     mmf_kats = np.atleast_1d(np.asarray(mmf_kats, float))
     builder = DiagramBuilder()
     plant, vehicles = add_planar_vehicles(builder, cfg, len(mmf_kats))
     index = planar_state_index(plant, vehicles)
-    coils = builder.AddSystem(BatchCoilCurrentSystem(cfg, mmf_kats, index))
+    coils = builder.AddSystem(BatchCoilCurrentSystem(cfg, mmf_kats, index, n_coils=n_coils))
     coils.set_name("batch_coil_currents")
     builder.Connect(plant.get_state_output_port(), coils.GetInputPort("plant_state"))
     builder.Connect(coils.GetOutputPort("generalized_force"),
@@ -290,8 +291,12 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
     z_range = (zg[0], zg[-1])
     for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
         duration_s = check_run(cfg, "coupled", vk, mmf, z0, duration, 3, None, z_range)
+    from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK, coils_reached
+
     t_start = _time.perf_counter()
-    diagram, plant, coils, index = build_batch_coupled_diagram(cfg, mmf_kats)
+    # the coils the fastest vehicle can reach (the others' runs are the same on a longer line)
+    diagram, plant, coils, index = build_batch_coupled_diagram(
+        cfg, mmf_kats, coils_reached(cfg, float(v.max()), duration_s))
     pidx = _plant_index(_Model(diagram, plant))
     col = pidx[index]
     simulator = Simulator(diagram)
@@ -326,6 +331,8 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         return EventStatus.Succeeded()
 
     wall = _advance(simulator, monitor, duration_s)
+    if wall is not None:  # the cut line held every coil a vehicle reached
+        assert float(np.max(log.x[-1][col[:, 0]])) <= float(v.max()) * duration_s + REACH_SLACK
     if wall is None:
         return [_single_coupled(cfg, vk, m, z0, duration_s, keep_records)
                 for vk, m, z0 in zip(v, mmf_kats, z0_mm)]

@@ -83,9 +83,10 @@ KILL_SHARE = 10  # a killed sweep loses at most ~1/KILL_SHARE of its cases
 FINAL = ("ok", "out_of_range", "touchdown", "solver_failure")
 DOF = 3
 MAX_VALUES = 10_000  # values of one grid axis
-# Core seconds per simulated case-second of the batched table model (bench/bench_sweep.py:
-# 189 cases x 10 s in 40.1 s on 2 cores) and per-process memory of a worker (Drake imported).
-BATCH_RATE_S = 0.045
+# Core seconds per simulated case-second of the batched table model (~0.004 measured on the
+# idle 2-core machine: ~40 ms per 10 s case in a batch, summary included; x4 for a loaded
+# machine) and per-process memory of a worker (Drake imported).
+BATCH_RATE_S = 0.015
 WORKER_BYTES = 4e8
 POOL_START_S = 5.0  # local worker processes importing Drake, in parallel
 

@@ -1,7 +1,7 @@
 """Coupled coil currents of N independent 3-DOF vehicles in one system (batched coupled model).
 
 Vehicle k (plant state gathered at its rows of ``state_index``, as
-:class:`maglev_drake.dynamics.systems.batch_table_force_system.BatchTableForceSystem`) runs over
+:func:`maglev_drake.dynamics.vehicle.planar_state_index`) runs over
 its own coil line (the same line geometry, its own currents) at its own MMF and speed: the
 equations of :mod:`maglev_drake.dynamics.systems.coil_current_system` for every vehicle, one
 compiled loop over the vehicles per derivative
@@ -40,10 +40,12 @@ class BatchCoilCurrentSystem(LeafSystem):
         Each vehicle's MMF (kAt).
     state_index : int array (N, 6)
         Plant-state indices of each vehicle's ``[x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d]``.
-    motional : see :func:`coil_current_system.coupled_model`
+    motional, n_coils : see :func:`coil_current_system.coupled_model` (each vehicle on the first
+        ``n_coils`` coils of its line: those its run can reach, ``coils_reached``)
     """
 
-    def __init__(self, cfg: Config, mmf_kats, state_index, motional=None):
+    def __init__(self, cfg: Config, mmf_kats, state_index, motional=None,
+                 n_coils: int | None = None):
         super().__init__()
         mmf_kats = np.asarray(mmf_kats, float)
         self.cfg = cfg
@@ -52,7 +54,7 @@ class BatchCoilCurrentSystem(LeafSystem):
         if self.state_index.shape != (n_veh, 6):
             raise ValueError(f"state_index must have shape ({n_veh}, 6), "
                              f"got {self.state_index.shape}")
-        self.models = [coupled_model(cfg, m, motional, MARGIN) for m in mmf_kats]
+        self.models = [coupled_model(cfg, m, motional, MARGIN, n_coils=n_coils) for m in mmf_kats]
         m0 = self.models[0]
         self.table = coupling_table(m0.par, m0.cut, m0.n_slots)
         self.kernel_args = kernel_args(m0, self.table)
