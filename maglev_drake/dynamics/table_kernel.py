@@ -1,6 +1,7 @@
 """Compiled (numba) float fast path of the table model's force law and planar dynamics (dof=3).
 
-The same equations as the numpy reference :class:`maglev_drake.dynamics.table_levitation.TableLevitation`
+The same equations as the numpy reference
+:class:`maglev_drake.dynamics.table_levitation.TableLevitation`
 (dof=3, no guideway offsets) and :func:`maglev_drake.dynamics.vehicle.planar_accelerations`,
 for N vehicles in one loop, each on its own table of a stack (e.g. one per speed) and with its own
 force factor s_k = (MMF_k / MMF_table)^2. For vehicle k with Drake state
@@ -37,10 +38,11 @@ def _forces(coef, grid, zgrid, scm_x, basis, table_id, scale, states, tau, f, z_
     z0, inv_hz, nz, hx, nx = grid[0], grid[1], int(grid[2]), grid[3], int(grid[4])
     n = scm_x.shape[0]
     pw = np.empty(4)
+    g = np.empty(basis.shape[1])
     for k in range(states.shape[0]):
         x, zd, thd = states[k, 0], states[k, 1], states[k, 2]
         cp, sp = math.cos(-thd), math.sin(-thd)
-        g = np.zeros(basis.shape[1])
+        g[:] = 0.0
         tid = table_id[k]
         for i in range(n):
             X = scm_x[i]
@@ -120,14 +122,14 @@ class TableKernel:
         self.basis = np.ascontiguousarray(_pitch_basis(self.scm_x))
         self.body = np.array([vehicle.mass, vehicle.inertia[1], vehicle.gravity, -vehicle.cg_z])
         self.z = np.ascontiguousarray(t0.z)
-        self.z_range = t0.z_range
 
     def forces(self, states, table_id, scale):
         """(tau (N, 3), f (N, n), z_scm (N, n)) at Drake states (N, >= 3); f unscaled."""
         states = np.ascontiguousarray(states, float)
         n = len(states)
         tau, f, z = np.empty((n, 3)), np.empty((n, len(self.scm_x))), np.empty((n, len(self.scm_x)))
-        _forces(self.coef, self.grid, self.z, self.scm_x, self.basis, table_id, scale, states, tau, f, z)
+        _forces(self.coef, self.grid, self.z, self.scm_x, self.basis, table_id, scale, states,
+                tau, f, z)
         return tau, f, z
 
     def derivatives(self, states, table_id, scale, xdot=None, z=None):

@@ -71,8 +71,8 @@ def _kernel(cfg, ds):
     if key not in _KERNELS:
         if len(_KERNELS) >= 8:
             _KERNELS.pop(next(iter(_KERNELS)))
-        _KERNELS[key] = (tuple(ds.values()),
-                         TableKernel(cfg.vehicle, [ForceTable.from_dataset(d) for d in ds.values()]))
+        tables = [ForceTable.from_dataset(d) for d in ds.values()]
+        _KERNELS[key] = (tuple(ds.values()), TableKernel(cfg.vehicle, tables))
     return _KERNELS[key][1]
 
 
@@ -161,8 +161,8 @@ def simulate_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float | None = Non
         x = log.record(ctx)
         if x is None:
             return EventStatus.DidNothing()
-        s = x.reshape(n, 6)
-        h = -s[:, 1:2] + scm_x * np.sin(s[:, 2:3])  # SCM heights, paper z (left = right)
+        s = x.reshape(n, 6)  # SCM heights, paper z (left = right; _heights costs ~50 us here)
+        h = z_paper(s[:, 1:2]) - scm_x * np.sin(pitch_paper(s[:, 2:3]))
         if h.min() < z_range[0] or h.max() > z_range[1] or h.max() >= touchdown:
             stop.append(log.t[-1])
             return EventStatus.ReachedTermination(diagram, "SCM height limit")

@@ -13,8 +13,9 @@ force applied as J^T F): the closed-form Lagrange equations of
 :func:`maglev_drake.dynamics.vehicle.planar_accelerations`, equal to the plant's to 1e-12
 (``tests/test_table_kernel.py``), and a batched run equals the single runs, which do use the
 plant (``tests/test_batch.py``). Why not N bodies in one plant: a continuous MultibodyPlant of
-N three-joint chains costs ~6 us per vehicle per derivative (measured: 130 us for 21 vehicles),
-~20 times this system's cost per vehicle, and the sweep would be bound by it.
+10 three-joint chains alone (no force system yet) costs ~4 times this whole system's
+derivative, forces included (8.3 against 2.2 us per vehicle, ``bench/bench_table_kernel.py``),
+and the sweep would be bound by it.
 
 Output ``vehicle_states`` (6N): the state. Float only, like the single
 :class:`maglev_drake.dynamics.systems.table_force_system.TableForceSystem`.
