@@ -9,7 +9,7 @@ JOBS    ?= 2
 # may have no package lists yet: update them once and retry)
 APT     = sh -c 'apt-get install -y -q "$$0" || { apt-get update -q && apt-get install -y -q "$$0"; }'
 
-.PHONY: reproduce test bench env clean
+.PHONY: reproduce test test-fast bench env clean
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -28,6 +28,10 @@ test: $(STAMP)
 	@command -v chromium >/dev/null || $(APT) chromium >/dev/null 2>&1 || \
 		echo "note: Chromium not available: the browser check of the animation page is skipped"
 	$(BIN)/python -m pytest -n $(JOBS) -q
+
+# the unit-level checks only (no test marked slow): the edit-test loop
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -n $(JOBS) -q -m "not slow"
 
 bench: $(STAMP)
 	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done

@@ -18,9 +18,9 @@ from matplotlib.image import imread
 from maglev_drake.config import load_config
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-pytestmark = pytest.mark.skipif(
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(
     CHROMIUM is None, reason="headless Chromium not found: install Debian's 'chromium' package "
-    "(make test does so with apt-get when it can) to run the browser check")
+    "(make test does so with apt-get when it can) to run the browser check")]
 
 
 def _shot(page, png, budget_ms=3000):

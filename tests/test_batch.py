@@ -23,6 +23,7 @@ def cfg(ref_cfg, ref_tables):
     return ref_cfg
 
 
+@pytest.mark.slow
 def test_batch_derivatives_equal_the_plant_diagrams(cfg):
     """Each vehicle's derivative (own speed's tables, own MMF) equals its single MultibodyPlant
     table diagram's at the same state to 1e-12 (the same physics; round-off only), and depends
@@ -104,6 +105,7 @@ def test_tasks_mix_speeds_and_bound_the_kill_loss():
     assert [len(t) for t in _tasks(todo, "table", False, 2)] == [1] * len(todo)
 
 
+@pytest.mark.slow
 def test_sweep_batches_equal_single_runs(cfg, tmp_path):
     ds = run_sweep(cfg, tmp_path, z0_mm=[36.0, 40.0, 44.0], speeds=[V], mmfs=[300.0, 320.0],
                    duration=1.0, workers=1, progress=False)

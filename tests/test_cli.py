@@ -11,7 +11,11 @@ from maglev_drake.config import load_config
 from maglev_drake.dynamics.frames import scm_heights
 
 
-def cli(*args):
+from conftest import run_cli as cli
+
+
+def process(*args):
+    """The installed entry point in a process of its own (the exit status the shell sees)."""
     return subprocess.run([sys.executable, "-m", "maglev_drake.cli", *args],
                           capture_output=True, text=True)
 
@@ -29,6 +33,7 @@ def test_modes_json_contract():
     assert out["hand_2dof_freq_hz"] == pytest.approx(f, rel=1e-9)
 
 
+@pytest.mark.slow
 def test_simulate_json_and_netcdf(tmp_path):
     nc = tmp_path / "run.nc"
     r = cli("simulate", "--model", "table", "--v", "14", "--mmf", "310", "--z0-mm", "40",
@@ -57,11 +62,12 @@ def test_simulate_out_checked_before_work(tmp_path, capsys):
     assert "folder" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_simulate_touchdown_exits_1_and_keeps_data(tmp_path):
     """A vehicle that is too heavy for its magnets sinks onto its wheels: exit 1, message,
     and the record up to that moment on disk."""
     nc = tmp_path / "sink.nc"
-    r = cli("simulate", "--model", "table", "--mmf", "150", "--z0-mm", "60", "--duration", "5",
+    r = process("simulate", "--model", "table", "--mmf", "150", "--z0-mm", "60", "--duration", "5",
             "--out", str(nc))
     assert r.returncode == 1
     assert "touchdown" in r.stderr and "Traceback" not in r.stderr
@@ -87,7 +93,7 @@ def test_bad_input_exits_2_naming_the_field(args, field):
 
 @pytest.mark.slow
 def test_reproduce_quick_writes_the_report(tmp_path):
-    r = cli("reproduce", "--quick", "--out", str(tmp_path))
+    r = process("reproduce", "--quick", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr[-2000:]
     claims = json.loads((tmp_path / "claims.json").read_text())
     assert len(claims) >= 20 and all({"claim", "paper", "model", "holds"} <= set(c)

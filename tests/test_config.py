@@ -1,9 +1,8 @@
 """Configuration: the reference vehicle loads, bad values fail with the key named."""
 
-import subprocess
-import sys
 
 import pytest
+from conftest import run_cli
 
 from maglev_drake.config import ConfigError, from_dict, load_config
 
@@ -52,11 +51,9 @@ def test_user_file_layers_over_reference(tmp_path):
 def test_cli_bad_config_exits_2_without_traceback(tmp_path):
     f = tmp_path / "bad.toml"
     f.write_text("[ground]\nlateral_gap = -0.1\n")
-    r = subprocess.run([sys.executable, "-m", "maglev_drake.cli", "equilibrium", "--config",
-                        str(f)], capture_output=True, text=True)
+    r = run_cli("equilibrium", "--config", f)
     assert r.returncode == 2
     assert "ground.lateral_gap" in r.stderr and "must be > 0" in r.stderr
     assert "Traceback" not in r.stderr
-    r = subprocess.run([sys.executable, "-m", "maglev_drake.cli", "equilibrium", "--config",
-                        str(tmp_path / "missing.toml")], capture_output=True, text=True)
+    r = run_cli("equilibrium", "--config", tmp_path / "missing.toml")
     assert r.returncode == 2 and "does not exist" in r.stderr

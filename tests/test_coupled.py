@@ -51,6 +51,7 @@ def test_coupling_table_matches_exact(system):
     np.testing.assert_array_equal(tab(delta, [0.2] * 4), tab.exact(delta, [0.2] * 4))
 
 
+@pytest.mark.slow
 def test_coupling_table_disk_cache(tmp_path, system):
     """CouplingTable.cached builds the table once and writes it; later calls read the same
     coefficients bit for bit; a damaged file is rebuilt."""
@@ -93,6 +94,7 @@ def test_power_balance_instantaneous(system):
         assert abs(p_mech + joule + d_energy) < 1e-10 * joule
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ramp", [False, True])
 def test_power_balance_along_run(ramp):
     """Integrated over a 0.1 s run of the full diagram from a zero start (trapezoid rule on a
@@ -160,6 +162,7 @@ def _held_vehicle(coils, x0, z, v, source=None):
     return diagram, ctx, sys, logs
 
 
+@pytest.mark.slow
 def test_converges_to_steady_state_tables():
     """Vehicle held at z = 40 mm, zero start: after 12 tau the mean forces over one pitch match
     force_tables.steady_forces within 0.1 % (fz per SCM, total drag, Joule loss; brief: 1 %)."""

@@ -148,6 +148,7 @@ def test_recording_equals_direct_evaluation(damping):
                                    atol=1e-9 * np.abs(ref).max(), err_msg=name)
 
 
+@pytest.mark.slow
 def test_batched_coupled_equals_single_runs():
     """N vehicles of different speed, MMF and z(0) in one diagram: per-case status, message and
     the sweep metrics equal the single runs' within 1e-6 relative (they are the same fixed RK5
@@ -193,6 +194,7 @@ def test_coupled_step_resolves_the_coil_period(ref_cfg):
     assert res.stats["steps"] >= 0.05 / (p / 240.0) - 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("offsets", [False, True])
 def test_cut_coil_line_is_the_same_run(monkeypatch, offsets):
     """simulate() keeps only the coils a run can reach (coils_reached: 76 of 556 for 1 s at

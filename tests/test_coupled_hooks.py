@@ -111,6 +111,7 @@ def test_offsets_zero_equal_none(system):
                                rtol=0, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_uniform_offset_is_a_shifted_vehicle(system):
     """Coils all raised by delta (paper z down: delta < 0 is up) act on the vehicle at z as the
     plain line on the vehicle at z - delta: evaluation, steady currents and a 0.2 s run of the
@@ -141,6 +142,7 @@ def test_uniform_offset_is_a_shifted_vehicle(system):
     assert z_end[0][1] == pytest.approx(z_end[1][1], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_steady_currents_with_irregular_offsets():
     """Random per-coil offsets (1 mm rms): the held-pose steady state is exact, so a vehicle held
     at 40 mm and started from it stays on it: after 0.05 s the currents equal

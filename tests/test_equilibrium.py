@@ -1,11 +1,10 @@
 """Theory equilibrium (paper §3) and the validation statements of the calibrated vehicle."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import run_cli
 from numpy.testing import assert_allclose
 
 from maglev_drake.em.equilibrium import cubic_equilibrium, equilibria, total_levitation
@@ -69,8 +68,8 @@ def test_rear_scms_carry_more_than_front(ref_tables):
 
 
 def test_equilibrium_cli_json():
-    r = subprocess.run([sys.executable, "-m", "maglev_drake.cli", "equilibrium", "--json"],
-                       capture_output=True, text=True, check=True)
+    r = run_cli("equilibrium", "--json")
+    assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     rows = out["z0_mm"]
     assert len(rows) == 9

@@ -7,11 +7,10 @@ an eigen-decomposition of a one-period Jacobian, the other a fit of hundreds of 
 """
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import run_cli
 
 from maglev_drake.studies.floquet import floquet_modes
 from maglev_drake.studies.free_vibration import free_vibration
@@ -24,6 +23,7 @@ C_CURE = 450.0
 POINTS = [(9.5, 310.0, -1, 10.0), (14.0, 310.0, +1, 10.0), (20.0, 310.0, +1, 8.0)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("v, mmf, sign, duration", POINTS)
 def test_floquet_matches_free_vibration(ref_cfg, v, mmf, sign, duration):
     """Frequencies within 1 %, growth rates within 10 % (issue 8, item 3). The free vibration
@@ -77,6 +77,7 @@ def test_zero_damping_leaves_the_coupled_diagram_unchanged(ref_cfg):
     assert d1.HasOutputPort("damper_power") and not d0.HasOutputPort("damper_power")
 
 
+@pytest.mark.slow
 def test_skyhook_cures_the_growing_beat(ref_cfg):
     """With C_CURE (the smallest c giving zeta >= 2 % for both modes at 14 m/s, 310 kAt, from
     bench/bench_floquet.py, rounded up) both modes decay in the Floquet analysis and in the
@@ -90,11 +91,10 @@ def test_skyhook_cures_the_growing_beat(ref_cfg):
         assert abs(b["sigma_per_s"] / a["sigma_per_s"] - 1) < 0.10
 
 
-def _cli(*args):
-    return subprocess.run([sys.executable, "-m", "maglev_drake.cli", *args],
-                          capture_output=True, text=True)
+_cli = run_cli
 
 
+@pytest.mark.slow
 def test_cli_modes_coupled_json():
     r = _cli("modes", "--model", "coupled", "--v", "14", "--mmf", "310", "--json")
     assert r.returncode == 0, r.stderr
@@ -106,6 +106,7 @@ def test_cli_modes_coupled_json():
     assert set(out["trim"]) >= {"z_m", "pitch_rad"}
 
 
+@pytest.mark.slow
 def test_cli_modes_coupled_without_levitation(capsys):
     """Below the levitation speed (5 m/s: the weight exceeds the lift at every height) the
     modes are null, as in `stability`."""
@@ -130,6 +131,7 @@ def test_cli_rejects_bad_damping(args, key, capsys):
     assert key in err.err and err.out == ""
 
 
+@pytest.mark.slow
 def test_floquet_6dof_body_gives_the_3dof_modes(ref_cfg):
     """The floating body on guide-wheel bushings (dof=6) and the joint chain (dof=3) are two
     Drake mechanisms of the same vertical-plane motion: the symmetric forces leave y, roll and
@@ -141,6 +143,7 @@ def test_floquet_6dof_body_gives_the_3dof_modes(ref_cfg):
                                    [ma["f_hz"], ma["sigma_per_s"]], rtol=1e-6)
 
 
+@pytest.mark.slow
 def test_simulate_with_skyhook_decays_and_reports_power(ref_cfg):
     """`simulate --model coupled --damping C` from z(0) = 40 mm: without dampers this beat grows
     (envelope +0.17 1/s, README); with C_CURE (sigma -0.29, -0.43 1/s) the swing of z in the

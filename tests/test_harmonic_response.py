@@ -68,6 +68,7 @@ def _independent_mean_fz(cfg, v, z):
     return np.array(out)
 
 
+@pytest.mark.slow
 def test_steady_forces_and_H0_against_displaced_steady_state(ref_cfg):
     """Mean forces with each SCM at its own height, and H(0) against central differences
     (step 10 um) of them with ONE SCM displaced at a time, from the force tables' method.
@@ -152,6 +153,7 @@ def _brute_force_column(cfg, v, z0, k0, n_period, a=2e-4, margin=1.5, samples=48
     return om, -2 * np.mean(df * np.exp(-1j * om * t), axis=-1) / a
 
 
+@pytest.mark.slow
 def test_H_against_brute_force_time_domain(ref_cfg):
     """Column 1 (front SCM heaving: its wake reaches all three others) at 2.05 Hz, 14 m/s.
 

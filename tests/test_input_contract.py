@@ -38,6 +38,7 @@ def _run(argv):
     return rc, out.getvalue(), err.getvalue()
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.data())

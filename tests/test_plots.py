@@ -87,6 +87,7 @@ def test_plot_spectra_without_modes(tmp_path):
     assert_allclose(vertical_markers(fig.axes[1]), V / P * np.arange(1, 6))
 
 
+@pytest.mark.slow
 def test_plot_compare(tmp_path):
     a, b = synthetic_run("table"), synthetic_run("coupled", scale=0.5)
     fig = plots.plot_compare(a, b, ["table", "coupled"], path=tmp_path / "c.png",

@@ -283,6 +283,7 @@ def real_runs():
     return {m: simulate(cfg, m, 14.0, 310.0, 40.0).dataset for m in ("table", "coupled")}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model, modal_hz", [("table", None), ("table", [2.0, 2.4]),
                                              ("coupled", None)])
 def test_run_summary_equals_the_full_fft_reference_on_real_runs(real_runs, model, modal_hz):

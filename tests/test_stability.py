@@ -1,11 +1,10 @@
 """Heave-pitch modes from H(Omega): trim, eigen solution, variants, energy balance, map, CLI."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
+from conftest import run_cli
 import scipy.linalg
 import xarray as xr
 from numpy.testing import assert_allclose
@@ -103,6 +102,7 @@ def test_variants(ref_cfg, trim):
         assert abs(f - ref) < 0.1 * ref
 
 
+@pytest.mark.slow
 def test_skyhook_damping_and_minimum(ref_cfg):
     """Growth falls monotonically with the skyhook c; the minimum c for zeta >= 2 % over two
     points gives zeta >= 2 % at both and less than 2 % at the worst with 2 N s/m less."""
@@ -115,6 +115,7 @@ def test_skyhook_damping_and_minimum(ref_cfg):
     assert min(md["zeta"] for md in st.harmonic_modes(ref_cfg, r["v_mps"], MMF, c - 2.0)) < 0.02
 
 
+@pytest.mark.slow
 def test_map_onset_and_levitation(ref_cfg, tmp_path):
     """8 m/s cannot carry the weight (marked, not dropped); the levitation speed and the onset
     of mode 1 lie between 8 and 12 m/s, found to 0.05 m/s; the figures are written."""
@@ -136,11 +137,10 @@ def test_map_onset_and_levitation(ref_cfg, tmp_path):
     json.dumps(st.map_summary(ds, cross), allow_nan=False)
 
 
-def cli(*args):
-    return subprocess.run([sys.executable, "-m", "maglev_drake.cli", *args],
-                          capture_output=True, text=True)
+cli = run_cli
 
 
+@pytest.mark.slow
 def test_cli_stability_json_and_out(tmp_path):
     r = cli("stability", "--v", "8,14", "--mmf", "310", "--json", "--out", str(tmp_path))
     assert r.returncode == 0, r.stderr[-2000:]

@@ -41,6 +41,7 @@ def local(ref_cfg, tmp_path_factory):
     return out, run_sweep(ref_cfg, out, workers=2, keep_series=True, progress=False, **GRID)
 
 
+@pytest.mark.slow
 def test_results_complete_and_failure_recorded(local, ref_cfg):
     out, ds = local
     assert dict(ds.sizes) == {"z0": 2, "v": 1, "mmf": 2}
@@ -83,6 +84,7 @@ def test_results_complete_and_failure_recorded(local, ref_cfg):
         assert "z" in s and s.sizes["time"] > 10
 
 
+@pytest.mark.slow
 def test_rerun_computes_nothing(local, ref_cfg):
     out, ds = local
     before = {p: p.stat().st_mtime_ns for p in (out / "cases").glob("*.json")}
@@ -92,6 +94,7 @@ def test_rerun_computes_nothing(local, ref_cfg):
     xr.testing.assert_equal(again[list(METRICS)], ds[list(METRICS)])
 
 
+@pytest.mark.slow
 def test_worker_exception_recorded_then_retried(ref_cfg, tmp_path):
     grid = {**GRID, "z0_mm": [38.0], "mmfs": [300.0]}
     ds = run_sweep(ref_cfg, tmp_path, workers=1, case_fn=failing_case, progress=False, **grid)
@@ -103,6 +106,7 @@ def test_worker_exception_recorded_then_retried(ref_cfg, tmp_path):
     assert again.attrs["cases_computed"] == 1 and again.status.item() == "ok"
 
 
+@pytest.mark.slow
 def test_workers_recycled(ref_cfg, tmp_path, monkeypatch):
     """8 cases, 1 worker replaced every 2 cases: 4 processes, and no hang (CPython #115634)."""
     import maglev_drake.studies.sweep as sweep
@@ -115,6 +119,7 @@ def test_workers_recycled(ref_cfg, tmp_path, monkeypatch):
     assert len(set(ds.message.values.ravel())) == 4
 
 
+@pytest.mark.slow
 def test_plots(local, tmp_path):
     from maglev_drake.output.plots_sweep import plot_sweep
 
@@ -125,6 +130,7 @@ def test_plots(local, tmp_path):
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_resume_after_sigkill(tmp_path):
     out = tmp_path / "sweep"
     cmd = [sys.executable, "-m", "maglev_drake.cli", "sweep", "--z0-mm", "36:41:1",
@@ -154,6 +160,7 @@ def test_resume_after_sigkill(tmp_path):
     assert sorted(p.name for p in out.glob("fig*.png")) == ["fig12_mmf310.png"]
 
 
+@pytest.mark.slow
 def test_dask_equals_local(ref_cfg, tmp_path):
     """A Dask task is the local worker's batch: the same results, bitwise."""
     from distributed import LocalCluster

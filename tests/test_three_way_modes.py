@@ -23,6 +23,7 @@ from maglev_drake.studies.floquet import floquet_modes
 from maglev_drake.studies.stability import harmonic_modes
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("v, mmf, damping", [(14.0, 310.0, 0.0), (14.0, 310.0, 450.0),
                                              (9.5, 310.0, 0.0), (100.0, 310.0, 0.0)])
 def test_harmonic_matches_floquet(ref_cfg, v, mmf, damping):
