@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import gc
 import importlib
+import math
 import sys
 import threading
 import traceback
@@ -246,28 +247,22 @@ def _simulate_args(p):
     p.add_argument("--coil-offsets-mm", default=None, metavar="SIGMA[:SEED]",
                    help="ground-coil vertical offsets drawn from N(0, SIGMA^2) mm (seed 0)")
     p.add_argument("--coil-offsets", default=None, metavar="FILE.csv",
-                   help="measured ground-coil offsets, mm, one per line from the rearmost coil")
+                   help="measured ground-coil offsets: CSV with header offset_mm (mm, down) "
+                        "and optionally coil (index, 0 = rearmost); unlisted coils 0")
 
 
 def _animate(args) -> int:
     """Write a run (simulated now, or replayed ``--from`` a NetCDF record) as one HTML page."""
-    import xarray as xr
-
     from maglev_drake.output.animation import write_animation
     from maglev_drake.studies.simulate import check_run, simulate
 
     cfg = load_config(args.config)
     check_out_file("--out", args.out, (".html",))
-    if not args.scale > 0:
-        raise ConfigError("--scale", args.scale, "must be > 0")
+    if not (math.isfinite(args.scale) and 0 < args.scale <= SCALE_MAX):
+        raise ConfigError("--scale", args.scale, f"must be a factor in (0, {SCALE_MAX:g}]")
     status, message = "ok", ""
     if args.from_:
-        if not Path(args.from_).is_file():
-            raise ConfigError("--from", args.from_, "must be an existing NetCDF run record")
-        with xr.open_dataset(args.from_, engine="h5netcdf") as f:
-            ds = f.load()
-        if not {"z", "pitch"} <= set(ds.data_vars) or "v_mps" not in ds.attrs:
-            raise ConfigError("--from", args.from_, "must be a run written by simulate --out")
+        ds = _read_run_record("--from", args.from_)
     else:
         check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, 3,
                   names=OPTION_NAMES)
@@ -280,6 +275,48 @@ def _animate(args) -> int:
     if status != "ok":
         raise RunStopped(f"{status}: {message} (the page shows the run up to then)")
     return 0
+
+
+# largest heave/pitch exaggeration of `animate` (x 1000 puts a 1 mm oscillation at 1 m)
+SCALE_MAX = 1000.0
+
+
+def _read_run_record(key: str, path):
+    """The run record (NetCDF of ``simulate --out``) at ``path``, loaded; ConfigError naming
+    ``key`` for a missing file, a file that is not NetCDF, or a NetCDF file of another kind."""
+    import xarray as xr
+
+    what = "must be a NetCDF run record written by simulate --out"
+    p = Path(path)
+    if not p.is_file():
+        raise ConfigError(key, str(path), f"{what} (no such file)")
+    with open(p, "rb") as f:
+        head = f.read(8)
+    if head != b"\x89HDF\r\n\x1a\n":  # NetCDF-4 is HDF5; h5netcdf reads no other kind
+        raise ConfigError(key, str(path), f"{what} (this file is not NetCDF-4/HDF5)")
+    try:
+        with xr.open_dataset(p, engine="h5netcdf") as f:
+            ds = f.load()
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ConfigError(key, str(path), f"{what} (it cannot be read: {type(e).__name__})") \
+            from None
+    if not {"z", "pitch"} <= set(ds.data_vars) or not {"v_mps", "mmf_kat"} <= set(ds.attrs) \
+            or ds.sizes.get("time", 0) < 2:
+        raise ConfigError(key, str(path), f"{what} (it has no z, pitch, time and v_mps, mmf_kat)")
+    import numpy as np
+
+    try:
+        t, z, pitch = (np.asarray(ds[k].values, float) for k in ("time", "z", "pitch"))
+        v, mmf = float(ds.attrs["v_mps"]), float(ds.attrs["mmf_kat"])
+    except (TypeError, ValueError):
+        t = z = pitch = np.array([np.nan])
+        v = mmf = np.nan
+    if not (np.all(np.isfinite(t)) and np.all(np.diff(t) > 0) and np.all(np.isfinite(z))
+            and np.all(np.isfinite(pitch)) and z.shape == pitch.shape == t.shape
+            and np.isfinite(mmf) and np.isfinite(v) and v > 0):
+        raise ConfigError(key, str(path), f"{what} (its time, z, pitch or v_mps, mmf_kat are "
+                                          "not a finite record of increasing time)")
+    return ds
 
 
 def _animate_args(p):

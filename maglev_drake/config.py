@@ -289,11 +289,19 @@ def check_mmf(key: str, mmf: Any) -> float:
     return float(mmf)
 
 
+# Largest skyhook damping c per damper (N s/m): about half the critical damping of the reference
+# heave mode per damper (2 m omega / 8 = 9.2e3 at 2 Hz, 2935 kg; the modes reach zeta ~ 0.5-0.9).
+# Past ~8e3 the modes near overdamping are no longer followed by the modal analysis (`stability`,
+# `modes --model coupled`: measured converging for v 6-60 m/s x MMF 150-1000 kAt up to 6e3), and
+# a skyhook beyond critical damping is no design of this vehicle.
+DAMPING_MAX = 5e3
+
+
 def check_damping(key: str, c: Any) -> float:
-    """A skyhook damping c (N s/m per SCM position and side): finite and >= 0."""
+    """A skyhook damping c (N s/m per SCM position and side): finite, in [0, DAMPING_MAX]."""
     if isinstance(c, bool) or not isinstance(c, (int, float, np.floating, np.integer)) or \
-            not (math.isfinite(c) and c >= 0):
-        raise ConfigError(key, c, "must be a finite damping c >= 0 N s/m")
+            not (math.isfinite(c) and 0 <= c <= DAMPING_MAX):
+        raise ConfigError(key, c, f"must be a damping c in [0, {DAMPING_MAX:g}] N s/m")
     return float(c)
 
 

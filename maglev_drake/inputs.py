@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -75,10 +76,16 @@ def check_count(key: str, n: Any, lo: int, hi: int, what: str = "") -> int:
 
 
 def _writable_dir(key: str, path: str, d: Path, why: str) -> None:
+    """Refuse ``path`` unless ``d`` is a folder in which an entry can be created: tried by
+    creating (and removing) an empty temporary folder there. ``os.access`` is not enough: it
+    says yes to root everywhere, also in /proc or on a read-only file system."""
     if not d.is_dir():
         raise ConfigError(key, path, f"{why}: {d} is not a folder")
-    if not os.access(d, os.W_OK | os.X_OK):
-        raise ConfigError(key, path, f"{why}: folder {d} is not writable")
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".maglev-drake-probe-", dir=d))
+    except OSError as e:
+        raise ConfigError(key, path, f"{why}: nothing can be created in folder {d} "
+                                     f"({e.strerror or type(e).__name__})") from None
 
 
 def check_out_file(key: str, path: Any, suffixes: tuple[str, ...] = (".nc",)) -> Path:

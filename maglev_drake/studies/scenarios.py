@@ -13,8 +13,9 @@ of the drag (reported as a positive force, -F_x of both sides) from its pre-quen
 **Irregularity** (``simulate --coil-offsets-mm SIGMA[:SEED]`` or ``--coil-offsets FILE.csv``):
 each ground coil j of the line is shifted vertically by delta_j (paper z down), drawn
 independently from N(0, sigma^2) with a seeded generator (numpy default_rng(seed)), or read
-from a CSV (one offset in mm per line, coil 0 = the rearmost coil of the line first; a
-shorter list leaves the remaining coils at 0). Both sides get the same offsets (left = right).
+from a CSV whose header names its columns: ``offset_mm`` and optionally ``coil`` (the coil
+index, 0 = the rearmost coil of the line; without it the rows are coils 0, 1, ...; coils not
+listed stay at 0; :func:`read_offsets`). Both sides get the same offsets (left = right).
 The coupled model uses M_jk = M(x_k - x_j, z_k - delta_j) exactly. The table model has no
 coils; its approximation (:class:`maglev_drake.em.coil_offsets.OffsetProfile`) shifts each
 SCM's table height by the offset interpolated linearly between the two coils around it.
@@ -78,27 +79,68 @@ def parse_offsets(text: str, n_coils: int) -> np.ndarray:
     return random_offsets(sigma, seed, n_coils)
 
 
-def read_offsets(path, n_coils: int) -> np.ndarray:
-    """Offsets (m) from a CSV of one value in mm per line (a non-numeric first line is a header),
-    coil 0 first, padded with zeros to ``n_coils``."""
+OFFSET_COLUMNS = ("coil", "offset_mm")
+OFFSET_FILE_MAX_BYTES = 1_000_000
+
+
+def _offset_rows(path) -> list[list[str]]:
+    """The CSV rows of an offsets file (blank and ``#`` lines left out), header first; a
+    missing, binary, non-UTF-8 or oversized file is refused."""
+    key = "--coil-offsets"
     p = Path(path)
     if not p.is_file():
-        raise ConfigError("--coil-offsets", str(path), "must be an existing CSV file")
-    rows = [r for r in csv.reader(p.read_text().splitlines()) if r and r[0].strip()]
-    vals = []
-    for k, r in enumerate(rows):
+        raise ConfigError(key, str(path), "must be an existing CSV file")
+    if p.stat().st_size > OFFSET_FILE_MAX_BYTES:
+        raise ConfigError(key, str(path), f"is over {OFFSET_FILE_MAX_BYTES // 1000} kB: "
+                                          "not an offsets CSV")
+    data = p.read_bytes()
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        text = None
+    if text is None or "\x00" in text:
+        raise ConfigError(key, str(path), "is not a text (UTF-8) CSV file")
+    lines = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    return [[c.strip() for c in r] for r in csv.reader(lines)]
+
+
+def read_offsets(path, n_coils: int) -> np.ndarray:
+    """Offsets (m) from a CSV with a header naming its columns: ``offset_mm`` (mm, paper z
+    down) and optionally ``coil`` (the coil index, 0 = the rearmost coil of the line, each at
+    most once); without ``coil`` the rows are coils 0, 1, 2, ... Coils not listed get 0.
+    Blank lines and lines starting with ``#`` are ignored."""
+    key = "--coil-offsets"
+    rows = _offset_rows(path)
+    form = (f"must be a CSV whose first line names the columns {OFFSET_COLUMNS[1]} and "
+            f"optionally {OFFSET_COLUMNS[0]} (coil index 0..{n_coils - 1})")
+    if not rows or not set(rows[0]) <= set(OFFSET_COLUMNS) or "offset_mm" not in rows[0] \
+            or len(set(rows[0])) != len(rows[0]):
+        raise ConfigError(key, str(path), f"{form}; its header is {rows[0] if rows else []!r}")
+    head, body = rows[0], rows[1:]
+    if not 0 < len(body) <= n_coils:
+        raise ConfigError(key, str(path), f"must list 1..{n_coils} coils, has {len(body)} rows")
+    out = np.zeros(n_coils)
+    seen = set()
+    for k, r in enumerate(body):
+        where = f"row {k + 1} after the header ({','.join(r)!r})"
+        if len(r) != len(head):
+            raise ConfigError(key, str(path), f"{where} has {len(r)} fields, the header "
+                                              f"{len(head)}")
+        rec = dict(zip(head, r))
         try:
-            vals.append(float(r[-1]))
+            j = int(rec["coil"]) if "coil" in rec else k
+            mm = float(rec["offset_mm"])
         except ValueError:
-            if k == 0:
-                continue  # header
-            raise ConfigError("--coil-offsets", str(path),
-                              f"line {k + 1} ({r!r}) is not a number in mm") from None
-    a = np.asarray(vals, float)
-    if not (0 < len(a) <= n_coils and np.all(np.isfinite(a)) and np.all(np.abs(a) <= 50)):
-        raise ConfigError("--coil-offsets", str(path),
-                          f"must hold 1..{n_coils} finite offsets of at most 50 mm")
-    return 1e-3 * np.concatenate([a, np.zeros(n_coils - len(a))])
+            raise ConfigError(key, str(path), f"{where}: coil must be an integer and "
+                                              "offset_mm a number") from None
+        if not 0 <= j < n_coils or j in seen:
+            raise ConfigError(key, str(path), f"{where}: coil {j} "
+                              + ("appears twice" if j in seen else f"is not in 0..{n_coils - 1}"))
+        if not (math.isfinite(mm) and abs(mm) <= 50):
+            raise ConfigError(key, str(path), f"{where}: offset must be finite, at most 50 mm")
+        seen.add(j)
+        out[j] = mm
+    return 1e-3 * out
 
 
 def line_coils(cfg: Config) -> tuple[float, int]:
