@@ -1,8 +1,12 @@
 """Fuzz the CLI's error boundary: mutated configurations and arguments against the contract.
 
-Every input is a command line of ``maglev-drake`` (``check``, ``equilibrium``, ``modes``,
-``simulate``, ``sweep``) with mutated options (numbers tiny, huge, non-finite, negative, not
-numbers, overlong; output paths of every kind) and, often, a ``--config`` file: the reference
+Every input is a command line of ``maglev-drake`` (``check``, ``equilibrium``, ``forces``,
+``modes``, ``simulate``, ``sweep``, ``stability``, ``animate``; every option of each, with
+``simulate``'s scenario flags ``--quench``, ``--coil-offsets-mm``, ``--coil-offsets FILE`` and
+``--damping``) with mutated options (numbers tiny, huge, non-finite, negative, not numbers,
+overlong; output paths of every kind, also where nothing can be created; input files of every
+kind: offsets CSVs and run records good, malformed, binary, missing) and, often, a
+``--config`` file: the reference
 configuration mutated (a key set to another type, a huge/tiny/non-finite number, an empty,
 duplicated or resized list; keys and sections removed or unknown ones added), or a file of
 another kind (a folder, missing, a symlink loop, a FIFO, binary, Latin-1, invalid TOML, too big).
@@ -42,6 +46,7 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 ROOT = Path(__file__).resolve().parents[1]
+NOWHERE = "/proc/maglev-drake-fuzz"  # a folder in which nothing can be created, even by root
 WALL_BUDGET_S = "3"
 TIMEOUT_S = 120
 
@@ -210,14 +215,19 @@ def number_text(opt):
                      st.floats(allow_nan=True, allow_infinity=True).map(repr))
 
 
+SUFFIX = {"file": "run.nc", "html": "page.html", "dir": "outdir"}
+
+
 @st.composite
 def out_path(draw, folder: Path, kind: str):
+    """An output path of ``kind`` ("file": a run record, "html": a page, "dir": a folder)."""
     choice = draw(st.sampled_from(["good", "good", "missing_parent", "folder", "wrong_suffix",
-                                   "file_for_dir", "empty"]))
+                                   "file_for_dir", "empty", "nowhere"]))
+    name = SUFFIX[kind]
     if choice == "good":
-        return str(folder / ("run.nc" if kind == "file" else "outdir"))
+        return str(folder / name)
     if choice == "missing_parent":
-        return str(folder / "no" / "such" / ("run.nc" if kind == "file" else "d"))
+        return str(folder / "no" / "such" / (name if kind != "dir" else "d"))
     if choice == "folder":
         return str(folder)
     if choice == "wrong_suffix":
@@ -225,42 +235,162 @@ def out_path(draw, folder: Path, kind: str):
     if choice == "file_for_dir":
         (folder / "afile").write_text("x")
         return str(folder / "afile")
+    if choice == "nowhere":
+        return NOWHERE + ("" if kind == "dir" else "/" + name)
     return ""
+
+
+QUENCH = ["1:0.05", "2:0.1:0.05", "4:0:1", "3:0.2", "5:1", "0:1", "1:-1", "1:1:0", "1:x",
+          "1:1:1:1", "", "1:inf", "1:nan:1", "1", "x:1"]
+OFFSETS_MM = ["1", "1:3", "0", "0.5:7", "20", "21", "-1", "1:-1", "x", "1:2:3", "nan", "inf", ""]
+DAMPING = ["0", "450", "529", "5000", "5001", "1e12", "-1", "nan", "inf", "1e-300"]
+
+
+@st.composite
+def offsets_file(draw, folder: Path):
+    """(path, certainly bad) of a --coil-offsets CSV."""
+    kind = draw(st.sampled_from(["named", "plain", "named", "header_abc", "no_header",
+                                 "coil_range", "coil_dup", "binary", "empty", "missing",
+                                 "folder", "huge", "nan", "short_row"]))
+    p = folder / "offsets.csv"
+    good = {"named": "coil,offset_mm\n3,-1.5\n0,0.5\n", "plain": "offset_mm\n1\n-2\n0.5\n"}
+    bad = {"header_abc": "a,b,c\n1,2,3\n", "no_header": "1\n2\n", "coil_range":
+           "coil,offset_mm\n-5,1\n", "coil_dup": "coil,offset_mm\n1,1\n1,2\n",
+           "empty": "", "huge": "offset_mm\n1e300\n", "nan": "offset_mm\nnan\n",
+           "short_row": "coil,offset_mm\n1\n"}
+    if kind in good or kind in bad:
+        p.write_text(good.get(kind, bad.get(kind)))
+    elif kind == "binary":
+        p.write_bytes(draw(st.binary(min_size=1, max_size=200)) + b"\xff\x00")
+    elif kind == "missing":
+        return str(folder / "none.csv"), True
+    elif kind == "folder":
+        return str(folder), True
+    return str(p), kind not in good
+
+
+def _run_record(path: Path, n: int = 401, fs: float = 2000.0, **changes) -> None:
+    """A synthetic run record like ``simulate --out`` writes (0.2 s by default)."""
+    import numpy as np
+    import xarray as xr
+
+    t = np.arange(n) / fs
+    ds = xr.Dataset({"z": ("time", 0.038 + 0.002 * np.sin(12.7 * t)),
+                     "pitch": ("time", -0.002 + 0.002 * np.sin(14.8 * t))},
+                    coords={"time": t}, attrs={"v_mps": 14.0, "mmf_kat": 310.0,
+                                               "model": "synthetic", "z0_mm": 40.0})
+    for k, v in changes.items():
+        if k in ds:
+            ds[k] = ("time", v)
+        else:
+            ds.attrs[k] = v
+    ds.to_netcdf(path, engine="h5netcdf")
+
+
+@st.composite
+def run_record(draw, folder: Path):
+    """(path, certainly bad) of an ``animate --from`` file."""
+    kind = draw(st.sampled_from(["good", "good", "text", "binary", "missing", "folder",
+                                 "other_netcdf", "nan", "one_sample", "flat_time", "bad_attr"]))
+    p = folder / "record.nc"
+    if kind == "good":
+        _run_record(p)
+    elif kind == "text":
+        p.write_text("time,z,pitch\n0,0.04,0\n")
+    elif kind == "binary":
+        p.write_bytes(draw(st.binary(min_size=1, max_size=300)))
+    elif kind == "missing":
+        return str(folder / "none.nc"), True
+    elif kind == "folder":
+        return str(folder), True
+    elif kind == "other_netcdf":
+        import xarray as xr
+        xr.Dataset({"a": ("t", [1.0, 2.0])}).to_netcdf(p, engine="h5netcdf")
+    elif kind == "nan":
+        import numpy as np
+        _run_record(p, z=np.full(401, np.nan))
+    elif kind == "one_sample":
+        _run_record(p, n=1)
+    elif kind == "flat_time":
+        import numpy as np
+        _run_record(p, n=3, time=np.zeros(3))
+    else:
+        _run_record(p, v_mps="fast")
+    return str(p), kind != "good"
+
+
+OPTIONS = {
+    "check": [], "equilibrium": [], "forces": ["--out"],
+    "modes": ["--v", "--mmf", "--dof", "--model", "--damping"],
+    "simulate": ["--v", "--mmf", "--z0-mm", "--duration", "--dof", "--model", "--out",
+                 "--damping", "--quench", "--coil-offsets-mm", "--coil-offsets"],
+    "sweep": ["--v", "--mmf", "--z0-mm", "--duration", "--workers", "--scheduler", "--out",
+              "--model"],
+    "stability": ["--v", "--mmf", "--damping", "--out"],
+    "animate": ["--model", "--v", "--mmf", "--z0-mm", "--duration", "--from", "--scale"],
+}
+PLAUSIBLE_STABILITY_V = ["14", "8,14", "10:20:5", "13", "0:1000:0.001", "20:10:2", "5"]
+
+
+def _option_value(draw, folder: Path, cmd: str, opt: str):
+    """(value text, certainly bad) of one option of ``cmd``."""
+    if opt == "--dof":
+        return draw(st.sampled_from(["3", "6", "4", "x"])), False
+    if opt == "--model":
+        return draw(st.sampled_from(["table", "mean", "coupled", "magic"])), False
+    if opt == "--out":
+        kind = {"simulate": "file", "animate": "html"}.get(cmd, "dir")
+        return draw(out_path(folder, kind)), False
+    if opt == "--workers":
+        return draw(st.sampled_from(["1", "2", "0", "-1", "10000000", "x"])), False
+    if opt == "--scheduler":
+        return draw(st.sampled_from(["tcp://127.0.0.1:9", "tcp://x:y", "", "inproc://"])), False
+    if opt == "--damping":
+        v = draw(st.one_of(st.sampled_from(DAMPING), number_text(opt)))
+        return v, v in ("5001", "1e12", "-1", "nan", "inf")
+    if opt == "--quench":
+        return draw(st.one_of(st.sampled_from(QUENCH), st.text(max_size=12))), False
+    if opt == "--coil-offsets-mm":
+        return draw(st.one_of(st.sampled_from(OFFSETS_MM), st.text(max_size=12))), False
+    if opt == "--coil-offsets":
+        return draw(offsets_file(folder))
+    if opt == "--from":
+        return draw(run_record(folder))
+    if opt == "--scale":
+        v = draw(st.one_of(st.sampled_from(["50", "1", "20", "1000", "1001", "0"]),
+                           number_text(opt)))
+        return v, v in ("inf", "-inf", "nan", "1e400", "0", "-1", "1001")
+    if cmd == "stability" and opt == "--v":
+        return draw(st.one_of(st.sampled_from(PLAUSIBLE_STABILITY_V), number_text(opt))), False
+    return draw(number_text(opt)), False
 
 
 @st.composite
 def cli_input(draw, folder: Path):
     """(argv, certainly bad) of one command line."""
     cmd = draw(st.sampled_from(["check"] * 4 + ["equilibrium", "modes", "modes", "simulate",
-                                                "simulate", "sweep"]))
+                                                "simulate", "simulate", "sweep", "stability",
+                                                "stability", "animate", "animate", "forces"]))
     argv = [cmd]
     cfg, bad = draw(config_file(folder))
     if cfg is not None:
         argv += ["--config", cfg]
-    opts = {"check": [], "equilibrium": [], "modes": ["--v", "--mmf", "--dof"],
-            "simulate": ["--v", "--mmf", "--z0-mm", "--duration", "--dof", "--model", "--out"],
-            "sweep": ["--v", "--mmf", "--z0-mm", "--duration", "--workers", "--scheduler",
-                      "--out"]}[cmd]
-    chosen = draw(st.lists(st.sampled_from(opts), unique=True, max_size=3)) if opts else []
-    if cmd == "simulate" and "--duration" not in chosen:  # mostly short runs, so some succeed
+    opts = OPTIONS[cmd]
+    chosen = draw(st.lists(st.sampled_from(opts), unique=True, max_size=4)) if opts else []
+    if cmd in ("simulate", "animate") and "--duration" not in chosen:  # mostly short runs
         chosen.append("--duration")
+    if cmd == "stability" and "--v" not in chosen:  # required
+        chosen.append("--v")
     for opt in chosen:
-        if opt == "--dof":
-            argv += [opt, draw(st.sampled_from(["3", "6", "4", "x"]))]
-        elif opt == "--model":
-            argv += [opt, draw(st.sampled_from(["table", "mean", "coupled", "magic"]))]
-        elif opt == "--out":
-            argv += [opt, draw(out_path(folder, "file" if cmd == "simulate" else "dir"))]
-        elif opt == "--workers":
-            argv += [opt, draw(st.sampled_from(["1", "2", "0", "-1", "10000000", "x"]))]
-        elif opt == "--scheduler":
-            argv += [opt, draw(st.sampled_from(["tcp://127.0.0.1:9", "tcp://x:y", "", "inproc://"]))]
-        else:
-            argv += [opt, draw(number_text(opt))]
-    if cmd in ("check", "equilibrium", "modes", "simulate") and draw(st.booleans()):
+        value, certainly_bad = _option_value(draw, folder, cmd, opt)
+        argv.append(f"{opt}={value}")  # one token: a value starting with - is not an option
+        bad = bad or certainly_bad
+    if cmd in ("check", "equilibrium", "modes", "simulate", "stability") and draw(st.booleans()):
         argv.append("--json")
-    if cmd == "sweep" and "--out" not in argv:
+    if cmd == "sweep" and not any(a.startswith("--out") for a in argv):
         argv += ["--out", str(folder / "sweep")]
+    if cmd == "animate":
+        argv += ["--out", draw(out_path(folder, "html"))]
     return argv, bad
 
 

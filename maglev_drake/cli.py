@@ -205,6 +205,12 @@ def _scenario_kwargs(cfg, args) -> dict:
     from maglev_drake.studies import scenarios
 
     out = {}
+    if args.quench is not None and args.model != "coupled":
+        raise ConfigError("--quench", args.quench, "needs --model coupled (SCM currents as input)")
+    offsets = args.coil_offsets if args.coil_offsets is not None else args.coil_offsets_mm
+    if offsets is not None and args.model == "mean":
+        raise ConfigError("--coil-offsets" if args.coil_offsets is not None
+                          else "--coil-offsets-mm", offsets, "needs --model coupled or table")
     if args.quench is not None:
         out["quench"] = scenarios.parse_quench(args.quench, len(cfg.vehicle.scm_x))
     if args.coil_offsets_mm is not None and args.coil_offsets is not None:

@@ -49,13 +49,11 @@ def _record(cfg, duration=10.0, fs=2000.0):
 
 @pytest.fixture(scope="module")
 def pages(tmp_path_factory):
-    from pydrake.geometry import Meshcat
-
-    from maglev_drake.output.animation import write_animation
+    from maglev_drake.output.animation import static_page, write_animation
 
     d = tmp_path_factory.mktemp("animation")
     size = write_animation(load_config(None), _record(load_config(None)), d / "run.html")
-    (d / "empty.html").write_text(Meshcat().StaticHtml())
+    (d / "empty.html").write_text(static_page()[0])
     return d, size
 
 

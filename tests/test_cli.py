@@ -120,3 +120,45 @@ def test_animate_from_a_saved_run(tmp_path, capsys):
     assert "MB" in capsys.readouterr().out
     assert main(["animate", "--from", str(nc), "--out", str(tmp_path / "x.png")]) == 2
     assert main(["animate", "--from", str(tmp_path / "none.nc"), "--out", str(page)]) == 2
+
+
+def _listening_sockets():
+    """Inodes of the TCP sockets this process holds in the LISTEN state (Linux /proc)."""
+    import os
+    from pathlib import Path
+
+    mine = set()
+    for fd in Path("/proc/self/fd").iterdir():
+        try:
+            link = os.readlink(fd)
+        except OSError:
+            continue
+        if link.startswith("socket:["):
+            mine.add(link[8:-1])
+    listening = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        if Path(table).exists():
+            for row in Path(table).read_text().splitlines()[1:]:
+                f = row.split()
+                if f[3] == "0A":  # TCP_LISTEN
+                    listening.add(f[9])
+    return mine & listening
+
+
+@pytest.mark.skipif(not __import__("os").path.isdir("/proc/self/fd"), reason="needs Linux /proc")
+def test_animate_prints_its_line_only_and_leaves_no_port_open(tmp_path, capfd):
+    """Drake's Meshcat starts a server for the page: it is started without its log line and
+    closed once the page is written (no socket of this process left listening)."""
+    import numpy as np
+
+    t = np.arange(401) / 2000.0
+    xr.Dataset({"z": ("time", 0.04 + 0.001 * np.sin(12.6 * t)), "pitch": ("time", 0 * t)},
+               coords={"time": t}, attrs={"v_mps": 14.0, "mmf_kat": 310.0, "model": "table",
+                                          "z0_mm": 40.0}).to_netcdf(tmp_path / "r.nc")
+    before = _listening_sockets()
+    r = cli("animate", "--from", tmp_path / "r.nc", "--out", tmp_path / "r.html")
+    out, err = capfd.readouterr()
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.startswith("wrote ") and len(r.stdout.splitlines()) == 1
+    assert r.stderr == "" and "Meshcat" not in out + err
+    assert _listening_sockets() <= before

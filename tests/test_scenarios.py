@@ -122,3 +122,21 @@ def test_cli_scenario_flags_bad_input_exit_2(argv, capsys):
 
     assert main(["simulate", "--model", "coupled", "--duration", "0.1", *argv]) == 2
     assert "--" in capsys.readouterr().err
+
+
+def test_quench_trim_says_why_there_is_none(cfg):
+    """Without a trim the reason is a few words of physics, not the solver's message: at 310 kAt
+    the front-middle pair's loss leaves less lift than the weight at every level height (checked
+    here on the mean-force curves directly), the front pair's a pitch moment nothing balances."""
+    from maglev_drake.dynamics.mean_levitation import curves_for
+
+    c = curves_for(cfg, 14.0, 310.0)
+    weight = cfg.vehicle.mass * cfg.vehicle.gravity
+    lift = [-2.0 * np.delete(c.force(np.full(4, z)), 1).sum() for z in c.z]
+    assert max(lift) < weight
+    r2 = scenarios.quench_trim(cfg, 14.0, 310.0, 2)
+    assert r2["z_eq_m"] is None and "under the weight" in r2["reason"]
+    r1 = scenarios.quench_trim(cfg, 14.0, 310.0, 1)
+    assert r1["z_eq_m"] is None and "moment without SCM 1" in r1["reason"]
+    for r in (r1, r2):
+        assert len(r["reason"]) < 120 and "iteration" not in r["reason"]

@@ -15,11 +15,19 @@ loop; the lower loop carries the opposite), white for zero, scaled by the run's 
 (:func:`maglev_drake.em.coil_replay.replay_currents`, coils at the coupled model's positions):
 for a coupled run these are its own state to ~1e-4 of the peak; for a table or mean-force run
 they are the currents the circuit behind the tables carries on that trajectory.
+
+Quiet and closed: Drake's ``Meshcat`` always starts a websocket server (it has no offline
+mode) and logs ``Meshcat listening for connections at ...``. :func:`static_page` builds the
+scene in a Meshcat bound to the loopback interface only, with Drake's logger at WARNING while
+it starts, and drops it as soon as the page is rendered: its destructor stops the server and
+closes the port, so the command prints only its own line and leaves no port open
+(``tests/test_animation.py``).
 """
 
 from __future__ import annotations
 
 import html
+import logging
 import os
 import tempfile
 from pathlib import Path
@@ -54,7 +62,44 @@ def coil_currents(cfg: Config, ds):
 def animation_html(cfg: Config, ds, scale: float = 50.0, fps: float = 30.0,
                    window: int = 9) -> str:
     """The page's HTML for a run record ``ds`` (variables z, pitch; attrs v_mps, mmf_kat)."""
-    from pydrake.geometry import Box, Meshcat, MeshcatAnimation, Rgba
+    page, i_max = static_page(lambda meshcat: _scene(meshcat, cfg, ds, scale, fps, window))
+    v, t = float(ds.attrs["v_mps"]), ds.time.values
+    caption = (f"maglev-drake: {html.escape(str(ds.attrs.get('model', '')))} model, "
+               f"v = {v:g} m/s, MMF = {float(ds.attrs['mmf_kat']):g} kAt, "
+               f"z(0) = {float(ds.attrs.get('z0_mm', np.nan)):g} mm, {t[-1]:.2f} s. "
+               f"Heave and pitch about their means exaggerated x{scale:g}; the view rides with "
+               f"the vehicle. Ground coils: red +, blue - current (largest |i| = "
+               f"{i_max / 1e3:.1f} kA).")
+    div = ('<div id="maglev-caption" style="position:fixed;top:6px;left:6px;z-index:10;'
+           'max-width:60%;padding:4px 8px;background:rgba(255,255,255,0.8);'
+           f'font:13px sans-serif;color:#111">{caption}</div>')
+    return page.replace("<body>", "<body>" + div, 1) if "<body>" in page else div + page
+
+
+def static_page(build=None) -> tuple[str, object]:
+    """(``Meshcat.StaticHtml()``, what ``build`` returned) of the scene ``build(meshcat)``
+    draws (None: an empty scene), from a loopback-only Meshcat started without its log line
+    and closed before returning."""
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    drake_log.setLevel(logging.WARNING)   # pydrake passes the level on to Drake's C++ logger
+    try:
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+    finally:
+        drake_log.setLevel(level)
+    try:
+        value = None if build is None else build(meshcat)
+        return meshcat.StaticHtml(), value
+    finally:
+        del meshcat  # the last reference: the destructor stops the server and closes the port
+
+
+def _scene(meshcat, cfg: Config, ds, scale: float, fps: float, window: int) -> float:
+    """Draw the run ``ds`` into ``meshcat`` (see the module docstring); return the largest
+    |coil current| (A), which sets the colour scale."""
+    from pydrake.geometry import Box, MeshcatAnimation, Rgba
     from pydrake.math import RigidTransform, RollPitchYaw
 
     from maglev_drake.dynamics.frames import pitch_paper, z_paper
@@ -70,8 +115,6 @@ def animation_html(cfg: Config, ds, scale: float = 50.0, fps: float = 30.0,
     pitch_show = pitch.mean() + scale * (pitch - pitch.mean())
     coil_x, cur = coil_currents(cfg, ds)
     i_max = float(np.abs(cur).max()) or 1.0
-
-    meshcat = Meshcat()
     meshcat.Delete()
     scm_x = np.asarray(veh.scm_x, float)
     length = scm_x.max() - scm_x.min() + cfg.scm.length + 0.4
@@ -115,17 +158,7 @@ def animation_html(cfg: Config, ds, scale: float = 50.0, fps: float = 30.0,
     anim.set_loop_mode(MeshcatAnimation.LoopMode.kLoopRepeat)
     meshcat.SetAnimation(anim)
     meshcat.SetCameraPose([1.2, -4.2, 1.3], [0.0, 0.0, 0.0])
-    page = meshcat.StaticHtml()
-    caption = (f"maglev-drake: {html.escape(str(ds.attrs.get('model', '')))} model, "
-               f"v = {v:g} m/s, MMF = {float(ds.attrs['mmf_kat']):g} kAt, "
-               f"z(0) = {float(ds.attrs.get('z0_mm', np.nan)):g} mm, {t[-1]:.2f} s. "
-               f"Heave and pitch about their means exaggerated x{scale:g}; the view rides with "
-               f"the vehicle. Ground coils: red +, blue - current (largest |i| = "
-               f"{i_max / 1e3:.1f} kA).")
-    div = ('<div id="maglev-caption" style="position:fixed;top:6px;left:6px;z-index:10;'
-           'max-width:60%;padding:4px 8px;background:rgba(255,255,255,0.8);'
-           f'font:13px sans-serif;color:#111">{caption}</div>')
-    return page.replace("<body>", "<body>" + div, 1) if "<body>" in page else div + page
+    return i_max
 
 
 def write_animation(cfg: Config, ds, path, scale: float = 50.0, fps: float = 30.0) -> int:

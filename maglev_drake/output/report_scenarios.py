@@ -64,7 +64,7 @@ def _quench(cfg: Config, out: Path, quick: bool) -> tuple[dict, list[str]]:
         st = m["static_trim_without_scm"]
         trim_txt = (f"z = {1e3 * st['z_eq_m']:.1f} mm, pitch = {1e3 * st['pitch_eq_rad']:.2f} "
                     f"mrad" + ("" if st["levitated"] else ", an SCM below the touchdown height")
-                    if st["z_eq_m"] is not None else f"none ({st['reason'].split(':')[0]})")
+                    if st["z_eq_m"] is not None else f"none: {st['reason']}")
         td = (f"yes, t = {m['t_end_s']:.3f} s ({m['message'].split(' reached')[0]})"
               if m["touchdown"] else "no")
         lines.append(f"| {m['scm']} | {_f(m['z_mean_before_m'], 1e3)} | "

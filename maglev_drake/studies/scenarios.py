@@ -224,6 +224,22 @@ def spectrum_change(perfect, irregular, v: float, pitch: float, band=(3.0, 30.0)
     return out
 
 
+def _no_trim_reason(cfg: Config, curves, scm: int) -> str:
+    """Why the mean-force model without SCM pair ``scm`` has no static trim, in a few words:
+    the other pairs cannot lift the weight at any height of the grid (level body), or they
+    can, but no pitch within the grid balances the moment the missing pair leaves."""
+    veh = cfg.vehicle
+    weight = veh.mass * veh.gravity
+    n = len(veh.scm_x)
+    lift = np.array([-2.0 * curves.force(np.full(n, z)).sum() for z in curves.z])
+    lo, hi = 1e3 * curves.z[0], 1e3 * curves.z[-1]
+    if lift.max() < weight:
+        return (f"the other {n - 1} SCM pairs lift at most {lift.max() / 1e3:.1f} kN "
+                f"(level, {lo:g}-{hi:g} mm), under the weight {weight / 1e3:.1f} kN")
+    return (f"the other {n - 1} SCM pairs lift the weight, but no pitch with every SCM within "
+            f"{lo:g}-{hi:g} mm balances the moment without SCM {scm}")
+
+
 def quench_trim(cfg: Config, v: float, mmf_kat: float, scm: int) -> dict:
     """Static trim of the mean-force model with SCM pair ``scm`` carrying nothing (its current
     fully decayed): where the vehicle would settle if it did not touch down on the way.
@@ -236,11 +252,12 @@ def quench_trim(cfg: Config, v: float, mmf_kat: float, scm: int) -> dict:
     c = curves_for(cfg, v, mmf_kat)
     f = c.f_mean.copy()
     f[scm - 1] = 0.0
+    curves = MeanForceCurves(c.z, f)
     try:
-        z, p = trim(cfg, MeanForceCurves(c.z, f))
-    except ValueError as e:
+        z, p = trim(cfg, curves)
+    except ValueError:
         return {"z_eq_m": None, "pitch_eq_rad": None, "max_scm_height_m": None,
-                "levitated": False, "reason": str(e).splitlines()[0]}
+                "levitated": False, "reason": _no_trim_reason(cfg, curves, scm)}
     h = float(np.max(scm_heights(z, p, cfg.vehicle.scm_x)))
     return {"z_eq_m": z, "pitch_eq_rad": p, "max_scm_height_m": h,
             "levitated": h < cfg.vehicle.touchdown_z, "reason": ""}
