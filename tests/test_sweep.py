@@ -206,3 +206,26 @@ def test_cli_bad_input_exits_2(argv, option, tmp_path, capsys):
     err = capsys.readouterr().err
     assert option in err and "invalid" in err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.slow
+def test_coupled_resume_equals_uninterrupted(ref_cfg, tmp_path):
+    """A coupled sweep resumed from the cases a killed run kept equals the uninterrupted sweep
+    bitwise in every metric, the integrator steps of its early-stopped cases included (each
+    case records its own steps, not its batch's). The kill is emulated by the state it leaves:
+    a folder holding some finished cases (here: every other case, run as their own sweep), so
+    the resumed sweep batches the rest differently from the uninterrupted one. 12 cases on one
+    worker make batches of 2; at 150 kAt from 60 mm the vehicle touches down at 0.1 s, while
+    its batch partner runs the whole 0.2 s."""
+    grid = dict(model="coupled", speeds=[14.0], duration=0.2, workers=1, progress=False)
+    z0, mmfs = [40.0, 50.0, 60.0], [150.0, 200.0, 310.0, 320.0]
+    whole = run_sweep(ref_cfg, tmp_path / "whole", z0_mm=z0, mmfs=mmfs, **grid)
+    run_sweep(ref_cfg, tmp_path / "resumed", z0_mm=z0[::2], mmfs=mmfs[::2], **grid)
+    resumed = run_sweep(ref_cfg, tmp_path / "resumed", z0_mm=z0, mmfs=mmfs, **grid)
+    assert resumed.attrs["cases_reused"] == 4
+    stopped = whole.status.values != "ok"
+    assert stopped.any() and (whole.status.values == "ok").any()
+    assert (whole.steps.values[stopped] < whole.steps.values.max()).all()
+    for name in whole.data_vars:
+        if name != "wall_time":
+            np.testing.assert_array_equal(resumed[name].values, whole[name].values, name)

@@ -279,7 +279,9 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
     -------
     list of dict
         Per case, :func:`maglev_drake.studies.simulate.run_summary` of its run (``wall_time`` its
-        1/N share, the batch's integrator statistics and ``batch_size``); with ``keep_records``
+        1/N share, the batch's integrator statistics with the case's own ``steps`` and
+        ``derivative_evaluations`` (those of its single run), and ``batch_size``); with
+        ``keep_records``
         a list of (summary, record Dataset).
     """
     from maglev_drake.studies.simulate import _interpolant, _record, coupled_recorder, stopped_at
@@ -362,9 +364,22 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         records.append(rec)
         ends.append((status, message))
     share = (_time.perf_counter() - t_start) / n
-    out = [run_summary(SimResult(rec, st, msg, share, dict(stats)))
-           for rec, (st, msg) in zip(records, ends)]
+    out = [run_summary(SimResult(rec, st, msg, share, _case_stats(stats, last[k])))
+           for k, (rec, (st, msg)) in enumerate(zip(records, ends))]
     return list(zip(out, records)) if keep_records else out
+
+
+def _case_stats(stats: dict, last: int) -> dict:
+    """A coupled batch case's own integrator statistics: a vehicle that stopped at logged
+    step ``last`` (the log's entry 0 is t = 0) took ``last`` of the batch's fixed steps, as its
+    single run does; ``derivative_evaluations`` in proportion (fixed steps: a constant number
+    per step). ``last`` < 0: the vehicle ran the whole batch."""
+    own = dict(stats)
+    if last >= 0 and stats["steps"]:
+        own["steps"] = int(last)
+        own["derivative_evaluations"] = int(round(stats["derivative_evaluations"] * last
+                                                  / stats["steps"]))
+    return own
 
 
 def _single_coupled(cfg, v, mmf, z0, duration, keep_records):
