@@ -64,6 +64,25 @@ def test_skyhook_power_and_generalized_force(ref_cfg):
     np.testing.assert_allclose(power, 2 * len(veh.scm_x) * c * 0.01 ** 2)
 
 
+def test_skyhook_3dof_port_equals_the_general_path(ref_cfg):
+    """The float dof=3 generalized_force port (closed form, the run's fast path) equals
+    skyhook_forces' general J^T F to round-off (1e-12 of its largest entry) on random states;
+    the AutoDiff system (linearisation) keeps the general path."""
+    from maglev_drake.dynamics.systems.skyhook_damper_system import (SkyhookDamperSystem,
+                                                                      skyhook_forces)
+
+    veh, c = ref_cfg.vehicle, 777.0
+    system = SkyhookDamperSystem(veh, c, 3)
+    ctx = system.CreateDefaultContext()
+    rng = np.random.default_rng(7)
+    for _ in range(10):
+        state = rng.normal(0.0, [1.0, 0.05, 0.01, 14.0, 0.05, 0.05])
+        system.get_input_port(0).FixValue(ctx, state)
+        got = system.GetOutputPort("generalized_force").Eval(ctx)
+        ref = skyhook_forces(state, veh, c, 3)[1]
+        np.testing.assert_allclose(got, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+
+
 def test_zero_damping_leaves_the_coupled_diagram_unchanged(ref_cfg):
     from maglev_drake.dynamics.builders import build_coupled_diagram
 

@@ -33,6 +33,10 @@ class QuenchSource(LeafSystem):
         if not (t_q >= 0 and tau > 0):
             raise ValueError(f"need t_q >= 0 and tau > 0, got {t_q}, {tau}")
         self.scm, self.t_q, self.tau = int(scm), float(t_q), float(tau)
+        # the output's calc runs at every derivative evaluation: plain floats and one buffer
+        self._before = np.concatenate([self.initial, np.zeros(n)])
+        self._buf = self._before.copy()
+        self._i0, self._k, self._n = float(self.initial[self.scm - 1]), self.scm - 1, n
         self.DeclareVectorOutputPort("scm_currents", 2 * n, self._calc)
 
     def currents(self, t: float):
@@ -57,5 +61,13 @@ class QuenchSource(LeafSystem):
         return np.concatenate([i, rate], axis=1)
 
     def _calc(self, context, out):
-        i, rate = self.currents(context.get_time())
-        out.SetFromVector(np.concatenate([i, rate]))
+        """:meth:`currents` at the context's time, without numpy temporaries (the same
+        values: ``tests/test_scenarios.py``)."""
+        t = context.get_time()
+        if t < self.t_q:
+            out.SetFromVector(self._before)
+            return
+        i = self._i0 * math.exp(-(t - self.t_q) / self.tau)
+        self._buf[self._k] = i
+        self._buf[self._n + self._k] = -i / self.tau
+        out.SetFromVector(self._buf)

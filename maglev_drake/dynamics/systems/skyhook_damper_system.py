@@ -24,6 +24,8 @@ linearised.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
@@ -90,9 +92,16 @@ def SkyhookDamperSystem_(T):
                 ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc),
                 {state.ticket()})
             deps = {self._eval.ticket()}
-            self.DeclareVectorOutputPort(
-                "generalized_force", N_V[dof],
-                lambda c, out: out.SetFromVector(self._eval.Eval(c)[1]), deps)
+            if T is float and dof == 3:  # evaluated at every step: closed form, no cache
+                X = np.asarray(vehicle.scm_x, float)
+                self._sums = (float(n), float(X.sum()), float((X * X).sum()))
+                self.DeclareVectorOutputPort("generalized_force", N_V[dof],
+                                             self._calc_generalized_force_3dof,
+                                             {state.ticket()})
+            else:
+                self.DeclareVectorOutputPort(
+                    "generalized_force", N_V[dof],
+                    lambda c, out: out.SetFromVector(self._eval.Eval(c)[1]), deps)
             self.DeclareVectorOutputPort(
                 "scm_forces", 2 * n,
                 lambda c, out: out.SetFromVector(self._eval.Eval(c)[0]), deps)
@@ -102,6 +111,19 @@ def SkyhookDamperSystem_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other.vehicle, other.damping, other.dof, converter=converter)
+
+        def _calc_generalized_force_3dof(self, context, out):
+            """:func:`skyhook_forces`' generalized force for dof=3 (roll = 0, both sides
+            equal) in closed form: with z_dot_k = z_dot - X_k cos(pitch) pitch_dot and
+            f_k = -c z_dot_k per side, [0, -2 sum f_k, 2 cos(pitch) sum X_k f_k] (Drake axes:
+            z_d = -z, theta_d = -pitch); equal to the general path to round-off (tested)."""
+            _, _, theta, _, zd_d, thd_d = self.get_input_port(0).Eval(context).tolist()
+            n, sx, sxx = self._sums
+            c, cp = self.damping, math.cos(theta)
+            zd, pd = -zd_d, -thd_d                           # paper z_dot, pitch_dot
+            f_sum = -c * (n * zd - cp * pd * sx)             # sum_k f_k, one side
+            m_sum = -c * (sx * zd - cp * pd * sxx)           # sum_k X_k f_k
+            out.SetFromVector([0.0, -2.0 * f_sum, 2.0 * cp * m_sum])
 
         def _calc(self, context, value):
             x = self.get_input_port(0).Eval(context)
