@@ -24,7 +24,7 @@ models on the cached reference tables.
 
     python analyses/fuzz_inputs.py --n 5000          # writes analyses/results/fuzz_inputs.json
 
-``tests/test_input_contract.py`` runs the same strategies with a few hundred examples.
+``tests/test_input_contract.py`` runs the same strategies (without ``forces``) with 120 examples.
 """
 
 from __future__ import annotations
@@ -365,12 +365,19 @@ def _option_value(draw, folder: Path, cmd: str, opt: str):
     return draw(number_text(opt)), False
 
 
+# commands drawn, with their weights
+COMMANDS = (["check"] * 4 + ["equilibrium", "modes", "modes", "simulate", "simulate", "simulate",
+                             "sweep", "stability", "stability", "animate", "animate", "forces"])
+# the test suite's share (tests/test_input_contract.py): without `forces`, whose every success
+# writes the 8 MB tables and three figures (~5 s); its inputs are the shared --config and
+# --out strategies, exercised here by the other commands and by the full run of this script
+TEST_COMMANDS = [c for c in COMMANDS if c != "forces"]
+
+
 @st.composite
-def cli_input(draw, folder: Path):
-    """(argv, certainly bad) of one command line."""
-    cmd = draw(st.sampled_from(["check"] * 4 + ["equilibrium", "modes", "modes", "simulate",
-                                                "simulate", "simulate", "sweep", "stability",
-                                                "stability", "animate", "animate", "forces"]))
+def cli_input(draw, folder: Path, commands=tuple(COMMANDS)):
+    """(argv, certainly bad) of one command line of one of ``commands``."""
+    cmd = draw(st.sampled_from(list(commands)))
     argv = [cmd]
     cfg, bad = draw(config_file(folder))
     if cfg is not None:

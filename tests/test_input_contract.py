@@ -39,12 +39,13 @@ def _run(argv):
 
 
 @pytest.mark.slow
-@settings(max_examples=300, deadline=None, database=None,
+@settings(max_examples=120, deadline=None, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture])
 @given(st.data())
 def test_every_input_meets_the_contract(data):
+    """120 inputs of every command but `forces` (analyses/fuzz_inputs.py runs 5000 of all)."""
     argv, why, rc, _, err, text = fuzz.check_one(
-        lambda folder: data.draw(fuzz.cli_input(folder)))
+        lambda folder: data.draw(fuzz.cli_input(folder, fuzz.TEST_COMMANDS)))
     assert why is None, f"{argv}: {why}\n{err[-1500:]}\n--config:\n{text}"
 
 
