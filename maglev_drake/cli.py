@@ -270,8 +270,12 @@ def _animate(args) -> int:
     if args.from_:
         ds = _read_run_record("--from", args.from_)
     else:
-        check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, 3,
-                  names=OPTION_NAMES)
+        duration = check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, 3,
+                             names=OPTION_NAMES)
+        fs = cfg.numerics.sample_rate
+        if duration * fs < 1.0:  # a page needs two samples at least
+            raise ConfigError("--duration", args.duration, f"must be at least 1/{fs:g} s (two "
+                              "samples of numerics.sample_rate) for an animation")
         res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration,
                        progress=True)  # 3-DOF
         ds, status, message = res.dataset, res.status, res.message

@@ -121,3 +121,10 @@ def test_writability_is_tried_not_asked(tmp_path):
     assert list(tmp_path.iterdir()) == []
     with pytest.raises(ConfigError, match="nothing can be created"):
         check_out_file("--out", NOWHERE + ".nc")
+
+
+def test_animate_needs_two_samples(tmp_path):
+    """A run shorter than one sample interval (the fuzz found 2.2e-16 s) has no page to show."""
+    line = _one_line(run_cli("animate", "--duration", "2.2e-16", "--out", tmp_path / "a.html"),
+                     "--duration")
+    assert "1/2000 s" in line
