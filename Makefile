@@ -27,11 +27,11 @@ reproduce: $(STAMP)
 test: $(STAMP)
 	@command -v chromium >/dev/null || $(APT) chromium >/dev/null 2>&1 || \
 		echo "note: Chromium not available: the browser check of the animation page is skipped"
-	$(BIN)/python -m pytest -n $(JOBS) -q
+	$(BIN)/python -m pytest -n $(JOBS) --dist worksteal -q
 
 # the unit-level checks only (no test marked slow): the edit-test loop
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -n $(JOBS) -q -m "not slow"
+	$(BIN)/python -m pytest -n $(JOBS) --dist worksteal -q -m "not slow"
 
 bench: $(STAMP)
 	for b in bench/bench_*.py; do $(BIN)/python $$b || exit 1; done

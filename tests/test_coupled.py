@@ -14,7 +14,7 @@ from maglev_drake.em.coil_window import CouplingTable, coupling_terms, window_co
 from maglev_drake.config import load_config
 from maglev_drake.em.force_tables import steady_forces
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.dynamics.systems.coil_current_system import (KA, CoilCurrentSystem, fast_generalized_force,
+from maglev_drake.dynamics.systems.coil_current_system import (KA, CoilCurrentSystem, coils_reached, fast_generalized_force,
                                                 steady_currents)
 from maglev_drake.dynamics.vehicle import generalized_force_from_scm, paper_kinematics, paper_state
 
@@ -122,7 +122,10 @@ def test_power_balance_along_run(ramp):
 
 
 def _logged_coupled_run(t_end, period, source=None):
-    diagram, h = build_coupled_diagram(CFG, V, MMF, scm_current_source=source)
+    # on the coils the run can reach (coils_reached: the same run to the bit, and the energy
+    # outputs the same: the coils beyond carry no current)
+    diagram, h = build_coupled_diagram(CFG, V, MMF, scm_current_source=source,
+                                       n_coils=coils_reached(CFG, V, t_end))
     builder = DiagramBuilder()
     sys = builder.AddSystem(diagram)
     logs = [LogVectorOutput(sys.GetOutputPort(n), builder, publish_period=period)

@@ -3,7 +3,7 @@ vertical coil offsets (guideway irregularity)."""
 
 import numpy as np
 import pytest
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 from test_coupled import CFG, MMF, V, Z, _held_vehicle, system  # noqa: F401 (fixture)
@@ -11,9 +11,11 @@ from test_coupled import CFG, MMF, V, Z, _held_vehicle, system  # noqa: F401 (fi
 from maglev_drake.config import ConfigError
 from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.systems.coil_current_system import (KA, CoilCurrentSystem,
+                                                                coils_reached,
                                                                 steady_currents)
 from maglev_drake.dynamics.vehicle import paper_kinematics, paper_state
 from maglev_drake.em.circuit import coupling
+from maglev_drake.studies.run_settings import integrator_for
 
 def test_table_mutual_and_per_slot(system):
     """The table's M channel matches the exact kernel (1e-5 of its peak, as the gradients);
@@ -130,11 +132,16 @@ def test_uniform_offset_is_a_shifted_vehicle(system):
     np.testing.assert_allclose(ss_a, steady_currents(system.model, CFG, V, Z - d, 1e-3),
                                rtol=0, atol=1e-12 * np.abs(ss_a).max())
     z_end = []
+    reach = coils_reached(CFG, V, 0.2)  # the coils a 0.2 s run can reach: the same run
     for offsets, z0 in ((np.full(n, d), Z), (None, Z - d)):
-        diagram, h = build_coupled_diagram(CFG, V, MMF, coil_offsets=offsets)
+        diagram, h = build_coupled_diagram(CFG, V, MMF, coil_offsets=offsets, n_coils=reach)
         sim = Simulator(diagram)
         h.initialize(sim.get_mutable_context(), z0, 1e-3)
-        sim.get_mutable_integrator().set_target_accuracy(1e-8)
+        # the coupled run's integrator (fixed RK5 steps): both runs take the same steps, so
+        # they differ only by the rounding of the shift, not by an error controller's choices
+        scheme, step, acc, control = integrator_for(CFG, "coupled", V)
+        ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=step,
+                                             accuracy=acc, use_error_control=control), sim)
         sim.AdvanceTo(0.2)
         kin = paper_kinematics(diagram.GetOutputPort("vehicle_state").Eval(sim.get_context()), 3)
         z_end.append((float(kin.z), float(kin.pitch)))
