@@ -95,6 +95,7 @@ class GroundCoilConfig:
     inductance: float
     lateral_gap: float
     track_length: float
+    cross_connected: bool
 
     @property
     def loop_zc(self) -> float:
@@ -111,6 +112,7 @@ class GuideWheelConfig:
     z: tuple[float, ...]
     lateral_stiffness: float
     lateral_damping: float
+    enabled: bool
 
 
 @dataclass(frozen=True)

@@ -254,7 +254,9 @@ def table_key(cfg: Config) -> str:
     """Hash of everything the tables depend on (and nothing else)."""
     d = cfg.to_dict()
     used = {"scm_x": d["vehicle"]["scm_x"], "polarity": d["vehicle"]["polarity"],
-            "scm": d["scm"], "ground": d["ground"], "front_margin": FRONT_MARGIN,
+            "scm": d["scm"], "front_margin": FRONT_MARGIN,
+            # one side's tables do not depend on the cross-connection (the key stays as before)
+            "ground": {k: x for k, x in d["ground"].items() if k != "cross_connected"},
             "numerics": {k: d["numerics"][k] for k in ("z_grid_mm", "x_points", "kernel_step",
                                                         "kernel_span", "speeds", "mmfs_kat",
                                                         "harmonics")}}
