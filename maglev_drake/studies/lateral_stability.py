@@ -1,0 +1,218 @@
+"""Sway, roll and yaw modes by the moving-frame route; the five named modes of the 6-DOF vehicle.
+
+Coordinates of the lateral block (paper axes: y to the right, z down): q = (y, phi, psi), the
+body origin's sway, roll (about +x) and yaw (about +z). By mirror symmetry the 6-DOF problem
+splits into the vertical block (heave, pitch: :mod:`maglev_drake.studies.stability`, unchanged:
+a symmetric motion drives no guidance current) and this lateral block. SCM k of the left wall at
+body point (X_k, -b, 0), b = ``vehicle.scm_y``, moves in its local axes (x, n, z) (n: away from
+its wall) by B_L q with rows
+
+    x: (0, 0, b),   n: (1, 0, X_k),   z: (0, -b, 0),
+
+and the right wall's SCMs by B_R q = -B_L q (the pitch of the trim, ~1 mrad, is neglected in
+these maps). Dynamic stiffness and modes (motion ~ e^{i Omega t}):
+
+    K(Omega) = 2 B_L^T (H_8 + 2 H_S) B_L + K_geo + K_w + i Omega C_w,
+    det(-Omega^2 M + K(Omega)) = 0,   M = [[m, -m c, 0], [-m c, J_xx + m c^2, 0], [0, 0, J_zz]]
+
+(H from :mod:`maglev_drake.em.lateral_response` at the coupled trim heights, H_S only with
+``ground.cross_connected``; c = ``vehicle.cg_z``, the C.G. at body (0, 0, c), principal axes
+along the body's). K_geo: the trim forces F_k (drag, wall repulsion +-F_n, lift) and the weight
+stay fixed in the world while roll and yaw turn their lever arms r_k: d tau = sum (eps x r_k) x
+F_k, K_geo = -d(tau_x, tau_z)/d(phi, psi). Guide wheels (``guide_wheels.enabled``): wheel i at
+body (x_i, y_i, z_i) moves sideways by (1, -z_i, x_i) q, a spring k and damper c each:
+K_w = k sum b_i b_i^T, C_w = c sum b_i b_i^T.
+
+The modes are solved as the vertical ones (``stability.solve_mode``: fixed point on
+Omega^2 = eig(M^-1 K(Omega)) with secant steps) from the roots of K(0). A lateral direction with
+no positive static stiffness (an eigenvalue of M^-1 K(0) <= 0) has no oscillatory mode: it is
+reported with ``f_hz`` None and the reason. Names: each mode's shape q (y in m, phi and psi
+scaled by b and by l = max |X_k|) is given the name of its largest share, names assigned one to
+one (``scipy.optimize.linear_sum_assignment``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg
+import scipy.optimize
+
+from maglev_drake.config import Config
+from maglev_drake.em.lateral_response import LateralSide
+from maglev_drake.studies.stability import (_check, coupled_trim, modes_at, public_trim,
+                                            solve_mode)
+
+LATERAL = ("sway", "roll", "yaw")
+VERTICAL = ("heave", "pitch")
+
+
+def lateral_map(cfg: Config) -> np.ndarray:
+    """B_L (3n, 3): local (x, n, z) displacement of the left SCMs per unit (y, phi, psi)."""
+    X = np.asarray(cfg.vehicle.scm_x, float)
+    b, n = cfg.vehicle.scm_y, len(X)
+    B = np.zeros((3 * n, 3))
+    B[:n, 2] = b
+    B[n:2 * n, 0], B[n:2 * n, 2] = 1.0, X
+    B[2 * n:, 1] = -b
+    return B
+
+
+def lateral_mass(cfg: Config) -> np.ndarray:
+    """M of the module docstring."""
+    veh = cfg.vehicle
+    m, c = veh.mass, veh.cg_z
+    return np.array([[m, -m * c, 0.0], [-m * c, veh.inertia[0] + m * c * c, 0.0],
+                     [0.0, 0.0, veh.inertia[2]]])
+
+
+def wheel_matrices(cfg: Config):
+    """(K_w, C_w) of the guide wheels (zeros when ``guide_wheels.enabled`` is false)."""
+    w = cfg.guide_wheels
+    if not w.enabled:
+        return np.zeros((3, 3)), np.zeros((3, 3))
+    b = np.column_stack([np.ones(len(w.x)), -np.asarray(w.z), np.asarray(w.x)])
+    G = b.T @ b
+    return w.lateral_stiffness * G, w.lateral_damping * G
+
+
+def geometric_stiffness(cfg: Config, f_local: np.ndarray) -> np.ndarray:
+    """K_geo (3, 3) from the trim forces ``f_local`` (n, 3) of the left wall (local F_x, F_n,
+    F_z per SCM, the right wall mirrored) and the weight (module docstring)."""
+    veh = cfg.vehicle
+    X = np.asarray(veh.scm_x, float)
+    pts, forces = [], []
+    for side, sgn in ((-1.0, 1.0), (1.0, -1.0)):      # left: Y = -b, F_y = +F_n
+        for k in range(len(X)):
+            pts.append([X[k], side * veh.scm_y, 0.0])
+            forces.append([f_local[k, 0], sgn * f_local[k, 1], f_local[k, 2]])
+    pts.append([0.0, 0.0, veh.cg_z])
+    forces.append([0.0, 0.0, veh.mass * veh.gravity])
+    r, F = np.asarray(pts), np.asarray(forces)
+    K = np.zeros((3, 3))
+    for j, axis in ((1, 0), (2, 2)):                 # phi about x, psi about z
+        eps = np.zeros(3)
+        eps[axis] = 1.0
+        dtau = (r * (F @ eps)[:, None]).sum(axis=0) - eps * np.sum(r * F)
+        K[1, j], K[2, j] = -dtau[0], -dtau[2]
+    return K
+
+
+class LateralOperating:
+    """The left wall's lateral response at the trim heights, scaled to ``mmf_kat`` (N/m)."""
+
+    def __init__(self, cfg: Config, v: float, mmf_kat: float, z_scm):
+        self.cfg = cfg
+        self.side = LateralSide(cfg, v, z_scm)
+        self.scale = (1e3 * mmf_kat) ** 2
+        self.forces = self.scale * self.side.mean_forces(self.side.i0)   # (n, 3) local
+        self._cache = {}
+
+    def H(self, omega: complex) -> np.ndarray:
+        """H_8 + 2 H_S (cross-connected) or H_8 of one wall at Omega (3n, 3n), memoised."""
+        key = complex(omega)
+        if key not in self._cache:
+            mot = self.cfg.numerics.motional_emf
+            H = self.side.response(omega, 0, mot)
+            if self.cfg.ground.cross_connected:
+                H = H + 2.0 * self.side.response(omega, 1, mot)
+            self._cache[key] = self.scale * H
+        return self._cache[key]
+
+
+def lateral_stiffness(cfg: Config, op: LateralOperating, omega: complex,
+                      magnetic_only: bool = False) -> np.ndarray:
+    """K(Omega) (3, 3) complex of the module docstring (``magnetic_only``: 2 B^T H B alone)."""
+    B = lateral_map(cfg)
+    K = 2.0 * B.T @ op.H(omega) @ B
+    if magnetic_only:
+        return K
+    Kw, Cw = wheel_matrices(cfg)
+    return K + geometric_stiffness(cfg, op.forces) + Kw + 1j * omega * Cw
+
+
+def _shares(vec, cfg):
+    scale = np.array([1.0, cfg.vehicle.scm_y, float(np.max(np.abs(cfg.vehicle.scm_x)))])
+    return np.abs(vec) * scale
+
+
+def lateral_modes(cfg: Config, trim: dict, mmf_kat: float, v: float) -> dict:
+    """Sway, roll and yaw modes at a :func:`stability.coupled_trim` result.
+
+    Returns ``modes`` (three dicts: ``name``, ``f_hz``, ``sigma_per_s``, ``zeta``, ``omega``,
+    ``shape`` {"y" m, "roll" rad, "yaw" rad: [re, im]}, ``reason`` None or why there is no
+    oscillatory mode), ``K0`` (the static stiffness, N/m, N, N m), ``magnetic_K0`` (2 B^T H(0)
+    B alone) and ``trim_forces`` (left wall, local F_x, F_n, F_z per SCM, N)."""
+    op = LateralOperating(cfg, v, mmf_kat, trim["z_scm_m"])
+    M = lateral_mass(cfg)
+
+    def Kfun(w):
+        return lateral_stiffness(cfg, op, w)
+
+    K0 = Kfun(0.0).real
+    lam, vec = scipy.linalg.eig(K0, M)
+    order = np.argsort(lam.real)
+    found = []
+    for j in order:
+        l0 = lam[j].real
+        if l0 <= 0:
+            found.append((None, vec[:, j].real, f"no positive static stiffness: Omega^2 = "
+                                                f"{l0:.4g} 1/s^2 of M^-1 K(0)"))
+            continue
+        w, v_ = solve_mode(Kfun, M, math.sqrt(l0))
+        found.append((w, v_, None))
+    shares = np.array([_shares(vv, cfg) for _, vv, _ in found])
+    rows, cols = scipy.optimize.linear_sum_assignment(-shares)
+    names = {r: LATERAL[c] for r, c in zip(rows, cols)}
+    modes = [_lateral_dict(names[i], w, vv, why, cfg) for i, (w, vv, why) in enumerate(found)]
+    return {"modes": modes, "K0": K0.tolist(),
+            "magnetic_K0": lateral_stiffness(cfg, op, 0.0, True).real.tolist(),
+            "trim_forces": op.forces.tolist()}
+
+
+def _lateral_dict(name, omega, vec, reason, cfg):
+    sh = _shares(vec, cfg)
+    big = vec[int(np.argmax(sh))]
+    unit = vec * abs(big) / big / np.linalg.norm(sh)
+    shape = {k: [float(np.real(unit[i])), float(np.imag(unit[i]))]
+             for i, k in enumerate(("y", "roll", "yaw"))}
+    if omega is None:
+        return {"name": name, "f_hz": None, "sigma_per_s": None, "zeta": None, "omega": None,
+                "shape": shape, "reason": reason}
+    omega = complex(omega)
+    sigma = -omega.imag
+    return {"name": name, "f_hz": omega.real / (2 * np.pi), "sigma_per_s": sigma + 0.0,
+            "zeta": -sigma / abs(omega) + 0.0, "omega": [omega.real, omega.imag],
+            "shape": shape, "reason": None}
+
+
+def six_dof_modes(cfg: Config, v: float, mmf_kat: float) -> dict:
+    """The five named modes (heave, pitch, sway, roll, yaw) at the coupled trim, moving-frame
+    route: the vertical block of :func:`stability.modes_at` and the lateral block above.
+    Returns ``v_mps``, ``mmf_kat``, ``trim``, ``modes`` (each with ``name``, ``f_hz``,
+    ``sigma_per_s``, ``zeta``, ``reason``), ``lateral`` (:func:`lateral_modes`' matrices),
+    ``cross_connected`` and ``guide_wheels``."""
+    _check(cfg, v, mmf_kat)
+    trim = coupled_trim(cfg, v, mmf_kat)
+    out = {"v_mps": float(v), "mmf_kat": float(mmf_kat), "trim": public_trim(trim),
+           "cross_connected": cfg.ground.cross_connected,
+           "guide_wheels": cfg.guide_wheels.enabled}
+    if not trim["levitates"]:
+        return {**out, "modes": [], "lateral": None,
+                "reason": trim.get("reason", "no trim")}
+    vert = modes_at(cfg, trim)
+    lever = float(np.max(np.abs(cfg.vehicle.scm_x)))
+    shares = np.array([[abs(complex(*m["shape"]["heave"])),
+                        lever * abs(complex(*m["shape"]["pitch"]))] for m in vert])
+    rows, cols = scipy.optimize.linear_sum_assignment(-shares)
+    modes = []
+    for r, c in zip(rows, cols):
+        m = vert[r]
+        modes.append({"name": VERTICAL[c], "f_hz": m["f_hz"], "sigma_per_s": m["sigma_per_s"],
+                      "zeta": m["zeta"], "omega": m["omega"], "shape": m["shape"],
+                      "reason": None})
+    lat = lateral_modes(cfg, trim, mmf_kat, v)
+    modes += lat["modes"]
+    return {**out, "modes": modes, "lateral": {k: lat[k] for k in ("K0", "magnetic_K0",
+                                                                     "trim_forces")}}
