@@ -415,6 +415,8 @@ def _stability(args) -> int:
     for m in mmfs:
         check_mmf("--mmf", float(m))
     check_damping("--damping", args.damping)
+    if args.dof == 6:
+        return _stability_6dof(cfg, speeds, mmfs, args)
     out = None
     if args.out is not None:
         out = check_out_dir("--out", args.out)
@@ -454,6 +456,35 @@ def _stability(args) -> int:
     return 0
 
 
+def _stability_6dof(cfg, speeds, mmfs, args) -> int:
+    """``stability --dof 6``: the five named modes (studies/lateral_stability.py)."""
+    from maglev_drake.studies.lateral_stability import six_dof_map
+
+    if args.damping != 0:
+        raise ConfigError("--damping", args.damping, "must be 0 with --dof 6 (no skyhook in the "
+                                                     "lateral route)")
+    out = None if args.out is None else check_out_dir("--out", args.out)
+    summary = six_dof_map(cfg, speeds, mmfs, progress=len(speeds) * len(mmfs) > 1)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "stability_6dof.json").write_text(to_json(summary, indent=1))
+        print(f"wrote {out}/stability_6dof.json", file=sys.stderr)
+    if args.json:
+        print(to_json(summary))
+        return 0
+    print(f"{'v (m/s)':>8} {'MMF':>6}  {'mode':<6} {'f (Hz)':>8} {'sigma (1/s)':>12} {'zeta':>8}")
+    for r in summary["modes"]:
+        if r["f_hz"] is None:
+            print(f"{r['v_mps']:8.2f} {r['mmf_kat']:6.0f}  {r['name']:<6} {r['reason']}")
+        else:
+            print(f"{r['v_mps']:8.2f} {r['mmf_kat']:6.0f}  {r['name']:<6} {r['f_hz']:8.4f} "
+                  f"{r['sigma_per_s']:+12.4f} {r['zeta']:+8.4f}")
+    for t in summary["trim"]:
+        if t["z_mm"] is None:
+            print(f"{t['v_mps']:8.2f} {t['mmf_kat']:6.0f}  cannot carry the weight: {t['reason']}")
+    return 0
+
+
 # real frequencies (Hz) at which `stability --out` stores H
 H_FREQS_HZ = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
 
@@ -466,6 +497,8 @@ def _stability_args(p):
                    help="skyhook damping c at every SCM, both sides, N s/m (default 0)")
     p.add_argument("--out", default=None, help="folder for NetCDF, figures and JSON")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--dof", type=int, choices=[3, 6], default=3,
+                   help="3: heave-pitch modes; 6: also sway, roll, yaw (named modes)")
 
 
 # name: (run(args) -> exit status, add_arguments(parser), help)

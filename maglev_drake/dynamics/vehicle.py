@@ -110,7 +110,7 @@ def add_vehicle(builder, cfg: Config, dof: int = 3):
         k = [0.0, gw.lateral_stiffness, 0.0]
         c = [0.0, gw.lateral_damping, 0.0]
         wheels = []
-        for i, point in enumerate(zip(gw.x, gw.y, gw.z)):
+        for i, point in enumerate(zip(gw.x, gw.y, gw.z) if gw.enabled else ()):
             p_d = RigidTransform(paper_to_drake(point))
             rail = plant.AddFrame(FixedOffsetFrame(f"rail_{i + 1}", world, p_d))
             wheel = plant.AddFrame(FixedOffsetFrame(f"wheel_{i + 1}", body.body_frame(), p_d))

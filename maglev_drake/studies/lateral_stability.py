@@ -216,3 +216,61 @@ def six_dof_modes(cfg: Config, v: float, mmf_kat: float) -> dict:
     modes += lat["modes"]
     return {**out, "modes": modes, "lateral": {k: lat[k] for k in ("K0", "magnetic_K0",
                                                                      "trim_forces")}}
+
+
+def _num(x):
+    return None if x is None or not np.isfinite(x) else float(x)
+
+
+def six_dof_map(cfg: Config, speeds, mmfs, progress: bool = False) -> dict:
+    """:func:`six_dof_modes` over speeds x MMFs: the JSON of ``stability --dof 6``.
+
+    ``modes``: one row per point and named mode (``v_mps``, ``mmf_kat``, ``name``, ``f_hz``,
+    ``sigma_per_s``, ``zeta``, ``reason``); ``trim``: per point ``z_mm``, ``pitch_mrad``,
+    ``k_sway_n_per_m`` (magnetic static sway stiffness 2 B^T H(0) B [y, y], both walls) or the
+    reason it does not levitate; ``onset``: per MMF and mode name the lowest grid speed from which
+    it grows (``v_mps``, linear interpolation of sigma between grid speeds; None if it never
+    does) and the speeds where it has no oscillatory mode (``no_mode_mps``);
+    ``cross_connected``, ``guide_wheels``; ``lateral``: per point the 3x3 static matrices."""
+    from tqdm.auto import tqdm
+
+    rows, trims, lateral = [], [], []
+    pts = [(float(m), float(v)) for m in mmfs for v in speeds]
+    for m, v in tqdm(pts, desc="6-DOF modes", unit="point", disable=not progress):
+        r = six_dof_modes(cfg, v, m)
+        tr = r["trim"]
+        lev = tr["levitates"]
+        trims.append({"v_mps": v, "mmf_kat": m,
+                      "z_mm": 1e3 * tr["z_m"] if lev else None,
+                      "pitch_mrad": 1e3 * tr["pitch_rad"] if lev else None,
+                      "k_sway_n_per_m": r["lateral"]["magnetic_K0"][0][0] if lev else None,
+                      "reason": None if lev else r.get("reason")})
+        lateral.append({"v_mps": v, "mmf_kat": m, **(r["lateral"] or {})})
+        for md in r["modes"]:
+            rows.append({"v_mps": v, "mmf_kat": m, "name": md["name"],
+                         "f_hz": _num(md["f_hz"]), "sigma_per_s": _num(md["sigma_per_s"]),
+                         "zeta": _num(md["zeta"]), "reason": md["reason"]})
+    return {"dof": 6, "modes": rows, "trim": trims, "onset": _onsets(rows, mmfs),
+            "cross_connected": cfg.ground.cross_connected,
+            "guide_wheels": cfg.guide_wheels.enabled, "lateral": lateral}
+
+
+def _onsets(rows, mmfs):
+    out = []
+    for m in mmfs:
+        for name in VERTICAL + LATERAL:
+            mine = sorted((r["v_mps"], r["sigma_per_s"]) for r in rows
+                          if r["mmf_kat"] == float(m) and r["name"] == name)
+            onset = None
+            prev = None
+            for v, s in mine:
+                if s is not None and s > 0:
+                    if prev is None or prev[1] is None:
+                        onset = v
+                    else:
+                        onset = prev[0] + (v - prev[0]) * (-prev[1]) / (s - prev[1])
+                    break
+                prev = (v, s)
+            out.append({"mmf_kat": float(m), "name": name, "v_mps": onset,
+                        "no_mode_mps": [v for v, s in mine if s is None]})
+    return out

@@ -167,11 +167,17 @@ class _Model:
 
 
 def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0,
-           duration=None):
+           duration=None, lateral0=(0.0, 0.0, 0.0)):
     """The model's diagram; the coupled model's coil line cut after the coils a run of
     ``duration`` can reach (``coil_current_system.coils_reached``; None: the whole line)."""
     from maglev_drake.dynamics import builders
 
+    if model == "coupled" and dof == 6:   # both walls, eight SCMs (studies/lateral_simulate.py)
+        from maglev_drake.studies.lateral_simulate import build_model
+
+        if quench is not None or damping > 0:
+            raise ConfigError("--dof", dof, "6 with the coupled model takes no quench or damping")
+        return build_model(cfg, v, mmf_kat, coil_offsets, duration, lateral0, _Model)
     if model == "coupled":
         from maglev_drake.dynamics.systems.coil_current_system import coils_reached
 
@@ -411,7 +417,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
              pitch0_mrad: float = 0.0, quench=None, coil_offsets=None,
-             damping: float = 0.0) -> SimResult:
+             damping: float = 0.0, lateral0=(0.0, 0.0, 0.0)) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
     Parameters
@@ -445,6 +451,10 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         Skyhook damping c (N s/m per SCM position and side) added to the coupled model
         (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
         ``damper_power`` (W, absorbed). 0: none.
+    lateral0 : (y0 m, roll0 rad, yaw0 rad)
+        Initial lateral offsets (coupled model, dof=6: both walls,
+        :mod:`maglev_drake.studies.lateral_simulate`, whose record adds y, roll, yaw and the
+        guide-wheel loads).
 
     Returns
     -------
@@ -463,7 +473,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         raise ConfigError("coil_offsets", "given", "needs the coupled or the table model")
     fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
-    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping, duration)
+    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping, duration,
+               lateral0)
     diagram, plant = m.diagram, m.plant
     pidx = _plant_index(m)
 
@@ -600,9 +611,11 @@ def _record(m: _Model, ps, t, cfg, dof, steps):
                 "scm": ("scm", np.arange(1, f.shape[1] + 1),
                         {"long_name": "1..n left, n+1..2n right, front to rear"})},
     )
-    units = {"drag": "N", "joule_power": "W", "damper_power": "W"}
+    units = {"drag": "N", "joule_power": "W", "damper_power": "W", "y": "m", "roll": "rad",
+             "yaw": "rad", "fy_total": "N"}
     for name, val in extra.items():
-        ds[name] = ("time", val, {"units": units.get(name, "")})
+        ds[name] = ("time", val, {"units": units.get(name, "N" if name.startswith("wheel_load")
+                                                     else "")})
     return ds
 
 

@@ -11,7 +11,9 @@ Plant state (``dynamics/vehicle.py``, dof=6): q = [roll_d, pitch_d, yaw_d, x, y_
 (x, -y_d, -z_d, roll_d, -pitch_d, -yaw_d) and the paper twist is the Drake one with y and z
 flipped (``frames.paper_to_drake``, exact for the angular velocity too). The generalized force
 is the spatial force about the body origin, [sum r_k x F_k, sum F_k] in Drake axes, r_k = R r_k
-the SCM centre relative to the origin: exactly J^T F for the RpyFloatingJoint's velocities.
+the SCM centre relative to the origin: exactly J^T F for the RpyFloatingJoint's velocities. F_k
+holds the lateral and vertical forces; the drag is balanced by the propulsion at each SCM (the
+paper's assumption, as in the one-side model) and is an output only.
 
 State: the mesh currents (kA) of every coil position of the line, [a_L, a_R(, g)]. Outputs:
 ``generalized_force`` (6), ``scm_forces`` (2n F_z, paper sign, left 1..n then right),
@@ -79,8 +81,10 @@ def paper_pose_twist(state):
 
 
 def generalized_force(ev) -> np.ndarray:
-    """[sum r x F, sum F] in Drake axes (6) of an evaluation's per-SCM forces."""
-    f = ev.forces.reshape(-1, 3)
+    """[sum r x F, sum F] in Drake axes (6) of an evaluation's per-SCM F_y and F_z: the drag F_x
+    is balanced by the propulsion at each SCM (the paper's assumption, as the one-side model:
+    x is free), so it is an output only."""
+    f = ev.forces.reshape(-1, 3) * np.array([0.0, 1.0, 1.0])
     tau = np.cross(ev.arms.reshape(-1, 3), f).sum(axis=0)
     return np.concatenate([paper_to_drake(tau), paper_to_drake(f.sum(axis=0))])
 
