@@ -169,11 +169,17 @@ def _simulate(args) -> int:
         check_out_file("--out", args.out, RUN_SUFFIXES)
     check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
               names=OPTION_NAMES, damping=args.damping)
+    lateral = _lateral_kwargs(cfg, args)
     res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
-                   progress=not args.json, damping=args.damping, **_scenario_kwargs(cfg, args))
+                   progress=not args.json, damping=args.damping, **_scenario_kwargs(cfg, args),
+                   **lateral)
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
+    if "roll" in res.dataset:
+        from maglev_drake.studies.lateral_simulate import lateral_summary
+
+        summary["lateral"] = lateral_summary(res.dataset)
     if args.json:
         print(to_json(summary))
     else:
@@ -191,6 +197,12 @@ def _simulate(args) -> int:
             if isinstance(c, dict):
                 print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f}, ISO 2631-1 a_w "
                       f"{c['iso_aw_mps2']:.3f} m/s^2 ({c['iso_rating']})")
+        if "lateral" in summary:
+            lat = summary["lateral"]
+            print(f"  lateral: |y| <= {lat['y_max_mm']:.4g} mm, |roll| <= "
+                  f"{lat['roll_max_mrad']:.4g} mrad, |yaw| <= {lat['yaw_max_mrad']:.4g} mrad; "
+                  "guide-wheel load peaks (N): "
+                  + (", ".join(f"{w:.4g}" for w in lat["wheel_load_peak_n"]) or "no wheels"))
         if args.out:
             print(f"  wrote {args.out}")
     if res.status != "ok":
@@ -214,6 +226,23 @@ def _scenario_kwargs(cfg, args) -> dict:
         out["coil_offsets"] = (scenarios.parse_offsets(args.coil_offsets_mm, n)
                                if args.coil_offsets is None
                                else scenarios.read_offsets(args.coil_offsets, n))
+    return out
+
+
+def _lateral_kwargs(cfg, args) -> dict:
+    """``lateral0`` and ``lateral_offsets`` for :func:`simulate` (checked: exit 2 if bad)."""
+    from maglev_drake.studies.lateral_simulate import alignment_offsets, check_lateral0
+
+    out = {"lateral0": check_lateral0(cfg, args.model, args.dof, args.y0_mm, args.roll0_mrad,
+                                      args.yaw0_mrad)}
+    if args.lateral_offsets_mm is not None:
+        if not (args.model == "coupled" and args.dof == 6):
+            raise ConfigError("--lateral-offsets-mm", args.lateral_offsets_mm,
+                              "needs --model coupled --dof 6")
+        from maglev_drake.studies import scenarios
+
+        out["lateral_offsets"] = alignment_offsets(args.lateral_offsets_mm,
+                                                   scenarios.line_coils(cfg)[1])
     return out
 
 
@@ -247,6 +276,12 @@ def _simulate_args(p):
                    help="ground-coil vertical offsets drawn from N(0, SIGMA^2) mm (seed 0)")
     p.add_argument("--coil-offsets", default=None, metavar="FILE.csv",
                    help="measured ground-coil offsets, mm, one per line from the rearmost coil")
+    p.add_argument("--y0-mm", type=float, default=0.0,
+                   help="initial sway y(0), mm, to the right (coupled --dof 6)")
+    p.add_argument("--roll0-mrad", type=float, default=0.0, help="initial roll, mrad (--dof 6)")
+    p.add_argument("--yaw0-mrad", type=float, default=0.0, help="initial yaw, mrad (--dof 6)")
+    p.add_argument("--lateral-offsets-mm", default=None, metavar="SIGMA[:SEED]",
+                   help="random guideway alignment per coil pair, mm (coupled --dof 6)")
 
 
 def _animate(args) -> int:

@@ -3,9 +3,10 @@
 
 Wiring as ``builders.build_coupled_diagram`` (plant state -> coil system -> plant generalized
 force); exported outputs ``vehicle_state``, ``scm_forces`` (2n F_z), ``scm_forces_xyz`` (6n),
-``drag``, ``joule_power``, ``magnetic_energy``, ``scm_power``. Guide-wheel loads (:func:`wheel_loads`)
-are those of ``vehicle.py``'s bushings: a lateral spring k and damper c per wheel on the sideways
-displacement of its contact point (paper y), F_i = -k dy_i - c dy_i' (force on the body).
+``drag``, ``joule_power``, ``magnetic_energy``, ``scm_power``. The guide wheels (``guide_wheels.enabled``) are
+a :class:`~maglev_drake.dynamics.systems.guide_wheel_system.GuideWheelSystem` (a lateral spring k
+and damper c per wheel on the true sideways offset of its contact point), not the plant's
+bushings, whose reading drifts with the travel at a yaw; exported ``wheel_loads``.
 """
 
 from __future__ import annotations
@@ -17,10 +18,8 @@ import numpy as np
 from maglev_drake.config import Config
 from maglev_drake.dynamics.builders import _vehicle_with_force
 from maglev_drake.dynamics.frames import paper_to_drake
-from maglev_drake.dynamics.systems.two_side_coil_current_system import (TwoSideCoilCurrentSystem,
-                                                                         paper_pose_twist)
+from maglev_drake.dynamics.systems.two_side_coil_current_system import TwoSideCoilCurrentSystem
 from maglev_drake.dynamics.vehicle import VehicleHandles, paper_state
-from maglev_drake.em.two_side_circuit import rotation
 
 OUTPUTS = ["scm_forces", "scm_forces_xyz", "drag", "joule_power", "magnetic_energy", "scm_power"]
 
@@ -58,26 +57,25 @@ def build_two_side_diagram(cfg: Config, v: float, mmf_kat: float, motional=None,
                            coil_offsets=None, lateral_offsets=None, n_coils=None):
     """``(diagram, TwoSideHandles)``; the coil system's parameters as
     :func:`two_side_coil_current_system.two_side_model`."""
+    from maglev_drake.dynamics.systems.guide_wheel_system import GuideWheelSystem
+
     coils = TwoSideCoilCurrentSystem(cfg, mmf_kat, motional, coil_offsets=coil_offsets,
                                      lateral_offsets=lateral_offsets, n_coils=n_coils)
-    diagram, plant, vehicle = _vehicle_with_force(cfg, 6, coils, "two_side_coils", OUTPUTS,
-                                                  diagram_name="coupled_two_side")
+    extra = ()
+    if cfg.guide_wheels.enabled:   # the wheels as a force system, not the plant's bushings
+        extra = ((GuideWheelSystem(cfg), "guide_wheels", {"wheel_loads": "wheel_loads"}),)
+    bare = cfg.replace(guide_wheels={"enabled": False})
+    diagram, plant, vehicle = _vehicle_with_force(bare, 6, coils, "two_side_coils", OUTPUTS,
+                                                  diagram_name="coupled_two_side", extra=extra)
     return diagram, TwoSideHandles(v=float(v), plant=plant, vehicle=vehicle, coils=coils)
 
 
 def wheel_loads(cfg: Config, plant_states) -> np.ndarray:
     """Lateral guide-wheel forces on the body (N, paper y), (N, n_wheels); (N, 0) without
-    wheels. Plant states (N, 12), dof=6."""
-    w = cfg.guide_wheels
+    wheels (``guide_wheel_system.wheel_forces``). Plant states (N, 12), dof=6."""
+    from maglev_drake.dynamics.systems.guide_wheel_system import wheel_forces
+
     ps = np.atleast_2d(np.asarray(plant_states, float))
-    if not w.enabled:
+    if not cfg.guide_wheels.enabled:
         return np.zeros((len(ps), 0))
-    pts = np.column_stack([w.x, w.y, w.z])
-    out = np.empty((len(ps), len(pts)))
-    for i, s in enumerate(ps):
-        pose, twist = paper_pose_twist(s)
-        rr = pts @ rotation(*pose[3:]).T
-        dy = pose[1] + rr[:, 1] - pts[:, 1]
-        dyd = twist[1] + np.cross(twist[3:], rr)[:, 1]
-        out[i] = -w.lateral_stiffness * dy - w.lateral_damping * dyd
-    return out
+    return np.array([wheel_forces(cfg, s)[0] for s in ps])

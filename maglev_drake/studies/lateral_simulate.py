@@ -38,14 +38,15 @@ def check_lateral0(cfg: Config, model: str, dof: int, y0_mm, roll0_mrad, yaw0_mr
     return tuple(vals)
 
 
-def build_model(cfg: Config, v, mmf_kat, coil_offsets, duration, lateral0, model_cls):
+def build_model(cfg: Config, v, mmf_kat, coil_offsets, duration, lateral0, model_cls,
+                lateral_offsets=None):
     """The ``simulate._Model`` of the two-side diagram (``model_cls``: simulate's _Model)."""
     from maglev_drake.dynamics.systems.coil_current_system import coils_reached
     from maglev_drake.dynamics.two_side_builder import build_two_side_diagram
 
     n_coils = None if duration is None else coils_reached(cfg, v, duration)
     diagram, handles = build_two_side_diagram(cfg, v, mmf_kat, coil_offsets=coil_offsets,
-                                              n_coils=n_coils)
+                                              lateral_offsets=lateral_offsets, n_coils=n_coils)
     coils = handles.coils
     ctx = diagram.CreateDefaultContext()
     ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
@@ -97,3 +98,28 @@ def recorder(cfg: Config, coils, coil0: int):
         return fz, tau, extra
 
     return record
+
+
+def alignment_offsets(text: str, n_coils: int) -> np.ndarray:
+    """``--lateral-offsets-mm SIGMA[:SEED]``: a random guideway alignment, coil pair j shifted
+    by d_j to the right (both walls together, the draw of ``scenarios.random_offsets``), as the
+    (2, n_coils) offsets towards the SCMs: (+d, -d) (the left wall nears its SCMs)."""
+    from maglev_drake.studies.scenarios import parse_offsets
+
+    try:
+        d = parse_offsets(text, n_coils)
+    except ConfigError as e:
+        raise ConfigError("--lateral-offsets-mm", text, e.allowed) from None
+    return np.stack([d, -d])
+
+
+def lateral_summary(ds) -> dict:
+    """Peaks of the lateral motion and the guide-wheel loads of a 6-DOF coupled record:
+    ``roll_max_mrad``, ``yaw_max_mrad``, ``y_max_mm`` (max |.|), ``wheel_load_peak_n`` and
+    ``wheel_load_mean_n`` per wheel (empty without wheels)."""
+    names = sorted(k for k in ds.data_vars if k.startswith("wheel_load_"))
+    return {"roll_max_mrad": 1e3 * float(np.abs(ds["roll"]).max()),
+            "yaw_max_mrad": 1e3 * float(np.abs(ds["yaw"]).max()),
+            "y_max_mm": 1e3 * float(np.abs(ds["y"]).max()),
+            "wheel_load_peak_n": [float(np.abs(ds[k]).max()) for k in names],
+            "wheel_load_mean_n": [float(ds[k].mean()) for k in names]}

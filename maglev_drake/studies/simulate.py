@@ -167,7 +167,7 @@ class _Model:
 
 
 def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0,
-           duration=None, lateral0=(0.0, 0.0, 0.0)):
+           duration=None, lateral0=(0.0, 0.0, 0.0), lateral_offsets=None):
     """The model's diagram; the coupled model's coil line cut after the coils a run of
     ``duration`` can reach (``coil_current_system.coils_reached``; None: the whole line)."""
     from maglev_drake.dynamics import builders
@@ -177,7 +177,8 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
 
         if quench is not None or damping > 0:
             raise ConfigError("--dof", dof, "6 with the coupled model takes no quench or damping")
-        return build_model(cfg, v, mmf_kat, coil_offsets, duration, lateral0, _Model)
+        return build_model(cfg, v, mmf_kat, coil_offsets, duration, lateral0, _Model,
+                           lateral_offsets)
     if model == "coupled":
         from maglev_drake.dynamics.systems.coil_current_system import coils_reached
 
@@ -417,7 +418,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
              pitch0_mrad: float = 0.0, quench=None, coil_offsets=None,
-             damping: float = 0.0, lateral0=(0.0, 0.0, 0.0)) -> SimResult:
+             damping: float = 0.0, lateral0=(0.0, 0.0, 0.0),
+             lateral_offsets=None) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
     Parameters
@@ -455,6 +457,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         Initial lateral offsets (coupled model, dof=6: both walls,
         :mod:`maglev_drake.studies.lateral_simulate`, whose record adds y, roll, yaw and the
         guide-wheel loads).
+    lateral_offsets : array (2, n_coils), optional
+        Lateral ground-coil offsets towards the SCMs (m), left and right wall (coupled, dof=6).
 
     Returns
     -------
@@ -474,7 +478,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
     m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping, duration,
-               lateral0)
+               lateral0, lateral_offsets)
     diagram, plant = m.diagram, m.plant
     pidx = _plant_index(m)
 

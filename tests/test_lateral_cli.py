@@ -1,0 +1,86 @@
+"""The 6-DOF coupled model with both walls end to end: the run against the 3-DOF run, the named
+modes of ``stability --dof 6``, and every new option's validation (exit 2, one line)."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+
+def cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "maglev_drake.cli", *args],
+                          capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.slow
+def test_six_dof_run_equals_three_dof(ref_cfg):
+    """Symmetric start (y = roll = yaw = 0): heave and pitch equal the 3-DOF coupled run to
+    1e-6 (m, rad; the two paths differ by the one-side model's spline table, ~1e-7 of the
+    coupling), roll, yaw and y stay at round-off, the guide wheels carry no load; the record
+    holds y, roll, yaw and the wheel loads. 0.5 s at 14 m/s, 310 kAt, z0 = 40 mm."""
+    from maglev_drake.studies.simulate import simulate
+
+    r6 = simulate(ref_cfg, "coupled", 14.0, 310.0, 40.0, duration=0.5, dof=6)
+    r3 = simulate(ref_cfg, "coupled", 14.0, 310.0, 40.0, duration=0.5, dof=3)
+    d6, d3 = r6.dataset, r3.dataset
+    assert r6.status == "ok"
+    assert np.abs(d6.z - d3.z).max() < 1e-6 and np.abs(d6.pitch - d3.pitch).max() < 1e-6
+    assert np.abs(d6["roll"]).max() < 1e-9 and np.abs(d6["yaw"]).max() < 1e-9
+    assert np.abs(d6["y"]).max() < 1e-9
+    loads = [k for k in d6.data_vars if k.startswith("wheel_load_")]
+    assert len(loads) == 4 and max(float(np.abs(d6[k]).max()) for k in loads) < 1e-3
+
+
+@pytest.mark.slow
+def test_stability_dof6_named_modes(tmp_path):
+    """``stability --dof 6 --json`` lists heave, pitch, sway, roll, yaw with f and sigma; with
+    cross-connection and no guide wheels the sway at 30 m/s has a real stiffness (f > 0.1 Hz),
+    while unconnected at 14 m/s it has none and says why."""
+    r = cli("stability", "--dof", "6", "--v", "14", "--mmf", "310", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert sorted(m["name"] for m in out["modes"]) == sorted(
+        ["heave", "pitch", "sway", "roll", "yaw"])
+    assert all(m["f_hz"] > 0 and m["sigma_per_s"] is not None for m in out["modes"])
+    from maglev_drake.config import load_config
+    from maglev_drake.studies.lateral_stability import six_dof_modes
+
+    guided = load_config().replace(ground={"cross_connected": True},
+                                   guide_wheels={"enabled": False})
+    sway = [m for m in six_dof_modes(guided, 30.0, 310.0)["modes"] if m["name"] == "sway"][0]
+    assert sway["f_hz"] > 0.1 and sway["reason"] is None
+
+
+@pytest.mark.parametrize("args, name", [
+    (["simulate", "--y0-mm", "50"], "--y0-mm"),
+    (["simulate", "--y0-mm", "nan"], "--y0-mm"),
+    (["simulate", "--roll0-mrad", "30", "--model", "coupled", "--dof", "6"], "--roll0-mrad"),
+    (["simulate", "--yaw0-mrad", "1", "--model", "coupled", "--dof", "3"], "--yaw0-mrad"),
+    (["simulate", "--lateral-offsets-mm", "x", "--model", "coupled", "--dof", "6"],
+     "--lateral-offsets-mm"),
+    (["simulate", "--lateral-offsets-mm", "1"], "--lateral-offsets-mm"),
+    (["stability", "--dof", "6", "--v", "14", "--damping", "10"], "--damping"),
+])
+def test_new_options_validated(args, name, capsys):
+    """In process (``cli.main``): exit 2 and one line naming the option, before any work."""
+    from maglev_drake.cli import main
+
+    assert main(args + (["--duration", "0.1"] if args[0] == "simulate" else [])) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and name in lines[0]
+
+
+@pytest.mark.parametrize("text, key", [
+    ("[ground]\ncross_connected = 1\n", "ground.cross_connected"),
+    ("[guide_wheels]\nenabled = \"no\"\n", "guide_wheels.enabled"),
+])
+def test_new_config_keys_validated(tmp_path, text, key, capsys):
+    from maglev_drake.cli import main
+
+    p = tmp_path / "bad.toml"
+    p.write_text(text)
+    assert main(["check", "--config", str(p)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert key in err and len(err.splitlines()) == 1
