@@ -7,7 +7,8 @@ import pytest
 from numpy.testing import assert_allclose
 
 from maglev_drake.em.lateral_response import LateralSide, steady_forces
-from maglev_drake.studies.lateral_stability import LateralOperating, lateral_map, lateral_stiffness
+from maglev_drake.studies.lateral_stability import (LateralOperating, force_map, lateral_map,
+                                                    lateral_stiffness)
 
 Z = np.array([0.040, 0.041, 0.042, 0.043])   # SCM heights (m) of a pitched, trimmed vehicle
 MMF = 310.0
@@ -46,13 +47,14 @@ def _generalized(cfg, v, q):
     d = (B @ q).reshape(3, n).T                       # left wall (x, n, z) shifts
     base = np.column_stack([np.zeros(n), np.zeros(n), Z])
     f = steady_forces(cfg, v, base + d, base - d) * (1e3 * MMF) ** 2
-    return B.T @ (f[0].T.ravel() - f[1].T.ravel())
+    F = force_map(cfg)                                # no longitudinal force on the body
+    return F.T @ (f[0].T.ravel() - f[1].T.ravel())
 
 
 @pytest.mark.parametrize("cross", [False, True])
 @pytest.mark.parametrize("v", [14.0, 40.0])
 def test_guidance_stiffness_equals_steady_differences(coarse, cross, v):
-    """K_mag(0) = 2 B^T H(0) B (perturbation currents) against central differences of the
+    """K_mag(0) = 2 B_F^T H(0) B (perturbation currents) against central differences of the
     steady generalized forces of the displaced body (steps 10 um, 10 urad): 1e-5 of the largest
     entry (the differences' truncation ~(1e-5 / 0.05)^2 and the Hessian's ~1e-8 are far below)."""
     cfg = coarse.replace(ground={"cross_connected": cross})

@@ -12,12 +12,14 @@ its wall) by B_L q with rows
 and the right wall's SCMs by B_R q = -B_L q (the pitch of the trim, ~1 mrad, is neglected in
 these maps). Dynamic stiffness and modes (motion ~ e^{i Omega t}):
 
-    K(Omega) = 2 B_L^T (H_8 + 2 H_S) B_L + K_geo + K_w + i Omega C_w,
+    K(Omega) = 2 B_F^T (H_8 + 2 H_S) B_L + K_geo + K_w + i Omega C_w,
     det(-Omega^2 M + K(Omega)) = 0,   M = [[m, -m c, 0], [-m c, J_xx + m c^2, 0], [0, 0, J_zz]]
 
 (H from :mod:`maglev_drake.em.lateral_response` at the coupled trim heights, H_S only with
 ``ground.cross_connected``; c = ``vehicle.cg_z``, the C.G. at body (0, 0, c), principal axes
-along the body's). K_geo: the trim forces F_k (drag, wall repulsion +-F_n, lift) and the weight
+along the body's). B_F is B_L without its x rows: as in the time-domain models, the propulsion
+balances each SCM's longitudinal force (drag and its fluctuations, so also the yaw moment of a
+drag difference between the walls), which therefore does not act on the body. K_geo: the trim forces F_k (wall repulsion +-F_n, lift) and the weight
 stay fixed in the world while roll and yaw turn their lever arms r_k: d tau = sum (eps x r_k) x
 F_k, K_geo = -d(tau_x, tau_z)/d(phi, psi). Guide wheels (``guide_wheels.enabled``): wheel i at
 body (x_i, y_i, z_i) moves sideways by (1, -z_i, x_i) q, a spring k and damper c each:
@@ -59,6 +61,14 @@ def lateral_map(cfg: Config) -> np.ndarray:
     return B
 
 
+def force_map(cfg: Config) -> np.ndarray:
+    """B_L with its x rows zeroed: the longitudinal forces do not act on the body (the
+    propulsion balances them at each SCM, module docstring)."""
+    B = lateral_map(cfg)
+    B[:len(cfg.vehicle.scm_x)] = 0.0
+    return B
+
+
 def lateral_mass(cfg: Config) -> np.ndarray:
     """M of the module docstring."""
     veh = cfg.vehicle
@@ -86,7 +96,7 @@ def geometric_stiffness(cfg: Config, f_local: np.ndarray) -> np.ndarray:
     for side, sgn in ((-1.0, 1.0), (1.0, -1.0)):      # left: Y = -b, F_y = +F_n
         for k in range(len(X)):
             pts.append([X[k], side * veh.scm_y, 0.0])
-            forces.append([f_local[k, 0], sgn * f_local[k, 1], f_local[k, 2]])
+            forces.append([0.0, sgn * f_local[k, 1], f_local[k, 2]])   # drag: propulsion
     pts.append([0.0, 0.0, veh.cg_z])
     forces.append([0.0, 0.0, veh.mass * veh.gravity])
     r, F = np.asarray(pts), np.asarray(forces)
@@ -125,7 +135,7 @@ def lateral_stiffness(cfg: Config, op: LateralOperating, omega: complex,
                       magnetic_only: bool = False) -> np.ndarray:
     """K(Omega) (3, 3) complex of the module docstring (``magnetic_only``: 2 B^T H B alone)."""
     B = lateral_map(cfg)
-    K = 2.0 * B.T @ op.H(omega) @ B
+    K = 2.0 * force_map(cfg).T @ op.H(omega) @ B
     if magnetic_only:
         return K
     Kw, Cw = wheel_matrices(cfg)

@@ -1,0 +1,219 @@
+"""Sway, roll and yaw of the two-wall Drake model by Floquet analysis and by free vibration.
+
+The time-domain checks of the moving-frame lateral modes (:mod:`studies.lateral_stability`), on
+the diagram of :mod:`maglev_drake.dynamics.two_side_builder` (both walls' mesh currents as
+state, the 6-DOF plant, guide wheels as a force system), integrated by Drake's Simulator with
+the fixed-step RK5 of :func:`studies.floquet.fixed_step_config` (N >= 8 steps per coil period).
+
+Period map with index shift (as :mod:`studies.floquet`): after T = p / v the body has advanced
+one pitch and every mesh current of coil j is taken by coil j + 1. Reduced state u: the plant's
+state (x relative to x0) and the mesh currents (kA) of coils j_lo .. j_hi, [a_L, a_R(, g)].
+
+Mirror symmetry splits the linearisation about the symmetric orbit: with sym(u) the vertical
+plant coordinates (pitch, x, z and rates) and (a_L + a_R) / 2, and anti(u) the lateral ones
+(roll, yaw, y and rates), (a_L - a_R) / 2 and g, the monodromy is block diagonal. So:
+
+* the orbit by Newton (chord) shooting in the symmetric subspace (``floquet.periodic_orbit`` on
+  a map restricted to it), started from the moving-frame coupled trim with the steady currents;
+* the lateral monodromy Phi_anti by central differences along the antisymmetric basis only
+  (steps of ``floquet.FD_STEP``), its exponents lambda = ln(mu) / T
+  (``floquet.exponents``); the three oscillatory ones with the largest real parts are the
+  lateral modes, named by their shares (y, b roll, l yaw) one to one;
+* free vibration: from the orbit kicked by ``kick`` (y m, roll rad, yaw rad), the lateral
+  coordinates sampled once per period (on the symmetric orbit they are exactly zero, so the
+  samples are the free motion) and fitted by the matrix pencil (``free_vibration.matrix_pencil``,
+  three channels y, b roll, l yaw sharing 6 poles) after ``skip`` s.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.optimize
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from maglev_drake.config import Config
+from maglev_drake.dynamics.two_side_builder import build_two_side_diagram
+from maglev_drake.em.coil_window import first_slot
+from maglev_drake.studies.floquet import (FD_STEP, TRIVIAL, exponents, fixed_step_config,
+                                          periodic_orbit)
+from maglev_drake.studies.lateral_stability import LATERAL
+
+# plant state indices (RpyFloatingJoint: q = [roll, pitch, yaw, x, y, z], v = [w, v])
+VERTICAL_PLANT = np.array([1, 3, 5, 7, 9, 11])
+LATERAL_PLANT = np.array([0, 2, 4, 6, 8, 10])
+
+
+class TwoSidePeriodMap:
+    """One-period map with the coil-index shift of the two-wall diagram (module docstring)."""
+
+    def __init__(self, cfg: Config, v: float, mmf_kat: float, x0: float = 0.0):
+        self.cfg, self.v = cfg, float(v)
+        self.diagram, self.handles = build_two_side_diagram(cfg, v, mmf_kat)
+        model = self.handles.coils.model
+        self.model, self.x0, self.pitch = model, float(x0), model.line.pitch
+        self.period = self.pitch / v
+        self.steps, sim_config = fixed_step_config(self.period)
+        self.simulator = Simulator(self.diagram)
+        ApplySimulatorConfig(sim_config, self.simulator)
+        self.context = self.simulator.get_mutable_context()
+        self.pctx = self.handles.plant.GetMyMutableContextFromRoot(self.context)
+        self.cctx = self.handles.coils.GetMyMutableContextFromRoot(self.context)
+        lo, hi = [], []
+        for X in model.points[0, :, 0]:
+            lo.append(first_slot(model.line, x0 + X, model.cut)[0])
+            hi.append(first_slot(model.line, x0 + X + self.pitch, model.cut)[0]
+                      + model.n_slots - 1)
+        self.j_lo, self.j_hi = min(lo) - 1, max(hi)     # yaw moves the SCMs by mm: one spare
+        if self.j_lo < 0 or self.j_hi + 1 >= model.line.n_coils:
+            raise ValueError(f"x0 = {x0} m puts the coupling window off the line")
+        self.nc = self.j_hi - self.j_lo + 1
+        self.n_mesh = model.mesh.n_mesh
+        self.runs = 0
+
+    def __call__(self, u, record=None):
+        """S(X(T)) from reduced state u (12 plant + n_mesh * nc currents)."""
+        self.context.SetTime(0.0)
+        plant = np.array(u[:12], float)
+        plant[3] += self.x0
+        self.pctx.get_mutable_continuous_state_vector().SetFromVector(plant)
+        n = self.model.line.n_coils
+        i = np.zeros(self.n_mesh * n)
+        cur = np.asarray(u[12:]).reshape(self.n_mesh, self.nc)
+        for m in range(self.n_mesh):
+            i[m * n + self.j_lo:m * n + self.j_hi + 1] = cur[m]
+        self.cctx.get_mutable_continuous_state_vector().SetFromVector(i)
+        if record is not None:
+            self.simulator.set_monitor(lambda ctx: record(
+                ctx.get_time(), self.handles.plant.GetPositionsAndVelocities(
+                    self.handles.plant.GetMyContextFromRoot(ctx)).copy()))
+        self.simulator.Initialize()
+        self.simulator.AdvanceTo(self.period)
+        if record is not None:
+            self.simulator.clear_monitor()
+        self.runs += 1
+        out = self.handles.plant.GetPositionsAndVelocities(self.pctx).copy()
+        out[3] -= self.x0 + self.pitch
+        i = self.cctx.get_continuous_state_vector().CopyToVector().reshape(self.n_mesh, n)
+        return np.concatenate([out, i[:, self.j_lo + 1:self.j_hi + 2].ravel()])
+
+    def basis(self, part: str):
+        """(E, P, steps): reduced state u = u* + E r of the ``"sym"`` or ``"anti"`` subspace,
+        its projection r = P u and the finite-difference steps of r."""
+        nc, nm = self.nc, self.n_mesh
+        size = 12 + nm * nc
+        plant = VERTICAL_PLANT if part == "sym" else LATERAL_PLANT
+        blocks = [(1.0, 1.0)] if part == "sym" else [(1.0, -1.0)]
+        extra = [] if part == "sym" or nm < 3 else [2]
+        n_r = 6 + nc * (len(blocks) + len(extra))
+        E, P = np.zeros((size, n_r)), np.zeros((n_r, size))
+        for k, j in enumerate(plant):
+            E[j, k] = P[k, j] = 1.0
+        for j in range(nc):
+            r = 6 + j
+            for m, s in enumerate(blocks[0]):
+                E[12 + m * nc + j, r] = s
+                P[r, 12 + m * nc + j] = 0.5 * s
+            for e, m in enumerate(extra):
+                r2 = 6 + nc * (1 + e) + j
+                E[12 + m * nc + j, r2] = P[r2, 12 + m * nc + j] = 1.0
+        steps = np.concatenate([np.full(3, FD_STEP[0]), np.full(3, FD_STEP[1]),
+                                np.full(n_r - 6, FD_STEP[2])])
+        return E, P, steps
+
+
+class _SubspaceMap:
+    """The period map restricted to a subspace about ``u0`` (for ``floquet.periodic_orbit``)."""
+
+    def __init__(self, pmap: TwoSidePeriodMap, part: str, u0):
+        self.pmap, self.u0 = pmap, np.asarray(u0, float)
+        self.E, self.P, self.fd_step = pmap.basis(part)
+        self.size = self.E.shape[1]
+        self.x_index, self.xdot_index = 1, 4             # x and x_dot in VERTICAL_PLANT
+
+    def __call__(self, r):
+        """The map in subspace coordinates about u0: r -> P (map(u0 + E r) - u0)."""
+        return self.P @ (self.pmap(self.u0 + self.E @ r) - self.u0)
+
+    def monodromy(self, r):
+        phi = np.empty((self.size, self.size))
+        for k, h in enumerate(self.fd_step):
+            e = np.zeros(self.size)
+            e[k] = h
+            phi[:, k] = (self(r + e) - self(r - e)) / (2 * h)
+        return phi
+
+
+def symmetric_orbit(cfg: Config, v: float, mmf_kat: float, pmap: TwoSidePeriodMap):
+    """Reduced state of the periodic orbit (symmetric), from the moving-frame coupled trim."""
+    from maglev_drake.dynamics.vehicle import paper_state
+    from maglev_drake.studies.stability import coupled_trim
+
+    tr = coupled_trim(cfg, v, mmf_kat)
+    plant = paper_state(6, tr["z_m"], tr["pitch_rad"], x_dot=v)
+    i = pmap.handles.coils.steady_state(tr["z_m"], v, tr["pitch_rad"], pmap.x0)
+    n = pmap.model.line.n_coils
+    cur = i.reshape(pmap.n_mesh, n)[:, pmap.j_lo:pmap.j_hi + 1].ravel()
+    u0 = np.concatenate([plant, cur])
+    sub = _SubspaceMap(pmap, "sym", u0)
+    r, iterations, residual = periodic_orbit(sub, np.zeros(sub.size))
+    return u0 + sub.E @ r, iterations, residual
+
+
+def _name(vectors, cfg):
+    scale = np.array([1.0, cfg.vehicle.scm_y, max(abs(x) for x in cfg.vehicle.scm_x)])
+    shares = np.abs(np.asarray(vectors)) * scale
+    rows, cols = scipy.optimize.linear_sum_assignment(-shares)
+    return {r: LATERAL[c] for r, c in zip(rows, cols)}
+
+
+def floquet_lateral(cfg: Config, v: float, mmf_kat: float, x0: float = 0.0) -> dict:
+    """Lateral Floquet modes: ``modes`` (``name``, ``f_hz``, ``sigma_per_s``, ``zeta``),
+    ``orbit`` (reduced state), ``period_map``, ``newton_iterations``, ``period_runs``,
+    ``wall_time_s``."""
+    t0 = time.perf_counter()
+    pmap = TwoSidePeriodMap(cfg, v, mmf_kat, x0)
+    orbit, iterations, _ = symmetric_orbit(cfg, v, mmf_kat, pmap)
+    anti = _SubspaceMap(pmap, "anti", orbit)
+    phi = anti.monodromy(np.zeros(anti.size))
+    _, lam, vec = exponents(phi, anti.fd_step, pmap.period)
+    osc = [k for k in range(len(lam)) if lam[k].imag > 0 and abs(lam[k]) > TRIVIAL]
+    osc.sort(key=lambda k: -lam[k].real)
+    osc = osc[:3]
+    # shape: (y, roll, yaw) in paper axes from the Drake (roll_d, yaw_d, y_d) = (r, -psi, -y)
+    shapes = [vec[[2, 0, 1], k] * np.array([-1.0, 1.0, -1.0]) for k in osc]
+    names = _name(shapes, cfg)
+    modes = [{"name": names[i], "f_hz": float(lam[k].imag / (2 * np.pi)),
+              "sigma_per_s": float(lam[k].real), "zeta": float(-lam[k].real / abs(lam[k]))}
+             for i, k in enumerate(osc)]
+    return {"modes": modes, "orbit": orbit, "period_map": pmap,
+            "newton_iterations": iterations, "period_runs": pmap.runs,
+            "wall_time_s": time.perf_counter() - t0}
+
+
+def free_vibration_lateral(fl: dict, kick=(1e-4, 1e-4, 1e-4), duration: float = 3.0,
+                           skip: float = 0.3) -> dict:
+    """Free lateral vibration from the Floquet orbit ``fl`` kicked by ``kick`` (y m, roll rad,
+    yaw rad, paper axes) and its matrix-pencil fit (module docstring): ``modes``."""
+    from maglev_drake.studies.free_vibration import matrix_pencil
+
+    pmap = fl["period_map"]
+    cfg = pmap.cfg
+    u = np.array(fl["orbit"], float)
+    u[4], u[0], u[2] = -kick[0], kick[1], -kick[2]          # Drake y_d, roll_d, yaw_d
+    samples = []
+    n_per = int(round(duration / pmap.period))
+    for _ in range(n_per):
+        samples.append(u[LATERAL_PLANT[:3]].copy())
+        u = pmap(u)
+    s = np.asarray(samples)
+    lever = max(abs(x) for x in cfg.vehicle.scm_x)
+    y = np.column_stack([-s[:, 2], cfg.vehicle.scm_y * s[:, 0], -lever * s[:, 1]])
+    t = pmap.period * np.arange(len(s))
+    poles = matrix_pencil(y[t >= skip], 6)
+    lam = np.log(poles.astype(complex)) / pmap.period
+    lam = sorted((e for e in lam if e.imag > 1e-6), key=lambda e: e.imag)
+    return {"modes": [{"f_hz": float(e.imag / (2 * np.pi)), "sigma_per_s": float(e.real),
+                       "zeta": float(-e.real / abs(e))} for e in lam],
+            "samples": len(s)}
