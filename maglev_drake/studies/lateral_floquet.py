@@ -36,8 +36,8 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from maglev_drake.config import Config
 from maglev_drake.dynamics.two_side_builder import build_two_side_diagram
 from maglev_drake.em.coil_window import first_slot
-from maglev_drake.studies.floquet import (FD_STEP, TRIVIAL, exponents, fixed_step_config,
-                                          periodic_orbit)
+from maglev_drake.studies.floquet import (FD_STEP, TRIVIAL, PeriodMap, exponents,
+                                          fixed_step_config, periodic_orbit)
 from maglev_drake.studies.lateral_stability import LATERAL
 
 # plant state indices (RpyFloatingJoint: q = [roll, pitch, yaw, x, y, z], v = [w, v])
@@ -136,13 +136,7 @@ class _SubspaceMap:
         """The map in subspace coordinates about u0: r -> P (map(u0 + E r) - u0)."""
         return self.P @ (self.pmap(self.u0 + self.E @ r) - self.u0)
 
-    def monodromy(self, r):
-        phi = np.empty((self.size, self.size))
-        for k, h in enumerate(self.fd_step):
-            e = np.zeros(self.size)
-            e[k] = h
-            phi[:, k] = (self(r + e) - self(r - e)) / (2 * h)
-        return phi
+    monodromy = PeriodMap.monodromy    # central differences along the subspace basis
 
 
 def symmetric_orbit(cfg: Config, v: float, mmf_kat: float, pmap: TwoSidePeriodMap):
