@@ -129,3 +129,35 @@ def test_offset_drives_guidance_current(systems):
     # centred: zero to round-off (the two gaps g + scm_y -+ y_k round differently)
     assert np.abs(centred).max() <= 1e-9 * np.abs(rates[0]).max()
     assert_allclose(rates[0], -rates[1], rtol=1e-9, atol=1e-12 * np.abs(rates[0]).max())
+
+
+@pytest.mark.parametrize("cross", [False, True])
+def test_compiled_kernel_equals_reference(ref_cfg, cross):
+    """em/two_side_kernel.py = the numpy reference at random asymmetric states (sway, roll, yaw,
+    their rates, random mesh currents and SCM current rates, vertical and lateral coil offsets):
+    rates, forces and P_scm to 1e-12 of their largest value (round-off of two summation
+    orders)."""
+    from dataclasses import replace
+
+    from maglev_drake.dynamics.systems.two_side_coil_current_system import two_side_model
+    from maglev_drake.em.two_side_circuit import evaluate_compiled, kernel_args
+
+    cfg = ref_cfg.replace(ground={"cross_connected": cross})
+    base, _ = two_side_model(cfg, 310.0, n_coils=40)
+    rng = np.random.default_rng(11)
+    with_offsets = replace(base, offsets=rng.normal(0, 2e-3, (2, 40)),
+                           lateral=rng.normal(0, 2e-3, (2, 40)))
+    for model in (base, with_offsets):
+        args = kernel_args(model)
+        for _ in range(4):
+            pose = np.array([rng.uniform(2, 6), rng.uniform(-5e-3, 5e-3), rng.uniform(0.02, 0.06),
+                             *rng.uniform(-5e-3, 5e-3, 3)])
+            twist = np.array([rng.uniform(5, 30), *rng.uniform(-0.05, 0.05, 5)])
+            i = rng.normal(0, 5, model.n_state)
+            u = np.concatenate([model.scm_inputs[:4], rng.normal(0, 50, 4)])
+            a, b = evaluate(model, i, pose, twist, u), evaluate_compiled(model, args, i, pose,
+                                                                         twist, u)
+            for x, y in ((a.rate, b.rate), (a.forces, b.forces), (a.arms, b.arms),
+                         (a.gaps, b.gaps), (a.heights, b.heights)):
+                assert_allclose(y, x, rtol=0, atol=1e-12 * np.abs(x).max())
+            assert_allclose(b.scm_power, a.scm_power, rtol=1e-12, atol=1e-12 * abs(a.scm_power))

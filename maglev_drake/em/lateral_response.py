@@ -33,7 +33,8 @@ H_S being :meth:`LateralSide.response` of the guidance mesh with a single wall's
 
 Numerics: the couplings are sampled on the s grid of the vertical route (``kernel_step``, kept
 for |dx| <= reach + ``force_tables.FRONT_MARGIN``) from the exact closed form with the gap per
-SCM (``two_side_circuit.loop_coupling``); the second derivatives Psi_cq are central differences
+SCM (``two_side_circuit.loop_coupling``, through its compiled loop
+``two_side_kernel.grid_coupling``); the second derivatives Psi_cq are central differences
 (step 10 um) of the exact gradients (relative error ~1e-8); the ODEs are integrated exactly for
 forcing linear between nodes (``force_tables.relaxation_filter``), the integrals are node sums.
 Every term is quadratic in the MMF: computed per A^2.
@@ -45,9 +46,9 @@ import numpy as np
 
 from maglev_drake.config import Config, ConfigError
 from maglev_drake.em.circuit import coil_parameters
-from maglev_drake.em.coil_window import coupling_terms
 from maglev_drake.em.force_tables import FRONT_MARGIN, relaxation_filter
-from maglev_drake.em.two_side_circuit import loop_coupling, mesh_constants
+from maglev_drake.em.two_side_circuit import mesh_constants
+from maglev_drake.em.two_side_kernel import coupling_terms_array, grid_coupling
 
 AXES = ("x", "n", "z")
 FD_STEP = 1e-5          # m, central differences of the exact gradients (second derivatives)
@@ -91,11 +92,13 @@ class LateralSide:
         s = _s_grid(cfg, self.h, cut)
         dx = s[None, :] + X[:, None]
         # nodes kept by the nominal positions: a shifted SCM keeps the same nodes (no jump)
-        keep = (np.abs(s[None, :] + X0[:, None]) <= cut + 1e-12)[..., None, None]
-        terms = coupling_terms(par)
+        keep = np.abs(s[None, :] + X0[:, None]) <= cut + 1e-12
+        terms = coupling_terms_array(par)
 
         def psi(ddx=0.0, dn=0.0, dz=0.0):
-            return loop_coupling(terms, par.turns, dx + ddx, gap + dn, z + dz) * keep
+            out = np.empty(dx.shape + (2, 4))
+            grid_coupling(terms, dx + ddx, gap + dn, z + dz, keep, out)
+            return out
 
         self._psi_at = psi
         c = psi()

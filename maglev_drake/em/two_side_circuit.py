@@ -58,8 +58,9 @@ P_scm = -sum i_m Psi_m dI/dt.
 The coupling window is that of one side's model (``coil_window``: ``n_slots`` coils per SCM from
 :func:`coil_window.first_slot`, tapered by ``CouplingTable.taper``); with both sides symmetric
 (y = roll = yaw = 0) the figure-eight meshes carry exactly the one-side model's currents and
-forces (``tests/test_two_side.py``: equal to the one-side reference to 1e-12). Float numpy, the
-reference of this model (no compiled path: the exact closed form, ~0.2 ms per evaluation).
+forces (``tests/test_two_side.py``: equal to the one-side reference to 1e-12). Float numpy: the
+reference of this model (~1 ms per evaluation); the Drake system evaluates through the compiled
+kernel :mod:`maglev_drake.em.two_side_kernel` (the same equations, tested equal to 1e-12).
 """
 
 from __future__ import annotations
@@ -224,6 +225,7 @@ class TwoSideModel:
     mesh: MeshConstants
     taper: object            # callable dx -> window weight (CouplingTable.taper)
     terms: object            # coil_window.coupling_terms(par)
+    taper_width: float       # the taper's width (m), CouplingTable.taper_width
 
     @property
     def n_scm(self) -> int:
@@ -314,3 +316,32 @@ def magnetic_energy(model: TwoSideModel, i_ka) -> float:
     out = 0.5 * mesh.L8 * float(i[:2 * nc] @ i[:2 * nc])
     return out + (0.5 * mesh.Lg * float(i[2 * nc:] @ i[2 * nc:]) if mesh.cross_connected
                   else 0.0)
+
+
+def evaluate_compiled(model: TwoSideModel, args, i_ka, pose, twist,
+                      scm_inputs=None) -> TwoSideEvaluation:
+    """:func:`evaluate` through :func:`maglev_drake.em.two_side_kernel.evaluate_fast`
+    (``args`` = :func:`kernel_args`)."""
+    from maglev_drake.em.two_side_kernel import evaluate_fast
+
+    u = model.scm_inputs if scm_inputs is None else np.asarray(scm_inputs, float)
+    n = model.n_scm
+    rate = np.empty(model.n_state)
+    forces, arms = np.empty((2 * n, 3)), np.empty((2 * n, 3))
+    pose, twist = np.asarray(pose, float), np.asarray(twist, float)
+    p = evaluate_fast(*args, np.asarray(i_ka, float), pose, twist, u, rate, forces, arms)
+    pos = arms.reshape(2, n, 3) + pose[:3]
+    wall = model.par.gap + model.points[1, 0, 1]
+    return TwoSideEvaluation(forces.reshape(2, n, 3), wall + SIDE_SIGN[:, None] * pos[..., 1],
+                             pos[..., 2], rate, p, arms.reshape(2, n, 3))
+
+
+def kernel_args(model: TwoSideModel) -> tuple:
+    """Constant leading arguments of the compiled kernel."""
+    from maglev_drake.em.two_side_kernel import pack
+
+    empty = np.zeros((0, 0))
+    terms, geo = pack(model)
+    return (terms, geo, np.ascontiguousarray(model.points),
+            empty if model.offsets is None else np.ascontiguousarray(model.offsets),
+            empty if model.lateral is None else np.ascontiguousarray(model.lateral))

@@ -49,8 +49,12 @@ class TwoSidePeriodMap:
     """One-period map with the coil-index shift of the two-wall diagram (module docstring)."""
 
     def __init__(self, cfg: Config, v: float, mmf_kat: float, x0: float = 0.0):
+        from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+
         self.cfg, self.v = cfg, float(v)
-        self.diagram, self.handles = build_two_side_diagram(cfg, v, mmf_kat)
+        # the line cut after the coils one period from x0 can reach (short state vectors)
+        self.diagram, self.handles = build_two_side_diagram(
+            cfg, v, mmf_kat, n_coils=coils_reached(cfg, v, (abs(x0) + cfg.ground.pitch) / v))
         model = self.handles.coils.model
         self.model, self.x0, self.pitch = model, float(x0), model.line.pitch
         self.period = self.pitch / v

@@ -34,7 +34,8 @@ from maglev_drake.dynamics.frames import paper_to_drake
 from maglev_drake.dynamics.systems.coil_current_system import (MARGIN, coupled_model,
                                                                 coupling_table, steady_currents)
 from maglev_drake.em.coil_window import coupling_terms
-from maglev_drake.em.two_side_circuit import (TwoSideModel, body_points, evaluate, joule_power,
+from maglev_drake.em.two_side_circuit import (TwoSideModel, body_points, evaluate,
+                                              evaluate_compiled, joule_power, kernel_args,
                                               magnetic_energy, mesh_constants)
 
 
@@ -54,7 +55,7 @@ def two_side_model(cfg: Config, mmf_kat: float, motional=None, margin: float = M
         par=one.par, line=one.line, points=body_points(one.scm_x, cfg.vehicle.scm_y),
         scm_inputs=one.scm_inputs, motional=one.motional, cut=one.cut, n_slots=one.n_slots,
         offsets=offs[0], lateral=offs[1], mesh=mesh_constants(cfg, one.par.L, one.par.R),
-        taper=table.taper, terms=coupling_terms(one.par))
+        taper=table.taper, terms=coupling_terms(one.par), taper_width=table.taper_width)
     return model, one
 
 
@@ -84,24 +85,29 @@ def generalized_force(ev) -> np.ndarray:
     """[sum r x F, sum F] in Drake axes (6) of an evaluation's per-SCM F_y and F_z: the drag F_x
     is balanced by the propulsion at each SCM (the paper's assumption, as the one-side model:
     x is free), so it is an output only."""
-    f = ev.forces.reshape(-1, 3) * np.array([0.0, 1.0, 1.0])
-    tau = np.cross(ev.arms.reshape(-1, 3), f).sum(axis=0)
-    return np.concatenate([paper_to_drake(tau), paper_to_drake(f.sum(axis=0))])
+    f = ev.forces.reshape(-1, 3)
+    r = ev.arms.reshape(-1, 3)
+    fy, fz = f[:, 1], f[:, 2]                      # r x (0, fy, fz), summed (np.cross is slow)
+    tau = [float(r[:, 1] @ fz - r[:, 2] @ fy), -float(r[:, 0] @ fz), float(r[:, 0] @ fy)]
+    return np.concatenate([paper_to_drake(tau), paper_to_drake([0.0, fy.sum(), fz.sum()])])
 
 
 class TwoSideCoilCurrentSystem(LeafSystem):
     """Mesh currents of both walls driven by the 6-DOF body's motion; forces on the body.
 
     Inputs ``vehicle_state`` (12) and ``scm_currents`` (2n, as the one-side system's; left
-    unconnected it reads [polarity * MMF, 0]). Parameters: see :func:`two_side_model`.
+    unconnected it reads [polarity * MMF, 0]). Parameters: see :func:`two_side_model`; ``fast``:
+evaluate through the compiled kernel (default) or the numpy reference.
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, motional=None, margin: float = MARGIN,
-                 x_first=None, coil_offsets=None, lateral_offsets=None, n_coils=None):
+                 x_first=None, coil_offsets=None, lateral_offsets=None, n_coils=None,
+                 fast: bool = True):
         super().__init__()
-        self.cfg, self.dof = cfg, 6
+        self.cfg, self.dof, self.fast = cfg, 6, bool(fast)
         self.model, self.one_side = two_side_model(cfg, mmf_kat, motional, margin, x_first,
                                                    coil_offsets, lateral_offsets, n_coils)
+        self.kernel_args = kernel_args(self.model) if self.fast else None
         n = self.model.n_scm
         self._state_port = self.DeclareVectorInputPort("vehicle_state", 12)
         self._scm_port = self.DeclareVectorInputPort("scm_currents", 2 * n)
@@ -129,7 +135,11 @@ class TwoSideCoilCurrentSystem(LeafSystem):
                 {self.xc_ticket()})
 
     def evaluate(self, state, i_ka, scm_inputs=None):
-        """:func:`two_side_circuit.evaluate` for a plant state and mesh currents (kA)."""
+        """:func:`two_side_circuit.evaluate` (with ``fast``, its compiled kernel) for a plant
+        state and mesh currents (kA)."""
+        if self.fast:
+            return evaluate_compiled(self.model, self.kernel_args, i_ka,
+                                     *paper_pose_twist(state), scm_inputs)
         return evaluate(self.model, i_ka, *paper_pose_twist(state), scm_inputs)
 
     def _calc(self, context, value):
