@@ -502,8 +502,11 @@ def _stability_6dof(cfg, speeds, mmfs, args) -> int:
     summary = six_dof_map(cfg, speeds, mmfs, progress=len(speeds) * len(mmfs) > 1)
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
+        from maglev_drake.output.plots_lateral import plot_lateral_map
+
         (out / "stability_6dof.json").write_text(to_json(summary, indent=1))
-        print(f"wrote {out}/stability_6dof.json", file=sys.stderr)
+        plot_lateral_map(summary, out / "stability_6dof.png")
+        print(f"wrote {out}/stability_6dof.json, stability_6dof.png", file=sys.stderr)
     if args.json:
         print(to_json(summary))
         return 0

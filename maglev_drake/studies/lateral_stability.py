@@ -119,6 +119,17 @@ class LateralOperating:
         self.forces = self.scale * self.side.mean_forces(self.side.i0)   # (n, 3) local
         self._cache = {}
 
+    def sway_stiffness(self) -> dict:
+        """Magnetic static sway stiffness -dF_y/dy (N/m, both walls, 2 B_F^T H(0) B [y, y]) of
+        this wall's coils unconnected (H_8) and cross-connected (H_8 + 2 H_S), whatever the
+        config says."""
+        B, F = lateral_map(self.cfg), force_map(self.cfg)
+        mot = self.cfg.numerics.motional_emf
+        H8 = self.scale * self.side.response(0.0, 0, mot).real
+        HS = self.scale * self.side.response(0.0, 1, mot).real
+        return {"unconnected": float(2 * (F.T @ H8 @ B)[0, 0]),
+                "connected": float(2 * (F.T @ (H8 + 2 * HS) @ B)[0, 0])}
+
     def H(self, omega: complex) -> np.ndarray:
         """H_8 + 2 H_S (cross-connected) or H_8 of one wall at Omega (3n, 3n), memoised."""
         key = complex(omega)
@@ -152,8 +163,9 @@ def lateral_modes(cfg: Config, trim: dict, mmf_kat: float, v: float) -> dict:
 
     Returns ``modes`` (three dicts: ``name``, ``f_hz``, ``sigma_per_s``, ``zeta``, ``omega``,
     ``shape`` {"y" m, "roll" rad, "yaw" rad: [re, im]}, ``reason`` None or why there is no
-    oscillatory mode), ``K0`` (the static stiffness, N/m, N, N m), ``magnetic_K0`` (2 B^T H(0)
-    B alone) and ``trim_forces`` (left wall, local F_x, F_n, F_z per SCM, N)."""
+    oscillatory mode), ``K0`` (the static stiffness, N/m, N, N m), ``magnetic_K0`` (2 B_F^T
+    H(0) B alone), ``trim_forces`` (left wall, local F_x, F_n, F_z per SCM, N) and
+    ``sway_stiffness`` ({"unconnected", "connected"}: :meth:`LateralOperating.sway_stiffness`)."""
     op = LateralOperating(cfg, v, mmf_kat, trim["z_scm_m"])
     M = lateral_mass(cfg)
 
@@ -178,7 +190,7 @@ def lateral_modes(cfg: Config, trim: dict, mmf_kat: float, v: float) -> dict:
     modes = [_lateral_dict(names[i], w, vv, why, cfg) for i, (w, vv, why) in enumerate(found)]
     return {"modes": modes, "K0": K0.tolist(),
             "magnetic_K0": lateral_stiffness(cfg, op, 0.0, True).real.tolist(),
-            "trim_forces": op.forces.tolist()}
+            "trim_forces": op.forces.tolist(), "sway_stiffness": op.sway_stiffness()}
 
 
 def _lateral_dict(name, omega, vec, reason, cfg):
@@ -225,7 +237,8 @@ def six_dof_modes(cfg: Config, v: float, mmf_kat: float) -> dict:
     lat = lateral_modes(cfg, trim, mmf_kat, v)
     modes += lat["modes"]
     return {**out, "modes": modes, "lateral": {k: lat[k] for k in ("K0", "magnetic_K0",
-                                                                     "trim_forces")}}
+                                                                     "trim_forces",
+                                                                     "sway_stiffness")}}
 
 
 def _num(x):
@@ -237,7 +250,9 @@ def six_dof_map(cfg: Config, speeds, mmfs, progress: bool = False) -> dict:
 
     ``modes``: one row per point and named mode (``v_mps``, ``mmf_kat``, ``name``, ``f_hz``,
     ``sigma_per_s``, ``zeta``, ``reason``); ``trim``: per point ``z_mm``, ``pitch_mrad``,
-    ``k_sway_n_per_m`` (magnetic static sway stiffness 2 B^T H(0) B [y, y], both walls) or the
+    ``k_sway_n_per_m`` (magnetic static sway stiffness 2 B_F^T H(0) B [y, y], both walls, of
+    the config's wiring), ``k_sway_unconnected_n_per_m`` and ``k_sway_connected_n_per_m`` (the
+    same for either wiring: the guidance stiffness with and without cross-connection), or the
     reason it does not levitate; ``onset``: per MMF and mode name the lowest grid speed from which
     it grows (``v_mps``, linear interpolation of sigma between grid speeds; None if it never
     does) and the speeds where it has no oscillatory mode (``no_mode_mps``);
@@ -254,6 +269,10 @@ def six_dof_map(cfg: Config, speeds, mmfs, progress: bool = False) -> dict:
                       "z_mm": 1e3 * tr["z_m"] if lev else None,
                       "pitch_mrad": 1e3 * tr["pitch_rad"] if lev else None,
                       "k_sway_n_per_m": r["lateral"]["magnetic_K0"][0][0] if lev else None,
+                      "k_sway_unconnected_n_per_m":
+                          r["lateral"]["sway_stiffness"]["unconnected"] if lev else None,
+                      "k_sway_connected_n_per_m":
+                          r["lateral"]["sway_stiffness"]["connected"] if lev else None,
                       "reason": None if lev else r.get("reason")})
         lateral.append({"v_mps": v, "mmf_kat": m, **(r["lateral"] or {})})
         for md in r["modes"]:
