@@ -152,10 +152,13 @@ def test_reference_is_the_one_source_of_defaults(ref_cfg):
     assert from_dict({}) == ref_cfg == load_config()
     part = from_dict({"scm": {"height": 0.25}, "ground": {"turns": 1}})
     assert part.scm.length == 0.30 and part.ground.time_constant == 0.02562
-    # the digests of the reference before this change (the force-table cache key too)
+    # the digest of the reference (changed by issue 18's keys ground.cross_connected and
+    # guide_wheels.enabled: sweep case keys are new) and the force-table cache key, which the
+    # cross-connection leaves as it was (one side's tables do not depend on it)
     from maglev_drake.em.force_tables import table_key
-    assert ref_cfg.digest() == "910e8ca75be3faf0"
+    assert ref_cfg.digest() == "4e471a6094a3f383"
     assert table_key(ref_cfg) == "1-0061601ef20f5582"
+    assert table_key(ref_cfg.replace(ground={"cross_connected": True})) == table_key(ref_cfg)
 
 
 def test_long_values_are_shortened():

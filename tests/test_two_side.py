@@ -161,3 +161,55 @@ def test_compiled_kernel_equals_reference(ref_cfg, cross):
                          (a.gaps, b.gaps), (a.heights, b.heights)):
                 assert_allclose(y, x, rtol=0, atol=1e-12 * np.abs(x).max())
             assert_allclose(b.scm_power, a.scm_power, rtol=1e-12, atol=1e-12 * abs(a.scm_power))
+
+
+@pytest.mark.parametrize("cross", [False, True])
+def test_power_balance(systems, cross):
+    """sum_k F_k . v_k + sum_m R_m i_m^2 + d/dt(1/2 sum_m L_m i_m^2) = P_scm at random
+    asymmetric states (sway, roll, yaw and their rates, changing SCM currents): the forces'
+    gradients and the EMFs' are the same (tapered) couplings, so it holds to round-off (1e-10
+    of the largest term) -- a check of every sign convention (F_y against n_dot, the guidance
+    mesh's orientation)."""
+    from maglev_drake.em.two_side_circuit import (KA, joule_power, magnetic_energy,
+                                                  scm_kinematics)
+
+    model, _ = systems[cross]
+    rng = np.random.default_rng(5)
+    nc = model.line.n_coils
+    for _ in range(4):
+        pose = np.array([rng.uniform(2, 6), rng.uniform(-5e-3, 5e-3), rng.uniform(0.02, 0.06),
+                         *rng.uniform(-5e-3, 5e-3, 3)])
+        twist = np.array([rng.uniform(5, 30), *rng.uniform(-0.05, 0.05, 5)])
+        i = rng.normal(0, 5, model.n_state)
+        u = np.concatenate([model.scm_inputs[:4], rng.normal(0, 50, 4)])
+        e = evaluate(model, i, pose, twist, u)
+        _, vel, _ = scm_kinematics(model.points, pose, twist)
+        mech = float(np.sum(e.forces * vel))
+        joule = joule_power(model, i)
+        L = np.concatenate([np.full(2 * nc, model.mesh.L8),
+                            np.full(model.n_state - 2 * nc, model.mesh.Lg)])
+        dW = float(np.sum(L * (KA * i) * (KA * e.rate)))
+        terms = [abs(mech), joule, abs(dW), abs(e.scm_power)]
+        assert abs(mech + joule + dW - e.scm_power) < 1e-10 * max(terms)
+        assert magnetic_energy(model, i) > 0
+
+
+def test_guideway_shift_equals_body_shift(systems):
+    """Lateral coil offsets (+d, -d) towards the SCMs (the guideway shifted right by d on
+    both walls) act exactly as the body shifted left by d: the same rates and forces (1e-12)."""
+    from dataclasses import replace
+
+    model, _ = systems[True]
+    nc = model.line.n_coils
+    rng = np.random.default_rng(9)
+    d = 3e-3
+    shifted = replace(model, lateral=np.stack([np.full(nc, d), np.full(nc, -d)]))
+    pose = np.array([4.0, 0.0, 0.04, 1e-3, -1e-3, 2e-3])
+    twist = np.array([14.0, 0.01, 0.02, 0.01, 0.01, 0.01])
+    i = rng.normal(0, 5, model.n_state)
+    a = evaluate(shifted, i, pose, twist)
+    moved = pose.copy()
+    moved[1] -= d
+    b = evaluate(model, i, moved, twist)
+    assert_allclose(a.rate, b.rate, rtol=0, atol=1e-12 * np.abs(b.rate).max())
+    assert_allclose(a.forces, b.forces, rtol=0, atol=1e-12 * np.abs(b.forces).max())

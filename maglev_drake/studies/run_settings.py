@@ -53,6 +53,10 @@ def integrator_for(cfg: Config, model: str, v):
 # bench_coupled.py: 2.4 s and ~4 s per 10 s unloaded), doubled for dof=6; plus a fixed build cost.
 RUN_RATE_S = {"table": 0.3, "mean": 0.2, "coupled": 0.6}
 BUILD_S = 2.0
+# The coupled dof=6 run simulates both walls (studies/lateral_simulate.py): ~11x the 3-DOF run's
+# wall time (bench/bench_two_side.py), i.e. ~5x RUN_RATE_S["coupled"]; its state holds one current
+# per mesh (2, or 3 cross-connected) and coil.
+COUPLED_6DOF_FACTOR = 5.0
 
 
 def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
@@ -63,16 +67,18 @@ def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
     16 n + 260 bytes) and the resampled record (the interpolated states, the plant states, their
     derivatives and the SCM forces at ``duration * sample_rate`` samples, ~4 copies of each during
     resampling). States: the plant's (6 for dof=3, 13 for dof=6) plus, for the coupled model,
-    one current per ground coil of the line (``track_length / pitch``).
+    one current per ground coil of the line (``track_length / pitch``), per mesh for dof=6.
     """
     nplant = 6 if dof == 3 else 13
     nstate = nplant
     if model == "coupled":
-        nstate += int(cfg.ground.track_length / cfg.ground.pitch) + 1
+        meshes = 1 if dof == 3 else (3 if cfg.ground.cross_connected else 2)
+        nstate += meshes * (int(cfg.ground.track_length / cfg.ground.pitch) + 1)
     n_samp = duration * cfg.numerics.sample_rate + 1
     n_steps = duration / (coupled_step(cfg, v) if model == "coupled" and v is not None
                           else INTEGRATOR.get(model, INTEGRATOR["table"])[1])
     nscm = 2 * len(cfg.vehicle.scm_x)
     nbytes = n_steps * (16 * nstate + 260) + n_samp * 8 * (4 * nstate + 4 * nplant + 2 * nscm + 12)
-    seconds = BUILD_S + duration * RUN_RATE_S.get(model, 1.0) * (1 if dof == 3 else 2)
+    dof_factor = 1 if dof == 3 else (COUPLED_6DOF_FACTOR if model == "coupled" else 2)
+    seconds = BUILD_S + duration * RUN_RATE_S.get(model, 1.0) * dof_factor
     return nbytes, seconds
