@@ -84,3 +84,21 @@ def test_new_config_keys_validated(tmp_path, text, key, capsys):
     assert main(["check", "--config", str(p)]) == 2
     err = capsys.readouterr().err.strip()
     assert key in err and len(err.splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_wheel_loads_of_a_lateral_start(ref_cfg):
+    """Released at rest at y0 = 1 mm on the guide wheels: each wheel's recorded load at t = 0 is
+    -k y0 (the spring alone, exact to round-off: no velocity yet), and the stiff, damped wheel
+    sway (26 Hz, sigma -14 1/s by the moving-frame route) takes y below 2 % of y0 after 0.5 s
+    (e^-7 of the start, the slowly growing 2.5 Hz roll keeping a few um)."""
+    from maglev_drake.studies.simulate import simulate
+
+    y0 = 1e-3
+    ds = simulate(ref_cfg, "coupled", 14.0, 310.0, 40.0, duration=0.6, dof=6,
+                  lateral0=(y0, 0.0, 0.0)).dataset
+    k = ref_cfg.guide_wheels.lateral_stiffness
+    for w in range(1, 5):
+        assert float(ds[f"wheel_load_{w}"][0]) == pytest.approx(-k * y0, rel=1e-9)
+    assert float(ds["y"][0]) == pytest.approx(y0, rel=1e-12)
+    assert float(np.abs(ds["y"][ds.time > 0.5]).max()) < 0.02 * y0
