@@ -72,7 +72,7 @@ from typing import NamedTuple
 import numpy as np
 
 from maglev_drake.config import Config
-from maglev_drake.em.coil_window import _asinh_terms, coupling_terms, first_slot
+from maglev_drake.em.coil_window import _asinh_terms, first_slot
 from maglev_drake.em.inductance import (MU0, figure8_self_inductance, rect_mutual,
                                         rect_self_inductance)
 

@@ -8,8 +8,6 @@ stiffness with and without cross-connection. Built on the Agg canvas (no pyplot 
 
 from __future__ import annotations
 
-from pathlib import Path
-
 from matplotlib.figure import Figure
 
 NAMES = ("heave", "pitch", "sway", "roll", "yaw")

@@ -16,12 +16,7 @@ from pydrake.systems.framework import LeafSystem
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.frames import paper_to_drake
-
-
-def _rotation(roll, pitch, yaw):
-    from maglev_drake.em.two_side_circuit import rotation
-
-    return rotation(roll, pitch, yaw)
+from maglev_drake.em.two_side_circuit import rotation
 
 
 def wheel_forces(cfg: Config, state):
@@ -31,7 +26,7 @@ def wheel_forces(cfg: Config, state):
     pts = np.column_stack([w.x, w.y, w.z])
     rpy, pos = paper_to_drake(s[0:3]), paper_to_drake(s[3:6])
     om, vel = paper_to_drake(s[6:9]), paper_to_drake(s[9:12])
-    rr = pts @ _rotation(*rpy).T
+    rr = pts @ rotation(*rpy).T
     dy = pos[1] + rr[:, 1] - pts[:, 1]
     dyd = vel[1] + np.cross(om, rr)[:, 1]
     load = -w.lateral_stiffness * dy - w.lateral_damping * dyd
