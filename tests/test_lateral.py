@@ -83,3 +83,21 @@ def test_cross_connection_guidance(coarse):
         f = steady_forces(c, 14.0, base + sh, base - sh)
         fy[cross] = float(f[0, :, 1].sum() - f[1, :, 1].sum())
     assert fy[False] < 0 and fy[True] < 1.5 * fy[False]
+
+
+@pytest.mark.slow
+def test_no_static_sway_stiffness_is_reported(coarse):
+    """Unconnected and without guide wheels at 14 m/s the roll-induced lateral force outweighs
+    the walls' differential repulsion: M^-1 K(0) has a negative eigenvalue, and that mode is
+    reported without a frequency, with the reason; the other two oscillate. With the guide
+    wheels all three do."""
+    from maglev_drake.studies.lateral_stability import lateral_modes
+    from maglev_drake.studies.stability import coupled_trim
+
+    trim = coupled_trim(coarse, 14.0, MMF)
+    bare = coarse.replace(guide_wheels={"enabled": False})
+    modes = lateral_modes(bare, trim, MMF, 14.0)["modes"]
+    none = [m for m in modes if m["f_hz"] is None]
+    assert len(none) == 1 and "no positive static stiffness" in none[0]["reason"]
+    assert all(m["f_hz"] > 0 for m in modes if m is not none[0])
+    assert all(m["f_hz"] > 0 for m in lateral_modes(coarse, trim, MMF, 14.0)["modes"])

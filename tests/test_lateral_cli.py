@@ -34,23 +34,16 @@ def test_six_dof_run_equals_three_dof(ref_cfg):
 
 
 @pytest.mark.slow
-def test_stability_dof6_named_modes(tmp_path):
-    """``stability --dof 6 --json`` lists heave, pitch, sway, roll, yaw with f and sigma; with
-    cross-connection and no guide wheels the sway at 30 m/s has a real stiffness (f > 0.1 Hz),
-    while unconnected at 14 m/s it has none and says why."""
+def test_stability_dof6_named_modes():
+    """``stability --dof 6 --json`` lists heave, pitch, sway, roll, yaw with f and sigma (the
+    cross-connected vehicle without guide wheels, whose sway at 30 m/s has a real stiffness:
+    tests/test_lateral_three_way.py)."""
     r = cli("stability", "--dof", "6", "--v", "14", "--mmf", "310", "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert sorted(m["name"] for m in out["modes"]) == sorted(
         ["heave", "pitch", "sway", "roll", "yaw"])
     assert all(m["f_hz"] > 0 and m["sigma_per_s"] is not None for m in out["modes"])
-    from maglev_drake.config import load_config
-    from maglev_drake.studies.lateral_stability import six_dof_modes
-
-    guided = load_config().replace(ground={"cross_connected": True},
-                                   guide_wheels={"enabled": False})
-    sway = [m for m in six_dof_modes(guided, 30.0, 310.0)["modes"] if m["name"] == "sway"][0]
-    assert sway["f_hz"] > 0.1 and sway["reason"] is None
 
 
 @pytest.mark.parametrize("args, name", [

@@ -19,6 +19,7 @@ from maglev_drake.studies.lateral_stability import LATERAL, six_dof_modes
 def test_lateral_modes_three_ways(ref_cfg):
     cfg = ref_cfg.replace(ground={"cross_connected": True}, guide_wheels={"enabled": False})
     mf = {m["name"]: m for m in six_dof_modes(cfg, 30.0, 310.0)["modes"]}
+    assert mf["sway"]["f_hz"] > 0.1 and mf["sway"]["reason"] is None   # it guides itself
     fl = floquet_lateral(cfg, 30.0, 310.0)
     fv = free_vibration_lateral(fl, duration=3.0)["modes"]
     assert sorted(m["name"] for m in fl["modes"]) == sorted(LATERAL)
