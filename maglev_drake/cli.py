@@ -235,14 +235,19 @@ def _lateral_kwargs(cfg, args) -> dict:
 
     out = {"lateral0": check_lateral0(cfg, args.model, args.dof, args.y0_mm, args.roll0_mrad,
                                       args.yaw0_mrad)}
-    if args.lateral_offsets_mm is not None:
+    given = [(k, v) for k, v in (("--lateral-offsets-mm", args.lateral_offsets_mm),
+                                 ("--lateral-offsets", args.lateral_offsets)) if v is not None]
+    if len(given) == 2:
+        raise ConfigError("--lateral-offsets", args.lateral_offsets, "give either --lateral-"
+                          "offsets FILE.csv or --lateral-offsets-mm SIGMA[:SEED]")
+    if given:
         if not (args.model == "coupled" and args.dof == 6):
-            raise ConfigError("--lateral-offsets-mm", args.lateral_offsets_mm,
-                              "needs --model coupled --dof 6")
+            raise ConfigError(given[0][0], given[0][1], "needs --model coupled --dof 6")
         from maglev_drake.studies import scenarios
 
         out["lateral_offsets"] = alignment_offsets(args.lateral_offsets_mm,
-                                                   scenarios.line_coils(cfg)[1])
+                                                   scenarios.line_coils(cfg)[1],
+                                                   args.lateral_offsets)
     return out
 
 
@@ -282,6 +287,8 @@ def _simulate_args(p):
     p.add_argument("--yaw0-mrad", type=float, default=0.0, help="initial yaw, mrad (--dof 6)")
     p.add_argument("--lateral-offsets-mm", default=None, metavar="SIGMA[:SEED]",
                    help="random guideway alignment per coil pair, mm (coupled --dof 6)")
+    p.add_argument("--lateral-offsets", default=None, metavar="FILE.csv",
+                   help="measured guideway alignment, mm to the right, one per coil pair")
 
 
 def _animate(args) -> int:

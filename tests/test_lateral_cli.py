@@ -54,6 +54,10 @@ def test_stability_dof6_named_modes():
     (["simulate", "--lateral-offsets-mm", "x", "--model", "coupled", "--dof", "6"],
      "--lateral-offsets-mm"),
     (["simulate", "--lateral-offsets-mm", "1"], "--lateral-offsets-mm"),
+    (["simulate", "--lateral-offsets", "missing.csv", "--model", "coupled", "--dof", "6"],
+     "--lateral-offsets"),
+    (["simulate", "--lateral-offsets", "x.csv", "--lateral-offsets-mm", "1", "--model",
+      "coupled", "--dof", "6"], "--lateral-offsets"),
     (["stability", "--dof", "6", "--v", "14", "--damping", "10"], "--damping"),
 ])
 def test_new_options_validated(args, name, capsys):

@@ -100,16 +100,19 @@ def recorder(cfg: Config, coils, coil0: int):
     return record
 
 
-def alignment_offsets(text: str, n_coils: int) -> np.ndarray:
-    """``--lateral-offsets-mm SIGMA[:SEED]``: a random guideway alignment, coil pair j shifted
-    by d_j to the right (both walls together, the draw of ``scenarios.random_offsets``), as the
-    (2, n_coils) offsets towards the SCMs: (+d, -d) (the left wall nears its SCMs)."""
-    from maglev_drake.studies.scenarios import parse_offsets
+def alignment_offsets(text: str | None, n_coils: int, path=None) -> np.ndarray:
+    """A guideway alignment, coil pair j shifted by d_j to the right (both walls together), as
+    the (2, n_coils) offsets towards the SCMs: (+d, -d) (the left wall nears its SCMs). d from
+    ``--lateral-offsets-mm SIGMA[:SEED]`` (``text``: the draw of ``scenarios.random_offsets``)
+    or ``--lateral-offsets FILE.csv`` (``path``: ``scenarios.read_offsets``' format, mm)."""
+    from maglev_drake.studies.scenarios import parse_offsets, read_offsets
 
+    key, value = (("--lateral-offsets-mm", text) if path is None
+                  else ("--lateral-offsets", str(path)))
     try:
-        d = parse_offsets(text, n_coils)
+        d = parse_offsets(text, n_coils) if path is None else read_offsets(path, n_coils)
     except ConfigError as e:
-        raise ConfigError("--lateral-offsets-mm", text, e.allowed) from None
+        raise ConfigError(key, value, e.allowed) from None
     return np.stack([d, -d])
 
 
