@@ -20,7 +20,6 @@ def coarse(ref_cfg):
     return ref_cfg.replace(numerics={"kernel_step": 0.002})
 
 
-@pytest.mark.slow
 def test_vertical_block_equals_harmonic_response(ref_cfg):
     """The z <- z and z <- x blocks of H and the mean F_z, F_x equal the vertical route's
     (harmonic_response.SideResponse) at the same heights: 1e-7 of the peak, the vertical
@@ -85,7 +84,6 @@ def test_cross_connection_guidance(coarse):
     assert fy[False] < 0 and fy[True] < 1.5 * fy[False]
 
 
-@pytest.mark.slow
 def test_no_static_sway_stiffness_is_reported(coarse):
     """Unconnected and without guide wheels at 14 m/s the roll-induced lateral force outweighs
     the walls' differential repulsion: M^-1 K(0) has a negative eigenvalue, and that mode is

@@ -14,7 +14,6 @@ def cli(*args, cwd=None):
                           capture_output=True, text=True, cwd=cwd)
 
 
-@pytest.mark.slow
 def test_six_dof_run_equals_three_dof(ref_cfg):
     """Symmetric start (y = roll = yaw = 0): heave and pitch equal the 3-DOF coupled run to
     1e-6 (m, rad; the two paths differ by the one-side model's spline table, ~1e-7 of the
@@ -83,7 +82,6 @@ def test_new_config_keys_validated(tmp_path, text, key, capsys):
     assert key in err and len(err.splitlines()) == 1
 
 
-@pytest.mark.slow
 def test_wheel_loads_of_a_lateral_start(ref_cfg):
     """Released at rest at y0 = 1 mm on the guide wheels: each wheel's recorded load at t = 0 is
     -k y0 (the spring alone, exact to round-off: no velocity yet), and the stiff, damped wheel
