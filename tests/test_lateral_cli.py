@@ -14,15 +14,25 @@ def cli(*args, cwd=None):
                           capture_output=True, text=True, cwd=cwd)
 
 
-def test_six_dof_run_equals_three_dof(ref_cfg):
+@pytest.fixture(scope="module")
+def run3(ref_cfg):
+    from maglev_drake.studies.simulate import simulate
+
+    return simulate(ref_cfg, "coupled", 14.0, 310.0, 40.0, duration=0.5, dof=3)
+
+
+@pytest.mark.parametrize("cross", [False, True])
+def test_six_dof_run_equals_three_dof(ref_cfg, run3, cross):
     """Symmetric start (y = roll = yaw = 0): heave and pitch equal the 3-DOF coupled run to
     1e-6 (m, rad; the two paths differ by the one-side model's spline table, ~1e-7 of the
     coupling), roll, yaw and y stay at round-off, the guide wheels carry no load; the record
-    holds y, roll, yaw and the wheel loads. 0.5 s at 14 m/s, 310 kAt, z0 = 40 mm."""
+    holds y, roll, yaw and the wheel loads. Cross-connected the same: centred, no guidance
+    current flows. 0.5 s at 14 m/s, 310 kAt, z0 = 40 mm."""
     from maglev_drake.studies.simulate import simulate
 
-    r6 = simulate(ref_cfg, "coupled", 14.0, 310.0, 40.0, duration=0.5, dof=6)
-    r3 = simulate(ref_cfg, "coupled", 14.0, 310.0, 40.0, duration=0.5, dof=3)
+    cfg = ref_cfg.replace(ground={"cross_connected": cross})
+    r6 = simulate(cfg, "coupled", 14.0, 310.0, 40.0, duration=0.5, dof=6)
+    r3 = run3
     d6, d3 = r6.dataset, r3.dataset
     assert r6.status == "ok"
     assert np.abs(d6.z - d3.z).max() < 1e-6 and np.abs(d6.pitch - d3.pitch).max() < 1e-6
