@@ -55,7 +55,8 @@ def _generalized(cfg, v, q):
 def test_guidance_stiffness_equals_steady_differences(coarse, cross, v):
     """K_mag(0) = 2 B_F^T H(0) B (perturbation currents) against central differences of the
     steady generalized forces of the displaced body (steps 10 um, 10 urad): 1e-5 of the largest
-    entry (the differences' truncation ~(1e-5 / 0.05)^2 and the Hessian's ~1e-8 are far below)."""
+    entry (the differences' truncation ~(1e-5 / 0.05)^2 and the Hessian's ~1e-8 are far below;
+    measured 2026-12-17: 1e-8 in all four cases)."""
     cfg = coarse.replace(ground={"cross_connected": cross})
     K = lateral_stiffness(cfg, LateralOperating(cfg, v, MMF, Z), 0.0, magnetic_only=True).real
     step = 1e-5
