@@ -2,8 +2,9 @@
 
 Every input is a command line of ``maglev-drake`` (``check``, ``equilibrium``, ``forces``,
 ``modes``, ``simulate``, ``sweep``, ``stability``, ``animate``; every option of each, with
-``simulate``'s scenario flags ``--quench``, ``--coil-offsets-mm``, ``--coil-offsets FILE`` and
-``--damping``) with mutated options (numbers tiny, huge, non-finite, negative, not numbers,
+``simulate``'s scenario flags ``--quench``, ``--coil-offsets-mm``, ``--coil-offsets FILE``,
+``--damping`` and the lateral ones ``--y0-mm``, ``--roll0-mrad``, ``--yaw0-mrad``,
+``--lateral-offsets(-mm)``; ``stability --dof``) with mutated options (numbers tiny, huge, non-finite, negative, not numbers,
 overlong; output paths of every kind, also where nothing can be created; input files of every
 kind: offsets CSVs and run records good, malformed, binary, missing) and, often, a
 ``--config`` file: the reference
@@ -323,10 +324,11 @@ OPTIONS = {
     "check": [], "equilibrium": [], "forces": ["--out"],
     "modes": ["--v", "--mmf", "--dof", "--model", "--damping"],
     "simulate": ["--v", "--mmf", "--z0-mm", "--duration", "--dof", "--model", "--out",
-                 "--damping", "--quench", "--coil-offsets-mm", "--coil-offsets"],
+                 "--damping", "--quench", "--coil-offsets-mm", "--coil-offsets", "--y0-mm",
+                 "--roll0-mrad", "--yaw0-mrad", "--lateral-offsets-mm", "--lateral-offsets"],
     "sweep": ["--v", "--mmf", "--z0-mm", "--duration", "--workers", "--scheduler", "--out",
               "--model"],
-    "stability": ["--v", "--mmf", "--damping", "--out"],
+    "stability": ["--v", "--mmf", "--damping", "--out", "--dof"],
     "animate": ["--model", "--v", "--mmf", "--z0-mm", "--duration", "--from", "--scale"],
 }
 PLAUSIBLE_STABILITY_V = ["14", "8,14", "10:20:5", "13", "0:1000:0.001", "20:10:2", "5"]
@@ -352,8 +354,13 @@ def _option_value(draw, folder: Path, cmd: str, opt: str):
         return draw(st.one_of(st.sampled_from(QUENCH), st.text(max_size=12))), False
     if opt == "--coil-offsets-mm":
         return draw(st.one_of(st.sampled_from(OFFSETS_MM), st.text(max_size=12))), False
-    if opt == "--coil-offsets":
+    if opt in ("--coil-offsets", "--lateral-offsets"):
         return draw(offsets_file(folder))
+    if opt == "--lateral-offsets-mm":
+        return draw(st.one_of(st.sampled_from(OFFSETS_MM), st.text(max_size=12))), False
+    if opt in ("--y0-mm", "--roll0-mrad", "--yaw0-mrad"):
+        return draw(st.one_of(st.sampled_from(["0", "1", "-2", "5", "30", "1e9", "nan"]),
+                              number_text(opt))), False
     if opt == "--from":
         return draw(run_record(folder))
     if opt == "--scale":
