@@ -292,7 +292,8 @@ def _run_record(path: Path, n: int = 401, fs: float = 2000.0, **changes) -> None
 def run_record(draw, folder: Path):
     """(path, certainly bad) of an ``animate --from`` file."""
     kind = draw(st.sampled_from(["good", "good", "text", "binary", "missing", "folder",
-                                 "other_netcdf", "nan", "one_sample", "flat_time", "bad_attr"]))
+                                 "other_netcdf", "nan", "one_sample", "flat_time", "bad_attr",
+                                 "fast", "negative_mmf"]))
     p = folder / "record.nc"
     if kind == "good":
         _run_record(p)
@@ -315,6 +316,10 @@ def run_record(draw, folder: Path):
     elif kind == "flat_time":
         import numpy as np
         _run_record(p, n=3, time=np.zeros(3))
+    elif kind == "fast":
+        _run_record(p, v_mps=draw(st.sampled_from([1e9, 181.0, 0.0, -14.0])))
+    elif kind == "negative_mmf":
+        _run_record(p, mmf_kat=draw(st.sampled_from([-5.0, 0.0, 1e12])))
     else:
         _run_record(p, v_mps="fast")
     return str(p), kind != "good"

@@ -311,7 +311,7 @@ def _animate(args) -> int:
         raise ConfigError("--scale", args.scale, f"must be a factor in (0, {SCALE_MAX:g}]")
     status, message = "ok", ""
     if args.from_:
-        ds = _read_run_record("--from", args.from_)
+        ds = _read_run_record("--from", args.from_, cfg)
     else:
         duration = check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, 3,
                              names=OPTION_NAMES)
@@ -334,9 +334,10 @@ def _animate(args) -> int:
 SCALE_MAX = 1000.0
 
 
-def _read_run_record(key: str, path):
+def _read_run_record(key: str, path, cfg):
     """The run record (NetCDF of ``simulate --out``) at ``path``, loaded; ConfigError naming
-    ``key`` for a missing file, a file that is not NetCDF, or a NetCDF file of another kind."""
+    ``key`` for a missing file, a file that is not NetCDF, a NetCDF file of another kind, or a
+    record whose speed or MMF no run of ``cfg`` has."""
     import xarray as xr
 
     what = "must be a NetCDF run record written by simulate --out"
@@ -369,6 +370,12 @@ def _read_run_record(key: str, path):
             and np.isfinite(mmf) and np.isfinite(v) and v > 0):
         raise ConfigError(key, str(path), f"{what} (its time, z, pitch or v_mps, mmf_kat are "
                                           "not a finite record of increasing time)")
+    for name, check in (("v_mps", lambda x: check_speed(name, x, cfg)), ("mmf_kat", lambda x:
+                                                                        check_mmf(name, x))):
+        try:
+            check(float(ds.attrs[name]))
+        except ConfigError as e:
+            raise ConfigError(key, str(path), f"{what} (its {name} {e.allowed})") from None
     return ds
 
 

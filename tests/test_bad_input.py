@@ -47,6 +47,14 @@ def test_animate_from_a_netcdf_file_of_another_kind(tmp_path):
     xr.Dataset({"z": ("time", t), "pitch": ("time", t)}, coords={"time": t},
                attrs={"v_mps": 14.0, "mmf_kat": 310.0}).to_netcdf(f, engine="h5netcdf")
     _one_line(run_cli("animate", "--from", f, "--out", tmp_path / "a.html"), "--from")
+    # a speed no run has (the replay of 1e9 m/s did not end), an MMF of the wrong sign
+    t = np.arange(3) / 2000.0
+    for attrs, words in (({"v_mps": 1e9, "mmf_kat": 310.0}, "v_mps"),
+                         ({"v_mps": 14.0, "mmf_kat": -5.0}, "mmf_kat")):
+        xr.Dataset({"z": ("time", 0.04 + t), "pitch": ("time", t)}, coords={"time": t},
+                   attrs=attrs).to_netcdf(f, engine="h5netcdf")
+        line = _one_line(run_cli("animate", "--from", f, "--out", tmp_path / "a.html"), "--from")
+        assert words in line
 
 
 def _csv(tmp_path, text):
