@@ -88,3 +88,51 @@ def test_a_violation_is_seen():
     assert "maglev_drake.output.plots_sweep" in names
     assert "maglev_drake.output.report" in names
     assert all(LAYERS.index(_layer(n)) > LAYERS.index("studies") for n in names)
+
+
+def _output_graph():
+    """Sibling imports inside ``output/`` (module-level and deferred alike): name -> set of names."""
+    graph = {}
+    for path in sorted((PKG / "output").glob("*.py")):
+        mod = _module_name(path)
+        graph[mod] = {n for _, n in _imports(path)
+                      if n.startswith("maglev_drake.output.") and n != mod}
+    for mod in graph:   # `from maglev_drake.output.report import x` names x too: keep modules
+        graph[mod] = {n if n in graph else n.rpartition(".")[0] for n in graph[mod]} & set(graph)
+    return graph
+
+
+def _cycle(graph):
+    """One import cycle of ``graph`` as a list of names, or None (depth-first search)."""
+    state, stack = {}, []
+
+    def visit(node):
+        state[node] = "open"
+        stack.append(node)
+        for nxt in sorted(graph[node]):
+            if state.get(nxt) == "open":
+                return stack[stack.index(nxt):] + [nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        state[node] = "done"
+        stack.pop()
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return None
+
+
+def test_output_has_no_import_cycle():
+    """The report and its sections share :mod:`maglev_drake.output.claims`; none imports back."""
+    graph = _output_graph()
+    assert "maglev_drake.output.claims" in graph["maglev_drake.output.report_coupled_sweep"]
+    assert _cycle(graph) is None, " -> ".join(_cycle(graph))
+
+
+def test_an_import_cycle_is_seen():
+    """The cycle finder itself, on the circle the report and its sections had."""
+    graph = {"r": {"s", "c"}, "s": {"r"}, "c": set()}
+    assert _cycle(graph) == ["r", "s", "r"]
+    assert _cycle({"r": {"s", "c"}, "s": {"c"}, "c": set()}) is None

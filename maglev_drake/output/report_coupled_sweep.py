@@ -9,10 +9,10 @@ sigma (the fifth metric: envelope ~ exp(sigma t)) and z_amp over the first 5 s a
 
 Re-judging the paper's §5.2 claims: the coupled model's beat grows (negative magnetic damping,
 DESIGN §7), so a case's z_amp depends on the run length and many runs end before 10 s (an SCM
-reaches the null plane or touchdown). Every claim of :func:`maglev_drake.output.report._sweep_claims`
-is evaluated (a) on the table sweep, (b) on the coupled sweep over the cases that ran 10 s, and
-(c) for the z_amp claims, on the coupled sweep's z_amp over the first 5 s (every case that ran
-5 s). A claim that holds in (b) but not in (c), or the reverse, depends on the window.
+reaches the null plane or touchdown). Every claim of
+:func:`maglev_drake.output.claims.sweep_claims` is evaluated (a) on the table sweep, (b) on the
+coupled sweep over the cases that ran 10 s, and (c) for the z_amp claims, on the coupled sweep's
+z_amp over the first 5 s (every case that ran 5 s). A claim that holds in (b) but not in (c), or the reverse, depends on the window.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from matplotlib.figure import Figure
 
 from maglev_drake.config import Config
 from maglev_drake.inputs import to_json
+from maglev_drake.output.claims import sweep_claims, sweep_results
 
 ROWS = (("z_mean", r"$z_{mean}$", 1e3, "mm"), ("z_amp", r"$z_{amp}$ (whole run)", 1e3, "mm"),
         ("z_amp_5s", r"$z_{amp}$ (first 5 s)", 1e3, "mm"),
@@ -69,10 +70,8 @@ def plot_compare(table, coupled, mmf: float, path=None) -> Figure:
 
 
 def _view(ds, amp="z_amp", require="ok") -> dict:
-    """:func:`maglev_drake.output.report.sweep_results` of ``ds`` with ``amp`` as z_amp and the
+    """:func:`maglev_drake.output.claims.sweep_results` of ``ds`` with ``amp`` as z_amp and the
     cases that meet ``require`` (``"ok"``, or ``"5s"``: ran at least 5 s) as ok."""
-    from maglev_drake.output.report import sweep_results
-
     s = sweep_results(ds)
     s["z_amp"] = np.asarray(ds[amp].values, float).tolist()
     if require == "5s":
@@ -86,7 +85,6 @@ def append_coupled_sweep(cfg: Config, out: Path, quick: bool, duration: float, r
     ``OUT/results.json`` and append the section to ``report``."""
     import xarray as xr
 
-    from maglev_drake.output.report import _sweep_claims
     from maglev_drake.studies.sweep import run_sweep
 
     z0 = np.arange(30.0, 51.0, 10.0 if quick else 1.0)     # quick: a smoke test, 27 cases
@@ -98,9 +96,9 @@ def append_coupled_sweep(cfg: Config, out: Path, quick: bool, duration: float, r
         p = out / f"fig{12 + k}_compare_mmf{m:g}.png"
         plot_compare(table, coupled, float(m), p)
         figs.append(p.name)
-    judged = {"table": _sweep_claims(_view(table)),
-              "coupled_full": _sweep_claims(_view(coupled)),
-              "coupled_5s": _sweep_claims(_view(coupled, "z_amp_5s", "5s"))}
+    judged = {"table": sweep_claims(_view(table)),
+              "coupled_full": sweep_claims(_view(coupled)),
+              "coupled_5s": sweep_claims(_view(coupled, "z_amp_5s", "5s"))}
     status = coupled.status.values.ravel()
     sigma = coupled.z_growth_per_s.values.ravel()
     n_5s = int(np.isfinite(coupled.z_amp_5s.values).sum())

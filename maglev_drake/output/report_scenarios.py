@@ -13,7 +13,7 @@ from pathlib import Path
 import xarray as xr
 
 from maglev_drake.config import Config
-from maglev_drake.output.report import BEAT_CASE
+from maglev_drake.output.claims import BEAT_CASE
 
 
 def _comfort_lines(beat: dict) -> list[str]:
