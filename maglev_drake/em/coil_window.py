@@ -46,7 +46,7 @@ _Q = np.array([1.0, -1.0, -1.0, 1.0])
 
 @dataclass(frozen=True)
 class CoilLine:
-    """Coils of one side at ``x_first + j * pitch``, ``j = 0 .. n_coils - 1`` (m)."""
+    """Coils of one side at ``x_first + j * pitch``, ``j = 0, ..., n_coils - 1`` (m)."""
 
     x_first: float
     pitch: float

@@ -86,7 +86,7 @@ GRID_FORMAT = 1
 
 
 class CouplingGrid:
-    """Coupling derivatives of one geometry on the dx grid ``h * (-n .. n)``, any height.
+    """Coupling derivatives of one geometry on the dx grid ``h * (-n, ..., n)``, any height.
 
     Parameters
     ----------
