@@ -37,7 +37,7 @@ $(DOCSTAMP): pyproject.toml $(STAMP)
 	touch $(DOCSTAMP)
 
 docs: $(DOCSTAMP)
-	rm -rf docs/_build docs/_generated docs/auto_examples docs/generated
+	rm -rf docs/_build docs/_generated docs/auto_examples docs/generated docs/sg_execution_times.rst
 	MPLBACKEND=Agg $(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html
 	@echo "docs: docs/_build/html/index.html"
 
