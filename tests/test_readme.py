@@ -1,6 +1,7 @@
-"""Every code example of the README runs as written: ``python`` blocks as scripts (in a fresh
-folder, the way a user saves and runs them), ``console`` blocks command by command with the
-output they show."""
+"""Every code example of the README and of the docs pages that took over its examples runs as
+written: ``python`` blocks as scripts (in a fresh folder, the way a user saves and runs them),
+``console`` blocks of ``$ `` commands command by command with the output they show (console
+blocks without a ``$ `` prompt are usage synopses, not examples)."""
 
 import os
 import re
@@ -11,14 +12,27 @@ from pathlib import Path
 
 import pytest
 
-README = Path(__file__).resolve().parents[1] / "README.md"
-BLOCKS = re.findall(r"^```(\w+)\n(.*?)^```", README.read_text(), flags=re.S | re.M)
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+# the pages whose examples moved out of the README (other guide pages are not run here)
+PAGES = [README, ROOT / "docs" / "getting-started.md",
+         *(ROOT / "docs" / "guide" / f"{name}.md" for name in ("inputs", "simulate", "stability"))]
+
+
+def _blocks(path):
+    return re.findall(r"^```(\w+)\n(.*?)^```", path.read_text(), flags=re.S | re.M)
+
+
+BLOCKS = [b for page in PAGES for b in _blocks(page)]
 PYTHON = [b for lang, b in BLOCKS if lang == "python"]
-CONSOLE = [b for lang, b in BLOCKS if lang == "console"]
+CONSOLE = [b for lang, b in BLOCKS if lang == "console" and b.startswith("$ ")]
 
 
-def test_the_readme_has_examples():
-    assert PYTHON and CONSOLE
+def test_the_readme_and_the_getting_started_page_have_examples():
+    readme = _blocks(README)
+    assert any(lang == "python" for lang, _ in readme)
+    assert any(lang == "console" and b.startswith("$ ") for lang, b in readme)
+    assert any(lang == "python" for lang, _ in _blocks(ROOT / "docs" / "getting-started.md"))
 
 
 @pytest.mark.parametrize("code", PYTHON, ids=lambda c: c.splitlines()[0][:40])
