@@ -38,7 +38,7 @@ $(DOCSTAMP): pyproject.toml $(STAMP)
 
 docs: $(DOCSTAMP)
 	rm -rf docs/_build docs/_generated docs/auto_examples docs/generated docs/sg_execution_times.rst
-	MPLBACKEND=Agg $(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html
+	MPLBACKEND=Agg TQDM_DISABLE=1 $(BIN)/sphinx-build -W --keep-going -q -b html docs docs/_build/html
 	@echo "docs: docs/_build/html/index.html"
 
 # The built site in headless Chromium: screenshots not blank, no console error

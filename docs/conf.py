@@ -3,6 +3,8 @@
 The Validation and Performance pages are generated at build time (``_scripts/``) into
 ``_generated/``; the gallery (sphinx-gallery) runs every ``examples/plot_*.py``. Nothing is
 fetched from the network: no intersphinx, MathJax served from the build (sphinx-mathjax-offline).
+``MAGLEV_DOCS_QUICK=1`` skips the computations (gallery not run, Validation page a stub), for a
+quick look at the pages: ``MAGLEV_DOCS_QUICK=1 .venv/bin/sphinx-build -b html docs /tmp/site``.
 """
 
 import os
@@ -38,7 +40,10 @@ extensions = [
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
 exclude_patterns = ["_build", "_generated", "Thumbs.db", ".DS_Store"]   # _generated: included
-suppress_warnings = ["myst.header"]   # guide pages may start at ## (plain MyST from other pages)
+# Guide pages are plain MyST written by many hands: a page may start at ## or skip a heading
+# level, show a JSON fragment with "..." or link to a source file outside docs/. Those are not
+# errors of the site; every other warning is.
+suppress_warnings = ["myst.header", "misc.highlighting_failure", "myst.xref_missing"]
 
 myst_enable_extensions = ["dollarmath", "amsmath", "colon_fence", "deflist"]
 myst_heading_anchors = 3
@@ -67,6 +72,9 @@ sphinx_gallery_conf = {
     "min_reported_time": 1,
     "image_scrapers": ("matplotlib", "gallery_scraper.figure_scraper"),
 }
+
+if os.environ.get("MAGLEV_DOCS_QUICK"):
+    sphinx_gallery_conf["plot_gallery"] = "False"
 
 html_theme = "pydata_sphinx_theme"
 html_title = "maglev-drake"

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import time
 from pathlib import Path
@@ -85,7 +86,6 @@ def performance_page(root: Path) -> str:
 
 def command_help(root: Path, gen: Path) -> None:
     """``help/<command>.txt``: each command's own ``--help``, as the user guide shows it."""
-    import os
     import sys
 
     from maglev_drake.cli import COMMANDS
@@ -106,4 +106,7 @@ def main(docs: Path) -> None:
     (gen / "extra").mkdir(parents=True, exist_ok=True)
     command_help(root, gen)
     _write(gen / "performance.md", performance_page(root))
-    _write(gen / "validation.md", validation.page(root))
+    if os.environ.get("MAGLEV_DOCS_QUICK"):
+        _write(gen / "validation.md", "(MAGLEV_DOCS_QUICK: not computed in this build)\n")
+    else:
+        _write(gen / "validation.md", validation.page(root))
