@@ -39,6 +39,7 @@ extensions = [
 ]
 
 source_suffix = {".rst": "restructuredtext", ".md": "markdown"}
+highlight_language = "text"   # docstrings' literal blocks are equations, not Python
 exclude_patterns = ["_build", "_generated", "Thumbs.db", ".DS_Store"]   # _generated: included
 # Guide pages are plain MyST written by many hands: a page may start at ## or skip a heading
 # level, show a JSON fragment with "..." or link to a source file outside docs/. Those are not
@@ -79,6 +80,7 @@ if os.environ.get("MAGLEV_DOCS_QUICK"):
 html_theme = "pydata_sphinx_theme"
 html_title = "maglev-drake"
 html_static_path = ["_static"]
+html_css_files = ["custom.css"]
 html_extra_path = ["_generated/extra"]     # the animation page the gallery writes
 html_theme_options = {
     "navigation_with_keys": False,

@@ -4,7 +4,7 @@ The traversing method: coupled against decoupled
 
 The paper's §5.2 sweep runs 189 cases (z(0) = 30…50 mm × 3 speeds × 3 MMFs, 10 s each) with
 its decoupled table model; ``make reproduce`` runs them again with the coupled model and
-re-judges every claim. This example runs a subset, five initial heights at 13 and 15 m/s and
+re-judges every claim. This example runs a subset, three initial heights at 13 and 15 m/s and
 310 kAt, with both models (``run_sweep``: batched, resumable), and draws them the way the
 report does (:func:`maglev_drake.output.report_coupled_sweep.plot_compare`): table left,
 coupled right, same axes. Hollow and crossed points are runs that ended early.
@@ -21,7 +21,7 @@ from maglev_drake.studies.sweep import run_sweep
 
 cfg = load_config()
 work = Path(tempfile.mkdtemp(prefix="maglev_sweep_"))
-grid = dict(z0_mm=[32.0, 36.0, 40.0, 44.0, 48.0], speeds=[13.0, 15.0], mmfs=[310.0],
+grid = dict(z0_mm=[32.0, 40.0, 48.0], speeds=[13.0, 15.0], mmfs=[310.0],
             duration=10.0, progress=False)
 table = run_sweep(cfg, work / "table", model="table", **grid)
 coupled = run_sweep(cfg, work / "coupled", model="coupled", **grid)

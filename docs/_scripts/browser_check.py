@@ -2,13 +2,13 @@
 
 Headless Chromium (Debian's ``chromium``) loads pages of ``docs/_build/html`` from disk with
 every host name unresolvable, so a page that needs a remote asset shows a console error.
-For the index and a gallery page:
+For the index, the beat's gallery page and the animation's (the Meshcat page embedded):
 
 * the console has no error (uncaught exceptions, failed loads);
 * the screenshot is not the theme alone: it is compared with the screenshot of the same page
   with its article emptied (navigation bar, sidebars and styles stay), since a blank article
   in a styled page is not a blank screenshot (DESIGN.md §8);
-* the gallery page holds its figures (image files present and shown).
+* the gallery page holds its figures, the animation page its Meshcat page (files present).
 
 and the theory page's equations are typeset by the bundled MathJax (``mjx-container`` in the
 rendered DOM). Usage: ``python docs/_scripts/browser_check.py docs/_build/html``.
@@ -29,7 +29,9 @@ FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftsh
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
          "--no-first-run", "--enable-logging=stderr", "--v=0",
          "--host-resolver-rules=MAP * ~NOTFOUND", "--window-size=1200,1400"]
-PAGES = ["index.html", "auto_examples/plot_01_beat.html"]
+# page: the gallery figures it must show (the animation page embeds the Meshcat page instead)
+PAGES = {"index.html": 0, "auto_examples/plot_01_beat.html": 2,
+         "auto_examples/plot_06_animation.html": 0}
 MIN_CHANGED = 0.01      # share of pixels the article changes against the emptied page
 
 
@@ -87,12 +89,12 @@ def check_page(site: Path, rel: str, work: Path) -> list[str]:
     problems = [f"{rel}: console error: {e}" for e in errors]
     if changed < MIN_CHANGED:
         problems.append(f"{rel}: only {changed:.2%} of the pixels differ from the emptied page")
-    if "auto_examples/" in rel:
-        imgs = re.findall(r'<img[^>]+src="([^"]+)"[^>]*class\s*=\s*"sphx-glr-single-img"',
-                          page.read_text())
-        missing = [s for s in imgs if not (page.parent / s).exists()]
-        if len(imgs) < 2 or missing:
-            problems.append(f"{rel}: {len(imgs)} gallery figures, missing {missing}")
+    html = page.read_text()
+    imgs = re.findall(r'<img[^>]+src="([^"]+)"[^>]*class\s*=\s*"sphx-glr-single-img"', html)
+    frames = re.findall(r'<iframe[^>]+src="([^"]+)"', html)
+    missing = [s for s in imgs + frames if not (page.parent / s).exists()]
+    if len(imgs) < PAGES.get(rel, 0) or missing:
+        problems.append(f"{rel}: {len(imgs)} gallery figures, missing {missing}")
     print(f"{rel}: {changed:.1%} of the pixels differ from the emptied page, "
           f"{len(errors)} console errors")
     return problems
