@@ -44,8 +44,8 @@ def paper_claims(cfg, work: Path) -> tuple[list[str], dict]:
     claims = evaluate_claims(res)
     lines = ["## The paper's claims", "",
              f"The stages of `make reproduce` (force tables, modes, the beat runs of "
-             f"{cfg.numerics.duration:g} s, the {len(res['sweep']['status']) * 9} -case table "
-             f"sweep) run by this build in {time.perf_counter() - t0:.0f} s, judged by "
+             f"{cfg.numerics.duration:g} s, the {np.asarray(res['sweep']['status']).size}-case "
+             f"table sweep) run by this build in {time.perf_counter() - t0:.0f} s, judged by "
              "`maglev_drake.output.claims.evaluate_claims`: "
              f"**{sum(c['holds'] for c in claims)} of {len(claims)} claims hold**.", "",
              *claims_table(claims), ""]
