@@ -89,7 +89,9 @@ html_theme_options = {
     "footer_start": ["copyright"],
     "footer_end": [],
 }
-html_sidebars = {"index": [], "getting-started": []}
+# pages without children: no empty navigation column, the equations and tables get the room
+html_sidebars = {page: [] for page in ("index", "getting-started", "theory", "validation",
+                                       "performance", "api", "user-guide")}
 html_show_sourcelink = False
 html_copy_source = False
 

@@ -33,7 +33,8 @@ def _fmt(x) -> str:
         return str(x)
     if isinstance(x, float):
         return "NaN" if math.isnan(x) else f"{x:.4g}"
-    return str(x).replace("|", "\\|").replace("\n", " ")
+    return (str(x).replace("&", "&amp;").replace("<", "&lt;").replace("|", "\\|")
+            .replace("\n", " "))
 
 
 def flatten(d, prefix=""):

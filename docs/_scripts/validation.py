@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import ast
 import json
+import re
 import sys
 import tempfile
 import time
@@ -177,6 +178,13 @@ def analyses(root: Path) -> list[str]:
             "identical to the uninterrupted one |", ""]
 
 
+def _plain_markdown(text: str) -> str:
+    """``text`` with ``$`` and ``<`` escaped outside code spans (no math, no HTML)."""
+    parts = re.split(r"(`+[^`]*`+)", text)
+    return "".join(p if p.startswith("`") else p.replace("$", "\\$").replace("<", "&lt;")
+                   for p in parts)
+
+
 def catalogue(root: Path) -> list[str]:
     lines = ["## Every check of the test suite", "",
              "Read from `tests/` by this build: each module's docstring and its tests "
@@ -191,6 +199,7 @@ def catalogue(root: Path) -> list[str]:
             lines += ["```text", doc, "```", ""]
         for t in tests:
             first = (ast.get_docstring(t) or "").strip().split("\n\n")[0].replace("\n", " ")
+            first = _plain_markdown(first)
             lines.append(f"- `{t.name}`" + (f": {first}" if first else ""))
         lines.append("")
     return lines
