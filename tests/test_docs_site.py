@@ -5,6 +5,7 @@ skipped otherwise, saying why (CI builds the docs after the tests and runs ``mak
 The checker itself is tested on a planted page: a console error and an empty article are seen.
 """
 
+import os
 import sys
 from pathlib import Path
 
@@ -30,10 +31,11 @@ def test_site_renders_without_console_errors(tmp_path):
 
 def test_a_console_error_and_an_empty_article_would_be_seen(tmp_path):
     html = (SITE / "index.html").read_text()
-    planted = browser_check.emptied(SITE / "index.html").read_text().replace(
+    ref = browser_check.emptied(SITE / "index.html")
+    planted = ref.read_text().replace(
         "</head>", "<script>throw new Error('planted');</script></head>", 1)
-    (SITE / ".empty-index.html").unlink()
-    page = SITE / ".planted.html"
+    ref.unlink()
+    page = SITE / f".planted-{os.getpid()}.html"
     page.write_text(planted)
     try:
         problems = browser_check.check_page(SITE, page.name, tmp_path)

@@ -16,6 +16,7 @@ rendered DOM). Usage: ``python docs/_scripts/browser_check.py docs/_build/html``
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import subprocess
@@ -71,7 +72,7 @@ def emptied(page: Path) -> Path:
                      flags=re.S)
     if not n:
         raise RuntimeError(f"{page}: no <article class=\"bd-article\"> to empty")
-    ref = page.with_name(f".empty-{page.name}")
+    ref = page.with_name(f".empty-{os.getpid()}-{page.name}")   # unique: tests run in parallel
     ref.write_text(out)
     return ref
 
