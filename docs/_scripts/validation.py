@@ -49,7 +49,8 @@ def paper_claims(cfg, work: Path) -> tuple[list[str], dict]:
              f"table sweep) run by this build in {time.perf_counter() - t0:.0f} s, judged by "
              "`maglev_drake.output.claims.evaluate_claims`: "
              f"**{sum(c['holds'] for c in claims)} of {len(claims)} claims hold**.", "",
-             *claims_table(claims), ""]
+             *claims_table([{k: v.replace("|", "\\|") if isinstance(v, str) else v
+                              for k, v in c.items()} for c in claims]), ""]
     return lines, res
 
 
