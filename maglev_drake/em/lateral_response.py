@@ -17,8 +17,10 @@ x_vehicle - x_coil (ds = v dt), per ampere of MMF (I_k = polarity_k):
 * displacement dq_k = a e^{i Omega t} of SCM k: extra current a e^{i Omega x_j / v} e^{i Omega
   s / v} G_qk(s), L v G' + (R + i Omega L) G = -I_k [v Psi_qx + m_q i Omega Psi_q](s + X_k)
   (m_x = 1: a surge is part of x_dot dPsi/dx; m_n = m_z = ``motional``), and
+
       H^{cq}_lk(Omega) = -dF_c,l/dq_k = -(I_l/p) int G_qk Psi_c(s + X_l) ds
                                        - delta_lk (I_l/p) int i0 Psi_cq(s + X_l) ds
+
   (the last term only for the figure-eight mesh: no steady guidance current at the trim).
 
 Both walls. A motion of the vehicle moves the left SCMs by B_L q and the right ones by B_R q

@@ -97,7 +97,7 @@ class TwoSideCoilCurrentSystem(LeafSystem):
 
     Inputs ``vehicle_state`` (12) and ``scm_currents`` (2n, as the one-side system's; left
     unconnected it reads [polarity * MMF, 0]). Parameters: see :func:`two_side_model`; ``fast``:
-evaluate through the compiled kernel (default) or the numpy reference.
+    evaluate through the compiled kernel (default) or the numpy reference.
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, motional=None, margin: float = MARGIN,
