@@ -24,6 +24,16 @@ Coupling dM/dx and dM/dz of the window:
   numpy calls per evaluation instead of ~30 on 1000-element arrays; the coupled model's
   derivative uses it (error < 1e-5 of the peak, tested; typically 1e-7). With vertical coil
   offsets every slot has its own height (:meth:`CouplingTable.per_slot`).
+
+Stroke (:func:`stroke`): the table covers SCM heights :data:`COUPLING_Z_RANGE` = -120..+160 mm
+(paper z, down; the null plane at 0), the whole stroke of the reference vehicle: above the null
+plane, where M_8 = M_upper - M_lower (odd in z for equal loops) changes sign and the steady
+force pushes the SCM down, and below it down to the landing wheels (``vehicle.touchdown_z``,
+95 mm) and past them by the tyre deflection and the pitch. The closed form holds at any height;
+the coupled model's natural limit is geometric, the SCM centre leaving the coil wall at
++-(loop_zc + loop_h / 2) (+-220 mm for the reference: wider than the table, so the table's
+range is the edge a coupled run stops at, status ``out_of_range``). The on-disk cache key
+(:meth:`CouplingTable.cached`) holds the z range and a format version.
 """
 
 from __future__ import annotations
@@ -42,6 +52,10 @@ from maglev_drake.em.inductance import MU0
 _K = MU0 / (4 * np.pi)
 # filament endpoint combinations (a2-b1, a1-b1, a2-b2, a1-b2) of _filament_terms: weights
 _Q = np.array([1.0, -1.0, -1.0, 1.0])
+# SCM heights (m, paper z down) the coupling table covers: the coupled model's stroke
+COUPLING_Z_RANGE = (-0.12, 0.16)
+# version of the cached table's layout and extent (part of its cache key)
+TABLE_FORMAT = 2
 
 
 @dataclass(frozen=True)
@@ -69,6 +83,14 @@ def first_slot(line: CoilLine, x_scm: float, cut: float):
     """
     j0 = math.ceil((x_scm - cut - line.x_first) / line.pitch)
     return j0, x_scm - line.x_first - line.pitch * j0
+
+
+def stroke(par: CoilParameters) -> tuple[float, float]:
+    """SCM heights (m, paper z down) the coupled model holds: :data:`COUPLING_Z_RANGE` within the
+    coil wall's geometric limit +-(loop_zc + loop_h / 2) (the SCM centre on the wall's outer
+    edge)."""
+    wall = par.loop_zc + 0.5 * par.loop_h
+    return max(COUPLING_Z_RANGE[0], -wall), min(COUPLING_Z_RANGE[1], wall)
 
 
 @dataclass(frozen=True)
@@ -182,7 +204,7 @@ class CouplingTable:
     Values are tapered (:meth:`taper`). The grid steps are ``pitch / steps_per_pitch`` along
     dx, so that the n_slots coils of one SCM (dx = delta - m p) share their interpolation
     weights, and ``hz`` along z over
-    ``z_range``. Heights outside it fall back to :func:`window_coupling` (exact). The
+    ``z_range`` (default :func:`stroke`). Heights outside it fall back to :func:`window_coupling` (exact). The
     interpolation error is below 1e-5 of the peak coupling for the default steps (tested).
 
     Parameters
@@ -194,8 +216,10 @@ class CouplingTable:
     """
 
     def __init__(self, par: CoilParameters, cut: float, n_slots: int, taper_width=0.5,
-                 steps_per_pitch=360, hz=1e-3, z_range=(-0.03, 0.12), table=None):
+                 steps_per_pitch=360, hz=1e-3, z_range=None, table=None):
         self.par, self.n_slots, self.cut, self.taper_width = par, n_slots, cut, taper_width
+        z_range = stroke(par) if z_range is None else z_range
+        self.z_range = (float(z_range[0]), float(z_range[1]))
         self.terms = coupling_terms(par)
         self.hx = par.pitch / steps_per_pitch
         self.step = steps_per_pitch
@@ -233,12 +257,14 @@ class CouplingTable:
     def cached(cls, par: CoilParameters, cut: float, n_slots: int, cache) -> "CouplingTable":
         """The default table of (par, cut, n_slots) from ``cache/coupling-<key>.npy``, built
         and written atomically on first use (a damaged file is rebuilt). The key hashes the
-        arguments and the source of this module and of :mod:`maglev_drake.em.inductance`, so
-        a change of either builds a new table. Building takes ~1 s; reading, milliseconds."""
+        arguments, the z range (:func:`stroke`), :data:`TABLE_FORMAT` and the source of this
+        module and of :mod:`maglev_drake.em.inductance`, so a change of either builds a new
+        table. Building takes ~2 s; reading, milliseconds."""
         from maglev_drake.em import inductance
         from maglev_drake.em.force_tables import save_npy_atomic
 
-        h = hashlib.sha256(repr((par, float(cut), int(n_slots))).encode())
+        h = hashlib.sha256(repr((par, float(cut), int(n_slots), stroke(par),
+                                 TABLE_FORMAT)).encode())
         for module in (__file__, inductance.__file__):
             h.update(Path(module).read_bytes())
         path = Path(cache) / f"coupling-{h.hexdigest()[:16]}.npy"

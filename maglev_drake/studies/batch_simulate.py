@@ -282,13 +282,13 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         1/N share, the batch's integrator statistics and ``batch_size``); with ``keep_records``
         a list of (summary, record Dataset).
     """
-    from maglev_drake.studies.simulate import _interpolant, _record, coupled_recorder, stopped_at
+    from maglev_drake.studies.simulate import (_interpolant, _record, coupled_recorder,
+                                               model_z_range, stopped_at)
 
     n = len(np.atleast_1d(z0_mm))
     v, mmf_kats, z0_mm = (np.broadcast_to(np.asarray(a, float), (n,)).copy()
                           for a in (v, mmf_kats, z0_mm))
-    zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
-    z_range = (zg[0], zg[-1])
+    z_range = model_z_range(cfg, "coupled")
     for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
         duration_s = check_run(cfg, "coupled", vk, mmf, z0, duration, 3, None, z_range)
     from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK, coils_reached
@@ -350,7 +350,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         spline = _interpolant(tk, xk[:, col[k]], xdk[:, col[k]], ((0, 3), (1, 4), (2, 5)))
         status, message, tk_s = "ok", "", t
         if last[k] >= 0:
-            t_end, status, message = stopped_at(spline, tk, cfg, 3, z_range)
+            t_end, status, message = stopped_at(spline, tk, cfg, 3, z_range, "coupling z limit")
             tk_s = t[:int(np.floor(t_end * fs + 1e-9)) + 1]
         m = _Model(diagram, plant, record=coupled_recorder(
             coils.models[k], coils.table, coils.kernel_args, coil0 + k * coils.n_coils, 3))

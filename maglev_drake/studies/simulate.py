@@ -138,13 +138,15 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
         raise ConfigError(key["dof"], dof, f"must be one of {DOFS}")
     check_speed(key["v"], v, cfg)
     check_mmf(key["mmf_kat"], mmf_kat)
+    if z_range is None and model == "coupled":
+        z_range = model_z_range(cfg, model)
     if z_range is None:
         check_z0(key["z0_mm"], z0_mm, cfg)
     else:
         lo, hi = 1e3 * z_range[0], 1e3 * z_range[1]
+        what = "coupled model's stroke" if model == "coupled" else "force table's range"
         if not (np.isfinite(z0_mm) and lo <= z0_mm <= hi):
-            raise ConfigError(key["z0_mm"], z0_mm,
-                              f"must lie in the force table's range [{lo:g}, {hi:g}] mm")
+            raise ConfigError(key["z0_mm"], z0_mm, f"must lie in the {what} [{lo:g}, {hi:g}] mm")
     duration = check_duration(key["duration"], duration, cfg)
     if accuracy is not None and not 0 < accuracy < 1e-2:
         raise ConfigError(key["accuracy"], accuracy, "must be in (0, 1e-2)")
@@ -152,6 +154,21 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     check_budget(key["duration"], duration, f"a {duration:g} s {model}-model run (record of "
                  f"{duration * cfg.numerics.sample_rate:.3g} samples)", nbytes, seconds)
     return duration
+
+
+def model_z_range(cfg: Config, model: str, tables=None) -> tuple[float, float]:
+    """SCM heights (m, paper z down) a model holds: the coupled model's stroke
+    (:func:`maglev_drake.em.coil_window.stroke`, -120..+160 mm for the reference), the force
+    tables' z grid (``tables`` or ``numerics.z_grid_mm``, 0..100 mm) for the others."""
+    if model == "coupled":
+        from maglev_drake.em.circuit import coil_parameters
+        from maglev_drake.em.coil_window import stroke
+
+        return stroke(coil_parameters(cfg))
+    if tables is not None:
+        return float(tables.z[0]), float(tables.z[-1])
+    zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
+    return float(zg[0]), float(zg[-1])
 
 
 @dataclass
@@ -393,11 +410,12 @@ def _limit_crossing(spline, t0, t1, cfg, dof, z_range):
     return best
 
 
-def stopped_at(spline, t_log, cfg, dof, z_range):
-    """(t_end, status, message) of a run whose monitor stopped it at its last logged step."""
+def stopped_at(spline, t_log, cfg, dof, z_range, limit="force-table z limit"):
+    """(t_end, status, message) of a run whose monitor stopped it at its last logged step;
+    ``limit`` names the z range in the message."""
     t0 = t_log[-2] if len(t_log) > 1 else t_log[-1]
     t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range)
-    what = "touchdown height" if status == "touchdown" else "force-table z limit"
+    what = "touchdown height" if status == "touchdown" else limit
     message = (f"{_scm_name(k, len(cfg.vehicle.scm_x))} reached the {what} "
                f"{1e3 * lim:g} mm at t = {t_end:.6f} s")
     return t_end, status, message
@@ -450,11 +468,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     -------
     SimResult
     """
-    if model in ("table", "mean") and tables is not None:
-        z_range = (float(tables.z[0]), float(tables.z[-1]))
-    else:
-        zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
-        z_range = (zg[0], zg[-1])
+    z_range = model_z_range(cfg, model, tables)
     duration = check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
                          damping=damping)
     if quench is not None and model != "coupled":
@@ -543,7 +557,9 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
                           _second_order_pairs(plant, local))
     t_end = duration if status == "ok" else t_log[-1]
     if stop:
-        t_end, status, message = stopped_at(spline, t_log, cfg, dof, z_range)
+        t_end, status, message = stopped_at(
+            spline, t_log, cfg, dof, z_range,
+            "coupling z limit" if model == "coupled" else "force-table z limit")
     if status == "ok":
         n_samp = int(round(duration * fs)) + 1
     else:
