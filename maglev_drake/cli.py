@@ -167,17 +167,17 @@ def _simulate(args) -> int:
     cfg = load_config(args.config)
     if args.out:
         check_out_file("--out", args.out, RUN_SUFFIXES)
-    check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
-              names=OPTION_NAMES, damping=args.damping)
-    res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
-                   progress=not args.json, damping=args.damping, **_scenario_kwargs(cfg, args))
+    profile, z0_mm = _profile_args(cfg, args)
+    res = simulate(cfg, args.model, args.v, args.mmf, z0_mm, args.duration, args.dof,
+                   progress=not args.json, damping=args.damping, profile=profile,
+                   **_scenario_kwargs(cfg, args))
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
     if args.json:
         print(to_json(summary))
     else:
-        print(f"{args.model} model, v = {args.v} m/s, MMF = {args.mmf} kAt, z(0) = {args.z0_mm} mm:"
+        print(f"{args.model} model, v = {args.v} m/s, MMF = {args.mmf} kAt, z(0) = {z0_mm} mm:"
               f" {res.status} ({res.wall_time:.2f} s wall)")
         for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp"):
             print(f"  {k:10s} {summary[k]:+.6f}" if summary.get(k) is not None else f"  {k:10s} none")
@@ -191,12 +191,48 @@ def _simulate(args) -> int:
             if isinstance(c, dict):
                 print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f}, ISO 2631-1 a_w "
                       f"{c['iso_aw_mps2']:.3f} m/s^2 ({c['iso_rating']})")
+        for key in ("liftoff", "landing"):
+            if summary.get(key):
+                print(f"  {key:10s} t = {summary[key]['t_s']:.3f} s at "
+                      f"{summary[key]['v_mps']:.2f} m/s")
         if args.out:
             print(f"  wrote {args.out}")
     if res.status != "ok":
         raise RunStopped(f"{res.status}: {res.message}" + (f" (data up to then in {args.out})"
                                                           if args.out else ""))
     return 0
+
+
+def _profile_args(cfg, args):
+    """(profile, z0_mm) of simulate/animate, all inputs checked before any work: ``--profile``
+    (or the config's ``profile.points``; coupled model only) and ``--z0-mm`` (default 40 mm,
+    or at rest on the wheels for a profile run)."""
+    from maglev_drake.speed_profile import SpeedProfile
+    from maglev_drake.studies.simulate import check_run
+
+    profile = None
+    if args.profile is not None:
+        profile = SpeedProfile.parse("--profile", args.profile, cfg)
+    elif cfg.profile.points and args.model == "coupled":
+        profile = SpeedProfile.from_points("profile.points", cfg.profile.points, cfg)
+    if profile is not None and args.model != "coupled":
+        raise ConfigError("--profile", args.profile, "needs --model coupled (the table and mean "
+                          "models are built per constant speed)")
+    z0_mm = args.z0_mm
+    if profile is None:
+        z0_mm = 40.0 if z0_mm is None else z0_mm
+        check_run(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
+                  getattr(args, "dof", 3), names=OPTION_NAMES, damping=args.damping)
+        return None, z0_mm
+    if z0_mm is None:
+        from maglev_drake.dynamics.landing_wheels import rest_pose
+
+        z0_mm = 1e3 * rest_pose(cfg)[0]
+    duration = check_run(cfg, args.model, max(profile.v_max, 1e-3), args.mmf, z0_mm,
+                         args.duration, getattr(args, "dof", 3), names=OPTION_NAMES,
+                         damping=args.damping)
+    profile.check_run("--profile", cfg, duration)
+    return profile, (None if args.z0_mm is None else z0_mm)
 
 
 def _scenario_kwargs(cfg, args) -> dict:
@@ -232,8 +268,13 @@ def _simulate_args(p):
     p.add_argument("--model", choices=["table", "coupled", "mean"], default="table")
     p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
     p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
-    p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down)")
+    p.add_argument("--z0-mm", type=float, default=None,
+                   help="initial height z(0), mm (down; default 40, a --profile run: at rest "
+                        "on its wheels)")
     p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
+    p.add_argument("--profile", default=None, metavar="T:V,...",
+                   help="coupled model: prescribed speed, piecewise linear (s:m/s), e.g. "
+                        "0:0,6:14,14:14,20:0 (docs/guide/whole-run.md)")
     p.add_argument("--dof", type=int, choices=[3, 6], default=3)
     p.add_argument("--damping", type=float, default=0.0,
                    help="skyhook damping c per SCM position and side, N s/m (coupled only)")

@@ -114,6 +114,26 @@ class GuideWheelConfig:
 
 
 @dataclass(frozen=True)
+class LandingWheelConfig:
+    """Landing wheels of the coupled model: a unilateral compliant contact at
+    ``vehicle.touchdown_z`` (:mod:`maglev_drake.dynamics.landing_wheels`), one wheel per body
+    abscissa and side."""
+
+    x: tuple[float, ...]
+    stiffness: float
+    damping: float
+    rolling_resistance: float
+
+
+@dataclass(frozen=True)
+class ProfileConfig:
+    """A prescribed speed profile v(t) of the coupled model: (t s, v m/s) breakpoints, piecewise
+    linear (:mod:`maglev_drake.speed_profile`); empty = the constant speed ``--v``."""
+
+    points: tuple[tuple[float, float], ...]
+
+
+@dataclass(frozen=True)
 class NumericsConfig:
     """Force-table grids, the study grid and the time-domain settings."""
 
@@ -138,6 +158,8 @@ class Config:
     ground: GroundCoilConfig
     guide_wheels: GuideWheelConfig
     numerics: NumericsConfig
+    landing_wheels: LandingWheelConfig
+    profile: ProfileConfig
 
     def replace(self, **sections: dict) -> "Config":
         """Copy with some fields changed: ``cfg.replace(ground={"lateral_gap": 0.07})``."""
@@ -422,6 +444,38 @@ def validate(cfg: Config) -> None:
         if not sp > 0:
             raise ConfigError(f"numerics.speeds[{i}]", sp, "must be > 0 m/s")
         check_speed(f"numerics.speeds[{i}]", sp, cfg)
+    _validate_landing_wheels(cfg)
+    if cfg.profile.points:
+        from maglev_drake.speed_profile import SpeedProfile
+
+        SpeedProfile.from_points("profile.points", cfg.profile.points, cfg)
+
+
+# The coupled model's fixed RK5 step (studies.run_settings.INTEGRATOR) must resolve the tyre
+# mode: omega h <= this with omega = sqrt(2 n_x k / m) (all wheels of both sides on the track)
+WHEEL_OMEGA_STEP = 1.0
+WHEEL_STEP_S = 0.005
+
+
+def _validate_landing_wheels(cfg: Config) -> None:
+    lw, veh = cfg.landing_wheels, cfg.vehicle
+    if not 1 <= len(lw.x) <= 16:
+        raise ConfigError("landing_wheels.x", lw.x, "must list 1 to 16 wheel abscissas")
+    for i, x in enumerate(lw.x):
+        _bounded(f"landing_wheels.x[{i}]", x, 100)
+    _within("landing_wheels.stiffness", lw.stiffness, 0, 1e10, "N/m")
+    _within("landing_wheels.damping", lw.damping, 0, 1e8, "N s/m", lo_open=False)
+    _within("landing_wheels.rolling_resistance", lw.rolling_resistance, 0, 0.5, "(force / load)",
+            lo_open=False)
+    k_max = veh.mass * (WHEEL_OMEGA_STEP / WHEEL_STEP_S) ** 2 / (2 * len(lw.x))
+    if lw.stiffness > k_max:
+        raise ConfigError("landing_wheels.stiffness", lw.stiffness,
+                          f"must be <= {k_max:.3g} N/m so that the coupled model's 5 ms step "
+                          "resolves the tyre mode (sqrt(2 n k / m) * 5 ms <= 1)",
+                          {"vehicle.mass": veh.mass, "landing_wheels.x": lw.x})
+    if len(lw.x) == 1 and lw.x[0] != 0:
+        raise ConfigError("landing_wheels.x", lw.x, "a single wheel set must sit at x = 0 "
+                          "(the C.G.'s abscissa), or the body cannot rest on it")
 
 
 def reference_path() -> Path:

@@ -151,13 +151,15 @@ def test_recording_equals_direct_evaluation(damping):
 def test_batched_coupled_equals_single_runs():
     """N vehicles of different speed, MMF and z(0) in one diagram: per-case status, message and
     the sweep metrics equal the single runs' within 1e-6 relative (they are the same fixed RK5
-    steps: measured bitwise); a case touching down at 1.89 s stops there, the others go on."""
+    steps: measured bitwise); a case touching down at 1.89 s lands on its wheels and goes on,
+    its contact the single run's."""
     cases = [(13.0, 300.0, 30.0), (14.0, 310.0, 40.0), (15.0, 320.0, 44.0)]
     batch = simulate_batch_coupled(CFG, *np.array(cases).T, duration=2.5)
-    assert batch[0]["status"] == "touchdown"
+    assert batch[0]["wheels"]["touchdowns"] >= 1 and batch[1]["wheels"]["touchdowns"] == 0
     for c, b in zip(cases, batch):
         s = run_summary(simulate(CFG, "coupled", *c, duration=2.5))
         assert (b["status"], b["message"]) == (s["status"], s["message"])
+        assert b["wheels"]["contact_intervals"] == s["wheels"]["contact_intervals"]
         for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp", "z_amp_5s"):
             if k in s:
                 assert b[k] == pytest.approx(s[k], rel=1e-6), k

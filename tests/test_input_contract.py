@@ -152,9 +152,10 @@ def test_reference_is_the_one_source_of_defaults(ref_cfg):
     assert from_dict({}) == ref_cfg == load_config()
     part = from_dict({"scm": {"height": 0.25}, "ground": {"turns": 1}})
     assert part.scm.length == 0.30 and part.ground.time_constant == 0.02562
-    # the digests of the reference before this change (the force-table cache key too)
+    # the digests of the reference (the force-table cache key too); the whole-config digest
+    # changed with the landing_wheels and profile sections (issue 15), the table key did not
     from maglev_drake.em.force_tables import table_key
-    assert ref_cfg.digest() == "910e8ca75be3faf0"
+    assert ref_cfg.digest() == "c60053dafc7edb64"
     assert table_key(ref_cfg) == "1-0061601ef20f5582"
 
 

@@ -107,6 +107,13 @@ def test_quench_run(cfg):
     z, zdd = a.dataset.z.values, a.dataset.z_ddot.values
     fd = (z[2:] - 2 * z[1:-1] + z[:-2]) * 2000.0 ** 2
     late = a.dataset.time.values[1:-1] > q.t_q + 0.01
+    # the quenched car lands on its wheels: the fixed 5 ms step straddling a contact change
+    # integrates across the kink of the wheel force, so its interpolant is not the solution
+    # there; samples within a step of a change are left out
+    t = a.dataset.time.values
+    changes = t[np.flatnonzero(np.diff((a.dataset.wheel_force.values > 0).astype(int)))]
+    far = np.all(np.abs(t[1:-1, None] - changes[None, :]) > 0.0075, axis=1)
+    late &= far
     np.testing.assert_allclose(zdd[1:-1][late], fd[late], atol=0.02 * np.abs(zdd).max())
     m = scenarios.quench_metrics(a.dataset, 0.1, settle_s=0.05)
     assert m["peak_heave_excursion_m"] > 0 and m["peak_drag_change_n"] != 0

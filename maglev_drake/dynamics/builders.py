@@ -28,7 +28,8 @@ def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagra
     for system, system_name, _ in systems:
         builder.AddSystem(system)
         system.set_name(system_name)
-        builder.Connect(plant.get_state_output_port(), system.GetInputPort("vehicle_state"))
+        if system.HasInputPort("vehicle_state"):   # a source (the propulsion) has none
+            builder.Connect(plant.get_state_output_port(), system.GetInputPort("vehicle_state"))
     for port, source in (inputs or {}).items():
         builder.AddSystem(source)
         builder.Connect(source.get_output_port(0), force.GetInputPort(port))
@@ -39,7 +40,9 @@ def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagra
         adder = builder.AddSystem(Adder(len(systems), N_V[dof]))
         adder.set_name("generalized_force_sum")
         for k, (system, _, _) in enumerate(systems):
-            builder.Connect(system.GetOutputPort("generalized_force"), adder.get_input_port(k))
+            port = (system.GetOutputPort("generalized_force")
+                    if system.HasOutputPort("generalized_force") else system.get_output_port(0))
+            builder.Connect(port, adder.get_input_port(k))
         builder.Connect(adder.get_output_port(), plant.get_applied_generalized_force_input_port())
     builder.ExportOutput(plant.get_state_output_port(), "vehicle_state")
     for system, _, exported in systems:
@@ -113,7 +116,9 @@ class CoupledHandles:
     (plant state), ``scm_forces`` (8 values, paper sign), ``drag`` (N), ``joule_power`` (W),
     ``magnetic_energy`` (J) and ``scm_power`` (W), both sides; with skyhook dampers (``damper``
     not None) also ``damper_power`` (W, absorbed) and ``damper_forces`` (8 values, paper sign).
-    ``scm_source`` feeds the coils' ``scm_currents`` input."""
+    ``scm_source`` feeds the coils' ``scm_currents`` input. With landing wheels (``wheels``)
+    also ``wheel_loads`` (2 n_w upward wheel forces, N); with a speed profile (``propulsion``,
+    the feed-forward force source) ``v`` is the profile's v(0)."""
 
     dof: int
     v: float
@@ -122,6 +127,8 @@ class CoupledHandles:
     coils: object
     damper: object = None
     scm_source: object = None
+    wheels: object = None
+    propulsion: object = None
 
     def initialize(self, diagram_context, z0, pitch0=0.0, start="steady"):
         """Set, in a root context, the body at (z0, pitch0) moving at ``v`` and the coil
@@ -133,9 +140,9 @@ class CoupledHandles:
         set_initial_state(self.plant, self.plant.GetMyMutableContextFromRoot(diagram_context),
                           self.dof, z0, pitch0, self.v)
         coil_context = self.coils.GetMyMutableContextFromRoot(diagram_context)
-        if start == "steady":
+        if start == "steady" and self.v > 0:
             self.coils.set_steady_currents(coil_context, z0, self.v, pitch0)
-        elif start == "zero":
+        elif start in ("zero", "steady"):   # at rest (v = 0) the steady currents are zero
             coil_context.get_mutable_continuous_state_vector().SetZero()
         else:
             raise ValueError(f"start must be 'steady' or 'zero', got {start!r}")
@@ -143,7 +150,7 @@ class CoupledHandles:
 
 def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None,
                           damping: float = 0.0, coil_offsets=None, scm_current_source=None,
-                          n_coils=None):
+                          n_coils=None, wheels: bool = True, profile=None, duration=None):
     """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
     return ``(diagram, CoupledHandles)``. Initialise a context with
     :meth:`CoupledHandles.initialize`.
@@ -161,6 +168,11 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
         ``ConstantVectorSource`` of [polarity * MMF, 0]
     n_coils : keep the first ``n_coils`` coils of the line only (default all; a run's own
         reach: ``coil_current_system.coils_reached``)
+    wheels : add the landing wheels (:class:`LandingWheelSystem`, a unilateral contact at
+        ``vehicle.touchdown_z``); False builds the magnets alone
+    profile : a :class:`maglev_drake.speed_profile.SpeedProfile`: add the feed-forward force
+        m a(t) on x (a first-order-hold ``TrajectorySource`` up to ``duration`` s), so that the
+        C.G. moves at v(t) (``v`` is then ignored: the start is at v(0)); None = x free at ``v``
     """
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -173,16 +185,40 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
     if scm_current_source is None:
         scm_current_source = ConstantVectorSource(coils.model.scm_inputs)
     scm_current_source.set_name("scm_currents")
-    extra, damper = (), None
+    extra, damper = [], None
     if damping > 0:
         from maglev_drake.dynamics.systems.skyhook_damper_system import SkyhookDamperSystem
 
         damper = SkyhookDamperSystem(cfg.vehicle, damping, dof)
-        extra = ((damper, "skyhook_damper",
-                  {"damper_power": "damper_power", "scm_forces": "damper_forces"}),)
+        extra.append((damper, "skyhook_damper",
+                      {"damper_power": "damper_power", "scm_forces": "damper_forces"}))
+    wheel_system = propulsion = None
+    if wheels:
+        from maglev_drake.dynamics.systems.landing_wheel_system import LandingWheelSystem
+
+        wheel_system = LandingWheelSystem(cfg, dof)
+        extra.append((wheel_system, "landing_wheels", {"wheel_loads": "wheel_loads"}))
+    if profile is not None:
+        propulsion = propulsion_source(cfg, profile, dof, duration)
+        extra.append((propulsion, "propulsion", {}))
+        v = profile.v[0]
     diagram, plant, vehicle = _vehicle_with_force(
         cfg, dof, coils, "coil_currents",
         ["scm_forces", "drag", "joule_power", "magnetic_energy", "scm_power"],
         diagram_name="coupled", extra=extra, inputs={"scm_currents": scm_current_source})
     return diagram, CoupledHandles(dof=dof, v=float(v), plant=plant, vehicle=vehicle, coils=coils,
-                                   damper=damper, scm_source=scm_current_source)
+                                   damper=damper, scm_source=scm_current_source,
+                                   wheels=wheel_system, propulsion=propulsion)
+
+
+def propulsion_source(cfg: Config, profile, dof: int, duration: float):
+    """``TrajectorySource`` of the feed-forward generalized force m a(t) on the body's x
+    (first-order hold of the profile's acceleration, piecewise linear with its ramps, on
+    [0, duration]), its output port 0 summed with the force systems' ``generalized_force``."""
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    t, f = profile.force_knots(cfg.vehicle.mass, duration)
+    values = np.zeros((N_V[dof], len(t)))
+    values[0 if dof == 3 else 3] = f            # dof=6: v = [w_W, v_WBo], x translation at 3
+    return TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, values))

@@ -245,8 +245,13 @@ def build_batch_coupled_diagram(cfg: Config, mmf_kats, n_coils: int | None = Non
     """N 3-DOF vehicles (one per entry of ``mmf_kats``, kAt) +
     :class:`maglev_drake.dynamics.systems.batch_coil_current_system.BatchCoilCurrentSystem`,
     each on the first ``n_coils`` coils of its line (default all); return
-    ``(diagram, plant, coils, state_index)``. The diagram exports ``vehicle_states``."""
+    ``(diagram, plant, coils, state_index)``; the landing wheels of every vehicle
+    (:class:`BatchLandingWheelSystem`) join the coils' force. The diagram exports
+    ``vehicle_states``."""
+    from pydrake.systems.primitives import Adder
+
     from maglev_drake.dynamics.systems.batch_coil_current_system import BatchCoilCurrentSystem
+    from maglev_drake.dynamics.systems.batch_landing_wheel_system import BatchLandingWheelSystem
 
     mmf_kats = np.atleast_1d(np.asarray(mmf_kats, float))
     builder = DiagramBuilder()
@@ -255,8 +260,13 @@ def build_batch_coupled_diagram(cfg: Config, mmf_kats, n_coils: int | None = Non
     coils = builder.AddSystem(BatchCoilCurrentSystem(cfg, mmf_kats, index, n_coils=n_coils))
     coils.set_name("batch_coil_currents")
     builder.Connect(plant.get_state_output_port(), coils.GetInputPort("plant_state"))
-    builder.Connect(coils.GetOutputPort("generalized_force"),
-                    plant.get_applied_generalized_force_input_port())
+    wheels = builder.AddSystem(BatchLandingWheelSystem(cfg, index))
+    wheels.set_name("batch_landing_wheels")
+    builder.Connect(plant.get_state_output_port(), wheels.GetInputPort("plant_state"))
+    adder = builder.AddSystem(Adder(2, 3 * len(mmf_kats)))
+    builder.Connect(coils.GetOutputPort("generalized_force"), adder.get_input_port(0))
+    builder.Connect(wheels.GetOutputPort("generalized_force"), adder.get_input_port(1))
+    builder.Connect(adder.get_output_port(), plant.get_applied_generalized_force_input_port())
     builder.ExportOutput(plant.get_state_output_port(), "vehicle_states")
     diagram = builder.Build()
     diagram.set_name(f"batch_coupled_{len(mmf_kats)}x3dof")
@@ -282,8 +292,9 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         1/N share, the batch's integrator statistics and ``batch_size``); with ``keep_records``
         a list of (summary, record Dataset).
     """
-    from maglev_drake.studies.simulate import (_interpolant, _record, coupled_recorder,
+    from maglev_drake.studies.simulate import (_interpolant, _judge, _record, coupled_recorder,
                                                model_z_range, stopped_at)
+    from maglev_drake.studies.whole_run import with_wheels_and_profile
 
     n = len(np.atleast_1d(z0_mm))
     v, mmf_kats, z0_mm = (np.broadcast_to(np.asarray(a, float), (n,)).copy()
@@ -311,7 +322,6 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
     ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
                                          accuracy=accuracy, use_error_control=error_control),
                          simulator)
-    touchdown = cfg.vehicle.touchdown_z
     log = StepLog(diagram)
     last = np.full(n, -1)            # index of each stopped vehicle's last logged step
 
@@ -320,8 +330,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         if x is None:
             return EventStatus.DidNothing()
         h = _heights(x[col], cfg, 3)                          # (N, 8)
-        out = (h.min(axis=1) < z_range[0]) | (h.max(axis=1) > z_range[1]) | (
-            h.max(axis=1) >= touchdown)
+        out = (h.min(axis=1) < z_range[0]) | (h.max(axis=1) > z_range[1])   # wheels: no stop
         new = out & coils.active
         if new.any():
             last[new] = len(log.t) - 1
@@ -350,10 +359,12 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         spline = _interpolant(tk, xk[:, col[k]], xdk[:, col[k]], ((0, 3), (1, 4), (2, 5)))
         status, message, tk_s = "ok", "", t
         if last[k] >= 0:
-            t_end, status, message = stopped_at(spline, tk, cfg, 3, z_range, "coupling z limit")
+            t_end, status, message = stopped_at(spline, tk, cfg, 3, z_range, "coupling z limit",
+                                                wheels=True)
             tk_s = t[:int(np.floor(t_end * fs + 1e-9)) + 1]
-        m = _Model(diagram, plant, record=coupled_recorder(
-            coils.models[k], coils.table, coils.kernel_args, coil0 + k * coils.n_coils, 3))
+        m = _Model(diagram, plant, record=with_wheels_and_profile(coupled_recorder(
+            coils.models[k], coils.table, coils.kernel_args, coil0 + k * coils.n_coils, 3),
+            cfg, 3))
         rec = _record(m, spline(tk_s), tk_s, cfg, 3, (tk, xk, xdk))
         rec.attrs.update(v_mps=float(v[k]), mmf_kat=float(mmf_kats[k]), model="coupled", dof=3,
                          pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm[k]), status=status,
@@ -362,7 +373,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         records.append(rec)
         ends.append((status, message))
     share = (_time.perf_counter() - t_start) / n
-    out = [run_summary(SimResult(rec, st, msg, share, dict(stats)))
+    out = [run_summary(SimResult(rec, st, msg, share, dict(stats), _judge(rec, cfg)))
            for rec, (st, msg) in zip(records, ends)]
     return list(zip(out, records)) if keep_records else out
 

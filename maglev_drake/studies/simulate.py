@@ -55,6 +55,7 @@ from scipy.optimize import brentq
 
 from maglev_drake.studies import spectra
 from maglev_drake.studies.comfort import comfort_indices
+from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.config import Config, ConfigError, check_damping
 from maglev_drake.em.force_tables import save_atomic, table_for
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
@@ -82,7 +83,9 @@ class SimResult:
     5..8 right) and, for the coupled model, ``drag`` (N) and ``joule_power`` (W).
     ``wall_time`` (s) covers the whole call (build, integration, resampling); ``stats`` holds the
     integrator settings, the integration's own wall time ``integration_s``, steps, derivative
-    evaluations and step shrinkages from error control.
+    evaluations and step shrinkages from error control; ``report`` the whole-run keys of a
+    coupled run (``wheels``, ``liftoff``, ``landing``, ``energy_balance``:
+    :func:`_judge`), merged into :func:`run_summary`.
     """
 
     dataset: xr.Dataset
@@ -90,6 +93,7 @@ class SimResult:
     message: str
     wall_time: float
     stats: dict = field(default_factory=dict)
+    report: dict = field(default_factory=dict)
 
 
 class StepLog:
@@ -184,13 +188,15 @@ class _Model:
 
 
 def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0,
-           duration=None):
+           duration=None, profile=None):
     """The model's diagram; the coupled model's coil line cut after the coils a run of
-    ``duration`` can reach (``coil_current_system.coils_reached``; None: the whole line)."""
+    ``duration`` can reach (``coil_current_system.coils_reached``; None: the whole line), with
+    its landing wheels and, given a ``profile``, the feed-forward propulsion."""
     from maglev_drake.dynamics import builders
 
     if model == "coupled":
         from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+        from maglev_drake.studies.whole_run import with_wheels_and_profile
 
         source = None
         if quench is not None:  # studies/scenarios.py
@@ -198,9 +204,12 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
 
             source = QuenchSource(np.asarray(cfg.vehicle.polarity, float) * mmf_kat,
                                   quench.scm, quench.t_q, quench.tau)
+        n_coils = None
+        if duration is not None:
+            n_coils = coils_reached(cfg, _run_distance(v, duration, profile) / duration, duration)
         diagram, handles = builders.build_coupled_diagram(
             cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source,
-            damping=damping, n_coils=None if duration is None else coils_reached(cfg, v, duration))
+            damping=damping, n_coils=n_coils, profile=profile, duration=duration)
         coils = handles.coils
         ctx = diagram.CreateDefaultContext()
         ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
@@ -209,7 +218,9 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
         record = coupled_recorder(coils.model, coils.table, coils.kernel_args, int(cidx[0]), dof,
                                   (cfg.vehicle, damping) if damping > 0 else None,
                                   None if source is None else source.inputs)
-        return _Model(diagram, handles.plant, record=record, initialize=handles.initialize)
+        return _Model(diagram, handles.plant,
+                      record=with_wheels_and_profile(record, cfg, dof, profile),
+                      initialize=handles.initialize)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     if model == "table":
         diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds,
@@ -267,7 +278,8 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None, scm_inputs=Non
             i_ka = _hermite(x_log, xd_log, t_log, seg[i], h)[coil0:coil0 + model.line.n_coils]
             e = evaluate(model, table, i_ka, *col[i], scm_inputs=u[i])
             fz[i], fx[i] = e.fz, e.fx
-            joule[i] = model.par.R * KA * KA * np.sum(i_ka * i_ka)
+            i2[i] = KA * KA * np.sum(i_ka * i_ka)
+            joule[i] = model.par.R * i2[i]
         if dof == 3:
             mx = 2.0 * np.cos(col[:, 2]) * (fz @ model.scm_x)
             tau = np.column_stack([np.zeros(len(t)), -2.0 * fz.sum(axis=1), mx])
@@ -275,7 +287,8 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None, scm_inputs=Non
             yaw = np.asarray(kin.yaw, float)
             tau = np.array([fast_generalized_force(fz[i], model.scm_x_list, col[i, 2], dof,
                                                    yaw[i]) for i in range(len(t))])
-        extra = {"drag": 2.0 * fx.sum(axis=1), "joule_power": 2.0 * joule}
+        extra = {"drag": 2.0 * fx.sum(axis=1), "joule_power": 2.0 * joule,
+                 "magnetic_energy": model.par.L * i2}   # 2 sides x 1/2 L sum i^2
         if damper is not None:
             from maglev_drake.dynamics.systems.skyhook_damper_system import skyhook_forces
 
@@ -390,13 +403,13 @@ def quintic_hermite(t, y, dy, d2y, tt, order=0):
                        + 0.5 * (r3 - 2 * r4 + r5) * d2y[q + 1]))
 
 
-def _limit_crossing(spline, t0, t1, cfg, dof, z_range):
+def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False):
     """Earliest (time, scm, kind, limit) at which an SCM is at or beyond a height limit in
     [t0, t1] (the monitor found one at t1); the time is a root of the Hermite interpolant of
-    the plant state."""
+    the plant state. With ``wheels`` (the coupled model) touchdown is no limit."""
     n = len(cfg.vehicle.scm_x)
-    limits = (("touchdown", cfg.vehicle.touchdown_z, +1), ("out_of_range", z_range[1], +1),
-              ("out_of_range", z_range[0], -1))
+    limits = (() if wheels else (("touchdown", cfg.vehicle.touchdown_z, +1),)) + (
+        ("out_of_range", z_range[1], +1), ("out_of_range", z_range[0], -1))
     best = None
     for kind, lim, sign in limits:
         for k in range(2 * n):
@@ -410,11 +423,11 @@ def _limit_crossing(spline, t0, t1, cfg, dof, z_range):
     return best
 
 
-def stopped_at(spline, t_log, cfg, dof, z_range, limit="force-table z limit"):
+def stopped_at(spline, t_log, cfg, dof, z_range, limit="force-table z limit", wheels=False):
     """(t_end, status, message) of a run whose monitor stopped it at its last logged step;
-    ``limit`` names the z range in the message."""
+    ``limit`` names the z range in the message; ``wheels``: touchdown is no limit."""
     t0 = t_log[-2] if len(t_log) > 1 else t_log[-1]
-    t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range)
+    t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range, wheels)
     what = "touchdown height" if status == "touchdown" else limit
     message = (f"{_scm_name(k, len(cfg.vehicle.scm_x))} reached the {what} "
                f"{1e3 * lim:g} mm at t = {t_end:.6f} s")
@@ -425,11 +438,11 @@ def _scm_name(k, n):
     return f"SCM {k % n + 1} ({'left' if k < n else 'right'})"
 
 
-def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
+def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | None,
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
              pitch0_mrad: float = 0.0, quench=None, coil_offsets=None,
-             damping: float = 0.0) -> SimResult:
+             damping: float = 0.0, profile=None) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
     Parameters
@@ -437,11 +450,12 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     cfg : Config
     model : {"table", "mean", "coupled"}
     v : float
-        Speed, m/s.
+        Speed, m/s (with a ``profile``: not used, the run starts at the profile's v(0)).
     mmf_kat : float
         SCM magnetomotive force, kA-turns.
-    z0_mm : float
-        Initial body height (paper z, down), mm.
+    z0_mm : float or None
+        Initial body height (paper z, down), mm; None (a profile run only): at rest on the
+        wheels (:func:`maglev_drake.dynamics.landing_wheels.rest_pose`, its pitch too).
     duration : float, optional
         Simulated time, s (default ``cfg.numerics.duration``).
     dof : 3 or 6
@@ -463,32 +477,95 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         Skyhook damping c (N s/m per SCM position and side) added to the coupled model
         (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
         ``damper_power`` (W, absorbed). 0: none.
+    profile : maglev_drake.speed_profile.SpeedProfile, optional
+        Prescribed speed v(t) (coupled model only; :mod:`maglev_drake.studies.whole_run`).
 
     Returns
     -------
     SimResult
     """
-    z_range = model_z_range(cfg, model, tables)
-    duration = check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
+    z_range = model_z_range(cfg, model, tables if model in ("table", "mean") else None)
+    if profile is not None:
+        z0_mm, pitch0_mrad = _profile_start(cfg, model, z0_mm, pitch0_mrad)
+        v_run = max(profile.v_max, 1e-3)          # the check's speed rule and the step cap
+    else:
+        v_run = v
+    duration = check_run(cfg, model, v_run, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
                          damping=damping)
+    if profile is not None:
+        profile.check_run("profile", cfg, duration)
     if quench is not None and model != "coupled":
         raise ConfigError("quench", quench, "needs the coupled model (SCM currents as input)")
     if coil_offsets is not None and model == "mean":
         raise ConfigError("coil_offsets", "given", "needs the coupled or the table model")
-    fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
-    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping, duration)
-    diagram, plant = m.diagram, m.plant
-    pidx = _plant_index(m)
+    m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping, duration,
+               profile)
+    run = _integrate(m, cfg, model, v if profile is None else profile.v[0], v_run, z0_mm,
+                     pitch0_mrad, duration, dof, accuracy, z_range, progress)
+    if model == "coupled":   # the line cut by _build held every coil the run reached
+        from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK
 
-    simulator = Simulator(diagram)
+        x_end = float(paper_kinematics(run.x_log[-1, run.pidx], dof).x)
+        assert x_end <= _run_distance(v, duration, profile) + REACH_SLACK
+    ds = _finish(m, run, cfg, model, dof, duration, z_range)
+    ds.attrs.update(v_mps=float(v if profile is None else profile.v_max), mmf_kat=float(mmf_kat),
+                    model=model, dof=int(dof), pitch_m=float(cfg.ground.pitch),
+                    z0_mm=float(z0_mm), status=run.status, message=run.message,
+                    duration_s=float(duration), integrator=run.stats["integrator"],
+                    accuracy=run.stats["accuracy"],
+                    scm_x_m=np.asarray(cfg.vehicle.scm_x, float),
+                    damping_ns_per_m=float(damping))
+    if profile is not None:
+        ds.attrs.update(profile_t_s=np.asarray(profile.t), profile_v_mps=np.asarray(profile.v))
+    return SimResult(ds, run.status, run.message, _time.perf_counter() - t_start, run.stats,
+                     _judge(ds, cfg))
+
+
+def _run_distance(v, duration, profile):
+    """Distance (m) the body's x covers in ``duration`` s at ``v`` or on ``profile``."""
+    return v * duration if profile is None else float(profile.distance(duration))
+
+
+def _profile_start(cfg, model, z0_mm, pitch0_mrad):
+    """(z0_mm, pitch0_mrad) of a profile run: at rest on the wheels unless z0 is given."""
+    if model != "coupled":
+        raise ConfigError("profile", "given", "needs the coupled model (the table and mean "
+                          "models are built per constant speed)")
+    if z0_mm is not None:
+        return z0_mm, pitch0_mrad
+    from maglev_drake.dynamics.landing_wheels import rest_pose
+
+    z, th = rest_pose(cfg)
+    return 1e3 * z, 1e3 * th
+
+
+@dataclass
+class _Run:
+    """What the integration left: the step log, how it ended and the integrator's figures."""
+
+    t_log: np.ndarray
+    x_log: np.ndarray
+    xd_log: np.ndarray
+    pidx: np.ndarray
+    status: str
+    message: str
+    stopped: bool
+    stats: dict
+
+
+def _integrate(m, cfg, model, v0, v_run, z0_mm, pitch0_mrad, duration, dof, accuracy, z_range,
+               progress) -> _Run:
+    """Initialise the diagram at (z0, pitch0, v0) and advance it to ``duration`` with the
+    per-step monitor (:func:`_monitor`); step size for speeds up to ``v_run``."""
+    simulator = Simulator(m.diagram)
     context = simulator.get_mutable_context()
     if m.initialize is not None:  # the coupled model starts from its periodic steady currents
         m.initialize(context, 1e-3 * z0_mm, 1e-3 * pitch0_mrad)
     else:
-        set_initial_state(plant, plant.GetMyMutableContextFromRoot(context), dof, 1e-3 * z0_mm,
-                          1e-3 * pitch0_mrad, v)
-    scheme, max_step, default_accuracy, error_control = integrator_for(cfg, model, v)
+        set_initial_state(m.plant, m.plant.GetMyMutableContextFromRoot(context), dof,
+                          1e-3 * z0_mm, 1e-3 * pitch0_mrad, v0)
+    scheme, max_step, default_accuracy, error_control = integrator_for(cfg, model, v_run)
     if accuracy is None:
         accuracy = default_accuracy
     else:
@@ -496,32 +573,14 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
                                          accuracy=accuracy, use_error_control=error_control),
                          simulator)
-    log = StepLog(diagram)
-    extremes = _height_extremes(cfg, dof)
-    stop = []
+    log = StepLog(m.diagram)
+    pidx = _plant_index(m)
     bar = None
     if progress:
         from tqdm.auto import tqdm
-        bar = tqdm(total=duration, unit="s", desc=f"{model} v={v:g} z0={z0_mm:g}mm")
-
-    def monitor(ctx):
-        x = log.record(ctx)
-        if x is None:
-            return EventStatus.DidNothing()
-        t = log.t[-1]
-        if bar is not None:
-            bar.update(t - bar.n)
-        h_lo, h_hi = extremes(x[pidx])
-        if m.margin_port is not None:
-            outside = m.margin_port.Eval(ctx).min() < 0
-        else:
-            outside = h_lo < z_range[0] or h_hi > z_range[1]
-        if outside or h_hi >= cfg.vehicle.touchdown_z:
-            stop.append(t)
-            return EventStatus.ReachedTermination(diagram, "SCM height limit")
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
+        bar = tqdm(total=duration, unit="s", desc=f"{model} v={v0:g} z0={z0_mm:g}mm")
+    stop = []
+    simulator.set_monitor(_monitor(m, cfg, model, dof, log, pidx, z_range, stop, bar))
     status, message = "ok", ""
     t_wall = _time.perf_counter()
     try:
@@ -546,32 +605,70 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              "steps": int(integ.get_num_steps_taken()),
              "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
              "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control())}
+    return _Run(*log.arrays(), pidx, status, message, bool(stop), stats)
 
-    t_log, x_log, xd_log = log.arrays()
-    if model == "coupled":   # the line cut by _build held every coil the run reached
-        from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK
 
-        assert float(paper_kinematics(x_log[-1, pidx], dof).x) <= v * duration + REACH_SLACK
-    local = np.arange(len(pidx))
-    spline = _interpolant(t_log, x_log[:, pidx], xd_log[:, pidx],
-                          _second_order_pairs(plant, local))
-    t_end = duration if status == "ok" else t_log[-1]
-    if stop:
-        t_end, status, message = stopped_at(
-            spline, t_log, cfg, dof, z_range,
-            "coupling z limit" if model == "coupled" else "force-table z limit")
-    if status == "ok":
+def _monitor(m, cfg, model, dof, log, pidx, z_range, stop, bar):
+    """The Simulator monitor: log every step, stop at a height limit (the force model's range;
+    touchdown too, except for the coupled model, which lands on its wheels)."""
+    extremes = _height_extremes(cfg, dof)
+    touchdown = math.inf if model == "coupled" else cfg.vehicle.touchdown_z
+
+    def monitor(ctx):
+        x = log.record(ctx)
+        if x is None:
+            return EventStatus.DidNothing()
+        t = log.t[-1]
+        if bar is not None:
+            bar.update(t - bar.n)
+        h_lo, h_hi = extremes(x[pidx])
+        if m.margin_port is not None:
+            outside = m.margin_port.Eval(ctx).min() < 0
+        else:
+            outside = h_lo < z_range[0] or h_hi > z_range[1]
+        if outside or h_hi >= touchdown:
+            stop.append(t)
+            return EventStatus.ReachedTermination(m.diagram, "SCM height limit")
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
+def _finish(m, run: _Run, cfg, model, dof, duration, z_range) -> xr.Dataset:
+    """The resampled record up to the end of the run (a height crossing located on the
+    step's interpolant)."""
+    fs = cfg.numerics.sample_rate
+    local = np.arange(len(run.pidx))
+    spline = _interpolant(run.t_log, run.x_log[:, run.pidx], run.xd_log[:, run.pidx],
+                          _second_order_pairs(m.plant, local))
+    t_end = duration if run.status == "ok" else run.t_log[-1]
+    if run.stopped:
+        t_end, run.status, run.message = stopped_at(
+            spline, run.t_log, cfg, dof, z_range,
+            "coupling z limit" if model == "coupled" else "force-table z limit",
+            wheels=model == "coupled")
+    if run.status == "ok":
         n_samp = int(round(duration * fs)) + 1
     else:
         n_samp = int(np.floor(t_end * fs + 1e-9)) + 1
     t = np.arange(n_samp) / fs
-    ds = _record(m, spline(t), t, cfg, dof, (t_log, x_log, xd_log))
-    ds.attrs.update(v_mps=float(v), mmf_kat=float(mmf_kat), model=model, dof=int(dof),
-                    pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm), status=status,
-                    message=message, duration_s=float(duration), integrator=scheme,
-                    accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float),
-                    damping_ns_per_m=float(damping))
-    return SimResult(ds, status, message, _time.perf_counter() - t_start, stats)
+    return _record(m, spline(t), t, cfg, dof, (run.t_log, run.x_log, run.xd_log))
+
+
+def _judge(ds, cfg) -> dict:
+    """The whole-run report of a record with wheels (:mod:`maglev_drake.studies.whole_run`):
+    contact, lift-off and landing, and with a profile the energy balance; {} otherwise."""
+    if "wheel_force" not in ds:
+        return {}
+    from maglev_drake.studies.whole_run import contact_summary, energy_balance
+
+    out = {"wheels": contact_summary(ds)}
+    out["liftoff"] = out["wheels"].pop("liftoff")
+    out["landing"] = out["wheels"].pop("landing")
+    balance = energy_balance(ds, cfg)
+    if balance is not None:
+        out["energy_balance"] = balance
+    return out
 
 
 def _record(m: _Model, ps, t, cfg, dof, steps):
@@ -616,7 +713,7 @@ def _record(m: _Model, ps, t, cfg, dof, steps):
                 "scm": ("scm", np.arange(1, f.shape[1] + 1),
                         {"long_name": "1..n left, n+1..2n right, front to rear"})},
     )
-    units = {"drag": "N", "joule_power": "W", "damper_power": "W"}
+    units = {"drag": "N", "joule_power": "W", "damper_power": "W", **WHOLE_RUN_UNITS}
     for name, val in extra.items():
         ds[name] = ("time", val, {"units": units.get(name, "")})
     return ds
@@ -664,6 +761,7 @@ def run_summary(result: SimResult, modal_hz=None) -> dict:
     if "scm_x_m" in ds.attrs and ds.time.size > 1:
         out["comfort"] = comfort_indices(ds["z_ddot"].values, ds["pitch_ddot"].values,
                                          spectra.sample_rate(ds), np.ravel(ds.attrs["scm_x_m"]))
+    out.update(result.report)
     if "damper_power" in ds:
         out.update(damping_ns_per_m=float(ds.attrs["damping_ns_per_m"]),
                    damper_power_mean_w=float(ds["damper_power"].mean()),
