@@ -168,3 +168,23 @@ def test_profile_run_json_reports_liftoff_and_landing_keys():
     assert out["liftoff"] is None and out["landing"] is None        # too slow to lift off
     assert out["wheels"]["time_on_wheels_s"] == pytest.approx(1.0, abs=1e-3)
     assert abs(out["energy_balance"]["residual_rel"]) < 1e-3
+
+
+@pytest.mark.parametrize("dof", [3, 6])
+def test_fused_wheels_equal_the_wheel_system(dof):
+    """The coil system's fused wheel force (the fast path) and the LandingWheelSystem element
+    give the same time derivatives of the whole diagram in contact (1e-12 of their scale)."""
+    from maglev_drake.dynamics.builders import build_coupled_diagram
+
+    out = []
+    for wheels in (True, "system"):
+        diagram, h = build_coupled_diagram(CFG, 5.0, MMF, dof, wheels=wheels, n_coils=40)
+        ctx = diagram.CreateDefaultContext()
+        h.initialize(ctx, 0.1, 0.004)                  # pressed, pitched
+        pctx = h.plant.GetMyMutableContextFromRoot(ctx)
+        v = h.plant.GetVelocities(pctx)
+        v[1 if dof == 3 else 5] -= 0.2                 # pressing: Drake z (up) falling at 0.2 m/s
+        h.plant.SetVelocities(pctx, v)
+        out.append(diagram.EvalTimeDerivatives(ctx).CopyToVector())
+    assert np.abs(out[0]).max() > 1.0
+    np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-12 * np.abs(out[1]).max())

@@ -150,7 +150,8 @@ class CoupledHandles:
 
 def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None,
                           damping: float = 0.0, coil_offsets=None, scm_current_source=None,
-                          n_coils=None, wheels: bool = True, profile=None, duration=None):
+                          n_coils=None, wheels: bool | str = True, profile=None,
+                          duration=None):
     """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
     return ``(diagram, CoupledHandles)``. Initialise a context with
     :meth:`CoupledHandles.initialize`.
@@ -168,8 +169,10 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
         ``ConstantVectorSource`` of [polarity * MMF, 0]
     n_coils : keep the first ``n_coils`` coils of the line only (default all; a run's own
         reach: ``coil_current_system.coils_reached``)
-    wheels : add the landing wheels (:class:`LandingWheelSystem`, a unilateral contact at
-        ``vehicle.touchdown_z``); False builds the magnets alone
+    wheels : add the landing wheels (a unilateral contact at ``vehicle.touchdown_z``): True
+        fuses their force into the coil system's ``generalized_force`` (its compiled path,
+        the fast one); ``"system"`` adds them as their own :class:`LandingWheelSystem` (the
+        same force; the diagram then exports ``wheel_loads``); False builds the magnets alone
     profile : a :class:`maglev_drake.speed_profile.SpeedProfile`: add the feed-forward force
         m a(t) on x (a first-order-hold ``TrajectorySource`` up to ``duration`` s), so that the
         C.G. moves at v(t) (``v`` is then ignored: the start is at v(0)); None = x free at ``v``
@@ -180,8 +183,13 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
 
     if not (np.isfinite(damping) and damping >= 0):
         raise ValueError(f"damping must be a finite c >= 0 N s/m, got {damping!r}")
+    from maglev_drake.dynamics.landing_wheels import wheel_parameters
+
+    if wheels not in (True, False, "system"):
+        raise ValueError(f"wheels must be True, False or 'system', got {wheels!r}")
     coils = CoilCurrentSystem(cfg, mmf_kat, dof, motional, coil_offsets=coil_offsets,
-                              n_coils=n_coils)
+                              n_coils=n_coils,
+                              wheels=wheel_parameters(cfg) if wheels is True else None)
     if scm_current_source is None:
         scm_current_source = ConstantVectorSource(coils.model.scm_inputs)
     scm_current_source.set_name("scm_currents")
@@ -193,7 +201,7 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
         extra.append((damper, "skyhook_damper",
                       {"damper_power": "damper_power", "scm_forces": "damper_forces"}))
     wheel_system = propulsion = None
-    if wheels:
+    if wheels == "system":
         from maglev_drake.dynamics.systems.landing_wheel_system import LandingWheelSystem
 
         wheel_system = LandingWheelSystem(cfg, dof)

@@ -343,13 +343,20 @@ class CoilCurrentSystem(LeafSystem):
     fast : evaluate with the compiled kernel :func:`maglev_drake.em.coupled_kernel.evaluate_fast`
         (the numpy :func:`evaluate` where a height leaves the coupling table, or with
         ``fast=False``)
+    wheels : :class:`maglev_drake.dynamics.landing_wheels.WheelParameters`, optional: the
+        landing wheels' force added to ``generalized_force`` (the fused fast path of the whole
+        run: one Python callback per derivative instead of a second system and an Adder, which
+        cost ~0.6x the plain run's integration, bench/bench_whole_run.py;
+        :class:`maglev_drake.dynamics.systems.landing_wheel_system.LandingWheelSystem` is the
+        same force as its own element, tested equal)
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, dof: int = 3, motional=None,
                  margin: float = MARGIN, x_first=None, coil_offsets=None, fast: bool = True,
-                 n_coils: int | None = None):
+                 n_coils: int | None = None, wheels=None):
         super().__init__()
-        self.cfg, self.dof = cfg, dof
+        self.cfg, self.dof, self.wheels = cfg, dof, wheels
+        self._wtau = np.empty(3)
         self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first, coil_offsets,
                                    n_coils)
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
@@ -399,6 +406,10 @@ class CoilCurrentSystem(LeafSystem):
             from maglev_drake.em.coupled_kernel import evaluate_3dof
 
             self._kernel3 = functools.partial(evaluate_3dof, *self.kernel_args)
+            if self.wheels is not None:
+                from maglev_drake.dynamics.landing_wheels import wheel_tau3
+
+                self._wheel3 = functools.partial(wheel_tau3, self.wheels.packed())
 
     def body_motion(self, state):
         """(x, z, pitch, x_dot, z_dot, pitch_dot, yaw), paper convention, of a plant state."""
@@ -433,7 +444,11 @@ class CoilCurrentSystem(LeafSystem):
 
     def _calc_generalized_force(self, context, out):
         if self._compiled3 and self._compiled_3dof(context, self._rate):
-            out.SetFromVector(self._tau)
+            if self.wheels is not None:
+                self._wheel3(self._state_port.Eval(context), self._wtau)
+                out.SetFromVector(self._tau + self._wtau)
+            else:
+                out.SetFromVector(self._tau)
         else:
             out.SetFromVector(self._eval.Eval(context)[0])
 
@@ -448,7 +463,14 @@ class CoilCurrentSystem(LeafSystem):
             e = evaluate_compiled(self.model, self.table, self.kernel_args, i_ka, *motion, scm)
         else:
             e = evaluate(self.model, self.table, i_ka, *motion, scm)
-        value.set_value((fast_generalized_force(e.fz, self._scm_x, motion[2], self.dof, yaw), e))
+        tau = fast_generalized_force(e.fz, self._scm_x, motion[2], self.dof, yaw)
+        if self.wheels is not None:
+            from maglev_drake.dynamics.landing_wheels import wheel_loads
+
+            loads = wheel_loads(self.wheels, motion[1], motion[2], motion[4], motion[5])
+            tau = tau + fast_generalized_force(-loads, self.wheels.x.tolist(), motion[2],
+                                               self.dof, yaw)
+        value.set_value((tau, e))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         if self._compiled3 and self._compiled_3dof(context, self._rate):
