@@ -208,7 +208,7 @@ def _profile_args(cfg, args):
     (or the config's ``profile.points``; coupled model only) and ``--z0-mm`` (default 40 mm,
     or at rest on the wheels for a profile run)."""
     from maglev_drake.speed_profile import SpeedProfile
-    from maglev_drake.studies.simulate import check_run
+    from maglev_drake.studies.simulate import check_on_line, check_run
 
     profile = None
     if args.profile is not None:
@@ -221,8 +221,10 @@ def _profile_args(cfg, args):
     z0_mm = args.z0_mm
     if profile is None:
         z0_mm = 40.0 if z0_mm is None else z0_mm
-        check_run(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
-                  getattr(args, "dof", 3), names=OPTION_NAMES, damping=args.damping)
+        duration = check_run(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
+                             getattr(args, "dof", 3), names=OPTION_NAMES, damping=args.damping)
+        if args.model == "coupled":
+            check_on_line(cfg, args.v, duration, None, "--duration")
         return None, z0_mm
     if z0_mm is None:
         from maglev_drake.dynamics.landing_wheels import rest_pose
@@ -231,7 +233,7 @@ def _profile_args(cfg, args):
     duration = check_run(cfg, args.model, max(profile.v_max, 1e-3), args.mmf, z0_mm,
                          args.duration, getattr(args, "dof", 3), names=OPTION_NAMES,
                          damping=args.damping)
-    profile.check_run("--profile", cfg, duration)
+    check_on_line(cfg, 0.0, duration, profile, "--profile")
     return profile, (None if args.z0_mm is None else z0_mm)
 
 

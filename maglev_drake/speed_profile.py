@@ -24,7 +24,6 @@ model where propulsion balances drag and x is free.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -131,11 +130,3 @@ class SpeedProfile:
         knots = np.concatenate([[0.0], tb - 0.5 * RAMP_S, tb + 0.5 * RAMP_S, [duration]])
         knots = np.unique(np.clip(knots, 0.0, duration))
         return knots, mass * self.acceleration(knots)
-
-    def check_run(self, key: str, cfg: Config, duration: float) -> None:
-        """The run on ``duration`` s stays on the line (its distance <= ``ground.track_length``)."""
-        s = float(self.distance(duration))
-        if not math.isfinite(s) or s > cfg.ground.track_length:
-            raise ConfigError(key, ",".join(f"{a:g}:{b:g}" for a, b in zip(self.t, self.v)),
-                              f"runs {s:.1f} m in {duration:g} s: must stay on the "
-                              f"{cfg.ground.track_length:g} m line (ground.track_length)")

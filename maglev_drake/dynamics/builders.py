@@ -151,7 +151,7 @@ class CoupledHandles:
 def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None,
                           damping: float = 0.0, coil_offsets=None, scm_current_source=None,
                           n_coils=None, wheels: bool | str = True, profile=None,
-                          duration=None):
+                          duration=None, x_first=None):
     """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
     return ``(diagram, CoupledHandles)``. Initialise a context with
     :meth:`CoupledHandles.initialize`.
@@ -176,6 +176,8 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
     profile : a :class:`maglev_drake.speed_profile.SpeedProfile`: add the feed-forward force
         m a(t) on x (a first-order-hold ``TrajectorySource`` up to ``duration`` s), so that the
         C.G. moves at v(t) (``v`` is then ignored: the start is at v(0)); None = x free at ``v``
+    x_first : position of coil 0 (``coil_current_system.coupled_model``; default: the wake of
+        a steady start behind the rear SCM)
     """
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -188,7 +190,7 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
     if wheels not in (True, False, "system"):
         raise ValueError(f"wheels must be True, False or 'system', got {wheels!r}")
     coils = CoilCurrentSystem(cfg, mmf_kat, dof, motional, coil_offsets=coil_offsets,
-                              n_coils=n_coils,
+                              n_coils=n_coils, x_first=x_first,
                               wheels=wheel_parameters(cfg) if wheels is True else None)
     if scm_current_source is None:
         scm_current_source = ConstantVectorSource(coils.model.scm_inputs)

@@ -5,8 +5,9 @@ One figure per MMF, four panels against the initial height z(0): (a) z_mean, (b)
 mrad. The theory equilibrium z0 of each speed (``z0_theory``) is marked by a dashed vertical line
 in its colour on every panel and, on the z_mean panel, also by a dotted horizontal line at the
 level z0 (z_mean lies slightly above it, paper §5.2). Cases whose status is not ``"ok"`` are left
-out of the curves and marked by crosses on the horizontal axis. Figures are built on the Agg
-canvas (no pyplot state).
+out of the curves and marked by crosses on the horizontal axis; a coupled case whose vehicle
+landed on its wheels (``touchdowns`` > 0, a result) stays on its curve, marked by a filled
+triangle. Figures are built on the Agg canvas (no pyplot state).
 """
 
 from __future__ import annotations
@@ -39,6 +40,9 @@ def plot_sweep_mmf(ds: xr.Dataset, mmf: float, path=None) -> Figure:
             ok = dv.status.values == "ok"
             y = np.where(ok, dv[name].values * scale, np.nan)
             ax.plot(z0, y, "o-", ms=3, color=c, label=f"v = {v:g} m/s")
+            if "touchdowns" in dv:
+                landed = np.nan_to_num(dv.touchdowns.values.astype(float)) > 0
+                ax.plot(z0[landed], y[landed], "v", ms=6, color=c)
             if not ok.all():
                 ax.plot(z0[~ok], np.full((~ok).sum(), 0.0), "x", color=c,
                         transform=ax.get_xaxis_transform(), clip_on=False)
@@ -52,7 +56,7 @@ def plot_sweep_mmf(ds: xr.Dataset, mmf: float, path=None) -> Figure:
         ax.grid(alpha=0.3)
     for ax in axes[2:]:
         ax.set_xlabel("initial height z(0) (mm)")
-    axes[0].legend(fontsize="small", title="dashed: theory $z_0$")
+    axes[0].legend(fontsize="small", title="dashed: theory $z_0$; ▼ landed")
     fig.suptitle(f"Traversing-method sweep, MMF = {mmf:g} kAt, {ds.attrs.get('model', '')} "
                  f"model, {ds.attrs.get('duration_s', float('nan')):g} s per run")
     if path is not None:

@@ -205,11 +205,14 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
             source = QuenchSource(np.asarray(cfg.vehicle.polarity, float) * mmf_kat,
                                   quench.scm, quench.t_q, quench.tau)
         n_coils = None
+        x_first = _x_first(cfg, profile)
         if duration is not None:
-            n_coils = coils_reached(cfg, _run_distance(v, duration, profile) / duration, duration)
+            n_coils = coils_reached(cfg, _run_distance(v, duration, profile) / duration, duration,
+                                    x_first=x_first)
         diagram, handles = builders.build_coupled_diagram(
             cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source,
-            damping=damping, n_coils=n_coils, profile=profile, duration=duration)
+            damping=damping, n_coils=n_coils, profile=profile, duration=duration,
+            x_first=x_first)
         coils = handles.coils
         ctx = diagram.CreateDefaultContext()
         ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
@@ -492,8 +495,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
         v_run = v
     duration = check_run(cfg, model, v_run, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
                          damping=damping)
-    if profile is not None:
-        profile.check_run("profile", cfg, duration)
+    if model == "coupled":
+        check_on_line(cfg, v, duration, profile, "profile" if profile is not None else "duration")
     if quench is not None and model != "coupled":
         raise ConfigError("quench", quench, "needs the coupled model (SCM currents as input)")
     if coil_offsets is not None and model == "mean":
@@ -520,6 +523,29 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
         ds.attrs.update(profile_t_s=np.asarray(profile.t), profile_v_mps=np.asarray(profile.v))
     return SimResult(ds, run.status, run.message, _time.perf_counter() - t_start, run.stats,
                      _judge(ds, cfg))
+
+
+def _x_first(cfg, profile):
+    """Coil 0 of the coupled model's line: near the vehicle for a profile run from rest
+    (``coil_current_system.start_on_line``), else the default (the steady start's wake)."""
+    if profile is None or profile.v[0] > 0:
+        return None
+    from maglev_drake.dynamics.systems.coil_current_system import start_on_line
+
+    return start_on_line(cfg)
+
+
+def check_on_line(cfg, v, duration, profile=None, key="duration") -> None:
+    """A coupled run's front SCM stays over the line (``ground.track_length``): the model holds
+    every coil the run passes and no more; :class:`ConfigError` naming ``key`` otherwise."""
+    from maglev_drake.dynamics.systems.coil_current_system import line_end_distance
+
+    s, lim = _run_distance(v, duration, profile), line_end_distance(cfg, _x_first(cfg, profile))
+    if s > lim:
+        raise ConfigError(key, duration if profile is None else "given",
+                          f"the run covers {s:.1f} m: its front SCM would leave the "
+                          f"{cfg.ground.track_length:g} m line (ground.track_length) after "
+                          f"{lim:.1f} m")
 
 
 def _run_distance(v, duration, profile):

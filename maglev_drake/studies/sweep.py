@@ -278,6 +278,11 @@ FIELDS = {
        for k, u, name in (("wz", "1", "Sperling ride index Wz"),
                           ("aw", "m/s^2", "ISO 2631-1 Wk-weighted r.m.s. acceleration"))
        for loc in ("centre", "front", "rear")},
+    "touchdowns": ("1", "landings on the wheels after the start (coupled model: the landing "
+                        "wheels are a contact, studies/whole_run.py)"),
+    "first_touchdown_s": ("s", "time of the first landing on the wheels"),
+    "time_on_wheels_s": ("s", "time with a wheel load"),
+    "peak_wheel_force_n": ("N", "largest total wheel load"),
     "steps": ("1", "integrator steps"),
     "wall_time": ("s", "wall time of the case in its worker (build, run, summary; a batched "
                        "case: its share of the batch)"),
@@ -299,6 +304,11 @@ def _flat(summary: dict) -> dict:
     for loc in ("centre", "front", "rear"):
         out[f"wz_{loc}"] = comfort.get(loc, {}).get("sperling_wz")
         out[f"aw_{loc}"] = comfort.get(loc, {}).get("iso_aw_mps2")
+    wheels = summary.get("wheels") or {}
+    out["touchdowns"] = wheels.get("touchdowns")
+    out["first_touchdown_s"] = (wheels.get("first_touchdown") or {}).get("t_s")
+    out["time_on_wheels_s"] = wheels.get("time_on_wheels_s")
+    out["peak_wheel_force_n"] = wheels.get("peak_wheel_force_n")
     out["steps"] = summary.get("steps")
     out.update(status=summary["status"], message=summary.get("message", ""))
     return _plain(out)

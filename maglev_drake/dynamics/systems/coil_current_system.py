@@ -159,14 +159,30 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
         scm_inputs=np.concatenate([current_kat, np.zeros_like(current_kat)]))
 
 
-def coils_reached(cfg: Config, v: float, duration: float, margin: float = MARGIN) -> int:
+def start_on_line(cfg: Config, margin: float = MARGIN) -> float:
+    """``x_first`` of a run that starts at rest near the beginning of the line (a profile run
+    from v = 0: no wake to follow): coil 0 one pitch behind the rear SCM's reach, so that the
+    line's far end lies as far ahead as the line allows."""
+    par = coil_parameters(cfg)
+    return float(min(cfg.vehicle.scm_x)) - par.reach - par.pitch
+
+
+def line_end_distance(cfg: Config, x_first: float | None = None) -> float:
+    """Largest distance (m) the body can travel from x = 0 with its front SCM still over the
+    line (at or behind its last coil)."""
+    m = coupled_model(cfg, 0.0, x_first=x_first)
+    return float(m.line.positions()[-1] - m.scm_x.max())
+
+
+def coils_reached(cfg: Config, v: float, duration: float, margin: float = MARGIN,
+                  x_first: float | None = None) -> int:
     """Coils of the line, from coil 0, that a run of ``duration`` s from x = 0 at speed ``v``
     can couple to: up to the last window slot of the front SCM at x = v duration +
     :data:`REACH_SLACK` (the whole line when that is longer). The coils beyond never enter a
     window, so in the full line too their current and its rate stay exactly zero: a run on the
     first ``coils_reached`` coils is the same run to the bit (tests/test_coupled_fast.py), with
     fewer states for the integrator's vector operations."""
-    m = coupled_model(cfg, 0.0, margin=margin)
+    m = coupled_model(cfg, 0.0, margin=margin, x_first=x_first)
     j0, _ = first_slot(m.line, v * duration + REACH_SLACK + float(m.scm_x.max()), m.cut)
     return int(min(m.line.n_coils, max(j0 + m.n_slots + 1, 1)))
 
