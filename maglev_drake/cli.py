@@ -222,7 +222,8 @@ def _profile_args(cfg, args):
     if profile is None:
         z0_mm = 40.0 if z0_mm is None else z0_mm
         duration = check_run(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
-                             getattr(args, "dof", 3), names=OPTION_NAMES, damping=args.damping)
+                             getattr(args, "dof", 3), names=OPTION_NAMES,
+                             damping=getattr(args, "damping", 0.0))
         if args.model == "coupled":
             check_on_line(cfg, args.v, duration, None, "--duration")
         return None, z0_mm
@@ -232,7 +233,7 @@ def _profile_args(cfg, args):
         z0_mm = 1e3 * rest_pose(cfg)[0]
     duration = check_run(cfg, args.model, max(profile.v_max, 1e-3), args.mmf, z0_mm,
                          args.duration, getattr(args, "dof", 3), names=OPTION_NAMES,
-                         damping=args.damping)
+                         damping=getattr(args, "damping", 0.0))
     check_on_line(cfg, 0.0, duration, profile, "--profile")
     return profile, (None if args.z0_mm is None else z0_mm)
 
@@ -301,7 +302,10 @@ def _animate(args) -> int:
 
     cfg = load_config(args.config)
     check_out_file("--out", args.out, (".html",))
-    if not args.scale > 0:
+    scale = args.scale
+    if scale is None:   # a whole run's heave (wheels to levitation) is shown true to size
+        scale = 1.0 if args.profile is not None else 50.0
+    if not scale > 0:
         raise ConfigError("--scale", args.scale, "must be > 0")
     status, message = "ok", ""
     if args.from_:
@@ -312,14 +316,13 @@ def _animate(args) -> int:
         if not {"z", "pitch"} <= set(ds.data_vars) or "v_mps" not in ds.attrs:
             raise ConfigError("--from", args.from_, "must be a run written by simulate --out")
     else:
-        check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, 3,
-                  names=OPTION_NAMES)
-        res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration,
-                       progress=True)  # 3-DOF
+        profile, z0_mm = _profile_args(cfg, args)
+        res = simulate(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
+                       progress=True, profile=profile)  # 3-DOF
         ds, status, message = res.dataset, res.status, res.message
-    size = write_animation(cfg, ds, args.out, scale=args.scale)
+    size = write_animation(cfg, ds, args.out, scale=scale)
     print(f"wrote {args.out} ({size / 1e6:.1f} MB, {float(ds.time[-1]):.2f} s of "
-          f"{ds.attrs.get('model', '?')} run, heave and pitch x{args.scale:g})")
+          f"{ds.attrs.get('model', '?')} run, heave and pitch x{scale:g})")
     if status != "ok":
         raise RunStopped(f"{status}: {message} (the page shows the run up to then)")
     return 0
@@ -329,12 +332,18 @@ def _animate_args(p):
     p.add_argument("--model", choices=["table", "coupled", "mean"], default="coupled")
     p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
     p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
-    p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down)")
+    p.add_argument("--z0-mm", type=float, default=None,
+                   help="initial height z(0), mm (down; default 40, a --profile run: at rest "
+                        "on its wheels)")
     p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
+    p.add_argument("--profile", default=None, metavar="T:V,...",
+                   help="coupled model: prescribed speed, piecewise linear (s:m/s), e.g. "
+                        "0:0,6:14,14:14,20:0: the whole run, wheels included")
     p.add_argument("--from", dest="from_", default=None, metavar="RUN.nc",
                    help="replay a saved run (simulate --out) instead of simulating")
-    p.add_argument("--scale", type=float, default=50.0,
-                   help="exaggeration of heave and pitch about their means (default 50)")
+    p.add_argument("--scale", type=float, default=None,
+                   help="exaggeration of heave and pitch about their means (default 50; "
+                        "1 with --profile)")
     p.add_argument("--out", required=True, help="the HTML page to write (self-contained)")
 
 

@@ -188,3 +188,30 @@ def test_fused_wheels_equal_the_wheel_system(dof):
         out.append(diagram.EvalTimeDerivatives(ctx).CopyToVector())
     assert np.abs(out[0]).max() > 1.0
     np.testing.assert_allclose(out[0], out[1], rtol=0, atol=1e-12 * np.abs(out[1]).max())
+
+
+@pytest.mark.slow
+def test_animate_profile_shows_the_wheels(tmp_path):
+    """animate --profile: the whole run on one page, the landing wheels drawn (red while
+    loaded: the run starts on them), true to size by default."""
+    page = tmp_path / "run.html"
+    r = cli("animate", "--profile", "0:0,1:2", "--duration", "1", "--out", str(page))
+    assert r.returncode == 0, r.stderr
+    text = page.read_text()
+    assert "Landing wheels" in text and "profile 0:0,1:2" in text and "x1;" in text
+    r = cli("animate", "--profile", "0:0,1:2", "--model", "table", "--out", str(page))
+    assert r.returncode == 2 and "--profile" in r.stderr
+
+
+def test_whole_run_figure_and_section(accelerating, tmp_path):
+    """The report's figure (four panels, PNG written) and the section's lines from a run's
+    summary keys."""
+    from maglev_drake.output.plots_run import plot_whole_run
+    from maglev_drake.output.report_whole_run import section_lines
+
+    r, _ = accelerating
+    fig = plot_whole_run(r.dataset, CFG.vehicle.touchdown_z, r.report, tmp_path / "w.png")
+    assert len(fig.axes) == 4 and (tmp_path / "w.png").stat().st_size > 10_000
+    run = {"mmf_kat": MMF, "profile": "0:10,2:14,3:14", "figure": "w.png", **r.report}
+    text = "\n".join(section_lines(run, None))
+    assert "lift-off none" in text and "residual" in text and "analyses/bifurcation.py" in text

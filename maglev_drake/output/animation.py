@@ -44,11 +44,20 @@ def coil_currents(cfg: Config, ds):
     from maglev_drake.dynamics.systems.coil_current_system import coupled_model
     from maglev_drake.em.coil_replay import replay_currents
 
-    v = float(ds.attrs["v_mps"])
     m = coupled_model(cfg, float(ds.attrs["mmf_kat"]))
     t = ds.time.values
-    return replay_currents(m.par, m.line.x_first, m.cut, m.scm_x, m.scm_current, t, v * t,
-                           ds.z.values, ds.pitch.values, v)
+    x, v0 = _travel(ds)
+    return replay_currents(m.par, m.line.x_first, m.cut, m.scm_x, m.scm_current, t, x,
+                           ds.z.values, ds.pitch.values, v0)
+
+
+def _travel(ds):
+    """(x(t) (m), speed before t = 0): the record's own ``x`` and ``v`` (a coupled run: a
+    speed profile too), else v t at the constant ``v_mps``."""
+    if "x" in ds and "v" in ds:
+        return ds["x"].values - float(ds["x"].values[0]), float(ds["v"].values[0])
+    v = float(ds.attrs["v_mps"])
+    return v * ds.time.values, v
 
 
 def animation_html(cfg: Config, ds, scale: float = 50.0, fps: float = 30.0,
@@ -63,6 +72,7 @@ def animation_html(cfg: Config, ds, scale: float = 50.0, fps: float = 30.0,
     p = g.pitch
     v = float(ds.attrs["v_mps"])
     t = ds.time.values
+    x_t, _ = _travel(ds)
     fs = (len(t) - 1) / (t[-1] - t[0])
     frames = np.arange(0, len(t), max(1, int(round(fs / fps))))
     z, pitch = ds.z.values, ds.pitch.values
@@ -93,10 +103,14 @@ def animation_html(cfg: Config, ds, scale: float = 50.0, fps: float = 30.0,
                 meshcat.SetObject(path, Box(g.loop_length, 0.02, g.loop_height),
                                   Rgba(0.9, 0.9, 0.9, 1.0))
                 meshcat.SetTransform(path, RigidTransform([s * p, y, z_paper(zc)]))
+    wheels = _add_wheels(meshcat, cfg, ds, scale, z.mean())
     x0 = coil_x[0]
     anim = MeshcatAnimation(frames_per_second=fps)
     for f, n in enumerate(frames):
-        x = v * t[n]
+        x = x_t[n]
+        for path, loaded in wheels:
+            anim.SetProperty(f, f"{path}/<object>", "material.color",
+                             [0.9, 0.1, 0.1] if loaded[n] else [0.2, 0.2, 0.2])
         pose = RigidTransform(RollPitchYaw(0.0, pitch_paper(pitch_show[n]), 0.0),
                               [0.0, 0.0, z_paper(z_show[n])])
         anim.SetTransform(f, "/vehicle", pose)
@@ -116,16 +130,55 @@ def animation_html(cfg: Config, ds, scale: float = 50.0, fps: float = 30.0,
     meshcat.SetAnimation(anim)
     meshcat.SetCameraPose([1.2, -4.2, 1.3], [0.0, 0.0, 0.0])
     page = meshcat.StaticHtml()
+    speed = (f"profile {_profile_text(ds)} m/s" if "profile_t_s" in ds.attrs else f"v = {v:g} m/s")
     caption = (f"maglev-drake: {html.escape(str(ds.attrs.get('model', '')))} model, "
-               f"v = {v:g} m/s, MMF = {float(ds.attrs['mmf_kat']):g} kAt, "
+               f"{speed}, MMF = {float(ds.attrs['mmf_kat']):g} kAt, "
                f"z(0) = {float(ds.attrs.get('z0_mm', np.nan)):g} mm, {t[-1]:.2f} s. "
                f"Heave and pitch about their means exaggerated x{scale:g}; the view rides with "
                f"the vehicle. Ground coils: red +, blue - current (largest |i| = "
-               f"{i_max / 1e3:.1f} kA).")
+               f"{i_max / 1e3:.1f} kA)." + (" Landing wheels: red while loaded." if wheels
+                                            else ""))
     div = ('<div id="maglev-caption" style="position:fixed;top:6px;left:6px;z-index:10;'
            'max-width:60%;padding:4px 8px;background:rgba(255,255,255,0.8);'
            f'font:13px sans-serif;color:#111">{caption}</div>')
     return page.replace("<body>", "<body>" + div, 1) if "<body>" in page else div + page
+
+
+def _profile_text(ds) -> str:
+    return ",".join(f"{a:g}:{b:g}" for a, b in zip(np.ravel(ds.attrs["profile_t_s"]),
+                                                   np.ravel(ds.attrs["profile_v_mps"])))
+
+
+def _add_wheels(meshcat, cfg: Config, ds, scale: float, z_mean: float):
+    """The landing wheels on the body and the running surface they land on (a record with
+    ``wheel_force``): [(meshcat path, loaded per sample)], [] otherwise. A wheel's lowest point
+    is its contact point on the SCM plane (body z = 0, the model's wheel point); the surface
+    sits at the touchdown height as drawn (the heave exaggeration about the mean applied), so a
+    level body at the touchdown height just touches it."""
+    from pydrake.geometry import Box, Cylinder, Rgba
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from maglev_drake.dynamics.frames import z_paper
+
+    if "wheel_force" not in ds:
+        return []
+    td = cfg.vehicle.touchdown_z
+    radius = 0.06
+    surface = z_mean + scale * (td - z_mean)              # where a touching wheel is drawn
+    y_w = cfg.vehicle.scm_y - 0.25
+    meshcat.SetObject("/track/surface", Box(2 * 20.0, 2 * y_w + 0.4, 0.02),
+                      Rgba(0.5, 0.5, 0.5, 0.6))
+    meshcat.SetTransform("/track/surface", RigidTransform([0.0, 0.0, z_paper(surface)]))
+    loaded = np.asarray(ds["wheel_force"].values) > 0
+    out = []
+    for i, X in enumerate(cfg.landing_wheels.x):
+        for side, y in (("left", y_w), ("right", -y_w)):
+            path = f"/vehicle/wheel_{side}_{i + 1}"
+            meshcat.SetObject(path, Cylinder(radius, 0.08), Rgba(0.2, 0.2, 0.2, 1.0))
+            meshcat.SetTransform(path, RigidTransform(RollPitchYaw(np.pi / 2, 0.0, 0.0),
+                                                      [X, y, radius]))
+            out.append((path, loaded))
+    return out
 
 
 def write_animation(cfg: Config, ds, path, scale: float = 50.0, fps: float = 30.0) -> int:

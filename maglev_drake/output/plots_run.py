@@ -219,3 +219,33 @@ def plot_compare(ds_a, ds_b, labels, path=None, modal_hz=None):
         _legend(ax)
     common = {k: v for k, v in ds_a.attrs.items() if k in ("v_mps", "mmf_kat")}
     return _finish(fig, f"{labels[0]} vs {labels[1]}: {_run_label(common)}", path)
+
+
+def plot_whole_run(ds, touchdown_z: float, report: dict | None = None, path=None):
+    """The whole run of a coupled record with wheels (``v``, ``wheel_force``): speed v(t),
+    height z(t) with the touchdown height, pitch gamma(t) and the total wheel load, four
+    panels; the contact intervals shaded, lift-off and landing marked (``report``: the run's
+    ``liftoff`` / ``landing`` keys)."""
+    fig = Figure(figsize=(8, 8), layout="constrained")
+    axes = fig.subplots(4, 1, sharex=True)
+    t = ds["time"].values
+    rows = (("v", 1.0, "v (m/s)"), ("z", 1e3, "z (mm, down)"), ("pitch", 1e3, r"$\gamma$ (mrad)"),
+            ("wheel_force", 1e-3, "wheel load (kN)"))
+    on = ds["wheel_force"].values > 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(int), [0]])))
+    for ax, (name, scale, label) in zip(axes, rows):
+        ax.plot(t, scale * ds[name].values, lw=0.8)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+        for a, b in zip(edges[::2], edges[1::2]):
+            ax.axvspan(t[a], t[min(b, len(t) - 1)], color="0.85", lw=0)
+        for key, style in (("liftoff", "g--"), ("landing", "r--")):
+            ev = (report or {}).get(key)
+            if ev:
+                ax.axvline(ev["t_s"], color=style[0], ls="--", lw=0.9,
+                           label=f"{key} {ev['t_s']:.2f} s, {ev['v_mps']:.1f} m/s")
+    axes[1].axhline(1e3 * touchdown_z, color="k", ls=":", lw=0.8, label="touchdown height")
+    axes[1].invert_yaxis()                       # z down: the wheels at the bottom
+    _legend(axes[1])
+    axes[-1].set_xlabel("time t (s)")
+    return _finish(fig, f"Whole run (grey: on the wheels): {_run_label(ds.attrs)}", path)

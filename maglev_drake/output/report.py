@@ -24,6 +24,7 @@ import numpy as np
 
 from maglev_drake.config import Config, load_config
 from maglev_drake.inputs import to_json
+from maglev_drake.output import report_whole_run
 
 BEAT_CASE = {"v": 14.0, "mmf": 310.0, "z0_mm": 40.0}
 PAPER_Z0_300 = {13.0: 43.5, 14.0: 41.4, 15.0: 39.8}
@@ -352,6 +353,7 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
 
     append_coupled_sweep(cfg, out, quick, 2.0 if quick else cfg.numerics.duration, res,
                          out / "report.md")
+    report_whole_run.append_whole_run(cfg, out, quick, res, out / "report.md")
     _log(f"wrote {out / 'report.md'}: {sum(c['holds'] for c in claims)} of {len(claims)} "
          "claims hold")
     return 0

@@ -8,7 +8,7 @@ at once, from the same resampled plant states):
   take from the body's heave and pitch: 2 sum_w N_w d'_w), from
   :mod:`maglev_drake.dynamics.landing_wheels`; their generalized force joins the magnets' in the
   exact accelerations;
-* ``v`` (m/s, the body's x_dot), ``z_dot`` (m/s), ``pitch_dot`` (rad/s), ``magnetic_energy``
+* ``x`` (m) and ``v`` (m/s, the body's x_dot), ``z_dot`` (m/s), ``pitch_dot`` (rad/s), ``magnetic_energy``
   (J, 1/2 L sum i^2 of both sides);
 * with a speed profile: ``propulsion_force`` F_p = m a(t) - F_drag - F_roll (N) and
   ``propulsion_power`` F_p x_dot (W), ``rolling_force`` F_roll (N, < 0), the feed-forward m a(t)
@@ -59,7 +59,7 @@ def with_wheels_and_profile(record, cfg: Config, dof: int, profile=None):
                               for i in range(len(t))])
         tau = tau + tau_w
         x_dot = np.asarray(kin.x_dot, float)
-        extra.update(v=x_dot, z_dot=np.asarray(kin.z_dot, float),
+        extra.update(x=np.asarray(kin.x, float), v=x_dot, z_dot=np.asarray(kin.z_dot, float),
                      pitch_dot=np.asarray(kin.pitch_dot, float), wheel_force=2.0 * loads.sum(axis=1), wheel_power=wheel_power(
             loads, wheel_rates(p, kin.z_dot, kin.pitch, kin.pitch_dot)))
         if profile is not None:
@@ -73,7 +73,7 @@ def with_wheels_and_profile(record, cfg: Config, dof: int, profile=None):
     return wrapped
 
 
-UNITS = {"v": "m/s", "z_dot": "m/s", "pitch_dot": "rad/s", "wheel_force": "N", "wheel_power": "W", "magnetic_energy": "J",
+UNITS = {"x": "m", "v": "m/s", "z_dot": "m/s", "pitch_dot": "rad/s", "wheel_force": "N", "wheel_power": "W", "magnetic_energy": "J",
          "propulsion_force": "N", "propulsion_power": "W", "rolling_force": "N"}
 
 

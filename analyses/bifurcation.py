@@ -1,0 +1,78 @@
+"""The long runs of :mod:`maglev_drake.studies.bifurcation`: what the growing beat becomes,
+8-40 m/s at 300 / 310 / 320 kAt, with the stability map's onset speeds.
+
+1. The stability map (moving-frame model) over 8-40 m/s: onset speeds per MMF and mode.
+2. The time-domain onset per MMF (free-vibration growth rates of the Drake model at the map's
+   onset +- 0.4 m/s).
+3. Beat runs at constant speed (``--duration`` s each, from the coupled trim + 0.5 mm): limit
+   cycle, landing, decay; amplitudes; the Landau fit of the levitated growth.
+4. Up and down in speed: one profile per MMF, 8 -> 20 m/s over 40 s and back to 8 m/s over
+   40 s (the down leg continues from the up leg's state): the amplitude along v(t) on both legs.
+
+Writes ``analyses/results/bifurcation.json`` (all of it, dated) and
+``analyses/results/bifurcation.nc`` (the beat runs' diagram). Takes ~20-30 min on the loaded
+2-core machine.
+
+    .venv/bin/python analyses/bifurcation.py [--duration 30] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+OUT = ROOT / "analyses" / "results"
+MMFS = (300.0, 310.0, 320.0)
+SPEEDS = (8.0, 9.0, 10.0, 11.0, 12.0, 14.0, 17.0, 20.0, 25.0, 30.0, 35.0, 40.0)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--duration", type=float, default=30.0)
+    ap.add_argument("--quick", action="store_true", help="3 speeds, 1 MMF (a smoke test)")
+    args = ap.parse_args()
+    from maglev_drake.config import load_config
+    from maglev_drake.inputs import to_json
+    from maglev_drake.studies import bifurcation as bf
+    from maglev_drake.studies.stability import crossings, onset, stability_map
+
+    cfg = load_config()
+    mmfs = MMFS[1:2] if args.quick else MMFS
+    speeds = (10.0, 14.0, 20.0) if args.quick else SPEEDS
+    t0 = time.perf_counter()
+    started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    smap = stability_map(cfg, np.arange(8.0, 40.5, 1.0), mmfs)
+    map_onset = onset(smap, crossings(cfg, smap))
+    print("map onset:", [(r["mmf_kat"], r["mode"], r["v_mps"]) for r in map_onset], flush=True)
+    td = []
+    for m in mmfs:
+        rows = [r for r in map_onset if r["mmf_kat"] == m and r["v_mps"] is not None]
+        if rows:
+            v_on = min(r["v_mps"] for r in rows)
+            td.append(bf.onset_speed(cfg, m, v_on - 0.4, v_on + 0.4))
+            print("time-domain onset:", td[-1], flush=True)
+    diagram = bf.bifurcation_diagram(cfg, speeds, mmfs, args.duration, progress=True)
+    diagram.to_netcdf(OUT / "bifurcation.nc")
+    ramps = []
+    for m in mmfs:
+        r = bf.ramp_run_up_down(cfg, m, 8.0, 20.0, 40.0)
+        ramps.append(r)
+        print("ramp", m, r["summary"], flush=True)
+    out = {"measured_utc": started, "wall_s": time.perf_counter() - t0,
+           "duration_s": args.duration, "map_onset": map_onset, "time_domain_onset": td,
+           "map": {"v": smap.v.values.tolist(), "mmf": smap.mmf.values.tolist(),
+                   "sigma_per_s": smap.sigma_per_s.values.tolist()},
+           "diagram": {k: diagram[k].values.tolist() for k in diagram.data_vars},
+           "speeds": list(speeds), "mmfs": list(mmfs), "ramps": ramps}
+    (OUT / "bifurcation.json").write_text(to_json(out, indent=1))
+    print(f"wrote {OUT / 'bifurcation.json'} ({out['wall_s']:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
