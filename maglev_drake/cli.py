@@ -191,6 +191,10 @@ def _simulate(args) -> int:
             if isinstance(c, dict):
                 print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f}, ISO 2631-1 a_w "
                       f"{c['iso_aw_mps2']:.3f} m/s^2 ({c['iso_rating']})")
+        if summary.get("wheels"):
+            w = summary["wheels"]
+            print(f"  wheels     {w['touchdowns']} touchdowns, {w['time_on_wheels_s']:.3f} s on "
+                  f"the wheels, peak load {w['peak_wheel_force_n'] / 1e3:.1f} kN")
         for key in ("liftoff", "landing"):
             if summary.get(key):
                 print(f"  {key:10s} t = {summary[key]['t_s']:.3f} s at "

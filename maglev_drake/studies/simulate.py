@@ -2,6 +2,8 @@
 
 A run starts from rest in heave and pitch: body height z(0) = z0 (paper z, down), pitch 0,
 z_dot = pitch_dot = 0 and x_dot = v (x is free: the paper assumes propulsion balances drag).
+A coupled run may follow a speed profile instead (``profile``: x prescribed by a feed-forward
+propulsion force, from rest on the wheels by default; :mod:`maglev_drake.speed_profile`).
 Models: ``"table"`` (per-SCM steady-state force tables, :func:`builders.build_table_diagram`),
 ``"mean"`` (their Fourier means as nonlinear springs, :func:`builders.build_mean_force_diagram`)
 and ``"coupled"`` (coil currents as state, ``builders.build_coupled_diagram``).
@@ -30,9 +32,12 @@ stage outside the grid raises there before the step ends).
 
 Termination: the monitor checks every accepted step. A run stops with status
 
-* ``"touchdown"`` when an SCM reaches ``cfg.vehicle.touchdown_z`` (landing wheels on the track),
+* ``"touchdown"`` when an SCM reaches ``cfg.vehicle.touchdown_z`` (landing wheels on the track;
+  table and mean models: the coupled model has the landing wheels as a contact and lands on
+  them, the run goes on, :mod:`maglev_drake.studies.whole_run`),
 * ``"out_of_range"`` when an SCM leaves the force model's z range (the table system's
-  ``range_margin`` output turns negative, or the height leaves the grid of the other models),
+  ``range_margin`` output turns negative, or the height leaves the grid of the mean model, or
+  the coupled model's stroke, :func:`model_z_range`),
 * ``"solver_failure"`` when Drake's integrator throws,
 
 otherwise ``"ok"``. The crossing time is located inside the last step on the Hermite
