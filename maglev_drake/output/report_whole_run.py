@@ -8,8 +8,9 @@
 2. What the growing beat becomes (:mod:`maglev_drake.studies.bifurcation`): the bifurcation
    diagram, pitch amplitude against speed at 300 / 310 / 320 kAt with the stability map's
    onset speeds (``bifurcation.png``), from the long runs of ``analyses/bifurcation.py``
-   (stored in ``analyses/results/bifurcation.json``, dated; they take ~20-30 min, too long for
-   the report itself); without that file the section says how to make it.
+   (stored in ``analyses/results/bifurcation.json`` and ``near_onset.json``, dated; they take
+   ~25-35 min, too long for the report itself); without them the section says how to make
+   them.
 """
 
 from __future__ import annotations
@@ -26,7 +27,10 @@ PROFILE = "0:0,6:14,14:14,20:0"
 QUICK_PROFILE = "0:0,3:14,5:14,8:0"
 MMF = 310.0
 BIFURCATION = Path(__file__).resolve().parents[2] / "analyses" / "results" / "bifurcation.json"
-MARKERS = {"limit_cycle": "o", "landing": "v", "decays": ".", "growing": "^", "no_trim": "x"}
+NEAR_ONSET = BIFURCATION.with_name("near_onset.json")
+# outcome: (marker, colour)
+MARKERS = {"limit_cycle": ("o", "C2"), "landing": ("v", "C0"), "decays": ("o", "C1"),
+           "growing": ("^", "C3"), "no_trim": ("x", "0.5")}
 
 
 def stage_whole_run(cfg: Config, out: Path, quick: bool = False) -> dict:
@@ -58,16 +62,16 @@ def plot_bifurcation(data: dict, path=None) -> Figure:
     d = data["diagram"]
     for i, (ax, m) in enumerate(zip(axes, mmfs)):
         amp = 1e3 * np.asarray(d["pitch_rms_rad"][i], float)
-        for kind, mk in MARKERS.items():
+        for kind, (mk, colour) in MARKERS.items():
             sel = np.asarray(d["outcome"][i]) == kind
             if sel.any():
                 ax.plot(np.asarray(data["speeds"])[sel], amp[sel], mk, ms=7, ls="none",
-                        label=kind.replace("_", " "))
+                        color=colour, label=kind.replace("_", " "))
         for r in data.get("ramps", []):
             if r["mmf_kat"] != m:
                 continue
             leg = np.asarray(r["leg"])
-            for name, style in (("up", "C0-"), ("down", "C3-")):
+            for name, style in (("up", "k-"), ("down", "m-")):
                 sel = leg == name
                 ax.plot(np.asarray(r["v_mps"])[sel], 1e3 * np.asarray(r["pitch_rms_rad"])[sel],
                         style, lw=0.8, label=f"ramp {name}")
@@ -142,7 +146,22 @@ def bifurcation_lines(bif: dict) -> list[str]:
         out.append(f"- {m:g} kAt: " + "; ".join(f"{k.replace('_', ' ')} at {', '.join(v)} m/s"
                                                 for k, v in kinds.items())
                    + (f"; Landau l_1 of the levitated growth from {min(l1):+.3g} to "
-                      f"{max(l1):+.3g} 1/(s rad^2)" if l1 else ""))
+                      f"{max(l1):+.3g} 1/(s rad^2)"
+                      + (" (no consistent sign: the growth is close to exponential up to the "
+                         "wheels)" if min(l1) < 0 < max(l1) else "") if l1 else ""))
+    near = bif.get("near_onset")
+    if near and near.get("landau_l1") is not None:
+        s0, l1 = near["landau_sigma0_per_s"], near["landau_l1"]
+        kind = "supercritical" if l1 < 0 else "subcritical"
+        cycle = (f"its limit cycle would have a pitch r.m.s. of {1e3 * (s0 / -l1) ** 0.5:.1f} "
+                 f"mrad" if l1 < 0 else "no small limit cycle")
+        out.append(f"- near the onset ({near['v_mps']:g} m/s, {near['mmf_kat']:g} kAt, "
+                   f"measured {near['measured_utc']}): the growth rate "
+                   f"{'falls' if l1 < 0 else 'rises'} with the amplitude, "
+                   f"Landau fit sigma_0 = {s0:.3f} 1/s, l_1 = {l1:.0f} 1/(s rad^2) (r.m.s.): "
+                   f"{kind}; {cycle}, the wheels were reached at "
+                   f"{1e3 * near['pitch_rms_rad']:.1f} mrad r.m.s. (t = "
+                   f"{_v(near['t_landing_s'], ' s')}).")
     for r in bif.get("ramps", []):
         s = r["summary"]
         out.append(f"- ramp {r['v_low']:g} -> {r['v_high']:g} -> {r['v_low']:g} m/s at "
@@ -162,6 +181,8 @@ def append_whole_run(cfg: Config, out: Path, quick: bool, res: dict, report: Pat
     the results in ``res["whole_run"]`` and append the section to ``report``."""
     run = stage_whole_run(cfg, out, quick)
     bif = json.loads(BIFURCATION.read_text()) if BIFURCATION.is_file() else None
+    if bif is not None and NEAR_ONSET.is_file():
+        bif["near_onset"] = json.loads(NEAR_ONSET.read_text())
     if bif is not None:
         plot_bifurcation(bif, out / "bifurcation.png")
     res["whole_run"] = {"run": run, "bifurcation": None if bif is None else {

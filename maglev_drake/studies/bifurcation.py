@@ -107,7 +107,8 @@ def beat_run(cfg: Config, v: float, mmf_kat: float, duration: float = 30.0,
              kick_mm: float = 0.5, kick_mrad: float = 0.0, tol: float = 0.02) -> dict:
     """The beat at constant speed ``v`` from the coupled trim plus a kick (see the module
     docstring): outcome, landing time, the amplitudes (r.m.s. pitch rad, heave m) over the last
-    window or at landing (the window before it), the Landau fit of the levitated part."""
+    window or at landing (the window before it), the Landau fit of the levitated part and the
+    pitch r.m.s. series it is fitted to."""
     from maglev_drake.studies.simulate import simulate
     from maglev_drake.studies.stability import coupled_trim
 
@@ -130,33 +131,48 @@ def beat_run(cfg: Config, v: float, mmf_kat: float, duration: float = 30.0,
                z_rms_m=float(az[-1]) if az.size else None,
                landau_sigma0_per_s=None if fit is None else fit[0],
                landau_l1=None if fit is None else fit[1],
-               wheels=r.report.get("wheels", {}).get("touchdowns"), wall_time_s=r.wall_time)
+               wheels=r.report.get("wheels", {}).get("touchdowns"), wall_time_s=r.wall_time,
+               t_window_s=tm.tolist(), pitch_rms_series_rad=ap.tolist())
     return out
 
 
 def onset_speed(cfg: Config, mmf_kat: float, v_lo: float, v_hi: float,
-                duration: float = 8.0) -> dict:
+                duration: float = 8.0, refine: int = 1) -> dict:
     """Time-domain onset: free-vibration growth rates at ``v_lo`` and ``v_hi`` (m/s, around the
-    map's onset); the speed where the growing mode's sigma crosses zero (linear between them).
+    map's onset); the speed where the growing mode's sigma crosses zero, by linear
+    interpolation and ``refine`` regula-falsi steps (a run at each estimate, the bracket kept).
     The mode followed is the one with the larger sigma at ``v_hi``."""
     from maglev_drake.studies.free_vibration import free_vibration
 
-    fits = [free_vibration(long_line(cfg, v * (duration + 2)), v, mmf_kat, duration=duration)
-            for v in (v_lo, v_hi)]
-    hi = fits[1].modes
-    k = int(np.argmax([m["sigma_per_s"] for m in hi]))
-    s_lo, s_hi = fits[0].modes[k]["sigma_per_s"], hi[k]["sigma_per_s"]
-    v_on = v_lo + (v_hi - v_lo) * (-s_lo) / (s_hi - s_lo) if s_hi != s_lo else None
+    def sigmas(v):
+        fit = free_vibration(long_line(cfg, v * (duration + 2)), v, mmf_kat, duration=duration)
+        return [m["sigma_per_s"] for m in fit.modes]
+
+    hi = sigmas(v_hi)
+    k = int(np.argmax(hi))
+    lo, hi = (v_lo, sigmas(v_lo)[k]), (v_hi, hi[k])
+    first = (lo[1], hi[1])
+    v_on = None
+    for step in range(refine + 1):
+        if hi[1] == lo[1]:
+            break
+        v_on = lo[0] + (hi[0] - lo[0]) * (-lo[1]) / (hi[1] - lo[1])
+        if step == refine:
+            break
+        s_on = sigmas(v_on)[k]
+        lo, hi = ((v_on, s_on), hi) if s_on < 0 else (lo, (v_on, s_on))
     return {"mmf_kat": float(mmf_kat), "mode": k + 1, "v_lo": v_lo, "v_hi": v_hi,
-            "sigma_lo": s_lo, "sigma_hi": s_hi, "v_onset_mps": v_on}
+            "sigma_lo": first[0], "sigma_hi": first[1], "bracket": [lo[0], hi[0]],
+            "v_onset_mps": v_on}
 
 
 def ramp_run_up_down(cfg: Config, mmf_kat: float, v_low: float, v_high: float,
                      leg_s: float, kick_mm: float = 0.5) -> dict:
     """Up and down in speed: one speed profile v_low -> v_high over ``leg_s`` s and back to
     v_low over ``leg_s`` s (the down leg continues from the up leg's state), from the coupled
-    trim at v_low plus a kick (at rest on the wheels where v_low is too slow to levitate). Per leg the pitch r.m.s. of 2 s windows against the window's mean
-    speed; the first landing and the last lift-off; ``summary``: on the speeds both legs cover
+    trim at v_low plus a kick (at rest on the wheels where v_low is too slow to levitate). Per
+    leg the pitch r.m.s. of 2 s windows against the window's mean speed; the first landing and
+    the last lift-off; ``summary``: on the speeds both legs cover
     in bins of 1 m/s, the largest ratio of the down leg's amplitude to the up leg's (> 1:
     hysteresis, the large state persists on the way down) and the speed of the first landing
     on the way up and of the last contact on the way down."""
