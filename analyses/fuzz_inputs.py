@@ -122,7 +122,7 @@ def value_for(draw, section, key):
     if kind == "list_op" and isinstance(ref, list):
         op = draw(st.sampled_from(["empty", "dup", "drop", "extend", "reverse", "huge"]))
         val = {"empty": [], "dup": ref + ref[:1], "drop": ref[:-1], "extend": ref + ref,
-               "reverse": ref[::-1], "huge": [ref[0]] * 20000}[op]
+               "reverse": ref[::-1], "huge": [ref[0] if ref else [0.0, 0.0]] * 20000}[op]
         return val, op == "huge"
     v = draw(scalar_values())
     certainly_bad = (

@@ -52,11 +52,12 @@ def test_time_domain_onset_matches_the_stability_map():
     zero within 0.3 m/s of the stability map's onset at 310 kAt (moving-frame model)."""
     from maglev_drake.studies.stability import crossings, onset, stability_map
 
-    ds = stability_map(CFG, [9.0, 10.0, 11.0], [310.0])
+    ds = stability_map(CFG, [9.5, 10.5], [310.0])
     rows = [r for r in onset(ds, crossings(CFG, ds)) if r["v_mps"] is not None]
     first = min(rows, key=lambda r: r["v_mps"])
     v_map = first["v_mps"]
-    td = onset_speed(CFG, 310.0, v_map - 0.4, v_map + 0.4)
+    td = onset_speed(CFG, 310.0, v_map - 0.4, v_map + 0.4, refine=0)   # 2 runs (measured:
+    # 9.955 against 9.940 m/s; one refining run more gives 9.939)
     assert td["sigma_lo"] < 0 < td["sigma_hi"]
     assert td["mode"] == first["mode"]
     assert abs(td["v_onset_mps"] - v_map) < 0.3

@@ -207,7 +207,8 @@ def test_cut_coil_line_is_the_same_run(monkeypatch, offsets):
     assert ccs.coils_reached(CFG, V, 100.0) == n_full
     off = np.random.default_rng(23).normal(size=n_full) * 1e-3 if offsets else None
     cut = simulate(CFG, "coupled", V, MMF, 40.0, duration=1.0, coil_offsets=off)
-    monkeypatch.setattr(ccs, "coils_reached", lambda cfg, v, duration, margin=0: n_full)
+    monkeypatch.setattr(ccs, "coils_reached",
+                        lambda cfg, v, duration, margin=0, x_first=None: n_full)
     whole = simulate(CFG, "coupled", V, MMF, 40.0, duration=1.0, coil_offsets=off)
     for name in ("z", "pitch", "z_ddot", "pitch_ddot", "fz_scm", "drag", "joule_power"):
         np.testing.assert_array_equal(cut.dataset[name].values, whole.dataset[name].values,

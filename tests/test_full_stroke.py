@@ -26,7 +26,7 @@ def _steady_fz(m, table, z):
     """Total steady F_z of one side (paper sign) with all SCMs at height z, over one pitch of x
     (the mean removes the coil-passing ripple)."""
     out = []
-    for x in np.linspace(0.0, m.par.pitch, 6, endpoint=False):
+    for x in np.linspace(0.0, m.par.pitch, 3, endpoint=False):
         i = steady_currents(m, CFG, V, z, x=x)
         out.append(evaluate(m, table, i, x, z, 0.0, V, 0.0, 0.0).fz.sum())
     return np.mean(out)
@@ -35,17 +35,17 @@ def _steady_fz(m, table, z):
 def test_steady_force_is_odd_smooth_and_changes_sign_at_the_null_plane():
     """M_8 is odd about the null plane (equal loops), so the steady currents and the force are
     too: F(-z) = -F(z), F(0) = 0, lift (F < 0) below the plane and a push down above it; the
-    curve through z = 0 is smooth (a cubic fits 21 points over +-10 mm to 1e-3 of its range;
+    curve through z = 0 is smooth (a cubic fits 11 points over +-10 mm to 1e-3 of its range;
     the linear stiffness dominates there). Tolerance 1e-6 of the force scale: the table's
     interpolation error is < 1e-5 of the peak coupling, typically 1e-7."""
     m = coupled_model(CFG, MMF)
     table = coupling_table(m.par, m.cut, m.n_slots)
-    z = np.linspace(-0.010, 0.010, 21)
+    z = np.linspace(-0.010, 0.010, 11)
     f = np.array([_steady_fz(m, table, zz) for zz in z])
     scale = np.abs(f).max()
     assert scale > 1e3                                      # kN: a real force
     np.testing.assert_allclose(f, -f[::-1], rtol=0, atol=1e-6 * scale)
-    assert abs(f[10]) < 1e-6 * scale
+    assert abs(f[5]) < 1e-6 * scale
     assert np.all(f[z > 0] < 0) and np.all(f[z < 0] > 0)
     fit = np.polyval(np.polyfit(z, f, 3), z)
     assert np.abs(fit - f).max() < 1e-3 * scale

@@ -292,8 +292,8 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         1/N share, the batch's integrator statistics and ``batch_size``); with ``keep_records``
         a list of (summary, record Dataset).
     """
-    from maglev_drake.studies.simulate import (_interpolant, _judge, _record, coupled_recorder,
-                                               model_z_range, stopped_at)
+    from maglev_drake.studies.simulate import (_interpolant, _judge, _record, check_on_line,
+                                               coupled_recorder, model_z_range, stopped_at)
     from maglev_drake.studies.whole_run import with_wheels_and_profile
 
     n = len(np.atleast_1d(z0_mm))
@@ -302,6 +302,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
     z_range = model_z_range(cfg, "coupled")
     for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
         duration_s = check_run(cfg, "coupled", vk, mmf, z0, duration, 3, None, z_range)
+        check_on_line(cfg, vk, duration_s)
     from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK, coils_reached
 
     t_start = _time.perf_counter()
