@@ -168,12 +168,17 @@ def _simulate(args) -> int:
     if args.out:
         check_out_file("--out", args.out, RUN_SUFFIXES)
     profile, z0_mm = _profile_args(cfg, args)
+    lateral = _lateral_kwargs(cfg, args)
     res = simulate(cfg, args.model, args.v, args.mmf, z0_mm, args.duration, args.dof,
                    progress=not args.json, damping=args.damping, profile=profile,
-                   **_scenario_kwargs(cfg, args))
+                   **_scenario_kwargs(cfg, args), **lateral)
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
+    if "roll" in res.dataset:
+        from maglev_drake.studies.lateral_simulate import lateral_summary
+
+        summary["lateral"] = lateral_summary(res.dataset)
     if args.json:
         print(to_json(summary))
     else:
@@ -191,6 +196,12 @@ def _simulate(args) -> int:
             if isinstance(c, dict):
                 print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f}, ISO 2631-1 a_w "
                       f"{c['iso_aw_mps2']:.3f} m/s^2 ({c['iso_rating']})")
+        if "lateral" in summary:
+            lat = summary["lateral"]
+            print(f"  lateral: |y| <= {lat['y_max_mm']:.4g} mm, |roll| <= "
+                  f"{lat['roll_max_mrad']:.4g} mrad, |yaw| <= {lat['yaw_max_mrad']:.4g} mrad; "
+                  "guide-wheel load peaks (N): "
+                  + (", ".join(f"{w:.4g}" for w in lat["wheel_load_peak_n"]) or "no wheels"))
         if summary.get("wheels"):
             w = summary["wheels"]
             print(f"  wheels     {w['touchdowns']} touchdowns, {w['time_on_wheels_s']:.3f} s on "
@@ -222,6 +233,9 @@ def _profile_args(cfg, args):
     if profile is not None and args.model != "coupled":
         raise ConfigError("--profile", args.profile, "needs --model coupled (the table and mean "
                           "models are built per constant speed)")
+    if profile is not None and getattr(args, "dof", 3) != 3:
+        raise ConfigError("--profile", args.profile, "needs --dof 3 (the 6-DOF coupled model "
+                          "has no landing wheels)")
     z0_mm = args.z0_mm
     if profile is None:
         z0_mm = 40.0 if z0_mm is None else z0_mm
@@ -260,6 +274,28 @@ def _scenario_kwargs(cfg, args) -> dict:
     return out
 
 
+def _lateral_kwargs(cfg, args) -> dict:
+    """``lateral0`` and ``lateral_offsets`` for :func:`simulate` (checked: exit 2 if bad)."""
+    from maglev_drake.studies.lateral_simulate import alignment_offsets, check_lateral0
+
+    out = {"lateral0": check_lateral0(cfg, args.model, args.dof, args.y0_mm, args.roll0_mrad,
+                                      args.yaw0_mrad)}
+    given = [(k, v) for k, v in (("--lateral-offsets-mm", args.lateral_offsets_mm),
+                                 ("--lateral-offsets", args.lateral_offsets)) if v is not None]
+    if len(given) == 2:
+        raise ConfigError("--lateral-offsets", args.lateral_offsets, "give either --lateral-"
+                          "offsets FILE.csv or --lateral-offsets-mm SIGMA[:SEED]")
+    if given:
+        if not (args.model == "coupled" and args.dof == 6):
+            raise ConfigError(given[0][0], given[0][1], "needs --model coupled --dof 6")
+        from maglev_drake.studies import scenarios
+
+        out["lateral_offsets"] = alignment_offsets(args.lateral_offsets_mm,
+                                                   scenarios.line_coils(cfg)[1],
+                                                   args.lateral_offsets)
+    return out
+
+
 def _modal_hz(cfg, args):
     """Linearised modal frequencies of the mean-force model at the run's (v, MMF)."""
     from maglev_drake.dynamics.mean_levitation import curves_for
@@ -295,6 +331,14 @@ def _simulate_args(p):
                    help="ground-coil vertical offsets drawn from N(0, SIGMA^2) mm (seed 0)")
     p.add_argument("--coil-offsets", default=None, metavar="FILE.csv",
                    help="measured ground-coil offsets, mm, one per line from the rearmost coil")
+    p.add_argument("--y0-mm", type=float, default=0.0,
+                   help="initial sway y(0), mm, to the right (coupled --dof 6)")
+    p.add_argument("--roll0-mrad", type=float, default=0.0, help="initial roll, mrad (--dof 6)")
+    p.add_argument("--yaw0-mrad", type=float, default=0.0, help="initial yaw, mrad (--dof 6)")
+    p.add_argument("--lateral-offsets-mm", default=None, metavar="SIGMA[:SEED]",
+                   help="random guideway alignment per coil pair, mm (coupled --dof 6)")
+    p.add_argument("--lateral-offsets", default=None, metavar="FILE.csv",
+                   help="measured guideway alignment, mm to the right, one per coil pair")
 
 
 def _animate(args) -> int:
@@ -471,6 +515,8 @@ def _stability(args) -> int:
     for m in mmfs:
         check_mmf("--mmf", float(m))
     check_damping("--damping", args.damping)
+    if args.dof == 6:
+        return _stability_6dof(cfg, speeds, mmfs, args)
     out = None
     if args.out is not None:
         out = check_out_dir("--out", args.out)
@@ -510,6 +556,38 @@ def _stability(args) -> int:
     return 0
 
 
+def _stability_6dof(cfg, speeds, mmfs, args) -> int:
+    """``stability --dof 6``: the five named modes (studies/lateral_stability.py)."""
+    from maglev_drake.studies.lateral_stability import six_dof_map
+
+    if args.damping != 0:
+        raise ConfigError("--damping", args.damping, "must be 0 with --dof 6 (no skyhook in the "
+                                                     "lateral route)")
+    out = None if args.out is None else check_out_dir("--out", args.out)
+    summary = six_dof_map(cfg, speeds, mmfs, progress=len(speeds) * len(mmfs) > 1)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        from maglev_drake.output.plots_lateral import plot_lateral_map
+
+        (out / "stability_6dof.json").write_text(to_json(summary, indent=1))
+        plot_lateral_map(summary, out / "stability_6dof.png")
+        print(f"wrote {out}/stability_6dof.json, stability_6dof.png", file=sys.stderr)
+    if args.json:
+        print(to_json(summary))
+        return 0
+    print(f"{'v (m/s)':>8} {'MMF':>6}  {'mode':<6} {'f (Hz)':>8} {'sigma (1/s)':>12} {'zeta':>8}")
+    for r in summary["modes"]:
+        if r["f_hz"] is None:
+            print(f"{r['v_mps']:8.2f} {r['mmf_kat']:6.0f}  {r['name']:<6} {r['reason']}")
+        else:
+            print(f"{r['v_mps']:8.2f} {r['mmf_kat']:6.0f}  {r['name']:<6} {r['f_hz']:8.4f} "
+                  f"{r['sigma_per_s']:+12.4f} {r['zeta']:+8.4f}")
+    for t in summary["trim"]:
+        if t["z_mm"] is None:
+            print(f"{t['v_mps']:8.2f} {t['mmf_kat']:6.0f}  cannot carry the weight: {t['reason']}")
+    return 0
+
+
 # real frequencies (Hz) at which `stability --out` stores H
 H_FREQS_HZ = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0)
 
@@ -522,6 +600,8 @@ def _stability_args(p):
                    help="skyhook damping c at every SCM, both sides, N s/m (default 0)")
     p.add_argument("--out", default=None, help="folder for NetCDF, figures and JSON")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--dof", type=int, choices=[3, 6], default=3,
+                   help="3: heave-pitch modes; 6: also sway, roll, yaw (named modes)")
 
 
 # name: (run(args) -> exit status, add_arguments(parser), help)

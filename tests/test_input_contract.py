@@ -152,11 +152,14 @@ def test_reference_is_the_one_source_of_defaults(ref_cfg):
     assert from_dict({}) == ref_cfg == load_config()
     part = from_dict({"scm": {"height": 0.25}, "ground": {"turns": 1}})
     assert part.scm.length == 0.30 and part.ground.time_constant == 0.02562
-    # the digests of the reference (the force-table cache key too); the whole-config digest
-    # changed with the landing_wheels and profile sections (issue 15), the table key did not
+    # the digest of the reference (changed by issue 18's keys ground.cross_connected and
+    # guide_wheels.enabled and by issue 15's sections landing_wheels and profile: sweep case
+    # keys are new) and the force-table cache key, which neither changes (one side's tables do
+    # not depend on them)
     from maglev_drake.em.force_tables import table_key
-    assert ref_cfg.digest() == "c60053dafc7edb64"
+    assert ref_cfg.digest() == "704bc9389b036368"
     assert table_key(ref_cfg) == "1-0061601ef20f5582"
+    assert table_key(ref_cfg.replace(ground={"cross_connected": True})) == table_key(ref_cfg)
 
 
 def test_long_values_are_shortened():

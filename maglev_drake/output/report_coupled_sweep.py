@@ -11,7 +11,7 @@ Re-judging the paper's §5.2 claims: the coupled model's beat grows (negative ma
 DESIGN §7), so a case's z_amp depends on the run length, and with the full stroke and the
 landing wheels (issue 15) no run ends early: a growing beat that reaches the wheels lands
 (bounces or rolls on them) and the run goes on, a result counted (``landed``) and marked in
-the figures (filled triangles). Every claim of :func:`maglev_drake.output.report._sweep_claims`
+the figures (filled triangles). Every claim of :func:`maglev_drake.output.claims.sweep_claims`
 is evaluated (a) on the table sweep, (b) on the coupled sweep over the cases that ran 10 s
 (landed ones included), (b') over the cases that stayed levitated (never touched the wheels),
 and (c) for the z_amp claims, on the coupled sweep's z_amp over the first 5 s (every case that
@@ -27,6 +27,7 @@ from matplotlib.figure import Figure
 
 from maglev_drake.config import Config
 from maglev_drake.inputs import to_json
+from maglev_drake.output.claims import sweep_claims, sweep_results
 
 ROWS = (("z_mean", r"$z_{mean}$", 1e3, "mm"), ("z_amp", r"$z_{amp}$ (whole run)", 1e3, "mm"),
         ("z_amp_5s", r"$z_{amp}$ (first 5 s)", 1e3, "mm"),
@@ -75,11 +76,9 @@ def plot_compare(table, coupled, mmf: float, path=None) -> Figure:
 
 
 def _view(ds, amp="z_amp", require="ok") -> dict:
-    """:func:`maglev_drake.output.report.sweep_results` of ``ds`` with ``amp`` as z_amp and the
+    """:func:`maglev_drake.output.claims.sweep_results` of ``ds`` with ``amp`` as z_amp and the
     cases that meet ``require`` (``"ok"``; ``"5s"``: ran at least 5 s; ``"levitated"``: ran to
     the end without touching the wheels) as ok."""
-    from maglev_drake.output.report import sweep_results
-
     s = sweep_results(ds)
     s["z_amp"] = np.asarray(ds[amp].values, float).tolist()
     if require == "5s":
@@ -123,12 +122,10 @@ def append_coupled_sweep(cfg: Config, out: Path, quick: bool, duration: float, r
 
 def judge(table, coupled) -> dict:
     """The §5.2 claims on the table sweep and on the coupled sweep's views (module docstring)."""
-    from maglev_drake.output.report import _sweep_claims
-
-    return {"table": _sweep_claims(_view(table)),
-            "coupled_full": _sweep_claims(_view(coupled)),
-            "coupled_levitated": _sweep_claims(_view(coupled, require="levitated")),
-            "coupled_5s": _sweep_claims(_view(coupled, "z_amp_5s", "5s"))}
+    return {"table": sweep_claims(_view(table)),
+            "coupled_full": sweep_claims(_view(coupled)),
+            "coupled_levitated": sweep_claims(_view(coupled, require="levitated")),
+            "coupled_5s": sweep_claims(_view(coupled, "z_amp_5s", "5s"))}
 
 
 def _summary(coupled) -> dict:

@@ -188,3 +188,8 @@ def append_whole_run(cfg: Config, out: Path, quick: bool, res: dict, report: Pat
     res["whole_run"] = {"run": run, "bifurcation": None if bif is None else {
         k: bif[k] for k in ("measured_utc", "map_onset", "time_domain_onset")}}
     report.write_text(report.read_text() + "\n".join(section_lines(run, bif)) + "\n")
+
+
+def section(cfg: Config, out: Path, res: dict, quick: bool) -> None:
+    """The report's section hook (``output.report.SECTIONS``)."""
+    append_whole_run(cfg, out, quick, res, out / "report.md")

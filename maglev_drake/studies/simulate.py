@@ -190,15 +190,23 @@ class _Model:
     margin_port: object = None  # diagram output reporting the force model's own range check
     record: object = None       # coupled: (t, plant states, step log) -> (f, tau, {name: values})
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
+    wheels: bool = False        # landing wheels as a contact (coupled, dof=3): no touchdown stop
 
 
 def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0,
-           duration=None, profile=None):
+           duration=None, profile=None, lateral0=(0.0, 0.0, 0.0), lateral_offsets=None):
     """The model's diagram; the coupled model's coil line cut after the coils a run of
     ``duration`` can reach (``coil_current_system.coils_reached``; None: the whole line), with
     its landing wheels and, given a ``profile``, the feed-forward propulsion."""
     from maglev_drake.dynamics import builders
 
+    if model == "coupled" and dof == 6:   # both walls, eight SCMs (studies/lateral_simulate.py)
+        from maglev_drake.studies.lateral_simulate import build_model
+
+        if quench is not None or damping > 0:
+            raise ConfigError("--dof", dof, "6 with the coupled model takes no quench or damping")
+        return build_model(cfg, v, mmf_kat, coil_offsets, duration, lateral0, _Model,
+                           lateral_offsets)
     if model == "coupled":
         from maglev_drake.dynamics.systems.coil_current_system import coils_reached
         from maglev_drake.studies.whole_run import with_wheels_and_profile
@@ -228,7 +236,7 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
                                   None if source is None else source.inputs)
         return _Model(diagram, handles.plant,
                       record=with_wheels_and_profile(record, cfg, dof, profile),
-                      initialize=handles.initialize)
+                      initialize=handles.initialize, wheels=True)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     if model == "table":
         diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds,
@@ -450,7 +458,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
              pitch0_mrad: float = 0.0, quench=None, coil_offsets=None,
-             damping: float = 0.0, profile=None) -> SimResult:
+             damping: float = 0.0, profile=None, lateral0=(0.0, 0.0, 0.0),
+             lateral_offsets=None) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
     Parameters
@@ -486,7 +495,13 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
         (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
         ``damper_power`` (W, absorbed). 0: none.
     profile : maglev_drake.speed_profile.SpeedProfile, optional
-        Prescribed speed v(t) (coupled model only; :mod:`maglev_drake.studies.whole_run`).
+        Prescribed speed v(t) (coupled model, dof=3 only; :mod:`maglev_drake.studies.whole_run`).
+    lateral0 : (y0 m, roll0 rad, yaw0 rad)
+        Initial lateral offsets (coupled model, dof=6: both walls,
+        :mod:`maglev_drake.studies.lateral_simulate`, whose record adds y, roll, yaw and the
+        guide-wheel loads).
+    lateral_offsets : array (2, n_coils), optional
+        Lateral ground-coil offsets towards the SCMs (m), left and right wall (coupled, dof=6).
 
     Returns
     -------
@@ -494,7 +509,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     """
     z_range = model_z_range(cfg, model, tables if model in ("table", "mean") else None)
     if profile is not None:
-        z0_mm, pitch0_mrad = _profile_start(cfg, model, z0_mm, pitch0_mrad)
+        z0_mm, pitch0_mrad = _profile_start(cfg, model, dof, z0_mm, pitch0_mrad)
         v_run = max(profile.v_max, 1e-3)          # the check's speed rule and the step cap
     else:
         v_run = v
@@ -508,7 +523,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
         raise ConfigError("coil_offsets", "given", "needs the coupled or the table model")
     t_start = _time.perf_counter()
     m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping, duration,
-               profile)
+               profile, lateral0, lateral_offsets)
     run = _integrate(m, cfg, model, v if profile is None else profile.v[0], v_run, z0_mm,
                      pitch0_mrad, duration, dof, accuracy, z_range, progress)
     if model == "coupled":   # the line cut by _build held every coil the run reached
@@ -558,11 +573,12 @@ def _run_distance(v, duration, profile):
     return v * duration if profile is None else float(profile.distance(duration))
 
 
-def _profile_start(cfg, model, z0_mm, pitch0_mrad):
+def _profile_start(cfg, model, dof, z0_mm, pitch0_mrad):
     """(z0_mm, pitch0_mrad) of a profile run: at rest on the wheels unless z0 is given."""
-    if model != "coupled":
-        raise ConfigError("profile", "given", "needs the coupled model (the table and mean "
-                          "models are built per constant speed)")
+    if model != "coupled" or dof != 3:
+        raise ConfigError("profile", "given", "needs the coupled model with dof 3 (the table "
+                          "and mean models are built per constant speed; the 6-DOF coupled "
+                          "model, studies/lateral_simulate.py, has no landing wheels)")
     if z0_mm is not None:
         return z0_mm, pitch0_mrad
     from maglev_drake.dynamics.landing_wheels import rest_pose
@@ -641,9 +657,9 @@ def _integrate(m, cfg, model, v0, v_run, z0_mm, pitch0_mrad, duration, dof, accu
 
 def _monitor(m, cfg, model, dof, log, pidx, z_range, stop, bar):
     """The Simulator monitor: log every step, stop at a height limit (the force model's range;
-    touchdown too, except for the coupled model, which lands on its wheels)."""
+    touchdown too, except for a model with landing wheels, which lands on them)."""
     extremes = _height_extremes(cfg, dof)
-    touchdown = math.inf if model == "coupled" else cfg.vehicle.touchdown_z
+    touchdown = math.inf if m.wheels else cfg.vehicle.touchdown_z
 
     def monitor(ctx):
         x = log.record(ctx)
@@ -677,7 +693,7 @@ def _finish(m, run: _Run, cfg, model, dof, duration, z_range) -> xr.Dataset:
         t_end, run.status, run.message = stopped_at(
             spline, run.t_log, cfg, dof, z_range,
             "coupling z limit" if model == "coupled" else "force-table z limit",
-            wheels=model == "coupled")
+            wheels=m.wheels)
     if run.status == "ok":
         n_samp = int(round(duration * fs)) + 1
     else:
@@ -744,9 +760,11 @@ def _record(m: _Model, ps, t, cfg, dof, steps):
                 "scm": ("scm", np.arange(1, f.shape[1] + 1),
                         {"long_name": "1..n left, n+1..2n right, front to rear"})},
     )
-    units = {"drag": "N", "joule_power": "W", "damper_power": "W", **WHOLE_RUN_UNITS}
+    units = {"drag": "N", "joule_power": "W", "damper_power": "W", "y": "m", "roll": "rad",
+             "yaw": "rad", "fy_total": "N", **WHOLE_RUN_UNITS}
     for name, val in extra.items():
-        ds[name] = ("time", val, {"units": units.get(name, "")})
+        ds[name] = ("time", val, {"units": units.get(name, "N" if name.startswith("wheel_load")
+                                                     else "")})
     return ds
 
 
