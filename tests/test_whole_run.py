@@ -1,9 +1,11 @@
 """The whole run: landing wheels as a unilateral contact, the speed profile, lift-off and landing,
 and the energy balance (DESIGN §9)."""
 
+import io
 import json
 import subprocess
 import sys
+from contextlib import redirect_stderr
 
 import numpy as np
 import pytest
@@ -146,11 +148,14 @@ def test_contact_summary_events():
     (("--z0-mm", "500", "--model", "coupled"), "--z0-mm"),
 ])
 def test_bad_profile_exits_2_with_one_line(args, match):
-    r = cli("simulate", "--model", "coupled", *args) if "--model" not in args else \
-        cli("simulate", *args)
-    assert r.returncode == 2, r.stderr
-    lines = r.stderr.strip().splitlines()
-    assert len(lines) == 1 and match in lines[0] and "Traceback" not in r.stderr
+    from maglev_drake.cli import main
+
+    argv = ["simulate", *(() if "--model" in args else ("--model", "coupled")), *args]
+    err = io.StringIO()
+    with redirect_stderr(err):
+        rc = main(argv)
+    lines = err.getvalue().strip().splitlines()
+    assert rc == 2 and len(lines) == 1 and match in lines[0], err.getvalue()
 
 
 def test_profile_config_is_validated():
@@ -160,6 +165,7 @@ def test_profile_config_is_validated():
         CFG.replace(landing_wheels={"stiffness": 1e9})
 
 
+@pytest.mark.slow
 def test_profile_run_json_reports_liftoff_and_landing_keys():
     r = cli("simulate", "--model", "coupled", "--profile", "0:0,1:2", "--duration", "1",
             "--json")
