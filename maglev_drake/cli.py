@@ -163,17 +163,16 @@ def _modes_args(p):
 
 
 def _simulate(args) -> int:
-    from maglev_drake.studies.simulate import check_run, run_summary, save_run, simulate
+    from maglev_drake.studies.simulate import run_summary, save_run, simulate
 
     cfg = load_config(args.config)
     if args.out:
         check_out_file("--out", args.out, RUN_SUFFIXES)
-    check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
-              names=OPTION_NAMES, damping=args.damping)
+    profile, z0_mm = _profile_args(cfg, args)
     lateral = _lateral_kwargs(cfg, args)
-    res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, args.dof,
-                   progress=not args.json, damping=args.damping, **_scenario_kwargs(cfg, args),
-                   **lateral)
+    res = simulate(cfg, args.model, args.v, args.mmf, z0_mm, args.duration, args.dof,
+                   progress=not args.json, damping=args.damping, profile=profile,
+                   **_scenario_kwargs(cfg, args), **lateral)
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
@@ -184,7 +183,7 @@ def _simulate(args) -> int:
     if args.json:
         print(to_json(summary))
     else:
-        print(f"{args.model} model, v = {args.v} m/s, MMF = {args.mmf} kAt, z(0) = {args.z0_mm} mm:"
+        print(f"{args.model} model, v = {args.v} m/s, MMF = {args.mmf} kAt, z(0) = {z0_mm} mm:"
               f" {res.status} ({res.wall_time:.2f} s wall)")
         for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp"):
             print(f"  {k:10s} {summary[k]:+.6f}" if summary.get(k) is not None else f"  {k:10s} none")
@@ -204,12 +203,58 @@ def _simulate(args) -> int:
                   f"{lat['roll_max_mrad']:.4g} mrad, |yaw| <= {lat['yaw_max_mrad']:.4g} mrad; "
                   "guide-wheel load peaks (N): "
                   + (", ".join(f"{w:.4g}" for w in lat["wheel_load_peak_n"]) or "no wheels"))
+        if summary.get("wheels"):
+            w = summary["wheels"]
+            print(f"  wheels     {w['touchdowns']} touchdowns, {w['time_on_wheels_s']:.3f} s on "
+                  f"the wheels, peak load {w['peak_wheel_force_n'] / 1e3:.1f} kN")
+        for key in ("liftoff", "landing"):
+            if summary.get(key):
+                print(f"  {key:10s} t = {summary[key]['t_s']:.3f} s at "
+                      f"{summary[key]['v_mps']:.2f} m/s")
         if args.out:
             print(f"  wrote {args.out}")
     if res.status != "ok":
         raise RunStopped(f"{res.status}: {res.message}" + (f" (data up to then in {args.out})"
                                                           if args.out else ""))
     return 0
+
+
+def _profile_args(cfg, args):
+    """(profile, z0_mm) of simulate/animate, all inputs checked before any work: ``--profile``
+    (or the config's ``profile.points``; coupled model only) and ``--z0-mm`` (default 40 mm,
+    or at rest on the wheels for a profile run)."""
+    from maglev_drake.speed_profile import SpeedProfile
+    from maglev_drake.studies.simulate import check_on_line, check_run
+
+    profile = None
+    if args.profile is not None:
+        profile = SpeedProfile.parse("--profile", args.profile, cfg)
+    elif cfg.profile.points and args.model == "coupled":
+        profile = SpeedProfile.from_points("profile.points", cfg.profile.points, cfg)
+    if profile is not None and args.model != "coupled":
+        raise ConfigError("--profile", args.profile, "needs --model coupled (the table and mean "
+                          "models are built per constant speed)")
+    if profile is not None and getattr(args, "dof", 3) != 3:
+        raise ConfigError("--profile", args.profile, "needs --dof 3 (the 6-DOF coupled model "
+                          "has no landing wheels)")
+    z0_mm = args.z0_mm
+    if profile is None:
+        z0_mm = 40.0 if z0_mm is None else z0_mm
+        duration = check_run(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
+                             getattr(args, "dof", 3), names=OPTION_NAMES,
+                             damping=getattr(args, "damping", 0.0))
+        if args.model == "coupled":
+            check_on_line(cfg, args.v, duration, None, "--duration")
+        return None, z0_mm
+    if z0_mm is None:
+        from maglev_drake.dynamics.landing_wheels import rest_pose
+
+        z0_mm = 1e3 * rest_pose(cfg)[0]
+    duration = check_run(cfg, args.model, max(profile.v_max, 1e-3), args.mmf, z0_mm,
+                         args.duration, getattr(args, "dof", 3), names=OPTION_NAMES,
+                         damping=getattr(args, "damping", 0.0))
+    check_on_line(cfg, 0.0, duration, profile, "--profile")
+    return profile, (None if args.z0_mm is None else z0_mm)
 
 
 def _scenario_kwargs(cfg, args) -> dict:
@@ -273,8 +318,13 @@ def _simulate_args(p):
     p.add_argument("--model", choices=["table", "coupled", "mean"], default="table")
     p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
     p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
-    p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down)")
+    p.add_argument("--z0-mm", type=float, default=None,
+                   help="initial height z(0), mm (down; default 40, a --profile run: at rest "
+                        "on its wheels)")
     p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
+    p.add_argument("--profile", default=None, metavar="T:V,...",
+                   help="coupled model: prescribed speed, piecewise linear (s:m/s), e.g. "
+                        "0:0,6:14,14:14,20:0 (docs/guide/whole-run.md)")
     p.add_argument("--dof", type=int, choices=[3, 6], default=3)
     p.add_argument("--damping", type=float, default=0.0,
                    help="skyhook damping c per SCM position and side, N s/m (coupled only)")
@@ -303,28 +353,30 @@ def _simulate_args(p):
 def _animate(args) -> int:
     """Write a run (simulated now, or replayed ``--from`` a NetCDF record) as one HTML page."""
     from maglev_drake.output.animation import write_animation
-    from maglev_drake.studies.simulate import check_run, simulate
+    from maglev_drake.studies.simulate import simulate
 
     cfg = load_config(args.config)
     check_out_file("--out", args.out, (".html",))
-    if not (math.isfinite(args.scale) and 0 < args.scale <= SCALE_MAX):
+    scale = args.scale
+    if scale is None:   # a whole run's heave (wheels to levitation) is shown true to size
+        scale = 1.0 if args.profile is not None else 50.0
+    if not (math.isfinite(scale) and 0 < scale <= SCALE_MAX):
         raise ConfigError("--scale", args.scale, f"must be a factor in (0, {SCALE_MAX:g}]")
     status, message = "ok", ""
     if args.from_:
         ds = _read_run_record("--from", args.from_, cfg)
     else:
-        duration = check_run(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration, 3,
-                             names=OPTION_NAMES)
+        profile, z0_mm = _profile_args(cfg, args)
         fs = cfg.numerics.sample_rate
-        if duration * fs < 1.0:  # a page needs two samples at least
+        if args.duration is not None and args.duration * fs < 1.0:  # a page needs two samples
             raise ConfigError("--duration", args.duration, f"must be at least 1/{fs:g} s (two "
                               "samples of numerics.sample_rate) for an animation")
-        res = simulate(cfg, args.model, args.v, args.mmf, args.z0_mm, args.duration,
-                       progress=True)  # 3-DOF
+        res = simulate(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
+                       progress=True, profile=profile)  # 3-DOF
         ds, status, message = res.dataset, res.status, res.message
-    size = write_animation(cfg, ds, args.out, scale=args.scale)
+    size = write_animation(cfg, ds, args.out, scale=scale)
     print(f"wrote {args.out} ({size / 1e6:.1f} MB, {float(ds.time[-1]):.2f} s of "
-          f"{ds.attrs.get('model', '?')} run, heave and pitch x{args.scale:g})")
+          f"{ds.attrs.get('model', '?')} run, heave and pitch x{scale:g})")
     if status != "ok":
         raise RunStopped(f"{status}: {message} (the page shows the run up to then)")
     return 0
@@ -383,12 +435,18 @@ def _animate_args(p):
     p.add_argument("--model", choices=["table", "coupled", "mean"], default="coupled")
     p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
     p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
-    p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down)")
+    p.add_argument("--z0-mm", type=float, default=None,
+                   help="initial height z(0), mm (down; default 40, a --profile run: at rest "
+                        "on its wheels)")
     p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
+    p.add_argument("--profile", default=None, metavar="T:V,...",
+                   help="coupled model: prescribed speed, piecewise linear (s:m/s), e.g. "
+                        "0:0,6:14,14:14,20:0: the whole run, wheels included")
     p.add_argument("--from", dest="from_", default=None, metavar="RUN.nc",
                    help="replay a saved run (simulate --out) instead of simulating")
-    p.add_argument("--scale", type=float, default=50.0,
-                   help="exaggeration of heave and pitch about their means (default 50)")
+    p.add_argument("--scale", type=float, default=None,
+                   help="exaggeration of heave and pitch about their means (default 50; "
+                        "1 with --profile)")
     p.add_argument("--out", required=True, help="the HTML page to write (self-contained)")
 
 

@@ -24,6 +24,7 @@ import numpy as np
 
 from maglev_drake.config import Config, load_config
 from maglev_drake.inputs import to_json
+from maglev_drake.output import report_whole_run
 from maglev_drake.output.claims import BEAT_CASE, claims_table, evaluate_claims, sweep_results
 
 
@@ -173,6 +174,7 @@ SECTIONS = [
     ("animation, ride comfort and scenarios", _scenarios),
     ("electromechanical stability (H(Omega), map, onset, damping)", _stability),
     ("coupled-model sweep", _coupled_sweep),
+    ("the whole run (landing wheels, speed profile, bifurcation)", report_whole_run.section),
 ]
 
 

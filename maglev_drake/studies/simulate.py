@@ -2,6 +2,8 @@
 
 A run starts from rest in heave and pitch: body height z(0) = z0 (paper z, down), pitch 0,
 z_dot = pitch_dot = 0 and x_dot = v (x is free: the paper assumes propulsion balances drag).
+A coupled run may follow a speed profile instead (``profile``: x prescribed by a feed-forward
+propulsion force, from rest on the wheels by default; :mod:`maglev_drake.speed_profile`).
 Models: ``"table"`` (per-SCM steady-state force tables, :func:`builders.build_table_diagram`),
 ``"mean"`` (their Fourier means as nonlinear springs, :func:`builders.build_mean_force_diagram`)
 and ``"coupled"`` (coil currents as state, ``builders.build_coupled_diagram``).
@@ -30,9 +32,12 @@ stage outside the grid raises there before the step ends).
 
 Termination: the monitor checks every accepted step. A run stops with status
 
-* ``"touchdown"`` when an SCM reaches ``cfg.vehicle.touchdown_z`` (landing wheels on the track),
+* ``"touchdown"`` when an SCM reaches ``cfg.vehicle.touchdown_z`` (landing wheels on the track;
+  table and mean models: the coupled model has the landing wheels as a contact and lands on
+  them, the run goes on, :mod:`maglev_drake.studies.whole_run`),
 * ``"out_of_range"`` when an SCM leaves the force model's z range (the table system's
-  ``range_margin`` output turns negative, or the height leaves the grid of the other models),
+  ``range_margin`` output turns negative, or the height leaves the grid of the mean model, or
+  the coupled model's stroke, :func:`model_z_range`),
 * ``"solver_failure"`` when Drake's integrator throws,
 
 otherwise ``"ok"``. The crossing time is located inside the last step on the Hermite
@@ -55,6 +60,7 @@ from scipy.optimize import brentq
 
 from maglev_drake.studies import spectra
 from maglev_drake.studies.comfort import comfort_indices
+from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.config import Config, ConfigError, check_damping
 from maglev_drake.em.force_tables import save_atomic, table_for
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
@@ -82,7 +88,9 @@ class SimResult:
     5..8 right) and, for the coupled model, ``drag`` (N) and ``joule_power`` (W).
     ``wall_time`` (s) covers the whole call (build, integration, resampling); ``stats`` holds the
     integrator settings, the integration's own wall time ``integration_s``, steps, derivative
-    evaluations and step shrinkages from error control.
+    evaluations and step shrinkages from error control; ``report`` the whole-run keys of a
+    coupled run (``wheels``, ``liftoff``, ``landing``, ``energy_balance``:
+    :func:`_judge`), merged into :func:`run_summary`.
     """
 
     dataset: xr.Dataset
@@ -90,6 +98,7 @@ class SimResult:
     message: str
     wall_time: float
     stats: dict = field(default_factory=dict)
+    report: dict = field(default_factory=dict)
 
 
 class StepLog:
@@ -138,13 +147,15 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
         raise ConfigError(key["dof"], dof, f"must be one of {DOFS}")
     check_speed(key["v"], v, cfg)
     check_mmf(key["mmf_kat"], mmf_kat)
+    if z_range is None and model == "coupled":
+        z_range = model_z_range(cfg, model)
     if z_range is None:
         check_z0(key["z0_mm"], z0_mm, cfg)
     else:
         lo, hi = 1e3 * z_range[0], 1e3 * z_range[1]
+        what = "coupled model's stroke" if model == "coupled" else "force table's range"
         if not (np.isfinite(z0_mm) and lo <= z0_mm <= hi):
-            raise ConfigError(key["z0_mm"], z0_mm,
-                              f"must lie in the force table's range [{lo:g}, {hi:g}] mm")
+            raise ConfigError(key["z0_mm"], z0_mm, f"must lie in the {what} [{lo:g}, {hi:g}] mm")
     duration = check_duration(key["duration"], duration, cfg)
     if accuracy is not None and not 0 < accuracy < 1e-2:
         raise ConfigError(key["accuracy"], accuracy, "must be in (0, 1e-2)")
@@ -152,6 +163,21 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     check_budget(key["duration"], duration, f"a {duration:g} s {model}-model run (record of "
                  f"{duration * cfg.numerics.sample_rate:.3g} samples)", nbytes, seconds)
     return duration
+
+
+def model_z_range(cfg: Config, model: str, tables=None) -> tuple[float, float]:
+    """SCM heights (m, paper z down) a model holds: the coupled model's stroke
+    (:func:`maglev_drake.em.coil_window.stroke`, -120..+160 mm for the reference), the force
+    tables' z grid (``tables`` or ``numerics.z_grid_mm``, 0..100 mm) for the others."""
+    if model == "coupled":
+        from maglev_drake.em.circuit import coil_parameters
+        from maglev_drake.em.coil_window import stroke
+
+        return stroke(coil_parameters(cfg))
+    if tables is not None:
+        return float(tables.z[0]), float(tables.z[-1])
+    zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
+    return float(zg[0]), float(zg[-1])
 
 
 @dataclass
@@ -164,12 +190,14 @@ class _Model:
     margin_port: object = None  # diagram output reporting the force model's own range check
     record: object = None       # coupled: (t, plant states, step log) -> (f, tau, {name: values})
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
+    wheels: bool = False        # landing wheels as a contact (coupled, dof=3): no touchdown stop
 
 
 def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0,
-           duration=None, lateral0=(0.0, 0.0, 0.0), lateral_offsets=None):
+           duration=None, profile=None, lateral0=(0.0, 0.0, 0.0), lateral_offsets=None):
     """The model's diagram; the coupled model's coil line cut after the coils a run of
-    ``duration`` can reach (``coil_current_system.coils_reached``; None: the whole line)."""
+    ``duration`` can reach (``coil_current_system.coils_reached``; None: the whole line), with
+    its landing wheels and, given a ``profile``, the feed-forward propulsion."""
     from maglev_drake.dynamics import builders
 
     if model == "coupled" and dof == 6:   # both walls, eight SCMs (studies/lateral_simulate.py)
@@ -181,6 +209,7 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
                            lateral_offsets)
     if model == "coupled":
         from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+        from maglev_drake.studies.whole_run import with_wheels_and_profile
 
         source = None
         if quench is not None:  # studies/scenarios.py
@@ -188,9 +217,15 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
 
             source = QuenchSource(np.asarray(cfg.vehicle.polarity, float) * mmf_kat,
                                   quench.scm, quench.t_q, quench.tau)
+        n_coils = None
+        x_first = _x_first(cfg, profile)
+        if duration is not None:
+            n_coils = coils_reached(cfg, _run_distance(v, duration, profile) / duration, duration,
+                                    x_first=x_first)
         diagram, handles = builders.build_coupled_diagram(
             cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source,
-            damping=damping, n_coils=None if duration is None else coils_reached(cfg, v, duration))
+            damping=damping, n_coils=n_coils, profile=profile, duration=duration,
+            x_first=x_first)
         coils = handles.coils
         ctx = diagram.CreateDefaultContext()
         ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
@@ -199,7 +234,9 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
         record = coupled_recorder(coils.model, coils.table, coils.kernel_args, int(cidx[0]), dof,
                                   (cfg.vehicle, damping) if damping > 0 else None,
                                   None if source is None else source.inputs)
-        return _Model(diagram, handles.plant, record=record, initialize=handles.initialize)
+        return _Model(diagram, handles.plant,
+                      record=with_wheels_and_profile(record, cfg, dof, profile),
+                      initialize=handles.initialize, wheels=True)
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     if model == "table":
         diagram, handles = builders.build_table_diagram(cfg, v, mmf_kat, dof, tables=ds,
@@ -257,7 +294,8 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None, scm_inputs=Non
             i_ka = _hermite(x_log, xd_log, t_log, seg[i], h)[coil0:coil0 + model.line.n_coils]
             e = evaluate(model, table, i_ka, *col[i], scm_inputs=u[i])
             fz[i], fx[i] = e.fz, e.fx
-            joule[i] = model.par.R * KA * KA * np.sum(i_ka * i_ka)
+            i2[i] = KA * KA * np.sum(i_ka * i_ka)
+            joule[i] = model.par.R * i2[i]
         if dof == 3:
             mx = 2.0 * np.cos(col[:, 2]) * (fz @ model.scm_x)
             tau = np.column_stack([np.zeros(len(t)), -2.0 * fz.sum(axis=1), mx])
@@ -265,7 +303,8 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None, scm_inputs=Non
             yaw = np.asarray(kin.yaw, float)
             tau = np.array([fast_generalized_force(fz[i], model.scm_x_list, col[i, 2], dof,
                                                    yaw[i]) for i in range(len(t))])
-        extra = {"drag": 2.0 * fx.sum(axis=1), "joule_power": 2.0 * joule}
+        extra = {"drag": 2.0 * fx.sum(axis=1), "joule_power": 2.0 * joule,
+                 "magnetic_energy": model.par.L * i2}   # 2 sides x 1/2 L sum i^2
         if damper is not None:
             from maglev_drake.dynamics.systems.skyhook_damper_system import skyhook_forces
 
@@ -380,13 +419,13 @@ def quintic_hermite(t, y, dy, d2y, tt, order=0):
                        + 0.5 * (r3 - 2 * r4 + r5) * d2y[q + 1]))
 
 
-def _limit_crossing(spline, t0, t1, cfg, dof, z_range):
+def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False):
     """Earliest (time, scm, kind, limit) at which an SCM is at or beyond a height limit in
     [t0, t1] (the monitor found one at t1); the time is a root of the Hermite interpolant of
-    the plant state."""
+    the plant state. With ``wheels`` (the coupled model) touchdown is no limit."""
     n = len(cfg.vehicle.scm_x)
-    limits = (("touchdown", cfg.vehicle.touchdown_z, +1), ("out_of_range", z_range[1], +1),
-              ("out_of_range", z_range[0], -1))
+    limits = (() if wheels else (("touchdown", cfg.vehicle.touchdown_z, +1),)) + (
+        ("out_of_range", z_range[1], +1), ("out_of_range", z_range[0], -1))
     best = None
     for kind, lim, sign in limits:
         for k in range(2 * n):
@@ -400,11 +439,12 @@ def _limit_crossing(spline, t0, t1, cfg, dof, z_range):
     return best
 
 
-def stopped_at(spline, t_log, cfg, dof, z_range):
-    """(t_end, status, message) of a run whose monitor stopped it at its last logged step."""
+def stopped_at(spline, t_log, cfg, dof, z_range, limit="force-table z limit", wheels=False):
+    """(t_end, status, message) of a run whose monitor stopped it at its last logged step;
+    ``limit`` names the z range in the message; ``wheels``: touchdown is no limit."""
     t0 = t_log[-2] if len(t_log) > 1 else t_log[-1]
-    t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range)
-    what = "touchdown height" if status == "touchdown" else "force-table z limit"
+    t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range, wheels)
+    what = "touchdown height" if status == "touchdown" else limit
     message = (f"{_scm_name(k, len(cfg.vehicle.scm_x))} reached the {what} "
                f"{1e3 * lim:g} mm at t = {t_end:.6f} s")
     return t_end, status, message
@@ -414,11 +454,11 @@ def _scm_name(k, n):
     return f"SCM {k % n + 1} ({'left' if k < n else 'right'})"
 
 
-def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
+def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | None,
              duration: float | None = None, dof: int = 3, accuracy: float | None = None,
              progress: bool = False, *, tables: xr.Dataset | None = None,
              pitch0_mrad: float = 0.0, quench=None, coil_offsets=None,
-             damping: float = 0.0, lateral0=(0.0, 0.0, 0.0),
+             damping: float = 0.0, profile=None, lateral0=(0.0, 0.0, 0.0),
              lateral_offsets=None) -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``; see the module docstring.
 
@@ -427,11 +467,12 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     cfg : Config
     model : {"table", "mean", "coupled"}
     v : float
-        Speed, m/s.
+        Speed, m/s (with a ``profile``: not used, the run starts at the profile's v(0)).
     mmf_kat : float
         SCM magnetomotive force, kA-turns.
-    z0_mm : float
-        Initial body height (paper z, down), mm.
+    z0_mm : float or None
+        Initial body height (paper z, down), mm; None (a profile run only): at rest on the
+        wheels (:func:`maglev_drake.dynamics.landing_wheels.rest_pose`, its pitch too).
     duration : float, optional
         Simulated time, s (default ``cfg.numerics.duration``).
     dof : 3 or 6
@@ -453,6 +494,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
         Skyhook damping c (N s/m per SCM position and side) added to the coupled model
         (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
         ``damper_power`` (W, absorbed). 0: none.
+    profile : maglev_drake.speed_profile.SpeedProfile, optional
+        Prescribed speed v(t) (coupled model, dof=3 only; :mod:`maglev_drake.studies.whole_run`).
     lateral0 : (y0 m, roll0 rad, yaw0 rad)
         Initial lateral offsets (coupled model, dof=6: both walls,
         :mod:`maglev_drake.studies.lateral_simulate`, whose record adds y, roll, yaw and the
@@ -464,32 +507,112 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     -------
     SimResult
     """
-    if model in ("table", "mean") and tables is not None:
-        z_range = (float(tables.z[0]), float(tables.z[-1]))
+    z_range = model_z_range(cfg, model, tables if model in ("table", "mean") else None)
+    if profile is not None:
+        z0_mm, pitch0_mrad = _profile_start(cfg, model, dof, z0_mm, pitch0_mrad)
+        v_run = max(profile.v_max, 1e-3)          # the check's speed rule and the step cap
     else:
-        zg = np.asarray(cfg.numerics.z_grid_mm) * 1e-3
-        z_range = (zg[0], zg[-1])
-    duration = check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
+        v_run = v
+    duration = check_run(cfg, model, v_run, mmf_kat, z0_mm, duration, dof, accuracy, z_range,
                          damping=damping)
+    if model == "coupled":
+        check_on_line(cfg, v, duration, profile, "profile" if profile is not None else "duration")
     if quench is not None and model != "coupled":
         raise ConfigError("quench", quench, "needs the coupled model (SCM currents as input)")
     if coil_offsets is not None and model == "mean":
         raise ConfigError("coil_offsets", "given", "needs the coupled or the table model")
-    fs = cfg.numerics.sample_rate
     t_start = _time.perf_counter()
     m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping, duration,
-               lateral0, lateral_offsets)
-    diagram, plant = m.diagram, m.plant
-    pidx = _plant_index(m)
+               profile, lateral0, lateral_offsets)
+    run = _integrate(m, cfg, model, v if profile is None else profile.v[0], v_run, z0_mm,
+                     pitch0_mrad, duration, dof, accuracy, z_range, progress)
+    if model == "coupled":   # the line cut by _build held every coil the run reached
+        from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK
 
-    simulator = Simulator(diagram)
+        x_end = float(paper_kinematics(run.x_log[-1, run.pidx], dof).x)
+        assert x_end <= _run_distance(v, duration, profile) + REACH_SLACK
+    ds = _finish(m, run, cfg, model, dof, duration, z_range)
+    ds.attrs.update(v_mps=float(v if profile is None else profile.v_max), mmf_kat=float(mmf_kat),
+                    model=model, dof=int(dof), pitch_m=float(cfg.ground.pitch),
+                    z0_mm=float(z0_mm), status=run.status, message=run.message,
+                    duration_s=float(duration), integrator=run.stats["integrator"],
+                    accuracy=run.stats["accuracy"],
+                    scm_x_m=np.asarray(cfg.vehicle.scm_x, float),
+                    damping_ns_per_m=float(damping))
+    if profile is not None:
+        ds.attrs.update(profile_t_s=np.asarray(profile.t), profile_v_mps=np.asarray(profile.v))
+    return SimResult(ds, run.status, run.message, _time.perf_counter() - t_start, run.stats,
+                     _judge(ds, cfg))
+
+
+def _x_first(cfg, profile):
+    """Coil 0 of the coupled model's line: near the vehicle for a profile run from rest
+    (``coil_current_system.start_on_line``), else the default (the steady start's wake)."""
+    if profile is None or profile.v[0] > 0:
+        return None
+    from maglev_drake.dynamics.systems.coil_current_system import start_on_line
+
+    return start_on_line(cfg)
+
+
+def check_on_line(cfg, v, duration, profile=None, key="duration") -> None:
+    """A coupled run's front SCM stays over the line (``ground.track_length``): the model holds
+    every coil the run passes and no more; :class:`ConfigError` naming ``key`` otherwise."""
+    from maglev_drake.dynamics.systems.coil_current_system import line_end_distance
+
+    s, lim = _run_distance(v, duration, profile), line_end_distance(cfg, _x_first(cfg, profile))
+    if s > lim:
+        raise ConfigError(key, duration if profile is None else "given",
+                          f"the run covers {s:.1f} m: its front SCM would leave the "
+                          f"{cfg.ground.track_length:g} m line (ground.track_length) after "
+                          f"{lim:.1f} m")
+
+
+def _run_distance(v, duration, profile):
+    """Distance (m) the body's x covers in ``duration`` s at ``v`` or on ``profile``."""
+    return v * duration if profile is None else float(profile.distance(duration))
+
+
+def _profile_start(cfg, model, dof, z0_mm, pitch0_mrad):
+    """(z0_mm, pitch0_mrad) of a profile run: at rest on the wheels unless z0 is given."""
+    if model != "coupled" or dof != 3:
+        raise ConfigError("profile", "given", "needs the coupled model with dof 3 (the table "
+                          "and mean models are built per constant speed; the 6-DOF coupled "
+                          "model, studies/lateral_simulate.py, has no landing wheels)")
+    if z0_mm is not None:
+        return z0_mm, pitch0_mrad
+    from maglev_drake.dynamics.landing_wheels import rest_pose
+
+    z, th = rest_pose(cfg)
+    return 1e3 * z, 1e3 * th
+
+
+@dataclass
+class _Run:
+    """What the integration left: the step log, how it ended and the integrator's figures."""
+
+    t_log: np.ndarray
+    x_log: np.ndarray
+    xd_log: np.ndarray
+    pidx: np.ndarray
+    status: str
+    message: str
+    stopped: bool
+    stats: dict
+
+
+def _integrate(m, cfg, model, v0, v_run, z0_mm, pitch0_mrad, duration, dof, accuracy, z_range,
+               progress) -> _Run:
+    """Initialise the diagram at (z0, pitch0, v0) and advance it to ``duration`` with the
+    per-step monitor (:func:`_monitor`); step size for speeds up to ``v_run``."""
+    simulator = Simulator(m.diagram)
     context = simulator.get_mutable_context()
     if m.initialize is not None:  # the coupled model starts from its periodic steady currents
         m.initialize(context, 1e-3 * z0_mm, 1e-3 * pitch0_mrad)
     else:
-        set_initial_state(plant, plant.GetMyMutableContextFromRoot(context), dof, 1e-3 * z0_mm,
-                          1e-3 * pitch0_mrad, v)
-    scheme, max_step, default_accuracy, error_control = integrator_for(cfg, model, v)
+        set_initial_state(m.plant, m.plant.GetMyMutableContextFromRoot(context), dof,
+                          1e-3 * z0_mm, 1e-3 * pitch0_mrad, v0)
+    scheme, max_step, default_accuracy, error_control = integrator_for(cfg, model, v_run)
     if accuracy is None:
         accuracy = default_accuracy
     else:
@@ -497,32 +620,14 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
     ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
                                          accuracy=accuracy, use_error_control=error_control),
                          simulator)
-    log = StepLog(diagram)
-    extremes = _height_extremes(cfg, dof)
-    stop = []
+    log = StepLog(m.diagram)
+    pidx = _plant_index(m)
     bar = None
     if progress:
         from tqdm.auto import tqdm
-        bar = tqdm(total=duration, unit="s", desc=f"{model} v={v:g} z0={z0_mm:g}mm")
-
-    def monitor(ctx):
-        x = log.record(ctx)
-        if x is None:
-            return EventStatus.DidNothing()
-        t = log.t[-1]
-        if bar is not None:
-            bar.update(t - bar.n)
-        h_lo, h_hi = extremes(x[pidx])
-        if m.margin_port is not None:
-            outside = m.margin_port.Eval(ctx).min() < 0
-        else:
-            outside = h_lo < z_range[0] or h_hi > z_range[1]
-        if outside or h_hi >= cfg.vehicle.touchdown_z:
-            stop.append(t)
-            return EventStatus.ReachedTermination(diagram, "SCM height limit")
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
+        bar = tqdm(total=duration, unit="s", desc=f"{model} v={v0:g} z0={z0_mm:g}mm")
+    stop = []
+    simulator.set_monitor(_monitor(m, cfg, model, dof, log, pidx, z_range, stop, bar))
     status, message = "ok", ""
     t_wall = _time.perf_counter()
     try:
@@ -547,30 +652,70 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float,
              "steps": int(integ.get_num_steps_taken()),
              "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
              "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control())}
+    return _Run(*log.arrays(), pidx, status, message, bool(stop), stats)
 
-    t_log, x_log, xd_log = log.arrays()
-    if model == "coupled":   # the line cut by _build held every coil the run reached
-        from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK
 
-        assert float(paper_kinematics(x_log[-1, pidx], dof).x) <= v * duration + REACH_SLACK
-    local = np.arange(len(pidx))
-    spline = _interpolant(t_log, x_log[:, pidx], xd_log[:, pidx],
-                          _second_order_pairs(plant, local))
-    t_end = duration if status == "ok" else t_log[-1]
-    if stop:
-        t_end, status, message = stopped_at(spline, t_log, cfg, dof, z_range)
-    if status == "ok":
+def _monitor(m, cfg, model, dof, log, pidx, z_range, stop, bar):
+    """The Simulator monitor: log every step, stop at a height limit (the force model's range;
+    touchdown too, except for a model with landing wheels, which lands on them)."""
+    extremes = _height_extremes(cfg, dof)
+    touchdown = math.inf if m.wheels else cfg.vehicle.touchdown_z
+
+    def monitor(ctx):
+        x = log.record(ctx)
+        if x is None:
+            return EventStatus.DidNothing()
+        t = log.t[-1]
+        if bar is not None:
+            bar.update(t - bar.n)
+        h_lo, h_hi = extremes(x[pidx])
+        if m.margin_port is not None:
+            outside = m.margin_port.Eval(ctx).min() < 0
+        else:
+            outside = h_lo < z_range[0] or h_hi > z_range[1]
+        if outside or h_hi >= touchdown:
+            stop.append(t)
+            return EventStatus.ReachedTermination(m.diagram, "SCM height limit")
+        return EventStatus.Succeeded()
+
+    return monitor
+
+
+def _finish(m, run: _Run, cfg, model, dof, duration, z_range) -> xr.Dataset:
+    """The resampled record up to the end of the run (a height crossing located on the
+    step's interpolant)."""
+    fs = cfg.numerics.sample_rate
+    local = np.arange(len(run.pidx))
+    spline = _interpolant(run.t_log, run.x_log[:, run.pidx], run.xd_log[:, run.pidx],
+                          _second_order_pairs(m.plant, local))
+    t_end = duration if run.status == "ok" else run.t_log[-1]
+    if run.stopped:
+        t_end, run.status, run.message = stopped_at(
+            spline, run.t_log, cfg, dof, z_range,
+            "coupling z limit" if model == "coupled" else "force-table z limit",
+            wheels=m.wheels)
+    if run.status == "ok":
         n_samp = int(round(duration * fs)) + 1
     else:
         n_samp = int(np.floor(t_end * fs + 1e-9)) + 1
     t = np.arange(n_samp) / fs
-    ds = _record(m, spline(t), t, cfg, dof, (t_log, x_log, xd_log))
-    ds.attrs.update(v_mps=float(v), mmf_kat=float(mmf_kat), model=model, dof=int(dof),
-                    pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm), status=status,
-                    message=message, duration_s=float(duration), integrator=scheme,
-                    accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float),
-                    damping_ns_per_m=float(damping))
-    return SimResult(ds, status, message, _time.perf_counter() - t_start, stats)
+    return _record(m, spline(t), t, cfg, dof, (run.t_log, run.x_log, run.xd_log))
+
+
+def _judge(ds, cfg) -> dict:
+    """The whole-run report of a record with wheels (:mod:`maglev_drake.studies.whole_run`):
+    contact, lift-off and landing, and with a profile the energy balance; {} otherwise."""
+    if "wheel_force" not in ds:
+        return {}
+    from maglev_drake.studies.whole_run import contact_summary, energy_balance
+
+    out = {"wheels": contact_summary(ds)}
+    out["liftoff"] = out["wheels"].pop("liftoff")
+    out["landing"] = out["wheels"].pop("landing")
+    balance = energy_balance(ds, cfg)
+    if balance is not None:
+        out["energy_balance"] = balance
+    return out
 
 
 def _record(m: _Model, ps, t, cfg, dof, steps):
@@ -616,7 +761,7 @@ def _record(m: _Model, ps, t, cfg, dof, steps):
                         {"long_name": "1..n left, n+1..2n right, front to rear"})},
     )
     units = {"drag": "N", "joule_power": "W", "damper_power": "W", "y": "m", "roll": "rad",
-             "yaw": "rad", "fy_total": "N"}
+             "yaw": "rad", "fy_total": "N", **WHOLE_RUN_UNITS}
     for name, val in extra.items():
         ds[name] = ("time", val, {"units": units.get(name, "N" if name.startswith("wheel_load")
                                                      else "")})
@@ -665,6 +810,7 @@ def run_summary(result: SimResult, modal_hz=None) -> dict:
     if "scm_x_m" in ds.attrs and ds.time.size > 1:
         out["comfort"] = comfort_indices(ds["z_ddot"].values, ds["pitch_ddot"].values,
                                          spectra.sample_rate(ds), np.ravel(ds.attrs["scm_x_m"]))
+    out.update(result.report)
     if "damper_power" in ds:
         out.update(damping_ns_per_m=float(ds.attrs["damping_ns_per_m"]),
                    damper_power_mean_w=float(ds["damper_power"].mean()),

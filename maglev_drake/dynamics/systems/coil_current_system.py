@@ -159,14 +159,30 @@ def coupled_model(cfg: Config, mmf_kat: float, motional: bool | None = None,
         scm_inputs=np.concatenate([current_kat, np.zeros_like(current_kat)]))
 
 
-def coils_reached(cfg: Config, v: float, duration: float, margin: float = MARGIN) -> int:
+def start_on_line(cfg: Config, margin: float = MARGIN) -> float:
+    """``x_first`` of a run that starts at rest near the beginning of the line (a profile run
+    from v = 0: no wake to follow): coil 0 one pitch behind the rear SCM's reach, so that the
+    line's far end lies as far ahead as the line allows."""
+    par = coil_parameters(cfg)
+    return float(min(cfg.vehicle.scm_x)) - par.reach - par.pitch
+
+
+def line_end_distance(cfg: Config, x_first: float | None = None) -> float:
+    """Largest distance (m) the body can travel from x = 0 with its front SCM still over the
+    line (at or behind its last coil)."""
+    m = coupled_model(cfg, 0.0, x_first=x_first)
+    return float(m.line.positions()[-1] - m.scm_x.max())
+
+
+def coils_reached(cfg: Config, v: float, duration: float, margin: float = MARGIN,
+                  x_first: float | None = None) -> int:
     """Coils of the line, from coil 0, that a run of ``duration`` s from x = 0 at speed ``v``
     can couple to: up to the last window slot of the front SCM at x = v duration +
     :data:`REACH_SLACK` (the whole line when that is longer). The coils beyond never enter a
     window, so in the full line too their current and its rate stay exactly zero: a run on the
     first ``coils_reached`` coils is the same run to the bit (tests/test_coupled_fast.py), with
     fewer states for the integrator's vector operations."""
-    m = coupled_model(cfg, 0.0, margin=margin)
+    m = coupled_model(cfg, 0.0, margin=margin, x_first=x_first)
     j0, _ = first_slot(m.line, v * duration + REACH_SLACK + float(m.scm_x.max()), m.cut)
     return int(min(m.line.n_coils, max(j0 + m.n_slots + 1, 1)))
 
@@ -343,13 +359,20 @@ class CoilCurrentSystem(LeafSystem):
     fast : evaluate with the compiled kernel :func:`maglev_drake.em.coupled_kernel.evaluate_fast`
         (the numpy :func:`evaluate` where a height leaves the coupling table, or with
         ``fast=False``)
+    wheels : :class:`maglev_drake.dynamics.landing_wheels.WheelParameters`, optional: the
+        landing wheels' force added to ``generalized_force`` (the fused fast path of the whole
+        run: one Python callback per derivative instead of a second system and an Adder, which
+        cost ~0.6x the plain run's integration, bench/bench_whole_run.py;
+        :class:`maglev_drake.dynamics.systems.landing_wheel_system.LandingWheelSystem` is the
+        same force as its own element, tested equal)
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, dof: int = 3, motional=None,
                  margin: float = MARGIN, x_first=None, coil_offsets=None, fast: bool = True,
-                 n_coils: int | None = None):
+                 n_coils: int | None = None, wheels=None):
         super().__init__()
-        self.cfg, self.dof = cfg, dof
+        self.cfg, self.dof, self.wheels = cfg, dof, wheels
+        self._wtau = np.empty(3)
         self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first, coil_offsets,
                                    n_coils)
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
@@ -399,6 +422,10 @@ class CoilCurrentSystem(LeafSystem):
             from maglev_drake.em.coupled_kernel import evaluate_3dof
 
             self._kernel3 = functools.partial(evaluate_3dof, *self.kernel_args)
+            if self.wheels is not None:
+                from maglev_drake.dynamics.landing_wheels import wheel_tau3
+
+                self._wheel3 = functools.partial(wheel_tau3, self.wheels.packed())
 
     def body_motion(self, state):
         """(x, z, pitch, x_dot, z_dot, pitch_dot, yaw), paper convention, of a plant state."""
@@ -433,7 +460,11 @@ class CoilCurrentSystem(LeafSystem):
 
     def _calc_generalized_force(self, context, out):
         if self._compiled3 and self._compiled_3dof(context, self._rate):
-            out.SetFromVector(self._tau)
+            if self.wheels is not None:
+                self._wheel3(self._state_port.Eval(context), self._wtau)
+                out.SetFromVector(self._tau + self._wtau)
+            else:
+                out.SetFromVector(self._tau)
         else:
             out.SetFromVector(self._eval.Eval(context)[0])
 
@@ -448,7 +479,14 @@ class CoilCurrentSystem(LeafSystem):
             e = evaluate_compiled(self.model, self.table, self.kernel_args, i_ka, *motion, scm)
         else:
             e = evaluate(self.model, self.table, i_ka, *motion, scm)
-        value.set_value((fast_generalized_force(e.fz, self._scm_x, motion[2], self.dof, yaw), e))
+        tau = fast_generalized_force(e.fz, self._scm_x, motion[2], self.dof, yaw)
+        if self.wheels is not None:
+            from maglev_drake.dynamics.landing_wheels import wheel_loads
+
+            loads = wheel_loads(self.wheels, motion[1], motion[2], motion[4], motion[5])
+            tau = tau + fast_generalized_force(-loads, self.wheels.x.tolist(), motion[2],
+                                               self.dof, yaw)
+        value.set_value((tau, e))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         if self._compiled3 and self._compiled_3dof(context, self._rate):
