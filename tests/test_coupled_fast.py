@@ -165,10 +165,9 @@ def test_batched_coupled_equals_single_runs():
             if k in s:
                 assert b[k] == pytest.approx(s[k], rel=1e-6), k
         assert b["batch_size"] == 3
-        # each case's own integrator steps (the touchdown case stops early, as its single run)
+        # each case's own integrator steps, as its single run (an early stop: test_sweep.py)
         assert (b["steps"], b["derivative_evaluations"]) == (s["steps"],
                                                               s["derivative_evaluations"])
-    assert batch[0]["steps"] < batch[1]["steps"] == batch[2]["steps"]
 
 
 def test_coupled_tasks_lose_at_most_a_tenth():

@@ -215,10 +215,11 @@ def test_coupled_resume_equals_uninterrupted(ref_cfg, tmp_path):
     case records its own steps, not its batch's). The kill is emulated by the state it leaves:
     a folder holding some finished cases (here: every other case, run as their own sweep), so
     the resumed sweep batches the rest differently from the uninterrupted one. 12 cases on one
-    worker make batches of 2; at 150 kAt from 60 mm the vehicle touches down at 0.1 s, while
-    its batch partner runs the whole 0.2 s."""
+    worker make batches of 2; at 8000 kAt the vehicle is thrown past the coupling's z limit
+    within ~0.01 s (out_of_range; a sinking one lands on its wheels and goes on), while its
+    batch partner runs the whole 0.2 s."""
     grid = dict(model="coupled", speeds=[14.0], duration=0.2, workers=1, progress=False)
-    z0, mmfs = [40.0, 50.0, 60.0], [150.0, 200.0, 310.0, 320.0]
+    z0, mmfs = [40.0, 50.0, 60.0], [150.0, 310.0, 320.0, 8000.0]
     whole = run_sweep(ref_cfg, tmp_path / "whole", z0_mm=z0, mmfs=mmfs, **grid)
     run_sweep(ref_cfg, tmp_path / "resumed", z0_mm=z0[::2], mmfs=mmfs[::2], **grid)
     resumed = run_sweep(ref_cfg, tmp_path / "resumed", z0_mm=z0, mmfs=mmfs, **grid)
