@@ -4,7 +4,8 @@ Every input is a command line of ``maglev-drake`` (``check``, ``equilibrium``, `
 ``modes``, ``simulate``, ``sweep``, ``stability``, ``animate``; every option of each, with
 ``simulate``'s scenario flags ``--quench``, ``--coil-offsets-mm``, ``--coil-offsets FILE``,
 ``--damping`` and the lateral ones ``--y0-mm``, ``--roll0-mrad``, ``--yaw0-mrad``,
-``--lateral-offsets(-mm)``; ``stability --dof``) with mutated options (numbers tiny, huge, non-finite, negative, not numbers,
+``--lateral-offsets(-mm)``; ``--profile`` of simulate and animate; ``stability --dof``)
+with mutated options (numbers tiny, huge, non-finite, negative, not numbers,
 overlong; output paths of every kind, also where nothing can be created; input files of every
 kind: offsets CSVs and run records good, malformed, binary, missing) and, often, a
 ``--config`` file: the reference
@@ -244,6 +245,8 @@ def out_path(draw, folder: Path, kind: str):
 QUENCH = ["1:0.05", "2:0.1:0.05", "4:0:1", "3:0.2", "5:1", "0:1", "1:-1", "1:1:0", "1:x",
           "1:1:1:1", "", "1:inf", "1:nan:1", "1", "x:1"]
 OFFSETS_MM = ["1", "1:3", "0", "0.5:7", "20", "21", "-1", "1:-1", "x", "1:2:3", "nan", "inf", ""]
+PROFILES = ["0:0,0.5:14,1:14", "0:14,1:14", "0:0,1:1", "0:0,0.2:5,0.4:0", "0:0", "x", "",
+            "0:0,1:1e9", "0:0,-1:14", "0:0,1:nan", "1:0,0:14", "0:0,1e9:14", "0:0:0"]
 DAMPING = ["0", "450", "529", "5000", "5001", "1e12", "-1", "nan", "inf", "1e-300"]
 
 
@@ -330,11 +333,13 @@ OPTIONS = {
     "modes": ["--v", "--mmf", "--dof", "--model", "--damping"],
     "simulate": ["--v", "--mmf", "--z0-mm", "--duration", "--dof", "--model", "--out",
                  "--damping", "--quench", "--coil-offsets-mm", "--coil-offsets", "--y0-mm",
-                 "--roll0-mrad", "--yaw0-mrad", "--lateral-offsets-mm", "--lateral-offsets"],
+                 "--roll0-mrad", "--yaw0-mrad", "--lateral-offsets-mm", "--lateral-offsets",
+                 "--profile"],
     "sweep": ["--v", "--mmf", "--z0-mm", "--duration", "--workers", "--scheduler", "--out",
               "--model"],
     "stability": ["--v", "--mmf", "--damping", "--out", "--dof"],
-    "animate": ["--model", "--v", "--mmf", "--z0-mm", "--duration", "--from", "--scale"],
+    "animate": ["--model", "--v", "--mmf", "--z0-mm", "--duration", "--from", "--scale",
+                "--profile"],
 }
 PLAUSIBLE_STABILITY_V = ["14", "8,14", "10:20:5", "13", "0:1000:0.001", "20:10:2", "5"]
 
@@ -361,6 +366,8 @@ def _option_value(draw, folder: Path, cmd: str, opt: str):
         return draw(st.one_of(st.sampled_from(OFFSETS_MM), st.text(max_size=12))), False
     if opt in ("--coil-offsets", "--lateral-offsets"):
         return draw(offsets_file(folder))
+    if opt == "--profile":
+        return draw(st.one_of(st.sampled_from(PROFILES), st.text(max_size=16))), False
     if opt == "--lateral-offsets-mm":
         return draw(st.one_of(st.sampled_from(OFFSETS_MM), st.text(max_size=12))), False
     if opt in ("--y0-mm", "--roll0-mrad", "--yaw0-mrad"):
