@@ -1,7 +1,8 @@
 """The coupled model integrated in plain compiled code, outside Drake: the measured floor.
 
 The same equations as the Drake diagram of :func:`maglev_drake.dynamics.builders.build_coupled_diagram`
-(dof=3, constant SCM currents, no dampers), written as one numba function of the whole state
+(dof=3, constant SCM currents, no dampers, landing wheels off the running surface: the
+floor has no wheel contact and no speed profile), written as one numba function of the whole state
 y = [x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d, i_1..i_n (kA)] (Drake axes for the body:
 z_d = -z, theta_d = -pitch, paper z down; currents in kA as the Drake state):
 
