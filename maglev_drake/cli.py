@@ -19,11 +19,14 @@ from __future__ import annotations
 import argparse
 import gc
 import importlib
+import math
 import sys
 import threading
 import traceback
 import warnings
 from pathlib import Path
+
+import numpy as np
 
 from maglev_drake.config import ConfigError, check_damping, load_config
 from maglev_drake.inputs import (RunStopped, check_duration, check_mmf, check_out_dir,
@@ -468,6 +471,138 @@ def _stability_args(p):
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
 
 
+def _design(args) -> int:
+    """Design map over --vary axes, or (--optimize) the best design inside their bounds."""
+    from maglev_drake.studies import design as de
+    from maglev_drake.studies.sweep import _check_scheduler, parse_list, parse_range
+
+    cfg = load_config(args.config)
+    speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
+              else parse_list(args.v, "--v", None, 0.0, 1000.0))
+    for v in speeds:
+        check_speed("--v", float(v), cfg)
+    mmf = check_mmf("--mmf", args.mmf)
+    con = _design_constraints(args)
+    workers = _design_workers(args)
+    if args.scheduler is not None:
+        _check_scheduler("--scheduler", args.scheduler)
+    if args.optimize:
+        return _design_optimize(cfg, args, speeds, mmf, con, workers)
+    if not args.vary:
+        raise ConfigError("--vary", None, "give at least one NAME=LO:HI:N (or --optimize)")
+    if len(args.vary) > 4:
+        raise ConfigError("--vary", args.vary, "at most 4 variables in a map")
+    axes = {}
+    for text in args.vary:
+        name, lo, hi, n = de.parse_vary(text)
+        if name in axes:
+            raise ConfigError("--vary", text, f"{name} is given twice")
+        axes[name] = de.grid_values(name, lo, hi, n, cfg)
+    n_points = int(np.prod([len(a) for a in axes.values()]))
+    if n_points > de.MAX_POINTS:
+        raise ConfigError("--vary", args.vary, f"gives {n_points} points: at most "
+                                               f"{de.MAX_POINTS}")
+    out = check_out_dir("--out", args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    ds, summ = de.design_map(cfg, axes, speeds, mmf, con, out, workers, args.scheduler,
+                             progress=not args.json)
+    from maglev_drake.output.report_design import write_map
+
+    if _emit(write_map(ds, summ, out), summ, args.json):
+        return 0
+    best = summ["best"]
+    print(f"design map: {n_points} points x {len(speeds)} speeds, {mmf:g} kAt")
+    print("best design meeting every constraint: " + (
+        "none" if best is None else f"{best['values']}, max sigma "
+        f"{best['max_sigma_per_s']:+.4f} 1/s, min zeta {best['min_zeta']:+.4f}"))
+    return 0
+
+
+def _emit(paths, obj, as_json: bool) -> bool:
+    """Name the files written (stderr); print ``obj`` as JSON if ``as_json`` (then True)."""
+    print("wrote " + ", ".join(str(p) for p in paths), file=sys.stderr)
+    if as_json:
+        print(to_json(obj))
+    return as_json
+
+
+def _design_constraints(args):
+    from maglev_drake.studies.design import Constraints
+
+    try:
+        lo, hi = (float(p) for p in args.height_mm.split(":"))
+    except ValueError:
+        raise ConfigError("--height-mm", args.height_mm, "must be LO:HI in mm, 0 < LO < HI "
+                                                         "<= 100") from None
+    if not 0 < lo < hi <= 100:
+        raise ConfigError("--height-mm", args.height_mm, "must be LO:HI in mm, 0 < LO < HI "
+                                                         "<= 100")
+    if not (math.isfinite(args.drag_max) and args.drag_max > 0):
+        raise ConfigError("--drag-max", args.drag_max, "must be a force > 0 N")
+    if not (math.isfinite(args.car_length) and 0 < args.car_length <= 1000):
+        raise ConfigError("--car-length", args.car_length, "must be a length > 0 and <= 1000 m")
+    return Constraints(lo, hi, args.drag_max, args.car_length)
+
+
+def _design_workers(args) -> int:
+    from maglev_drake.inputs import check_count
+    from maglev_drake.studies.design import default_workers
+
+    if args.workers is None:
+        return default_workers()
+    if args.scheduler is not None:
+        raise ConfigError("--workers", args.workers, "cannot be combined with --scheduler")
+    return check_count("--workers", args.workers, 1, 256)
+
+
+def _design_optimize(cfg, args, speeds, mmf, con, workers) -> int:
+    from maglev_drake.studies import optimize as op
+
+    bounds = op.parse_bounds(args.vary) if args.vary else dict(op.DEFAULT_BOUNDS)
+    settings = op.check_settings(args.maxiter, args.popsize, args.seed, args.zeta_target,
+                                 args.verify_duration)
+    out = check_out_dir("--out", args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    res = op.optimize(cfg, bounds, speeds, mmf, con, settings, out, workers, args.scheduler,
+                      progress=not args.json)
+    if _emit(op.write_design(cfg, res, out), res, args.json):
+        return 0
+    b = res["best"]
+    print(f"best design {b['values']}: max sigma {b['max_sigma_per_s']:+.4f} 1/s, min zeta "
+          f"{b['min_zeta']:+.4f}, constraints {'met' if b['constraints']['ok'] else 'NOT met'}"
+          f"; stable at every levitating speed: {res['stable']}")
+    return 0
+
+
+def _design_args(p):
+    p.add_argument("--vary", action="append", metavar="NAME=LO:HI:N",
+                   help="a map axis: N values from LO to HI (both included); repeat for more "
+                        "axes. With --optimize: NAME=LO:HI bounds of a variable")
+    p.add_argument("--v", default="10:30:2", metavar="START:STOP:STEP | V1,V2",
+                   help="speeds, m/s (default 10:30:2)")
+    p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
+    p.add_argument("--out", required=True, help="output folder (resumable)")
+    p.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (all cores)")
+    p.add_argument("--scheduler", default=None, help="address of a Dask distributed scheduler")
+    p.add_argument("--height-mm", default="30:50", metavar="LO:HI",
+                   help="trim height window at 14 m/s, mm (default 30:50)")
+    p.add_argument("--drag-max", type=float, default=4000.0,
+                   help="drag limit at 14 m/s, N both sides (default 4000; reference 3180)")
+    p.add_argument("--car-length", type=float, default=4.0,
+                   help="car length the SCM windings must fit in, m (default 4.0)")
+    p.add_argument("--optimize", action="store_true",
+                   help="maximise the smallest damping ratio (differential evolution)")
+    p.add_argument("--maxiter", type=int, default=12, help="optimiser generations (default 12)")
+    p.add_argument("--popsize", type=int, default=6,
+                   help="optimiser population per variable (default 6)")
+    p.add_argument("--seed", type=int, default=1, help="optimiser seed (default 1)")
+    p.add_argument("--zeta-target", type=float, default=0.01,
+                   help="damping ratio every mode should reach (default 0.01)")
+    p.add_argument("--verify-duration", type=float, default=20.0,
+                   help="free-vibration check of the best design, s (0: skip; default 20)")
+
+
 # name: (run(args) -> exit status, add_arguments(parser), help)
 COMMANDS = {
     "check": (_check, _check_args,
@@ -485,6 +620,8 @@ COMMANDS = {
               "the traversing-method parameter sweep (paper §5.2)"),
     "stability": (_stability, _stability_args,
                   "electromechanical modes from H(Omega): growth, onset speeds, damping"),
+    "design": (_design, _design_args,
+               "design maps of the stability (--vary) and the optimiser (--optimize)"),
 }
 
 

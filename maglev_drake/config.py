@@ -130,6 +130,32 @@ class NumericsConfig:
 
 
 @dataclass(frozen=True)
+class SuspensionConfig:
+    """Optional secondary suspension: bogie frames carrying the SCMs, hung from the car body.
+
+    ``groups`` lists the SCMs (1-based, as ``vehicle.scm_x``) of each bogie; every SCM in
+    exactly one group. Per bogie and side (the planar model doubles them): ``bogie_mass`` (kg),
+    ``bogie_inertia`` (pitch, about the bogie centre, kg m^2), vertical spring ``k_z`` (N/m)
+    and damper ``c_z`` (N s/m) between the bogie centre and the body, ``k_pitch`` (N m/rad,
+    0 = none) between bogie and body pitch; ``bogie_pitch`` false locks the bogie's pitch to
+    the body's. ``stroke`` (m) bounds the spring's static deflection (a design constraint).
+    ``vehicle.mass`` and ``vehicle.inertia`` stay the whole vehicle's: the body gets what the
+    bogies leave (:mod:`maglev_drake.studies.suspension`). ``enabled = false``: the rigid
+    vehicle, every other key ignored.
+    """
+
+    enabled: bool
+    groups: tuple[tuple[int, ...], ...]
+    bogie_mass: float
+    bogie_inertia: float
+    k_z: float
+    c_z: float
+    k_pitch: float
+    bogie_pitch: bool
+    stroke: float
+
+
+@dataclass(frozen=True)
 class Config:
     """Everything a model depends on."""
 
@@ -138,6 +164,7 @@ class Config:
     ground: GroundCoilConfig
     guide_wheels: GuideWheelConfig
     numerics: NumericsConfig
+    suspension: SuspensionConfig
 
     def replace(self, **sections: dict) -> "Config":
         """Copy with some fields changed: ``cfg.replace(ground={"lateral_gap": 0.07})``."""
@@ -422,6 +449,62 @@ def validate(cfg: Config) -> None:
         if not sp > 0:
             raise ConfigError(f"numerics.speeds[{i}]", sp, "must be > 0 m/s")
         check_speed(f"numerics.speeds[{i}]", sp, cfg)
+    _validate_suspension(cfg)
+
+
+def _validate_suspension(cfg: Config) -> None:
+    """The [suspension] rules: groups partition the SCMs, the body keeps a positive mass and
+    pitch inertia once the bogies are taken out (its rules need the vehicle keys too)."""
+    sp, v = cfg.suspension, cfg.vehicle
+    n = len(v.scm_x)
+    flat = [k for grp in sp.groups for k in grp]
+    if not sp.groups or any(not grp for grp in sp.groups) or sorted(flat) != list(range(1, n + 1)):
+        raise ConfigError("suspension.groups", sp.groups, f"must list every SCM 1..{n} in "
+                          "exactly one non-empty group", {"vehicle.scm_x": v.scm_x})
+    _within("suspension.bogie_mass", sp.bogie_mass, 0, 1e6, "kg")
+    _within("suspension.bogie_inertia", sp.bogie_inertia, 0, 1e9, "kg m^2")
+    _within("suspension.k_z", sp.k_z, 0, 1e12, "N/m")
+    _within("suspension.c_z", sp.c_z, 0, 1e9, "N s/m", lo_open=False)
+    _within("suspension.k_pitch", sp.k_pitch, 0, 1e12, "N m/rad", lo_open=False)
+    _within("suspension.stroke", sp.stroke, 0, 1, "m")
+    if sp.bogie_pitch and sp.k_pitch == 0 and any(len(grp) < 2 for grp in sp.groups):
+        raise ConfigError("suspension.groups", sp.groups, "a bogie free to pitch "
+                          "(suspension.bogie_pitch, no suspension.k_pitch) needs >= 2 SCMs",
+                          {"suspension.bogie_pitch": sp.bogie_pitch})
+    if not sp.enabled:
+        return
+    m_bogies = 2 * len(sp.groups) * sp.bogie_mass
+    if m_bogies >= 0.95 * v.mass:
+        raise ConfigError("suspension.bogie_mass", sp.bogie_mass, f"the bogies (2 sides x "
+                          f"{len(sp.groups)}) must weigh < 95 % of vehicle.mass = {v.mass:g} kg",
+                          {"vehicle.mass": v.mass})
+    j_body = body_pitch_inertia(cfg)
+    if not j_body > 1e-6 * (v.mass - m_bogies):
+        raise ConfigError("suspension.bogie_inertia", sp.bogie_inertia,
+                          f"leaves the car body a pitch inertia {j_body:.4g} kg m^2 <= 0: the "
+                          "bogies (mass and inertia, at their centres) must carry less than "
+                          "vehicle.inertia[1] + vehicle.mass vehicle.cg_z^2 about the origin",
+                          {"suspension.bogie_mass": sp.bogie_mass, "vehicle.inertia": v.inertia})
+
+
+def bogie_centres(cfg: Config) -> np.ndarray:
+    """X of each suspension group's centre (mean of its SCMs' ``vehicle.scm_x``), m."""
+    X = np.asarray(cfg.vehicle.scm_x, float)
+    return np.array([X[[k - 1 for k in grp]].mean() for grp in cfg.suspension.groups])
+
+
+def body_pitch_inertia(cfg: Config) -> float:
+    """Pitch inertia of the car body about its own C.G. once the bogies (both sides, each at
+    its centre X_b in the SCM plane) are taken out of the whole vehicle, kg m^2."""
+    v, sp = cfg.vehicle, cfg.suspension
+    xb = bogie_centres(cfg)
+    mb = 2 * sp.bogie_mass
+    m_body = v.mass - mb * len(xb)
+    x_c = -mb * xb.sum() / m_body
+    c_b = v.mass * v.cg_z / m_body
+    about_origin = v.inertia[1] + v.mass * v.cg_z ** 2
+    return float(about_origin - m_body * (x_c ** 2 + c_b ** 2)
+                 - (2 * sp.bogie_inertia + mb * xb ** 2).sum())
 
 
 def reference_path() -> Path:

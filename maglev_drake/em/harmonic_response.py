@@ -150,8 +150,10 @@ class CouplingGrid:
 @functools.lru_cache(maxsize=4)
 def coupling_grid(par: CoilParameters, h: float, cut: float) -> CouplingGrid:
     """:class:`CouplingGrid` shared in one process and cached on disk (``force_tables.cache_dir``,
-    ~20 MB, keyed by a hash of the geometry and the grid); building it takes ~3 s here."""
-    key = json.dumps({"par": dataclasses.asdict(par), "h": h, "cut": cut, "z": Z_RANGE, "hz": HZ,
+    ~20 MB, keyed by a hash of the geometry and the grid, not of L and R: a change of the
+    coils' time constant reuses it); building it takes ~3 s here."""
+    geometry = {k: val for k, val in dataclasses.asdict(par).items() if k not in ("L", "R")}
+    key = json.dumps({"par": geometry, "h": h, "cut": cut, "z": Z_RANGE, "hz": HZ,
                       "format": GRID_FORMAT}, sort_keys=True).encode()
     path = cache_dir() / f"coupling-grid-{hashlib.sha256(key).hexdigest()[:16]}.npy"
     try:
@@ -191,7 +193,7 @@ def sample_coupling(cfg: Config, z_scm, scm_x=None) -> SampledCoupling:
     z = np.asarray(z_scm, float)
     if z.shape != X.shape or not np.all(np.isfinite(z)):
         raise ConfigError("z_scm", z_scm, f"must be {len(X)} finite heights (m)")
-    grid = coupling_grid(par, h, cut)
+    grid = coupling_grid(dataclasses.replace(par, L=1.0, R=1.0), h, cut)  # geometry only
     n_lo = int(np.floor((-cut - X.max()) / h)) - 1
     n_hi = int(np.ceil((cut - X.min()) / h)) + 1
     s = h * np.arange(n_lo, n_hi + 1)

@@ -35,10 +35,22 @@ Coupled trim (:func:`coupled_trim`): every SCM at its own height with all wakes,
 = 0 and -2 cos g sum X_k F_k - m g c sin g = 0 (``modes.trim``'s balance), Newton steps with
 K(0). It starts from the lowest height where the level body's lift passes the weight (scanned
 on 0 .. 100 mm); if the lift nowhere reaches the weight there, ``levitates`` is False.
+
+Secondary suspension (``suspension.enabled``, :mod:`maglev_drake.dynamics.suspension`): the
+coordinates grow to q = (z, theta, bogie heights [and pitches]), SCM k rides on its bogie and
+its heave and surge are rows of B_z, B_x over q; K(Omega) = 2 B_z^T (H_z B_z + H_x B_x) +
+K_geo + K_s + i Omega C_s, M the suspended vehicle's reduced mass matrix, and the same
+det(-Omega^2 M + K(Omega)) = 0 gives one mode per coordinate (body heave/pitch, bogie
+bounce/pitch), sorted by frequency. The trim solves Q(q) = 0 (every bogie's and the body's
+balance) by Newton with K(0), from the rigid trim; its ``z_m`` is the mean SCM height (the
+magnetic gap), ``pitch_rad`` the body's pitch; the bogies' coordinates and the springs'
+static deflections are reported too. Shapes are the body's (heave, pitch) part. With the
+suspension disabled every function here runs the rigid formulas above unchanged.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -115,9 +127,11 @@ def coupled_trim(cfg: Config, v: float, mmf_kat: float, guess=None) -> dict:
     balance with every SCM in 0 .. 100 mm and M^-1 K(0) of positive eigenvalues exists (near the
     levitation speed the lightly loaded front SCMs would have to sit past the lift's peak).
     ``guess``: a trim (z, pitch) to start Newton from instead of the scan (continuation along a
-    map; the scan is done if Newton fails from there).
+    map; the scan is done if Newton fails from there); with the suspension, a trim's ``_q``.
     """
     _check(cfg, v, mmf_kat)
+    if cfg.suspension.enabled:
+        return _suspended_trim(cfg, v, mmf_kat, guess)
     if guess is not None:
         tr = _newton_trim(cfg, v, mmf_kat, np.asarray(guess, float))
         if tr["levitates"]:
@@ -174,6 +188,69 @@ def _newton_trim(cfg: Config, v: float, mmf_kat: float, q: np.ndarray) -> dict:
             "_op": op}
 
 
+def _suspended(cfg: Config):
+    """The :class:`SuspendedVehicle` of ``cfg`` (None for the rigid vehicle), one per config."""
+    if not cfg.suspension.enabled:
+        return None
+    return _suspended_vehicle(cfg)
+
+
+@functools.lru_cache(maxsize=8)
+def _suspended_vehicle(cfg: Config):
+    from maglev_drake.dynamics.suspension import SuspendedVehicle
+
+    return SuspendedVehicle(cfg)
+
+
+def _suspended_trim(cfg: Config, v: float, mmf_kat: float, guess=None) -> dict:
+    """Static equilibrium Q(q) = 0 of the suspended vehicle (module docstring); ``guess`` a
+    previous trim's q."""
+    sv = _suspended(cfg)
+    if guess is not None and len(guess) == sv.n:
+        tr = _newton_suspended(cfg, sv, v, mmf_kat, np.asarray(guess, float))
+        if tr["levitates"]:
+            return tr
+    rigid = coupled_trim(cfg.replace(suspension={"enabled": False}), v, mmf_kat)
+    if not rigid["levitates"]:
+        return rigid
+    return _newton_suspended(cfg, sv, v, mmf_kat, sv.from_rigid(rigid["z_m"], rigid["pitch_rad"]))
+
+
+def _newton_suspended(cfg, sv, v, mmf_kat, q) -> dict:
+    """Newton with K(0) and step halving on Q(q) = 0 (as :func:`_newton_trim`)."""
+    weight = cfg.vehicle.mass * cfg.vehicle.gravity
+    op = Operating(cfg, v, mmf_kat, sv.heights(q))
+    res = sv.residual(q, op.forces["fz"])
+    for _ in range(40):
+        if np.max(np.abs(res)) < TRIM_TOL * weight:
+            break
+        K = sv.stiffness(q, op.forces["fz"], op.H(0.0), 0.0 * op.H(0.0), 0.0).real
+        step = np.linalg.solve(K, res)
+        for _ in range(12):
+            q_new = q + step
+            op_new = Operating(cfg, v, mmf_kat, sv.heights(q_new))
+            res_new = sv.residual(q_new, op_new.forces["fz"])
+            if np.linalg.norm(res_new) < np.linalg.norm(res):
+                break
+            step = 0.5 * step
+        else:
+            return _no_trim("no balance of the body and its bogies")
+        q, op, res = q_new, op_new, res_new
+    else:
+        return _no_trim("no balance of the body and its bogies (Newton did not converge)")
+    if not (np.all(op.z_scm >= 0) and np.all(op.z_scm <= Z_SCAN[-1])):
+        return _no_trim("the balance needs an SCM outside 0-100 mm")
+    K = sv.stiffness(q, op.forces["fz"], op.H(0.0), 0.0 * op.H(0.0), 0.0).real
+    if np.any(scipy.linalg.eigvals(K, sv.mass_matrix(q)).real <= 0):
+        return _no_trim("the balance is statically unstable (an eigenvalue of M^-1 K(0) <= 0)")
+    return {"z_m": float(op.z_scm.mean()), "pitch_rad": float(q[1]),
+            "z_scm_m": op.z_scm.tolist(), "levitates": True, "fz_n": op.forces["fz"].tolist(),
+            "drag_n": float(2 * op.forces["fx"].sum()), "joule_w": float(2 * op.forces["joule"]),
+            "body_z_m": float(q[0]), "bogie_z_m": q[sv.iz].tolist(),
+            "bogie_pitch_rad": q[sv.iphi].tolist(),
+            "deflection_m": sv.deflections(q).tolist(), "_op": op, "_q": q}
+
+
 def mass_matrix(cfg: Config, pitch: float) -> np.ndarray:
     """Reduced 2x2 mass matrix in (z, gamma) with the free x eliminated (module docstring)."""
     veh = cfg.vehicle
@@ -191,17 +268,23 @@ def scm_maps(cfg: Config, pitch: float):
     return Bz, Bx
 
 
-def _stiffness(cfg: Config, op: Operating, pitch: float, omega: complex, damping: float = 0.0,
-               wake: bool = True, lag: bool = True, surge: bool = True) -> np.ndarray:
-    """K(Omega) (2x2 complex, both sides) of the module docstring."""
-    veh = cfg.vehicle
+def _magnetic(op: Operating, omega: complex, damping: float, wake: bool, lag: bool,
+              surge: bool):
+    """One side's H_z (with the skyhook) and H_x at Omega for the variants of the docstring."""
     w = omega if lag else 0.0
-    Bz, Bx = scm_maps(cfg, pitch)
     Hz = op.H(w, "z")
     Hx = op.H(w, "x") if surge else np.zeros_like(Hz)
     if not wake:
         Hz, Hx = np.diag(np.diag(Hz)), np.diag(np.diag(Hx))
-    Hz = Hz + 1j * omega * damping * np.eye(len(Hz))
+    return Hz + 1j * omega * damping * np.eye(len(Hz)), Hx
+
+
+def _stiffness(cfg: Config, op: Operating, pitch: float, omega: complex, damping: float = 0.0,
+               wake: bool = True, lag: bool = True, surge: bool = True) -> np.ndarray:
+    """K(Omega) (2x2 complex, both sides) of the module docstring (rigid vehicle)."""
+    veh = cfg.vehicle
+    Bz, Bx = scm_maps(cfg, pitch)
+    Hz, Hx = _magnetic(op, omega, damping, wake, lag, surge)
     X, f = np.asarray(veh.scm_x), op.forces["fz"]
     geo = -2 * math.sin(pitch) * (X * f).sum() + veh.mass * veh.gravity * veh.cg_z * math.cos(pitch)
     return 2 * Bz.T @ (Hz @ Bz + Hx @ Bx) + np.diag([0.0, geo])
@@ -232,6 +315,44 @@ def solve_mode(Kfun, M, omega0: complex, maxit: int = 60):
     raise RuntimeError(f"mode iteration did not converge near Omega = {omega0}")
 
 
+def _deflated_root(Kfun, M, omega0: complex, found, maxit: int = 100):
+    """Root of det(K(Omega) - Omega^2 M) / prod_f (Omega - f)(Omega + conj f) near ``omega0``
+    by secant steps: a root distinct from the ``found`` ones (the fixed point of
+    :func:`solve_mode` can fall into a root another start reached). Returns (Omega, vector)."""
+    def g(w):
+        d = np.linalg.det(Kfun(w) - w * w * M)
+        for f in found:
+            d /= (w - f) * (w + np.conj(f))
+        return d
+
+    w0, w1 = complex(omega0), complex(omega0) * (1 + 1e-3) + 1e-3j
+    g0, g1 = g(w0), g(w1)
+    for _ in range(maxit):
+        if g1 == g0:
+            break
+        w0, w1 = w1, w1 - g1 * (w1 - w0) / (g1 - g0)
+        g0, g1 = g1, g(w1)
+        if abs(w1 - w0) <= MODE_TOL * abs(w1):
+            break
+    else:
+        raise RuntimeError(f"deflated mode iteration did not converge near Omega = {omega0}")
+    w1 = w1 if w1.real >= 0 else -np.conj(w1)
+    lam, vec = scipy.linalg.eig(Kfun(w1), M)
+    return w1, vec[:, int(np.argmin(np.abs(lam - w1 ** 2)))]
+
+
+def _distinct_modes(Kfun, M, starts):
+    """:func:`solve_mode` from each start; a root already found is searched again from its
+    start with the found ones deflated (:func:`_deflated_root`)."""
+    found = []
+    for w0 in starts:
+        w, vec = solve_mode(Kfun, M, w0)
+        if any(abs(w - f) <= 1e-6 * abs(f) for f, _ in found):
+            w, vec = _deflated_root(Kfun, M, w0, [f for f, _ in found])
+        found.append((w, vec))
+    return found
+
+
 def _shape(vec, lever: float) -> dict:
     share = np.array([vec[0], lever * vec[1]])
     big = share[np.argmax(np.abs(share))]
@@ -249,9 +370,31 @@ def _mode_dict(n, omega, vec, lever):
             "shape": _shape(vec, lever), "levitates": True}
 
 
-def _empty_modes():
-    return [{"mode": n, "f_hz": None, "sigma_per_s": None, "zeta": None, "omega": None,
-             "shape": None, "levitates": False} for n in (1, 2)]
+def n_modes(cfg: Config) -> int:
+    """Number of modes: 2 (rigid heave, pitch), or one per coordinate of the suspension."""
+    sv = _suspended(cfg)
+    return 2 if sv is None else sv.n
+
+
+def _empty_modes(n: int = 2):
+    return [{"mode": k, "f_hz": None, "sigma_per_s": None, "zeta": None, "omega": None,
+             "shape": None, "levitates": False} for k in range(1, n + 1)]
+
+
+def dynamics_at(cfg: Config, trim: dict, damping: float = 0.0, wake: bool = True,
+                lag: bool = True, surge: bool = True):
+    """(K(Omega) function, mass matrix) at a levitating trim, rigid or suspended."""
+    op, pitch = trim["_op"], trim["pitch_rad"]
+    sv = _suspended(cfg)
+    if sv is None:
+        def Kfun(w):
+            return _stiffness(cfg, op, pitch, w, damping, wake, lag, surge)
+        return Kfun, mass_matrix(cfg, pitch)
+    q, fz = trim["_q"], op.forces["fz"]
+
+    def Kfun(w):
+        return sv.stiffness(q, fz, *_magnetic(op, w, damping, wake, lag, surge), w)
+    return Kfun, sv.mass_matrix(q)
 
 
 def modes_at(cfg: Config, trim: dict, damping: float = 0.0, *, wake: bool = True,
@@ -261,19 +404,14 @@ def modes_at(cfg: Config, trim: dict, damping: float = 0.0, *, wake: bool = True
     The iteration starts from the quasi-static roots (K(0) without damping), or from ``guess``
     (two complex Omega, e.g. the modes of a nearby damping or speed)."""
     if not trim["levitates"]:
-        return _empty_modes()
-    op, pitch = trim["_op"], trim["pitch_rad"]
-    M = mass_matrix(cfg, pitch)
-
-    def Kfun(w):
-        return _stiffness(cfg, op, pitch, w, damping, wake, lag, surge)
-
+        return _empty_modes(n_modes(cfg))
+    Kfun, M = dynamics_at(cfg, trim, damping, wake, lag, surge)
     lam0 = np.sort(scipy.linalg.eigvals(Kfun(0.0).real, M).real)
     if np.any(lam0 <= 0):
         raise ValueError(f"statically unstable trim: Omega^2 = {lam0}")
     lever = float(np.max(np.abs(cfg.vehicle.scm_x)))
     starts = [math.sqrt(l0) for l0 in lam0] if guess is None else list(guess)
-    found = [solve_mode(Kfun, M, w0) for w0 in starts]
+    found = _distinct_modes(Kfun, M, starts)
     found.sort(key=lambda r: r[0].real)
     return [_mode_dict(n, w, vec, lever) for n, (w, vec) in enumerate(found, start=1)]
 
@@ -295,9 +433,8 @@ def harmonic_modes(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
 
 def quasi_static_frequencies(cfg: Config, trim: dict) -> np.ndarray:
     """Natural frequencies (Hz) of the conservative model K(0) = 2 B^T Re H(0) B + geometric."""
-    op, pitch = trim["_op"], trim["pitch_rad"]
-    K = _stiffness(cfg, op, pitch, 0.0).real
-    return np.sqrt(np.sort(scipy.linalg.eigvals(K, mass_matrix(cfg, pitch)).real)) / (2 * np.pi)
+    Kfun, M = dynamics_at(cfg, trim)
+    return np.sqrt(np.sort(scipy.linalg.eigvals(Kfun(0.0).real, M).real)) / (2 * np.pi)
 
 
 def oscillation_energy(cfg: Config, trim: dict, mode: dict) -> dict:
@@ -397,9 +534,10 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
     for m in mmfs:
         _check(cfg, 1.0, m)
     shape = (len(mmfs), len(speeds))
-    f, sig, zeta = (np.full(shape + (2,), np.nan) for _ in range(3))
-    om = np.full(shape + (2,), np.nan, complex)
-    shp = np.full(shape + (2, 2), np.nan, complex)
+    nm = n_modes(cfg)
+    f, sig, zeta = (np.full(shape + (nm,), np.nan) for _ in range(3))
+    om = np.full(shape + (nm,), np.nan, complex)
+    shp = np.full(shape + (nm, 2), np.nan, complex)
     z, pitch = np.full(shape, np.nan), np.full(shape, np.nan)
     lev = np.zeros(shape, bool)
     fh = np.asarray([] if h_freqs_hz is None else h_freqs_hz, float)
@@ -411,7 +549,7 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
         guess = None
         for j, v in enumerate(speeds):
             pt = map_point(cfg, v, m, damping, guess=guess, **variant)
-            guess = (pt.trim["z_m"], pt.trim["pitch_rad"]) if pt.trim["levitates"] else None
+            guess = _continuation(pt.trim)
             lev[i, j] = pt.trim["levitates"]
             if lev[i, j]:
                 z[i, j], pitch[i, j] = pt.trim["z_m"], pt.trim["pitch_rad"]
@@ -446,8 +584,16 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
          "pitch_mrad": (("mmf", "v"), 1e3 * pitch, {"units": "mrad"}),
          "levitates": (("mmf", "v"), lev), **hvars},
         coords={"mmf": ("mmf", mmfs, {"units": "kAt"}), "v": ("v", speeds, {"units": "m/s"}),
-                "mode": ("mode", [1, 2]), "dof": ("dof", ["heave", "pitch"]), **hcoords},
+                "mode": ("mode", list(range(1, nm + 1))), "dof": ("dof", ["heave", "pitch"]),
+                **hcoords},
         attrs={"damping_ns_per_m": float(damping), **{k: int(b) for k, b in variant.items()}})
+
+
+def _continuation(trim: dict):
+    """What :func:`coupled_trim` takes as ``guess`` from a neighbouring trim (None if none)."""
+    if not trim["levitates"]:
+        return None
+    return trim["_q"] if "_q" in trim else (trim["z_m"], trim["pitch_rad"])
 
 
 def _sigma(cfg, v, mmf, mode, damping, variant, guess=None):
@@ -495,7 +641,7 @@ def crossings(cfg: Config, ds: xr.Dataset, tol: float = 0.05) -> list[dict]:
         lev = ds.levitates.sel(mmf=m).values
         thresholds = {j: levitation_speed(cfg, m, v[j], v[j + 1], tol)
                       for j in range(len(v) - 1) if not lev[j] and lev[j + 1]}
-        for mode in (1, 2):
+        for mode in ds.mode.values.tolist():
             s = list(ds.sigma_per_s.sel(mmf=m, mode=mode).values)
             vs = list(v)
             for j, v_lev in thresholds.items():  # levitation speeds join the grid
@@ -528,7 +674,7 @@ def onset(ds: xr.Dataset, cross: list[dict]) -> list[dict]:
     (it grows somewhere but not at the top of the map)."""
     out = []
     for m in ds.mmf.values:
-        for mode in (1, 2):
+        for mode in ds.mode.values.tolist():
             ok = ds.sigma_per_s.sel(mmf=m, mode=mode).dropna("v")
             mine = [c for c in cross if c["mmf_kat"] == float(m) and c["mode"] == mode]
             starts = [(c["v_mps"], c["direction"] == "levitates") for c in mine
@@ -565,7 +711,7 @@ def map_summary(ds: xr.Dataset, cross: list[dict]) -> dict:
             trims.append({"v_mps": float(v), "mmf_kat": float(m),
                           "z_mm": _num(d.z_mm) if lev else None,
                           "pitch_mrad": _num(d.pitch_mrad) if lev else None})
-            for mode in (1, 2):
+            for mode in ds.mode.values.tolist():
                 dm = d.sel(mode=mode)
                 modes.append({"v_mps": float(v), "mmf_kat": float(m), "mode": mode,
                               "f_hz": _num(dm.f_hz), "sigma_per_s": _num(dm.sigma_per_s),
