@@ -117,8 +117,17 @@ def _modes_coupled(cfg, args) -> int:
     from maglev_drake.studies.floquet import NoLevitation, floquet_modes
 
     check_damping("--damping", args.damping)
+    if cfg.suspension.enabled and (args.damping or args.dof != 3):
+        raise ConfigError("--damping" if args.damping else "--dof",
+                          args.damping or args.dof, "the suspended vehicle ([suspension] "
+                          "enabled) runs 3-DOF without skyhook dampers")
     try:
-        res = floquet_modes(cfg, args.v, args.mmf, args.damping, args.dof)
+        if cfg.suspension.enabled:
+            from maglev_drake.studies.suspension_checks import suspended_floquet_modes
+
+            res = suspended_floquet_modes(cfg, args.v, args.mmf)
+        else:
+            res = floquet_modes(cfg, args.v, args.mmf, args.damping, args.dof)
     except NoLevitation as e:  # like `stability`: a point without a trim has null modes
         if args.json:
             print(to_json({"v_mps": args.v, "mmf_kat": args.mmf,

@@ -33,7 +33,7 @@ def test_disabled_ignores_every_other_key(ref_cfg, rigid_modes):
 def test_rigid_motion_has_the_rigid_kinetic_energy(ref_cfg):
     """Bogies following the body (z_b = z - X_b sin theta, phi_b = theta): q^T M q equals the
     rigid reduced mass matrix's, at a pitched pose (to rounding: same masses, moved)."""
-    cfg = ref_cfg.replace(suspension={"enabled": True})
+    cfg = ref_cfg.replace(suspension={"enabled": True, "bogie_pitch": True})
     sv = SuspendedVehicle(cfg)
     theta = 3e-3
     q0 = sv.from_rigid(0.04, theta)
@@ -79,7 +79,7 @@ def test_trim_balances_body_and_bogies(ref_cfg):
 
 
 def test_modes_are_distinct_and_sorted(ref_cfg):
-    cfg = ref_cfg.replace(suspension={"enabled": True})
+    cfg = ref_cfg.replace(suspension={"enabled": True, "bogie_pitch": True})
     modes = st.harmonic_modes(cfg, V, MMF)
     om = np.array([complex(*m["omega"]) for m in modes])
     assert len(modes) == 6
@@ -102,7 +102,7 @@ def test_modes_are_distinct_and_sorted(ref_cfg):
     ({"c_z": -1.0}, "suspension.c_z"),
     ({"stroke": 2.0}, "suspension.stroke"),
     ({"enabled": True, "bogie_inertia": 5e3}, "suspension.bogie_inertia"),
-    ({"groups": [[1], [2], [3, 4]]}, "suspension.groups"),
+    ({"groups": [[1], [2], [3, 4]], "bogie_pitch": True}, "suspension.groups"),
 ])
 def test_bad_suspension_values_name_the_key(ref_cfg, changes, key):
     with pytest.raises(ConfigError) as e:

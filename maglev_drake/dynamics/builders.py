@@ -12,18 +12,20 @@ from pydrake.systems.primitives import Adder
 from maglev_drake.config import Config
 from maglev_drake.dynamics.mean_levitation import MeanForceCurves
 from maglev_drake.dynamics.systems.mean_force_system import MeanForceSystem
-from maglev_drake.dynamics.vehicle import N_V, VehicleHandles, add_vehicle
+from maglev_drake.dynamics.vehicle import VehicleHandles, add_vehicle
 
 
 def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagram_name=None,
-                        extra=(), inputs=None):
+                        extra=(), inputs=None, add_plant=add_vehicle):
     """Close the loop plant state -> force system -> plant generalized force; export outputs.
 
     ``extra``: further ``(system, name, {port: exported name})`` force systems on the same
     plant state, their ``generalized_force`` summed with ``force``'s by an Adder. ``inputs``
-    maps further input ports of ``force`` to source systems feeding them."""
+    maps further input ports of ``force`` to source systems feeding them. ``add_plant(builder,
+    cfg, dof)`` adds the plant (default the car body; the suspended vehicle:
+    :mod:`maglev_drake.dynamics.suspended_plant`)."""
     builder = DiagramBuilder()
-    plant, vehicle = add_vehicle(builder, cfg, dof)
+    plant, vehicle = add_plant(builder, cfg, dof)
     systems = [(force, name, {port: port for port in outputs}), *extra]
     for system, system_name, _ in systems:
         builder.AddSystem(system)
@@ -36,7 +38,7 @@ def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagra
         builder.Connect(force.GetOutputPort("generalized_force"),
                         plant.get_applied_generalized_force_input_port())
     else:
-        adder = builder.AddSystem(Adder(len(systems), N_V[dof]))
+        adder = builder.AddSystem(Adder(len(systems), plant.num_velocities()))
         adder.set_name("generalized_force_sum")
         for k, (system, _, _) in enumerate(systems):
             builder.Connect(system.GetOutputPort("generalized_force"), adder.get_input_port(k))

@@ -21,10 +21,12 @@ x is free and carries no force: the longitudinal momentum m x' + a(theta) theta'
 (c_B cos theta - x_c sin theta) - sin theta sum m_b X_b) is conserved, dx = -(a/m) dtheta, and
 the reduced mass matrix is the Schur complement M_qq - a a^T / m.
 
-Springs: deflection d_b = z_b - (z - X_b sin theta) (natural length 0: the body's height
-carries the static deflection, which does not move the SCMs), potential (1/2) k d_b^2 +
-(1/2) k_pitch (phi_b - theta)^2, damper force c d_b' (linearised: C_s = c g_b g_b^T, g_b =
-dd_b/dq). Gravity: V = -m_B g z_C - sum m_b g z_b, z_C = z - x_c sin theta + c_B cos theta.
+Springs: offset d_b = z_b - (z - X_b sin theta) of the bogie centre from its attachment
+point on the body, potential (1/2) k (d_b - d0_b)^2 + (1/2) k_pitch (phi_b - theta)^2, damper
+force c d_b' (linearised: C_s = c g_b g_b^T, g_b = dd_b/dq). The natural offset d0_b = P_b/k
+(P_b the spring's share of the body weight, level body: :meth:`SuspendedVehicle.static_loads`)
+puts the bogie centres, hence the SCMs, in the body's SCM plane at the design load, as on the
+rigid vehicle; the static deflection is P_b / k. Gravity: V = -m_B g z_C - sum m_b g z_b, z_C = z - x_c sin theta + c_B cos theta.
 
 Generalized forces Q (> 0 pushes q up the axis, i.e. down for heights) from the SCM forces
 F_k per side (paper sign, levitation < 0): Q = 2 B_z^T F + Q_gravity + Q_spring, B_z = dz_k/dq;
@@ -69,6 +71,7 @@ class SuspendedVehicle:
         self.bogie_of = np.empty(len(self.X), int)
         for b, grp in enumerate(self.groups):
             self.bogie_of[grp] = b
+        self.d0 = self.static_loads() / self.k
 
     # ------------------------------------------------------------------ kinematics
     def heights(self, q) -> np.ndarray:
@@ -98,14 +101,14 @@ class SuspendedVehicle:
         return Bz, Bx
 
     def _spring_rows(self, q):
-        """g_b = d d_b / dq (n_bogie, n) and the deflections d_b (m)."""
+        """g_b = d d_b / dq (n_bogie, n) and the spring extensions d_b - d0_b (m)."""
         q = np.asarray(q, float)
         G = np.zeros((self.n_bogie, self.n))
         G[:, 0] = -1.0
         G[:, 1] = self.xb * math.cos(q[1])
         for b in range(self.n_bogie):
             G[b, self.iz[b]] = 1.0
-        d = q[self.iz] - q[0] + self.xb * math.sin(q[1])
+        d = q[self.iz] - q[0] + self.xb * math.sin(q[1]) - self.d0
         return G, d
 
     # ------------------------------------------------------------------ matrices
@@ -179,16 +182,14 @@ class SuspendedVehicle:
         return Q
 
     def from_rigid(self, z, pitch) -> np.ndarray:
-        """Coordinates with every SCM where the rigid body at (z, pitch) puts it, the springs
-        at their static deflection (a start for the trim)."""
+        """Coordinates with every SCM where the rigid body at (z, pitch) puts it, the bogies at
+        their attachment points (a start for the trim)."""
         q = np.zeros(self.n)
-        q[1] = pitch
+        q[0], q[1] = z, pitch
         for b in range(self.n_bogie):
             q[self.iz[b]] = z - self.xb[b] * math.sin(pitch)
             if self.pitch_free:
                 q[self.iphi[b]] = pitch
-        load = self.static_loads()
-        q[0] = z - (load / self.k).mean()          # body above its bogies by the deflection
         return q
 
     def static_loads(self) -> np.ndarray:

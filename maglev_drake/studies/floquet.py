@@ -73,12 +73,12 @@ from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.systems.coil_current_system import steady_currents
 from maglev_drake.em.coil_window import first_slot
-from maglev_drake.dynamics.vehicle import DOFS, N_STATE, paper_kinematics, paper_state
+from maglev_drake.dynamics.vehicle import DOFS, paper_kinematics, paper_state
 from maglev_drake.studies.modes import _Q_VERTICAL, _shape
 
-# Position index of the plant's x, and of its x velocity, per dof (vehicle.py's layouts).
+# Position index of the plant's x per dof (vehicle.py's layouts); its velocity sits at
+# num_positions + the same index (also with the suspension's bogie joints after the body's).
 X_INDEX = {3: 0, 6: 3}
-XDOT_INDEX = {3: 3, 6: 9}
 # Position indices of the body's z and pitch (Drake axes) in the plant's state, per dof.
 HEAVE_PITCH_Q = {dof: q[1:] for dof, q in _Q_VERTICAL.items()}
 # Fewest RK5 steps per coil period. The coil currents are driven at n v / p: with the time-domain
@@ -125,12 +125,14 @@ class PeriodMap:
     Reduced state ``s``: the plant's state (x minus ``x0``; Drake axes and units), then the
     currents (kA) of coils ``j_lo .. j_hi`` of the line. ``__call__(s)`` integrates one period
     T = p / v from s (the other coils idle) and returns S(X(T)) in the same layout.
+    ``build`` makes the diagram (default :func:`build_coupled_diagram`; same call).
     """
 
     def __init__(self, cfg: Config, v: float, mmf_kat: float, damping: float = 0.0,
-                 dof: int = 3, x0: float = 0.0, max_step: float | None = None):
+                 dof: int = 3, x0: float = 0.0, max_step: float | None = None, build=None):
         self.cfg, self.v, self.mmf_kat, self.damping, self.dof = cfg, v, mmf_kat, damping, dof
-        self.diagram, self.handles = build_coupled_diagram(cfg, v, mmf_kat, dof, damping=damping)
+        self.build = build_coupled_diagram if build is None else build
+        self.diagram, self.handles = self.build(cfg, v, mmf_kat, dof, damping=damping)
         model = self.handles.coils.model
         self.model, self.x0 = model, float(x0)
         self.pitch = model.line.pitch
@@ -150,10 +152,10 @@ class PeriodMap:
         self.j_lo, self.j_hi = min(lo), max(hi)
         if self.j_lo < 0 or self.j_hi + 1 >= model.line.n_coils:
             raise ValueError(f"x0 = {x0} m puts the coupling window off the line")
-        self.n_plant = N_STATE[dof]
+        self.n_plant = self.handles.plant.num_multibody_states()
         self.n_coils = self.j_hi - self.j_lo + 1
         nq = self.handles.plant.num_positions()
-        self.x_index, self.xdot_index = X_INDEX[dof], XDOT_INDEX[dof]
+        self.x_index, self.xdot_index = X_INDEX[dof], nq + X_INDEX[dof]
         self.fd_step = np.concatenate([np.full(nq, FD_STEP[0]),
                                        np.full(self.n_plant - nq, FD_STEP[1]),
                                        np.full(self.n_coils, FD_STEP[2])])

@@ -35,9 +35,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from maglev_drake.config import Config, ConfigError
-from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.dynamics.vehicle import paper_kinematics
 from maglev_drake.studies.floquet import (HEAVE_PITCH_Q, FloquetResult, check_point,
                                           fixed_step_config, floquet_modes)
 
@@ -123,7 +121,8 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
     skip : seconds left out of the fit at the start
     order : matrix-pencil model order (4: the two heave-pitch pairs)
     linear_limit : the fit ends where |dz| or l |dpitch| first exceeds this (m)
-    floquet : a :func:`floquet_modes` result at the same point (computed when None)
+    floquet : a :func:`floquet_modes` result at the same point (computed when None); its
+        period map's ``build`` makes the lengthened diagram (e.g. the suspended vehicle's)
     """
     check_point(cfg, v, mmf_kat, damping, dof)
     if not (np.isfinite(duration) and duration > skip + 3.0):
@@ -138,7 +137,7 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
     front = pmap.x0 + v * duration + max(model.scm_x) + (model.n_slots + 2) * pmap.pitch
     length = max(cfg.ground.track_length, front - model.line.x_first)
     long_cfg = cfg.replace(ground={"track_length": float(np.ceil(length))})
-    diagram, h = build_coupled_diagram(long_cfg, v, mmf_kat, dof, damping=damping)
+    diagram, h = pmap.build(long_cfg, v, mmf_kat, dof, damping=damping)
     if h.coils.model.line.x_first != model.line.x_first:
         raise RuntimeError("the lengthened line moved its coils")
     simulator = Simulator(diagram)
@@ -150,7 +149,6 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
     s[iz] += z_paper(kick_z)
     s[ip] += pitch_paper(kick_pitch)
     pmap.load(s, ctx, pctx, h.coils.GetMyMutableContextFromRoot(ctx))
-    ref = paper_kinematics(fl.orbit[:pmap.n_plant], dof)
     n = int(np.floor(duration / pmap.period + 1e-9))
     t = np.arange(n + 1) * pmap.period
     dz, dp = np.empty(n + 1), np.empty(n + 1)
@@ -158,8 +156,9 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
     for k in range(n + 1):
         if k:
             simulator.AdvanceTo(t[k])
-        kin = paper_kinematics(h.plant.GetPositionsAndVelocities(pctx), dof)
-        dz[k], dp[k] = float(kin.z) - float(ref.z), float(kin.pitch) - float(ref.pitch)
+        q = h.plant.GetPositions(pctx)
+        dz[k] = z_paper(q[iz]) - z_paper(fl.orbit[iz])
+        dp[k] = pitch_paper(q[ip]) - pitch_paper(fl.orbit[ip])
     lever = max(abs(x) for x in model.scm_x)
     modes, fit_end = fit_modes(t, dz, dp, pmap.period, skip, order, linear_limit, lever)
     return FreeVibration(t, dz, dp, modes, fit_end, fl, time.perf_counter() - t_wall)

@@ -197,6 +197,21 @@ def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, 
     ``table`` is the :class:`CouplingTable` of ``model``; ``scm_inputs`` the ``scm_currents``
     input (2n: kAt, kAt/s; default ``model.scm_inputs``).
     """
+    c, s = math.cos(pitch), math.sin(pitch)
+    x_k, z_k, xd_k, zd_k = [], [], [], []
+    for X in model.scm_x_list:
+        x_k.append(x + c * X)
+        z_k.append(z - s * X)
+        xd_k.append(x_dot - s * pitch_dot * X)
+        zd_k.append(z_dot - c * pitch_dot * X)
+    return evaluate_scms(model, table, i_ka, x_k, z_k, xd_k, zd_k, scm_inputs)
+
+
+def evaluate_scms(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x_k, z_k, xd_k,
+                  zd_k, scm_inputs=None) -> Evaluation:
+    """:func:`evaluate` for SCM positions and velocities given one by one (paper x, z down;
+    lists of n floats): the core of the body-pose form, and the form a vehicle whose SCMs ride
+    on bogies needs (:mod:`maglev_drake.dynamics.suspended_plant`)."""
     if scm_inputs is None:
         scm_inputs = model.scm_inputs
     n = model.n_scm
@@ -206,15 +221,13 @@ def evaluate(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x, z, 
     emf_scale[:, 1] = emf_scale[:, 0] * float(model.motional)
     emf_scale[:, 2] = scm_inputs[n:] * (-1.0 / model.par.L)
     line, n_s = model.line, model.n_slots
-    c, s = math.cos(pitch), math.sin(pitch)
-    j0, delta, zk, vel = [], [], [], []
-    for X in model.scm_x_list:
-        j, d = first_slot(line, x + c * X, model.cut)
+    j0, delta, zk, vel = [], [], z_k, []
+    for k in range(n):
+        j, d = first_slot(line, x_k[k], model.cut)
         j0.append(j)
         delta.append(d)
-        zk.append(z - s * X)
-        vel.append(x_dot - s * pitch_dot * X)
-        vel.append(z_dot - c * pitch_dot * X)
+        vel.append(xd_k[k])
+        vel.append(zd_k[k])
     J = np.add.outer(j0, model.slots)
     if model.offsets is None:
         g = table(delta, zk)                               # (n, m, [dM/dx, dM/dz, M])
@@ -343,13 +356,17 @@ class CoilCurrentSystem(LeafSystem):
     fast : evaluate with the compiled kernel :func:`maglev_drake.em.coupled_kernel.evaluate_fast`
         (the numpy :func:`evaluate` where a height leaves the coupling table, or with
         ``fast=False``)
+    kinematics : for a plant other than the car body of :mod:`maglev_drake.dynamics.vehicle`
+        (SCMs on bogies): an object with ``n_state``, ``n_v``, ``scm_motion(state)`` (four
+        lists: paper x, z, x_dot, z_dot of each SCM) and ``generalized_force(state, fz)``
+        (J^T F of both sides); evaluated by the numpy :func:`evaluate_scms`, dof=3 only
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, dof: int = 3, motional=None,
                  margin: float = MARGIN, x_first=None, coil_offsets=None, fast: bool = True,
-                 n_coils: int | None = None):
+                 n_coils: int | None = None, kinematics=None):
         super().__init__()
-        self.cfg, self.dof = cfg, dof
+        self.cfg, self.dof, self.kinematics = cfg, dof, kinematics
         self.model = coupled_model(cfg, mmf_kat, motional, margin, x_first, coil_offsets,
                                    n_coils)
         self.table = coupling_table(self.model.par, self.model.cut, self.model.n_slots)
@@ -360,7 +377,9 @@ class CoilCurrentSystem(LeafSystem):
         # scratch of the compiled 3-DOF path, overwritten by every call (never cached)
         self._f, self._tau = np.empty((n, 5)), np.empty(3)
         self._rate = np.empty(self.model.line.n_coils)
-        state = self._state_port = self.DeclareVectorInputPort("vehicle_state", N_STATE[dof])
+        n_state, n_v = ((N_STATE[dof], N_V[dof]) if kinematics is None
+                        else (kinematics.n_state, kinematics.n_v))
+        state = self._state_port = self.DeclareVectorInputPort("vehicle_state", n_state)
         scm = self._scm_port = self.DeclareVectorInputPort("scm_currents", 2 * n)
         self.DeclareContinuousState(self.model.line.n_coils)
         inputs = {state.ticket(), scm.ticket(), self.xc_ticket()}
@@ -368,7 +387,7 @@ class CoilCurrentSystem(LeafSystem):
             "coupled_evaluation",
             ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc), inputs)
         deps = {self._eval.ticket()}
-        self.DeclareVectorOutputPort("generalized_force", N_V[dof], self._calc_generalized_force,
+        self.DeclareVectorOutputPort("generalized_force", n_v, self._calc_generalized_force,
                                      inputs)
         self.DeclareVectorOutputPort(
             "scm_forces", 2 * n, lambda c, out: out.SetFromVector(
@@ -393,7 +412,7 @@ class CoilCurrentSystem(LeafSystem):
 
     @fast.setter
     def fast(self, fast: bool):
-        self._fast = bool(fast)
+        self._fast = bool(fast) and self.kinematics is None
         self._compiled3 = self._fast and self.dof == 3
         if self._compiled3:   # numba is imported only by a system that uses it
             from maglev_drake.em.coupled_kernel import evaluate_3dof
@@ -412,6 +431,9 @@ class CoilCurrentSystem(LeafSystem):
     def evaluate(self, state, i_ka, scm_inputs=None, fast=None) -> Evaluation:
         """:func:`evaluate` (or with ``fast``, default this system's choice, the compiled
         kernel) for a plant state, coil currents (kA) and ``scm_currents`` input."""
+        if self.kinematics is not None:
+            return evaluate_scms(self.model, self.table, i_ka,
+                                 *self.kinematics.scm_motion(state), scm_inputs)
         fast = self.fast if fast is None else fast
         motion = self.body_motion(state)[:6]
         if fast:
@@ -443,6 +465,10 @@ class CoilCurrentSystem(LeafSystem):
         state = self._state_port.Eval(context)
         i_ka = context.get_continuous_state_vector().CopyToVector()
         scm = self._scm_port.Eval(context) if self._scm_port.HasValue(context) else None
+        if self.kinematics is not None:
+            e = self.evaluate(state, i_ka, scm)
+            value.set_value((self.kinematics.generalized_force(state, e.fz), e))
+            return
         *motion, yaw = self.body_motion(state)
         if self.fast:   # the numpy reference where the kernel leaves its coupling table
             e = evaluate_compiled(self.model, self.table, self.kernel_args, i_ka, *motion, scm)

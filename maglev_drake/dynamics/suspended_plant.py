@@ -1,0 +1,198 @@
+"""The suspended vehicle in Drake: car body on bogies, wired to the coupled coil-current system.
+
+The MultibodyPlant (continuous, planar, 3-DOF body as :mod:`maglev_drake.dynamics.vehicle`):
+the car body (mass m_B, C.G. at body point (x_c, c_B), pitch inertia J_B of
+:mod:`maglev_drake.dynamics.suspension`) on the x -> z -> pitch joint chain; per bogie b a
+PrismaticJoint from the body frame at body point (X_b, 0, 0) along the body's z axis (Drake
+z up: coordinate s_b, paper offset d_b ~ -s_b) with the damper as the joint's damping c and a
+``PrismaticSpring`` of stiffness k, nominal position -d0_b = -P_b / k (the moving-frame
+model's natural offset: the bogie in the SCM plane at the design load), then with ``suspension.bogie_pitch`` a RevoluteJoint about y
+(relative pitch psi_b, a ``RevoluteSpring`` k_pitch when > 0) to the bogie body (mass m_b,
+pitch inertia J_b, C.G. at its centre); every mass and stiffness planar, i.e. both sides'
+(doubled). Gravity by the plant.
+
+SCM kinematics (:class:`SuspendedKinematics`, exact, Drake axes, theta the body's pitch,
+phi = theta + psi_b the bogie's, a_k = X_k - X_b):
+
+    x_k = x + X_b cos(theta) + s_b sin(theta) + a_k cos(phi)
+    z_k = z - X_b sin(theta) + s_b cos(theta) - a_k sin(phi)
+
+their rates by the chain rule, and the generalized force of the SCMs' vertical forces (world
+vertical, both sides) Q = 2 sum_k F_z,k dz_k/dq. The coupled coil system
+(:class:`maglev_drake.dynamics.systems.coil_current_system.CoilCurrentSystem` with
+``kinematics``) evaluates the coils from these SCM motions (numpy reference path).
+
+Differences from the moving-frame model of :mod:`maglev_drake.dynamics.suspension`: the spring
+acts along the body's z axis (the moving-frame model: the world vertical) and the bogie moves
+along x with its slider (s_b sin theta); with s_b ~ 0 at the trim both are second order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import (FixedOffsetFrame, PrismaticJoint, PrismaticSpring,
+                                    RevoluteJoint, RevoluteSpring, RotationalInertia,
+                                    SpatialInertia, default_model_instance)
+
+from maglev_drake.config import Config
+from maglev_drake.dynamics.frames import paper_to_drake, pitch_paper, z_paper
+from maglev_drake.dynamics.suspension import SuspendedVehicle
+from maglev_drake.dynamics.vehicle import _add_planar_body
+
+
+@dataclass(frozen=True)
+class SuspendedHandles:
+    """What :func:`add_suspended_vehicle` put into the plant: the body and its joints, per
+    bogie its body, its prismatic joint and (or None) its pitch joint."""
+
+    dof: int
+    body: object
+    joints: tuple
+    bogies: tuple
+    bogie_z: tuple
+    bogie_pitch: tuple
+
+
+def add_suspended_vehicle(builder, cfg: Config):
+    """Add the continuous plant of the module docstring; return ``(plant, SuspendedHandles)``."""
+    sv = SuspendedVehicle(cfg)
+    plant = builder.AddSystem(MultibodyPlant(time_step=0.0))
+    plant.set_name("plant")
+    plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -cfg.vehicle.gravity])
+    inst = default_model_instance()
+    body_inertia = SpatialInertia.MakeFromCentralInertia(
+        sv.m_body, paper_to_drake([sv.x_c, 0.0, sv.c_body]),
+        RotationalInertia(sv.j_body, sv.j_body, sv.j_body))
+    body, joints = _add_planar_body(plant, body_inertia, inst)
+    bogies, zj, pj = [], [], []
+    for b, xb in enumerate(sv.xb):
+        inertia = SpatialInertia.MakeFromCentralInertia(
+            sv.m_b, [0.0, 0.0, 0.0], RotationalInertia(sv.j_b, sv.j_b, sv.j_b))
+        bogie = plant.AddRigidBody(f"bogie_{b + 1}", inst, inertia)
+        attach = plant.AddFrame(FixedOffsetFrame(f"bogie_{b + 1}_attach", body.body_frame(),
+                                                 RigidTransform([float(xb), 0.0, 0.0])))
+        child = bogie
+        if sv.pitch_free:
+            child = plant.AddRigidBody(f"bogie_{b + 1}_slider", inst, SpatialInertia.Zero())
+        jz = plant.AddJoint(PrismaticJoint(f"bogie_{b + 1}_z", attach, child.body_frame(),
+                                           [0.0, 0.0, 1.0], damping=sv.c))
+        plant.AddForceElement(PrismaticSpring(jz, float(-sv.d0[b]), sv.k))
+        jp = None
+        if sv.pitch_free:
+            jp = plant.AddJoint(RevoluteJoint(f"bogie_{b + 1}_pitch", child.body_frame(),
+                                              bogie.body_frame(), [0.0, 1.0, 0.0]))
+            if sv.k_p > 0:
+                plant.AddForceElement(RevoluteSpring(jp, 0.0, sv.k_p))
+        bogies.append(bogie)
+        zj.append(jz)
+        pj.append(jp)
+    plant.Finalize()
+    assert [j.position_start() for j in joints] == [0, 1, 2]
+    return plant, SuspendedHandles(3, body, joints, tuple(bogies), tuple(zj), tuple(pj))
+
+
+class SuspendedKinematics:
+    """SCM motions and generalized forces of the suspended plant (module docstring).
+
+    ``n_state``, ``n_v`` are known from the config; the joints' state indices are bound by
+    :meth:`bind` once the plant is built."""
+
+    def __init__(self, cfg: Config):
+        self.sv = sv = SuspendedVehicle(cfg)
+        self.nq = 3 + sv.n_bogie * (2 if sv.pitch_free else 1)
+        self.n_state, self.n_v = 2 * self.nq, self.nq
+        self.arm = (sv.X - sv.xb[sv.bogie_of]).tolist()
+        self.xb = sv.xb[sv.bogie_of].tolist()
+        self.iz = self.ip = None
+
+    def bind(self, handles: SuspendedHandles) -> None:
+        """Per SCM, the position index of its bogie's slider and pitch joint (-1: none)."""
+        b = self.sv.bogie_of
+        self.iz = [handles.bogie_z[k].position_start() for k in b]
+        self.ip = [-1 if handles.bogie_pitch[k] is None else handles.bogie_pitch[k].position_start()
+                   for k in b]
+
+    def _terms(self, state):
+        q, v = state[:self.nq], state[self.nq:]
+        th, thd = q[2], v[2]
+        c, s = math.cos(th), math.sin(th)
+        for k, (a, xb) in enumerate(zip(self.arm, self.xb)):
+            sb, sbd = q[self.iz[k]], v[self.iz[k]]
+            psi, psid = (q[self.ip[k]], v[self.ip[k]]) if self.ip[k] >= 0 else (0.0, 0.0)
+            c2, s2 = math.cos(th + psi), math.sin(th + psi)
+            yield k, q, v, thd, c, s, a, xb, sb, sbd, psid, c2, s2
+
+    def scm_motion(self, state):
+        """Paper x, z (down), x_dot, z_dot of each SCM (four lists)."""
+        x_k, z_k, xd_k, zd_k = [], [], [], []
+        for k, q, v, thd, c, s, a, xb, sb, sbd, psid, c2, s2 in self._terms(state):
+            x_k.append(q[0] + xb * c + sb * s + a * c2)
+            z_k.append(z_paper(q[1] - xb * s + sb * c - a * s2))
+            xd_k.append(v[0] + (-xb * s + sb * c) * thd + sbd * s - a * s2 * (thd + psid))
+            zd_k.append(z_paper(v[1] + (-xb * c - sb * s) * thd + sbd * c
+                                - a * c2 * (thd + psid)))
+        return x_k, z_k, xd_k, zd_k
+
+    def generalized_force(self, state, fz):
+        """Q (n_v) of the SCMs' vertical forces ``fz`` (one side, paper sign), both sides."""
+        Q = np.zeros(self.n_v)
+        for k, q, v, thd, c, s, a, xb, sb, sbd, psid, c2, s2 in self._terms(state):
+            f = 2.0 * z_paper(float(fz[k]))          # Drake's upward force, both sides
+            Q[1] += f
+            Q[2] += f * (-xb * c - sb * s - a * c2)
+            Q[self.iz[k]] += f * c
+            if self.ip[k] >= 0:
+                Q[self.ip[k]] += f * (-a * c2)
+        return Q
+
+    def plant_state(self, handles: SuspendedHandles, q_paper, x=0.0, x_dot=0.0) -> np.ndarray:
+        """Plant state at rest (but x_dot) from the moving-frame coordinates ``q_paper`` of
+        :class:`maglev_drake.dynamics.suspension.SuspendedVehicle`, x at ``x``."""
+        sv = self.sv
+        qd = np.zeros(self.nq)
+        th = pitch_paper(q_paper[1])
+        qd[0], qd[1], qd[2] = x, z_paper(q_paper[0]), th
+        c, s = math.cos(th), math.sin(th)
+        for b, xb in enumerate(sv.xb):
+            bz = z_paper(q_paper[sv.iz[b]])                 # bogie centre, Drake z
+            qd[handles.bogie_z[b].position_start()] = (bz - qd[1] + xb * s) / c
+            if handles.bogie_pitch[b] is not None:
+                qd[handles.bogie_pitch[b].position_start()] = pitch_paper(q_paper[sv.iphi[b]]) - th
+        vel = np.zeros(self.nq)
+        vel[0] = x_dot
+        return np.concatenate([qd, vel])
+
+
+def build_suspended_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3,
+                                    motional=None, damping: float = 0.0, n_coils=None):
+    """The coupled diagram of :func:`maglev_drake.dynamics.builders.build_coupled_diagram`
+    with the suspended plant; return ``(diagram, CoupledHandles)`` (``vehicle``: the
+    :class:`SuspendedHandles`). 3-DOF body, no skyhook dampers."""
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from maglev_drake.dynamics.builders import CoupledHandles, _vehicle_with_force
+    from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
+
+    if dof != 3 or damping:
+        raise ValueError("the suspended coupled diagram is 3-DOF without skyhook dampers")
+    kin = SuspendedKinematics(cfg)
+    coils = CoilCurrentSystem(cfg, mmf_kat, 3, motional, n_coils=n_coils, kinematics=kin)
+    source = ConstantVectorSource(coils.model.scm_inputs)
+    source.set_name("scm_currents")
+
+    def add_plant(builder, cfg_, dof_):
+        plant, handles = add_suspended_vehicle(builder, cfg_)
+        kin.bind(handles)
+        return plant, handles
+
+    diagram, plant, vehicle = _vehicle_with_force(
+        cfg, 3, coils, "coil_currents",
+        ["scm_forces", "drag", "joule_power", "magnetic_energy", "scm_power"],
+        diagram_name="coupled_suspended", inputs={"scm_currents": source}, add_plant=add_plant)
+    return diagram, CoupledHandles(dof=3, v=float(v), plant=plant, vehicle=vehicle, coils=coils,
+                                   damper=None, scm_source=source)
