@@ -250,17 +250,36 @@ class SideResponse:
         f = -(sc.polarity[:, None] / self.L) * (ds + (1j * omega * m / self.v) * sc.phi[source])
         return relaxation_filter(f, self.a + 1j * omega / self.v, sc.h)
 
-    def response(self, omega, source: str = "z", motional: bool = True) -> np.ndarray:
-        """H^q(Omega) (..., n, n) per A^2 (N/m): -dF_z,l/dq_k, q = ``source`` ('z' or 'x')."""
+    def response(self, omega, source: str = "z", motional: bool = True,
+                 fast: bool = True) -> np.ndarray:
+        """H^q(Omega) (..., n, n) per A^2 (N/m): -dF_z,l/dq_k, q = ``source`` ('z' or 'x').
+
+        ``fast``: the compiled kernel of :mod:`maglev_drake.em.response_kernel` (the same
+        recursion and sums); False: the numpy reference through :meth:`currents`."""
         sc = self.sc
         om = np.asarray(omega, complex)
         stat = -sc.polarity * self._avg(self.i0 * sc.phi["zz" if source == "z" else "xz"])
         out = np.empty(om.shape + (sc.n_scm, sc.n_scm), complex)
         for idx, w in np.ndenumerate(om):
-            G = self.currents(w, source, motional)
-            out[idx] = -sc.polarity[:, None] * (G @ sc.phi["z"].T).T * (sc.h / sc.length)
+            if fast:
+                prod = self._wake_products(complex(w), source, motional)
+            else:
+                prod = (self.currents(w, source, motional) @ sc.phi["z"].T).T
+            out[idx] = -sc.polarity[:, None] * prod * (sc.h / sc.length)
             out[idx] += np.diag(stat)
         return out
+
+    def _wake_products(self, omega: complex, source: str, motional: bool) -> np.ndarray:
+        """sum_s G_k(s) M_z(s + X_l) (rows l) by the compiled kernel."""
+        from maglev_drake.em.response_kernel import filter_coefficients, wake_products
+
+        if source not in ("z", "x"):
+            raise ValueError(f"source must be 'z' or 'x', got {source!r}")
+        sc = self.sc
+        m = 1.0 if (motional or source == "x") else 0.0
+        coeff = filter_coefficients(self.a + 1j * omega / self.v, sc.h)
+        return wake_products(sc.phi["xz" if source == "z" else "xx"], sc.phi[source], sc.phi["z"],
+                             sc.polarity, 1.0 / self.L, 1j * omega * m / self.v, *coeff)
 
     def _first_order_power(self, omega: float, a) -> float:
         """D(Omega, a) of the module docstring (W per A^2)."""

@@ -109,3 +109,20 @@ def plot_design_map(ds: xr.Dataset, out) -> list[Path]:
     else:
         return []
     return [out / "design_map.png"]
+
+
+def plot_cures(rows: list[dict], speeds, path=None) -> Figure:
+    """Worst growth rate against speed for each cure of the report's table (sigma = 0 drawn)."""
+    fig = Figure(figsize=(9, 5.5), layout="constrained")
+    ax = fig.subplots()
+    for i, r in enumerate(rows):
+        s = np.array([np.nan if x is None else x for x in r["sigma_per_s"]])
+        ax.plot(speeds, s, "o-" if i else "s--", ms=4, color=f"C{i}", label=r["cure"])
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.set_xlabel("speed v (m/s)")
+    ax.set_ylabel(r"worst growth rate max $\sigma$ over the modes (1/s), > 0 grows")
+    ax.set_title("How to make the vehicle stable: the cures, 310 kAt")
+    ax.legend(fontsize=7, loc="best")
+    if path is not None:
+        fig.savefig(path, dpi=120)
+    return fig

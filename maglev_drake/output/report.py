@@ -345,6 +345,9 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
     from maglev_drake.output.report_stability import append_stability_section
 
     res["stability"] = append_stability_section(cfg, out, quick)
+    from maglev_drake.output.report_design import append_design_section
+
+    res["design"] = append_design_section(cfg, out, quick)
     res_path.write_text(to_json(res, indent=1))
     (out / "claims.json").write_text(to_json(claims, indent=1))
     _log("coupled-model sweep")

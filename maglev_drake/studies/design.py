@@ -27,7 +27,8 @@ spring deflection. Constraints (:class:`Constraints`, applied when the map is as
 changing them re-uses every point): height at 14 m/s inside a window (default 30-50 mm), drag
 at 14 m/s below a limit, geometry (the config is valid: SCMs do not overlap; the SCM windings
 inside the car length), static deflection within ``suspension.stroke``. A config the overlay
-makes invalid (e.g. overlapping SCMs) is an infeasible point, not an error.
+makes invalid (e.g. overlapping SCMs), or where the mode solver finds no root, is an
+infeasible point (``valid`` False, ``reason`` says why), not an error.
 
 Resumable like the sweep: every finished point is written atomically to
 ``DIR/points/<key>.json``, the key hashing everything the point depends on (format, package
@@ -53,7 +54,7 @@ import numpy as np
 from maglev_drake import __version__
 from maglev_drake.config import Config, ConfigError, bogie_centres
 
-POINT_FORMAT = 2  # 2: distinct mode roots (stability._distinct_modes)
+POINT_FORMAT = 3  # 2: distinct mode roots (stability._distinct_modes); 3: compiled H(Omega)
 V_REF = 14.0          # speed (m/s) of the height, drag and frequency columns
 KILL_SHARE = 10       # a killed map loses at most ~1/KILL_SHARE of its points
 MAX_POINTS = 100_000
@@ -278,7 +279,12 @@ def evaluate_point(base: Config, values: dict, speeds, mmf_kat: float) -> dict:
         return {"values": dict(values), "valid": False, "reason": str(e), "levitates": False,
                 "max_sigma_per_s": None, "wall_time_s": time.perf_counter() - t0}
     mmf = mmf_kat if mmf is None else mmf
-    ds = st.stability_map(cfg, speeds, [mmf])
+    try:
+        ds = st.stability_map(cfg, speeds, [mmf])
+    except RuntimeError as e:  # the mode solver found no root: recorded, not a crash
+        return {"values": realised(cfg, values, mmf), "valid": False, "reason": f"modes: {e}",
+                "levitates": False, "max_sigma_per_s": None, "mmf_kat": mmf,
+                "wall_time_s": time.perf_counter() - t0}
     sig = ds.sigma_per_s.isel(mmf=0).values          # (v, mode)
     zeta = ds.zeta.isel(mmf=0).values
     lev = ds.levitates.isel(mmf=0).values
@@ -366,13 +372,14 @@ def _tasks(base: Config, todo: list[dict], slots: int) -> list[list[dict]]:
 
 def _run_local(base, tasks, speeds, mmf, workers):
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    import multiprocessing
 
-    if workers == 1:
+    from maglev_drake.studies.sweep import _NoMainContext
+
+    if workers == 1 or len(tasks) == 1:
         for t in tasks:
             yield t, run_points(base, t, speeds, mmf)
         return
-    ctx = multiprocessing.get_context("forkserver")
+    ctx = _NoMainContext()  # forkserver workers that do not re-run an unguarded __main__
     ctx.set_forkserver_preload(["maglev_drake.studies.stability"])
     with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
         futs = {pool.submit(run_points, base, t, speeds, mmf): t for t in tasks}

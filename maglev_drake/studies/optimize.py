@@ -19,17 +19,19 @@ Dask cluster of the design maps in one batch) and is deterministic for a seed; i
 (no new dependency), where pymoo or optuna would add a dependency for the same derivative-free
 search. ``polish`` is off (its L-BFGS-B would difference the rounded variables).
 
-Default variables (:data:`DEFAULT_BOUNDS`, all rigid-vehicle, so the best design can be
-checked in the coupled Drake diagram): ``bogie_spacing`` 0.36-1.14 m, ``bogie_distance``
-1.6-2.6 m, ``ground.time_constant`` 10-50 ms, ``ground.lateral_gap`` 60-100 mm (rounded to
-1 mm in the optimiser: each gap is a coupling table of ~22 MB in the cache). Points are
-cached in ``DIR/points`` like a map, so a rerun with the same settings resumes.
+Default variables (:data:`DEFAULT_BOUNDS`; the suspension variables turn the secondary
+suspension on): ``bogie_spacing`` 0.36-1.14 m, ``ground.time_constant`` 10-50 ms,
+``suspension.k_z`` 100-1000 kN/m and ``suspension.c_z`` 0-30 kN s/m per bogie and side (the
+other ``[suspension]`` keys as configured). Any other named variable can be given with
+``--vary NAME=LO:HI`` (``ground.lateral_gap`` is rounded to 1 mm and ``scm_length`` to 5 mm
+there: each coupling geometry is a table of ~22 MB in the cache). Points are cached in
+``DIR/points`` like a map, so a rerun with the same settings resumes.
 
 Verification (:func:`verify`): the best design's free vibration in the coupled time-domain
 Drake diagram (:func:`maglev_drake.studies.free_vibration.free_vibration`) at the speed of its
-worst growth rate, the fitted sigma of every mode against the moving-frame prediction (10 %,
-or 0.01 1/s where |sigma| is small). A design with the secondary suspension cannot be checked
-so: the coupled Drake diagram has no bogies yet (reported as not verified).
+worst growth rate, the fitted sigma of the two least damped modes against the moving-frame
+prediction (10 %, or 0.01 1/s where |sigma| is small); a suspended design runs in the
+suspended diagram (:mod:`maglev_drake.studies.suspension_checks`).
 """
 
 from __future__ import annotations
@@ -42,8 +44,8 @@ import numpy as np
 from maglev_drake.config import Config, ConfigError
 from maglev_drake.studies import design as de
 
-DEFAULT_BOUNDS = {"bogie_spacing": (0.36, 1.14), "bogie_distance": (1.6, 2.6),
-                  "ground.time_constant": (0.010, 0.050), "ground.lateral_gap": (0.060, 0.100)}
+DEFAULT_BOUNDS = {"bogie_spacing": (0.36, 1.14), "ground.time_constant": (0.010, 0.050),
+                  "suspension.k_z": (1e5, 1e6), "suspension.c_z": (0.0, 3e4)}
 # rounding of variables the optimiser proposes (m): coupling geometries limited to a few
 ROUND = {"ground.lateral_gap": 1e-3, "scm_length": 5e-3}
 
@@ -188,25 +190,34 @@ def diagnose(cfg: Config, rec: dict, mmf: float, con: de.Constraints) -> dict:
 
 
 def verify(cfg: Config, rec: dict, mmf: float, duration: float) -> dict:
-    """Free vibration of the design in the coupled Drake diagram at its worst speed, fitted
-    sigma per mode against the moving-frame prediction (module docstring)."""
-    if cfg.suspension.enabled:
-        return {"done": False, "reason": "the coupled Drake diagram has no secondary "
-                                         "suspension yet: not checked in the time domain"}
+    """Free vibration of the design in the coupled Drake diagram at its worst speed: the
+    fitted sigma of the two least damped modes against the moving-frame prediction (10 %, or
+    0.01 1/s where |sigma| is small). A decaying design is run for at most skip + 5 / |sigma|
+    (it has decayed by e^-5 there, still far above the periodic orbit's shooting residual)."""
     from maglev_drake.studies.free_vibration import free_vibration
     from maglev_drake.studies.stability import harmonic_modes
 
     v = rec["v_max_sigma_mps"]
     pred = harmonic_modes(cfg, v, mmf)
-    fv = free_vibration(cfg, v, mmf, duration=duration)
+    least = sorted(sorted(pred, key=lambda m: -m["sigma_per_s"])[:2], key=lambda m: m["f_hz"])
+    skip = 2.0 if cfg.suspension.enabled else 0.5
+    slowest = max(m["sigma_per_s"] for m in least)
+    if slowest < 0:
+        duration = min(duration, skip + max(4.0, 5.0 / abs(slowest)))
+    if cfg.suspension.enabled:
+        from maglev_drake.studies.suspension_checks import suspended_free_vibration
+
+        fv = suspended_free_vibration(cfg, v, mmf, duration=duration, skip=skip)
+    else:
+        fv = free_vibration(cfg, v, mmf, duration=duration, skip=skip)
     rows = []
-    for p, f in zip(pred, fv.modes):
+    for p, f in zip(least, fv.modes):
         err = abs(f["sigma_per_s"] - p["sigma_per_s"])
         rows.append({"mode": p["mode"], "f_hz_predicted": p["f_hz"], "f_hz_fitted": f["f_hz"],
                      "sigma_predicted": p["sigma_per_s"], "sigma_fitted": f["sigma_per_s"],
                      "within_10pct": bool(err <= max(0.1 * abs(p["sigma_per_s"]), 0.01))})
     return {"done": True, "v_mps": v, "duration_s": duration, "modes": rows,
-            "agrees": bool(rows and all(r["within_10pct"] for r in rows)),
+            "agrees": bool(len(rows) == 2 and all(r["within_10pct"] for r in rows)),
             "fit_end_s": fv.fit_end_s}
 
 

@@ -321,8 +321,9 @@ def _deflated_root(Kfun, M, omega0: complex, found, maxit: int = 100):
     :func:`solve_mode` can fall into a root another start reached). Returns (Omega, vector)."""
     def g(w):
         d = np.linalg.det(Kfun(w) - w * w * M)
-        for f in found:
-            d /= (w - f) * (w + np.conj(f))
+        with np.errstate(divide="ignore", invalid="ignore"):  # on a found root: inf, caught
+            for f in found:
+                d /= (w - f) * (w + np.conj(f))
         return d
 
     w0, w1 = complex(omega0), complex(omega0) * (1 + 1e-3) + 1e-3j
@@ -336,6 +337,8 @@ def _deflated_root(Kfun, M, omega0: complex, found, maxit: int = 100):
             break
     else:
         raise RuntimeError(f"deflated mode iteration did not converge near Omega = {omega0}")
+    if not np.isfinite(w1):
+        raise RuntimeError(f"deflated mode iteration diverged from Omega = {omega0}")
     w1 = w1 if w1.real >= 0 else -np.conj(w1)
     lam, vec = scipy.linalg.eig(Kfun(w1), M)
     return w1, vec[:, int(np.argmin(np.abs(lam - w1 ** 2)))]
@@ -346,11 +349,28 @@ def _distinct_modes(Kfun, M, starts):
     start with the found ones deflated (:func:`_deflated_root`)."""
     found = []
     for w0 in starts:
-        w, vec = solve_mode(Kfun, M, w0)
-        if any(abs(w - f) <= 1e-6 * abs(f) for f, _ in found):
-            w, vec = _deflated_root(Kfun, M, w0, [f for f, _ in found])
+        try:
+            w, vec = solve_mode(Kfun, M, w0)
+            fresh = not any(abs(w - f) <= 1e-6 * abs(f) for f, _ in found)
+        except RuntimeError:
+            fresh = False
+        if not fresh:
+            w, vec = _deflated_roots(Kfun, M, w0, [f for f, _ in found])
         found.append((w, vec))
     return found
+
+
+def _deflated_roots(Kfun, M, w0, found):
+    """:func:`_deflated_root` from ``w0``, else from starts on the imaginary axis (a heavily
+    damped suspension makes a mode overdamped: its roots Omega = i alpha decay without
+    oscillating)."""
+    a = abs(w0)
+    for start in (w0, w0 * (1 + 0.5j), 1j * a, 0.5j * a, 2j * a, 0.2j * a):
+        try:
+            return _deflated_root(Kfun, M, start, found)
+        except RuntimeError:
+            continue
+    raise RuntimeError(f"no mode found near Omega = {w0} (deflated secant from 6 starts)")
 
 
 def _shape(vec, lever: float) -> dict:
