@@ -511,6 +511,7 @@ def _design(args) -> int:
     if n_points > de.MAX_POINTS:
         raise ConfigError("--vary", args.vary, f"gives {n_points} points: at most "
                                                f"{de.MAX_POINTS}")
+    _design_budget(cfg, axes, n_points, len(speeds), workers, args.scheduler)
     out = check_out_dir("--out", args.out)
     out.mkdir(parents=True, exist_ok=True)
     ds, summ = de.design_map(cfg, axes, speeds, mmf, con, out, workers, args.scheduler,
@@ -525,6 +526,18 @@ def _design(args) -> int:
         "none" if best is None else f"{best['values']}, max sigma "
         f"{best['max_sigma_per_s']:+.4f} 1/s, min zeta {best['min_zeta']:+.4f}"))
     return 0
+
+
+def _design_budget(cfg, axes, n_points, n_speeds, workers, scheduler):
+    """Refuse (exit 2) a map whose estimated wall time is over the budget."""
+    from maglev_drake.inputs import check_budget
+    from maglev_drake.studies.design import RATE_S, SUSPENDED_FACTOR
+
+    rate = RATE_S * (SUSPENDED_FACTOR if cfg.suspension.enabled or any(
+        n.startswith("suspension.") for n in axes) else 1.0)
+    check_budget("--vary", " ".join(f"{n}({len(v)})" for n, v in axes.items()),
+                 f"a design map of {n_points} points x {n_speeds} speeds",
+                 seconds=n_points * n_speeds * rate / (1 if scheduler else workers))
 
 
 def _emit(paths, obj, as_json: bool) -> bool:

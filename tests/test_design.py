@@ -116,6 +116,7 @@ def test_constraints_flag_each_limit():
     (["--vary", "scm_length=0.2:0.3:2", "--mmf", "-3"], "--mmf"),
     (["--vary", "scm_length=0.2:0.3:2", "--scheduler", "tcp://127.0.0.1:9"], "--scheduler"),
     (["--optimize", "--maxiter", "0"], "--maxiter"),
+    (["--optimize", "--seed", "-1"], "--seed"),
     (["--optimize", "--popsize", "1"], "--popsize"),
     (["--optimize", "--zeta-target", "1.5"], "--zeta-target"),
     (["--optimize", "--verify-duration", "2"], "--verify-duration"),
@@ -127,6 +128,14 @@ def test_bad_design_options_exit_2_naming_the_option(tmp_path, capsys, argv, opt
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and option in err[0], err
     assert not (tmp_path / "o").exists()
+
+
+def test_map_over_the_time_budget_exits_2(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("MAGLEV_DRAKE_MAX_WALL_S", "60")
+    assert main(["design", "--vary", "scm_length=0.2:0.3:50", "--vary",
+                 "ground.time_constant=0.01:0.05:50", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "--vary" in err and "limit" in err and not (tmp_path / "o").exists()
 
 
 def test_bad_out_exits_2(tmp_path, capsys):
@@ -156,3 +165,18 @@ def test_small_optimisation_is_confirmed_by_stability(tmp_path, capsys):
         t["v_mps"] == 14.0 for t in st["trim"]) else None
     assert z14 is None or abs(z14 - saved["best"]["z_14_mm"]) < 1e-6
     assert res["evaluations"] >= 6 and res["verification"]["done"] is False
+
+
+@pytest.mark.slow
+def test_dask_points_equal_local(ref_cfg, tmp_path):
+    """A map's points as Dask tasks: the same records as in-process (same code, bitwise)."""
+    from distributed import LocalCluster
+
+    pts = [{"ground.time_constant": 0.02}, {"ground.time_constant": 0.03}]
+    local = de.evaluate_many(ref_cfg, pts, [14.0, 20.0], 310.0, workers=1)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        remote = de.evaluate_many(ref_cfg, pts, [14.0, 20.0], 310.0,
+                                  scheduler=cluster.scheduler_address)
+    for a, b in zip(local, remote):
+        assert a["max_sigma_per_s"] == b["max_sigma_per_s"] and a["z_14_mm"] == b["z_14_mm"]

@@ -58,6 +58,10 @@ POINT_FORMAT = 3  # 2: distinct mode roots (stability._distinct_modes); 3: compi
 V_REF = 14.0          # speed (m/s) of the height, drag and frequency columns
 KILL_SHARE = 10       # a killed map loses at most ~1/KILL_SHARE of its points
 MAX_POINTS = 100_000
+# Core seconds per design point and speed (trim and modes; bench/bench_design.py, x ~2 for a
+# loaded machine) and the factor for the suspended vehicle (more modes, more H(Omega) calls).
+RATE_S = 0.1
+SUSPENDED_FACTOR = 4.0
 
 
 @dataclass(frozen=True)
