@@ -23,9 +23,10 @@ def _json(capsys):
 
 @pytest.mark.slow
 def test_map_point_equals_stability_worst_sigma(tmp_path, capsys):
-    """Issue 16's check: the 0.54 m point of the spacing map = stability's worst sigma."""
-    assert main(["design", "--vary", "bogie_spacing=0.30:1.20:16", "--v", "10:30:4",
-                 "--mmf", "310", "--out", str(tmp_path / "d"), "--json"]) == 0
+    """Issue 16's check: the 0.54 m point of the spacing map = stability's worst sigma (the
+    issue's map is 0.30:1.20:16, whose fifth point this is; the first five here)."""
+    assert main(["design", "--vary", "bogie_spacing=0.30:0.54:5", "--v", "10:30:4",
+                 "--mmf", "310", "--out", str(tmp_path / "d"), "--json", "--workers", "1"]) == 0
     summ = _json(capsys)
     pt = next(p for p in summ["points"] if p["values"]["bogie_spacing"] == 0.54)
     assert main(["stability", "--v", "10:30:4", "--mmf", "310", "--json"]) == 0
@@ -150,7 +151,7 @@ def test_small_optimisation_is_confirmed_by_stability(tmp_path, capsys):
     1e-3, the issue's check; the same code, so to rounding) and the height at 14 m/s."""
     out = tmp_path / "opt"
     assert main(["design", "--optimize", "--v", "10:30:10", "--mmf", "310", "--maxiter", "1",
-                 "--popsize", "2", "--verify-duration", "0",
+                 "--popsize", "2", "--verify-duration", "0", "--workers", "1",
                  "--vary", "bogie_spacing=0.5:1.0", "--vary", "bogie_distance=2.0:2.4",
                  "--vary", "ground.time_constant=0.02:0.03", "--out", str(out), "--json"]) == 0
     res = _json(capsys)

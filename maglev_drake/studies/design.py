@@ -40,6 +40,7 @@ worker builds each coupling table once.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -375,20 +376,36 @@ def _tasks(base: Config, todo: list[dict], slots: int) -> list[list[dict]]:
 
 
 def _run_local(base, tasks, speeds, mmf, workers):
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    from maglev_drake.studies.sweep import _NoMainContext
+    from concurrent.futures import as_completed
 
     if workers == 1 or len(tasks) == 1:
         for t in tasks:
             yield t, run_points(base, t, speeds, mmf)
         return
-    ctx = _NoMainContext()  # forkserver workers that do not re-run an unguarded __main__
-    ctx.set_forkserver_preload(["maglev_drake.studies.stability"])
-    with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
-        futs = {pool.submit(run_points, base, t, speeds, mmf): t for t in tasks}
+    pool = _pool(workers)
+    futs = {pool.submit(run_points, base, t, speeds, mmf): t for t in tasks}
+    try:
         for fut in as_completed(futs):
             yield futs[fut], fut.result()
+    finally:
+        for fut in futs:
+            fut.cancel()
+
+
+@functools.lru_cache(maxsize=1)
+def _pool(workers: int):
+    """One pool of local worker processes per process, kept for every map and optimiser
+    generation (pure numpy workers: nothing leaks; shut down at exit)."""
+    import atexit
+    from concurrent.futures import ProcessPoolExecutor
+
+    from maglev_drake.studies.sweep import _NoMainContext
+
+    ctx = _NoMainContext()  # forkserver workers that do not re-run an unguarded __main__
+    ctx.set_forkserver_preload(["maglev_drake.studies.stability"])
+    pool = ProcessPoolExecutor(workers, mp_context=ctx)
+    atexit.register(pool.shutdown, cancel_futures=True)
+    return pool
 
 
 def _run_dask(base, tasks, speeds, mmf, scheduler):
