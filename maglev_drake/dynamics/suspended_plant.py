@@ -3,13 +3,13 @@
 The MultibodyPlant (continuous, planar, 3-DOF body as :mod:`maglev_drake.dynamics.vehicle`):
 the car body (mass m_B, C.G. at body point (x_c, c_B), pitch inertia J_B of
 :mod:`maglev_drake.dynamics.suspension`) on the x -> z -> pitch joint chain; per bogie b a
-PrismaticJoint from the body frame at body point (X_b, 0, 0) along the body's z axis (Drake
-z up: coordinate s_b, paper offset d_b ~ -s_b) with the damper as the joint's damping c and a
-``PrismaticSpring`` of stiffness k, nominal position -d0_b = -P_b / k (the moving-frame
-model's natural offset: the bogie in the SCM plane at the design load), then with ``suspension.bogie_pitch`` a RevoluteJoint about y
-(relative pitch psi_b, a ``RevoluteSpring`` k_pitch when > 0) to the bogie body (mass m_b,
-pitch inertia J_b, C.G. at its centre); every mass and stiffness planar, i.e. both sides'
-(doubled). Gravity by the plant.
+PrismaticJoint from the body frame at body point (X_b, 0, 0) along the body's z axis (Drake z
+up: coordinate s_b, paper offset d_b ~ -s_b) with the damper as the joint's damping c and a
+``PrismaticSpring`` of stiffness k, nominal position -d0_b = -P_b / k (the moving-frame model's
+natural offset: the bogie in the SCM plane at the design load), then with
+``suspension.bogie_pitch`` a RevoluteJoint about y (relative pitch psi_b, a ``RevoluteSpring``
+k_pitch when > 0) to the bogie body (mass m_b, pitch inertia J_b, C.G. at its centre); every
+mass and stiffness planar, i.e. both sides' (doubled). Gravity by the plant.
 
 SCM kinematics (:class:`SuspendedKinematics`, exact, Drake axes, theta the body's pitch,
 phi = theta + psi_b the bogie's, a_k = X_k - X_b):

@@ -21,12 +21,13 @@ x is free and carries no force: the longitudinal momentum m x' + a(theta) theta'
 (c_B cos theta - x_c sin theta) - sin theta sum m_b X_b) is conserved, dx = -(a/m) dtheta, and
 the reduced mass matrix is the Schur complement M_qq - a a^T / m.
 
-Springs: offset d_b = z_b - (z - X_b sin theta) of the bogie centre from its attachment
-point on the body, potential (1/2) k (d_b - d0_b)^2 + (1/2) k_pitch (phi_b - theta)^2, damper
-force c d_b' (linearised: C_s = c g_b g_b^T, g_b = dd_b/dq). The natural offset d0_b = P_b/k
-(P_b the spring's share of the body weight, level body: :meth:`SuspendedVehicle.static_loads`)
-puts the bogie centres, hence the SCMs, in the body's SCM plane at the design load, as on the
-rigid vehicle; the static deflection is P_b / k. Gravity: V = -m_B g z_C - sum m_b g z_b, z_C = z - x_c sin theta + c_B cos theta.
+Springs: offset d_b = z_b - (z - X_b sin theta) of the bogie centre from its attachment point
+on the body, potential (1/2) k (d_b - d0_b)^2 + (1/2) k_pitch (phi_b - theta)^2, damper force c
+d_b' (linearised: C_s = c g_b g_b^T, g_b = dd_b/dq). The natural offset d0_b = P_b/k (P_b the
+spring's share of the body weight, level body: :meth:`SuspendedVehicle.static_loads`) puts the
+bogie centres, hence the SCMs, in the body's SCM plane at the design load, as on the rigid
+vehicle; the static deflection is P_b / k. Gravity: V = -m_B g z_C - sum m_b g z_b, z_C = z -
+x_c sin theta + c_B cos theta.
 
 Generalized forces Q (> 0 pushes q up the axis, i.e. down for heights) from the SCM forces
 F_k per side (paper sign, levitation < 0): Q = 2 B_z^T F + Q_gravity + Q_spring, B_z = dz_k/dq;

@@ -4,13 +4,14 @@
 and the figure of :mod:`maglev_drake.output.plots_design`).
 
 :func:`stage_design` evaluates the cures of the report's table at 310 kAt over 10-30 m/s (the
-rigid reference; the ideal skyhook at each SCM with the smallest c for zeta >= 2 %; SCM
-spacing 1.08 m; tau = 15 ms with 0.90 m spacing; the reference secondary suspension with and
-without its dampers; the optimum of a small ``design --optimize`` run, checked in the coupled
-Drake diagram), each with its margin (worst growth rate) and costs (height and drag at
-14 m/s, spring static deflection, mean damper power in steady running from the periodic orbit
-of the coupled Drake diagram), the figure of worst sigma against speed, and the plain
-recommendation the numbers support (:func:`recommendation`).
+rigid reference; the ideal skyhook at each SCM with the smallest c for zeta >= 2 %; SCM spacing
+1.08 m; tau = 15 ms with 0.90 m spacing; the reference secondary suspension with and without
+its dampers; the optimum of a small ``design --optimize`` run over the default variables,
+checked in the coupled Drake diagram; with ``quick`` a rigid two-variable smoke run), each with
+its margin (worst growth rate) and costs (height and drag at 14 m/s, spring static deflection,
+mean damper power in steady running from the periodic orbit of the coupled Drake diagram), the
+figure of worst sigma against speed, and the plain recommendation the numbers support
+(:func:`recommendation`).
 :func:`append_design_section` writes them to ``out/design/`` and appends the section to the
 report.
 """
@@ -144,8 +145,10 @@ def stage_design(cfg: Config, out: Path, quick: bool = False) -> dict:
     rows.insert(1, _evaluate_cure(cfg, f"ideal skyhook c = {sky:.0f} N s/m at each SCM "
                                   f"(zeta >= {100 * ZETA_MIN:g} %)", {}, sky, speeds, power))
     settings = QUICK_OPT if quick else OPT
-    opt = op.optimize(cfg, dict(op.DEFAULT_BOUNDS), speeds[::2], MMF, de.Constraints(),
-                      settings, out / "optimize", de.default_workers())
+    bounds = ({k: op.DEFAULT_BOUNDS[k] for k in ("bogie_spacing", "ground.time_constant")}
+              if quick else dict(op.DEFAULT_BOUNDS))     # --quick: a smoke test, rigid
+    opt = op.optimize(cfg, bounds, speeds[::2], MMF, de.Constraints(), settings,
+                      out / "optimize", 1 if quick else de.default_workers())
     op.write_design(cfg, opt, out / "optimize")
     best = opt["best"]["values"]
     rows.append(_evaluate_cure(cfg, "optimum of design --optimize: " + ", ".join(
@@ -200,7 +203,8 @@ def section_lines(res: dict) -> list[str]:
              "and the mean power the dampers take in steady running at 14 m/s (the coil "
              "ripple, from the periodic orbit of the coupled Drake diagram). The bogies' mass "
              "is part of the vehicle's (redistributed, none added).", "",
-             "| cure | max σ (1/s) | min ζ (%) | first levitating speed (m/s) | z at 14 m/s (mm) | "
+             "| cure | max σ (1/s) | min ζ (%) | first levitating speed (m/s) | "
+             "z at 14 m/s (mm) | "
              "drag at 14 m/s (N) | static deflection (mm) | damper power at 14 m/s (W) |",
              "|---|---|---|---|---|---|---|---|"]
     for r in res["cures"]:
