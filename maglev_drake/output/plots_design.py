@@ -113,7 +113,7 @@ def plot_design_map(ds: xr.Dataset, out) -> list[Path]:
 
 def plot_cures(rows: list[dict], speeds, path=None) -> Figure:
     """Worst growth rate against speed for each cure of the report's table (sigma = 0 drawn)."""
-    fig = Figure(figsize=(9, 5.5), layout="constrained")
+    fig = Figure(figsize=(9, 7.5), layout="constrained")
     ax = fig.subplots()
     for i, r in enumerate(rows):
         s = np.array([np.nan if x is None else x for x in r["sigma_per_s"]])
@@ -122,7 +122,7 @@ def plot_cures(rows: list[dict], speeds, path=None) -> Figure:
     ax.set_xlabel("speed v (m/s)")
     ax.set_ylabel(r"worst growth rate max $\sigma$ over the modes (1/s), > 0 grows")
     ax.set_title("How to make the vehicle stable: the cures, 310 kAt")
-    ax.legend(fontsize=7, loc="best")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12))  # below the axes
     if path is not None:
         fig.savefig(path, dpi=120)
     return fig
