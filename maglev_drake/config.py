@@ -183,8 +183,12 @@ class Config:
         return dataclasses.asdict(self)
 
     def digest(self, *sections: str) -> str:
-        """Stable hash of the named sections (all when none are named)."""
+        """Stable hash of the named sections (all when none are named; a disabled
+        ``[suspension]``, on which no result depends, is left out, so the digests of
+        configurations from before the section existed stay as they were)."""
         data = self.to_dict()
+        if not self.suspension.enabled and not sections:
+            data.pop("suspension")
         keep = {k: data[k] for k in (sections or data)}
         return hashlib.sha256(json.dumps(keep, sort_keys=True, allow_nan=False).encode()).hexdigest()[:16]
 

@@ -118,3 +118,13 @@ def test_bad_suspension_config_exits_2(tmp_path, capsys):
     assert main(["stability", "--config", str(p), "--v", "14"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "suspension.k_z" in err[0]
+
+
+def test_digest_ignores_a_disabled_suspension(ref_cfg):
+    """No result depends on a disabled [suspension]: the digest (sweep and design keys) does
+    not either; enabled, every key counts."""
+    off = ref_cfg.replace(suspension={"k_z": 3e5})
+    assert off.digest() == ref_cfg.digest()
+    on = ref_cfg.replace(suspension={"enabled": True})
+    assert on.digest() != ref_cfg.digest()
+    assert on.replace(suspension={"k_z": 3e5}).digest() != on.digest()
