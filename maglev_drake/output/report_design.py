@@ -235,3 +235,8 @@ def append_design_section(cfg: Config, out: Path, quick: bool = False) -> dict:
     with open(Path(out) / "report.md", "a") as f:
         f.write("\n".join(section_lines(res)))
     return res
+
+
+def design_section(cfg: Config, out: Path, res: dict, quick: bool) -> None:
+    """The report's section hook (``report.SECTIONS``): numbers into ``res["design"]``."""
+    res["design"] = append_design_section(cfg, out, quick)
