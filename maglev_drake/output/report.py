@@ -160,6 +160,12 @@ def _stability(cfg: Config, out: Path, res: dict, quick: bool) -> None:
     res["stability"] = append_stability_section(cfg, out, quick)
 
 
+def _design(cfg: Config, out: Path, res: dict, quick: bool) -> None:
+    from maglev_drake.output.report_design import design_section
+
+    design_section(cfg, out, res, quick)
+
+
 def _coupled_sweep(cfg: Config, out: Path, res: dict, quick: bool) -> None:
     from maglev_drake.output.report_coupled_sweep import append_coupled_sweep
 
@@ -173,6 +179,7 @@ def _coupled_sweep(cfg: Config, out: Path, res: dict, quick: bool) -> None:
 SECTIONS = [
     ("animation, ride comfort and scenarios", _scenarios),
     ("electromechanical stability (H(Omega), map, onset, damping)", _stability),
+    ("how to make the vehicle stable (design study)", _design),
     ("coupled-model sweep", _coupled_sweep),
     ("the whole run (landing wheels, speed profile, bifurcation)", report_whole_run.section),
 ]

@@ -139,6 +139,10 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     key.update(names or {})
     if model not in MODELS:
         raise ConfigError(key["model"], model, f"must be one of {MODELS}")
+    if cfg.suspension.enabled:
+        raise ConfigError("suspension.enabled", True, "time-domain runs model the rigid vehicle "
+                          "only; the suspended vehicle is in stability, design and modes "
+                          "--model coupled")
     check_damping(key["damping"], damping)
     if damping > 0 and model != "coupled":
         raise ConfigError(key["damping"], damping,
