@@ -128,3 +128,19 @@ def test_digest_ignores_a_disabled_suspension(ref_cfg):
     on = ref_cfg.replace(suspension={"enabled": True})
     assert on.digest() != ref_cfg.digest()
     assert on.replace(suspension={"k_z": 3e5}).digest() != on.digest()
+
+
+@pytest.mark.parametrize("command", [["simulate", "--duration", "0.1", "--out", "r.nc"],
+                                     ["sweep", "--v", "14", "--mmf", "310", "--z0-mm",
+                                      "40:40:1", "--out", "o"]])
+def test_time_domain_runs_refuse_an_enabled_suspension(tmp_path, capsys, command):
+    """simulate and sweep model the rigid vehicle: an enabled [suspension] is refused before
+    any work, in one line naming the key, not silently ignored."""
+    from maglev_drake.cli import main
+
+    p = tmp_path / "s.toml"
+    p.write_text("[suspension]\nenabled = true\n")
+    *head, out = command
+    assert main([*head, str(tmp_path / out), "--config", str(p)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "suspension.enabled" in err[0]

@@ -131,18 +131,15 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     ``names`` maps a parameter to the name the caller shows (e.g. ``{"v": "--v"}``).
     Raises :class:`ConfigError` for the first bad input.
     """
-    from maglev_drake.inputs import (check_budget, check_duration, check_mmf, check_speed,
-                                     check_z0)
+    from maglev_drake.inputs import (check_budget, check_duration, check_mmf,
+                                     check_rigid_vehicle, check_speed, check_z0)
 
     key = {k: k for k in ("model", "dof", "v", "mmf_kat", "z0_mm", "duration", "accuracy",
                           "damping")}
     key.update(names or {})
     if model not in MODELS:
         raise ConfigError(key["model"], model, f"must be one of {MODELS}")
-    if cfg.suspension.enabled:
-        raise ConfigError("suspension.enabled", True, "time-domain runs model the rigid vehicle "
-                          "only; the suspended vehicle is in stability, design and modes "
-                          "--model coupled")
+    check_rigid_vehicle(cfg)
     check_damping(key["damping"], damping)
     if damping > 0 and model != "coupled":
         raise ConfigError(key["damping"], damping,
