@@ -325,8 +325,9 @@ def _modal_hz(cfg, args):
         return None
 
 
-def _simulate_args(p):
-    p.add_argument("--model", choices=["table", "coupled", "mean"], default="table")
+def _run_case_args(p, model: str, profile_note: str):
+    """The options of one run that simulate and animate share."""
+    p.add_argument("--model", choices=["table", "coupled", "mean"], default=model)
     p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
     p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
     p.add_argument("--z0-mm", type=float, default=None,
@@ -335,7 +336,11 @@ def _simulate_args(p):
     p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
     p.add_argument("--profile", default=None, metavar="T:V,...",
                    help="coupled model: prescribed speed, piecewise linear (s:m/s), e.g. "
-                        "0:0,6:14,14:14,20:0 (docs/guide/whole-run.md)")
+                        "0:0,6:14,14:14,20:0" + profile_note)
+
+
+def _simulate_args(p):
+    _run_case_args(p, "table", " (docs/guide/whole-run.md)")
     p.add_argument("--dof", type=int, choices=[3, 6], default=3)
     p.add_argument("--damping", type=float, default=0.0,
                    help="skyhook damping c per SCM position and side, N s/m (coupled only)")
@@ -443,16 +448,7 @@ def _read_run_record(key: str, path, cfg):
 
 
 def _animate_args(p):
-    p.add_argument("--model", choices=["table", "coupled", "mean"], default="coupled")
-    p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
-    p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
-    p.add_argument("--z0-mm", type=float, default=None,
-                   help="initial height z(0), mm (down; default 40, a --profile run: at rest "
-                        "on its wheels)")
-    p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
-    p.add_argument("--profile", default=None, metavar="T:V,...",
-                   help="coupled model: prescribed speed, piecewise linear (s:m/s), e.g. "
-                        "0:0,6:14,14:14,20:0: the whole run, wheels included")
+    _run_case_args(p, "coupled", ": the whole run, wheels included")
     p.add_argument("--from", dest="from_", default=None, metavar="RUN.nc",
                    help="replay a saved run (simulate --out) instead of simulating")
     p.add_argument("--scale", type=float, default=None,
