@@ -119,6 +119,17 @@ def fixed_step_config(period: float, max_step: float | None = None):
                               use_error_control=False)
 
 
+def period_window(model, scm_x, x0: float, spare: int = 0) -> tuple[int, int]:
+    """First and last coil any SCM window reaches while the body moves one pitch from ``x0``
+    (``spare`` more coils at each end); ValueError where that leaves the line."""
+    lo = min(first_slot(model.line, x0 + X, model.cut)[0] for X in scm_x) - spare
+    hi = max(first_slot(model.line, x0 + X + model.line.pitch, model.cut)[0]
+             for X in scm_x) + model.n_slots - 1 + spare
+    if lo < 0 or hi + 1 >= model.line.n_coils:
+        raise ValueError(f"x0 = {x0} m puts the coupling window off the line")
+    return lo, hi
+
+
 class PeriodMap:
     """The coupled diagram's one-period map with the coil-index shift, on the reduced state.
 
@@ -144,14 +155,7 @@ class PeriodMap:
         self.plant_context = self.handles.plant.GetMyMutableContextFromRoot(self.context)
         self.coil_context = self.handles.coils.GetMyMutableContextFromRoot(self.context)
         # coils any SCM window reaches during [0, T] (the body moves one pitch)
-        lo, hi = [], []
-        for X in model.scm_x:
-            lo.append(first_slot(model.line, x0 + X, model.cut)[0])
-            hi.append(first_slot(model.line, x0 + X + self.pitch, model.cut)[0]
-                      + model.n_slots - 1)
-        self.j_lo, self.j_hi = min(lo), max(hi)
-        if self.j_lo < 0 or self.j_hi + 1 >= model.line.n_coils:
-            raise ValueError(f"x0 = {x0} m puts the coupling window off the line")
+        self.j_lo, self.j_hi = period_window(model, model.scm_x, x0)
         self.n_plant = self.handles.plant.num_multibody_states()
         self.n_coils = self.j_hi - self.j_lo + 1
         nq = self.handles.plant.num_positions()

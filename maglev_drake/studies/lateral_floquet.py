@@ -35,9 +35,8 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.two_side_builder import build_two_side_diagram
-from maglev_drake.em.coil_window import first_slot
 from maglev_drake.studies.floquet import (FD_STEP, TRIVIAL, PeriodMap, exponents,
-                                          fixed_step_config, periodic_orbit)
+                                          fixed_step_config, period_window, periodic_orbit)
 from maglev_drake.studies.lateral_stability import LATERAL
 
 # plant state indices (RpyFloatingJoint: q = [roll, pitch, yaw, x, y, z], v = [w, v])
@@ -64,14 +63,8 @@ class TwoSidePeriodMap:
         self.context = self.simulator.get_mutable_context()
         self.pctx = self.handles.plant.GetMyMutableContextFromRoot(self.context)
         self.cctx = self.handles.coils.GetMyMutableContextFromRoot(self.context)
-        lo, hi = [], []
-        for X in model.points[0, :, 0]:
-            lo.append(first_slot(model.line, x0 + X, model.cut)[0])
-            hi.append(first_slot(model.line, x0 + X + self.pitch, model.cut)[0]
-                      + model.n_slots - 1)
-        self.j_lo, self.j_hi = min(lo) - 1, max(hi)     # yaw moves the SCMs by mm: one spare
-        if self.j_lo < 0 or self.j_hi + 1 >= model.line.n_coils:
-            raise ValueError(f"x0 = {x0} m puts the coupling window off the line")
+        # yaw moves the SCMs by mm: one spare coil
+        self.j_lo, self.j_hi = period_window(model, model.points[0, :, 0], x0, spare=1)
         self.nc = self.j_hi - self.j_lo + 1
         self.n_mesh = model.mesh.n_mesh
         self.runs = 0
