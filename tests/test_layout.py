@@ -1,7 +1,13 @@
-"""The package's one-way data flow, read from the imports of every module (no code is run).
+"""The package's one-way data flow and its function sizes, read from the source (no code is run).
 
 Layers, in the order data flows: config -> em -> dynamics -> studies -> output -> cli. A module
-may import its own layer and those before it; ``em`` never imports Drake.
+may import its own layer and those before it; ``em`` never imports Drake. Two layers have a
+finer order (:func:`_level`): in the config layer ``config`` (and the package ``__init__``)
+comes before ``speed_profile`` and ``inputs``, which build on it; in dynamics the physics
+modules (frames, vehicle, the levitation models, the plants) come before the LeafSystems of
+``systems/``, which come before the diagram builders (``*builder*`` modules). Every import
+counts, module-level and deferred (inside a function) alike, and the graph of all of them has
+no cycle. No function or method is over :data:`MAX_LINES` lines (``def`` to its last line).
 """
 
 import ast
@@ -11,6 +17,7 @@ import pytest
 
 PKG = Path(__file__).resolve().parents[1] / "maglev_drake"
 LAYERS = ["config", "em", "dynamics", "studies", "output", "cli"]
+MAX_LINES = 60
 
 
 def _layer(module: str) -> str:
@@ -62,16 +69,60 @@ def test_every_module_is_in_a_layer():
         assert _layer(_module_name(path)) in LAYERS
 
 
+MODULE_NAMES = {_module_name(p) for p in MODULES}
+
+
+def _resolve(name: str) -> str:
+    """The package module an imported name lives in (``a.b.func`` -> ``a.b``)."""
+    while name not in MODULE_NAMES and "." in name:
+        name = name.rpartition(".")[0]
+    return name
+
+
+def _level(module: str) -> tuple[int, int]:
+    """(layer, rank inside the layer) of a package module; imports may not go to a higher one."""
+    layer, parts = _layer(module), module.split(".")
+    rank = 0
+    if layer == "config":
+        rank = 0 if module in ("maglev_drake", "maglev_drake.config") else 1
+    elif layer == "dynamics" and len(parts) > 2:
+        rank = 1 if parts[2] == "systems" else 2 if "builder" in parts[-1] else 0
+    return LAYERS.index(layer), rank
+
+
+def _package_imports(path: Path):
+    """(line, module) of every import of a package module by ``path``, itself left out."""
+    own = _module_name(path)
+    for line, name in _imports(path):
+        if name.split(".")[0] == "maglev_drake" and (mod := _resolve(name)) != own:
+            yield line, mod
+
+
 @pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(PKG)))
 def test_imports_flow_one_way(path):
-    own = LAYERS.index(_layer(_module_name(path)))
-    for line, name in _imports(path):
-        if name.split(".")[0] != "maglev_drake" or name == "maglev_drake.__version__":
-            continue
-        other = _layer(name)
-        assert LAYERS.index(other) <= own, (
-            f"{path.relative_to(PKG)}:{line} imports {name} ({other} comes after "
-            f"{_layer(_module_name(path))})")
+    own = _module_name(path)
+    for line, mod in _package_imports(path):
+        assert _level(mod) <= _level(own), (
+            f"{path.relative_to(PKG)}:{line} imports {mod} (level {_level(mod)} comes after "
+            f"{_level(own)} (layer, rank))")
+
+
+def test_the_finer_order_is_seen():
+    """The ranks inside a layer, and a deferred import up them (inside a function) is seen."""
+    assert _level("maglev_drake") == _level("maglev_drake.config") \
+        < _level("maglev_drake.speed_profile") == _level("maglev_drake.inputs")
+    assert (_level("maglev_drake.dynamics.vehicle")
+            < _level("maglev_drake.dynamics.systems.coil_current_system")
+            < _level("maglev_drake.dynamics.builders")
+            == _level("maglev_drake.dynamics.two_side_builder"))
+    assert _level("maglev_drake.dynamics.builders") < _level("maglev_drake.studies.simulate")
+    src = ("def build():\n    from maglev_drake.dynamics.builders import _vehicle_with_force\n"
+           "    from ..speed_profile import SpeedProfile\n")
+    mods = [_resolve(n) for _, n in _imports_in(src, "maglev_drake.dynamics")]
+    assert mods[0] == "maglev_drake.dynamics.builders"
+    assert _level(mods[0]) > _level("maglev_drake.dynamics.suspended_plant")
+    assert "maglev_drake.speed_profile" in mods
+    assert _level("maglev_drake.speed_profile") > _level("maglev_drake.config")
 
 
 @pytest.mark.parametrize("path", sorted((PKG / "em").rglob("*.py")),
@@ -88,18 +139,6 @@ def test_a_violation_is_seen():
     assert "maglev_drake.output.plots_sweep" in names
     assert "maglev_drake.output.report" in names
     assert all(LAYERS.index(_layer(n)) > LAYERS.index("studies") for n in names)
-
-
-def _output_graph():
-    """Sibling imports inside ``output/`` (module-level and deferred alike): name -> set of names."""
-    graph = {}
-    for path in sorted((PKG / "output").glob("*.py")):
-        mod = _module_name(path)
-        graph[mod] = {n for _, n in _imports(path)
-                      if n.startswith("maglev_drake.output.") and n != mod}
-    for mod in graph:   # `from maglev_drake.output.report import x` names x too: keep modules
-        graph[mod] = {n if n in graph else n.rpartition(".")[0] for n in graph[mod]} & set(graph)
-    return graph
 
 
 def _cycle(graph):
@@ -124,15 +163,45 @@ def _cycle(graph):
     return None
 
 
-def test_output_has_no_import_cycle():
-    """The report and its sections share :mod:`maglev_drake.output.claims`; none imports back."""
-    graph = _output_graph()
-    assert "maglev_drake.output.claims" in graph["maglev_drake.output.report_coupled_sweep"]
-    assert _cycle(graph) is None, " -> ".join(_cycle(graph))
-
-
 def test_an_import_cycle_is_seen():
     """The cycle finder itself, on the circle the report and its sections had."""
     graph = {"r": {"s", "c"}, "s": {"r"}, "c": set()}
     assert _cycle(graph) == ["r", "s", "r"]
     assert _cycle({"r": {"s", "c"}, "s": {"c"}, "c": set()}) is None
+
+
+def _package_graph():
+    """Every import inside the package (module-level and deferred): module -> set of modules."""
+    return {_module_name(p): {mod for _, mod in _package_imports(p)} for p in MODULES}
+
+
+def test_package_has_no_import_cycle():
+    """No module imports, directly or through others, a module that imports it back."""
+    graph = _package_graph()
+    assert "maglev_drake.config" in graph["maglev_drake.speed_profile"]   # the graph is read,
+    assert "maglev_drake.output.claims" in graph["maglev_drake.output.report_coupled_sweep"]
+    cycle = _cycle(graph)
+    assert cycle is None, " -> ".join(cycle)
+
+
+def _long_functions(source: str, limit: int = MAX_LINES):
+    """(name, first line, lines) of every function or method of ``source`` over ``limit`` lines."""
+    return [(node.name, node.lineno, node.end_lineno - node.lineno + 1)
+            for node in ast.walk(ast.parse(source))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and node.end_lineno - node.lineno + 1 > limit]
+
+
+def test_no_function_over_the_limit():
+    long = [f"{p.relative_to(PKG)}:{line} {name} ({n} lines)" for p in MODULES
+            for name, line, n in _long_functions(p.read_text())]
+    assert not long, f"over {MAX_LINES} lines: " + "; ".join(long)
+
+
+def test_a_long_function_is_seen():
+    """The checker itself: a 61-line method (nested in a class) is seen, a 60-line one is not."""
+    def source(n_body):
+        return "class A:\n    def f(self):\n" + "        x = 1\n" * n_body + "\n"
+
+    assert _long_functions(source(60)) == [("f", 2, 61)]
+    assert _long_functions(source(59)) == []
