@@ -487,11 +487,37 @@ def validate(cfg: Config) -> None:
         check_speed(f"numerics.speeds[{i}]", sp, cfg)
     _validate_landing_wheels(cfg)
     if cfg.profile.points:
-        from maglev_drake.speed_profile import SpeedProfile
-
-        SpeedProfile.from_points("profile.points", cfg.profile.points, cfg)
+        check_profile_points("profile.points", cfg.profile.points, cfg)
     _validate_suspension(cfg)
 
+
+
+# A speed profile's breakpoints (maglev_drake.speed_profile): at most this many, and segments
+# no shorter than the acceleration ramp the profile spreads each corner over (s)
+PROFILE_MAX_POINTS = 1000
+PROFILE_RAMP_S = 0.02
+
+
+def check_profile_points(key: str, points, cfg: Config) -> tuple[tuple, tuple]:
+    """``(t, v)`` of speed-profile breakpoints ``[(t s, v m/s), ...]``: 2 to
+    :data:`PROFILE_MAX_POINTS`, finite, t from 0 s by steps >= :data:`PROFILE_RAMP_S`,
+    0 <= v <= :func:`speed_limit`; else :class:`ConfigError` naming ``key``."""
+    try:
+        pts = [(float(a), float(b)) for a, b in points]
+    except (TypeError, ValueError):
+        raise ConfigError(key, points, "must be a list of (t s, v m/s) pairs") from None
+    if not 2 <= len(pts) <= PROFILE_MAX_POINTS:
+        raise ConfigError(key, points, f"must have 2 to {PROFILE_MAX_POINTS} breakpoints")
+    t, v = (np.array(c) for c in zip(*pts))
+    lim = speed_limit(cfg)
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+        raise ConfigError(key, points, "must be finite numbers")
+    if t[0] != 0 or np.any(np.diff(t) < PROFILE_RAMP_S):
+        raise ConfigError(key, points, f"times must start at 0 s and increase by at least "
+                                       f"{PROFILE_RAMP_S:g} s")
+    if np.any(v < 0) or np.any(v > lim):
+        raise ConfigError(key, points, f"speeds must lie in [0, {lim:g}] m/s")
+    return tuple(t.tolist()), tuple(v.tolist())
 
 # The coupled model's fixed RK5 step (studies.run_settings.INTEGRATOR) must resolve the tyre
 # mode: omega h <= this with omega = sqrt(2 n_x k / m) (all wheels of both sides on the track)

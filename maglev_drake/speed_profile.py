@@ -3,15 +3,18 @@
 Breakpoints (t_i, v_i), t_0 = 0 < t_1 < ..., v_i >= 0, joined linearly: v(t) is piecewise
 linear, its acceleration piecewise constant (0 after the last breakpoint, where v holds its
 last value). The model follows it with each jump of the acceleration spread over a linear ramp
-of :data:`RAMP_S` centred on its breakpoint (a jerk-limited corner): a fixed-step integrator
-whose step ends at a breakpoint would otherwise see the jump at a float-rounded time on the
-wrong side and lose b_1 h Delta a of speed (9e-4 m/s at 5 ms and 2 m/s^2, measured). Outside the
-ramps the speed is exactly the piecewise-linear v; inside, it rounds the corner by at most
-Delta a RAMP_S / 8 (2.5 mm/s at 1 m/s^2). :meth:`SpeedProfile.acceleration` and
-:meth:`SpeedProfile.speed` are this smoothed profile; the distance s(t) = int_0^t v is that of the
-piecewise-linear one (they differ by Delta a RAMP_S^2 / 24 per corner, micrometres).
+of :data:`maglev_drake.config.PROFILE_RAMP_S` centred on its breakpoint (a jerk-limited
+corner): a fixed-step integrator whose step ends at a breakpoint would otherwise see the jump at
+a float-rounded time on the wrong side and lose b_1 h Delta a of speed (9e-4 m/s at 5 ms and
+2 m/s^2, measured). Outside the ramps the speed is exactly the piecewise-linear v; inside, it
+rounds the corner by at most Delta a PROFILE_RAMP_S / 8 (2.5 mm/s at 1 m/s^2).
+:meth:`SpeedProfile.acceleration` and :meth:`SpeedProfile.speed` are this smoothed profile; the
+distance s(t) = int_0^t v is that of the piecewise-linear one (they differ by
+Delta a PROFILE_RAMP_S^2 / 24 per corner, micrometres).
 The CLI form is ``T:V,T:V,...`` (s and m/s), e.g. ``0:0,6:14,14:14,20:0``; the config form
-``profile.points = [[0, 0], [6, 14], ...]``.
+``profile.points = [[0, 0], [6, 14], ...]``. Both are checked by
+:func:`maglev_drake.config.check_profile_points` (config validates ``profile.points`` on load
+and never imports this module).
 
 How the coupled model follows it (:mod:`maglev_drake.dynamics.builders`): a feed-forward
 longitudinal force m a(t) on the body's x joint. The body's x momentum obeys m x_cg'' = F_x
@@ -28,11 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from maglev_drake.config import Config, ConfigError, speed_limit
-
-MAX_POINTS = 1000
-# width (s) of the acceleration ramp at each corner of the profile; also its shortest segment
-RAMP_S = 0.02
+from maglev_drake.config import PROFILE_RAMP_S, Config, ConfigError, check_profile_points
 
 
 @dataclass(frozen=True)
@@ -45,22 +44,7 @@ class SpeedProfile:
     @classmethod
     def from_points(cls, key: str, points, cfg: Config) -> "SpeedProfile":
         """Checked breakpoints ``[(t, v), ...]``; :class:`ConfigError` naming ``key``."""
-        try:
-            pts = [(float(a), float(b)) for a, b in points]
-        except (TypeError, ValueError):
-            raise ConfigError(key, points, "must be a list of (t s, v m/s) pairs") from None
-        if not 2 <= len(pts) <= MAX_POINTS:
-            raise ConfigError(key, points, f"must have 2 to {MAX_POINTS} breakpoints")
-        t, v = (np.array(c) for c in zip(*pts))
-        lim = speed_limit(cfg)
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-            raise ConfigError(key, points, "must be finite numbers")
-        if t[0] != 0 or np.any(np.diff(t) < RAMP_S):
-            raise ConfigError(key, points, f"times must start at 0 s and increase by at least "
-                                           f"{RAMP_S:g} s")
-        if np.any(v < 0) or np.any(v > lim):
-            raise ConfigError(key, points, f"speeds must lie in [0, {lim:g}] m/s")
-        return cls(tuple(t.tolist()), tuple(v.tolist()))
+        return cls(*check_profile_points(key, points, cfg))
 
     @classmethod
     def parse(cls, key: str, text: str, cfg: Config) -> "SpeedProfile":
@@ -96,7 +80,7 @@ class SpeedProfile:
         t_b, Delta a ((tau + w/2)^2 / 2w - max(tau, 0)) for |tau| = |t - t_b| < w/2."""
         t = np.asarray(t, float)
         v = np.interp(t, self.t, self.v)
-        w = RAMP_S
+        w = PROFILE_RAMP_S
         for tb, da in zip(*self._corners()):
             tau = t - tb
             inside = np.abs(tau) < 0.5 * w
@@ -105,12 +89,12 @@ class SpeedProfile:
         return v
 
     def acceleration(self, t):
-        """a(t) (m/s^2) of the smoothed profile: each jump a linear ramp over RAMP_S."""
+        """a(t) (m/s^2) of the smoothed profile: each jump a linear ramp over PROFILE_RAMP_S."""
         t = np.asarray(t, float)
         tt, slope = self._slopes()
         a = np.full(t.shape, slope[0])
         for tb, da in zip(*self._corners()):
-            a = a + da * np.clip((t - tb) / RAMP_S + 0.5, 0.0, 1.0)
+            a = a + da * np.clip((t - tb) / PROFILE_RAMP_S + 0.5, 0.0, 1.0)
         return a
 
     def distance(self, t):
@@ -127,6 +111,7 @@ class SpeedProfile:
         """(times, forces) of the feed-forward force m a(t) on [0, duration], exact under a
         first-order hold: the ends of every ramp, and the interval's ends."""
         tb, _ = self._corners()
-        knots = np.concatenate([[0.0], tb - 0.5 * RAMP_S, tb + 0.5 * RAMP_S, [duration]])
+        half = 0.5 * PROFILE_RAMP_S
+        knots = np.concatenate([[0.0], tb - half, tb + half, [duration]])
         knots = np.unique(np.clip(knots, 0.0, duration))
         return knots, mass * self.acceleration(knots)

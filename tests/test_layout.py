@@ -178,7 +178,7 @@ def _package_graph():
 def test_package_has_no_import_cycle():
     """No module imports, directly or through others, a module that imports it back."""
     graph = _package_graph()
-    assert "maglev_drake.config" in graph["maglev_drake.speed_profile"]   # the graph is read,
+    assert "maglev_drake.config" in graph["maglev_drake.speed_profile"]   # the graph is read
     assert "maglev_drake.output.claims" in graph["maglev_drake.output.report_coupled_sweep"]
     cycle = _cycle(graph)
     assert cycle is None, " -> ".join(cycle)

@@ -20,7 +20,8 @@ phi = theta + psi_b the bogie's, a_k = X_k - X_b):
 their rates by the chain rule, and the generalized force of the SCMs' vertical forces (world
 vertical, both sides) Q = 2 sum_k F_z,k dz_k/dq. The coupled coil system
 (:class:`maglev_drake.dynamics.systems.coil_current_system.CoilCurrentSystem` with
-``kinematics``) evaluates the coils from these SCM motions (numpy reference path).
+``kinematics``) evaluates the coils from these SCM motions (numpy reference path); the diagram
+that wires them is :mod:`maglev_drake.dynamics.suspended_builder`'s.
 
 Differences from the moving-frame model of :mod:`maglev_drake.dynamics.suspension`: the spring
 acts along the body's z axis (the moving-frame model: the world vertical) and the bogie moves
@@ -166,33 +167,3 @@ class SuspendedKinematics:
         vel = np.zeros(self.nq)
         vel[0] = x_dot
         return np.concatenate([qd, vel])
-
-
-def build_suspended_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3,
-                                    motional=None, damping: float = 0.0, n_coils=None):
-    """The coupled diagram of :func:`maglev_drake.dynamics.builders.build_coupled_diagram`
-    with the suspended plant; return ``(diagram, CoupledHandles)`` (``vehicle``: the
-    :class:`SuspendedHandles`). 3-DOF body, no skyhook dampers."""
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    from maglev_drake.dynamics.builders import CoupledHandles, _vehicle_with_force
-    from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
-
-    if dof != 3 or damping:
-        raise ValueError("the suspended coupled diagram is 3-DOF without skyhook dampers")
-    kin = SuspendedKinematics(cfg)
-    coils = CoilCurrentSystem(cfg, mmf_kat, 3, motional, n_coils=n_coils, kinematics=kin)
-    source = ConstantVectorSource(coils.model.scm_inputs)
-    source.set_name("scm_currents")
-
-    def add_plant(builder, cfg_, dof_):
-        plant, handles = add_suspended_vehicle(builder, cfg_)
-        kin.bind(handles)
-        return plant, handles
-
-    diagram, plant, vehicle = _vehicle_with_force(
-        cfg, 3, coils, "coil_currents",
-        ["scm_forces", "drag", "joule_power", "magnetic_energy", "scm_power"],
-        diagram_name="coupled_suspended", inputs={"scm_currents": source}, add_plant=add_plant)
-    return diagram, CoupledHandles(dof=3, v=float(v), plant=plant, vehicle=vehicle, coils=coils,
-                                   damper=None, scm_source=source)

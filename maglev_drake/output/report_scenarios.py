@@ -39,7 +39,8 @@ def _f(x, scale=1.0, fmt="{:.2f}"):
 
 def _quench(cfg: Config, out: Path, quick: bool) -> tuple[dict, list[str]]:
     from maglev_drake.output.plots_scenarios import plot_quench
-    from maglev_drake.studies.scenarios import quench_study, quench_trim
+    from maglev_drake.studies.quench_runs import quench_study
+    from maglev_drake.studies.scenarios import quench_trim
 
     b = BEAT_CASE
     t_q = 2.0

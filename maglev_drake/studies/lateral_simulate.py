@@ -66,7 +66,7 @@ def recorder(cfg: Config, coils, coil0: int):
     from maglev_drake.dynamics.systems.two_side_coil_current_system import generalized_force
     from maglev_drake.dynamics.vehicle import paper_kinematics
     from maglev_drake.em.two_side_circuit import joule_power
-    from maglev_drake.studies.simulate import _hermite
+    from maglev_drake.studies.step_log import hermite_step
 
     model = coils.model
     ns = model.n_state
@@ -82,7 +82,7 @@ def recorder(cfg: Config, coils, coil0: int):
         for i in range(len(t)):
             q = seg[i]
             r = (t[i] - t_log[q]) / (t_log[q + 1] - t_log[q])
-            i_ka = _hermite(x_log, xd_log, t_log, q, r)[coil0:coil0 + ns]
+            i_ka = hermite_step(x_log, xd_log, t_log, q, r)[coil0:coil0 + ns]
             e = coils.evaluate(ps[i], i_ka)
             fz[i] = e.forces[..., 2].ravel()
             tau[i] = generalized_force(e)

@@ -8,7 +8,9 @@ seconds), fed to the coil-current system's ``scm_currents`` input by
 mean height and pitch before (the 2 s before t_q) and after (the last ``settle_s`` of the record,
 once the current has decayed), the peak heave and pitch excursions from the pre-quench means,
 whether an SCM touched down (the run then stops, status ``"touchdown"``), and the peak change
-of the drag (reported as a positive force, -F_x of both sides) from its pre-quench mean.
+of the drag (reported as a positive force, -F_x of both sides) from its pre-quench mean. The runs
+of every single-SCM quench are :func:`maglev_drake.studies.quench_runs.quench_study`'s (this
+module imports no run loop, so that the runs can import its parsers).
 
 **Irregularity** (``simulate --coil-offsets-mm SIGMA[:SEED]`` or ``--coil-offsets FILE.csv``):
 each ground coil j of the line is shifted vertically by delta_j (paper z down), drawn
@@ -173,21 +175,6 @@ def quench_metrics(ds, t_q: float, settle_s: float = 3.0) -> dict:
         d_b = float(d[before].mean())
         k = int(np.argmax(np.abs(d[after] - d_b)))
         out.update(drag_mean_before_n=-d_b, peak_drag_change_n=-float(d[after][k] - d_b))
-    return out
-
-
-def quench_study(cfg: Config, v: float = 14.0, mmf_kat: float = 310.0, z0_mm: float = 40.0,
-                 t_q: float = 2.0, tau: float = QUENCH_TAU_S, duration: float = 7.0):
-    """Each single-SCM quench (k = 1..n, both sides) of the coupled model: list of
-    (:func:`quench_metrics` with ``scm``, the run's Dataset)."""
-    from maglev_drake.studies.simulate import simulate
-
-    out = []
-    for k in range(1, len(cfg.vehicle.scm_x) + 1):
-        r = simulate(cfg, "coupled", v, mmf_kat, z0_mm, duration, quench=Quench(k, t_q, tau))
-        settle = min(2.0, max(0.5, duration - t_q - 6 * tau))
-        out.append(({"scm": k, "tau_s": tau, "message": r.message,
-                     **quench_metrics(r.dataset, t_q, settle)}, r.dataset))
     return out
 
 

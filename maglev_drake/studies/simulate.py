@@ -60,6 +60,7 @@ from scipy.optimize import brentq
 
 from maglev_drake.studies import spectra
 from maglev_drake.studies.comfort import comfort_indices
+from maglev_drake.studies.step_log import hermite_step
 from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.config import Config, ConfigError, check_damping
 from maglev_drake.em.force_tables import save_atomic, table_for
@@ -292,7 +293,7 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None, scm_inputs=Non
                              model.par.R, fz, fx, p_scm, joule, i2)
         for i in range(done, len(t)):   # a height outside the coupling table: the reference
             h = (t[i] - t_log[seg[i]]) / (t_log[seg[i] + 1] - t_log[seg[i]])
-            i_ka = _hermite(x_log, xd_log, t_log, seg[i], h)[coil0:coil0 + model.line.n_coils]
+            i_ka = hermite_step(x_log, xd_log, t_log, seg[i], h)[coil0:coil0 + model.line.n_coils]
             e = evaluate(model, table, i_ka, *col[i], scm_inputs=u[i])
             fz[i], fx[i] = e.fz, e.fx
             i2[i] = KA * KA * np.sum(i_ka * i_ka)
@@ -314,13 +315,6 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None, scm_inputs=Non
         return np.concatenate([fz, fz], axis=1), tau, extra
 
     return record
-
-
-def _hermite(x_log, xd_log, t_log, q, r):
-    """Cubic Hermite of the logged states on step q at fraction r."""
-    h = t_log[q + 1] - t_log[q]
-    return ((2 * r ** 3 - 3 * r ** 2 + 1) * x_log[q] + (r ** 3 - 2 * r ** 2 + r) * h * xd_log[q]
-            + (-2 * r ** 3 + 3 * r ** 2) * x_log[q + 1] + (r ** 3 - r ** 2) * h * xd_log[q + 1])
 
 
 def _plant_index(m: _Model):
