@@ -374,8 +374,20 @@ def validate(cfg: Config) -> None:
     Each key's own range is checked first, then the rules relating two keys (their errors
     name both). The bounds are generous: they refuse only values no vehicle of this model has.
     """
-    v, s, g, w, n = cfg.vehicle, cfg.scm, cfg.ground, cfg.guide_wheels, cfg.numerics
-    # ---- each key on its own
+    _check_vehicle_keys(cfg.vehicle)
+    _check_coil_keys(cfg.scm, cfg.ground)
+    _check_wheel_and_numerics_keys(cfg.guide_wheels, cfg.numerics)
+    _check_vehicle_rules(cfg.vehicle, cfg.scm)
+    _check_guideway_rules(cfg)
+    _check_numerics_rules(cfg)
+    _validate_landing_wheels(cfg)
+    if cfg.profile.points:
+        check_profile_points("profile.points", cfg.profile.points, cfg)
+    _validate_suspension(cfg)
+
+
+def _check_vehicle_keys(v: VehicleConfig) -> None:
+    """The [vehicle] keys, each on its own."""
     _within("vehicle.mass", v.mass, 0, 1e6, "kg")
     for i, j in enumerate(v.inertia):
         _within(f"vehicle.inertia[{i}]", j, 0, 1e12, "kg m^2")
@@ -391,6 +403,10 @@ def validate(cfg: Config) -> None:
         _bounded(f"vehicle.scm_x[{i}]", x, 100)
     if any(p not in (1, -1) for p in v.polarity):
         raise ConfigError("vehicle.polarity", v.polarity, "each entry must be +1 or -1")
+
+
+def _check_coil_keys(s: SCMCoilConfig, g: GroundCoilConfig) -> None:
+    """The [scm] and [ground] keys, each on its own."""
     for key, val in (("scm.length", s.length), ("scm.height", s.height)):
         _within(key, val, 0, 10, "m")
     for key, hi in (("pitch", 100), ("loop_length", 100), ("loop_height", 10),
@@ -400,6 +416,10 @@ def validate(cfg: Config) -> None:
     _within("ground.loop_separation", g.loop_separation, 0, 10, "m", lo_open=False)
     _within("ground.turns", g.turns, 1, 10_000, lo_open=False)
     _within("ground.inductance", g.inductance, 0, 1e3, "H (0 = Grover formula)", lo_open=False)
+
+
+def _check_wheel_and_numerics_keys(w: GuideWheelConfig, n: NumericsConfig) -> None:
+    """The [guide_wheels] and [numerics] keys, each on its own."""
     _within("guide_wheels.lateral_stiffness", w.lateral_stiffness, 0, 1e12, "N/m")
     _within("guide_wheels.lateral_damping", w.lateral_damping, 0, 1e12, "N s/m", lo_open=False)
     for axis in ("x", "y", "z"):
@@ -420,7 +440,10 @@ def validate(cfg: Config) -> None:
     _distinct("numerics.mmfs_kat", list(n.mmfs_kat))
     for i, m in enumerate(n.mmfs_kat):
         check_mmf(f"numerics.mmfs_kat[{i}]", m)
-    # ---- rules relating keys: the error names the key and the others involved
+
+
+def _check_vehicle_rules(v: VehicleConfig, s: SCMCoilConfig) -> None:
+    """Rules relating vehicle keys: a rigid body's inertia, one polarity per SCM, no overlap."""
     jx, jy, jz = v.inertia
     if not (jx + jy >= jz and jy + jz >= jx and jz + jx >= jy):
         raise ConfigError("vehicle.inertia", v.inertia, "principal moments of a rigid body "
@@ -438,6 +461,11 @@ def validate(cfg: Config) -> None:
         raise ConfigError("scm.length", s.length,
                           f"SCMs overlap: must be < the smallest SCM spacing {gaps.min():.3f} m",
                           {"vehicle.scm_x": v.scm_x})
+
+
+def _check_guideway_rules(cfg: Config) -> None:
+    """Rules relating the coil geometry, the track, the vehicle and its guide wheels."""
+    v, g, w = cfg.vehicle, cfg.ground, cfg.guide_wheels
     if not 2 * g.loop_zc - g.loop_height >= 2 * g.wire_radius:  # em/inductance.py's test
         raise ConfigError("ground.loop_separation", g.loop_separation,
                           f"conductors overlap: must be >= 2 * ground.wire_radius = "
@@ -460,6 +488,13 @@ def validate(cfg: Config) -> None:
     if not (len(w.x) == len(w.y) == len(w.z) and 3 <= len(w.x) <= 64):
         raise ConfigError("guide_wheels.x", w.x, "x, y, z must have the same length, 3 to 64",
                           {"guide_wheels.y": w.y, "guide_wheels.z": w.z})
+
+
+def _check_numerics_rules(cfg: Config) -> None:
+    """Rules relating the numerics to the coils and the vehicle: grid reach, kernel step and
+    span, harmonics, the speed rule."""
+    v, s, g, n = cfg.vehicle, cfg.scm, cfg.ground, cfg.numerics
+    zg = np.asarray(n.z_grid_mm)
     reach_mm = 1e3 * (g.loop_zc + 0.5 * g.loop_height)
     if zg[-1] > reach_mm:
         raise ConfigError("numerics.z_grid_mm", n.z_grid_mm,
@@ -471,7 +506,7 @@ def validate(cfg: Config) -> None:
         raise ConfigError("numerics.kernel_step", n.kernel_step,
                           f"must be <= ground.pitch/100 = {g.pitch / 100:.4g} m",
                           {"ground.pitch": g.pitch})
-    need = max(xs) - min(xs) + s.length + g.loop_length
+    need = max(v.scm_x) - min(v.scm_x) + s.length + g.loop_length
     if n.kernel_span < need:
         raise ConfigError("numerics.kernel_span", n.kernel_span,
                           f"must be >= vehicle length + SCM + loop length = {need:.2f} m",
@@ -485,11 +520,6 @@ def validate(cfg: Config) -> None:
         if not sp > 0:
             raise ConfigError(f"numerics.speeds[{i}]", sp, "must be > 0 m/s")
         check_speed(f"numerics.speeds[{i}]", sp, cfg)
-    _validate_landing_wheels(cfg)
-    if cfg.profile.points:
-        check_profile_points("profile.points", cfg.profile.points, cfg)
-    _validate_suspension(cfg)
-
 
 
 # A speed profile's breakpoints (maglev_drake.speed_profile): at most this many, and segments
