@@ -90,7 +90,15 @@ def _modes_row(name, modes):
 
 
 def section_lines(res: dict) -> list[str]:
-    h, mp, cure = res["headline"], res["map"], res["cure"]
+    """The stability section of the report: the headline trim, H(Omega) and modes, the power
+    balance of each mode, the stability map and the skyhook cure (markdown lines)."""
+    h = res["headline"]
+    return (_headline_lines(h) + _frequency_lines(h) + _energy_lines(h) + _map_lines(res)
+            + _cure_lines(res, h["v_mps"], h["mmf_kat"]))
+
+
+def _headline_lines(h: dict) -> list[str]:
+    """The trims at the headline point and H(0), H(2 pi f_h) per side."""
     v, mmf = h["v_mps"], h["mmf_kat"]
     tr, pt = h["trim"], h["paper_trim"]
     f_h = h["f_h_hz"]
@@ -109,34 +117,50 @@ def section_lines(res: dict) -> list[str]:
     lines += ["", f"H(2π·{f_h:g} Hz): stiffness Re H (kN/m), in brackets the damping Im H/Ω "
               "(N s/m, > 0 dissipates):", ""]
     lines += _mat(h["H_f"], 2 * np.pi * f_h)
+    return lines
+
+
+def _frequency_lines(h: dict) -> list[str]:
+    """The modes' frequencies and growth of each model (paper, mean force, H variants)."""
     qs, mf = h["quasi_static_hz"], h["mean_force_hz"]
-    lines += ["", "| model | f1 (Hz) | σ1 (1/s) | ζ1 (%) | f2 (Hz) | σ2 (1/s) | ζ2 (%) |",
-              "|---|---|---|---|---|---|---|",
-              "| paper (quasi-static) | 2.0 | – | – | 2.4 | – | – |",
-              f"| mean-force model (uniform-height tables) | {mf[0]:.4f} | 0 | 0 | {mf[1]:.4f} | 0 | 0 |",
-              f"| quasi-static 4×4 Re H(0) at the coupled trim | {qs[0]:.4f} | 0 | 0 | {qs[1]:.4f} | 0 | 0 |"]
+    lines = ["", "| model | f1 (Hz) | σ1 (1/s) | ζ1 (%) | f2 (Hz) | σ2 (1/s) | ζ2 (%) |",
+             "|---|---|---|---|---|---|---|",
+             "| paper (quasi-static) | 2.0 | – | – | 2.4 | – | – |",
+             f"| mean-force model (uniform-height tables) | {mf[0]:.4f} | 0 | 0 | {mf[1]:.4f} | 0 | 0 |",
+             f"| quasi-static 4×4 Re H(0) at the coupled trim | {qs[0]:.4f} | 0 | 0 | {qs[1]:.4f} | 0 | 0 |"]
     labels = {"full": "H(Ω), all effects", "no_wake": "H(Ω) without the wake (diagonal only)",
               "no_lag": "without lag: H(0) at every Ω", "no_surge": "H(Ω) without surge (x fixed)"}
     lines += [_modes_row(labels[k], h["modes"][k]) for k in ("full", "no_wake", "no_lag",
                                                               "no_surge")]
+    return lines
+
+
+def _energy_lines(h: dict) -> list[str]:
+    """The power balance of each mode's heave/pitch motion."""
     e = h["energy"]
-    lines += ["", "Power balance of each mode's heave/pitch motion (both sides, per m² of the "
-              "normalised shape; `oscillation_energy`):", "",
-              "| mode | fed = Δpropulsion − ΔJoule (W) | −(Ω/2) Im aᴴHa (W) | own currents (W) | "
-              "wake (W) | σ = fed/2E (1/s) | σ of the mode (1/s) |", "|---|---|---|---|---|---|---|"]
+    lines = ["", "Power balance of each mode's heave/pitch motion (both sides, per m² of the "
+             "normalised shape; `oscillation_energy`):", "",
+             "| mode | fed = Δpropulsion − ΔJoule (W) | −(Ω/2) Im aᴴHa (W) | own currents (W) | "
+             "wake (W) | σ = fed/2E (1/s) | σ of the mode (1/s) |", "|---|---|---|---|---|---|---|"]
     for n, (en, md) in enumerate(zip(e, h["modes"]["no_surge"]), start=1):
         lines.append(f"| {n} | {en['fed_balance']:.5g} | {en['fed_force']:.5g} | "
                      f"{en['fed_self']:.4g} | {en['fed_wake']:.4g} | {en['sigma_energy']:+.4f} | "
                      f"{md['sigma_per_s']:+.4f} |")
-    lines += ["", "Mechanism: the lag alone (diagonal H) damps both modes; the currents the "
-              "leading SCMs leave in the coils (the off-diagonal, wake terms) feed more power "
-              "into the motion than the own currents take out, so both modes grow. Without the "
-              "lag (H(0)) the model is conservative.", "",
-              f"Stability map (v = {res['map_speeds'][0]:g} … {res['map_speeds'][1]:g} m/s, "
-              f"{res['map_speeds'][2]} speeds, re-trimmed; `out/stability/stability_map.nc`, "
-              "`stability_sigma_zeta.png`, `stability_root_locus.png`):", "",
-              "| MMF (kAt) | mode | levitates from (m/s) | onset (m/s) | strongest growth | "
-              "grows at 100 m/s |", "|---|---|---|---|---|---|"]
+    return lines
+
+
+def _map_lines(res: dict) -> list[str]:
+    """The mechanism, then the stability map's crossings and onsets per MMF and mode."""
+    mp = res["map"]
+    lines = ["", "Mechanism: the lag alone (diagonal H) damps both modes; the currents the "
+             "leading SCMs leave in the coils (the off-diagonal, wake terms) feed more power "
+             "into the motion than the own currents take out, so both modes grow. Without the "
+             "lag (H(0)) the model is conservative.", "",
+             f"Stability map (v = {res['map_speeds'][0]:g} … {res['map_speeds'][1]:g} m/s, "
+             f"{res['map_speeds'][2]} speeds, re-trimmed; `out/stability/stability_map.nc`, "
+             "`stability_sigma_zeta.png`, `stability_root_locus.png`):", "",
+             "| MMF (kAt) | mode | levitates from (m/s) | onset (m/s) | strongest growth | "
+             "grows at 100 m/s |", "|---|---|---|---|---|---|"]
     lev = {(c["mmf_kat"], c["mode"]): c for c in mp["crossings"] if c["direction"] == "levitates"}
     for o in mp["onset"]:
         lv = lev.get((o["mmf_kat"], o["mode"]))
@@ -146,19 +170,24 @@ def section_lines(res: dict) -> list[str]:
         lines.append(f"| {o['mmf_kat']:g} | {o['mode']} | "
                      f"{'–' if lv is None else format(lv['v_mps'], '.2f')} | {on} | {grow} | "
                      f"{'yes' if o['unstable_at_highest'] else 'no'} |")
-    cm = cure["modes_at_headline"]
-    lines += ["", f"Cure: an ideal skyhook damper, force −c ż at each of the 8 SCM positions, "
-              f"needs **c = {cure['c_ns_per_m']:.0f} N s/m** for ζ ≥ {100 * cure['zeta_min']:g} % "
-              f"of both modes over {cure['speeds'][0]:g}–{cure['speeds'][1]:g} m/s × "
-              f"{MMFS[0]:g}–{MMFS[-1]:g} kAt (worst point {cure['v_mps']:.2f} m/s, "
-              f"{cure['mmf_kat']:g} kAt). This is what an active damping coil or a controller "
-              "would have to supply (the magnetic damping of the guideway itself is negative). "
-              f"At {v:g} m/s, {mmf:g} kAt it gives f = {cm[0]['f_hz']:.3f} / {cm[1]['f_hz']:.3f} Hz, "
-              f"ζ = {100 * cm[0]['zeta']:.2f} / {100 * cm[1]['zeta']:.2f} %; mean damper power "
-              f"{cure['power_w_per_mm'][0]:.1f} / {cure['power_w_per_mm'][1]:.1f} W per "
-              "(mm of end-SCM amplitude)² (all 8 dampers).",
-              "", f"(stability section: {res['wall_time_s']:.0f} s)", ""]
     return lines
+
+
+def _cure_lines(res: dict, v: float, mmf: float) -> list[str]:
+    """The skyhook damping that cures both modes, and the section's wall time."""
+    cure = res["cure"]
+    cm = cure["modes_at_headline"]
+    return ["", f"Cure: an ideal skyhook damper, force −c ż at each of the 8 SCM positions, "
+            f"needs **c = {cure['c_ns_per_m']:.0f} N s/m** for ζ ≥ {100 * cure['zeta_min']:g} % "
+            f"of both modes over {cure['speeds'][0]:g}–{cure['speeds'][1]:g} m/s × "
+            f"{MMFS[0]:g}–{MMFS[-1]:g} kAt (worst point {cure['v_mps']:.2f} m/s, "
+            f"{cure['mmf_kat']:g} kAt). This is what an active damping coil or a controller "
+            "would have to supply (the magnetic damping of the guideway itself is negative). "
+            f"At {v:g} m/s, {mmf:g} kAt it gives f = {cm[0]['f_hz']:.3f} / {cm[1]['f_hz']:.3f} Hz, "
+            f"ζ = {100 * cm[0]['zeta']:.2f} / {100 * cm[1]['zeta']:.2f} %; mean damper power "
+            f"{cure['power_w_per_mm'][0]:.1f} / {cure['power_w_per_mm'][1]:.1f} W per "
+            "(mm of end-SCM amplitude)² (all 8 dampers).",
+            "", f"(stability section: {res['wall_time_s']:.0f} s)", ""]
 
 
 def append_stability_section(cfg: Config, out: Path, quick: bool = False) -> dict:
