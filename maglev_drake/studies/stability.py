@@ -553,16 +553,8 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
         _check(cfg, v, mmfs[0] if mmfs else 1.0, damping)
     for m in mmfs:
         _check(cfg, 1.0, m)
-    shape = (len(mmfs), len(speeds))
-    nm = n_modes(cfg)
-    f, sig, zeta = (np.full(shape + (nm,), np.nan) for _ in range(3))
-    om = np.full(shape + (nm,), np.nan, complex)
-    shp = np.full(shape + (nm, 2), np.nan, complex)
-    z, pitch = np.full(shape, np.nan), np.full(shape, np.nan)
-    lev = np.zeros(shape, bool)
     fh = np.asarray([] if h_freqs_hz is None else h_freqs_hz, float)
-    n_scm = len(cfg.vehicle.scm_x)
-    Hs = {q: np.full(shape + (len(fh), n_scm, n_scm), np.nan, complex) for q in ("z", "x")}
+    a = _map_arrays((len(mmfs), len(speeds)), n_modes(cfg), len(fh), len(cfg.vehicle.scm_x))
     bar = tqdm(total=len(speeds) * len(mmfs), desc="stability map", unit="point",
                disable=not progress)
     for i, m in enumerate(mmfs):
@@ -570,39 +562,64 @@ def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: boo
         for j, v in enumerate(speeds):
             pt = map_point(cfg, v, m, damping, guess=guess, **variant)
             guess = _continuation(pt.trim)
-            lev[i, j] = pt.trim["levitates"]
-            if lev[i, j]:
-                z[i, j], pitch[i, j] = pt.trim["z_m"], pt.trim["pitch_rad"]
-                for n, md in enumerate(pt.modes):
-                    f[i, j, n], sig[i, j, n], zeta[i, j, n] = (md["f_hz"], md["sigma_per_s"],
-                                                               md["zeta"])
-                    om[i, j, n] = complex(*md["omega"])
-                    shp[i, j, n] = [complex(*md["shape"]["heave"]), complex(*md["shape"]["pitch"])]
-                for q in Hs:
-                    for n, fq in enumerate(fh):
-                        Hs[q][i, j, n] = pt.trim["_op"].H(2 * np.pi * fq, q)
+            _store_point(a, (i, j), pt, fh)
             bar.update()
     bar.close()
+    return _map_dataset(a, mmfs, speeds, None if h_freqs_hz is None else fh, damping, variant)
+
+
+def _map_arrays(shape: tuple, nm: int, n_freq: int, n_scm: int) -> dict:
+    """The map's arrays over ``shape`` = (MMFs, speeds), NaN (not levitating) until stored."""
+    a = {k: np.full(shape + (nm,), np.nan) for k in ("f", "sig", "zeta")}
+    a["om"] = np.full(shape + (nm,), np.nan, complex)
+    a["shp"] = np.full(shape + (nm, 2), np.nan, complex)
+    a["z"], a["pitch"] = np.full(shape, np.nan), np.full(shape, np.nan)
+    a["lev"] = np.zeros(shape, bool)
+    a["Hs"] = {q: np.full(shape + (n_freq, n_scm, n_scm), np.nan, complex) for q in ("z", "x")}
+    return a
+
+
+def _store_point(a: dict, ij: tuple, pt, fh) -> None:
+    """One :func:`map_point` into the map's arrays at ``ij`` (its trim, modes and H(f))."""
+    a["lev"][ij] = pt.trim["levitates"]
+    if not a["lev"][ij]:
+        return
+    a["z"][ij], a["pitch"][ij] = pt.trim["z_m"], pt.trim["pitch_rad"]
+    for n, md in enumerate(pt.modes):
+        a["f"][ij + (n,)], a["sig"][ij + (n,)], a["zeta"][ij + (n,)] = (
+            md["f_hz"], md["sigma_per_s"], md["zeta"])
+        a["om"][ij + (n,)] = complex(*md["omega"])
+        a["shp"][ij + (n,)] = [complex(*md["shape"]["heave"]), complex(*md["shape"]["pitch"])]
+    for q, H in a["Hs"].items():
+        for n, fq in enumerate(fh):
+            H[ij + (n,)] = pt.trim["_op"].H(2 * np.pi * fq, q)
+
+
+def _map_dataset(a: dict, mmfs, speeds, fh, damping: float, variant: dict) -> xr.Dataset:
+    """The map's Dataset (dims mmf, v, mode; with ``fh`` not None also the H variables)."""
+    nm, n_scm = a["f"].shape[-1], a["Hs"]["z"].shape[-1]
     dims = ("mmf", "v", "mode")
     hdims = ("mmf", "v", "freq", "l", "k")
-    hvars = {} if h_freqs_hz is None else {
-        f"H_{q}_{part}": (hdims, getattr(Hs[q], attr), {
+    hvars = {} if fh is None else {
+        f"H_{q}_{part}": (hdims, getattr(a["Hs"][q], attr), {
             "units": "N/m", "long_name": f"one side's -dF_z,l/d{q}_k at the trim ({attr} part)"})
-        for q in Hs for part, attr in (("re", "real"), ("im", "imag"))}
-    hcoords = {} if h_freqs_hz is None else {
+        for q in a["Hs"] for part, attr in (("re", "real"), ("im", "imag"))}
+    hcoords = {} if fh is None else {
         "freq": ("freq", fh, {"units": "Hz"}), "l": ("l", np.arange(1, n_scm + 1)),
         "k": ("k", np.arange(1, n_scm + 1))}
+    om, shp = a["om"], a["shp"]
     return xr.Dataset(
-        {"f_hz": (dims, f, {"units": "Hz", "long_name": "modal frequency Re(Omega)/2pi"}),
-         "sigma_per_s": (dims, sig, {"units": "1/s", "long_name": "growth rate -Im(Omega), > 0 grows"}),
-         "zeta": (dims, zeta, {"long_name": "damping ratio -sigma/|Omega|"}),
+        {"f_hz": (dims, a["f"], {"units": "Hz", "long_name": "modal frequency Re(Omega)/2pi"}),
+         "sigma_per_s": (dims, a["sig"], {"units": "1/s",
+                                          "long_name": "growth rate -Im(Omega), > 0 grows"}),
+         "zeta": (dims, a["zeta"], {"long_name": "damping ratio -sigma/|Omega|"}),
          "omega_re": (dims, om.real, {"units": "rad/s"}),
          "omega_im": (dims, om.imag, {"units": "rad/s"}),
          "shape_re": (dims + ("dof",), shp.real, {"long_name": "mode shape (heave m, pitch rad)"}),
          "shape_im": (dims + ("dof",), shp.imag),
-         "z_mm": (("mmf", "v"), 1e3 * z, {"units": "mm", "long_name": "coupled trim height"}),
-         "pitch_mrad": (("mmf", "v"), 1e3 * pitch, {"units": "mrad"}),
-         "levitates": (("mmf", "v"), lev), **hvars},
+         "z_mm": (("mmf", "v"), 1e3 * a["z"], {"units": "mm", "long_name": "coupled trim height"}),
+         "pitch_mrad": (("mmf", "v"), 1e3 * a["pitch"], {"units": "mrad"}),
+         "levitates": (("mmf", "v"), a["lev"]), **hvars},
         coords={"mmf": ("mmf", mmfs, {"units": "kAt"}), "v": ("v", speeds, {"units": "m/s"}),
                 "mode": ("mode", list(range(1, nm + 1))), "dof": ("dof", ["heave", "pitch"]),
                 **hcoords},
