@@ -582,79 +582,143 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
         ``z0_theory`` (v, mmf), m. Also written to ``sweep.nc``, ``sweep.mat``
         (:mod:`maglev_drake.studies.matlab`) and ``sweep.csv``.
     """
-    from tqdm.auto import tqdm
-
-    from maglev_drake.em.force_tables import ensure_tables, save_atomic
-    from maglev_drake.studies.matlab import save_mat
-
     z0_mm, speeds, mmfs, duration = check_sweep(cfg, out_dir, model, z0_mm, speeds, mmfs,
                                                 duration, workers, scheduler, keep_series,
                                                 case_fn, names)
-    out = Path(out_dir)
+    sw = _start(cfg, Path(out_dir), model, duration, keep_series, (z0_mm, speeds, mmfs))
+    records = _finished(sw)
+    todo = [c for c in sw.keys if c not in records]
+    n_reused = len(records)
+    if progress:
+        _report_start(sw, n_reused, len(todo), scheduler, workers)
+    theory = functools.partial(_theory, cfg, speeds, mmfs)
+    z0_theory = _run_cases(sw, todo, records, (case_fn, scheduler, workers, progress), theory)
+    ds = _results(sw, records, (z0_mm, speeds, mmfs),
+                  theory() if z0_theory is None else z0_theory, n_reused, len(todo))
+    if progress:
+        _report_end(ds, sw.out)
+    return ds
+
+
+@dataclass(frozen=True)
+class _Sweep:
+    """What every case of one sweep shares: its inputs, its cases' keys (in grid order) and the
+    folder their records go to."""
+
+    cfg: Config
+    out: Path
+    model: str
+    duration: float
+    keep_series: bool
+    digest: str
+    keys: dict
+
+
+def _start(cfg: Config, out: Path, model: str, duration: float, keep_series: bool,
+           grid) -> _Sweep:
+    """The sweep's folders, its force tables and every case of the grid ``(z0, v, mmf)``."""
+    from maglev_drake.em.force_tables import ensure_tables
+
     (out / "cases").mkdir(parents=True, exist_ok=True)
     if keep_series:
         (out / "series").mkdir(exist_ok=True)
+    z0_mm, speeds, mmfs = grid
     ensure_tables(cfg, speeds)
-    z0_theory = None
-
     digest = cfg.digest()
     cases = [Case(float(z), float(v), float(m)) for z in z0_mm for v in speeds for m in mmfs]
     keys = {c: case_key(digest, model, duration, c) for c in cases}
+    return _Sweep(cfg, out, model, duration, keep_series, digest, keys)
+
+
+def _finished(sw: _Sweep) -> dict:
+    """The records of the cases already finished in the folder (with their series if kept)."""
     records = {}
-    for c in cases:
-        rec = _read_case(out / "cases" / f"{keys[c]}.json", keys[c])
-        if rec is not None and (not keep_series or (out / "series" / f"{keys[c]}.nc").exists()):
+    for c, key in sw.keys.items():
+        rec = _read_case(sw.out / "cases" / f"{key}.json", key)
+        if rec is not None and (not sw.keep_series or (sw.out / "series" / f"{key}.nc").exists()):
             records[c] = rec
-    todo = [c for c in cases if c not in records]
-    n_reused = len(records)
-    where = f"dask scheduler {scheduler}" if scheduler else \
-        f"{workers or len(os.sched_getaffinity(0))} local workers"
-    if progress:
-        print(f"sweep: {len(cases)} cases, {n_reused} cases done, {len(todo)} to run "
-              f"({where}) -> {out}", file=sys.stderr, flush=True)
-    if todo:
-        def args(task):
-            return case_fn, cfg, model, task, duration, keep_series
+    return records
 
-        batched = case_fn is None and not keep_series
-        make_tasks = functools.partial(_tasks, todo, model, batched)
-        runs = _run_dask(make_tasks, args, scheduler) if scheduler else \
-            _run_local(make_tasks, args, workers, case_fn)
-        with closing(runs), tqdm(total=len(todo), desc="sweep", unit="case", file=sys.stderr,
-                                 disable=not progress) as bar:
-            for c, (result, series) in runs:
-                if series is not None:
-                    save_atomic(series, out / "series" / f"{keys[c]}.nc")
-                rec = {"key": keys[c], "format": CASE_FORMAT, "model": model,
-                       "duration": duration, "config_digest": digest,
-                       "case": {"z0_mm": c.z0_mm, "v": c.v, "mmf": c.mmf}, "result": result}
-                _write_atomic(out / "cases" / f"{keys[c]}.json",
-                              json.dumps(rec, indent=1, allow_nan=False))
-                records[c] = rec
-                bar.update()
-                if z0_theory is None:  # while the workers run the next tasks
-                    z0_theory = _theory(cfg, speeds, mmfs)
-    if z0_theory is None:
-        z0_theory = _theory(cfg, speeds, mmfs)
 
+def _run_cases(sw: _Sweep, todo: list, records: dict, how: tuple, theory):
+    """Run ``todo`` (``how`` = (case_fn, scheduler, workers, progress)), writing each record as
+    it comes into the folder and ``records``; the theory's z0 (``theory()``) is computed while
+    the workers run the next tasks. Return it, or None with nothing to run."""
+    from tqdm.auto import tqdm
+
+    from maglev_drake.em.force_tables import save_atomic
+
+    if not todo:
+        return None
+    case_fn, scheduler, workers, progress = how
+
+    def args(task):
+        return case_fn, sw.cfg, sw.model, task, sw.duration, sw.keep_series
+
+    z0_theory = None
+    batched = case_fn is None and not sw.keep_series
+    make_tasks = functools.partial(_tasks, todo, sw.model, batched)
+    runs = _run_dask(make_tasks, args, scheduler) if scheduler else \
+        _run_local(make_tasks, args, workers, case_fn)
+    with closing(runs), tqdm(total=len(todo), desc="sweep", unit="case", file=sys.stderr,
+                             disable=not progress) as bar:
+        for c, (result, series) in runs:
+            if series is not None:
+                save_atomic(series, sw.out / "series" / f"{sw.keys[c]}.nc")
+            records[c] = _record(sw, c, result)
+            bar.update()
+            if z0_theory is None:  # while the workers run the next tasks
+                z0_theory = theory()
+    return z0_theory
+
+
+def _record(sw: _Sweep, c: Case, result: dict) -> dict:
+    """Case ``c``'s record, written to its JSON file in the folder."""
+    key = sw.keys[c]
+    rec = {"key": key, "format": CASE_FORMAT, "model": sw.model,
+           "duration": sw.duration, "config_digest": sw.digest,
+           "case": {"z0_mm": c.z0_mm, "v": c.v, "mmf": c.mmf}, "result": result}
+    _write_atomic(sw.out / "cases" / f"{key}.json", json.dumps(rec, indent=1, allow_nan=False))
+    return rec
+
+
+def _results(sw: _Sweep, records: dict, grid, z0_theory, n_reused: int,
+             n_computed: int) -> xr.Dataset:
+    """The results Dataset of every record on the grid, written as sweep.nc, .mat and .csv."""
+    from maglev_drake.em.force_tables import save_atomic
+    from maglev_drake.studies.matlab import save_mat
+
+    z0_mm, speeds, mmfs = grid
     ds = _assemble(records, z0_mm, speeds, mmfs)
     ds["z0_theory"] = z0_theory.assign_coords(v=speeds, mmf=mmfs)
-    status = ds.status.values.ravel()
-    n_ok = int((status == "ok").sum())
-    ds.attrs.update(model=model, config_digest=digest, duration_s=duration, dof=DOF,
-                    maglev_drake_version=__version__, cases=len(cases), cases_ok=n_ok,
-                    cases_failed=len(cases) - n_ok, cases_reused=n_reused,
-                    cases_computed=len(todo))
-    save_atomic(ds, out / "sweep.nc")
-    save_mat(ds, out / "sweep.mat")
-    _write_atomic(out / "sweep.csv", _csv(ds))
-    if progress:
-        kinds, counts = np.unique(status[status != "ok"], return_counts=True)
-        detail = ", ".join(f"{k} {n}" for k, n in zip(kinds, counts))
-        print(f"sweep: {n_ok} ok, {len(cases) - n_ok} failed{f' ({detail})' if detail else ''};"
-              f" wrote {out / 'sweep.nc'}, {out / 'sweep.mat'}, {out / 'sweep.csv'}",
-              file=sys.stderr, flush=True)
+    n_ok = int((ds.status.values.ravel() == "ok").sum())
+    ds.attrs.update(model=sw.model, config_digest=sw.digest, duration_s=sw.duration, dof=DOF,
+                    maglev_drake_version=__version__, cases=len(sw.keys), cases_ok=n_ok,
+                    cases_failed=len(sw.keys) - n_ok, cases_reused=n_reused,
+                    cases_computed=n_computed)
+    save_atomic(ds, sw.out / "sweep.nc")
+    save_mat(ds, sw.out / "sweep.mat")
+    _write_atomic(sw.out / "sweep.csv", _csv(ds))
     return ds
+
+
+def _report_start(sw: _Sweep, n_reused: int, n_todo: int, scheduler, workers) -> None:
+    """The opening log line: cases, how many done and to run, where."""
+    where = f"dask scheduler {scheduler}" if scheduler else \
+        f"{workers or len(os.sched_getaffinity(0))} local workers"
+    print(f"sweep: {len(sw.keys)} cases, {n_reused} cases done, {n_todo} to run "
+          f"({where}) -> {sw.out}", file=sys.stderr, flush=True)
+
+
+def _report_end(ds: xr.Dataset, out: Path) -> None:
+    """The closing log line: cases ok, failed by kind, files written."""
+    status = ds.status.values.ravel()
+    n_ok, n = ds.attrs["cases_ok"], ds.attrs["cases"]
+    kinds, counts = np.unique(status[status != "ok"], return_counts=True)
+    detail = ", ".join(f"{k} {m}" for k, m in zip(kinds, counts))
+    print(f"sweep: {n_ok} ok, {n - n_ok} failed{f' ({detail})' if detail else ''};"
+          f" wrote {out / 'sweep.nc'}, {out / 'sweep.mat'}, {out / 'sweep.csv'}",
+          file=sys.stderr, flush=True)
 
 
 def _assemble(records: dict, z0_mm, speeds, mmfs) -> xr.Dataset:
