@@ -7,7 +7,10 @@ models in numpy are ``table_levitation`` (the paper's decoupled F_z,i(x, z) tabl
 compiled float path of the table forces and 3-DOF dynamics; ``systems/`` holds the Drake
 LeafSystems that wrap them (one vehicle, or a batch of table-model vehicles), the coil-current systems of the coupled model (one vehicle, or a
 batch), the skyhook dampers and the SCM-quench current source; ``builders`` wires each into a
-Diagram.
+Diagram (``two_side_builder`` the two-wall one, ``suspended_builder`` the suspended vehicle's,
+whose plant is ``suspended_plant``'s). Inside the layer data flows one way too: the physics
+modules (frames, vehicle, plants, levitation models) import no system and no builder, and
+``systems/`` no builder (tests/test_layout.py).
 
 May import: :mod:`maglev_drake.config`, :mod:`maglev_drake.inputs`, :mod:`maglev_drake.em` and
 ``maglev_drake.dynamics``.

@@ -5,7 +5,9 @@ H(Omega), speed map, onset, minimum damping), ``floquet`` (modes of the coupled 
 ``free_vibration`` (their time-domain check), ``simulate`` (one run sampled at 2000 Hz) with
 ``run_settings`` (its integrators and cost estimates, free of Drake),
 ``batch_simulate`` (many vehicles in one diagram), ``spectra`` (FFT peaks, beat, envelope),
-``comfort`` (Sperling Wz, ISO 2631-1 a_w), ``scenarios`` (SCM quench, guideway irregularity),
+``comfort`` (Sperling Wz, ISO 2631-1 a_w), ``scenarios`` (SCM quench, guideway irregularity)
+with ``quench_runs`` (the runs of every single-SCM quench), ``step_log`` (the step log read
+between steps),
 ``sweep`` (the paper's 189-case traversing method; its workers start from
 ``worker_preload``), ``matlab`` (.mat files of runs and sweeps).
 Results are plain values and xarray Datasets; figures and reports are :mod:`maglev_drake.output`'s.
