@@ -26,7 +26,7 @@ from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.config import load_config
 from maglev_drake.em.force_tables import cache_dir
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.dynamics.systems import coil_current_system as coil_currents
+from maglev_drake.em import coupled_model as coil_currents
 
 V, MMF, Z0 = 14.0, 310.0, 0.040
 TIMES = (2.0, 5.0, 10.0)

@@ -10,7 +10,7 @@
 * accuracy of the fast run at t = 10 s against a tight reference (the same model, RK5 at fixed
   0.5 ms steps);
 * the baseline a user would write instead: the same physics (numpy reference
-  ``coil_current_system.evaluate`` for the coils, the closed-form planar rigid-body equations of
+  ``coupled_model.evaluate`` for the coils, the closed-form planar rigid-body equations of
   ``vehicle.planar_accelerations``, which equal the plant's) in ``scipy.integrate.solve_ivp``
   (RK45), tolerances tightened until it is as accurate as the fast run at t = 10 s.
 
@@ -75,8 +75,8 @@ def scipy_baseline(cfg, rtol, atol):
     """solve_ivp (RK45) of the same coupled physics; (wall s, z(10), pitch(10), evaluations)."""
     from scipy.integrate import solve_ivp
 
-    from maglev_drake.dynamics.systems.coil_current_system import (coupled_model, coupling_table,
-                                                                    evaluate, steady_currents)
+    from maglev_drake.em.coupled_model import (coupled_model, coupling_table, evaluate,
+                                               steady_currents)
     from maglev_drake.dynamics.vehicle import planar_accelerations
 
     t0 = time.perf_counter()
@@ -109,7 +109,7 @@ def main(argv=None):
     res = {}
     t_c, rc = best(lambda: simulate(cfg, "coupled", V, MMF, Z0), args.repeat)
     t_t, rt = best(lambda: simulate(cfg, "table", V, MMF, Z0), args.repeat)
-    from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+    from maglev_drake.em.coupled_model import coils_reached
 
     res["coupled_whole_call_s"] = t_c
     res["coupled_coils_integrated"] = coils_reached(cfg, V, 10.0)

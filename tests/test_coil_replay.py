@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from maglev_drake.config import load_config
-from maglev_drake.dynamics.systems.coil_current_system import KA, coupled_model, steady_currents
+from maglev_drake.em.coupled_model import KA, coupled_model, steady_currents
 from maglev_drake.em.coil_replay import replay_currents
 
 

@@ -14,8 +14,9 @@ from maglev_drake.em.coil_window import CouplingTable, coupling_terms, window_co
 from maglev_drake.config import load_config
 from maglev_drake.em.force_tables import steady_forces
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.dynamics.systems.coil_current_system import (KA, CoilCurrentSystem, coils_reached, fast_generalized_force,
-                                                steady_currents)
+from maglev_drake.dynamics.systems.coil_current_system import (CoilCurrentSystem,
+                                                                fast_generalized_force)
+from maglev_drake.em.coupled_model import KA, coils_reached, steady_currents
 from maglev_drake.dynamics.vehicle import generalized_force_from_scm, paper_kinematics, paper_state
 
 CFG = load_config(None)
@@ -310,7 +311,7 @@ def test_fast_path_matches_the_reference_circuit_equations(system):
     """The hand-regrouped evaluation equals circuit.py's equations over the whole line:
     e = -(dM/dx x_dot_k + dM/dz z_dot_k) I_k, di/dt = (e - R i)/L, F_k = I_k sum_j i_j dM_jk."""
     from maglev_drake.em.circuit import coil_emf, current_rate, scm_forces
-    from maglev_drake.dynamics.systems.coil_current_system import scm_motion
+    from maglev_drake.em.coupled_model import scm_motion
 
     m, par = system.model, system.model.par
     rng = np.random.default_rng(7)

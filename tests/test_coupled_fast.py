@@ -205,7 +205,7 @@ def test_cut_coil_line_is_the_same_run(monkeypatch, offsets):
     """simulate() keeps only the coils a run can reach (coils_reached: 76 of 556 for 1 s at
     14 m/s); the coils beyond never carry current, so the run equals the one on the whole line
     bit for bit (record and integrator statistics), with and without coil offsets."""
-    from maglev_drake.dynamics.systems import coil_current_system as ccs
+    from maglev_drake.em import coupled_model as ccs
 
     n_full = CoilCurrentSystem(CFG, MMF, 3).model.line.n_coils
     assert ccs.coils_reached(CFG, V, 1.0) < n_full / 5

@@ -1,6 +1,9 @@
 """The compiled floor of the coupled model (em/coupled_floor.py) against the Drake run: the
 same equations and the same fixed-step RK5, so the same trajectory to round-off."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
@@ -58,3 +61,29 @@ def test_floor_batch_equals_its_single_runs(ref_cfg):
     for k, c in enumerate(cases):
         one = floor_run(ref_cfg, *c, DURATION)
         np.testing.assert_allclose(batch.body[:, k], one.body, rtol=0, atol=1e-12)
+
+
+_NO_DRAKE = """
+import sys
+sys.modules["pydrake"] = None   # any import of pydrake (or a submodule) now raises ImportError
+import numpy as np
+from maglev_drake.config import load_config
+from maglev_drake.studies.floor import floor_run
+run = floor_run(load_config(), {v}, {mmf}, {z0}, {duration})
+assert not [m for m in sys.modules if m.startswith("pydrake.")]
+np.save(sys.argv[1], run.body[:, 1])
+"""
+
+
+def test_floor_runs_without_drake(ref_cfg, tmp_path):
+    """``studies.floor`` imports and runs where pydrake cannot be imported, and its 0.2 s run
+    gives the in-process run's z_d to 1e-12 m (the same compiled code on the same inputs: only
+    round-off of a different process could differ, and it does not)."""
+    case = dict(v=V, mmf=MMF, z0=Z0, duration=0.2)
+    out = tmp_path / "z.npy"
+    subprocess.run([sys.executable, "-c", _NO_DRAKE.format(**case), str(out)], check=True)
+    z = np.load(out)
+    here = floor_run(ref_cfg, V, MMF, Z0, 0.2).body[:, 1]
+    assert z.shape == here.shape and len(z) > 10
+    np.testing.assert_allclose(z, here, rtol=0, atol=1e-12)
+    assert np.ptp(here) > 1e-6  # the body moves over 0.2 s: a real comparison

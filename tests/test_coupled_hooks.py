@@ -10,9 +10,8 @@ from test_coupled import CFG, MMF, V, Z, _held_vehicle, system  # noqa: F401 (fi
 
 from maglev_drake.config import ConfigError
 from maglev_drake.dynamics.builders import build_coupled_diagram
-from maglev_drake.dynamics.systems.coil_current_system import (KA, CoilCurrentSystem,
-                                                                coils_reached,
-                                                                steady_currents)
+from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
+from maglev_drake.em.coupled_model import KA, coils_reached, steady_currents
 from maglev_drake.dynamics.vehicle import paper_kinematics, paper_state
 from maglev_drake.em.circuit import coupling
 from maglev_drake.studies.run_settings import integrator_for

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from maglev_drake.config import ConfigError, load_config
-from maglev_drake.dynamics.systems.coil_current_system import (coupled_model, coupling_table,
-                                                                evaluate, steady_currents)
+from maglev_drake.em.coupled_model import (coupled_model, coupling_table, evaluate,
+                                           steady_currents)
 from maglev_drake.em.coil_window import stroke
 from maglev_drake.studies.simulate import check_run, simulate
 

@@ -82,10 +82,10 @@ def _random_symmetric(rng, nc):
 def test_symmetric_equals_one_side_model(systems, cross):
     """With y = roll = yaw = 0, equal currents on both walls and no guidance current, every
     figure-eight mesh rate and every SCM's F_x, F_z equal the one-side model's reference
-    ``coil_current_system.evaluate`` (through the exact closed form, not its spline table) and
+    ``coupled_model.evaluate`` (through the exact closed form, not its spline table) and
     F_y is mirror-antisymmetric; the guidance current stays at rest (rate 0). 1e-12 relative:
     two groupings of the same closed form. Random states and SCM current rates."""
-    from maglev_drake.dynamics.systems.coil_current_system import coupling_table, evaluate as ev1
+    from maglev_drake.em.coupled_model import coupling_table, evaluate as ev1
 
     model, one = systems[cross]
     table = _ExactTable(coupling_table(one.par, one.cut, one.n_slots))

@@ -101,7 +101,7 @@ def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tab
     ds = table_for(cfg, v, mmf_kat) if tables is None else tables
     profile = None
     if coil_offsets is not None:
-        from maglev_drake.dynamics.systems.coil_current_system import coupled_model
+        from maglev_drake.em.coupled_model import coupled_model
         from maglev_drake.em.coil_offsets import OffsetProfile
 
         line = coupled_model(cfg, mmf_kat).line
@@ -170,7 +170,7 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
         e.g. ``TrajectorySource(traj, output_derivative_order=1)``); default a
         ``ConstantVectorSource`` of [polarity * MMF, 0]
     n_coils : keep the first ``n_coils`` coils of the line only (default all; a run's own
-        reach: ``coil_current_system.coils_reached``)
+        reach: ``coupled_model.coils_reached``)
     wheels : add the landing wheels (a unilateral contact at ``vehicle.touchdown_z``): True
         fuses their force into the coil system's ``generalized_force`` (its compiled path,
         the fast one); ``"system"`` adds them as their own :class:`LandingWheelSystem` (the
@@ -178,7 +178,7 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
     profile : a :class:`maglev_drake.speed_profile.SpeedProfile`: add the feed-forward force
         m a(t) on x (a first-order-hold ``TrajectorySource`` up to ``duration`` s), so that the
         C.G. moves at v(t) (``v`` is then ignored: the start is at v(0)); None = x free at ``v``
-    x_first : position of coil 0 (``coil_current_system.coupled_model``; default: the wake of
+    x_first : position of coil 0 (``coupled_model.coupled_model``; default: the wake of
         a steady start behind the rear SCM)
     """
     from pydrake.systems.primitives import ConstantVectorSource

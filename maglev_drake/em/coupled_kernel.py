@@ -1,7 +1,7 @@
 """Compiled (numba) float fast path of the coupled model's evaluation.
 
 The same equations as the numpy reference
-:func:`maglev_drake.dynamics.systems.coil_current_system.evaluate` (which is tested against
+:func:`maglev_drake.em.coupled_model.evaluate` (which is tested against
 ``circuit.py``), in one loop over the SCMs and their window slots, with the bicubic lookup of
 :class:`maglev_drake.em.coil_window.CouplingTable` inlined (same table, same B-spline weights):
 for SCM k at x_k = x + X_k cos(pitch), z_k = z - X_k sin(pitch) and coil j of its window,

@@ -49,7 +49,7 @@ def _coil_colour(u):
 
 def coil_currents(cfg: Config, ds):
     """(coil positions (m), currents (A, n_t x n_c)) of one side along the record ``ds``."""
-    from maglev_drake.dynamics.systems.coil_current_system import coupled_model
+    from maglev_drake.em.coupled_model import coupled_model
     from maglev_drake.em.coil_replay import replay_currents
 
     m = coupled_model(cfg, float(ds.attrs["mmf_kat"]))

@@ -305,7 +305,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
     for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
         duration_s = check_run(cfg, "coupled", vk, mmf, z0, duration, 3, None, z_range)
         check_on_line(cfg, vk, duration_s)
-    from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK, coils_reached
+    from maglev_drake.em.coupled_model import REACH_SLACK, coils_reached
 
     t_start = _time.perf_counter()
     # the coils the fastest vehicle can reach (the others' runs are the same on a longer line)

@@ -3,10 +3,12 @@
 The same case as :func:`maglev_drake.studies.simulate.simulate` ``(cfg, "coupled", v, mmf_kat,
 z0_mm, duration)`` (dof=3, constant SCM currents): the body at rest in heave and pitch at
 z(0), moving at v, the coil currents at their periodic steady state
-(:func:`maglev_drake.dynamics.systems.coil_current_system.steady_currents`), on the coils the
+(:func:`maglev_drake.em.coupled_model.steady_currents`), on the coils the
 run can reach (``coils_reached``), integrated by the fixed-step RK5 of the floor with the
 coupled run's step (:func:`maglev_drake.studies.run_settings.coupled_step`). Only the
 integration is timed (``integration_s``): the counterpart of the Drake run's ``AdvanceTo``.
+Free of Drake: it imports no pydrake (tests/test_coupled_floor.py runs it without), the body
+state in Drake axes from ``dynamics.frames`` alone.
 """
 
 from __future__ import annotations
@@ -17,7 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from maglev_drake.config import Config
+from maglev_drake.dynamics.frames import z_paper
 from maglev_drake.em.coupled_floor import body_constants, integrate, integrate_batch
+from maglev_drake.em.coupled_model import (coils_reached, coupled_model, coupling_table,
+                                           kernel_args, steady_currents)
 from maglev_drake.studies.run_settings import coupled_step
 
 
@@ -35,30 +40,29 @@ class FloorRun:
 
 
 def _systems(cfg: Config, mmf_kat: float, v_max: float, duration: float):
-    from maglev_drake.dynamics.systems.coil_current_system import (coils_reached, coupling_table,
-                                                                   coupled_model, kernel_args)
-
     m = coupled_model(cfg, mmf_kat, n_coils=coils_reached(cfg, v_max, duration))
     return m, kernel_args(m, coupling_table(m.par, m.cut, m.n_slots))
 
 
 def _start(cfg, model, v, z0_mm):
-    from maglev_drake.dynamics.systems.coil_current_system import steady_currents
-    from maglev_drake.dynamics.vehicle import paper_state
-
-    return paper_state(3, 1e-3 * z0_mm, x_dot=v), steady_currents(model, cfg, v, 1e-3 * z0_mm)
+    """Body state [x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d] (Drake axes: level, at rest
+    in heave and pitch at paper height z0, moving at v) and the steady coil currents (kA)."""
+    z0 = 1e-3 * z0_mm
+    return (np.array([0.0, z_paper(z0), 0.0, v, 0.0, 0.0]),
+            steady_currents(model, cfg, v, z0))
 
 
 def floor_run(cfg: Config, v: float, mmf_kat: float, z0_mm: float, duration: float) -> FloorRun:
     """One coupled case on the floor (see the module docstring)."""
-    model, args = _systems(cfg, mmf_kat, v, duration)
+    model, kd = _systems(cfg, mmf_kat, v, duration)
+    run = kd.bind(integrate)
     body0, i0 = _start(cfg, model, v, z0_mm)
     y0 = np.concatenate([body0, i0])
     body = body_constants(cfg.vehicle)
     h = coupled_step(cfg, v)
-    integrate(*args, body, model.scm_inputs, y0, h, min(duration, 2 * h))  # compile or load
+    run(body, model.scm_inputs, y0, h, min(duration, 2 * h))  # compile or load
     t0 = time.perf_counter()
-    t, x, y, evals, steps = integrate(*args, body, model.scm_inputs, y0, h, float(duration))
+    t, x, y, evals, steps = run(body, model.scm_inputs, y0, h, float(duration))
     wall = time.perf_counter() - t0
     return FloorRun(t, x, y[6:], int(evals), int(steps), wall)
 
@@ -69,7 +73,7 @@ def floor_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float) -> FloorRun:
     case's). ``body`` is (n+1, N, 6)."""
     v, mmf_kats, z0_mm = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, float))
                                                for a in (v, mmf_kats, z0_mm)))
-    model, args = _systems(cfg, 1.0, float(v.max()), duration)
+    run = _systems(cfg, 1.0, float(v.max()), duration)[1].bind(integrate_batch)
     starts = []
     for vk, mk, zk in zip(v, mmf_kats, z0_mm):
         mk_model = _systems(cfg, float(mk), float(v.max()), duration)[0]
@@ -79,8 +83,8 @@ def floor_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float) -> FloorRun:
     U = np.array([s[2] for s in starts])
     body = body_constants(cfg.vehicle)
     h = coupled_step(cfg, v)
-    integrate_batch(*args, body, U, plant0, i0, h, min(duration, 2 * h))  # compile or load
+    run(body, U, plant0, i0, h, min(duration, 2 * h))  # compile or load
     t0 = time.perf_counter()
-    t, x, cur, evals, steps = integrate_batch(*args, body, U, plant0, i0, h, float(duration))
+    t, x, cur, evals, steps = run(body, U, plant0, i0, h, float(duration))
     wall = time.perf_counter() - t0
     return FloorRun(t, x, cur, int(evals), int(steps), wall)

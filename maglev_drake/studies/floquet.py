@@ -71,7 +71,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from maglev_drake.config import Config, ConfigError, check_damping, check_mmf, check_speed
 from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.dynamics.systems.coil_current_system import steady_currents
+from maglev_drake.em.coupled_model import steady_currents
 from maglev_drake.em.coil_window import first_slot
 from maglev_drake.dynamics.vehicle import DOFS, paper_kinematics, paper_state
 from maglev_drake.studies.modes import _Q_VERTICAL, _shape

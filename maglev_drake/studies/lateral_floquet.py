@@ -48,7 +48,7 @@ class TwoSidePeriodMap:
     """One-period map with the coil-index shift of the two-wall diagram (module docstring)."""
 
     def __init__(self, cfg: Config, v: float, mmf_kat: float, x0: float = 0.0):
-        from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+        from maglev_drake.em.coupled_model import coils_reached
 
         self.cfg, self.v = cfg, float(v)
         # the line cut after the coils one period from x0 can reach (short state vectors)

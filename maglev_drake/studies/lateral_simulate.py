@@ -41,7 +41,7 @@ def check_lateral0(cfg: Config, model: str, dof: int, y0_mm, roll0_mrad, yaw0_mr
 def build_model(cfg: Config, v, mmf_kat, coil_offsets, duration, lateral0, model_cls,
                 lateral_offsets=None):
     """The ``simulate._Model`` of the two-side diagram (``model_cls``: simulate's _Model)."""
-    from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+    from maglev_drake.em.coupled_model import coils_reached
     from maglev_drake.dynamics.two_side_builder import build_two_side_diagram
 
     n_coils = None if duration is None else coils_reached(cfg, v, duration)

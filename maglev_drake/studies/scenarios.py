@@ -145,7 +145,7 @@ def read_offsets(path, n_coils: int) -> np.ndarray:
 
 def line_coils(cfg: Config) -> tuple[float, int]:
     """(x of coil 0 (m), number of coils) of the coupled model's line."""
-    from maglev_drake.dynamics.systems.coil_current_system import coupled_model
+    from maglev_drake.em.coupled_model import coupled_model
 
     line = coupled_model(cfg, 1.0).line
     return line.x_first, line.n_coils

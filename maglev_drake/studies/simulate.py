@@ -197,7 +197,7 @@ class _Model:
 def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0,
            duration=None, profile=None, lateral0=(0.0, 0.0, 0.0), lateral_offsets=None):
     """The model's diagram; the coupled model's coil line cut after the coils a run of
-    ``duration`` can reach (``coil_current_system.coils_reached``; None: the whole line), with
+    ``duration`` can reach (``coupled_model.coils_reached``; None: the whole line), with
     its landing wheels and, given a ``profile``, the feed-forward propulsion."""
     from maglev_drake.dynamics import builders
 
@@ -209,7 +209,7 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
         return build_model(cfg, v, mmf_kat, coil_offsets, duration, lateral0, _Model,
                            lateral_offsets)
     if model == "coupled":
-        from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+        from maglev_drake.em.coupled_model import coils_reached
         from maglev_drake.studies.whole_run import with_wheels_and_profile
 
         source = None
@@ -269,8 +269,8 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None, scm_inputs=Non
     recorded as ``damper_power``;
     ``scm_inputs``: times (N,) -> the ``scm_currents`` input (N, 2n) of a time-dependent source
     (a quench), None for the constant currents."""
-    from maglev_drake.dynamics.systems.coil_current_system import (KA, evaluate,
-                                                                    fast_generalized_force)
+    from maglev_drake.dynamics.systems.coil_current_system import fast_generalized_force
+    from maglev_drake.em.coupled_model import KA, evaluate
     from maglev_drake.em.coupled_kernel import window_forces
 
     n = model.n_scm
@@ -287,7 +287,7 @@ def coupled_recorder(model, table, args, coil0, dof, damper=None, scm_inputs=Non
         if len(t_log) < 2:   # a run stopped before its first step: the initial state
             t_log, x_log, xd_log = (np.concatenate([a, a]) for a in (t_log, x_log, xd_log))
             t_log = t_log + np.array([0.0, 1.0])
-        done = window_forces(args[0], args[1], args[2], args[3], np.ascontiguousarray(u),
+        done = window_forces(args.table, args.geo, args.scm_x, args.offsets, np.ascontiguousarray(u),
                              t_log, x_log, xd_log, np.ascontiguousarray(col), coil0, t, seg,
                              model.par.R, fz, fx, p_scm, joule, i2)
         for i in range(done, len(t)):   # a height outside the coupling table: the reference
@@ -528,7 +528,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     run = _integrate(m, cfg, model, v if profile is None else profile.v[0], v_run, z0_mm,
                      pitch0_mrad, duration, dof, accuracy, z_range, progress)
     if model == "coupled":   # the line cut by _build held every coil the run reached
-        from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK
+        from maglev_drake.em.coupled_model import REACH_SLACK
 
         x_end = float(paper_kinematics(run.x_log[-1, run.pidx], dof).x)
         assert x_end <= _run_distance(v, duration, profile) + REACH_SLACK
@@ -548,10 +548,10 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
 
 def _x_first(cfg, profile):
     """Coil 0 of the coupled model's line: near the vehicle for a profile run from rest
-    (``coil_current_system.start_on_line``), else the default (the steady start's wake)."""
+    (``coupled_model.start_on_line``), else the default (the steady start's wake)."""
     if profile is None or profile.v[0] > 0:
         return None
-    from maglev_drake.dynamics.systems.coil_current_system import start_on_line
+    from maglev_drake.em.coupled_model import start_on_line
 
     return start_on_line(cfg)
 
@@ -559,7 +559,7 @@ def _x_first(cfg, profile):
 def check_on_line(cfg, v, duration, profile=None, key="duration") -> None:
     """A coupled run's front SCM stays over the line (``ground.track_length``): the model holds
     every coil the run passes and no more; :class:`ConfigError` naming ``key`` otherwise."""
-    from maglev_drake.dynamics.systems.coil_current_system import line_end_distance
+    from maglev_drake.em.coupled_model import line_end_distance
 
     s, lim = _run_distance(v, duration, profile), line_end_distance(cfg, _x_first(cfg, profile))
     if s > lim:

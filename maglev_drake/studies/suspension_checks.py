@@ -30,7 +30,7 @@ from maglev_drake.config import Config
 from maglev_drake.dynamics.suspended_plant import build_suspended_coupled_diagram
 from maglev_drake.dynamics.frames import pitch_paper
 from maglev_drake.dynamics.suspension import SuspendedVehicle
-from maglev_drake.dynamics.systems.coil_current_system import steady_currents
+from maglev_drake.em.coupled_model import steady_currents
 from maglev_drake.studies.floquet import (FloquetResult, PeriodMap, check_point, exponents,
                                           periodic_orbit, select_modes)
 

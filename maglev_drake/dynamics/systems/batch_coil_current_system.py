@@ -7,7 +7,7 @@ equations of :mod:`maglev_drake.dynamics.systems.coil_current_system` for every 
 compiled loop over the vehicles per derivative
 (:func:`maglev_drake.em.coupled_kernel.evaluate_batch`), so the per-derivative Python and
 Drake overhead is shared by the batch. Where a vehicle's height leaves the coupling table its
-evaluation falls back to the numpy reference :func:`coil_current_system.evaluate`.
+evaluation falls back to the numpy reference :func:`coupled_model.evaluate`.
 
 Input ``plant_state``; continuous state: N x n_coils coil currents (kA, vehicle-major, vehicle
 k's coil j at ``k * n_coils + j``); output ``generalized_force`` (3N: every vehicle's J^T F of
@@ -25,7 +25,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from maglev_drake.config import Config
-from maglev_drake.dynamics.systems.coil_current_system import (
+from maglev_drake.em.coupled_model import (
     MARGIN, coupled_model, coupling_table, evaluate, kernel_args, steady_currents)
 from maglev_drake.dynamics.vehicle import paper_kinematics
 
@@ -40,7 +40,7 @@ class BatchCoilCurrentSystem(LeafSystem):
         Each vehicle's MMF (kAt).
     state_index : int array (N, 6)
         Plant-state indices of each vehicle's ``[x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d]``.
-    motional, n_coils : see :func:`coil_current_system.coupled_model` (each vehicle on the first
+    motional, n_coils : see :func:`coupled_model.coupled_model` (each vehicle on the first
         ``n_coils`` coils of its line: those its run can reach, ``coils_reached``)
     """
 
@@ -88,8 +88,8 @@ class BatchCoilCurrentSystem(LeafSystem):
         f = np.empty((n_veh, self.models[0].n_scm, 5))
         tau = np.empty(3 * n_veh)
         ok = np.empty(n_veh, np.bool_)
-        evaluate_batch(*self.kernel_args, ps, self.state_index, self._v_index, i_ka,
-                       self.inputs, self.active, rate, f, tau, ok)
+        self.kernel_args.bind(evaluate_batch)(ps, self.state_index, self._v_index, i_ka,
+                                              self.inputs, self.active, rate, f, tau, ok)
         if not ok.all():   # a height outside the coupling table: the numpy reference
             col = self.poses(ps)
             for v in np.flatnonzero(~ok):

@@ -31,8 +31,7 @@ from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from maglev_drake.config import Config, ConfigError
 from maglev_drake.dynamics.frames import paper_to_drake
-from maglev_drake.dynamics.systems.coil_current_system import (MARGIN, coupled_model,
-                                                                coupling_table, steady_currents)
+from maglev_drake.em.coupled_model import MARGIN, coupled_model, coupling_table, steady_currents
 from maglev_drake.em.coil_window import coupling_terms
 from maglev_drake.em.two_side_circuit import (TwoSideModel, body_points, evaluate,
                                               evaluate_compiled, joule_power, kernel_args,
