@@ -318,10 +318,21 @@ def magnetic_energy(model: TwoSideModel, i_ka) -> float:
                   else 0.0)
 
 
-def evaluate_compiled(model: TwoSideModel, args, i_ka, pose, twist,
+class TwoSideKernelData(NamedTuple):
+    """Constant inputs of :func:`maglev_drake.em.two_side_kernel.evaluate_fast` (its leading
+    arguments, passed by field name)."""
+
+    terms: np.ndarray    # (7, 32) edge-pair terms, two_side_kernel.coupling_terms_array
+    geo: np.ndarray      # line, circuit and window constants, two_side_kernel.pack
+    points: np.ndarray   # (2, n, 3) body points of the SCMs, contiguous
+    offsets: np.ndarray  # (2, n_coils) vertical coil offsets (m, down), or (0, 0) for none
+    lateral: np.ndarray  # (2, n_coils) lateral coil offsets (m), or (0, 0) for none
+
+
+def evaluate_compiled(model: TwoSideModel, kd: TwoSideKernelData, i_ka, pose, twist,
                       scm_inputs=None) -> TwoSideEvaluation:
     """:func:`evaluate` through :func:`maglev_drake.em.two_side_kernel.evaluate_fast`
-    (``args`` = :func:`kernel_args`)."""
+    (``kd`` = :func:`kernel_args`)."""
     from maglev_drake.em.two_side_kernel import evaluate_fast
 
     u = model.scm_inputs if scm_inputs is None else np.asarray(scm_inputs, float)
@@ -329,19 +340,20 @@ def evaluate_compiled(model: TwoSideModel, args, i_ka, pose, twist,
     rate = np.empty(model.n_state)
     forces, arms = np.empty((2 * n, 3)), np.empty((2 * n, 3))
     pose, twist = np.asarray(pose, float), np.asarray(twist, float)
-    p = evaluate_fast(*args, np.asarray(i_ka, float), pose, twist, u, rate, forces, arms)
+    p = evaluate_fast(kd.terms, kd.geo, kd.points, kd.offsets, kd.lateral,
+                      np.asarray(i_ka, float), pose, twist, u, rate, forces, arms)
     pos = arms.reshape(2, n, 3) + pose[:3]
     wall = model.par.gap + model.points[1, 0, 1]
     return TwoSideEvaluation(forces.reshape(2, n, 3), wall + SIDE_SIGN[:, None] * pos[..., 1],
                              pos[..., 2], rate, p, arms.reshape(2, n, 3))
 
 
-def kernel_args(model: TwoSideModel) -> tuple:
-    """Constant leading arguments of the compiled kernel."""
-    from maglev_drake.em.two_side_kernel import pack
+def kernel_args(model: TwoSideModel) -> TwoSideKernelData:
+    """The :class:`TwoSideKernelData` of ``model``."""
+    from maglev_drake.em.two_side_kernel import coupling_terms_array, pack
 
     empty = np.zeros((0, 0))
-    terms, geo = pack(model)
-    return (terms, geo, np.ascontiguousarray(model.points),
-            empty if model.offsets is None else np.ascontiguousarray(model.offsets),
-            empty if model.lateral is None else np.ascontiguousarray(model.lateral))
+    return TwoSideKernelData(
+        coupling_terms_array(model.par), pack(model), np.ascontiguousarray(model.points),
+        empty if model.offsets is None else np.ascontiguousarray(model.offsets),
+        empty if model.lateral is None else np.ascontiguousarray(model.lateral))

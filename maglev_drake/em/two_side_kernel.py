@@ -75,81 +75,97 @@ def _coupling(terms, dx, gap, z, c):
 
 
 @njit(cache=True)
+def _rotation(pose):
+    """Body-to-world rotation R = Rz(yaw) Ry(pitch) Rx(roll) of ``pose`` (x, y, z, roll,
+    pitch, yaw), paper axes."""
+    cr, sr = math.cos(pose[3]), math.sin(pose[3])
+    cp, sp = math.cos(pose[4]), math.sin(pose[4])
+    cy, sy = math.cos(pose[5]), math.sin(pose[5])
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+@njit(cache=True)
+def _slots(terms, geo, offsets, lateral, side, scm, i_ka, rate, c, out):
+    """The window of one SCM: ``scm`` = (x, gap, z, x_dot, n_dot, z_dot, I_k, dI_k/dt) (paper,
+    A, A/s; n_dot, z_dot already scaled by the motional flag). Adds its EMFs to ``rate``,
+    writes sum_j i_j w_j dPsi/d(x, n, z) (kA H/m) into ``out`` (3) and returns its P_scm (W)."""
+    x_first, pitch, cut, nc, n_slots = geo[0], geo[1], geo[2], int(geo[3]), int(geo[4])
+    L8, Lg, cross, width = geo[6], geo[7], geo[11] > 0, geo[12]
+    px, gap, pz, vx, nd, zd, cur, dcur = (scm[0], scm[1], scm[2], scm[3], scm[4], scm[5],
+                                          scm[6], scm[7])
+    sgn = 1.0 if side == 0 else -1.0
+    lo = cut - n_slots * pitch
+    j0 = math.ceil((px - cut - x_first) / pitch)
+    delta = px - x_first - pitch * j0
+    fx = fn = fz = p_scm = 0.0
+    for m in range(n_slots):
+        j = j0 + m
+        if j < 0 or j >= nc:
+            continue
+        dx = delta - m * pitch
+        w = _taper(dx, cut, lo, width)
+        zz = pz - offsets[side, j] if offsets.size > 0 else pz
+        gg = gap - lateral[side, j] if lateral.size > 0 else gap
+        _coupling(terms, dx, gg, zz, c)
+        for mesh in range(2 if cross else 1):
+            s = 1.0 if mesh == 0 else sgn
+            idx = side * nc + j if mesh == 0 else 2 * nc + j
+            L = L8 if mesh == 0 else Lg
+            im = s * i_ka[idx] * w
+            fx += im * c[mesh, 1]
+            fn += im * c[mesh, 2]
+            fz += im * c[mesh, 3]
+            e = -(cur * (c[mesh, 1] * vx + c[mesh, 2] * nd + c[mesh, 3] * zd)
+                  + c[mesh, 0] * dcur) * s * w
+            rate[idx] += e / (KA * L)
+            p_scm -= KA * im * c[mesh, 0] * dcur
+    out[0], out[1], out[2] = fx, fn, fz
+    return p_scm
+
+
+@njit(cache=True)
 def evaluate_fast(terms, geo, points, offsets, lateral, i_ka, pose, twist, u, rate, forces,
                   arms):
     """One evaluation into ``rate`` (kA/s), ``forces`` (2n, 3: F_x, F_y, F_z paper) and
     ``arms`` (2n, 3); returns P_scm (W). ``geo``: :func:`pack`; ``offsets``, ``lateral``:
     (2, n_coils) or (0, 0) arrays."""
-    x_first, pitch, cut, n_coils, n_slots = geo[0], geo[1], geo[2], int(geo[3]), int(geo[4])
-    wall, L8, Lg, R8, Rg, mot, cross, width = (geo[5], geo[6], geo[7], geo[8], geo[9], geo[10],
-                                              geo[11] > 0, geo[12])
+    nc, wall, R8, L8, Rg, Lg, mot = int(geo[3]), geo[5], geo[8], geo[6], geo[9], geo[7], geo[10]
     n = points.shape[1]
-    lo = cut - n_slots * pitch
-    cr, sr = math.cos(pose[3]), math.sin(pose[3])
-    cp, sp = math.cos(pose[4]), math.sin(pose[4])
-    cy, sy = math.cos(pose[5]), math.sin(pose[5])
-    R = np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                  [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                  [-sp, cp * sr, cp * cr]])
-    nc = n_coils
+    R = _rotation(pose)
     for j in range(rate.size):
         rate[j] = -i_ka[j] * (R8 / L8 if j < 2 * nc else Rg / Lg)
     c = np.empty((2, 4))
+    scm, out = np.empty(8), np.empty(3)
     p_scm = 0.0
     for side in range(2):
         sgn = 1.0 if side == 0 else -1.0
         for k in range(n):
             row = side * n + k
             rr = R @ points[side, k]
-            px, py, pz = pose[0] + rr[0], pose[1] + rr[1], pose[2] + rr[2]
-            vx = twist[0] + twist[4] * rr[2] - twist[5] * rr[1]
-            vy = twist[1] + twist[5] * rr[0] - twist[3] * rr[2]
-            vz = twist[2] + twist[3] * rr[1] - twist[4] * rr[0]
             arms[row, 0], arms[row, 1], arms[row, 2] = rr[0], rr[1], rr[2]
-            gap = wall + sgn * py
-            nd = mot * sgn * vy
-            zd = mot * vz
-            cur = u[k] * KA
-            dcur = u[n + k] * KA
-            j0 = math.ceil((px - cut - x_first) / pitch)
-            delta = px - x_first - pitch * j0
-            fx = fn = fz = 0.0
-            for m in range(n_slots):
-                j = j0 + m
-                if j < 0 or j >= nc:
-                    continue
-                dx = delta - m * pitch
-                w = _taper(dx, cut, lo, width)
-                zz = pz - offsets[side, j] if offsets.size > 0 else pz
-                gg = gap - lateral[side, j] if lateral.size > 0 else gap
-                _coupling(terms, dx, gg, zz, c)
-                for mesh in range(2 if cross else 1):
-                    s = 1.0 if mesh == 0 else sgn
-                    idx = side * nc + j if mesh == 0 else 2 * nc + j
-                    L = L8 if mesh == 0 else Lg
-                    im = s * i_ka[idx] * w
-                    fx += im * c[mesh, 1]
-                    fn += im * c[mesh, 2]
-                    fz += im * c[mesh, 3]
-                    e = -(cur * (c[mesh, 1] * vx + c[mesh, 2] * nd + c[mesh, 3] * zd)
-                          + c[mesh, 0] * dcur) * s * w
-                    rate[idx] += e / (KA * L)
-                    p_scm -= KA * im * c[mesh, 0] * dcur
-            fs = cur * KA
-            forces[row, 0] = fx * fs
-            forces[row, 1] = sgn * fn * fs
-            forces[row, 2] = fz * fs
+            scm[0], scm[2] = pose[0] + rr[0], pose[2] + rr[2]
+            scm[1] = wall + sgn * (pose[1] + rr[1])                            # gap
+            scm[3] = twist[0] + twist[4] * rr[2] - twist[5] * rr[1]           # x_dot
+            scm[4] = mot * sgn * (twist[1] + twist[5] * rr[0] - twist[3] * rr[2])  # n_dot
+            scm[5] = mot * (twist[2] + twist[3] * rr[1] - twist[4] * rr[0])   # z_dot
+            scm[6], scm[7] = u[k] * KA, u[n + k] * KA
+            p_scm += _slots(terms, geo, offsets, lateral, side, scm, i_ka, rate, c, out)
+            fs = scm[6] * KA
+            forces[row, 0] = out[0] * fs
+            forces[row, 1] = sgn * out[1] * fs
+            forces[row, 2] = out[2] * fs
     return p_scm
 
 
-def pack(model) -> tuple:
-    """(terms (7, 32), geo) of a :class:`~maglev_drake.em.two_side_circuit.TwoSideModel`."""
+def pack(model) -> np.ndarray:
+    """Float vector of the line, circuit and window constants :func:`evaluate_fast` reads
+    (``geo``) of a :class:`~maglev_drake.em.two_side_circuit.TwoSideModel`."""
     mesh, line = model.mesh, model.line
-    terms = coupling_terms_array(model.par)
-    geo = np.array([line.x_first, line.pitch, model.cut, line.n_coils, model.n_slots,
-                    model.par.gap + model.points[1, 0, 1], mesh.L8, mesh.Lg, mesh.R8, mesh.Rg,
-                    float(model.motional), float(mesh.cross_connected), model.taper_width])
-    return terms, geo
+    return np.array([line.x_first, line.pitch, model.cut, line.n_coils, model.n_slots,
+                     model.par.gap + model.points[1, 0, 1], mesh.L8, mesh.Lg, mesh.R8, mesh.Rg,
+                     float(model.motional), float(mesh.cross_connected), model.taper_width])
 
 
 @njit(cache=True)

@@ -33,6 +33,7 @@ from pydrake.systems.framework import LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from maglev_drake.config import VehicleConfig
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.vehicle import (N_STATE, N_V, generalized_force_from_scm,
                                            paper_kinematics)
 
@@ -62,6 +63,21 @@ def skyhook_forces(state, vehicle: VehicleConfig, damping, dof: int):
     f = -damping * zd
     tau = generalized_force_from_scm(f, kin, vehicle.scm_x, dof, vehicle.scm_y)
     return f, tau, -(f * zd).sum(axis=-1)
+
+
+def skyhook_tau_3dof(state, damping: float, sums) -> list:
+    """:func:`skyhook_forces`' generalized force for dof=3 (roll = 0, both sides equal) in
+    closed form, float only: with z_dot_k = z_dot - X_k cos(pitch) pitch_dot and
+    f_k = -c z_dot_k per side, [0, -2 sum f_k, 2 cos(pitch) sum X_k f_k] (Drake axes:
+    z_d = -z, theta_d = -pitch); ``sums`` = (n, sum X_k, sum X_k^2). Equal to the general path
+    to round-off (tested)."""
+    _, _, theta, _, zd_d, thd_d = state.tolist()
+    n, sx, sxx = sums
+    c, cp = damping, math.cos(theta)
+    zd, pd = z_paper(zd_d), pitch_paper(thd_d)       # paper z_dot, pitch_dot
+    f_sum = -c * (n * zd - cp * pd * sx)             # sum_k f_k, one side
+    m_sum = -c * (sx * zd - cp * pd * sxx)           # sum_k X_k f_k
+    return [0.0, -2.0 * f_sum, 2.0 * cp * m_sum]
 
 
 @TemplateSystem.define("SkyhookDamperSystem_", T_list=[float, AutoDiffXd])
@@ -113,17 +129,8 @@ def SkyhookDamperSystem_(T):
             Impl._construct(self, other.vehicle, other.damping, other.dof, converter=converter)
 
         def _calc_generalized_force_3dof(self, context, out):
-            """:func:`skyhook_forces`' generalized force for dof=3 (roll = 0, both sides
-            equal) in closed form: with z_dot_k = z_dot - X_k cos(pitch) pitch_dot and
-            f_k = -c z_dot_k per side, [0, -2 sum f_k, 2 cos(pitch) sum X_k f_k] (Drake axes:
-            z_d = -z, theta_d = -pitch); equal to the general path to round-off (tested)."""
-            _, _, theta, _, zd_d, thd_d = self.get_input_port(0).Eval(context).tolist()
-            n, sx, sxx = self._sums
-            c, cp = self.damping, math.cos(theta)
-            zd, pd = -zd_d, -thd_d                           # paper z_dot, pitch_dot
-            f_sum = -c * (n * zd - cp * pd * sx)             # sum_k f_k, one side
-            m_sum = -c * (sx * zd - cp * pd * sxx)           # sum_k X_k f_k
-            out.SetFromVector([0.0, -2.0 * f_sum, 2.0 * cp * m_sum])
+            out.SetFromVector(skyhook_tau_3dof(self.get_input_port(0).Eval(context),
+                                               self.damping, self._sums))
 
         def _calc(self, context, value):
             x = self.get_input_port(0).Eval(context)
