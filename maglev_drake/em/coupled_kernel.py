@@ -181,6 +181,33 @@ def evaluate_batch(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, plant_sta
 
 
 @njit(cache=True)
+def _step_gram(x_log, xd_log, q, h, coil0, n_coils, gram, cj):
+    """Gram matrix ``gram`` (4, 4, upper triangle) of the coils' Hermite data
+    (x_q, h xd_q, x_q+1, h xd_q+1) on step q: sum_j i_j^2 = w^T G w."""
+    gram[:] = 0.0
+    for j in range(n_coils):
+        c = coil0 + j
+        cj[0] = x_log[q, c]
+        cj[1] = h * xd_log[q, c]
+        cj[2] = x_log[q + 1, c]
+        cj[3] = h * xd_log[q + 1, c]
+        for a in range(4):
+            for b in range(a, 4):
+                gram[a, b] += cj[a] * cj[b]
+
+
+@njit(cache=True)
+def _gram_sum(gram, w):
+    """w^T G w from the upper triangle of ``gram``."""
+    s2 = 0.0
+    for a in range(4):
+        s2 += w[a] * w[a] * gram[a, a]
+        for b in range(a + 1, 4):
+            s2 += 2.0 * w[a] * w[b] * gram[a, b]
+    return s2
+
+
+@njit(cache=True)
 def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0, t, seg, R,
                   fz, fx, scm_power, joule, energy_sum):
     """Per-SCM F_z, F_x (one side), the SCM source power and sum R i^2, sum i^2 (A^2) at sample
@@ -194,14 +221,10 @@ def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0,
     the Gram matrix G_q of the coils' (x_q, h xd_q, x_q+1, h xd_q+1), formed once per step."""
     n = scm_x.size
     n_slots = int(geo[4])
-    n_coils = int(geo[3])
-    wx = np.empty(4)
-    wz = np.empty(4)
+    wx, wz, cj, w = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     J = np.empty(n_slots, np.int64)
     g = np.empty((n_slots, 3))
     gram = np.zeros((4, 4))
-    cj = np.empty(4)
-    w = np.empty(4)
     q_gram = -1
     for i in range(t.size):
         q = seg[i]
@@ -209,31 +232,15 @@ def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0,
         r = (t[i] - t_log[q]) / h
         r2 = r * r
         r3 = r2 * r
-        h00 = 2 * r3 - 3 * r2 + 1
-        h10 = (r3 - 2 * r2 + r) * h
-        h01 = -2 * r3 + 3 * r2
-        h11 = (r3 - r2) * h
-        if q != q_gram:
-            gram[:] = 0.0
-            for j in range(n_coils):
-                c = coil0 + j
-                cj[0] = x_log[q, c]
-                cj[1] = h * xd_log[q, c]
-                cj[2] = x_log[q + 1, c]
-                cj[3] = h * xd_log[q + 1, c]
-                for a in range(4):
-                    for b in range(a, 4):
-                        gram[a, b] += cj[a] * cj[b]
-            q_gram = q
-        w[0] = h00
-        w[1] = r3 - 2 * r2 + r
-        w[2] = h01
+        w[0] = 2 * r3 - 3 * r2 + 1                         # Hermite weights h00, h10 / h,
+        w[1] = r3 - 2 * r2 + r                             # h01, h11 / h
+        w[2] = -2 * r3 + 3 * r2
         w[3] = r3 - r2
-        s2 = 0.0
-        for a in range(4):
-            s2 += w[a] * w[a] * gram[a, a]
-            for b in range(a + 1, 4):
-                s2 += 2.0 * w[a] * w[b] * gram[a, b]
+        h10, h11 = w[1] * h, w[3] * h
+        if q != q_gram:
+            _step_gram(x_log, xd_log, q, h, coil0, int(geo[3]), gram, cj)
+            q_gram = q
+        s2 = _gram_sum(gram, w)
         joule[i] = R * KA * KA * s2
         energy_sum[i] = KA * KA * s2
         x, z, pitch = col[i, 0], col[i, 1], col[i, 2]
@@ -247,7 +254,7 @@ def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0,
                 if j < 0:
                     continue
                 c = coil0 + j
-                ij = (h00 * x_log[q, c] + h10 * xd_log[q, c] + h01 * x_log[q + 1, c]
+                ij = (w[0] * x_log[q, c] + h10 * xd_log[q, c] + w[2] * x_log[q + 1, c]
                       + h11 * xd_log[q + 1, c])
                 sx += ij * g[m, 0]
                 sz += ij * g[m, 1]

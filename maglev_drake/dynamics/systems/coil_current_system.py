@@ -81,10 +81,11 @@ class CoilCurrentSystem(LeafSystem):
     cfg : Config
     mmf_kat : SCM MMF (kA-turns): the default input and the steady start
     dof : 3 or 6, the plant model
-    motional, margin, x_first, coil_offsets, n_coils : see :func:`coupled_model`
+    motional, margin, x_first, coil_offsets, n_coils : see
+        :func:`~maglev_drake.em.coupled_model.coupled_model`
     fast : evaluate with the compiled kernel :func:`maglev_drake.em.coupled_kernel.evaluate_fast`
-        (the numpy :func:`evaluate` where a height leaves the coupling table, or with
-        ``fast=False``)
+        (the numpy :func:`~maglev_drake.em.coupled_model.evaluate` where a height leaves the
+        coupling table, or with ``fast=False``)
     wheels : :class:`maglev_drake.dynamics.landing_wheels.WheelParameters`, optional: the
         landing wheels' force added to ``generalized_force`` (the fused fast path of the whole
         run: one Python callback per derivative instead of a second system and an Adder, which
@@ -94,7 +95,8 @@ class CoilCurrentSystem(LeafSystem):
     kinematics : for a plant other than the car body of :mod:`maglev_drake.dynamics.vehicle`
         (SCMs on bogies): an object with ``n_state``, ``n_v``, ``scm_motion(state)`` (four
         lists: paper x, z, x_dot, z_dot of each SCM) and ``generalized_force(state, fz)``
-        (J^T F of both sides); evaluated by the numpy :func:`evaluate_scms`, dof=3 only
+        (J^T F of both sides); evaluated by the numpy
+        :func:`~maglev_drake.em.coupled_model.evaluate_scms`, dof=3 only
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, dof: int = 3, motional=None,
@@ -171,8 +173,9 @@ class CoilCurrentSystem(LeafSystem):
                 float(k.pitch_dot), float(k.yaw))
 
     def evaluate(self, state, i_ka, scm_inputs=None, fast=None) -> Evaluation:
-        """:func:`evaluate` (or with ``fast``, default this system's choice, the compiled
-        kernel) for a plant state, coil currents (kA) and ``scm_currents`` input."""
+        """:func:`~maglev_drake.em.coupled_model.evaluate` (or with ``fast``, default this
+        system's choice, the compiled kernel) for a plant state, coil currents (kA) and
+        ``scm_currents`` input."""
         if self.kinematics is not None:
             return evaluate_scms(self.model, self.table, i_ka,
                                  *self.kinematics.scm_motion(state), scm_inputs)
