@@ -275,7 +275,8 @@ def evaluate_compiled(model: CoupledModel, table: CouplingTable, kd: KernelData,
     u = model.scm_inputs if scm_inputs is None else np.asarray(scm_inputs, float)
     rate = np.empty(model.line.n_coils)
     f = np.empty((model.n_scm, 5))
-    if not kd.bind(evaluate_fast)(i_ka, x, z, pitch, x_dot, z_dot, pitch_dot, u, rate, f):
+    if not evaluate_fast(kd.table, kd.geo, kd.scm_x, kd.offsets, kd.inv_tau, kd.inv_L,
+                         kd.motional, i_ka, x, z, pitch, x_dot, z_dot, pitch_dot, u, rate, f):
         return evaluate(model, table, i_ka, x, z, pitch, x_dot, z_dot, pitch_dot, u)
     n = model.n_scm
     return Evaluation(f[:, 0], f[:, 1], f[:, 3], f[:, 4], rate,

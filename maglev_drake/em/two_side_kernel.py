@@ -87,10 +87,11 @@ def _rotation(pose):
 
 
 @njit(cache=True)
-def _slots(terms, geo, offsets, lateral, side, scm, i_ka, rate, c, out):
+def _slots(terms, geo, offsets, lateral, side, scm, i_ka, rate, c, out, p_scm):
     """The window of one SCM: ``scm`` = (x, gap, z, x_dot, n_dot, z_dot, I_k, dI_k/dt) (paper,
     A, A/s; n_dot, z_dot already scaled by the motional flag). Adds its EMFs to ``rate``,
-    writes sum_j i_j w_j dPsi/d(x, n, z) (kA H/m) into ``out`` (3) and returns its P_scm (W)."""
+    writes sum_j i_j w_j dPsi/d(x, n, z) (kA H/m) into ``out`` (3) and returns the running
+    P_scm (W) ``p_scm`` with its share added (term by term, the order of one loop)."""
     x_first, pitch, cut, nc, n_slots = geo[0], geo[1], geo[2], int(geo[3]), int(geo[4])
     L8, Lg, cross, width = geo[6], geo[7], geo[11] > 0, geo[12]
     px, gap, pz, vx, nd, zd, cur, dcur = (scm[0], scm[1], scm[2], scm[3], scm[4], scm[5],
@@ -99,7 +100,7 @@ def _slots(terms, geo, offsets, lateral, side, scm, i_ka, rate, c, out):
     lo = cut - n_slots * pitch
     j0 = math.ceil((px - cut - x_first) / pitch)
     delta = px - x_first - pitch * j0
-    fx = fn = fz = p_scm = 0.0
+    fx = fn = fz = 0.0
     for m in range(n_slots):
         j = j0 + m
         if j < 0 or j >= nc:
@@ -151,7 +152,7 @@ def evaluate_fast(terms, geo, points, offsets, lateral, i_ka, pose, twist, u, ra
             scm[4] = mot * sgn * (twist[1] + twist[5] * rr[0] - twist[3] * rr[2])  # n_dot
             scm[5] = mot * (twist[2] + twist[3] * rr[1] - twist[4] * rr[0])   # z_dot
             scm[6], scm[7] = u[k] * KA, u[n + k] * KA
-            p_scm += _slots(terms, geo, offsets, lateral, side, scm, i_ka, rate, c, out)
+            p_scm = _slots(terms, geo, offsets, lateral, side, scm, i_ka, rate, c, out, p_scm)
             fs = scm[6] * KA
             forces[row, 0] = out[0] * fs
             forces[row, 1] = sgn * out[1] * fs
