@@ -54,7 +54,9 @@ def fast_generalized_force(fz, x_k, pitch, dof, yaw=0.0):
 
     The same as ``vehicle.generalized_force_from_scm`` for equal sides, in closed form (that
     function is general and ~100x slower): dof=3 gives [0, F_z,d, tau_y,d]; dof=6
-    [tau_d, 0, 0, F_z,d], with the Drake angles from the paper's (roll = 0).
+    [tau_d, 0, 0, F_z,d], with the Drake angles from the paper's (roll = 0). Drake-free code,
+    but in Drake's generalized coordinates, so it lives in the dynamics layer, not in
+    :mod:`maglev_drake.em.coupled_model`.
     """
     fz = np.asarray(fz).tolist()
     f = 2.0 * sum(fz)
