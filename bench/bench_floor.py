@@ -1,5 +1,5 @@
 """The coupled model's floor: the same equations and fixed-step RK5 in plain compiled code
-(maglev_drake/em/coupled_floor.py) against the Drake runs, side by side in one process.
+(maglev_drake/dynamics/coupled_floor.py) against the Drake runs, side by side in one process.
 
 1. One run (14 m/s, 310 kAt, z(0) = 40 mm, ``--duration`` s): Drake's integration time
    (``integration_s`` of :func:`maglev_drake.studies.simulate.simulate`: ``AdvanceTo`` with the

@@ -11,7 +11,7 @@
   0.5 ms steps);
 * the baseline a user would write instead: the same physics (numpy reference
   ``coupled_model.evaluate`` for the coils, the closed-form planar rigid-body equations of
-  ``vehicle.planar_accelerations``, which equal the plant's) in ``scipy.integrate.solve_ivp``
+  ``planar_body.planar_accelerations``, which equal the plant's) in ``scipy.integrate.solve_ivp``
   (RK45), tolerances tightened until it is as accurate as the fast run at t = 10 s.
 
 Writes ``bench/results/speed.json``; prints the machine load (``os.getloadavg``) with it.
@@ -77,7 +77,7 @@ def scipy_baseline(cfg, rtol, atol):
 
     from maglev_drake.em.coupled_model import (coupled_model, coupling_table, evaluate,
                                                steady_currents)
-    from maglev_drake.dynamics.vehicle import planar_accelerations
+    from maglev_drake.dynamics.planar_body import planar_accelerations
 
     t0 = time.perf_counter()
     model = coupled_model(cfg, MMF)

@@ -11,7 +11,8 @@ from test_coupled import CFG, MMF, V, Z, system  # noqa: F401 (fixture)
 
 from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
-from maglev_drake.dynamics.vehicle import add_vehicle, paper_state, planar_accelerations
+from maglev_drake.dynamics.planar_body import planar_accelerations
+from maglev_drake.dynamics.vehicle import add_vehicle, paper_state
 from maglev_drake.studies.batch_simulate import simulate_batch_coupled
 from maglev_drake.studies.simulate import StepLog, _build, _interpolant, _plant_index, _record
 from maglev_drake.studies.simulate import run_summary, simulate

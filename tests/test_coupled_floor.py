@@ -1,4 +1,4 @@
-"""The compiled floor of the coupled model (em/coupled_floor.py) against the Drake run: the
+"""The compiled floor of the coupled model (dynamics/coupled_floor.py) against the Drake run: the
 same equations and the same fixed-step RK5, so the same trajectory to round-off."""
 
 import subprocess

@@ -15,7 +15,7 @@ from scipy.interpolate import BPoly
 
 from maglev_drake.dynamics.table_kernel import TableKernel
 from maglev_drake.dynamics.table_levitation import ForceTable, TableLevitation
-from maglev_drake.dynamics.vehicle import planar_accelerations
+from maglev_drake.dynamics.planar_body import planar_accelerations
 from maglev_drake.em.force_tables import table_for
 from maglev_drake.studies.simulate import quintic_hermite
 

@@ -14,7 +14,8 @@ import xarray as xr
 from maglev_drake.config import ConfigError, load_config
 from maglev_drake.dynamics.landing_wheels import (rest_pose, wheel_generalized_force3,
                                                  wheel_loads, wheel_parameters, wheel_tau3)
-from maglev_drake.dynamics.vehicle import paper_state, planar_accelerations
+from maglev_drake.dynamics.planar_body import planar_accelerations
+from maglev_drake.dynamics.vehicle import paper_state
 from maglev_drake.speed_profile import SpeedProfile
 from maglev_drake.studies.simulate import simulate
 from maglev_drake.studies.whole_run import contact_summary

@@ -4,7 +4,9 @@ The one place where the paper's axes (z down) meet Drake's (z up) is ``frames``;
 builds the MultibodyPlant (3-DOF joints or a 6-DOF body on guide-wheel bushings); the levitation
 models in numpy are ``table_levitation`` (the paper's decoupled F_z,i(x, z) tables) and
 ``mean_levitation`` (their Fourier means as nonlinear springs), with ``table_kernel`` the
-compiled float path of the table forces and 3-DOF dynamics; ``systems/`` holds the Drake
+compiled float path of the table forces and 3-DOF dynamics, ``planar_body`` the body's
+equations outside the plant (once, numba) and ``coupled_floor`` the coupled model integrated in
+compiled code (both Drake-free); ``systems/`` holds the Drake
 LeafSystems that wrap them (one vehicle, or a batch of table-model vehicles), the coil-current systems of the coupled model (one vehicle, or a
 batch), the skyhook dampers and the SCM-quench current source; ``builders`` wires each into a
 Diagram (``two_side_builder`` the two-wall one, ``suspended_builder`` the suspended vehicle's,

@@ -126,7 +126,7 @@ def rest_pose(cfg: Config):
     """Static pose (z, pitch) (m, rad, paper) of the body resting on its wheels at v = 0, each
     wheel pressed (d > 0), no damping: 2 sum_w N_w = m g and, about the body origin,
     2 cos(pitch) sum_w X_w N_w = m g cg_z sin(pitch) (gravity at the C.G., body (0, 0, cg_z):
-    the statics of :func:`maglev_drake.dynamics.vehicle.planar_accelerations`); Newton on the
+    the statics of :func:`maglev_drake.dynamics.planar_body.planar_accelerations`); Newton on the
     linear springs."""
     p = wheel_parameters(cfg)
     veh = cfg.vehicle

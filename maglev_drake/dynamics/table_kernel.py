@@ -2,7 +2,7 @@
 
 The same equations as the numpy reference
 :class:`maglev_drake.dynamics.table_levitation.TableLevitation`
-(dof=3, no guideway offsets) and :func:`maglev_drake.dynamics.vehicle.planar_accelerations`,
+(dof=3, no guideway offsets) and :mod:`maglev_drake.dynamics.planar_body`,
 for N vehicles in one loop, each on its own table of a stack (e.g. one per speed) and with its own
 force factor s_k = (MMF_k / MMF_table)^2. For vehicle k with Drake state
 ``[x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d]`` (z up), paper pitch gamma = -theta_d and SCM i
@@ -14,13 +14,7 @@ at body abscissa X_i:
     tau   = s_k ([F B]_0 + cos gamma [F B]_1 + sin gamma [F B]_2)
 
 with B the pitch basis of the generalized force (both sides: left = right). The accelerations
-solve the 3 x 3 Lagrange system of :func:`planar_accelerations` in closed form: with
-a = m c cos(theta), b = -m c sin(theta), c = -cg_z and right-hand side r,
-
-    theta_ddot = (r_2 - c (cos(theta) r_0 - sin(theta) r_1)) / J,
-    x_ddot = (r_0 - a theta_ddot) / m,   z_ddot = (r_1 - b theta_ddot) / m
-
-(the Schur complement J + m c^2 - (a^2 + b^2) / m is J). ``tests/test_table_kernel.py`` checks
+are the body's equations of :func:`maglev_drake.dynamics.planar_body.body_rates`. ``tests/test_table_kernel.py`` checks
 both against the references to 1e-12 relative, and the accelerations against the MultibodyPlant.
 """
 
@@ -30,6 +24,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+from maglev_drake.dynamics.planar_body import body_constants, body_rates
 
 
 @njit(cache=True)
@@ -74,22 +70,12 @@ def _forces(coef, grid, zgrid, scm_x, basis, table_id, scale, states, tau, f, z_
 @njit(cache=True)
 def _derivatives(coef, grid, zgrid, scm_x, basis, table_id, scale, states, body, xdot, z_scm):
     """Time derivatives (N, 6) of N planar vehicles under their table forces; z_scm (N, n)."""
-    m, J, gr, c = body[0], body[1], body[2], body[3]
     nveh = states.shape[0]
     tau = np.empty((nveh, 3))
     f = np.empty((nveh, scm_x.shape[0]))
     _forces(coef, grid, zgrid, scm_x, basis, table_id, scale, states, tau, f, z_scm)
     for k in range(nveh):
-        th, w = states[k, 2], states[k, 5]
-        co, si = math.cos(th), math.sin(th)
-        r0 = tau[k, 0] + m * c * si * w * w
-        r1 = tau[k, 1] + m * c * co * w * w - m * gr
-        r2 = tau[k, 2] + m * gr * c * si
-        a2 = (r2 - c * (co * r0 - si * r1)) / J
-        xdot[k, 0], xdot[k, 1], xdot[k, 2] = states[k, 3], states[k, 4], w
-        xdot[k, 3] = (r0 - m * c * co * a2) / m
-        xdot[k, 4] = (r1 + m * c * si * a2) / m
-        xdot[k, 5] = a2
+        body_rates(body, states[k], 0, tau[k], xdot[k])
 
 
 class TableKernel:
@@ -120,7 +106,7 @@ class TableKernel:
         self.grid = np.array([t0.z[0], t0.inv_hz, len(t0.z), t0.hx, len(t0.x)], float)
         self.scm_x = np.asarray(vehicle.scm_x, float)
         self.basis = np.ascontiguousarray(_pitch_basis(self.scm_x))
-        self.body = np.array([vehicle.mass, vehicle.inertia[1], vehicle.gravity, -vehicle.cg_z])
+        self.body = body_constants(vehicle)
         self.z = np.ascontiguousarray(t0.z)
 
     def forces(self, states, table_id, scale):

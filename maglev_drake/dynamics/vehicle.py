@@ -311,28 +311,3 @@ def gravity_generalized_force(kin: PaperKinematics, veh: VehicleConfig, dof: int
     _check_dof(dof)
     weight = veh.mass * veh.gravity * np.ones(np.shape(kin.z) + (1,))
     return _vertical_forces_to_generalized(weight, np.array([[0.0, 0.0, veh.cg_z]]), kin, dof)
-
-
-def planar_accelerations(veh: VehicleConfig, state, tau):
-    """Generalized accelerations (..., 3) of the ``dof=3`` plant for plant states (..., 6) and
-    applied generalized forces ``tau`` (..., 3), vectorised: the same dynamics as the plant
-    (tested against it), without a plant call per state.
-
-    Lagrange's equations of the joint chain, Drake axes (z up), C.G. at body point
-    ``(0, 0, c)``, c = -cg_z, so p_cg = (x + c sin(th), z + c cos(th)); with mass m, central
-    inertia J = Jyy and gravity g:
-
-        [m, 0, m c cos(th); 0, m, -m c sin(th); m c cos(th), -m c sin(th), J + m c^2] a
-            = tau + [m c sin(th) th_dot^2, m c cos(th) th_dot^2 - m g, m g c sin(th)]
-    """
-    s, tau = np.asarray(state, float), np.asarray(tau, float)
-    m, J, g, c = veh.mass, veh.inertia[1], veh.gravity, -veh.cg_z
-    th, w2 = s[..., 2], s[..., 5] ** 2
-    co, si = np.cos(th), np.sin(th)
-    M = np.zeros(th.shape + (3, 3))
-    M[..., 0, 0] = M[..., 1, 1] = m
-    M[..., 0, 2] = M[..., 2, 0] = m * c * co
-    M[..., 1, 2] = M[..., 2, 1] = -m * c * si
-    M[..., 2, 2] = J + m * c * c
-    rhs = tau + np.stack([m * c * si * w2, m * c * co * w2 - m * g, m * g * c * si], axis=-1)
-    return np.linalg.solve(M, rhs[..., None])[..., 0]

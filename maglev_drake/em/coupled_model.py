@@ -238,7 +238,7 @@ def evaluate_scms(model: CoupledModel, table: CouplingTable, i_ka: np.ndarray, x
 
 class KernelData(NamedTuple):
     """Constant inputs of the compiled kernels of :mod:`maglev_drake.em.coupled_kernel` and
-    :mod:`maglev_drake.em.coupled_floor` (their leading arguments, passed by field name)."""
+    :mod:`maglev_drake.dynamics.coupled_floor` (their leading arguments, passed by field name)."""
 
     table: np.ndarray    # CouplingTable.table, the spline coefficients
     geo: np.ndarray      # line and table constants, coupled_kernel.pack

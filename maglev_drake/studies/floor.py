@@ -1,4 +1,4 @@
-"""Runs of the coupled model on its compiled floor (:mod:`maglev_drake.em.coupled_floor`).
+"""Runs of the coupled model on its compiled floor (:mod:`maglev_drake.dynamics.coupled_floor`).
 
 The same case as :func:`maglev_drake.studies.simulate.simulate` ``(cfg, "coupled", v, mmf_kat,
 z0_mm, duration)`` (dof=3, constant SCM currents): the body at rest in heave and pitch at
@@ -20,7 +20,8 @@ import numpy as np
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.frames import z_paper
-from maglev_drake.em.coupled_floor import body_constants, integrate, integrate_batch
+from maglev_drake.dynamics.coupled_floor import integrate, integrate_batch
+from maglev_drake.dynamics.planar_body import body_constants
 from maglev_drake.em.coupled_model import (coils_reached, coupled_model, coupling_table,
                                            kernel_args, steady_currents)
 from maglev_drake.studies.run_settings import coupled_step

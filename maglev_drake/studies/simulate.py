@@ -23,7 +23,7 @@ coupled model, from the compiled kernel
 :func:`maglev_drake.em.coupled_kernel.window_forces` with each window coil's current
 interpolated from the step log (cubic Hermite of current and rate, like the other states), and
 the generalized accelerations from the closed-form 3-DOF rigid-body equations
-(:func:`maglev_drake.dynamics.vehicle.planar_accelerations`, equal to the plant's; dof=6: the
+(:func:`maglev_drake.dynamics.planar_body.planar_accelerations`, equal to the plant's; dof=6: the
 plant per sample), not differences of z. ``tests/test_coupled_fast.py`` checks the coupled
 record against the diagram evaluated at the sampled states (1e-9).
 
@@ -67,8 +67,9 @@ from maglev_drake.em.force_tables import save_atomic, table_for
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.mean_levitation import OutsideGrid
 from maglev_drake.dynamics.table_levitation import both_sides
-from maglev_drake.dynamics.vehicle import (DOFS, N_STATE, paper_kinematics, planar_accelerations,
-                                           scm_heights_lr, set_initial_state)
+from maglev_drake.dynamics.planar_body import planar_accelerations
+from maglev_drake.dynamics.vehicle import (DOFS, N_STATE, paper_kinematics, scm_heights_lr,
+                                           set_initial_state)
 
 from maglev_drake.studies.run_settings import (BUILD_S, COUPLED_STEPS_PER_PERIOD,  # noqa: F401
                                                INTEGRATOR, MODELS, RUN_RATE_S, coupled_step,
@@ -718,7 +719,7 @@ def _record(m: _Model, ps, t, cfg, dof, steps):
     states ``ps`` sampled at ``t``, all samples at once: the model's forces at every sample
     (``m.levitation``, or the coupled model's ``m.record`` from the step log ``steps``), then
     the generalized accelerations in closed form for dof=3
-    (:func:`maglev_drake.dynamics.vehicle.planar_accelerations`), from the plant per sample for
+    (:func:`maglev_drake.dynamics.planar_body.planar_accelerations`), from the plant per sample for
     dof=6."""
     plant = m.plant
     nq = N_STATE[dof] // 2

@@ -10,7 +10,7 @@ N x 2 x n SCM forces and all accelerations per derivative in one compiled call
 
 Its dynamics are the ``dof=3`` MultibodyPlant's (x -> z -> pitch joint chain, gravity, the table
 force applied as J^T F): the closed-form Lagrange equations of
-:func:`maglev_drake.dynamics.vehicle.planar_accelerations`, equal to the plant's to 1e-12
+:func:`maglev_drake.dynamics.planar_body.planar_accelerations`, equal to the plant's to 1e-12
 (``tests/test_table_kernel.py``), and a batched run equals the single runs, which do use the
 plant (``tests/test_batch.py``). Why not N bodies in one plant: a continuous MultibodyPlant of
 10 three-joint chains alone (no force system yet) costs ~4 times this whole system's

@@ -1,5 +1,7 @@
 """The coupled model integrated in plain compiled code, outside Drake: the measured floor.
 
+Drake-free (numpy and numba): it sits with the vehicle dynamics because it integrates the body.
+
 The same equations as the Drake diagram of :func:`maglev_drake.dynamics.builders.build_coupled_diagram`
 (dof=3, constant SCM currents, no dampers, landing wheels off the running surface: the
 floor has no wheel contact and no speed profile), written as one numba function of the whole state
@@ -9,14 +11,9 @@ z_d = -z, theta_d = -pitch, paper z down; currents in kA as the Drake state):
 * the coil currents and the generalized force J^T F of both sides from the compiled kernel the
   Drake system calls, :func:`maglev_drake.em.coupled_kernel.evaluate_3dof` (same table, same
   window, same arithmetic);
-* the body: Lagrange's equations of the x -> z -> pitch joint chain with the C.G. at body point
-  (0, 0, c), c = -cg_z (Drake axes), mass m, central inertia J = Jyy, gravity g
-  (:func:`maglev_drake.dynamics.vehicle.planar_accelerations`, which is tested against the
-  MultibodyPlant), solved in closed form: with r the right-hand side
-  tau + [m c sin(th) w^2, m c cos(th) w^2 - m g, m g c sin(th)],
-
-      theta_ddot = (r_2 - c (cos(th) r_0 - sin(th) r_1)) / J,
-      x_ddot = (r_0 - m c cos(th) theta_ddot) / m,   z_ddot = (r_1 + m c sin(th) theta_ddot) / m.
+* the body: Lagrange's equations of the x -> z -> pitch joint chain,
+  :func:`maglev_drake.dynamics.planar_body.body_rates` (the one implementation, tested against
+  the MultibodyPlant).
 
 Integrator: Drake's ``runge_kutta5`` as the coupled run uses it (error control off, fixed step
 h): the Dormand-Prince 5(4) tableau, propagating the 5th-order solution
@@ -41,6 +38,7 @@ import math
 import numpy as np
 from numba import njit
 
+from maglev_drake.dynamics.planar_body import body_rates
 from maglev_drake.em.coupled_kernel import evaluate_3dof, evaluate_batch
 
 # Dormand-Prince 5(4): nodes, stage coefficients and the 5th-order weights (b_7 = 0)
@@ -53,25 +51,6 @@ A = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
               [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
 B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
 STRETCH = 0.01  # a last step within 1 % of h past the end is stretched to the end (as Drake)
-
-
-@njit(cache=True, inline="always")
-def _body(body, y, o, tau, yd):
-    """Body rates of the 3-DOF chain (see the module docstring) from y[o:o+6] into yd[o:o+6].
-    ``body`` = (m, J, g, c)."""
-    m, J, g, c = body[0], body[1], body[2], body[3]
-    th, w = y[o + 2], y[o + 5]
-    co, si = math.cos(th), math.sin(th)
-    r0 = tau[0] + m * c * si * w * w
-    r1 = tau[1] + m * c * co * w * w - m * g
-    r2 = tau[2] + m * g * c * si
-    a2 = (r2 - c * (co * r0 - si * r1)) / J
-    yd[o] = y[o + 3]
-    yd[o + 1] = y[o + 4]
-    yd[o + 2] = w
-    yd[o + 3] = (r0 - m * c * co * a2) / m
-    yd[o + 4] = (r1 + m * c * si * a2) / m
-    yd[o + 5] = a2
 
 
 @njit(cache=True, inline="always")
@@ -101,7 +80,7 @@ def derivative(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, body, u, y, y
     if not evaluate_3dof(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, y[:6], y[6:], u,
                          yd[6:], f, tau):
         return False
-    _body(body, y, 0, tau, yd)
+    body_rates(body, y, 0, tau, yd)
     return True
 
 
@@ -186,15 +165,10 @@ def integrate_batch(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, body, U,
             if not ok.all():
                 return t_out[:step + 1], x_out[:step + 1], y[6 * nv:], evals, step
             for v in range(nv):
-                _body(body, ys, 6 * v, tau[6 * v + 3:6 * v + 6], ks)
+                body_rates(body, ys, 6 * v, tau[6 * v + 3:6 * v + 6], ks)
         _update(y, k, hs)
         t = t + hs if step < n - 1 else t_end
         t_out[step + 1] = t
         for v in range(nv):
             x_out[step + 1, v] = y[6 * v:6 * v + 6]
     return t_out, x_out, y[6 * nv:], evals, n
-
-
-def body_constants(vehicle) -> np.ndarray:
-    """(m, J, g, c) of :func:`_body` from a :class:`maglev_drake.config.VehicleConfig`."""
-    return np.array([vehicle.mass, vehicle.inertia[1], vehicle.gravity, -vehicle.cg_z], float)
