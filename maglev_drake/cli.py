@@ -121,6 +121,8 @@ def _modes_coupled(cfg, args) -> int:
         raise ConfigError("--damping" if args.damping else "--dof",
                           args.damping or args.dof, "the suspended vehicle ([suspension] "
                           "enabled) runs 3-DOF without skyhook dampers")
+    if args.dof == 6:
+        return _modes_two_wall(cfg, args)
     try:
         if cfg.suspension.enabled:
             from maglev_drake.studies.suspension_checks import suspended_floquet_modes
@@ -158,6 +160,40 @@ def _modes_coupled(cfg, args) -> int:
               f"{sh['phase_deg']:+11.1f}")
     print("  sigma > 0: growing. heave, pitch: as the mean-force table (l = max |X_i|); "
           "phase: of heave relative to pitch")
+    return 0
+
+
+def _modes_two_wall(cfg, args) -> int:
+    """Floquet modes (heave, pitch, sway, roll, yaw) of the two-wall coupled Drake diagram."""
+    from maglev_drake.studies.floquet import NoLevitation
+    from maglev_drake.studies.lateral_floquet import two_wall_modes
+
+    if args.damping:
+        raise ConfigError("--damping", args.damping, "the two-wall model (--dof 6 --model "
+                          "coupled) has no skyhook dampers; use --dof 3")
+    try:
+        out = two_wall_modes(cfg, args.v, args.mmf)
+    except NoLevitation as e:  # like `stability`: a point without a trim has null modes
+        out = {"v_mps": args.v, "mmf_kat": args.mmf, "dof": 6, "levitates": False,
+               "trim": None, "reason": str(e), "modes": []}
+    if args.json:
+        print(to_json(out))
+        return 0
+    if not out["levitates"]:
+        print(f"coupled two-wall model, v = {args.v} m/s, MMF = {args.mmf} kAt: no modes "
+              f"({out['reason']})")
+        return 0
+    tr = out["trim"]
+    print(f"{out['model']}; v = {args.v} m/s, MMF = {args.mmf} kAt, 6-DOF, cross-connected "
+          f"{'yes' if out['cross_connected'] else 'no'}, guide wheels "
+          f"{'on' if out['guide_wheels'] else 'off'}")
+    print(f"periodic orbit at x = {tr['at_x_m']:g} m: z = {tr['z_m'] * 1e3:.3f} mm (down), "
+          f"pitch = {tr['pitch_rad'] * 1e3:.4f} mrad; period {out['period_s'] * 1e3:.3f} ms in "
+          f"{out['steps_per_period']} RK5 steps, {out['wall_time_s']:.2f} s")
+    print(f"  {'mode':>6} {'f (Hz)':>8} {'sigma (1/s)':>12} {'zeta':>10}")
+    for m in out["modes"]:
+        print(f"  {m['name']:>6} {m['f_hz']:8.4f} {m['sigma_per_s']:+12.4f} {m['zeta']:+10.5f}")
+    print("  sigma > 0: growing; names by the largest share (heave, l pitch; y, b roll, l yaw)")
     return 0
 
 

@@ -34,10 +34,11 @@ import scipy.optimize
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from maglev_drake.config import Config
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.two_side_builder import build_two_side_diagram
-from maglev_drake.studies.floquet import (FD_STEP, TRIVIAL, PeriodMap, exponents,
+from maglev_drake.studies.floquet import (FD_STEP, TRIVIAL, NoLevitation, PeriodMap, exponents,
                                           fixed_step_config, period_window, periodic_orbit)
-from maglev_drake.studies.lateral_stability import LATERAL
+from maglev_drake.studies.lateral_stability import LATERAL, VERTICAL
 
 # plant state indices (RpyFloatingJoint: q = [roll, pitch, yaw, x, y, z], v = [w, v])
 VERTICAL_PLANT = np.array([1, 3, 5, 7, 9, 11])
@@ -142,6 +143,8 @@ def symmetric_orbit(cfg: Config, v: float, mmf_kat: float, pmap: TwoSidePeriodMa
     from maglev_drake.studies.stability import coupled_trim
 
     tr = coupled_trim(cfg, v, mmf_kat)
+    if not tr["levitates"]:
+        raise NoLevitation(tr.get("reason", "no coupled trim"))
     plant = paper_state(6, tr["z_m"], tr["pitch_rad"], x_dot=v)
     i = pmap.handles.coils.steady_state(tr["z_m"], v, tr["pitch_rad"], pmap.x0)
     n = pmap.model.line.n_coils
@@ -152,35 +155,72 @@ def symmetric_orbit(cfg: Config, v: float, mmf_kat: float, pmap: TwoSidePeriodMa
     return u0 + sub.E @ r, iterations, residual
 
 
-def _name(vectors, cfg):
-    scale = np.array([1.0, cfg.vehicle.scm_y, max(abs(x) for x in cfg.vehicle.scm_x)])
-    shares = np.abs(np.asarray(vectors)) * scale
+def _block_modes(pmap: TwoSidePeriodMap, part: str, orbit, names, shape):
+    """Modes of one symmetry block: its monodromy about ``orbit``, the ``len(names)``
+    oscillatory non-trivial exponents with the largest real parts, named one to one by the
+    shares ``shape(eigenvector)`` (paper units, rotations scaled by their lever arms)."""
+    sub = _SubspaceMap(pmap, part, orbit)
+    _, lam, vec = exponents(sub.monodromy(np.zeros(sub.size)), sub.fd_step, pmap.period)
+    osc = [k for k in range(len(lam)) if lam[k].imag > 0 and abs(lam[k]) > TRIVIAL]
+    osc = sorted(osc, key=lambda k: -lam[k].real)[:len(names)]
+    if len(osc) < len(names):
+        raise RuntimeError(f"found {len(osc)} oscillatory {part} Floquet exponents, "
+                           f"need {len(names)}")
+    shares = np.abs(np.array([shape(vec[:, k]) for k in osc]))
     rows, cols = scipy.optimize.linear_sum_assignment(-shares)
-    return {r: LATERAL[c] for r, c in zip(rows, cols)}
+    return [{"name": names[c], "f_hz": float(lam[osc[r]].imag / (2 * np.pi)),
+             "sigma_per_s": float(lam[osc[r]].real),
+             "zeta": float(-lam[osc[r]].real / abs(lam[osc[r]]))} for r, c in zip(rows, cols)]
 
 
-def floquet_lateral(cfg: Config, v: float, mmf_kat: float, x0: float = 0.0) -> dict:
+def _lateral_shares(cfg: Config):
+    """Shares (y, b roll, l yaw) of an antisymmetric eigenvector: Drake (roll_d, yaw_d, y_d)
+    are (roll, -yaw, -y) in paper axes (frames.py)."""
+    scale = np.array([1.0, cfg.vehicle.scm_y, max(abs(x) for x in cfg.vehicle.scm_x)])
+    return lambda w: w[[2, 0, 1]] * np.array([-1.0, 1.0, -1.0]) * scale
+
+
+def _vertical_shares(cfg: Config):
+    """Shares (heave, l pitch) of a symmetric eigenvector (VERTICAL_PLANT: pitch, x, z)."""
+    lever = max(abs(x) for x in cfg.vehicle.scm_x)
+    return lambda w: np.array([w[2], lever * w[0]])
+
+
+def floquet_lateral(cfg: Config, v: float, mmf_kat: float, x0: float = 0.0,
+                    vertical: bool = False) -> dict:
     """Lateral Floquet modes: ``modes`` (``name``, ``f_hz``, ``sigma_per_s``, ``zeta``),
     ``orbit`` (reduced state), ``period_map``, ``newton_iterations``, ``period_runs``,
-    ``wall_time_s``."""
+    ``wall_time_s``. ``vertical``: also the heave and pitch modes (the symmetric block's
+    monodromy), listed first."""
     t0 = time.perf_counter()
     pmap = TwoSidePeriodMap(cfg, v, mmf_kat, x0)
     orbit, iterations, _ = symmetric_orbit(cfg, v, mmf_kat, pmap)
-    anti = _SubspaceMap(pmap, "anti", orbit)
-    phi = anti.monodromy(np.zeros(anti.size))
-    _, lam, vec = exponents(phi, anti.fd_step, pmap.period)
-    osc = [k for k in range(len(lam)) if lam[k].imag > 0 and abs(lam[k]) > TRIVIAL]
-    osc.sort(key=lambda k: -lam[k].real)
-    osc = osc[:3]
-    # shape: (y, roll, yaw) in paper axes from the Drake (roll_d, yaw_d, y_d) = (r, -psi, -y)
-    shapes = [vec[[2, 0, 1], k] * np.array([-1.0, 1.0, -1.0]) for k in osc]
-    names = _name(shapes, cfg)
-    modes = [{"name": names[i], "f_hz": float(lam[k].imag / (2 * np.pi)),
-              "sigma_per_s": float(lam[k].real), "zeta": float(-lam[k].real / abs(lam[k]))}
-             for i, k in enumerate(osc)]
+    modes = _block_modes(pmap, "sym", orbit, VERTICAL, _vertical_shares(cfg)) if vertical else []
+    modes += _block_modes(pmap, "anti", orbit, LATERAL, _lateral_shares(cfg))
     return {"modes": modes, "orbit": orbit, "period_map": pmap,
             "newton_iterations": iterations, "period_runs": pmap.runs,
             "wall_time_s": time.perf_counter() - t0}
+
+
+def two_wall_modes(cfg: Config, v: float, mmf_kat: float) -> dict:
+    """The five named modes (heave, pitch, sway, roll, yaw) of the two-wall Drake diagram by
+    Floquet analysis: the JSON of ``modes --dof 6 --model coupled``. Raises
+    :class:`floquet.NoLevitation` where the coupled trim does not levitate."""
+    from maglev_drake.studies.stability import _check
+
+    _check(cfg, v, mmf_kat)
+    fl = floquet_lateral(cfg, v, mmf_kat, vertical=True)
+    pmap = fl["period_map"]
+    orbit = fl["orbit"]                               # plant state: q[1] pitch, q[5] z
+    return {"v_mps": float(v), "mmf_kat": float(mmf_kat), "dof": 6, "levitates": True,
+            "model": "coupled, two walls (Floquet, Drake Simulator)",
+            "cross_connected": cfg.ground.cross_connected,
+            "guide_wheels": cfg.guide_wheels.enabled,
+            "trim": {"z_m": float(z_paper(orbit[5])), "pitch_rad": float(pitch_paper(orbit[1])),
+                     "at_x_m": pmap.x0},
+            "modes": fl["modes"], "period_s": pmap.period, "steps_per_period": pmap.steps,
+            "newton_iterations": fl["newton_iterations"], "period_runs": fl["period_runs"],
+            "wall_time_s": fl["wall_time_s"]}
 
 
 def free_vibration_lateral(fl: dict, kick=(1e-4, 1e-4, 1e-4), duration: float = 3.0,
