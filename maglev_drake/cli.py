@@ -76,9 +76,8 @@ MEAN_MODES_LABEL = "mean-force model: the paper's quasi-static approximation (ze
 
 def _modes(args) -> int:
     from maglev_drake.dynamics.mean_levitation import curves_for
-    from maglev_drake.studies.modes import hand_modes, linearize_modes
-
-    from maglev_drake.studies.modes import NoTrim
+    from maglev_drake.studies.lateral_stability import two_wall_curves
+    from maglev_drake.studies.modes import NoTrim, hand_modes, linearize_modes
 
     cfg = load_config(args.config)
     v, mmf = check_speed("--v", args.v, cfg), check_mmf("--mmf", args.mmf)
@@ -86,8 +85,13 @@ def _modes(args) -> int:
         return _modes_coupled(cfg, args)
     if args.damping:
         raise ConfigError("--damping", args.damping, "skyhook dampers need --model coupled")
+    if cfg.suspension.enabled:
+        raise ConfigError("--model", args.model, "the suspended vehicle ([suspension] enabled) "
+                          "has modes in --model coupled only")
     curves = curves_for(cfg, v, mmf)
     try:
+        if args.dof == 6:
+            curves = two_wall_curves(cfg, v, mmf, curves)
         table = linearize_modes(cfg, curves, args.dof)
         hand = hand_modes(cfg, curves)
     except NoTrim as e:
@@ -109,6 +113,9 @@ def _modes(args) -> int:
               f"{m.pitch:7.3f} {fh:11.4f}")
     lever = max(abs(x) for x in cfg.vehicle.scm_x)
     print(f"  heave: body-origin z share; pitch: rad, scaled so heave^2 + ({lever} m pitch)^2 = 1")
+    for m in out["lateral_modes"]:
+        print(f"  {m['name']:>6} {m['freq_hz']:8.4f} Hz, zeta {m['damping_ratio']:9.2e} (both "
+              f"walls' static stiffness{', guide wheels' if cfg.guide_wheels.enabled else ''})")
     return 0
 
 

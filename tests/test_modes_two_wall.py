@@ -57,3 +57,77 @@ def test_coupled_six_dof_without_levitation():
     r = run_cli("modes", "--model", "coupled", "--dof", "6", "--v", "5", "--json")
     out = json.loads(r.stdout)
     assert r.returncode == 0 and out["levitates"] is False and out["modes"] == []
+
+
+@pytest.fixture(scope="module")
+def cross_mean(ref_cfg):
+    """The 6-DOF mean model with both walls, cross-connected, no guide wheels, 30 m/s, 310 kAt."""
+    from maglev_drake.dynamics.mean_levitation import curves_for
+    from maglev_drake.studies.lateral_stability import two_wall_curves
+    from maglev_drake.studies.modes import linearize_modes
+
+    cfg = ref_cfg.replace(ground={"cross_connected": True}, guide_wheels={"enabled": False})
+    plain = curves_for(cfg, 30.0, 310.0)
+    return cfg, plain, linearize_modes(cfg, two_wall_curves(cfg, 30.0, 310.0, plain), 6)
+
+
+def test_mean_six_dof_lateral_modes_equal_static_stiffness(cross_mean):
+    """Drake ``Linearize`` of the mean diagram against an independent oracle: the moving-frame
+    static stiffness K(0) = 2 B_F^T H(0) B + K_geo (lifts, wall repulsion, weight) at the same
+    SCM heights and the hand lateral mass matrix, eig(K, M). The Drake side gets K_geo of the
+    lifts and the weight from its own world-vertical forces and the roll stiffness of the
+    vertical springs from the curves, so this checks the subtraction in ``two_wall_curves`` and
+    the paper-to-Drake mapping of the lateral spring. Measured 4e-5 relative; tolerance 2e-4:
+    the numpy maps neglect the 1.2 mrad trim pitch (its products with 1e6 N/m stiffnesses)."""
+    import numpy as np
+    import scipy.linalg
+
+    from maglev_drake.studies.lateral_stability import (geometric_stiffness, lateral_mass,
+                                                        static_lateral)
+
+    cfg, _, table = cross_mean
+    z_scm = table.z_eq - np.asarray(cfg.vehicle.scm_x) * np.sin(table.pitch_eq)
+    K_mag, f_local = static_lateral(cfg, 30.0, 310.0, z_scm)
+    w2 = scipy.linalg.eigvals(K_mag + geometric_stiffness(cfg, f_local), lateral_mass(cfg))
+    oracle = np.sort(np.sqrt(w2.real)) / (2 * np.pi)
+    drake = np.sort([abs(e.imag) / (2 * np.pi) for e in table.lateral_eigenvalues])
+    np.testing.assert_allclose(drake, oracle, rtol=2e-4)
+    assert sorted(table.lateral_names) == ["roll", "sway", "yaw"]
+    assert max(abs(e.real) for e in table.lateral_eigenvalues) < 1e-9   # springs: no damping
+
+
+def test_mean_six_dof_one_wall_has_no_guidance(cross_mean):
+    """Without the walls' lateral spring the mean model has no sway or yaw stiffness (what the
+    one-side model gave): only the magnets' roll remains, so the spring is what guides."""
+    from maglev_drake.studies.modes import linearize_modes
+
+    cfg, plain, _ = cross_mean
+    assert linearize_modes(cfg, plain, 6).lateral_names == ("roll",)
+
+
+@pytest.mark.slow
+def test_mean_six_dof_modes_near_quasi_static(cross_toml):
+    """``modes --dof 6`` (mean) against ``stability --dof 6`` (moving frame, quasi-static).
+
+    Measured (2026-12-22): sway -1.3 %, yaw +0.2 %, roll +0.4 %. Tolerance 2 %: the mean
+    model's trim is 0.11 mm deeper (the force tables' Fourier mean against the coupled trim),
+    and the sway stiffness is the small difference of the sway-roll block (its determinant
+    moves 2.7 % with that height); the current lag that the mean model lacks moves them by
+    0.1-0.4 % (K(Omega) against K(0) at the coupled trim)."""
+    args = ("--dof", "6", "--v", "30", "--mmf", "310", "--config", cross_toml, "--json")
+    mean, qs = run_cli("modes", *args), run_cli("stability", *args)
+    assert mean.returncode == 0 and qs.returncode == 0, mean.stderr + qs.stderr
+    got = {m["name"]: m["freq_hz"] for m in json.loads(mean.stdout)["lateral_modes"]}
+    want = {m["name"]: m["f_hz"] for m in json.loads(qs.stdout)["modes"]}
+    assert sorted(got) == ["roll", "sway", "yaw"]
+    for name, f in got.items():
+        assert abs(f / want[name] - 1) < 0.02, (name, f, want[name])
+
+
+def test_mean_modes_refuse_the_suspension(tmp_path):
+    """The mean model has no bogies: one line naming --model, exit 2, 3 and 6 DOF."""
+    path = tmp_path / "SUSP.toml"
+    path.write_text("[suspension]\nenabled = true\n")
+    for dof in ("3", "6"):
+        r = run_cli("modes", "--dof", dof, "--config", path)
+        assert r.returncode == 2 and "--model" in r.stderr and r.stderr.count("\n") == 1

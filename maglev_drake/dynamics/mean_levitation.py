@@ -15,14 +15,31 @@ arrays alike. Heights outside the grid raise a ValueError; the spline is never e
 
 In the vehicle (:func:`mean_force_model`) each SCM's height follows from the body pose
 (:func:`maglev_drake.dynamics.vehicle.scm_heights_lr`; left and right differ only when the dof=6 body
-rolls) and each side's SCM i carries ``F_i`` at its own height.
+rolls) and each side's SCM i carries ``F_i`` at its own height, a world-vertical force at its
+body point (so the weight and these lifts give their own geometric roll stiffness).
+
+Both walls (dof=6, :class:`LateralSpring`, optional on the curves): the lateral force of the
+two walls' steady state, linear about the symmetric trim. In paper lateral coordinates
+q = (y, phi, psi) (sway m, roll about +x, yaw about +z, rad) the generalized force is
+
+    Q = (F_y, M_x, M_z) = -K q,
+
+K the two walls' static stiffness (the Fourier mean over a coil period, no current lag) less
+what the vertical curves already give (:func:`maglev_drake.studies.modes.two_wall_curves`
+builds it). Q is applied as a world torque and force at the body origin (Drake axes through
+:func:`maglev_drake.dynamics.frames.paper_to_drake`). Assumption: small lateral motion
+(|y| << the lateral gap, |phi|, |psi| << 1), the trim pitch neglected in the maps, as in
+:mod:`maglev_drake.studies.lateral_stability`.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from maglev_drake.dynamics.frames import paper_to_drake
 from maglev_drake.dynamics.vehicle import generalized_force_from_scm, paper_kinematics, scm_heights_lr
 
 
@@ -39,6 +56,31 @@ class OutsideGrid(ValueError):
     """An SCM height left the grid of the force curves (never extrapolated)."""
 
 
+@dataclass(frozen=True)
+class LateralSpring:
+    """Linear lateral force of both walls about the symmetric trim (module docstring).
+
+    Parameters
+    ----------
+    stiffness : array (3, 3)
+        K, paper (y, phi, psi) -> -(F_y, M_x, M_z): N/m, N, N m per m or rad.
+    """
+
+    stiffness: np.ndarray
+
+    def generalized_force(self, state):
+        """The dof=6 plant's generalized force (..., 6) of Q = -K q for plant states (..., 12)."""
+        s = np.asarray(state)
+        kin = paper_kinematics(s, 6)
+        y = paper_to_drake(np.stack([s[..., 3], s[..., 4], s[..., 5]], axis=-1))[..., 1]
+        q = (y, kin.roll, kin.yaw)
+        Q = [-sum(self.stiffness[r, c] * q[c] for c in range(3)) for r in range(3)]
+        zero = 0.0 * Q[0]
+        torque = paper_to_drake(np.stack([Q[1], zero, Q[2]], axis=-1))
+        force = paper_to_drake(np.stack([zero, Q[0], zero], axis=-1))
+        return np.concatenate([torque, force], axis=-1)
+
+
 class MeanForceCurves:
     """Per-side, per-SCM mean vertical force ``F_i(z)`` on a z grid.
 
@@ -48,9 +90,11 @@ class MeanForceCurves:
         Strictly increasing SCM heights, m (paper z, down).
     f_mean : array (n_scm, n_z)
         Mean vertical force of SCM i (front to rear) on one side at each height, N, paper sign.
+    lateral : LateralSpring, optional
+        The two walls' lateral force (dof=6 only); None: no lateral magnetic force.
     """
 
-    def __init__(self, z, f_mean):
+    def __init__(self, z, f_mean, lateral: LateralSpring | None = None):
         z = np.asarray(z, float)
         f = np.atleast_2d(np.asarray(f_mean, float))
         if z.ndim != 1 or len(z) < 4 or np.any(np.diff(z) <= 0):
@@ -59,9 +103,13 @@ class MeanForceCurves:
             raise ValueError(f"f_mean must have shape (n_scm, {len(z)}), got {f.shape}")
         if not np.all(np.isfinite(f)):
             raise ValueError("f_mean must be finite")
-        self.z, self.f_mean = z, f
+        self.z, self.f_mean, self.lateral = z, f, lateral
         self._spline = CubicSpline(z, f, axis=1, bc_type="not-a-knot")
         self._c = self._spline.c  # (4, n_z - 1, n_scm)
+
+    def with_lateral(self, lateral: LateralSpring) -> "MeanForceCurves":
+        """The same curves with the two walls' lateral spring."""
+        return MeanForceCurves(self.z, self.f_mean, lateral)
 
     @property
     def n_scm(self) -> int:
@@ -99,8 +147,9 @@ class MeanForceCurves:
 def mean_force_model(state, vehicle, curves: MeanForceCurves, dof: int):
     """SCM forces and the generalized force of the mean-force model for a plant state.
 
-    Returns ``(f, tau)``: ``f`` (..., 2n) per-SCM force, paper sign, left 1..n then right 1..n;
-    ``tau`` (..., nv) the plant's generalized force.
+    Returns ``(f, tau)``: ``f`` (..., 2n) per-SCM vertical force, paper sign, left 1..n then
+    right 1..n; ``tau`` (..., nv) the plant's generalized force (with ``curves.lateral`` for
+    dof=6).
     """
     kin = paper_kinematics(state, dof)
     heights = scm_heights_lr(kin, vehicle.scm_x, vehicle.scm_y)
@@ -111,7 +160,10 @@ def mean_force_model(state, vehicle, curves: MeanForceCurves, dof: int):
         except OutsideGrid as e:
             raise OutsideGrid(f"{side} {e}") from None
     f = np.concatenate(sides, axis=-1)
-    return f, generalized_force_from_scm(f, kin, vehicle.scm_x, dof, vehicle.scm_y)
+    tau = generalized_force_from_scm(f, kin, vehicle.scm_x, dof, vehicle.scm_y)
+    if dof == 6 and curves.lateral is not None:
+        tau = tau + curves.lateral.generalized_force(state)
+    return f, tau
 
 
 def curves_for(cfg, v: float, mmf_kat: float) -> MeanForceCurves:

@@ -25,6 +25,9 @@ F_k, K_geo = -d(tau_x, tau_z)/d(phi, psi). Guide wheels (``guide_wheels.enabled`
 body (x_i, y_i, z_i) moves sideways by (1, -z_i, x_i) q, a spring k and damper c each:
 K_w = k sum b_i b_i^T, C_w = c sum b_i b_i^T.
 
+The 6-DOF mean-force model takes its lateral force from K(0) (:func:`two_wall_curves`): the
+same static stiffness at the mean model's trim heights, without the current lag.
+
 The modes are solved as the vertical ones (``stability.solve_mode``: fixed point on
 Omega^2 = eig(M^-1 K(Omega)) with secant steps) from the roots of K(0). A lateral direction with
 no positive static stiffness (an eigenvalue of M^-1 K(0) <= 0) has no oscillatory mode: it is
@@ -87,18 +90,20 @@ def wheel_matrices(cfg: Config):
     return w.lateral_stiffness * G, w.lateral_damping * G
 
 
-def geometric_stiffness(cfg: Config, f_local: np.ndarray) -> np.ndarray:
+def geometric_stiffness(cfg: Config, f_local: np.ndarray, vertical: bool = True) -> np.ndarray:
     """K_geo (3, 3) from the trim forces ``f_local`` (n, 3) of the left wall (local F_x, F_n,
-    F_z per SCM, the right wall mirrored) and the weight (module docstring)."""
+    F_z per SCM, the right wall mirrored) and the weight (module docstring). ``vertical``
+    False: the wall repulsions F_n alone (no lift, no weight)."""
     veh = cfg.vehicle
     X = np.asarray(veh.scm_x, float)
+    lift = 1.0 if vertical else 0.0
     pts, forces = [], []
     for side, sgn in ((-1.0, 1.0), (1.0, -1.0)):      # left: Y = -b, F_y = +F_n
         for k in range(len(X)):
             pts.append([X[k], side * veh.scm_y, 0.0])
-            forces.append([0.0, sgn * f_local[k, 1], f_local[k, 2]])   # drag: propulsion
+            forces.append([0.0, sgn * f_local[k, 1], lift * f_local[k, 2]])   # drag: propulsion
     pts.append([0.0, 0.0, veh.cg_z])
-    forces.append([0.0, 0.0, veh.mass * veh.gravity])
+    forces.append([0.0, 0.0, lift * veh.mass * veh.gravity])
     r, F = np.asarray(pts), np.asarray(forces)
     K = np.zeros((3, 3))
     for j, axis in ((1, 0), (2, 2)):                 # phi about x, psi about z
@@ -151,6 +156,35 @@ def lateral_stiffness(cfg: Config, op: LateralOperating, omega: complex,
         return K
     Kw, Cw = wheel_matrices(cfg)
     return K + geometric_stiffness(cfg, op.forces) + Kw + 1j * omega * Cw
+
+
+def static_lateral(cfg: Config, v: float, mmf_kat: float, z_scm):
+    """(K_mag, f_local) at SCM heights ``z_scm`` (paper, m, front to rear): the magnetic static
+    stiffness 2 B_F^T H(0) B (3, 3, real; the config's wiring) and the left wall's steady
+    forces (n, 3; local F_x, F_n, F_z, N)."""
+    op = LateralOperating(cfg, v, mmf_kat, z_scm)
+    return lateral_stiffness(cfg, op, 0.0, magnetic_only=True).real, op.forces
+
+
+def two_wall_curves(cfg: Config, v: float, mmf_kat: float, curves):
+    """The mean-force ``curves`` (:class:`~maglev_drake.dynamics.mean_levitation.MeanForceCurves`)
+    with the two walls' lateral spring (dof=6) at the mean model's dof=6 trim heights.
+
+    K = 2 B_F^T H(0) B + K_geo(F_n) - 2 b^2 cos(pitch) sum k_i e_phi e_phi^T: the magnetic
+    static stiffness of both walls (:func:`static_lateral`, the config's wiring: the Fourier
+    mean of the steady state over a coil period, no current lag), the geometric stiffness of the wall repulsions F_n (the lifts and the weight give
+    theirs in the plant), less the roll stiffness the vertical curves give already (their
+    k_i at lever b = ``vehicle.scm_y``, both sides). Guide wheels are in the plant.
+    """
+    from maglev_drake.dynamics.mean_levitation import LateralSpring
+    from maglev_drake.studies.modes import trim
+
+    z_eq, pitch_eq = trim(cfg, curves, 6)
+    z_scm = z_eq - np.asarray(cfg.vehicle.scm_x) * np.sin(pitch_eq)
+    K_mag, f_local = static_lateral(cfg, v, mmf_kat, z_scm)
+    K = K_mag + geometric_stiffness(cfg, f_local, vertical=False)
+    K[1, 1] -= 2 * cfg.vehicle.scm_y**2 * np.cos(pitch_eq) * curves.stiffness(z_scm).sum()
+    return curves.with_lateral(LateralSpring(K))
 
 
 def _shares(vec, cfg):

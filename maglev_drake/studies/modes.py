@@ -51,6 +51,7 @@ _Q_VERTICAL = {3: (0, 1, 2), 6: (3, 5, 1)}
 _Q_LATERAL = {3: (), 6: (4, 0, 2)}
 # |lambda| below this (rad/s) is the rigid-body x mode.
 _RIGID_TOL = 1e-6
+LATERAL_NAMES = ("sway", "roll", "yaw")      # as studies.lateral_stability.LATERAL
 
 
 class NoTrim(ValueError):
@@ -123,8 +124,9 @@ class Mode:
 class ModeTable:
     """Linearised modes of the mean-force model at its trim, sorted by frequency.
 
-    ``modes``: the heave-pitch modes. ``lateral_eigenvalues``: the guide-wheel and roll modes
-    of dof=6 (one eigenvalue per pair). ``real_eigenvalues``: non-rigid real eigenvalues, empty
+    ``modes``: the heave-pitch modes. ``lateral_eigenvalues``: the sway, roll and yaw modes
+    of dof=6 (one eigenvalue per pair, by frequency), ``lateral_names`` their names (largest
+    share, one to one). ``real_eigenvalues``: non-rigid real eigenvalues, empty
     unless the trim is statically unstable or a mode overdamped.
     """
 
@@ -134,15 +136,18 @@ class ModeTable:
     modes: tuple[Mode, ...]
     lateral_eigenvalues: tuple[complex, ...]
     real_eigenvalues: tuple[float, ...]
+    lateral_names: tuple[str, ...] = ()
 
     def to_dict(self) -> dict:
-        def lam(e):
-            return {"freq_hz": abs(e.imag) / (2 * np.pi), "damping_ratio": -e.real / abs(e) + 0.0,
+        def lam(e, name):
+            return {"name": name, "freq_hz": abs(e.imag) / (2 * np.pi),
+                    "damping_ratio": -e.real / abs(e) + 0.0,
                     "eigenvalue_re": e.real, "eigenvalue_im": e.imag}
 
         return {"dof": self.dof, "trim": {"z_eq": self.z_eq, "pitch_eq": self.pitch_eq},
                 "modes": [m.to_dict() for m in self.modes],
-                "lateral_modes": [lam(e) for e in self.lateral_eigenvalues],
+                "lateral_modes": [lam(e, n) for e, n in zip(self.lateral_eigenvalues,
+                                                             self.lateral_names)],
                 "real_eigenvalues": list(self.real_eigenvalues)}
 
 
@@ -156,21 +161,38 @@ def _shape(phi_q, dof, lever):
     return hp / np.hypot(hp[0], lever * hp[1])
 
 
-def linearize_modes(cfg: Config, curves: MeanForceCurves, dof: int = 3) -> ModeTable:
-    """Linearise the mean-force diagram at :func:`trim` and tabulate its modes.
-
-    The diagram has no input ports (the plant's actuation and spatial-force inputs are optional
-    and stay unconnected) and its outputs are not needed: only A is used.
-    """
-    z_eq, pitch_eq = trim(cfg, curves, dof)
+def _linearized(cfg: Config, curves: MeanForceCurves, dof: int, z_eq: float, pitch_eq: float):
+    """Eigenvalues and eigenvectors of A of the mean-force diagram at the trim, and nq."""
     diagram, h = build_mean_force_diagram(cfg, curves, dof)
     context = diagram.CreateDefaultContext()
     set_initial_state(h.plant, h.plant.GetMyMutableContextFromRoot(context), dof, z_eq, pitch_eq)
     lin = Linearize(diagram, context, InputPortSelection.kNoInput, OutputPortSelection.kNoOutput)
     lam, vec = np.linalg.eig(lin.A())
-    nq = h.plant.num_positions()
+    return lam, vec, h.plant.num_positions()
+
+
+def _lateral_names(shapes, cfg: Config) -> list:
+    """Names (sway, roll, yaw) of lateral position eigenvectors (Drake y_d, roll_d, yaw_d),
+    one to one by the largest share (y, b roll, l yaw)."""
+    if not shapes:
+        return []
+    scale = np.array([1.0, cfg.vehicle.scm_y, max(abs(x) for x in cfg.vehicle.scm_x)])
+    rows, cols = scipy.optimize.linear_sum_assignment(-np.abs(np.array(shapes)) * scale)
+    names = dict(zip(rows, cols))
+    return [LATERAL_NAMES[names[k]] for k in range(len(shapes))]
+
+
+def linearize_modes(cfg: Config, curves: MeanForceCurves, dof: int = 3) -> ModeTable:
+    """Linearise the mean-force diagram at :func:`trim` and tabulate its modes.
+
+    The diagram has no input ports (the plant's actuation and spatial-force inputs are optional
+    and stay unconnected) and its outputs are not needed: only A is used. For dof=6 pass the
+    curves of :func:`maglev_drake.studies.lateral_stability.two_wall_curves` to have the walls' lateral force.
+    """
+    z_eq, pitch_eq = trim(cfg, curves, dof)
+    lam, vec, nq = _linearized(cfg, curves, dof, z_eq, pitch_eq)
     lever = max(abs(x) for x in cfg.vehicle.scm_x)
-    modes, lateral, real = [], [], []
+    modes, lateral, shapes, real = [], [], [], []
     for e, v in zip(lam, vec.T):
         if abs(e) < _RIGID_TOL or e.imag < 0:
             continue
@@ -179,14 +201,16 @@ def linearize_modes(cfg: Config, curves: MeanForceCurves, dof: int = 3) -> ModeT
         lat = np.linalg.norm(q[list(_Q_LATERAL[dof])] * [1.0, lever, lever][:len(_Q_LATERAL[dof])])
         if lat > vert:
             lateral.append(complex(e))
+            shapes.append(q[list(_Q_LATERAL[dof])])
         elif e.imag == 0:
             real.append(float(e.real))
         else:
             heave, pitch = _shape(q, dof, lever)
             modes.append(Mode(complex(e), float(heave), float(pitch)))
     modes.sort(key=lambda m: m.freq_hz)
-    lateral.sort(key=lambda e: abs(e.imag))
-    return ModeTable(dof, z_eq, pitch_eq, tuple(modes), tuple(lateral), tuple(sorted(real)))
+    named = sorted(zip(lateral, _lateral_names(shapes, cfg)), key=lambda p: abs(p[0].imag))
+    return ModeTable(dof, z_eq, pitch_eq, tuple(modes), tuple(e for e, _ in named),
+                     tuple(sorted(real)), tuple(n for _, n in named))
 
 
 def hand_matrices(cfg: Config, curves: MeanForceCurves):
