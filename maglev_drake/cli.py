@@ -85,11 +85,13 @@ def _modes(args) -> int:
         return _modes_coupled(cfg, args)
     if args.damping:
         raise ConfigError("--damping", args.damping, "skyhook dampers need --model coupled")
-    if cfg.suspension.enabled:
-        raise ConfigError("--model", args.model, "the suspended vehicle ([suspension] enabled) "
-                          "has modes in --model coupled only")
+    if cfg.suspension.enabled and args.dof != 3:
+        raise ConfigError("--dof", args.dof, "the suspended vehicle's modes are 3-DOF "
+                          "([suspension] enabled)")
     curves = curves_for(cfg, v, mmf)
     try:
+        if cfg.suspension.enabled:
+            return _modes_suspended(cfg, curves, args)
         if args.dof == 6:
             curves = two_wall_curves(cfg, v, mmf, curves)
         table = linearize_modes(cfg, curves, args.dof)
@@ -116,6 +118,30 @@ def _modes(args) -> int:
     for m in out["lateral_modes"]:
         print(f"  {m['name']:>6} {m['freq_hz']:8.4f} Hz, zeta {m['damping_ratio']:9.2e} (both "
               f"walls' static stiffness{', guide wheels' if cfg.guide_wheels.enabled else ''})")
+    return 0
+
+
+def _modes_suspended(cfg, curves, args) -> int:
+    """Mean-force modes of the suspended vehicle (body, bogies) at one point."""
+    from maglev_drake.studies.modes import suspended_modes
+
+    label = ("mean-force model (the paper's quasi-static springs) on the suspended vehicle: "
+             "zeta from the suspension dampers")
+    out = {"v_mps": args.v, "mmf_kat": args.mmf, "model": label,
+           **suspended_modes(cfg, curves)}
+    if args.json:
+        print(to_json(out))
+        return 0
+    tr = out["trim"]
+    print(label)
+    print(f"trim: body z = {tr['z_m'] * 1e3:.3f} mm (down), pitch = {tr['pitch_rad'] * 1e3:.4f} "
+          f"mrad, bogie sliders s_b (mm, up the body's z): " + ", ".join(f"{1e3 * d:+.3f}"
+                                                    for d in tr["bogie_offsets_m"]))
+    print(f"  {'mode':>14} {'f (Hz)':>8} {'zeta':>9}")
+    for m in out["modes"]:
+        print(f"  {m['name']:>14} {m['freq_hz']:8.4f} {m['damping_ratio']:9.2e}")
+    if out["real_eigenvalues"]:
+        print("  overdamped (1/s): " + ", ".join(f"{e:.4g}" for e in out["real_eigenvalues"]))
     return 0
 
 

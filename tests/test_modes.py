@@ -94,3 +94,82 @@ def test_trim_takes_the_stable_crossing_of_a_peaked_curve():
     w = VEH.mass * VEH.gravity
     assert_allclose(z, 0.06 - np.sqrt(0.06**2 - w / (8 * a)), rtol=1e-10)
     assert p == pytest.approx(0.0, abs=1e-12)
+
+
+SUSP = CFG.replace(suspension={"enabled": True})
+
+
+def _oracle_modes(cfg, curves):
+    """Damped modes (f Hz, zeta) of the moving-frame suspended vehicle on the mean springs:
+    numpy mechanics (:class:`SuspendedVehicle`: reduced mass matrix, springs, dampers, lever
+    arms) with H_z = diag(k_i) and no current response (the Omega -> 0 limit of the
+    stability route), state-space eigenvalues, sorted by frequency."""
+    from maglev_drake.dynamics.suspension import SuspendedVehicle
+    from maglev_drake.studies.modes import suspended_statics
+
+    sv = SuspendedVehicle(cfg)
+    q = suspended_statics(cfg, curves)
+    zk = sv.heights(q)
+    n_scm = len(zk)
+    K = sv.stiffness(q, curves.force(zk), np.diag(curves.stiffness(zk)),
+                     np.zeros((n_scm, n_scm)), 0.0).real
+    M, C = sv.mass_matrix(q), sv.spring_matrices(q)[1]
+    A = np.block([[np.zeros((sv.n, sv.n)), np.eye(sv.n)],
+                  [-np.linalg.solve(M, K), -np.linalg.solve(M, C)]])
+    lam = sorted((e for e in np.linalg.eigvals(A) if e.imag > 0), key=lambda e: e.imag)
+    return np.array([[e.imag / (2 * np.pi), -e.real / abs(e)] for e in lam])
+
+
+@pytest.mark.parametrize("extra", [{}, {"bogie_pitch": True, "k_pitch": 2e4}])
+def test_suspended_modes_equal_moving_frame_mechanics(extra):
+    """Drake (MultibodyPlant with bogie sliders, springs, dampers; forces at the SCMs on the
+    bogies) against the numpy moving-frame mechanics, bogies pitching with the body or on
+    their own. Measured: f 8e-5 relative, zeta 1.8e-4. Tolerances f 5e-4 relative, zeta 5e-4:
+    the Drake spring and damper act along the body's z and the slider moves along x with the
+    body pitch (6 mrad trim), second-order terms the moving-frame model leaves out."""
+    from maglev_drake.studies.modes import suspended_modes
+
+    cfg = SUSP.replace(suspension=extra)
+    out = suspended_modes(cfg, softening_curves())
+    want = _oracle_modes(cfg, softening_curves())
+    got = np.array([[m["freq_hz"], m["damping_ratio"]] for m in out["modes"]])
+    n_bogie = len(cfg.suspension.groups)
+    assert len(got) == 2 + n_bogie * (2 if extra else 1) == len(want)
+    assert_allclose(got[:, 0], want[:, 0], rtol=5e-4)
+    assert_allclose(got[:, 1], want[:, 1], atol=5e-4)
+    assert {m["name"] for m in out["modes"]} >= {"heave", "pitch", "bogie_1", "bogie_2"}
+
+
+def test_stiff_suspension_gives_the_rigid_modes():
+    """k_z -> 1e9 N/m: the body's heave and pitch return to the rigid vehicle's (the masses
+    and inertias add up to the rigid vehicle's, config.body_pitch_inertia) within 0.5 %
+    (measured 2.5e-5: the bogie modes sit near 400 Hz, their compliance k_mag / k_z ~ 1e-4);
+    the bogie modes move far above."""
+    from maglev_drake.studies.modes import suspended_modes
+
+    curves = softening_curves()
+    rigid = {m: f for m, f in zip(("pitch", "heave"),
+                                  [m.freq_hz for m in linearize_modes(CFG, curves).modes])}
+    stiff = suspended_modes(SUSP.replace(suspension={"k_z": 1e9}), curves)["modes"]
+    body = {m["name"]: m["freq_hz"] for m in stiff if m["name"] in ("heave", "pitch")}
+    for name, f in rigid.items():
+        assert abs(body[name] / f - 1) < 0.005, (name, body[name], f)
+    assert min(m["freq_hz"] for m in stiff if m["name"].startswith("bogie")) > 100
+
+
+def test_cli_mean_modes_of_the_suspended_vehicle(tmp_path):
+    """``modes`` composes with ``[suspension]`` (3-DOF: body and bogie modes); ``--dof 6``
+    refuses in one line naming --dof."""
+    import json
+
+    from tests.conftest import run_cli
+
+    path = tmp_path / "SUSP.toml"
+    path.write_text("[suspension]\nenabled = true\n")
+    r = run_cli("modes", "--config", path, "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["suspended"] and [m["name"] for m in out["modes"]].count("heave") == 1
+    assert {m["name"] for m in out["modes"]} == {"heave", "pitch", "bogie_1", "bogie_2"}
+    r = run_cli("modes", "--dof", "6", "--config", path)
+    assert r.returncode == 2 and "--dof" in r.stderr and r.stderr.count("\n") == 1

@@ -122,12 +122,3 @@ def test_mean_six_dof_modes_near_quasi_static(cross_toml):
     assert sorted(got) == ["roll", "sway", "yaw"]
     for name, f in got.items():
         assert abs(f / want[name] - 1) < 0.02, (name, f, want[name])
-
-
-def test_mean_modes_refuse_the_suspension(tmp_path):
-    """The mean model has no bogies: one line naming --model, exit 2, 3 and 6 DOF."""
-    path = tmp_path / "SUSP.toml"
-    path.write_text("[suspension]\nenabled = true\n")
-    for dof in ("3", "6"):
-        r = run_cli("modes", "--dof", dof, "--config", path)
-        assert r.returncode == 2 and "--model" in r.stderr and r.stderr.count("\n") == 1

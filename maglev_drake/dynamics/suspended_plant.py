@@ -196,3 +196,25 @@ def build_suspended_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: 
         diagram_name="coupled_suspended", inputs={"scm_currents": source}, add_plant=add_plant)
     return diagram, CoupledHandles(dof=3, v=float(v), plant=plant, vehicle=vehicle, coils=coils,
                                    damper=None, scm_source=source)
+
+
+def build_suspended_mean_diagram(cfg: Config, curves):
+    """The suspended plant with the mean-force springs on its bogies
+    (:class:`maglev_drake.dynamics.systems.mean_force_system.SuspendedMeanForceSystem`);
+    return ``(diagram, MeanForceHandles)`` (``vehicle``: the :class:`SuspendedHandles`,
+    ``force.kin`` the bound kinematics). 3-DOF body."""
+    from maglev_drake.dynamics.builders import MeanForceHandles, _vehicle_with_force
+    from maglev_drake.dynamics.systems.mean_force_system import SuspendedMeanForceSystem
+
+    kin = SuspendedKinematics(cfg)
+    force = SuspendedMeanForceSystem(kin, curves)
+
+    def add_plant(builder, cfg_, dof_):
+        plant, handles = add_suspended_vehicle(builder, cfg_)
+        kin.bind(handles)
+        return plant, handles
+
+    diagram, plant, vehicle = _vehicle_with_force(cfg, 3, force, "mean_force", ["scm_forces"],
+                                                  diagram_name="mean_suspended",
+                                                  add_plant=add_plant)
+    return diagram, MeanForceHandles(dof=3, plant=plant, vehicle=vehicle, force=force)

@@ -42,6 +42,7 @@ from pydrake.systems.primitives import Linearize
 from maglev_drake.dynamics.builders import build_mean_force_diagram
 from maglev_drake.config import Config
 from maglev_drake.dynamics.mean_levitation import MeanForceCurves, OutsideGrid, mean_force_model
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.vehicle import gravity_generalized_force, paper_kinematics, paper_state, set_initial_state
 
 # Velocity index of the heave and pitch generalized forces, and position indices of the
@@ -211,6 +212,115 @@ def linearize_modes(cfg: Config, curves: MeanForceCurves, dof: int = 3) -> ModeT
     named = sorted(zip(lateral, _lateral_names(shapes, cfg)), key=lambda p: abs(p[0].imag))
     return ModeTable(dof, z_eq, pitch_eq, tuple(modes), tuple(e for e, _ in named),
                      tuple(sorted(real)), tuple(n for _, n in named))
+
+
+def suspended_statics(cfg: Config, curves: MeanForceCurves) -> np.ndarray:
+    """Trim q of the moving-frame suspended vehicle
+    (:class:`maglev_drake.dynamics.suspension.SuspendedVehicle` coordinates, paper) carried by
+    the mean-force curves: Q(q) = 0 with F_k = F_k(z_k(q)), from the rigid trim."""
+    from maglev_drake.dynamics.suspension import SuspendedVehicle
+
+    sv = SuspendedVehicle(cfg)
+    q0 = sv.from_rigid(*trim(cfg, curves, 3))
+
+    def residual(q):
+        return sv.residual(q, curves.force(sv.heights(q)))
+
+    try:
+        sol = scipy.optimize.root(residual, q0, method="hybr", options={"xtol": 1e-13})
+    except OutsideGrid as e:
+        raise NoTrim(f"no suspended trim: {e}") from None
+    if not sol.success or np.max(np.abs(residual(sol.x))) > 1e-8 * cfg.vehicle.mass * cfg.vehicle.gravity:
+        raise NoTrim(f"no suspended trim ({sol.message.rstrip('.')})")
+    return sol.x
+
+
+def _derivatives(diagram, context, plant_context, plant, x):
+    """The diagram's time derivatives of the plant state at plant state ``x``."""
+    plant.SetPositionsAndVelocities(plant_context, x)
+    return diagram.EvalTimeDerivatives(context).get_vector().CopyToVector()
+
+
+def _drake_trim(diagram, context, h, x0):
+    """Plant state of the Drake suspended diagram at rest with zero accelerations (all
+    positions but x, which carries no force), from ``x0``."""
+    nq = h.plant.num_positions()
+    pctx = h.plant.GetMyMutableContextFromRoot(context)
+
+    def accel(q):
+        x = x0.copy()
+        x[1:nq] = q
+        return _derivatives(diagram, context, pctx, h.plant, x)[nq + 1:]
+
+    sol = scipy.optimize.root(accel, x0[1:nq], method="hybr", options={"xtol": 1e-14})
+    if np.max(np.abs(accel(sol.x))) > 1e-8:       # m/s^2, rad/s^2: 1e-9 g
+        raise NoTrim(f"no trim of the suspended Drake diagram ({sol.message.rstrip('.')})")
+    x = x0.copy()
+    x[1:nq] = sol.x
+    return x
+
+
+def _fd_jacobian(diagram, context, h, x0, steps):
+    """A = d(x_dot)/dx of the diagram at plant state ``x0`` by central differences."""
+    pctx = h.plant.GetMyMutableContextFromRoot(context)
+    A = np.empty((len(x0), len(x0)))
+    for k, step in enumerate(steps):
+        e = np.zeros(len(x0))
+        e[k] = step
+        A[:, k] = (_derivatives(diagram, context, pctx, h.plant, x0 + e)
+                   - _derivatives(diagram, context, pctx, h.plant, x0 - e)) / (2 * step)
+    return A
+
+
+def _suspended_names(cfg: Config, h) -> tuple[list, np.ndarray]:
+    """Mode names (heave, pitch, bogie_b[, bogie_b_pitch]) and the position indices and
+    lever arms whose shares name them."""
+    lever = max(abs(x) for x in cfg.vehicle.scm_x)
+    names, cols = ["heave", "pitch"], [(1, 1.0), (2, lever)]
+    for b, (jz, jp) in enumerate(zip(h.vehicle.bogie_z, h.vehicle.bogie_pitch), 1):
+        names.append(f"bogie_{b}")
+        cols.append((jz.position_start(), 1.0))
+        if jp is not None:
+            names.append(f"bogie_{b}_pitch")
+            cols.append((jp.position_start(), lever))
+    return names, np.array(cols)
+
+
+def suspended_modes(cfg: Config, curves: MeanForceCurves) -> dict:
+    """Modes of the suspended vehicle (``[suspension]``, 3-DOF body) on the mean-force springs.
+
+    The Drake diagram of :func:`maglev_drake.dynamics.suspended_plant.build_suspended_mean_diagram`
+    (MultibodyPlant: body, bogie sliders, springs, dampers, gravity; the springs at the SCMs
+    on the bogies) about its trim (:func:`_drake_trim`, started from
+    :func:`suspended_statics`), A = d(x_dot)/dx by central differences of the diagram's time
+    derivatives (steps 1e-7 m or rad, 1e-6 per s: the kinematics are float-only, so no
+    AutoDiff ``Linearize``). Returns ``dof``, ``suspended``, ``trim`` (paper ``z_m``,
+    ``pitch_rad`` of the body, ``bogie_offsets_m``: slider positions), ``modes`` (``name``,
+    ``freq_hz``, ``damping_ratio``, ``eigenvalue_re``, ``eigenvalue_im``; by frequency) and
+    ``real_eigenvalues`` (overdamped, non-rigid)."""
+    from maglev_drake.dynamics.suspended_plant import build_suspended_mean_diagram
+
+    diagram, h = build_suspended_mean_diagram(cfg, curves)
+    context = diagram.CreateDefaultContext()
+    nq = h.plant.num_positions()
+    x = _drake_trim(diagram, context, h, h.force.kin.plant_state(
+        h.vehicle, suspended_statics(cfg, curves)))
+    A = _fd_jacobian(diagram, context, h, x, np.r_[np.full(nq, 1e-7), np.full(nq, 1e-6)])
+    lam, vec = np.linalg.eig(A)
+    names, cols = _suspended_names(cfg, h)
+    keep = [k for k in range(len(lam)) if abs(lam[k]) > _RIGID_TOL * 1e3 and lam[k].imag > 0]
+    shares = np.abs(vec[cols[:, 0].astype(int)][:, keep]).T * cols[:, 1]
+    rows, which = scipy.optimize.linear_sum_assignment(-shares)
+    modes = [{"name": names[c], "freq_hz": float(lam[keep[r]].imag / (2 * np.pi)),
+              "damping_ratio": float(-lam[keep[r]].real / abs(lam[keep[r]])),
+              "eigenvalue_re": float(lam[keep[r]].real), "eigenvalue_im": float(lam[keep[r]].imag)}
+             for r, c in zip(rows, which)]
+    real = sorted(float(e.real) for e in lam if abs(e.imag) == 0 and abs(e) > 1e-3)
+    offsets = [float(x[j.position_start()]) for j in h.vehicle.bogie_z]
+    return {"dof": 3, "suspended": True,
+            "trim": {"z_m": float(z_paper(x[1])), "pitch_rad": float(pitch_paper(x[2])),
+                     "bogie_offsets_m": offsets},
+            "modes": sorted(modes, key=lambda m: m["freq_hz"]), "real_eigenvalues": real}
 
 
 def hand_matrices(cfg: Config, curves: MeanForceCurves):

@@ -6,13 +6,19 @@ Outputs ``generalized_force`` (J^T F, to the plant's applied_generalized_force p
 ``scm_forces`` (8 values, paper sign, left 1..4 then right 1..4), computed once per context in
 a shared cache entry. Scalar types float and AutoDiffXd, so a diagram holding it can be
 linearised.
+
+:class:`SuspendedMeanForceSystem`: the same springs on the suspended plant
+(:mod:`maglev_drake.dynamics.suspended_plant`): SCM k at the height z_k its bogie gives it
+(:class:`~maglev_drake.dynamics.suspended_plant.SuspendedKinematics`), carrying F_k(z_k) on
+each side, Q = 2 sum_k F_k dz_k/dq. Float only (the kinematics are).
 """
 
 from __future__ import annotations
 
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem_, ValueProducer
+import numpy as np
+from pydrake.systems.framework import LeafSystem, LeafSystem_, ValueProducer
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from maglev_drake.dynamics.mean_levitation import mean_force_model
@@ -64,3 +70,31 @@ def MeanForceSystem_(T):
 
 
 MeanForceSystem = MeanForceSystem_[None]
+
+
+class SuspendedMeanForceSystem(LeafSystem):
+    """Mean-force SCM springs acting on the bogies of the suspended plant (module docstring).
+
+    Parameters
+    ----------
+    kinematics : SuspendedKinematics
+        Bound to the plant (:meth:`SuspendedKinematics.bind`).
+    curves : MeanForceCurves
+        One curve per SCM (the same on both sides).
+    """
+
+    def __init__(self, kinematics, curves):
+        LeafSystem.__init__(self)
+        self.kin, self.curves = kinematics, curves
+        state = self.DeclareVectorInputPort("vehicle_state", kinematics.n_state)
+        self.DeclareVectorOutputPort(
+            "generalized_force", kinematics.n_v,
+            lambda c, out: out.SetFromVector(self._forces(c)[1]), {state.ticket()})
+        self.DeclareVectorOutputPort(
+            "scm_forces", 2 * curves.n_scm,
+            lambda c, out: out.SetFromVector(np.tile(self._forces(c)[0], 2)), {state.ticket()})
+
+    def _forces(self, context):
+        x = self.get_input_port(0).Eval(context)
+        f = self.curves.force(np.asarray(self.kin.scm_motion(x)[1]))
+        return f, self.kin.generalized_force(x, f)
