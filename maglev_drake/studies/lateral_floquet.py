@@ -1,4 +1,5 @@
-"""Sway, roll and yaw of the two-wall Drake model by Floquet analysis and by free vibration.
+"""The five modes of the two-wall Drake model by Floquet analysis; sway, roll, yaw also by free
+vibration.
 
 The time-domain checks of the moving-frame lateral modes (:mod:`studies.lateral_stability`), on
 the diagram of :mod:`maglev_drake.dynamics.two_side_builder` (both walls' mesh currents as
@@ -19,6 +20,9 @@ plant coordinates (pitch, x, z and rates) and (a_L + a_R) / 2, and anti(u) the l
   (steps of ``floquet.FD_STEP``), its exponents lambda = ln(mu) / T
   (``floquet.exponents``); the three oscillatory ones with the largest real parts are the
   lateral modes, named by their shares (y, b roll, l yaw) one to one;
+* with ``vertical`` (:func:`two_wall_modes`, ``modes --dof 6 --model coupled``) also the
+  symmetric monodromy Phi_sym about the same orbit, its two oscillatory exponents with the
+  largest real parts the heave and pitch modes, named by their shares (heave, l pitch);
 * free vibration: from the orbit kicked by ``kick`` (y m, roll rad, yaw rad), the lateral
   coordinates sampled once per period (on the symmetric orbit they are exactly zero, so the
   samples are the free motion) and fitted by the matrix pencil (``free_vibration.matrix_pencil``,

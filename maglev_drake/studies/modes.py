@@ -15,8 +15,21 @@ frequency ``w_d / 2 pi`` (the damped frequency, what a beat shows) and damping r
 ``zeta = -Re(lambda) / |lambda|``. Mode shapes are the eigenvector's heave (paper z of the body
 origin, m) and pitch (rad) parts, phase-rotated to real, scaled so
 ``heave**2 + (l pitch)**2 = 1`` with ``l = max |X_i|`` (so heave and l*pitch are the shares of
-the end SCM's motion), with the larger share positive. For dof=6 the guide-wheel/roll modes
-(y, roll, yaw; decoupled by the left-right symmetry) are listed apart.
+the end SCM's motion), with the larger share positive. For dof=6 the lateral modes (y, roll,
+yaw; decoupled by the left-right symmetry) are listed apart, named sway, roll, yaw by their
+largest share (y, b roll, l yaw; b = ``vehicle.scm_y``), one to one; with the curves of
+:func:`maglev_drake.studies.lateral_stability.two_wall_curves` they carry both walls' static
+lateral stiffness.
+
+Suspended vehicle (:func:`suspended_modes`, ``[suspension]``, 3-DOF body): the Drake plant of
+:mod:`maglev_drake.dynamics.suspended_plant` (body, bogie sliders along the body's z, springs,
+dampers, gravity) with the springs F_k(z_k) at the SCMs on the bogies. Trim: the moving-frame
+statics Q(q) = 0 of :class:`maglev_drake.dynamics.suspension.SuspendedVehicle` as the start,
+then zero accelerations of the Drake diagram (x free). Linearisation: A = d(x_dot)/dx of the
+diagram's time derivatives by central differences (the suspended kinematics are float-only;
+steps 1e-7 m or rad and 1e-6 per s, truncation ~1e-10 relative). Modes are the oscillatory
+eigenvalues, named heave, pitch, bogie_b (and bogie_b_pitch) by the largest share (body z,
+l pitch, slider s_b, l bogie pitch), one to one; the dampers make them decay.
 
 Hand check (:func:`hand_modes`): with q = (x, z, gamma) and c = Z_cg,
 M = [[m, 0, m c cos g], [0, m, -m c sin g], [m c cos g, -m c sin g, J_yy + m c^2]] and
