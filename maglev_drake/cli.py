@@ -76,9 +76,8 @@ MEAN_MODES_LABEL = "mean-force model: the paper's quasi-static approximation (ze
 
 def _modes(args) -> int:
     from maglev_drake.dynamics.mean_levitation import curves_for
-    from maglev_drake.studies.modes import hand_modes, linearize_modes
-
-    from maglev_drake.studies.modes import NoTrim
+    from maglev_drake.studies.lateral_stability import two_wall_curves
+    from maglev_drake.studies.modes import NoTrim, hand_modes, linearize_modes
 
     cfg = load_config(args.config)
     v, mmf = check_speed("--v", args.v, cfg), check_mmf("--mmf", args.mmf)
@@ -86,8 +85,15 @@ def _modes(args) -> int:
         return _modes_coupled(cfg, args)
     if args.damping:
         raise ConfigError("--damping", args.damping, "skyhook dampers need --model coupled")
+    if cfg.suspension.enabled and args.dof != 3:
+        raise ConfigError("--dof", args.dof, "the suspended vehicle's modes are 3-DOF "
+                          "([suspension] enabled)")
     curves = curves_for(cfg, v, mmf)
     try:
+        if cfg.suspension.enabled:
+            return _modes_suspended(cfg, curves, args)
+        if args.dof == 6:
+            curves = two_wall_curves(cfg, v, mmf, curves)
         table = linearize_modes(cfg, curves, args.dof)
         hand = hand_modes(cfg, curves)
     except NoTrim as e:
@@ -109,6 +115,33 @@ def _modes(args) -> int:
               f"{m.pitch:7.3f} {fh:11.4f}")
     lever = max(abs(x) for x in cfg.vehicle.scm_x)
     print(f"  heave: body-origin z share; pitch: rad, scaled so heave^2 + ({lever} m pitch)^2 = 1")
+    for m in out["lateral_modes"]:
+        print(f"  {m['name']:>6} {m['freq_hz']:8.4f} Hz, zeta {m['damping_ratio']:9.2e} (both "
+              f"walls' static stiffness{', guide wheels' if cfg.guide_wheels.enabled else ''})")
+    return 0
+
+
+def _modes_suspended(cfg, curves, args) -> int:
+    """Mean-force modes of the suspended vehicle (body, bogies) at one point."""
+    from maglev_drake.studies.modes import suspended_modes
+
+    label = ("mean-force model (the paper's quasi-static springs) on the suspended vehicle: "
+             "zeta from the suspension dampers")
+    out = {"v_mps": args.v, "mmf_kat": args.mmf, "model": label,
+           **suspended_modes(cfg, curves)}
+    if args.json:
+        print(to_json(out))
+        return 0
+    tr = out["trim"]
+    print(label)
+    print(f"trim: body z = {tr['z_m'] * 1e3:.3f} mm (down), pitch = {tr['pitch_rad'] * 1e3:.4f} "
+          f"mrad, bogie sliders s_b (mm, up the body's z): " + ", ".join(f"{1e3 * d:+.3f}"
+                                                    for d in tr["bogie_offsets_m"]))
+    print(f"  {'mode':>14} {'f (Hz)':>8} {'zeta':>9}")
+    for m in out["modes"]:
+        print(f"  {m['name']:>14} {m['freq_hz']:8.4f} {m['damping_ratio']:9.2e}")
+    if out["real_eigenvalues"]:
+        print("  overdamped (1/s): " + ", ".join(f"{e:.4g}" for e in out["real_eigenvalues"]))
     return 0
 
 
@@ -121,6 +154,8 @@ def _modes_coupled(cfg, args) -> int:
         raise ConfigError("--damping" if args.damping else "--dof",
                           args.damping or args.dof, "the suspended vehicle ([suspension] "
                           "enabled) runs 3-DOF without skyhook dampers")
+    if args.dof == 6:
+        return _modes_two_wall(cfg, args)
     try:
         if cfg.suspension.enabled:
             from maglev_drake.studies.suspension_checks import suspended_floquet_modes
@@ -158,6 +193,40 @@ def _modes_coupled(cfg, args) -> int:
               f"{sh['phase_deg']:+11.1f}")
     print("  sigma > 0: growing. heave, pitch: as the mean-force table (l = max |X_i|); "
           "phase: of heave relative to pitch")
+    return 0
+
+
+def _modes_two_wall(cfg, args) -> int:
+    """Floquet modes (heave, pitch, sway, roll, yaw) of the two-wall coupled Drake diagram."""
+    from maglev_drake.studies.floquet import NoLevitation
+    from maglev_drake.studies.lateral_floquet import two_wall_modes
+
+    if args.damping:
+        raise ConfigError("--damping", args.damping, "the two-wall model (--dof 6 --model "
+                          "coupled) has no skyhook dampers; use --dof 3")
+    try:
+        out = two_wall_modes(cfg, args.v, args.mmf)
+    except NoLevitation as e:  # like `stability`: a point without a trim has null modes
+        out = {"v_mps": args.v, "mmf_kat": args.mmf, "dof": 6, "levitates": False,
+               "trim": None, "reason": str(e), "modes": []}
+    if args.json:
+        print(to_json(out))
+        return 0
+    if not out["levitates"]:
+        print(f"coupled two-wall model, v = {args.v} m/s, MMF = {args.mmf} kAt: no modes "
+              f"({out['reason']})")
+        return 0
+    tr = out["trim"]
+    print(f"{out['model']}; v = {args.v} m/s, MMF = {args.mmf} kAt, 6-DOF, cross-connected "
+          f"{'yes' if out['cross_connected'] else 'no'}, guide wheels "
+          f"{'on' if out['guide_wheels'] else 'off'}")
+    print(f"periodic orbit at x = {tr['at_x_m']:g} m: z = {tr['z_m'] * 1e3:.3f} mm (down), "
+          f"pitch = {tr['pitch_rad'] * 1e3:.4f} mrad; period {out['period_s'] * 1e3:.3f} ms in "
+          f"{out['steps_per_period']} RK5 steps, {out['wall_time_s']:.2f} s")
+    print(f"  {'mode':>6} {'f (Hz)':>8} {'sigma (1/s)':>12} {'zeta':>10}")
+    for m in out["modes"]:
+        print(f"  {m['name']:>6} {m['f_hz']:8.4f} {m['sigma_per_s']:+12.4f} {m['zeta']:+10.5f}")
+    print("  sigma > 0: growing; names by the largest share (heave, l pitch; y, b roll, l yaw)")
     return 0
 
 

@@ -174,8 +174,6 @@ RULES: tuple[Rule, ...] = (
     Rule(TIME, "body", lambda f: f["body"] == "suspended",
          "time-domain runs of the suspended vehicle are not built yet; set "
          "suspension.enabled = false"),
-    Rule(("modes",), "body", lambda f: f["body"] == "suspended" and f["force"] == "mean",
-         "the mean-force modes are of the rigid vehicle; use --model coupled"),
     Rule(("modes", "stability"), "body", lambda f: f["body"] == "suspended" and f["dof"] == 6,
          "the suspended vehicle's modes are 3-DOF; use --dof 3"),
     # the drive
