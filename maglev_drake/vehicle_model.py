@@ -191,10 +191,12 @@ RULES: tuple[Rule, ...] = (
     Rule(TIME, "lateral_offsets",
          lambda f: f["lateral_offsets"] and not (f["force"] == "coupled" and f["dof"] == 6),
          "needs --model coupled --dof 6"),
-    Rule(TIME, "damping", lambda f: f["damping"] and f["force"] != "coupled",
+    Rule(TIME + ("modes",), "damping", lambda f: f["damping"] and f["force"] != "coupled",
          "skyhook dampers exist in the coupled model only"),
-    Rule(TIME, "damping", lambda f: f["damping"] and f["dof"] == 6,
+    Rule(TIME + ("modes", "stability"), "damping", lambda f: f["damping"] and f["dof"] == 6,
          "needs --dof 3 (the two-wall model takes no dampers)"),
+    Rule(("modes",), "damping", lambda f: f["damping"] and f["body"] == "suspended",
+         "the suspended vehicle's Floquet modes take no skyhook dampers (stability does)"),
 )
 
 

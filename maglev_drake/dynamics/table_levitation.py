@@ -168,13 +168,19 @@ class TableLevitation:
     height_offset : callable, optional
         delta(x_k) (m, paper z down) of the guideway under an SCM at track position x_k: the
         SCM reads its table at z_k - delta (:class:`maglev_drake.em.coil_offsets.OffsetProfile`).
+    lateral : LateralSpring, optional
+        The two walls' lateral force (dof=6,
+        :class:`maglev_drake.dynamics.mean_levitation.LateralSpring`, as the mean model's), added
+        to ``tau``; None: the tables' vertical forces alone (one wall per side).
     """
 
-    def __init__(self, vehicle, table: ForceTable, dof: int, height_offset=None):
+    def __init__(self, vehicle, table: ForceTable, dof: int, height_offset=None, lateral=None):
         if table.n_scm != len(vehicle.scm_x):
             raise ValueError(f"table has {table.n_scm} SCMs, the vehicle {len(vehicle.scm_x)}")
         self.vehicle, self.table, self.dof = vehicle, table, dof
-        self.height_offset = height_offset
+        if lateral is not None and dof != 6:
+            raise ValueError("the walls' lateral spring acts in dof=6 only")
+        self.height_offset, self.lateral = height_offset, lateral
         self.scm_x = np.asarray(vehicle.scm_x, float)
         self._basis = _pitch_basis(self.scm_x) if dof == 3 else None
 
@@ -203,6 +209,8 @@ class TableLevitation:
             z_lr = z_lr - self.height_offset(x_t + x)[..., None, :]
         f = self.table.force(x_t[..., None, :], z_lr)
         tau = generalized_force_from_scm(both_sides(f), kin, x, self.dof, self.vehicle.scm_y)
+        if self.lateral is not None:
+            tau = tau + self.lateral.generalized_force(state)
         return TableForces(tau, f, z_lr)
 
 

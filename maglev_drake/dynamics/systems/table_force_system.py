@@ -39,12 +39,15 @@ class TableForceSystem(LeafSystem):
         The plant model (:func:`maglev_drake.dynamics.vehicle.add_vehicle`).
     height_offset : callable, optional
         Guideway offset under each SCM (:class:`TableLevitation`).
+    lateral : LateralSpring, optional
+        The two walls' lateral force, dof=6 (:class:`TableLevitation`).
     """
 
-    def __init__(self, vehicle, table: ForceTable, dof: int = 3, height_offset=None):
+    def __init__(self, vehicle, table: ForceTable, dof: int = 3, height_offset=None,
+                 lateral=None):
         super().__init__()
         self.vehicle, self.table, self.dof = vehicle, table, dof
-        self.levitation = TableLevitation(vehicle, table, dof, height_offset)
+        self.levitation = TableLevitation(vehicle, table, dof, height_offset, lateral)
         self.kernel = None
         if dof == 3 and height_offset is None and table.inv_hz is not None:
             from maglev_drake.dynamics.table_kernel import TableKernel
