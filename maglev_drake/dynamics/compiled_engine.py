@@ -1,0 +1,358 @@
+"""The compiled engine: the coupled Drake diagram's equations in numba, on a moving coil window.
+
+The same equations as the rigid 3-DOF coupled diagram of
+:func:`maglev_drake.dynamics.builders.build_coupled_diagram` (landing wheels fused into the
+coils' generalized force, the feed-forward propulsion of a speed profile, a quench source,
+skyhook dampers, vertical coil offsets), integrated with Drake's ``runge_kutta5`` tableau and
+fixed steps as :mod:`maglev_drake.dynamics.coupled_floor` does (the floor is this engine without
+the window and the extra forces). State y = [x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d,
+i_1..i_W (kA)] (Drake axes for the body, paper z = -z_d, pitch = -theta_d): the body, then the
+currents of the W coils of the window.
+
+Generalized force on the body (Drake axes, both sides), evaluated at every RK stage:
+
+    tau = tau_coils (:func:`~maglev_drake.em.coupled_kernel.evaluate_3dof`)
+        + tau_wheels (:func:`~maglev_drake.dynamics.landing_wheels.wheel_tau3`)
+        + tau_skyhook ([0, -2 sum f_k, 2 cos(pitch) sum X_k f_k], f_k = -c z_dot_k)
+        + [m a(t), 0, 0] (the profile's first-order-hold force, as the ``TrajectorySource``)
+
+with the SCM currents I_k(t), dI_k/dt of a quench (SCM q decaying as exp(-(t - t_q)/tau_q)
+from t_q, as :class:`~maglev_drake.dynamics.systems.quench_source.QuenchSource`).
+
+**The moving coil window** (DESIGN.md §12). Coil j lies at x_first + j p. The kernel couples
+SCM k only to the n_slots coils from ceil((x_k - cut - x_first)/p): a coil behind the rear SCM's
+cut has zero coupling, so its current obeys di/dt = -i/tau exactly and never acts on the body
+again (the vehicle moves forward); a coil ahead of the front SCM's cut carries no current. The
+state therefore holds only W = ceil((X_max - X_min)/p) + n_slots + 5 coils from a base index
+b = floor((x_rear - cut - x_first)/p) - 1 (x_rear the rear SCM's position), shifted forward
+between steps. A retired coil's energy per side (1/2) L i^2 joins a pending energy W_r that
+decays exactly, W_r(t + h) = W_r(t) exp(-2h/tau), and is dissipated at the rate 2 W_r / tau:
+the Joule loss and magnetic energy of the whole wake stay in the energy balance without being
+state. The body states equal the full-line run's to round-off (the same coils, the same
+arithmetic); cost per simulated second and memory per step are independent of the distance run.
+
+**The endless line**: ``n_coils = -1``; coil j's offset is ``offsets[j mod len(offsets)]`` (the
+configured line's offsets repeated), none when ``offsets`` is empty.
+
+Outputs at every step boundary (the state after the step; the quantities from one extra
+evaluation there, as the recorder of a Drake run evaluates the diagram at its samples): body
+state and its derivative, SCM forces F_x, F_z per SCM (one side, paper sign), wheel load (both
+sides, N), Joule power and magnetic energy (both sides, window + retired), SCM power,
+propulsion force and damper power. Drake-free: numpy and numba only.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from maglev_drake.dynamics.coupled_floor import C, STRETCH, _stage, _update
+from maglev_drake.config import Config
+from maglev_drake.dynamics.landing_wheels import wheel_parameters, wheel_tau3
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
+from maglev_drake.dynamics.planar_body import body_constants, body_rates
+from maglev_drake.em.coupled_kernel import evaluate_3dof
+from maglev_drake.em.coupled_model import (CoupledModel, coupled_model, coupling_table,
+                                           kernel_args, steady_currents)
+
+KA = 1e3
+# Recorded per step: F_x (n), F_z (n), then the scalars below (indices into the tail)
+SCALARS = ("wheel_load", "joule_power", "magnetic_energy", "scm_power", "propulsion_force",
+           "damper_power")
+
+
+class EngineData(NamedTuple):
+    """Everything the compiled engine reads, by name (packed once per run).
+
+    ``table``, ``geo``, ``scm_x``, ``inv_tau``, ``inv_L``, ``motional``: the coupled kernel's
+    (:class:`~maglev_drake.em.coupled_model.KernelData`; ``geo`` of the full line, the engine
+    rewrites its first coil and count for the window); ``offsets``: per-coil vertical offsets of
+    the line (m, paper down; empty: none); ``line``: [x_first, pitch, n_coils (-1: endless), W,
+    cut, R, L]; ``body``: (m, J, g, c); ``wheels``: landing wheels packed (empty: none);
+    ``skyhook``: [c, n, sum X, sum X^2] (c = 0: none); ``knots_t``, ``knots_f``: the profile's
+    force knots (empty: none); ``scm0``: the SCM currents (kAt, n); ``quench``: [k (0-based, -1:
+    none), t_q, tau_q]."""
+
+    table: np.ndarray
+    geo: np.ndarray
+    scm_x: np.ndarray
+    offsets: np.ndarray
+    inv_tau: float
+    inv_L: float
+    motional: float
+    line: np.ndarray
+    body: np.ndarray
+    wheels: np.ndarray
+    skyhook: np.ndarray
+    knots_t: np.ndarray
+    knots_f: np.ndarray
+    scm0: np.ndarray
+    quench: np.ndarray
+
+
+@njit(cache=True, inline="always")
+def _scm_inputs(scm0, quench, t, u):
+    """``scm_currents`` at time t: I_k (kAt), then dI_k/dt (kAt/s)."""
+    n = scm0.size
+    for k in range(n):
+        u[k] = scm0[k]
+        u[n + k] = 0.0
+    q = int(quench[0])
+    if q >= 0 and t >= quench[1]:
+        i = scm0[q] * math.exp(-(t - quench[1]) / quench[2])
+        u[q] = i
+        u[n + q] = -i / quench[2]
+
+
+@njit(cache=True, inline="always")
+def _hold(knots_t, knots_f, t):
+    """The first-order hold of the force knots at t (clamped to the ends, as Drake's)."""
+    if knots_t.size == 0:
+        return 0.0
+    if t <= knots_t[0]:
+        return knots_f[0]
+    last = knots_t.size - 1
+    if t >= knots_t[last]:
+        return knots_f[last]
+    i = np.searchsorted(knots_t, t, side="right") - 1
+    w = (t - knots_t[i]) / (knots_t[i + 1] - knots_t[i])
+    return knots_f[i] + w * (knots_f[i + 1] - knots_f[i])
+
+
+@njit(cache=True, inline="always")
+def _skyhook(skyhook, y, tau):
+    """Add the skyhook dampers' generalized force; return the power they take (W)."""
+    c = skyhook[0]
+    if c == 0.0:
+        return 0.0
+    n, sx, sxx = skyhook[1], skyhook[2], skyhook[3]
+    cp = math.cos(y[2])
+    zd, pd = -y[4], -y[5]
+    f_sum = -c * (n * zd - cp * pd * sx)
+    m_sum = -c * (sx * zd - cp * pd * sxx)
+    tau[1] += -2.0 * f_sum
+    tau[2] += 2.0 * cp * m_sum
+    return 2.0 * c * (n * zd * zd - 2.0 * cp * pd * zd * sx + cp * cp * pd * pd * sxx)
+
+
+@njit(cache=True)
+def _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out):
+    """dy/dt into ``yd`` at time t (state layout of the module docstring); the step record's
+    scalars into ``out`` (:data:`SCALARS`, one side's coil quantities). False when a height
+    leaves the coupling table."""
+    (table, geo, scm_x, offsets, inv_tau, inv_L, motional, line, body, wheels, skyhook,
+     knots_t, knots_f, scm0, quench) = d
+    _scm_inputs(scm0, quench, t, u)
+    if not evaluate_3dof(table, wgeo, scm_x, woff, inv_tau, inv_L, motional, y[:6], y[6:], u,
+                         yd[6:], f, tau):
+        return False
+    out[0] = 0.0
+    if wheels.size > 0:
+        out[0] = wheel_tau3(wheels, y[:6], wtau)
+        for c in range(3):
+            tau[c] += wtau[c]
+    out[5] = _skyhook(skyhook, y, tau)
+    out[4] = _hold(knots_t, knots_f, t)
+    tau[0] += out[4]
+    body_rates(body, y, 0, tau, yd)
+    return True
+
+
+@njit(cache=True)
+def _base(line, scm_x, y):
+    """The window's first coil for the body state y (module docstring; never before coil 0)."""
+    x_rear = y[0] + math.cos(y[2]) * scm_x.min() - 0.05
+    return max(0, int(math.floor((x_rear - line[4] - line[0]) / line[1])) - 1)
+
+
+@njit(cache=True)
+def _place(d, base, wgeo, woff):
+    """Point the kernel's line at the window from coil ``base``: its first coil and count in
+    ``wgeo``, its offsets in ``woff``."""
+    line, offsets = d.line, d.offsets
+    W = int(line[3])
+    wgeo[0] = line[0] + base * line[1]
+    n = W if line[2] < 0 else max(0, min(W, int(line[2]) - base))
+    wgeo[3] = n
+    if offsets.size > 0:
+        for m in range(W):
+            j = base + m
+            woff[m] = offsets[j % offsets.size] if line[2] < 0 else (
+                offsets[j] if j < offsets.size else 0.0)
+
+
+@njit(cache=True)
+def _shift(y, base, new, W, half_L):
+    """Move the window forward from coil ``base`` to ``new``: retire the coils that leave
+    (return their energy per side, J), zero the entering ones."""
+    s = new - base
+    gone = 0.0
+    for m in range(min(s, W)):
+        gone += half_L * (y[6 + m] * KA) ** 2
+    for m in range(W):
+        y[6 + m] = y[6 + m + s] if m + s < W else 0.0
+    return gone
+
+
+@njit(cache=True)
+def _record_step(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out, pend, step, T, X, XD, F, S):
+    """One extra evaluation at the step boundary into the step record (row ``step``)."""
+    ok = _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out)
+    n = d.scm_x.size
+    R, L = d.line[5], d.line[6]
+    i2 = 0.0
+    psc = 0.0
+    for m in range(int(d.line[3])):
+        i2 += (y[6 + m] * KA) ** 2
+    for k in range(n):
+        F[step, k] = f[k, 0]
+        F[step, n + k] = f[k, 1]
+        psc -= u[n + k] * KA * f[k, 2]
+    T[step] = t
+    X[step] = y[:6]
+    XD[step] = yd[:6]
+    S[step, 0] = out[0]
+    S[step, 1] = 2.0 * (R * i2 + 2.0 * pend * d.inv_tau)
+    S[step, 2] = 2.0 * (0.5 * L * i2 + pend)
+    S[step, 3] = 2.0 * psc
+    S[step, 4] = out[4]
+    S[step, 5] = out[5]
+    return ok
+
+
+@njit(cache=True)
+def _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u, out):
+    """One RK5 step of ``hs`` from (t, y) in place; False when a height leaves the table."""
+    for s in range(6):
+        _stage(y, k, s, hs, ys)
+        if not _derivative(d, wgeo, woff, t + C[s] * hs, ys, k[s], f, tau, wtau, u, out):
+            return False
+    _update(y, k, hs)
+    return True
+
+
+def _buffers(d: EngineData, n_rec: int):
+    n = d.scm_x.size
+    W = int(d.line[3])
+    return (np.empty((6, 6 + W)), np.empty(6 + W), np.empty((n, 5)), np.empty(3), np.empty(3),
+            np.empty(2 * n), np.empty(len(SCALARS)), np.empty(n_rec), np.empty((n_rec, 6)),
+            np.empty((n_rec, 6)), np.empty((n_rec, 2 * n)), np.empty((n_rec, len(SCALARS))),
+            np.empty(W), d.geo.copy(), np.empty(6 + W))
+
+
+@njit(cache=True)
+def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, out, T, X, XD, F, S,
+               woff, wgeo, yd):
+    """Fixed-step RK5 from t = 0 (Drake's step times: t + h, the last step to ``t_end``)."""
+    W, half_L, decay = int(d.line[3]), 0.5 * d.line[6], math.exp(-2.0 * h * d.inv_tau)
+    pend, evals, t = 0.0, 0, 0.0
+    _place(d, base, wgeo, woff)
+    if not _record_step(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out, pend, 0, T, X, XD, F, S):
+        return 0, evals, pend, base
+    for step in range(n_steps):
+        hs = t_end - t if step == n_steps - 1 else h
+        if not _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u, out):
+            return step, evals + 6, pend, base
+        evals += 6
+        t = t + hs if step < n_steps - 1 else t_end
+        pend *= decay if hs == h else math.exp(-2.0 * hs * d.inv_tau)
+        new = _base(d.line, d.scm_x, y)
+        if new > base:
+            pend += _shift(y, base, new, W, half_L)
+            base = new
+            _place(d, base, wgeo, woff)
+        if not _record_step(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out, pend, step + 1, T, X,
+                            XD, F, S):
+            return step + 1, evals, pend, base
+    return n_steps, evals, pend, base
+
+
+class EngineRun(NamedTuple):
+    """Step record of one run: times (m+1,), body states and their rates (m+1, 6; Drake axes),
+    per-step SCM forces ``f`` (m+1, 2n: F_x then F_z, one side, paper sign), ``scalars`` (m+1,
+    :data:`SCALARS`), steps completed of ``n_steps`` (fewer: a height left the coupling table at
+    the next step), derivative evaluations, and the final window (base coil, currents in kA)."""
+
+    t: np.ndarray
+    body: np.ndarray
+    body_dot: np.ndarray
+    f: np.ndarray
+    scalars: np.ndarray
+    steps: int
+    n_steps: int
+    evaluations: int
+    base: int
+    currents: np.ndarray
+
+
+def n_steps(t_end: float, h: float) -> int:
+    """Number of fixed steps of ``h`` to ``t_end`` (the last shortened, or stretched when within
+    1 % of h past the end), as Drake's fixed-step simulator."""
+    n = int(math.floor(t_end / h))
+    if t_end - n * h > STRETCH * h or n == 0:
+        n += 1
+    return n
+
+
+def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float) -> EngineRun:
+    """Integrate one vehicle from ``body0`` (6, Drake axes) and the window's currents
+    ``currents0`` (W, kA) from coil ``base0`` to ``t_end`` (s) with fixed steps ``h``."""
+    W = int(d.line[3])
+    y = np.concatenate([np.asarray(body0, float), np.asarray(currents0, float)])
+    if y.size != 6 + W:
+        raise ValueError(f"currents0 must hold the window's {W} coils, got {y.size - 6}")
+    m = n_steps(t_end, h)
+    bufs = _buffers(d, m + 1)
+    done, evals, _, base = _integrate(d, y, int(base0), m, float(h), float(t_end),
+                                      *bufs)
+    _, _, _, _, _, _, _, T, X, XD, F, S, _, _, _ = bufs
+    keep = done + 1
+    return EngineRun(T[:keep], X[:keep], XD[:keep], F[:keep], S[:keep], int(done), m,
+                     int(evals), int(base), y[6:].copy())
+
+
+def window_size(model: CoupledModel) -> int:
+    """W of the module docstring: the coils the SCMs can reach within one step, with margin."""
+    span = float(model.scm_x.max() - model.scm_x.min())
+    return int(math.ceil(span / model.par.pitch)) + model.n_slots + 5
+
+
+def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.0,
+         quench=None, damping: float = 0.0, endless: bool = False) -> EngineData:
+    """The :class:`EngineData` of the rigid 3-DOF coupled vehicle ``model`` (its line, SCMs,
+    currents and offsets) with the landing wheels of ``cfg``, a speed ``profile``
+    (:class:`~maglev_drake.speed_profile.SpeedProfile`: its force knots on [0, ``duration``]),
+    a ``quench`` (:class:`~maglev_drake.studies.scenarios.Quench`-like: ``scm`` 1-based,
+    ``t_q``, ``tau``), skyhook ``damping`` (N s/m per SCM position and side) and the endless line
+    (offsets repeated with the line's period)."""
+    kd = kernel_args(model, coupling_table(model.par, model.cut, model.n_slots))
+    X = model.scm_x
+    kt, kf = (np.empty(0), np.empty(0)) if profile is None else (
+        np.asarray(a, float) for a in profile.force_knots(cfg.vehicle.mass, duration))
+    line = np.array([model.line.x_first, model.par.pitch, -1.0 if endless else model.line.n_coils,
+                     window_size(model), model.cut, model.par.R, model.par.L])
+    q = (np.array([-1.0, 0.0, 1.0]) if quench is None
+         else np.array([quench.scm - 1.0, quench.t_q, quench.tau]))
+    return EngineData(
+        kd.table, kd.geo, kd.scm_x, kd.offsets, kd.inv_tau, kd.inv_L, kd.motional, line,
+        body_constants(cfg.vehicle), wheel_parameters(cfg).packed(),
+        np.array([float(damping), X.size, X.sum(), (X * X).sum()]), kt, kf,
+        model.scm_inputs[:X.size].copy(), q)
+
+
+def start(cfg: Config, model: CoupledModel, d: EngineData, z0: float, pitch0: float, v: float):
+    """(body state, window currents, base coil) of a start at paper height ``z0`` (m), pitch
+    ``pitch0`` (rad), speed ``v``, x = 0: the steady currents at that pose (zero at rest), as
+    :meth:`~maglev_drake.dynamics.builders.CoupledHandles.initialize`."""
+    body0 = np.array([0.0, z_paper(z0), pitch_paper(pitch0), v, 0.0, 0.0])
+    base = int(_base(d.line, d.scm_x, body0))
+    W = int(d.line[3])
+    i = np.zeros(W)
+    if v > 0:
+        full = steady_currents(model, cfg, v, z0, pitch0)
+        n = max(0, min(W, full.size - base))
+        i[:n] = full[base:base + n]
+    return body0, i, base
