@@ -30,7 +30,7 @@ import numpy as np
 
 from maglev_drake.config import ConfigError, check_damping, load_config
 from maglev_drake.inputs import (RunStopped, check_duration, check_mmf, check_out_dir,
-                                 check_out_file, check_rigid_vehicle, check_speed, to_json)
+                                 check_out_file, check_speed, to_json)
 
 # Option name shown in errors, per parameter of the study functions (simulate, sweep).
 OPTION_NAMES = {"v": "--v", "mmf_kat": "--mmf", "z0_mm": "--z0-mm", "duration": "--duration",
@@ -81,6 +81,7 @@ def _modes(args) -> int:
     from maglev_drake.studies.modes import NoTrim
 
     cfg = load_config(args.config)
+    _require(cfg, "modes", args.model, args.dof, check_damping("--damping", args.damping))
     v, mmf = check_speed("--v", args.v, cfg), check_mmf("--mmf", args.mmf)
     if args.model == "coupled":
         return _modes_coupled(cfg, args)
@@ -176,14 +177,18 @@ def _modes_args(p):
 def _simulate(args) -> int:
     from maglev_drake.studies.simulate import run_summary, save_run, simulate
 
+    from maglev_drake.studies.lateral_simulate import check_lateral0
+
     cfg = load_config(args.config)
+    m = _case_model(cfg, args, "simulate")
     if args.out:
         check_out_file("--out", args.out, RUN_SUFFIXES)
-    profile, z0_mm = _profile_args(cfg, args)
-    lateral = _lateral_kwargs(cfg, args)
+    z0_mm = _run_start(cfg, args, m)
+    lateral0 = check_lateral0(cfg, m.force, m.dof, args.y0_mm, args.roll0_mrad, args.yaw0_mrad)
     res = simulate(cfg, args.model, args.v, args.mmf, z0_mm, args.duration, args.dof,
-                   progress=not args.json, damping=args.damping, profile=profile,
-                   **_scenario_kwargs(cfg, args), **lateral)
+                   progress=not args.json, damping=m.damping, profile=m.profile,
+                   quench=m.quench, coil_offsets=m.offsets, lateral0=lateral0,
+                   lateral_offsets=m.lateral_offsets)
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
@@ -230,88 +235,106 @@ def _simulate(args) -> int:
     return 0
 
 
-def _profile_args(cfg, args):
-    """(profile, z0_mm) of simulate/animate, all inputs checked before any work: ``--profile``
-    (or the config's ``profile.points``; coupled model only) and ``--z0-mm`` (default 40 mm,
-    or at rest on the wheels for a profile run)."""
+def _case_model(cfg, args, route: str):
+    """The :class:`~maglev_drake.vehicle_model.VehicleModel` of a simulate or animate command
+    line, required on ``route`` (one line naming the option the user gave otherwise). The
+    options' own values are parsed and checked first: ``--profile`` (or the config's
+    ``profile.points``, a coupled run's default), ``--damping``, the coil-line scenario."""
+    from maglev_drake.vehicle_model import describe
+
+    dof = getattr(args, "dof", 3)
+    damping = check_damping("--damping", getattr(args, "damping", 0.0))
+    profile, names = _drive(cfg, args)
+    line, line_names = _coil_line(cfg, args)
+    names.update(line_names, force=("--model", args.model), dof=("--dof", dof),
+                 damping=("--damping", damping))
+    return describe(cfg, args.model, dof, v=args.v, profile=profile, damping=damping,
+                    names=names, **line).require(route)
+
+
+def _require(cfg, route: str, force: str = "coupled", dof: int = 3, damping: float = 0.0):
+    """The :class:`~maglev_drake.vehicle_model.VehicleModel` of ``cfg`` and a command's
+    ``--model``, ``--dof`` and ``--damping``, required on ``route``."""
+    from maglev_drake.vehicle_model import describe
+
+    names = {"force": ("--model", force), "dof": ("--dof", dof), "damping": ("--damping", damping)}
+    return describe(cfg, force, dof, damping=damping, names=names).require(route)
+
+
+def _drive(cfg, args):
+    """(profile or None, {"drive": (option, value)}): ``--profile``, else the config's
+    ``profile.points`` for a coupled run."""
     from maglev_drake.speed_profile import SpeedProfile
+
+    if args.profile is not None:
+        return (SpeedProfile.parse("--profile", args.profile, cfg),
+                {"drive": ("--profile", args.profile)})
+    if cfg.profile.points and args.model == "coupled":
+        return (SpeedProfile.from_points("profile.points", cfg.profile.points, cfg),
+                {"drive": ("profile.points", cfg.profile.points)})
+    return None, {}
+
+
+def _coil_line(cfg, args):
+    """The coil line's scenario of ``simulate`` as :func:`describe` keywords (``quench``,
+    ``offsets``, ``lateral_offsets``; values parsed and checked) and the options that gave
+    them; none for ``animate``, which has no scenario options."""
+    from maglev_drake.studies import scenarios
+    from maglev_drake.studies.lateral_simulate import alignment_offsets
+
+    out, names = {}, {}
+    if getattr(args, "quench", None) is not None:
+        out["quench"] = scenarios.parse_quench(args.quench, len(cfg.vehicle.scm_x))
+        names["quench"] = ("--quench", args.quench)
+    vertical = _one_of(args, "coil_offsets")
+    lateral = _one_of(args, "lateral_offsets")
+    if vertical or lateral:
+        n = scenarios.line_coils(cfg)[1]
+    if vertical:
+        names["offsets"] = vertical
+        out["offsets"] = (scenarios.parse_offsets(args.coil_offsets_mm, n)
+                          if args.coil_offsets is None
+                          else scenarios.read_offsets(args.coil_offsets, n))
+    if lateral:
+        names["lateral_offsets"] = lateral
+        out["lateral_offsets"] = alignment_offsets(args.lateral_offsets_mm, n,
+                                                   args.lateral_offsets)
+    return out, names
+
+
+def _one_of(args, dest: str):
+    """(option, value) of ``--NAME FILE.csv`` or ``--NAME-mm SIGMA[:SEED]`` (``dest`` NAME), the
+    one given, or None; ConfigError naming ``--NAME`` if both are."""
+    flag = "--" + dest.replace("_", "-")
+    path, text = getattr(args, dest, None), getattr(args, dest + "_mm", None)
+    if path is not None and text is not None:
+        raise ConfigError(flag, path, f"give either {flag} FILE.csv or {flag}-mm SIGMA[:SEED]")
+    if path is not None:
+        return flag, path
+    return None if text is None else (flag + "-mm", text)
+
+
+def _run_start(cfg, args, m) -> float | None:
+    """The z(0) (mm) ``simulate`` is given for the run of ``m`` (None: a profile run at rest on
+    its wheels), every value of the run checked before any work: speed, MMF, z(0) (default
+    40 mm, a profile run's at rest on the wheels), duration, cost, and that a coupled run stays
+    on the line."""
     from maglev_drake.studies.simulate import check_on_line, check_run
 
-    profile = None
-    if args.profile is not None:
-        profile = SpeedProfile.parse("--profile", args.profile, cfg)
-    elif cfg.profile.points and args.model == "coupled":
-        profile = SpeedProfile.from_points("profile.points", cfg.profile.points, cfg)
-    if profile is not None and args.model != "coupled":
-        raise ConfigError("--profile", args.profile, "needs --model coupled (the table and mean "
-                          "models are built per constant speed)")
-    if profile is not None and getattr(args, "dof", 3) != 3:
-        raise ConfigError("--profile", args.profile, "needs --dof 3 (the 6-DOF coupled model "
-                          "has no landing wheels)")
     z0_mm = args.z0_mm
-    if profile is None:
+    if m.profile is None:
         z0_mm = 40.0 if z0_mm is None else z0_mm
-        duration = check_run(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
-                             getattr(args, "dof", 3), names=OPTION_NAMES,
-                             damping=getattr(args, "damping", 0.0))
-        if args.model == "coupled":
-            check_on_line(cfg, args.v, duration, None, "--duration")
-        return None, z0_mm
-    if z0_mm is None:
+    elif z0_mm is None:
         from maglev_drake.dynamics.landing_wheels import rest_pose
 
         z0_mm = 1e3 * rest_pose(cfg)[0]
-    duration = check_run(cfg, args.model, max(profile.v_max, 1e-3), args.mmf, z0_mm,
-                         args.duration, getattr(args, "dof", 3), names=OPTION_NAMES,
-                         damping=getattr(args, "damping", 0.0))
-    check_on_line(cfg, 0.0, duration, profile, "--profile")
-    return profile, (None if args.z0_mm is None else z0_mm)
-
-
-def _scenario_kwargs(cfg, args) -> dict:
-    """``quench`` and ``coil_offsets`` for :func:`simulate` from the scenario flags."""
-    from maglev_drake.studies import scenarios
-
-    out = {}
-    if args.quench is not None and args.model != "coupled":
-        raise ConfigError("--quench", args.quench, "needs --model coupled (SCM currents as input)")
-    offsets = args.coil_offsets if args.coil_offsets is not None else args.coil_offsets_mm
-    if offsets is not None and args.model == "mean":
-        raise ConfigError("--coil-offsets" if args.coil_offsets is not None
-                          else "--coil-offsets-mm", offsets, "needs --model coupled or table")
-    if args.quench is not None:
-        out["quench"] = scenarios.parse_quench(args.quench, len(cfg.vehicle.scm_x))
-    if args.coil_offsets_mm is not None and args.coil_offsets is not None:
-        raise ConfigError("--coil-offsets", args.coil_offsets,
-                          "give either --coil-offsets FILE.csv or --coil-offsets-mm SIGMA[:SEED]")
-    if args.coil_offsets_mm is not None or args.coil_offsets is not None:
-        n = scenarios.line_coils(cfg)[1]
-        out["coil_offsets"] = (scenarios.parse_offsets(args.coil_offsets_mm, n)
-                               if args.coil_offsets is None
-                               else scenarios.read_offsets(args.coil_offsets, n))
-    return out
-
-
-def _lateral_kwargs(cfg, args) -> dict:
-    """``lateral0`` and ``lateral_offsets`` for :func:`simulate` (checked: exit 2 if bad)."""
-    from maglev_drake.studies.lateral_simulate import alignment_offsets, check_lateral0
-
-    out = {"lateral0": check_lateral0(cfg, args.model, args.dof, args.y0_mm, args.roll0_mrad,
-                                      args.yaw0_mrad)}
-    given = [(k, v) for k, v in (("--lateral-offsets-mm", args.lateral_offsets_mm),
-                                 ("--lateral-offsets", args.lateral_offsets)) if v is not None]
-    if len(given) == 2:
-        raise ConfigError("--lateral-offsets", args.lateral_offsets, "give either --lateral-"
-                          "offsets FILE.csv or --lateral-offsets-mm SIGMA[:SEED]")
-    if given:
-        if not (args.model == "coupled" and args.dof == 6):
-            raise ConfigError(given[0][0], given[0][1], "needs --model coupled --dof 6")
-        from maglev_drake.studies import scenarios
-
-        out["lateral_offsets"] = alignment_offsets(args.lateral_offsets_mm,
-                                                   scenarios.line_coils(cfg)[1],
-                                                   args.lateral_offsets)
-    return out
+    v = args.v if m.profile is None else max(m.profile.v_max, 1e-3)
+    duration = check_run(cfg, m.force, v, args.mmf, z0_mm, args.duration, m.dof,
+                         names=OPTION_NAMES, damping=m.damping)
+    if m.force == "coupled":
+        check_on_line(cfg, args.v if m.profile is None else 0.0, duration, m.profile,
+                      "--duration" if m.profile is None else "--profile")
+    return z0_mm if m.profile is None or args.z0_mm is not None else None
 
 
 def _modal_hz(cfg, args):
@@ -382,13 +405,14 @@ def _animate(args) -> int:
     if args.from_:
         ds = _read_run_record("--from", args.from_, cfg)
     else:
-        profile, z0_mm = _profile_args(cfg, args)
+        m = _case_model(cfg, args, "animate")
+        z0_mm = _run_start(cfg, args, m)
         fs = cfg.numerics.sample_rate
         if args.duration is not None and args.duration * fs < 1.0:  # a page needs two samples
             raise ConfigError("--duration", args.duration, f"must be at least 1/{fs:g} s (two "
                               "samples of numerics.sample_rate) for an animation")
         res = simulate(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
-                       progress=True, profile=profile)  # 3-DOF
+                       progress=True, profile=m.profile)  # 3-DOF
         ds, status, message = res.dataset, res.status, res.message
     size = write_animation(cfg, ds, args.out, scale=scale)
     print(f"wrote {args.out} ({size / 1e6:.1f} MB, {float(ds.time[-1]):.2f} s of "
@@ -502,7 +526,7 @@ def _sweep(args) -> int:
                              daemon=True)
     plots.start()
     cfg = load_config(args.config)
-    check_rigid_vehicle(cfg)
+    _require(cfg, "sweep", args.model)
     z_max = float(cfg.numerics.z_grid_mm[-1])
     z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
     speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, float("inf"))
@@ -550,14 +574,37 @@ def _check(args) -> int:
            "tables_cached": (cache_dir() / f"tables-{table_key(cfg)}.nc").exists(),
            "table_memory_bytes": nbytes, "table_seconds": seconds,
            "speed_limit_mps": speed_limit(cfg),
-           "memory_limit_bytes": memory_budget(), "wall_time_limit_s": time_budget()}
+           "memory_limit_bytes": memory_budget(), "wall_time_limit_s": time_budget(),
+           "refused": _refusals(cfg)}
     if args.json:
         print(to_json(out))
     else:
         print(f"valid configuration {out['config_digest']} (tables {out['table_key']}, "
               f"{'cached' if out['tables_cached'] else 'not cached'}); speeds up to "
               f"{out['speed_limit_mps']:g} m/s")
+        for route, why in out["refused"].items():
+            print(f"  {route} refuses this vehicle: {why}")
     return 0
+
+
+def _refusals(cfg) -> dict:
+    """Route -> the one line of :meth:`VehicleModel.require` for the configuration's vehicle
+    (the coupled 3-DOF model, the config's ``profile.points`` its drive) on each route that
+    refuses it: what the command would exit 2 with."""
+    from maglev_drake.speed_profile import SpeedProfile
+    from maglev_drake.vehicle_model import ROUTES, describe
+
+    profile = (SpeedProfile.from_points("profile.points", cfg.profile.points, cfg)
+               if cfg.profile.points else None)
+    m = describe(cfg, profile=profile,
+                 names={"drive": ("profile.points", cfg.profile.points)} if profile else None)
+    out = {}
+    for route in ROUTES:
+        try:
+            m.require(route)
+        except ConfigError as e:
+            out[route] = str(e)
+    return out
 
 
 def _check_args(p):
@@ -570,6 +617,7 @@ def _stability(args) -> int:
     from maglev_drake.studies.sweep import parse_list, parse_range
 
     cfg = load_config(args.config)
+    _require(cfg, "stability", dof=args.dof, damping=check_damping("--damping", args.damping))
     speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
               else parse_list(args.v, "--v", None, 0.0, 1000.0))
     mmfs = parse_list(args.mmf, "--mmf", None, 0.0, 10000.0)
@@ -577,7 +625,6 @@ def _stability(args) -> int:
         check_speed("--v", float(v), cfg)
     for m in mmfs:
         check_mmf("--mmf", float(m))
-    check_damping("--damping", args.damping)
     if args.dof == 6:
         return _stability_6dof(cfg, speeds, mmfs, args)
     out = None
@@ -673,6 +720,7 @@ def _design(args) -> int:
     from maglev_drake.studies.sweep import _check_scheduler, parse_list, parse_range
 
     cfg = load_config(args.config)
+    _require(cfg, "design")
     speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
               else parse_list(args.v, "--v", None, 0.0, 1000.0))
     for v in speeds:

@@ -68,15 +68,6 @@ def check_duration(key: str, duration: Any, cfg: Config | None = None) -> float:
     return d
 
 
-def check_rigid_vehicle(cfg: Config) -> None:
-    """Time-domain runs (simulate, sweep) model the rigid vehicle: refuse an enabled
-    ``[suspension]`` rather than ignore it."""
-    if cfg.suspension.enabled:
-        raise ConfigError("suspension.enabled", True, "time-domain runs model the rigid vehicle "
-                          "only; the suspended vehicle is in stability, design and modes "
-                          "--model coupled")
-
-
 def check_count(key: str, n: Any, lo: int, hi: int, what: str = "") -> int:
     """An integer in [lo, hi]."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not lo <= n <= hi:

@@ -39,6 +39,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import DiagramBuilder, EventStatus
 
 from maglev_drake.config import Config
+from maglev_drake.vehicle_model import describe
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.studies.simulate import (INTEGRATOR, SimResult, StepLog, _heights, _Model,
                                            _plant_index, check_run, integrator_for, quintic_hermite,
@@ -126,6 +127,7 @@ def simulate_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float | None = Non
         ``wall_time`` the vehicle's share (1/N) of the whole call, the batch's integrator
         statistics and ``batch_size`` N.
     """
+    describe(cfg, "table", 3).require("sweep")
     mmf_kats = np.atleast_1d(np.asarray(mmf_kats, float))
     z0_mm = np.atleast_1d(np.asarray(z0_mm, float))
     if mmf_kats.shape != z0_mm.shape or mmf_kats.ndim != 1:
@@ -298,6 +300,7 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
                                                coupled_recorder, model_z_range, stopped_at)
     from maglev_drake.studies.whole_run import with_wheels_and_profile
 
+    describe(cfg, "coupled", 3).require("sweep")
     n = len(np.atleast_1d(z0_mm))
     v, mmf_kats, z0_mm = (np.broadcast_to(np.asarray(a, float), (n,)).copy()
                           for a in (v, mmf_kats, z0_mm))

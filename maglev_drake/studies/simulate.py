@@ -62,16 +62,22 @@ from maglev_drake.studies import spectra
 from maglev_drake.studies.comfort import comfort_indices
 from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.config import Config, ConfigError, check_damping
+from maglev_drake.vehicle_model import describe
 from maglev_drake.em.force_tables import save_atomic, table_for
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.mean_levitation import OutsideGrid
 from maglev_drake.dynamics.table_levitation import both_sides
-from maglev_drake.dynamics.vehicle import (DOFS, N_STATE, paper_kinematics, planar_accelerations,
+from maglev_drake.dynamics.vehicle import (N_STATE, paper_kinematics, planar_accelerations,
                                            scm_heights_lr, set_initial_state)
 
 from maglev_drake.studies.run_settings import (BUILD_S, COUPLED_STEPS_PER_PERIOD,  # noqa: F401
                                                INTEGRATOR, MODELS, RUN_RATE_S, coupled_step,
                                                integrator_for, run_cost)
+# The parameter of :func:`simulate` that sets each feature of the vehicle description, for a
+# refusal of a Python call (the CLI names its options).
+PARAMETERS = {"force": "model", "dof": "dof", "drive": "profile", "quench": "quench",
+              "offsets": "coil_offsets", "lateral_offsets": "lateral_offsets",
+              "damping": "damping"}
 # Records shorter than this get the sweep metrics only, no spectral summary (the beat analysis
 # trims 1 s at each end and needs several beat periods).
 MIN_SPECTRAL_S = 4.0
@@ -125,27 +131,19 @@ class StepLog:
 
 def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_range=None,
               names=None, damping=0.0) -> float:
-    """Check a run's inputs and its estimated cost (:func:`run_cost` against the budget of
-    :mod:`maglev_drake.inputs`) before any work; return the duration in s.
+    """Check a run's values and its estimated cost (:func:`run_cost` against the budget of
+    :mod:`maglev_drake.inputs`) before any work; return the duration in s. Which combinations
+    of model, DOF, body and scenario run is the vehicle description's to say
+    (:meth:`maglev_drake.vehicle_model.VehicleModel.require`, asked first).
 
     ``names`` maps a parameter to the name the caller shows (e.g. ``{"v": "--v"}``).
     Raises :class:`ConfigError` for the first bad input.
     """
-    from maglev_drake.inputs import (check_budget, check_duration, check_mmf,
-                                     check_rigid_vehicle, check_speed, check_z0)
+    from maglev_drake.inputs import check_budget, check_duration, check_mmf, check_speed, check_z0
 
-    key = {k: k for k in ("model", "dof", "v", "mmf_kat", "z0_mm", "duration", "accuracy",
-                          "damping")}
+    key = {k: k for k in ("v", "mmf_kat", "z0_mm", "duration", "accuracy", "damping")}
     key.update(names or {})
-    if model not in MODELS:
-        raise ConfigError(key["model"], model, f"must be one of {MODELS}")
-    check_rigid_vehicle(cfg)
     check_damping(key["damping"], damping)
-    if damping > 0 and model != "coupled":
-        raise ConfigError(key["damping"], damping,
-                          "skyhook dampers exist in the coupled model only")
-    if dof not in DOFS:
-        raise ConfigError(key["dof"], dof, f"must be one of {DOFS}")
     check_speed(key["v"], v, cfg)
     check_mmf(key["mmf_kat"], mmf_kat)
     if z_range is None and model == "coupled":
@@ -204,8 +202,6 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
     if model == "coupled" and dof == 6:   # both walls, eight SCMs (studies/lateral_simulate.py)
         from maglev_drake.studies.lateral_simulate import build_model
 
-        if quench is not None or damping > 0:
-            raise ConfigError("--dof", dof, "6 with the coupled model takes no quench or damping")
         return build_model(cfg, v, mmf_kat, coil_offsets, duration, lateral0, _Model,
                            lateral_offsets)
     if model == "coupled":
@@ -508,9 +504,12 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     -------
     SimResult
     """
+    describe(cfg, model, dof, v=v, profile=profile, quench=quench, offsets=coil_offsets,
+             lateral_offsets=lateral_offsets, damping=check_damping("damping", damping),
+             names=_parameter_names(model, dof, damping)).require("simulate")
     z_range = model_z_range(cfg, model, tables if model in ("table", "mean") else None)
     if profile is not None:
-        z0_mm, pitch0_mrad = _profile_start(cfg, model, dof, z0_mm, pitch0_mrad)
+        z0_mm, pitch0_mrad = _profile_start(cfg, z0_mm, pitch0_mrad)
         v_run = max(profile.v_max, 1e-3)          # the check's speed rule and the step cap
     else:
         v_run = v
@@ -518,10 +517,6 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
                          damping=damping)
     if model == "coupled":
         check_on_line(cfg, v, duration, profile, "profile" if profile is not None else "duration")
-    if quench is not None and model != "coupled":
-        raise ConfigError("quench", quench, "needs the coupled model (SCM currents as input)")
-    if coil_offsets is not None and model == "mean":
-        raise ConfigError("coil_offsets", "given", "needs the coupled or the table model")
     t_start = _time.perf_counter()
     m = _build(cfg, model, v, mmf_kat, dof, tables, quench, coil_offsets, damping, duration,
                profile, lateral0, lateral_offsets)
@@ -544,6 +539,12 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
         ds.attrs.update(profile_t_s=np.asarray(profile.t), profile_v_mps=np.asarray(profile.v))
     return SimResult(ds, run.status, run.message, _time.perf_counter() - t_start, run.stats,
                      _judge(ds, cfg))
+
+
+def _parameter_names(model, dof, damping) -> dict:
+    """Feature -> (parameter of :func:`simulate`, value) for a refusal of a Python call."""
+    values = {"force": model, "dof": dof, "damping": damping}
+    return {f: (p, values.get(f, "given")) for f, p in PARAMETERS.items()}
 
 
 def _x_first(cfg, profile):
@@ -574,12 +575,8 @@ def _run_distance(v, duration, profile):
     return v * duration if profile is None else float(profile.distance(duration))
 
 
-def _profile_start(cfg, model, dof, z0_mm, pitch0_mrad):
+def _profile_start(cfg, z0_mm, pitch0_mrad):
     """(z0_mm, pitch0_mrad) of a profile run: at rest on the wheels unless z0 is given."""
-    if model != "coupled" or dof != 3:
-        raise ConfigError("profile", "given", "needs the coupled model with dof 3 (the table "
-                          "and mean models are built per constant speed; the 6-DOF coupled "
-                          "model, studies/lateral_simulate.py, has no landing wheels)")
     if z0_mm is not None:
         return z0_mm, pitch0_mrad
     from maglev_drake.dynamics.landing_wheels import rest_pose

@@ -71,6 +71,7 @@ import numpy as np
 
 from maglev_drake import __version__
 from maglev_drake.config import Config, ConfigError
+from maglev_drake.vehicle_model import describe
 
 if TYPE_CHECKING:  # xarray is imported where it is used: the CLI starts the workers first
     import xarray as xr
@@ -191,6 +192,7 @@ def check_sweep(cfg: Config, out_dir, model, z0_mm, speeds, mmfs, duration, work
     key = {k: k for k in ("out_dir", "model", "z0_mm", "speeds", "mmfs", "duration", "workers",
                           "scheduler")}
     key.update(names or {})
+    describe(cfg, model, DOF, names={"force": (key["model"], model)}).require("sweep")
     if model not in MODELS:
         raise ConfigError(key["model"], model, f"must be one of {MODELS}")
     duration = check_duration(key["duration"], duration, cfg)
