@@ -13,7 +13,8 @@ from maglev_drake.dynamics.builders import build_coupled_diagram
 from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
 from maglev_drake.dynamics.vehicle import add_vehicle, paper_state, planar_accelerations
 from maglev_drake.studies.batch_simulate import simulate_batch_coupled
-from maglev_drake.studies.simulate import StepLog, _build, _interpolant, _plant_index, _record
+from maglev_drake.studies.run_loop import StepLog, build, interpolant, plant_index, record
+from maglev_drake.vehicle_model import describe
 from maglev_drake.studies.simulate import run_summary, simulate
 from maglev_drake.studies.sweep import KILL_SHARE, Case, _tasks
 
@@ -108,8 +109,8 @@ def test_recording_equals_direct_evaluation(damping):
     states): 1e-9 of each quantity's peak (the compiled kernel vs the diagram's own call);
     with skyhook dampers also their absorbed power and their share of the accelerations."""
     cfg = CFG
-    m = _build(cfg, "coupled", V, MMF, 3, None, damping=damping)
-    pidx = _plant_index(m)
+    m = build(describe(cfg, "coupled", 3, v=V, damping=damping), MMF)
+    pidx = plant_index(m)
     sim = Simulator(m.diagram)
     ctx = sim.get_mutable_context()
     m.initialize(ctx, Z, 1e-3)
@@ -121,10 +122,10 @@ def test_recording_equals_direct_evaluation(damping):
     sim.AdvanceTo(0.2)
     t_log, x_log, xd_log = log.arrays()
     local = np.arange(len(pidx))
-    spline = _interpolant(t_log, x_log[:, pidx], xd_log[:, pidx],
+    spline = interpolant(t_log, x_log[:, pidx], xd_log[:, pidx],
                           ((0, 3), (1, 4), (2, 5)))
     t = np.arange(0, 401) / 2000.0
-    ds = _record(m, spline(t), t, cfg, 3, (t_log, x_log, xd_log))
+    ds = record(m, spline(t), t, cfg, 3, (t_log, x_log, xd_log))
     full = CubicHermiteSpline(t_log, x_log, xd_log, axis=0)(t[::37])
     full[:, pidx] = spline(t[::37])[:, local]
     names = ("scm_forces", "drag", "joule_power") + (("damper_power",) if damping else ())

@@ -7,7 +7,9 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorC
 from pydrake.systems.framework import EventStatus
 
 from maglev_drake.studies.floor import floor_batch, floor_run
-from maglev_drake.studies.simulate import StepLog, _build, _plant_index, integrator_for
+from maglev_drake.studies.run_loop import StepLog, build, plant_index
+from maglev_drake.studies.run_settings import integrator_for
+from maglev_drake.vehicle_model import describe
 
 V, MMF, Z0, DURATION = 14.0, 310.0, 40.0, 1.0
 
@@ -15,7 +17,7 @@ V, MMF, Z0, DURATION = 14.0, 310.0, 40.0, 1.0
 def drake_steps(cfg, v, mmf, z0_mm, duration):
     """(step times, body states, steps, derivative evaluations) of the Drake coupled run as
     :func:`maglev_drake.studies.simulate.simulate` integrates it (every step logged)."""
-    m = _build(cfg, "coupled", v, mmf, 3, None, None, None, 0.0, duration)
+    m = build(describe(cfg, "coupled", 3, v=v), mmf, duration)
     sim = Simulator(m.diagram)
     m.initialize(sim.get_mutable_context(), 1e-3 * z0_mm, 0.0)
     scheme, h, acc, ec = integrator_for(cfg, "coupled", v)
@@ -27,7 +29,7 @@ def drake_steps(cfg, v, mmf, z0_mm, duration):
     sim.AdvanceTo(duration)
     t, x, _ = log.arrays()
     integ = sim.get_integrator()
-    return (t, x[:, _plant_index(m)], integ.get_num_steps_taken(),
+    return (t, x[:, plant_index(m)], integ.get_num_steps_taken(),
             integ.get_num_derivative_evaluations())
 
 

@@ -17,7 +17,7 @@ from maglev_drake.dynamics.table_kernel import TableKernel
 from maglev_drake.dynamics.table_levitation import ForceTable, TableLevitation
 from maglev_drake.dynamics.vehicle import planar_accelerations
 from maglev_drake.em.force_tables import table_for
-from maglev_drake.studies.simulate import quintic_hermite
+from maglev_drake.studies.run_loop import quintic_hermite
 
 SPEEDS = (13.0, 14.0, 15.0)
 

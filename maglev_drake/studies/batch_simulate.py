@@ -6,7 +6,7 @@ evaluates all N x 2 x n SCM forces and the N bodies' accelerations per derivativ
 call; vehicle k reads the force tables of its speed and runs at its own MMF through the exact
 scaling F ∝ MMF^2. The vehicles do not interact.
 
-Integration: the table model's settings of :data:`maglev_drake.studies.simulate.INTEGRATOR` (RK5,
+Integration: the table model's settings of :data:`maglev_drake.studies.run_settings.INTEGRATOR` (RK5,
 steps capped at 8 ms, accuracy 1e-4). Drake's error control takes the infinity norm of the
 weighted error over all states, i.e. the worst vehicle's, so every vehicle gets at least the
 accuracy of its single run; at the reference settings the single runs take every step at the
@@ -14,7 +14,7 @@ cap, and so does the batch (same steps, same trajectories to round-off: ``tests/
 
 Record: a monitor logs every step (time, the state, its derivative). z and the pitch are
 resampled at ``cfg.numerics.sample_rate`` by the quintic Hermite interpolant of
-:mod:`maglev_drake.studies.simulate` (z, z_dot, z_ddot at both step ends), for all vehicles in one
+:mod:`maglev_drake.studies.run_loop` (z, z_dot, z_ddot at both step ends), for all vehicles in one
 vectorised evaluation. The accelerations z_ddot, pitch_ddot (for the modal peaks of
 :func:`maglev_drake.studies.spectra.run_summary`) are that interpolant's second derivative: the
 exact accelerations at the step ends, C2 in between (no per-sample evaluation).
@@ -35,16 +35,16 @@ import time as _time
 
 import numpy as np
 import xarray as xr
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import DiagramBuilder, EventStatus
+from pydrake.systems.framework import DiagramBuilder
 
 from maglev_drake.config import Config
 from maglev_drake.vehicle_model import describe
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.studies.simulate import (INTEGRATOR, SimResult, StepLog, _heights, _Model,
-                                           _plant_index, check_run, integrator_for, quintic_hermite,
-                                           run_case, run_summary, simulate)
 from maglev_drake.dynamics.vehicle import add_planar_vehicles, paper_state, planar_state_index
+from maglev_drake.studies import run_loop
+from maglev_drake.studies.run_settings import INTEGRATOR, integrator_for
+from maglev_drake.studies.simulate import (SimResult, check_on_line, check_run, model_z_range,
+                                           run_case, run_summary, simulate)
 
 
 def _batch_tables(cfg, v, tables):
@@ -128,6 +128,35 @@ def simulate_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float | None = Non
         statistics and ``batch_size`` N.
     """
     describe(cfg, "table", 3).require("sweep")
+    v, mmf_kats, z0_mm = _table_cases(v, mmf_kats, z0_mm)
+    t_start = _time.perf_counter()
+    ds = _batch_tables(cfg, v.tolist(), tables)
+    first = next(iter(ds.values()))
+    z_range = (float(first.z[0]), float(first.z[-1]))
+    for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
+        duration_s = check_run(cfg, "table", vk, mmf, z0, duration, 3, None, z_range)
+    n = len(z0_mm)
+    diagram, system = build_batch_table_diagram(cfg, v, mmf_kats, tables=ds)
+
+    def initialize(context):
+        system.set_states(system.GetMyMutableContextFromRoot(context),
+                          [paper_state(3, 1e-3 * z0, x_dot=vk) for vk, z0 in zip(v, z0_mm)])
+
+    ran = run_loop.run(run_loop.Model(diagram, None), INTEGRATOR["table"], duration_s,
+                       initialize, _table_limit(cfg, n, z_range))
+    if (ran.status != "ok" or ran.stopped) and n > 1:  # each case again in a batch of its own
+        return [simulate_batch(cfg, vk, [mmf], [z0], duration_s, ds)[0]
+                for vk, mmf, z0 in zip(v, mmf_kats, z0_mm)]
+    if ran.status != "ok" or ran.stopped:
+        return _single(cfg, v[0], mmf_kats[0], z0_mm[0], duration_s, tables, ds)
+    stats = _batch_stats(ran.stats, n)
+    records = _table_records(cfg, ran, v, mmf_kats, z0_mm, duration_s)
+    share = (_time.perf_counter() - t_start) / n
+    return [run_summary(SimResult(rec, "ok", "", share, dict(stats))) for rec in records]
+
+
+def _table_cases(v, mmf_kats, z0_mm):
+    """(v, mmf_kats, z0_mm) of a table batch as 1-D arrays of one length (v broadcast)."""
     mmf_kats = np.atleast_1d(np.asarray(mmf_kats, float))
     z0_mm = np.atleast_1d(np.asarray(z0_mm, float))
     if mmf_kats.shape != z0_mm.shape or mmf_kats.ndim != 1:
@@ -137,56 +166,34 @@ def simulate_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float | None = Non
         v = np.broadcast_to(np.asarray(v, float), mmf_kats.shape).copy()
     except ValueError:
         raise ValueError(f"v must be one speed or one per case, got shape {np.shape(v)}") from None
-    t_start = _time.perf_counter()
-    ds = _batch_tables(cfg, v.tolist(), tables)
-    first = next(iter(ds.values()))
-    z_range = (float(first.z[0]), float(first.z[-1]))
-    for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
-        duration_s = check_run(cfg, "table", vk, mmf, z0, duration, 3, None, z_range)
-    n = len(z0_mm)
-    diagram, system = build_batch_table_diagram(cfg, v, mmf_kats, tables=ds)
-    col = np.arange(6 * n).reshape(n, 6)
+    return v, mmf_kats, z0_mm
 
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    system.set_states(system.GetMyMutableContextFromRoot(context),
-                      [paper_state(3, 1e-3 * z0, x_dot=vk) for vk, z0 in zip(v, z0_mm)])
-    scheme, max_step, accuracy, error_control = INTEGRATOR["table"]
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
-                                         accuracy=accuracy, use_error_control=error_control),
-                         simulator)
+
+def _table_limit(cfg, n: int, z_range):
+    """The table batch's stop: any vehicle's SCM outside the table's z range or at touchdown
+    (the single run's limit, all vehicles at once)."""
     touchdown = cfg.vehicle.touchdown_z
-    log, stop = StepLog(diagram), []
     scm_x = np.asarray(cfg.vehicle.scm_x, float)
 
-    def monitor(ctx):
-        x = log.record(ctx)
-        if x is None:
-            return EventStatus.DidNothing()
-        s = x.reshape(n, 6)  # SCM heights, paper z (left = right; _heights costs ~50 us here)
+    def limit(ctx, x, k):
+        s = x.reshape(n, 6)  # SCM heights, paper z (left = right; heights() costs ~50 us here)
         h = z_paper(s[:, 1:2]) - scm_x * np.sin(pitch_paper(s[:, 2:3]))
-        if h.min() < z_range[0] or h.max() > z_range[1] or h.max() >= touchdown:
-            stop.append(log.t[-1])
-            return EventStatus.ReachedTermination(diagram, "SCM height limit")
-        return EventStatus.Succeeded()
+        return h.min() < z_range[0] or h.max() > z_range[1] or h.max() >= touchdown
 
-    wall = _advance(simulator, monitor, duration_s)
-    if (wall is None or stop) and n > 1:  # each case again in a batch of its own
-        return [simulate_batch(cfg, vk, [mmf], [z0], duration_s, ds)[0]
-                for vk, mmf, z0 in zip(v, mmf_kats, z0_mm)]
-    if wall is None or stop:
-        return _single(cfg, v[0], mmf_kats[0], z0_mm[0], duration_s, tables, ds)
-    stats = _batch_stats(simulator, INTEGRATOR["table"], wall, n)
+    return limit
 
-    # Quintic Hermite of (z_d, theta_d) of all vehicles: q, q_dot = v, q_ddot = v_dot.
-    t_log, x_log, xd_log = log.arrays()
+
+def _table_records(cfg, ran, v, mmf_kats, z0_mm, duration_s) -> list:
+    """Step 3 of a table batch: per vehicle z, pitch and their accelerations at the samples,
+    from one quintic Hermite of (z_d, theta_d) of all vehicles (q, q_dot = v, q_ddot = v_dot)."""
+    n = len(z0_mm)
+    col = np.arange(6 * n).reshape(n, 6)
     pos, vel = col[:, 1:3].ravel(), col[:, 4:6].ravel()
-    knots = (t_log, x_log[:, pos], xd_log[:, pos], xd_log[:, vel])
+    knots = (ran.t_log, ran.x_log[:, pos], ran.xd_log[:, pos], ran.xd_log[:, vel])
     fs = cfg.numerics.sample_rate
     t = np.arange(int(round(duration_s * fs)) + 1) / fs
-    q = quintic_hermite(*knots, t).reshape(len(t), n, 2)
-    qdd = quintic_hermite(*knots, t, order=2).reshape(len(t), n, 2)
-    share = (_time.perf_counter() - t_start) / n
+    q = run_loop.quintic_hermite(*knots, t).reshape(len(t), n, 2)
+    qdd = run_loop.quintic_hermite(*knots, t, order=2).reshape(len(t), n, 2)
     out = []
     for k in range(n):
         rec = xr.Dataset(
@@ -195,39 +202,15 @@ def simulate_batch(cfg: Config, v, mmf_kats, z0_mm, duration: float | None = Non
                        {"units": "rad", "long_name": "pitch, nose up +"}),
              "z_ddot": ("time", z_paper(qdd[:, k, 0]), {"units": "m/s^2"}),
              "pitch_ddot": ("time", pitch_paper(qdd[:, k, 1]), {"units": "rad/s^2"})},
-            coords={"time": ("time", t, {"units": "s"})},
-            attrs=dict(v_mps=float(v[k]), mmf_kat=float(mmf_kats[k]), model="table", dof=3,
-                       pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm[k]), status="ok",
-                       message="", duration_s=duration_s, integrator=scheme,
-                       accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float)))
-        out.append(run_summary(SimResult(rec, "ok", "", share, dict(stats))))
+            coords={"time": ("time", t, {"units": "s"})})
+        out.append(run_loop.stamp(rec, cfg, "table", 3, v[k], mmf_kats[k], z0_mm[k], "ok", "",
+                                  duration_s, INTEGRATOR["table"]))
     return out
 
 
-def _advance(simulator, monitor, duration_s):
-    """Run a batch to ``duration_s`` under ``monitor``: its wall time (s), or None when Drake's
-    integrator failed (the cases are then run one by one, whose runs tell why)."""
-    simulator.set_monitor(monitor)
-    t_wall = _time.perf_counter()
-    try:
-        simulator.Initialize()
-        simulator.AdvanceTo(duration_s)
-    except (RuntimeError, ValueError):
-        return None
-    return _time.perf_counter() - t_wall
-
-
-def _batch_stats(simulator, integrator, wall, n):
+def _batch_stats(stats: dict, n: int) -> dict:
     """The integrator statistics of a batch run (``integration_s``: a vehicle's 1/n share)."""
-    scheme, max_step, accuracy, error_control = integrator
-    integ = simulator.get_integrator()
-    return {"integrator": scheme, "error_control": int(error_control),
-            "accuracy": float(accuracy), "max_step_s": float(max_step),
-            "integration_s": float(wall) / n,
-            "steps": int(integ.get_num_steps_taken()),
-            "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
-            "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control()),
-            "batch_size": n}
+    return {**stats, "integration_s": stats["integration_s"] / n, "batch_size": n}
 
 
 def _single(cfg, v, mmf, z0, duration, tables, ds):
@@ -296,10 +279,6 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         ``keep_records``
         a list of (summary, record Dataset).
     """
-    from maglev_drake.studies.simulate import (_interpolant, _judge, _record, check_on_line,
-                                               coupled_recorder, model_z_range, stopped_at)
-    from maglev_drake.studies.whole_run import with_wheels_and_profile
-
     describe(cfg, "coupled", 3).require("sweep")
     n = len(np.atleast_1d(z0_mm))
     v, mmf_kats, z0_mm = (np.broadcast_to(np.asarray(a, float), (n,)).copy()
@@ -308,81 +287,91 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
     for vk, mmf, z0 in zip(v, mmf_kats, z0_mm):
         duration_s = check_run(cfg, "coupled", vk, mmf, z0, duration, 3, None, z_range)
         check_on_line(cfg, vk, duration_s)
-    from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK, coils_reached
-
     t_start = _time.perf_counter()
-    # the coils the fastest vehicle can reach (the others' runs are the same on a longer line)
+    m, coils, index, col = _build_coupled(cfg, v, mmf_kats, duration_s)
+    integrator = integrator_for(cfg, "coupled", v)  # one step for the batch: its fastest case's
+    last = np.full(n, -1)            # index of each stopped vehicle's last logged step
+    ran = run_loop.run(m, integrator, duration_s, _coupled_start(m, coils, index, v, z0_mm),
+                       _coupled_limit(cfg, coils, col, z_range, last))
+    if ran.status != "ok":
+        return [_single_coupled(cfg, vk, mk, z0, duration_s, keep_records)
+                for vk, mk, z0 in zip(v, mmf_kats, z0_mm)]
+    from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK
+
+    # the cut line held every coil a vehicle reached
+    assert float(np.max(ran.x_log[-1][col[:, 0]])) <= float(v.max()) * duration_s + REACH_SLACK
+    stats = _batch_stats(ran.stats, n)
+    case = (cfg, m, coils, ran, duration_s, z_range, integrator)
+    records = [_coupled_record(case, k, col[k], last[k], v[k], mmf_kats[k], z0_mm[k])
+               for k in range(n)]
+    share = (_time.perf_counter() - t_start) / n
+    out = [run_summary(SimResult(rec, rec.attrs["status"], rec.attrs["message"], share,
+                                 _case_stats(stats, last[k]), run_loop.judge(rec, cfg)))
+           for k, rec in enumerate(records)]
+    return list(zip(out, records)) if keep_records else out
+
+
+def _build_coupled(cfg, v, mmf_kats, duration_s):
+    """Step 1 of a coupled batch: (Model, the batch coil system, each vehicle's plant-state
+    index (N, 6) in the plant and its columns in the diagram state), on the coils the fastest vehicle can reach (the
+    others' runs are the same on a longer line)."""
+    from maglev_drake.dynamics.systems.coil_current_system import coils_reached
+
     diagram, plant, coils, index = build_batch_coupled_diagram(
         cfg, mmf_kats, coils_reached(cfg, float(v.max()), duration_s))
-    pidx = _plant_index(_Model(diagram, plant))
-    col = pidx[index]
-    simulator = Simulator(diagram)
-    context = simulator.get_mutable_context()
-    x0 = np.zeros(plant.num_multibody_states())
-    for k in range(n):
-        x0[index[k]] = paper_state(3, 1e-3 * z0_mm[k], x_dot=v[k])
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
-    coils.set_steady_currents(coils.GetMyMutableContextFromRoot(context), 1e-3 * z0_mm, v)
-    integrator = integrator_for(cfg, "coupled", v)  # one step for the batch: its fastest case's
-    scheme, max_step, accuracy, error_control = integrator
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, max_step_size=max_step,
-                                         accuracy=accuracy, use_error_control=error_control),
-                         simulator)
-    log = StepLog(diagram)
-    last = np.full(n, -1)            # index of each stopped vehicle's last logged step
+    m = run_loop.Model(diagram, plant, wheels=True)
+    return m, coils, index, run_loop.plant_index(m)[index]
 
-    def monitor(ctx):
-        x = log.record(ctx)
-        if x is None:
-            return EventStatus.DidNothing()
-        h = _heights(x[col], cfg, 3)                          # (N, 8)
-        out = (h.min(axis=1) < z_range[0]) | (h.max(axis=1) > z_range[1])   # wheels: no stop
+
+def _coupled_start(m, coils, index, v, z0_mm):
+    """``initialize(root context)``: every vehicle at rest in heave and pitch at its z(0),
+    moving at its speed, its coils at their periodic steady currents."""
+    plant = m.plant
+
+    def initialize(context):
+        x0 = np.zeros(plant.num_multibody_states())
+        for k in range(len(v)):
+            x0[index[k]] = paper_state(3, 1e-3 * z0_mm[k], x_dot=v[k])
+        plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(context), x0)
+        coils.set_steady_currents(coils.GetMyMutableContextFromRoot(context), 1e-3 * z0_mm, v)
+
+    return initialize
+
+
+def _coupled_limit(cfg, coils, col, z_range, last):
+    """The coupled batch's stop: a vehicle whose SCM leaves the stroke is set inactive (its
+    last logged step kept in ``last``); the batch stops when none is active (wheels: no
+    touchdown stop)."""
+    def limit(ctx, x, k):
+        h = run_loop.heights(x[col], cfg, 3)                          # (N, 8)
+        out = (h.min(axis=1) < z_range[0]) | (h.max(axis=1) > z_range[1])
         new = out & coils.active
         if new.any():
-            last[new] = len(log.t) - 1
+            last[new] = k
             coils.active = coils.active & ~new
-            if not coils.active.any():
-                return EventStatus.ReachedTermination(diagram, "SCM height limit")
-        return EventStatus.Succeeded()
+            return not coils.active.any()
+        return False
 
-    wall = _advance(simulator, monitor, duration_s)
-    if wall is not None:  # the cut line held every coil a vehicle reached
-        assert float(np.max(log.x[-1][col[:, 0]])) <= float(v.max()) * duration_s + REACH_SLACK
-    if wall is None:
-        return [_single_coupled(cfg, vk, m, z0, duration_s, keep_records)
-                for vk, m, z0 in zip(v, mmf_kats, z0_mm)]
-    stats = _batch_stats(simulator, integrator, wall, n)
-    ctx = diagram.CreateDefaultContext()
-    ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
-    coil0 = int(coils.GetMyContextFromRoot(ctx).get_continuous_state_vector().GetAtIndex(0))
-    t_log, x_log, xd_log = log.arrays()
-    fs = cfg.numerics.sample_rate
-    t = np.arange(int(round(duration_s * fs)) + 1) / fs
-    records, ends = [], []
-    for k in range(n):
-        q = len(t_log) if last[k] < 0 else last[k] + 1          # the vehicle's own log
-        tk, xk, xdk = t_log[:q], x_log[:q], xd_log[:q]
-        spline = _interpolant(tk, xk[:, col[k]], xdk[:, col[k]], ((0, 3), (1, 4), (2, 5)))
-        status, message, tk_s = "ok", "", t
-        if last[k] >= 0:
-            t_end, status, message = stopped_at(spline, tk, cfg, 3, z_range, "coupling z limit",
-                                                wheels=True)
-            tk_s = t[:int(np.floor(t_end * fs + 1e-9)) + 1]
-        m = _Model(diagram, plant, record=with_wheels_and_profile(coupled_recorder(
-            coils.models[k], coils.table, coils.kernel_args, coil0 + k * coils.n_coils, 3),
-            cfg, 3))
-        rec = _record(m, spline(tk_s), tk_s, cfg, 3, (tk, xk, xdk))
-        rec.attrs.update(v_mps=float(v[k]), mmf_kat=float(mmf_kats[k]), model="coupled", dof=3,
-                         pitch_m=float(cfg.ground.pitch), z0_mm=float(z0_mm[k]), status=status,
-                         message=message, duration_s=duration_s, integrator=scheme,
-                         accuracy=float(accuracy), scm_x_m=np.asarray(cfg.vehicle.scm_x, float))
-        records.append(rec)
-        ends.append((status, message))
-    share = (_time.perf_counter() - t_start) / n
-    out = [run_summary(SimResult(rec, st, msg, share, _case_stats(stats, last[k]),
-                                 _judge(rec, cfg)))
-           for k, (rec, (st, msg)) in enumerate(zip(records, ends))]
-    return list(zip(out, records)) if keep_records else out
+    return limit
+
+
+def _coupled_record(case, k, col_k, last, v, mmf, z0):
+    """Steps 3 of vehicle k of a coupled batch: its own step log (up to its stop), resampled
+    and recorded by the single run's recorder, with the single run's attributes."""
+    from maglev_drake.studies.whole_run import with_wheels_and_profile
+
+    cfg, m, coils, ran, duration_s, z_range, integrator = case
+    q = len(ran.t_log) if last < 0 else last + 1
+    own = run_loop.Run(ran.t_log[:q], ran.x_log[:q], ran.xd_log[:q], "ok", "", last >= 0,
+                       ran.stats)
+    coil0 = run_loop.state_start(m.diagram, coils) + k * coils.n_coils
+    m_k = run_loop.Model(m.diagram, m.plant, wheels=True, record=with_wheels_and_profile(
+        run_loop.coupled_recorder(coils.models[k], coils.table, coils.kernel_args, coil0, 3),
+        cfg, 3))
+    rec = run_loop.resample(m_k, own, col_k, cfg, 3, duration_s, z_range, "coupling z limit",
+                            pairs=((0, 3), (1, 4), (2, 5)))
+    return run_loop.stamp(rec, cfg, "coupled", 3, v, mmf, z0, own.status, own.message,
+                          duration_s, integrator)
 
 
 def _case_stats(stats: dict, last: int) -> dict:

@@ -1,12 +1,14 @@
-"""The 6-DOF coupled run with both walls (``simulate --model coupled --dof 6``): the diagram of
-:mod:`maglev_drake.dynamics.two_side_builder` in :func:`maglev_drake.studies.simulate.simulate`.
+"""The 6-DOF coupled run with both walls (``simulate --model coupled --dof 6``): its inputs and
+its summary. The diagram (:mod:`maglev_drake.dynamics.two_side_builder`) and its record are the
+run loop's (:func:`maglev_drake.studies.run_loop.build_two_wall`,
+:func:`~maglev_drake.studies.run_loop.two_wall_recorder`).
 
 The record adds, beside the one-side record's z, pitch, accelerations, per-SCM F_z (now each
 wall its own), drag and Joule power: ``y`` (m, to the right), ``roll`` (rad, about +x), ``yaw``
 (rad, about +z, paper axes), ``fy_total`` (N, the magnets' lateral force on the body) and, with
-guide wheels, ``wheel_load_i`` (N, lateral force of wheel i on the body, paper y). Forces at the
-samples come from the numpy model (:func:`maglev_drake.em.two_side_circuit.evaluate`) with the
-mesh currents interpolated from the step log by the cubic Hermite of the other states.
+guide wheels, ``wheel_load_i`` (N, lateral force of wheel i on the body, paper y). Initial
+lateral offsets (:func:`check_lateral0`) and the guideway alignment (:func:`alignment_offsets`:
+left wall +d, right wall -d towards the SCMs) are its inputs.
 """
 
 from __future__ import annotations
@@ -36,68 +38,6 @@ def check_lateral0(cfg: Config, model: str, dof: int, y0_mm, roll0_mrad, yaw0_mr
             raise ConfigError(key, val, "needs --model coupled --dof 6 (0 otherwise)")
         vals.append(1e-3 * float(val))
     return tuple(vals)
-
-
-def build_model(cfg: Config, v, mmf_kat, coil_offsets, duration, lateral0, model_cls,
-                lateral_offsets=None):
-    """The ``simulate._Model`` of the two-side diagram (``model_cls``: simulate's _Model)."""
-    from maglev_drake.dynamics.systems.coil_current_system import coils_reached
-    from maglev_drake.dynamics.two_side_builder import build_two_side_diagram
-
-    n_coils = None if duration is None else coils_reached(cfg, v, duration)
-    diagram, handles = build_two_side_diagram(cfg, v, mmf_kat, coil_offsets=coil_offsets,
-                                              lateral_offsets=lateral_offsets, n_coils=n_coils)
-    coils = handles.coils
-    ctx = diagram.CreateDefaultContext()
-    ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
-    cidx = coils.GetMyContextFromRoot(ctx).get_continuous_state_vector().CopyToVector()
-    assert np.array_equal(cidx, cidx[0] + np.arange(len(cidx)))
-
-    def initialize(context, z0, pitch0):
-        handles.initialize(context, z0, pitch0, *lateral0)
-
-    return model_cls(diagram, handles.plant, record=recorder(cfg, coils, int(cidx[0])),
-                     initialize=initialize)
-
-
-def recorder(cfg: Config, coils, coil0: int):
-    """``record(t, plant states, t_log, x_log, xd_log) -> (fz (N, 2n), tau (N, 6), extra)``."""
-    from maglev_drake.dynamics.two_side_builder import wheel_loads
-    from maglev_drake.dynamics.systems.two_side_coil_current_system import generalized_force
-    from maglev_drake.dynamics.vehicle import paper_kinematics
-    from maglev_drake.em.two_side_circuit import joule_power
-    from maglev_drake.studies.simulate import _hermite
-
-    model = coils.model
-    ns = model.n_state
-
-    def record(t, ps, t_log, x_log, xd_log):
-        if len(t_log) < 2:
-            t_log, x_log, xd_log = (np.concatenate([a, a]) for a in (t_log, x_log, xd_log))
-            t_log = t_log + np.array([0.0, 1.0])
-        seg = np.clip(np.searchsorted(t_log, t, side="right") - 1, 0, len(t_log) - 2)
-        fz = np.empty((len(t), 2 * model.n_scm))
-        tau = np.empty((len(t), 6))
-        drag, joule, fy = (np.empty(len(t)) for _ in range(3))
-        for i in range(len(t)):
-            q = seg[i]
-            r = (t[i] - t_log[q]) / (t_log[q + 1] - t_log[q])
-            i_ka = _hermite(x_log, xd_log, t_log, q, r)[coil0:coil0 + ns]
-            e = coils.evaluate(ps[i], i_ka)
-            fz[i] = e.forces[..., 2].ravel()
-            tau[i] = generalized_force(e)
-            drag[i], fy[i] = e.forces[..., 0].sum(), e.forces[..., 1].sum()
-            joule[i] = joule_power(model, i_ka)
-        kin = paper_kinematics(ps, 6)
-        y = -np.asarray(ps[:, 4], float)
-        extra = {"y": y, "roll": np.asarray(kin.roll, float), "yaw": np.asarray(kin.yaw, float),
-                 "drag": drag, "joule_power": joule, "fy_total": fy}
-        loads = wheel_loads(cfg, ps)
-        for k in range(loads.shape[1]):
-            extra[f"wheel_load_{k + 1}"] = loads[:, k]
-        return fz, tau, extra
-
-    return record
 
 
 def alignment_offsets(text: str | None, n_coils: int, path=None) -> np.ndarray:
