@@ -175,9 +175,8 @@ def _modes_args(p):
 
 
 def _simulate(args) -> int:
-    from maglev_drake.studies.simulate import run_summary, save_run, simulate
-
     from maglev_drake.studies.lateral_simulate import check_lateral0
+    from maglev_drake.studies.simulate import RunOptions, run_summary, run_vehicle, save_run
 
     cfg = load_config(args.config)
     m = _case_model(cfg, args, "simulate")
@@ -185,10 +184,8 @@ def _simulate(args) -> int:
         check_out_file("--out", args.out, RUN_SUFFIXES)
     z0_mm = _run_start(cfg, args, m)
     lateral0 = check_lateral0(cfg, m.force, m.dof, args.y0_mm, args.roll0_mrad, args.yaw0_mrad)
-    res = simulate(cfg, args.model, args.v, args.mmf, z0_mm, args.duration, args.dof,
-                   progress=not args.json, damping=m.damping, profile=m.profile,
-                   quench=m.quench, coil_offsets=m.offsets, lateral0=lateral0,
-                   lateral_offsets=m.lateral_offsets)
+    res = run_vehicle(m, args.mmf, z0_mm, args.duration,
+                      RunOptions(progress=not args.json, lateral0=lateral0))
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
@@ -392,7 +389,7 @@ def _simulate_args(p):
 def _animate(args) -> int:
     """Write a run (simulated now, or replayed ``--from`` a NetCDF record) as one HTML page."""
     from maglev_drake.output.animation import write_animation
-    from maglev_drake.studies.simulate import simulate
+    from maglev_drake.studies.simulate import RunOptions, run_vehicle
 
     cfg = load_config(args.config)
     check_out_file("--out", args.out, (".html",))
@@ -411,8 +408,7 @@ def _animate(args) -> int:
         if args.duration is not None and args.duration * fs < 1.0:  # a page needs two samples
             raise ConfigError("--duration", args.duration, f"must be at least 1/{fs:g} s (two "
                               "samples of numerics.sample_rate) for an animation")
-        res = simulate(cfg, args.model, args.v, args.mmf, z0_mm, args.duration,
-                       progress=True, profile=m.profile)  # 3-DOF
+        res = run_vehicle(m, args.mmf, z0_mm, args.duration, RunOptions(progress=True))
         ds, status, message = res.dataset, res.status, res.message
     size = write_animation(cfg, ds, args.out, scale=scale)
     print(f"wrote {args.out} ({size / 1e6:.1f} MB, {float(ds.time[-1]):.2f} s of "

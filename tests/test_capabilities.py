@@ -113,3 +113,38 @@ def test_require_names_the_option_the_user_gave():
     with pytest.raises(Exception, match=r"profile\.points"):
         m.require("simulate")
     assert describe(CFG, "coupled", 3).require("simulate").force == "coupled"
+
+
+def test_python_study_functions_refuse_like_the_commands():
+    """A Python caller of the study functions meets the same rules as the command line,
+    before any work, named by the function's parameter (not a flag it never gave)."""
+    from maglev_drake.config import ConfigError
+    from maglev_drake.studies.batch_simulate import simulate_batch
+    from maglev_drake.studies.simulate import simulate
+
+    with pytest.raises(ConfigError, match=r"^invalid value damping = 500.*coupled model only"):
+        simulate(CFG, "table", 14.0, 310.0, 40.0, 0.02, damping=500.0)
+    with pytest.raises(ConfigError, match=r"^invalid value quench = 'given'.*dof 3"):
+        simulate(CFG, "coupled", 14.0, 310.0, 40.0, 0.02, dof=6, quench=object())
+    suspended = CFG.replace(suspension={"enabled": True})
+    with pytest.raises(ConfigError, match=r"suspension\.enabled.*\(sweep\)"):
+        simulate_batch(suspended, 14.0, [310.0], [40.0], 0.02)
+
+
+def test_check_reports_the_refusals_of_the_configured_vehicle(tmp_path):
+    """``check`` names, per route, the one line that route would exit 2 with; a reference
+    vehicle is refused nowhere."""
+    import json
+
+    r = run_cli("check", "--json")
+    assert r.returncode == 0 and json.loads(r.stdout)["refused"] == {}, r.stderr
+    path = tmp_path / "s.toml"
+    path.write_text("[suspension]\nenabled = true\n")
+    r = run_cli("check", "--json", "--config", str(path))
+    refused = json.loads(r.stdout)["refused"]
+    assert sorted(refused) == ["animate", "simulate", "sweep"], refused
+    m = describe(load_config(path))
+    for route, line in refused.items():
+        with pytest.raises(Exception) as e:
+            m.require(route)
+        assert line == str(e.value) and "suspension.enabled" in line

@@ -197,22 +197,9 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
     if scm_current_source is None:
         scm_current_source = ConstantVectorSource(coils.model.scm_inputs)
     scm_current_source.set_name("scm_currents")
-    extra, damper = [], None
-    if damping > 0:
-        from maglev_drake.dynamics.systems.skyhook_damper_system import SkyhookDamperSystem
-
-        damper = SkyhookDamperSystem(cfg.vehicle, damping, dof)
-        extra.append((damper, "skyhook_damper",
-                      {"damper_power": "damper_power", "scm_forces": "damper_forces"}))
-    wheel_system = propulsion = None
-    if wheels == "system":
-        from maglev_drake.dynamics.systems.landing_wheel_system import LandingWheelSystem
-
-        wheel_system = LandingWheelSystem(cfg, dof)
-        extra.append((wheel_system, "landing_wheels", {"wheel_loads": "wheel_loads"}))
+    extra, (damper, wheel_system, propulsion) = _coupled_extras(cfg, dof, damping, wheels,
+                                                                profile, duration)
     if profile is not None:
-        propulsion = propulsion_source(cfg, profile, dof, duration)
-        extra.append((propulsion, "propulsion", {}))
         v = profile.v[0]
     diagram, plant, vehicle = _vehicle_with_force(
         cfg, dof, coils, "coil_currents",
@@ -221,6 +208,28 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
     return diagram, CoupledHandles(dof=dof, v=float(v), plant=plant, vehicle=vehicle, coils=coils,
                                    damper=damper, scm_source=scm_current_source,
                                    wheels=wheel_system, propulsion=propulsion)
+
+
+def _coupled_extras(cfg: Config, dof: int, damping: float, wheels, profile, duration):
+    """The force systems beside the coils of :func:`build_coupled_diagram`, as its ``extra``
+    list (skyhook dampers, the landing wheels as their own system, the propulsion source),
+    and (damper, wheel system, propulsion), each None when absent."""
+    extra, damper, wheel_system, propulsion = [], None, None, None
+    if damping > 0:
+        from maglev_drake.dynamics.systems.skyhook_damper_system import SkyhookDamperSystem
+
+        damper = SkyhookDamperSystem(cfg.vehicle, damping, dof)
+        extra.append((damper, "skyhook_damper",
+                      {"damper_power": "damper_power", "scm_forces": "damper_forces"}))
+    if wheels == "system":
+        from maglev_drake.dynamics.systems.landing_wheel_system import LandingWheelSystem
+
+        wheel_system = LandingWheelSystem(cfg, dof)
+        extra.append((wheel_system, "landing_wheels", {"wheel_loads": "wheel_loads"}))
+    if profile is not None:
+        propulsion = propulsion_source(cfg, profile, dof, duration)
+        extra.append((propulsion, "propulsion", {}))
+    return extra, (damper, wheel_system, propulsion)
 
 
 def propulsion_source(cfg: Config, profile, dof: int, duration: float):
