@@ -666,9 +666,6 @@ def _stability_6dof(cfg, speeds, mmfs, args) -> int:
     """``stability --dof 6``: the five named modes (studies/lateral_stability.py)."""
     from maglev_drake.studies.lateral_stability import six_dof_map
 
-    if args.damping != 0:
-        raise ConfigError("--damping", args.damping, "must be 0 with --dof 6 (no skyhook in the "
-                                                     "lateral route)")
     out = None if args.out is None else check_out_dir("--out", args.out)
     summary = six_dof_map(cfg, speeds, mmfs, progress=len(speeds) * len(mmfs) > 1)
     if out is not None:

@@ -197,6 +197,13 @@ RULES: tuple[Rule, ...] = (
          "skyhook dampers exist in the coupled model only"),
     Rule(TIME, "damping", lambda f: f["damping"] and f["dof"] == 6,
          "needs --dof 3 (the two-wall model takes no dampers)"),
+    # the dampers outside the time domain (what modes and stability refuse today)
+    Rule(("modes",), "damping", lambda f: f["damping"] and f["force"] == "mean",
+         "skyhook dampers need --model coupled"),
+    Rule(("modes",), "damping", lambda f: f["damping"] and f["body"] == "suspended",
+         "the suspended vehicle's modes are without skyhook dampers"),
+    Rule(("stability",), "damping", lambda f: f["damping"] and f["dof"] == 6,
+         "must be 0 with --dof 6 (no skyhook in the lateral route)"),
 )
 
 
