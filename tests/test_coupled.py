@@ -14,8 +14,7 @@ from maglev_drake.em.coil_window import CouplingTable, coupling_terms, window_co
 from maglev_drake.config import load_config
 from maglev_drake.em.force_tables import steady_forces
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.dynamics.systems.coil_current_system import (CoilCurrentSystem,
-                                                                fast_generalized_force)
+from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem, fast_generalized_force
 from maglev_drake.em.coupled_model import KA, coils_reached, steady_currents
 from maglev_drake.dynamics.vehicle import generalized_force_from_scm, paper_kinematics, paper_state
 
