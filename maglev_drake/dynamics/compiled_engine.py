@@ -240,7 +240,7 @@ def _buffers(d: EngineData, n_rec: int):
     return (np.empty((6, 6 + W)), np.empty(6 + W), np.empty((n, 5)), np.empty(3), np.empty(3),
             np.empty(2 * n), np.empty(len(SCALARS)), np.empty(n_rec), np.empty((n_rec, 6)),
             np.empty((n_rec, 6)), np.empty((n_rec, 2 * n)), np.empty((n_rec, len(SCALARS))),
-            np.empty(W), d.geo.copy(), np.empty(6 + W))
+            np.zeros(W if d.offsets.size else 0), d.geo.copy(), np.empty(6 + W))
 
 
 @njit(cache=True)
