@@ -30,7 +30,7 @@ import numpy as np
 
 from maglev_drake.config import ConfigError, check_damping, load_config
 from maglev_drake.inputs import (RunStopped, check_duration, check_mmf, check_out_dir,
-                                 check_out_file, check_rigid_vehicle, check_speed, to_json)
+                                 check_out_file, check_speed, check_vehicle, to_json)
 
 # Option name shown in errors, per parameter of the study functions (simulate, sweep).
 OPTION_NAMES = {"v": "--v", "mmf_kat": "--mmf", "z0_mm": "--z0-mm", "duration": "--duration",
@@ -502,7 +502,7 @@ def _sweep(args) -> int:
                              daemon=True)
     plots.start()
     cfg = load_config(args.config)
-    check_rigid_vehicle(cfg)
+    check_vehicle(cfg, "sweep", args.model, names={"force": ("--model", args.model)})
     z_max = float(cfg.numerics.z_grid_mm[-1])
     z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
     speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, float("inf"))

@@ -68,13 +68,14 @@ def check_duration(key: str, duration: Any, cfg: Config | None = None) -> float:
     return d
 
 
-def check_rigid_vehicle(cfg: Config) -> None:
-    """Time-domain runs (simulate, sweep) model the rigid vehicle: refuse an enabled
-    ``[suspension]`` rather than ignore it."""
-    if cfg.suspension.enabled:
-        raise ConfigError("suspension.enabled", True, "time-domain runs model the rigid vehicle "
-                          "only; the suspended vehicle is in stability, design and modes "
-                          "--model coupled")
+def check_vehicle(cfg: Config, route: str, model: str = "coupled", dof: int = 3,
+                  damping: float = 0.0, names: dict | None = None) -> None:
+    """Refuse, before any work, a vehicle (the ``[suspension]`` body with ``model``, ``dof``,
+    ``damping``) that time-domain ``route`` cannot run: the rules of
+    :data:`maglev_drake.vehicle_model.RULES`; ``names`` as :func:`~maglev_drake.vehicle_model.describe`'s."""
+    from maglev_drake.vehicle_model import describe
+
+    describe(cfg, model, dof, damping=damping, names=names).require(route)
 
 
 def check_count(key: str, n: Any, lo: int, hi: int, what: str = "") -> int:

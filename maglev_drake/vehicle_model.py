@@ -171,9 +171,14 @@ RULES: tuple[Rule, ...] = (
     Rule(("modes",), "force", lambda f: f["force"] == "table",
          "must be mean or coupled (a table has no single equilibrium to linearise)"),
     # the body
-    Rule(TIME, "body", lambda f: f["body"] == "suspended",
-         "time-domain runs of the suspended vehicle are not built yet; set "
-         "suspension.enabled = false"),
+    Rule(TIME, "body", lambda f: f["body"] == "suspended" and f["force"] != "coupled",
+         "the suspended vehicle runs in the coupled model only (its SCMs ride on the bogies); "
+         "use --model coupled"),
+    Rule(TIME, "body", lambda f: f["body"] == "suspended" and f["damping"],
+         "skyhook dampers act on the rigid body's SCMs; the suspended vehicle has its own "
+         "(suspension.c_z)"),
+    Rule(TIME, "body", lambda f: f["body"] == "suspended" and f["dof"] == 6,
+         "the 6-DOF suspended vehicle (bogies on the two-wall model) is not built; use --dof 3"),
     Rule(("modes",), "body", lambda f: f["body"] == "suspended" and f["force"] == "mean",
          "the mean-force modes are of the rigid vehicle; use --model coupled"),
     Rule(("modes", "stability"), "body", lambda f: f["body"] == "suspended" and f["dof"] == 6,

@@ -67,10 +67,17 @@ def wheel_loads(p: WheelParameters, z, pitch, z_dot, pitch_dot):
     """Per-wheel upward force N (..., n_w), N >= 0, of one side; arguments broadcast."""
     z, pitch, z_dot, pitch_dot = (np.asarray(a, float)[..., None] for a in
                                   (z, pitch, z_dot, pitch_dot))
-    d = z - p.x * np.sin(pitch) - p.touchdown_z
-    dd = z_dot - p.x * np.cos(pitch) * pitch_dot
+    return point_loads(p, z - p.x * np.sin(pitch) - p.touchdown_z,
+                       z_dot - p.x * np.cos(pitch) * pitch_dot)
+
+
+def point_loads(p: WheelParameters, d, d_dot):
+    """Upward wheel force N >= 0 of the contact law (module docstring) at deflections ``d``
+    (m, > 0 pressed) and their rates ``d_dot`` (m/s), any shape: the law of a wheel point
+    whatever carries it (the body, or a bogie: :mod:`maglev_drake.dynamics.suspended_builder`)."""
+    d, d_dot = np.asarray(d, float), np.asarray(d_dot, float)
     c = p.c * np.minimum(1.0, d / D_RAMP)
-    return np.where(d > 0, np.maximum(p.k * d + c * dd, 0.0), 0.0)
+    return np.where(d > 0, np.maximum(p.k * d + c * d_dot, 0.0), 0.0)
 
 
 def wheel_generalized_force3(p: WheelParameters, loads, pitch):

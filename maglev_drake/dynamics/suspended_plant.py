@@ -100,19 +100,22 @@ class SuspendedKinematics:
     """SCM motions and generalized forces of the suspended plant (module docstring).
 
     ``n_state``, ``n_v`` are known from the config; the joints' state indices are bound by
-    :meth:`bind` once the plant is built."""
+    :meth:`bind` once the plant is built. ``points``: ``(X, bogie)`` body abscissas (m) of
+    other points carried by bogies and the bogie index of each (the landing wheels,
+    :mod:`maglev_drake.dynamics.suspended_builder`); default the SCMs."""
 
-    def __init__(self, cfg: Config):
+    def __init__(self, cfg: Config, points=None):
         self.sv = sv = SuspendedVehicle(cfg)
+        X, self.bogie_of = (sv.X, sv.bogie_of) if points is None else map(np.asarray, points)
         self.nq = 3 + sv.n_bogie * (2 if sv.pitch_free else 1)
         self.n_state, self.n_v = 2 * self.nq, self.nq
-        self.arm = (sv.X - sv.xb[sv.bogie_of]).tolist()
-        self.xb = sv.xb[sv.bogie_of].tolist()
+        self.arm = (X - sv.xb[self.bogie_of]).tolist()
+        self.xb = sv.xb[self.bogie_of].tolist()
         self.iz = self.ip = None
 
     def bind(self, handles: SuspendedHandles) -> None:
-        """Per SCM, the position index of its bogie's slider and pitch joint (-1: none)."""
-        b = self.sv.bogie_of
+        """Per point, the position index of its bogie's slider and pitch joint (-1: none)."""
+        b = self.bogie_of
         self.iz = [handles.bogie_z[k].position_start() for k in b]
         self.ip = [-1 if handles.bogie_pitch[k] is None else handles.bogie_pitch[k].position_start()
                    for k in b]
@@ -167,32 +170,3 @@ class SuspendedKinematics:
         vel[0] = x_dot
         return np.concatenate([qd, vel])
 
-
-def build_suspended_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3,
-                                    motional=None, damping: float = 0.0, n_coils=None):
-    """The coupled diagram of :func:`maglev_drake.dynamics.builders.build_coupled_diagram`
-    with the suspended plant; return ``(diagram, CoupledHandles)`` (``vehicle``: the
-    :class:`SuspendedHandles`). 3-DOF body, no skyhook dampers."""
-    from pydrake.systems.primitives import ConstantVectorSource
-
-    from maglev_drake.dynamics.builders import CoupledHandles, _vehicle_with_force
-    from maglev_drake.dynamics.systems.coil_current_system import CoilCurrentSystem
-
-    if dof != 3 or damping:
-        raise ValueError("the suspended coupled diagram is 3-DOF without skyhook dampers")
-    kin = SuspendedKinematics(cfg)
-    coils = CoilCurrentSystem(cfg, mmf_kat, 3, motional, n_coils=n_coils, kinematics=kin)
-    source = ConstantVectorSource(coils.model.scm_inputs)
-    source.set_name("scm_currents")
-
-    def add_plant(builder, cfg_, dof_):
-        plant, handles = add_suspended_vehicle(builder, cfg_)
-        kin.bind(handles)
-        return plant, handles
-
-    diagram, plant, vehicle = _vehicle_with_force(
-        cfg, 3, coils, "coil_currents",
-        ["scm_forces", "drag", "joule_power", "magnetic_energy", "scm_power"],
-        diagram_name="coupled_suspended", inputs={"scm_currents": source}, add_plant=add_plant)
-    return diagram, CoupledHandles(dof=3, v=float(v), plant=plant, vehicle=vehicle, coils=coils,
-                                   damper=None, scm_source=source)

@@ -131,16 +131,18 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     ``names`` maps a parameter to the name the caller shows (e.g. ``{"v": "--v"}``).
     Raises :class:`ConfigError` for the first bad input.
     """
-    from maglev_drake.inputs import (check_budget, check_duration, check_mmf,
-                                     check_rigid_vehicle, check_speed, check_z0)
+    from maglev_drake.inputs import (check_budget, check_duration, check_mmf, check_speed,
+                                     check_vehicle, check_z0)
 
     key = {k: k for k in ("model", "dof", "v", "mmf_kat", "z0_mm", "duration", "accuracy",
                           "damping")}
     key.update(names or {})
     if model not in MODELS:
         raise ConfigError(key["model"], model, f"must be one of {MODELS}")
-    check_rigid_vehicle(cfg)
     check_damping(key["damping"], damping)
+    check_vehicle(cfg, "simulate", model, dof, damping,
+                  {k: (key[n], val) for k, n, val in (("force", "model", model), ("dof", "dof", dof),
+                                                      ("damping", "damping", damping))})
     if damping > 0 and model != "coupled":
         raise ConfigError(key["damping"], damping,
                           "skyhook dampers exist in the coupled model only")
@@ -192,6 +194,7 @@ class _Model:
     record: object = None       # coupled: (t, plant states, step log) -> (f, tau, {name: values})
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
     wheels: bool = False        # landing wheels as a contact (coupled, dof=3): no touchdown stop
+    dataset: object = None      # (t, plant states, step log) -> the whole record (suspended)
 
 
 def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0,
@@ -223,6 +226,11 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
         if duration is not None:
             n_coils = coils_reached(cfg, _run_distance(v, duration, profile) / duration, duration,
                                     x_first=x_first)
+        if cfg.suspension.enabled:   # bogies under the body: studies/suspended_run.py
+            from maglev_drake.studies.suspended_run import build_model
+
+            return build_model(cfg, v, mmf_kat, source, coil_offsets, n_coils, x_first,
+                               profile, duration, _Model)
         diagram, handles = builders.build_coupled_diagram(
             cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source,
             damping=damping, n_coils=n_coils, profile=profile, duration=duration,
@@ -530,7 +538,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     if model == "coupled":   # the line cut by _build held every coil the run reached
         from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK
 
-        x_end = float(paper_kinematics(run.x_log[-1, run.pidx], dof).x)
+        end = run.x_log[-1, run.pidx]   # dof=3 (also the suspended plant): x is q[0]
+        x_end = float(end[0] if dof == 3 else paper_kinematics(end, dof).x)
         assert x_end <= _run_distance(v, duration, profile) + REACH_SLACK
     ds = _finish(m, run, cfg, model, dof, duration, z_range)
     ds.attrs.update(v_mps=float(v if profile is None else profile.v_max), mmf_kat=float(mmf_kat),
@@ -726,6 +735,8 @@ def _record(m: _Model, ps, t, cfg, dof, steps):
     the generalized accelerations in closed form for dof=3
     (:func:`maglev_drake.dynamics.vehicle.planar_accelerations`), from the plant per sample for
     dof=6."""
+    if m.dataset is not None:
+        return m.dataset(t, ps, steps)
     plant = m.plant
     nq = N_STATE[dof] // 2
     extra = {}

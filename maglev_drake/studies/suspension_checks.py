@@ -1,7 +1,7 @@
 """Floquet modes and free vibration of the suspended coupled Drake diagram.
 
 The time-domain side of the three-way agreement with the secondary suspension on (issue 16):
-the coupled diagram of :func:`maglev_drake.dynamics.suspended_plant.build_suspended_coupled_diagram`
+the coupled diagram of :func:`maglev_drake.dynamics.suspended_builder.build_suspended_coupled_diagram`
 (car body and bogies in the MultibodyPlant, every coil current as state) analysed as
 :mod:`maglev_drake.studies.floquet` does: the one-period map with the coil-index shift, its
 periodic orbit by Newton shooting and the eigenvalues of its monodromy. Every mechanical mode
@@ -27,7 +27,7 @@ import time
 import numpy as np
 
 from maglev_drake.config import Config
-from maglev_drake.dynamics.suspended_plant import build_suspended_coupled_diagram
+from maglev_drake.dynamics.suspended_builder import build_suspended_coupled_diagram
 from maglev_drake.dynamics.frames import pitch_paper
 from maglev_drake.dynamics.suspension import SuspendedVehicle
 from maglev_drake.dynamics.systems.coil_current_system import steady_currents

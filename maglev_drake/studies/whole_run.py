@@ -25,6 +25,15 @@ damping loss) and W_roll = -int F_roll x_dot. Neglected: int sum_k F_x,k (x_dot 
 the drag's power at the SCMs' own x velocity (x_dot_k = x_dot - X_k sin(pitch) pitch_dot) against
 the body's, at which the propulsion's is taken (mrad pitch: ~1e-5 of the drag's work). The
 residual relative to W_prop is reported.
+
+The suspended vehicle (:mod:`maglev_drake.studies.suspended_run`) adds the springs' energy and
+the dampers' loss, and takes KE and PE of body and bogies from its plant (its record's
+``kinetic_energy``, ``potential_energy``):
+
+    W_prop = Delta(KE + PE) + E_joule + Delta E_mag + W_wheels + W_roll + Delta E_springs
+             + int sum_b c s_b'^2,
+
+the wheels then under the bogies (W_wheels at the wheel points on the bogie frames).
 """
 
 from __future__ import annotations
@@ -133,24 +142,33 @@ def _trapz(y, t):
     return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
 
 
-def energy_balance(ds, cfg: Config) -> dict | None:
-    """Terms of the energy balance (J) of a dof=3 profile run (module docstring) and its
-    residual ``residual_rel`` = (W_prop - sum of the others) / |W_prop|; None without a
-    propulsion record or for dof=6."""
-    if "propulsion_power" not in ds or int(ds.attrs.get("dof", 3)) != 3 or ds.time.size < 2:
-        return None
+def _mechanical_energy(ds, cfg: Config):
+    """(KE, PE of gravity) (J) per sample: the record's own (the suspended vehicle's body and
+    bogies, from its plant) or the rigid body's closed form of the module docstring."""
+    if "kinetic_energy" in ds:
+        return ds["kinetic_energy"].values, ds["potential_energy"].values
     veh = cfg.vehicle
-    t = ds.time.values
     m, J, g = veh.mass, veh.inertia[1], veh.gravity
     z, th = ds["z"].values, ds["pitch"].values
-    xd = ds["v"].values
-    zd, thd = ds["z_dot"].values, ds["pitch_dot"].values
+    xd, zd, thd = ds["v"].values, ds["z_dot"].values, ds["pitch_dot"].values
     c = veh.cg_z                          # C.G. at body (0, 0, cg_z), paper axes
     # paper axes: C.G. at (x + c sin(th), z + c cos(th)) (nose-up pitch, z down)
     vx = xd + c * np.cos(th) * thd
     vz = zd - c * np.sin(th) * thd
     ke = 0.5 * m * (vx ** 2 + vz ** 2) + 0.5 * J * thd ** 2
     pe = -m * g * (z + c * np.cos(th))    # height = -(paper z of the C.G.)
+    return ke, pe
+
+
+def energy_balance(ds, cfg: Config) -> dict | None:
+    """Terms of the energy balance (J) of a dof=3 profile run (module docstring) and its
+    residual ``residual_rel`` = (W_prop - sum of the others) / |W_prop|; None without a
+    propulsion record or for dof=6."""
+    if "propulsion_power" not in ds or int(ds.attrs.get("dof", 3)) != 3 or ds.time.size < 2:
+        return None
+    t = ds.time.values
+    xd = ds["v"].values
+    ke, pe = _mechanical_energy(ds, cfg)
     terms = {"propulsion_work_j": _trapz(ds["propulsion_power"].values, t),
              "delta_kinetic_j": float(ke[-1] - ke[0]), "delta_potential_j": float(pe[-1] - pe[0]),
              "joule_j": _trapz(ds["joule_power"].values, t),
@@ -158,6 +176,10 @@ def energy_balance(ds, cfg: Config) -> dict | None:
                                        - ds["magnetic_energy"].values[0]),
              "wheels_j": _trapz(ds["wheel_power"].values, t),
              "rolling_j": _trapz(-ds["rolling_force"].values * xd, t)}
+    if "spring_energy" in ds:              # the suspended vehicle (studies/suspended_run.py)
+        terms["delta_springs_j"] = float(ds["spring_energy"].values[-1]
+                                         - ds["spring_energy"].values[0])
+        terms["dampers_j"] = _trapz(ds["suspension_damper_power"].values.sum(axis=1), t)
     rest = sum(v for k, v in terms.items() if k != "propulsion_work_j")
     w = terms["propulsion_work_j"]
     terms["residual_rel"] = float((w - rest) / abs(w)) if w else None

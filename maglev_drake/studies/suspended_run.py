@@ -1,0 +1,182 @@
+"""Time-domain run of the suspended vehicle: its diagram for the run loop and its record.
+
+The diagram is :func:`maglev_drake.dynamics.suspended_builder.build_suspended_coupled_diagram`
+(car body on bogies, coupled coil currents, landing wheels under the bogies, drive, quench,
+coil offsets). :mod:`maglev_drake.studies.simulate` integrates it as any coupled diagram; the
+record comes from the run itself: at every sample the diagram's state (the plant's by the
+run's quintic/cubic Hermite interpolant, the coil currents by the cubic Hermite of current and
+rate from the step log) is set in a context and the diagram evaluated: its time derivatives
+(the exact accelerations), its SCM forces, drag, Joule power, magnetic energy and wheel loads.
+
+Record (paper axes: z down, pitch nose up; Drake z up converted by
+:mod:`maglev_drake.dynamics.frames`): besides the rigid run's ``z``, ``pitch`` (the car body's
+origin), ``z_ddot``, ``pitch_ddot``, ``fz_scm``, ``drag``, ``joule_power``,
+``magnetic_energy`` and the whole run's variables of :mod:`maglev_drake.studies.whole_run`
+(``x``, ``v``, ``z_dot``, ``pitch_dot``, ``wheel_force``, ``wheel_power``; with a profile
+``propulsion_force``, ``propulsion_power``, ``rolling_force``), per bogie b (dim ``bogie``):
+
+* ``bogie_z`` (m) the bogie centre's height, ``bogie_pitch`` (rad, with
+  ``suspension.bogie_pitch``) its pitch theta + psi_b;
+* ``spring_deflection`` (m, > 0 compressed) = s_b + d0_b (d0_b = P_b / k: at s_b = 0 the spring
+  carries its static load), ``damper_force`` (N, both sides, > 0 resisting compression: it
+  pushes the body up) = c s_b', ``suspension_damper_power`` (W, absorbed) = c s_b'^2;
+
+per landing wheel (dim ``wheel``) ``landing_wheel_load`` (N, one side, upward), and for the
+energy balance ``kinetic_energy`` (J, body and bogies, the plant's), ``potential_energy`` (J,
+gravity) and ``spring_energy`` (J) = sum_b 1/2 k (s_b + d0_b)^2 + 1/2 k_pitch psi_b^2.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+from scipy.interpolate import CubicHermiteSpline
+
+from maglev_drake.config import Config
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
+from maglev_drake.dynamics.landing_wheels import rolling_force, wheel_power
+from maglev_drake.dynamics.suspended_builder import build_suspended_coupled_diagram
+from maglev_drake.dynamics.suspended_plant import SuspendedKinematics
+
+
+def build_model(cfg: Config, v, mmf_kat, source, coil_offsets, n_coils, x_first, profile,
+                duration, model_cls):
+    """The run loop's model (``model_cls``: ``simulate._Model``) of the suspended vehicle:
+    diagram, plant, steady start, wheels as a contact and the whole-record recorder
+    (``dataset``)."""
+    diagram, h = build_suspended_coupled_diagram(
+        cfg, v, mmf_kat, wheels=True, coil_offsets=coil_offsets, scm_current_source=source,
+        n_coils=n_coils, profile=profile, duration=duration, x_first=x_first)
+    return model_cls(diagram, h.plant, initialize=h.initialize, wheels=True,
+                     dataset=SuspendedRecorder(cfg, diagram, h, profile))
+
+
+def state_index(diagram, system) -> np.ndarray:
+    """Positions of ``system``'s continuous state inside the diagram's state vector."""
+    ctx = diagram.CreateDefaultContext()
+    ctx.SetContinuousState(np.arange(ctx.num_continuous_states(), dtype=float))
+    return system.GetMyContextFromRoot(ctx).get_continuous_state_vector().CopyToVector().astype(int)
+
+
+class SuspendedRecorder:
+    """``(t, ps, (t_log, x_log, xd_log)) -> Dataset`` of the module docstring."""
+
+    OUTPUTS = ("scm_forces", "drag", "joule_power", "magnetic_energy", "wheel_loads")
+
+    def __init__(self, cfg: Config, diagram, handles, profile=None):
+        self.cfg, self.diagram, self.h, self.profile = cfg, diagram, handles, profile
+        self.kin = handles.kinematics
+        self.sv = self.kin.sv
+        nb = self.sv.n_bogie
+        self.centres = SuspendedKinematics(cfg, points=(self.sv.xb, np.arange(nb)))
+        self.centres.bind(handles.vehicle)
+        self.iz = [j.position_start() for j in handles.vehicle.bogie_z]
+        self.ip = [j.position_start() for j in handles.vehicle.bogie_pitch if j is not None]
+        self.pidx = state_index(diagram, handles.plant)
+
+    def __call__(self, t, ps, steps) -> xr.Dataset:
+        x = self._states(t, ps, steps)
+        ev = self._evaluate(t, x)
+        ds = self._body(t, ps, ev)
+        self._bogies(ds, ps)
+        self._wheels_and_drive(ds, t, ps, ev["wheel_loads"])
+        return ds
+
+    # -- build the per-sample evaluation ------------------------------------------------
+    def _states(self, t, ps, steps):
+        """Diagram states at ``t``: the currents by cubic Hermite, the plant's ``ps``."""
+        t_log, x_log, xd_log = steps
+        if len(t_log) < 2:
+            x = np.broadcast_to(x_log[0], (len(t), x_log.shape[1])).copy()
+        else:
+            x = CubicHermiteSpline(t_log, x_log, xd_log, axis=0)(t)
+        x[:, self.pidx] = ps
+        return x
+
+    def _evaluate(self, t, x) -> dict:
+        """Per sample: the plant's time derivative, the exported outputs and the plant's
+        kinetic and potential energy (gravity and springs)."""
+        d, plant = self.diagram, self.h.plant
+        ctx = d.CreateDefaultContext()
+        pctx = plant.GetMyContextFromRoot(ctx)
+        ports = [d.GetOutputPort(name) for name in self.OUTPUTS]
+        out = {name: [] for name in (*self.OUTPUTS, "xdot", "ke", "pe")}
+        for ti, xi in zip(t, x):
+            ctx.SetTime(float(ti))
+            ctx.SetContinuousState(xi)
+            out["xdot"].append(d.EvalTimeDerivatives(ctx).CopyToVector()[self.pidx])
+            for name, port in zip(self.OUTPUTS, ports):
+                out[name].append(port.Eval(ctx))
+            out["ke"].append(plant.CalcKineticEnergy(pctx))
+            out["pe"].append(plant.CalcPotentialEnergy(pctx))
+        return {k: np.asarray(v) for k, v in out.items()}
+
+    # -- record ------------------------------------------------------------------------
+    def _body(self, t, ps, ev) -> xr.Dataset:
+        nq = self.kin.nq
+        vdot = ev["xdot"][:, nq:]
+        f = ev["scm_forces"]
+        spring = self._spring_energy(ps)
+        n_w = ev["wheel_loads"].shape[1] // 2
+        ds = xr.Dataset(
+            {"z": ("time", z_paper(ps[:, 1]), {"units": "m", "long_name": "body height, down +"}),
+             "pitch": ("time", pitch_paper(ps[:, 2]), {"units": "rad", "long_name": "pitch, nose up +"}),
+             "z_ddot": ("time", z_paper(vdot[:, 1]), {"units": "m/s^2"}),
+             "pitch_ddot": ("time", pitch_paper(vdot[:, 2]), {"units": "rad/s^2"}),
+             "fz_scm": (("time", "scm"), f, {"units": "N", "long_name":
+                                             "SCM vertical force, paper sign (levitation < 0)"}),
+             "drag": ("time", ev["drag"][:, 0], {"units": "N"}),
+             "joule_power": ("time", ev["joule_power"][:, 0], {"units": "W"}),
+             "magnetic_energy": ("time", ev["magnetic_energy"][:, 0], {"units": "J"}),
+             "kinetic_energy": ("time", ev["ke"], {"units": "J", "long_name": "body and bogies"}),
+             "potential_energy": ("time", ev["pe"] - spring, {"units": "J", "long_name": "gravity"}),
+             "spring_energy": ("time", spring, {"units": "J"}),
+             "landing_wheel_load": (("time", "wheel"), ev["wheel_loads"][:, :n_w],
+                                    {"units": "N", "long_name": "landing wheel load, one side"})},
+            coords={"time": ("time", t, {"units": "s"}),
+                    "scm": ("scm", np.arange(1, f.shape[1] + 1),
+                            {"long_name": "1..n left, n+1..2n right, front to rear"}),
+                    "bogie": ("bogie", np.arange(1, self.sv.n_bogie + 1)),
+                    "wheel": ("wheel", np.arange(1, n_w + 1))})
+        return ds
+
+    def _spring_energy(self, ps) -> np.ndarray:
+        sv = self.sv
+        e = 0.5 * sv.k * ((ps[:, self.iz] + sv.d0) ** 2).sum(axis=1)
+        if self.ip and sv.k_p > 0:
+            e += 0.5 * sv.k_p * (ps[:, self.ip] ** 2).sum(axis=1)
+        return e
+
+    def _bogies(self, ds, ps) -> None:
+        sv, nq = self.sv, self.kin.nq
+        s, s_dot = ps[:, self.iz], ps[:, [nq + i for i in self.iz]]
+        heave = np.array([self.centres.scm_motion(p)[1] for p in ps])
+        dims = ("time", "bogie")
+        ds["bogie_z"] = (dims, heave, {"units": "m", "long_name": "bogie centre height, down +"})
+        if self.ip:
+            ds["bogie_pitch"] = (dims, pitch_paper(ps[:, [2]] + ps[:, self.ip]),
+                                 {"units": "rad", "long_name": "bogie pitch, nose up +"})
+        ds["spring_deflection"] = (dims, s + sv.d0, {"units": "m", "long_name":
+                                                     "spring deflection, > 0 compressed"})
+        ds["damper_force"] = (dims, sv.c * s_dot, {"units": "N", "long_name":
+                                                   "damper force on the body, up +, both sides"})
+        ds["suspension_damper_power"] = (dims, sv.c * s_dot ** 2,
+                                          {"units": "W", "long_name": "absorbed, both sides"})
+
+    def _wheels_and_drive(self, ds, t, ps, loads2) -> None:
+        wheels, nq = self.h.wheels, self.kin.nq
+        loads = ds["landing_wheel_load"].values
+        rates = np.array([wheels.deflections(p)[1] for p in ps])
+        x_dot = ps[:, nq]
+        for name, val, unit in (("x", ps[:, 0], "m"), ("v", x_dot, "m/s"),
+                                ("z_dot", z_paper(ps[:, nq + 1]), "m/s"),
+                                ("pitch_dot", pitch_paper(ps[:, nq + 2]), "rad/s"),
+                                ("wheel_force", loads2.sum(axis=1), "N"),
+                                ("wheel_power", wheel_power(loads, rates), "W")):
+            ds[name] = ("time", val, {"units": unit})
+        if self.profile is not None:
+            roll = rolling_force(wheels.params, loads, x_dot)
+            fp = self.cfg.vehicle.mass * self.profile.acceleration(t) - ds["drag"].values - roll
+            for name, val, unit in (("rolling_force", roll, "N"), ("propulsion_force", fp, "N"),
+                                    ("propulsion_power", fp * x_dot, "W")):
+                ds[name] = ("time", val, {"units": unit})
