@@ -171,14 +171,15 @@ RULES: tuple[Rule, ...] = (
     Rule(("modes",), "force", lambda f: f["force"] == "table",
          "must be mean or coupled (a table has no single equilibrium to linearise)"),
     # the body
-    Rule(TIME, "body", lambda f: f["body"] == "suspended" and f["force"] != "coupled",
-         "the suspended vehicle runs in the coupled model only (its SCMs ride on the bogies); "
-         "use --model coupled"),
-    Rule(TIME, "body", lambda f: f["body"] == "suspended" and f["damping"],
-         "skyhook dampers act on the rigid body's SCMs; the suspended vehicle has its own "
-         "(suspension.c_z)"),
-    Rule(TIME, "body", lambda f: f["body"] == "suspended" and f["dof"] == 6,
-         "the 6-DOF suspended vehicle (bogies on the two-wall model) is not built; use --dof 3"),
+    Rule(TIME, "force", lambda f: f["body"] == "suspended" and f["force"] != "coupled",
+         "must be coupled for the suspended vehicle (suspension.enabled: its SCMs ride on the "
+         "bogies)"),
+    Rule(TIME, "damping", lambda f: f["body"] == "suspended" and f["damping"],
+         "skyhook dampers act on the rigid body's SCMs; the suspended vehicle "
+         "(suspension.enabled) has its own, suspension.c_z"),
+    Rule(TIME, "dof", lambda f: f["body"] == "suspended" and f["dof"] == 6,
+         "must be 3 for the suspended vehicle (suspension.enabled): bogies on the 6-DOF "
+         "two-wall model are not built"),
     Rule(("modes",), "body", lambda f: f["body"] == "suspended" and f["force"] == "mean",
          "the mean-force modes are of the rigid vehicle; use --model coupled"),
     Rule(("modes", "stability"), "body", lambda f: f["body"] == "suspended" and f["dof"] == 6,
