@@ -59,6 +59,7 @@ def _trim_mm(cfg):
     return 1e3 * _trim(cfg)["z_m"]
 
 
+@pytest.mark.slow
 def test_static_deflection_of_the_trim(cfg):
     tr = _trim(cfg)
     ds = simulate(cfg, "coupled", V, MMF, 1e3 * tr["z_m"], 2.0,
@@ -79,6 +80,7 @@ def test_static_deflection_of_the_trim(cfg):
             "landing_wheel_load"} <= set(ds.data_vars)
 
 
+@pytest.mark.slow
 def test_rigid_limit(cfg):
     rigid = simulate(cfg.replace(suspension={"enabled": False}), "coupled", V, MMF, 40, 1.0).dataset
     errors = []
@@ -94,18 +96,6 @@ def test_rigid_limit(cfg):
     assert dp < 1e-2 * np.ptp(rigid.pitch.values)
     # a compliance: error ~ 1/k, so 2.5x stiffer gives ~0.4x (0.6: the margin of the fit)
     assert errors[1][0] < 0.6 * errors[0][0] and errors[1][1] < 0.6 * errors[0][1]
-
-
-@pytest.mark.slow
-def test_profile_energy_balance_with_dampers(cfg):
-    from maglev_drake.speed_profile import SpeedProfile
-
-    profile = SpeedProfile.parse("profile", "0:0,2:8,4:8,6:0", cfg)
-    res = simulate(cfg, "coupled", 0.0, MMF, None, 6.0, profile=profile)
-    eb = res.report["energy_balance"]
-    assert res.status == "ok"
-    assert eb["dampers_j"] > 0 and eb["wheels_j"] > 0
-    assert abs(eb["residual_rel"]) <= 1e-3
 
 
 @pytest.mark.slow
@@ -137,21 +127,30 @@ BASE = ["simulate", "--model", "coupled", "--v", "14", "--mmf", "310", "--z0-mm"
                                    ["--duration", "4", "--coil-offsets-mm", "1:1"]],
                          ids=["plain", "quench", "offsets"])
 def test_done_means_commands(susp, tmp_path, extra):
+    import xarray as xr
+
     r = run_cli(*BASE, "--config", susp, "--out", tmp_path / "run.nc", *extra)
     assert r.returncode == 0, r.stderr
-    out = json.loads(r.stdout)
-    assert out["status"] == "ok"
+    assert json.loads(r.stdout)["status"] == "ok"
+    ds = xr.load_dataset(tmp_path / "run.nc")
+    assert {"bogie_z", "spring_deflection", "damper_force"} <= set(ds.data_vars)
+    assert ds["bogie_z"].dims == ("time", "bogie") and ds.sizes["bogie"] == 2
 
 
 @pytest.mark.slow
-def test_done_means_profile_command(susp, tmp_path):
+def test_done_means_profile_command_and_energy_balance(susp, tmp_path):
+    """The reference profile from rest on the wheels (under the bogies): lift-off, landing and
+    the energy balance with the springs and dampers, residual <= 1e-3 of the propulsion work
+    (measured 3.5e-5)."""
     r = run_cli("simulate", "--config", susp, "--model", "coupled", "--mmf", "310",
                 "--profile", "0:0,6:14,14:14,20:0", "--duration", "20",
                 "--out", tmp_path / "run.nc", "--json")
     assert r.returncode == 0, r.stderr
     out = json.loads(r.stdout)
     assert out["liftoff"] is not None and out["landing"] is not None
-    assert abs(out["energy_balance"]["residual_rel"]) <= 1e-3
+    eb = out["energy_balance"]
+    assert eb["dampers_j"] > 0 and eb["wheels_j"] > 0
+    assert abs(eb["residual_rel"]) <= 1e-3
 
 
 def test_refusals_name_the_option(susp, tmp_path):
@@ -162,3 +161,20 @@ def test_refusals_name_the_option(susp, tmp_path):
                     tmp_path / "run.nc", *extra)
         assert r.returncode == 2
         assert len(r.stderr.strip().splitlines()) == 1 and option in r.stderr
+
+
+@pytest.mark.slow
+def test_animation_draws_the_bogies(cfg):
+    from maglev_drake.output.animation import _scene, static_page
+
+    ds = simulate(cfg, "coupled", V, MMF, 40, 0.2).dataset
+    ds.attrs.update(v_mps=V, mmf_kat=MMF)
+
+    def build(meshcat):
+        _scene(meshcat, cfg, ds, 50.0, 30.0, 3)
+        return [meshcat.HasPath(p) for p in ("/vehicle/bogie_1/scm_left_1",
+                                             "/vehicle/bogie_2/scm_right_4",
+                                             "/vehicle/bogie_1/wheel_left_1",
+                                             "/vehicle/scm_left_1")]
+
+    assert static_page(build)[1] == [True, True, True, False]

@@ -2,7 +2,9 @@
 
 Scene (Drake's world axes, z up; paper z down and nose-up pitch are mapped by
 :mod:`maglev_drake.dynamics.frames`): the car body (a translucent box over the SCM plane), its
-eight SCMs at (X_k, -+scm_y, 0), and the two side walls of figure-eight ground coils (each loop a
+eight SCMs at (X_k, -+scm_y, 0) (on a suspended record on their bogies, with the landing wheels:
+each bogie slides along the body's z, and pitches where its record says so, both exaggerated
+about their means like the body), and the two side walls of figure-eight ground coils (each loop a
 thin plate; the null plane, paper z = 0, is at world z = 0). The view rides with the vehicle:
 the body stays at x = 0 and the coil line slides backwards by x(t) mod pitch (x = v t), so the
 whole 10 s stay in view at full size; the ground coils shown are the ``window`` nearest the
@@ -14,7 +16,9 @@ loop; the lower loop carries the opposite), white for zero, scaled by the run's 
 |current|. The currents are those of the coupled circuit along the recorded trajectory
 (:func:`maglev_drake.em.coil_replay.replay_currents`, coils at the coupled model's positions):
 for a coupled run these are its own state to ~1e-4 of the peak; for a table or mean-force run
-they are the currents the circuit behind the tables carries on that trajectory.
+they are the currents the circuit behind the tables carries on that trajectory (for a suspended
+run the replay moves the SCMs with the car body, not their bogies: the colours are then an
+approximation to within the bogies' mm of relative travel).
 
 Quiet and closed: Drake's ``Meshcat`` always starts a websocket server (it has no offline
 mode) and logs ``Meshcat listening for connections at ...``. :func:`static_page` builds the
@@ -111,34 +115,117 @@ def static_page(build=None) -> tuple[str, object]:
 def _scene(meshcat, cfg: Config, ds, scale: float, fps: float, window: int):
     """Draw the run ``ds`` into ``meshcat`` (see the module docstring); return (the largest
     |coil current| (A), which sets the colour scale; whether landing wheels are drawn)."""
-    from pydrake.geometry import Box, MeshcatAnimation, Rgba
+    from pydrake.geometry import MeshcatAnimation
+
+    t = ds.time.values
+    fs = (len(t) - 1) / (t[-1] - t[0])
+    frames = np.arange(0, len(t), max(1, int(round(fs / fps))))
+    coil_x, cur = coil_currents(cfg, ds)
+    i_max = float(np.abs(cur).max()) or 1.0
+    meshcat.Delete()
+    bogies = _add_vehicle(meshcat, cfg, ds, scale)
+    slots = _add_track(meshcat, cfg, window)
+    wheels = _add_wheels(meshcat, cfg, ds, scale, ds.z.values.mean())
+    motion = (_travel(ds)[0], _exaggerated(ds.z.values, scale),
+              _exaggerated(ds.pitch.values, scale))
+    anim = MeshcatAnimation(frames_per_second=fps)
+    for f, n in enumerate(frames):
+        for path, loaded in wheels:
+            anim.SetProperty(f, f"{path}/<object>", "material.color",
+                             [0.9, 0.1, 0.1] if loaded[n] else [0.2, 0.2, 0.2])
+        for path, pose in bogies:
+            anim.SetTransform(f, path, pose(n))
+        _animate_frame(anim, f, n, cfg, motion, coil_x, cur / i_max, slots)
+    anim.set_loop_mode(MeshcatAnimation.LoopMode.kLoopRepeat)
+    meshcat.SetAnimation(anim)
+    meshcat.SetCameraPose([1.2, -4.2, 1.3], [0.0, 0.0, 0.0])
+    return i_max, bool(wheels)
+
+
+def _exaggerated(values, scale):
+    """Mean + scale (values - mean) along axis 0."""
+    values = np.asarray(values, float)
+    return values.mean(axis=0) + scale * (values - values.mean(axis=0))
+
+
+def _animate_frame(anim, f, n, cfg: Config, motion, coil_x, u, slots):
+    """Frame ``f`` (sample ``n``): the vehicle's pose (``motion``: x, shown z and pitch per
+    sample) and the coil line sliding under it (colours from the normalised currents ``u``)."""
     from pydrake.math import RigidTransform, RollPitchYaw
 
     from maglev_drake.dynamics.frames import pitch_paper, z_paper
 
-    veh, g = cfg.vehicle, cfg.ground
-    p = g.pitch
-    t = ds.time.values
-    x_t, _ = _travel(ds)
-    fs = (len(t) - 1) / (t[-1] - t[0])
-    frames = np.arange(0, len(t), max(1, int(round(fs / fps))))
-    z, pitch = ds.z.values, ds.pitch.values
-    z_show = z.mean() + scale * (z - z.mean())
-    pitch_show = pitch.mean() + scale * (pitch - pitch.mean())
-    coil_x, cur = coil_currents(cfg, ds)
-    i_max = float(np.abs(cur).max()) or 1.0
-    meshcat.Delete()
+    p = cfg.ground.pitch
+    window = (len(slots) - 1) // 2
+    x, z_show, pitch_show = (a[n] for a in motion)
+    anim.SetTransform(f, "/vehicle", RigidTransform(RollPitchYaw(0.0, pitch_paper(pitch_show), 0.0),
+                                                    [0.0, 0.0, z_paper(z_show)]))
+    # coil nearest x (the vehicle's origin) sits at slot 0: index j, offset coil_x[j] - x
+    j = int(np.round((x - coil_x[0]) / p))
+    anim.SetTransform(f, "/track", RigidTransform([coil_x[0] + j * p - x, 0.0, 0.0]))
+    for s in slots:
+        jj = j + s
+        un = u[n, jj] if 0 <= jj < u.shape[1] else 0.0
+        for side in ("left", "right"):
+            base = f"/track/{side}/coil_{s + window}"
+            # the mesh's material lives on the <object> node (an animated "color" on the
+            # path's own node has no material to act on)
+            anim.SetProperty(f, f"{base}/upper/<object>", "material.color", _coil_colour(un))
+            anim.SetProperty(f, f"{base}/lower/<object>", "material.color", _coil_colour(-un))
+
+
+def _add_vehicle(meshcat, cfg: Config, ds, scale: float):
+    """The car body and its SCMs, on bogies for a suspended record (``bogie_z``): each bogie a
+    frame under ``/vehicle`` at its centre X_b, its slide along the body's z from its
+    attachment point (paper d_b = bogie_z - (z - X_b sin(pitch))) and, where the bogies pitch,
+    its pitch relative to the body, both about their means exaggerated by ``scale``. Return
+    [(bogie path, sample -> pose in the body frame)] ([] for the rigid vehicle)."""
+    from pydrake.geometry import Box, Rgba
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from maglev_drake.dynamics.frames import pitch_paper, z_paper
+
+    veh = cfg.vehicle
     scm_x = np.asarray(veh.scm_x, float)
     length = scm_x.max() - scm_x.min() + cfg.scm.length + 0.4
-    width = 2 * veh.scm_y - 0.2
-    meshcat.SetObject("/vehicle/body", Box(length, width, 0.5), Rgba(*BODY_RGBA))
+    meshcat.SetObject("/vehicle/body", Box(length, 2 * veh.scm_y - 0.2, 0.5), Rgba(*BODY_RGBA))
     meshcat.SetTransform("/vehicle/body", RigidTransform([0.0, 0.0, 0.3]))
+    parent, centre, poses = ["/vehicle"] * len(scm_x), np.zeros(len(scm_x)), []
+    if "bogie_z" in ds:
+        from maglev_drake.config import bogie_centres
+
+        xb, th = bogie_centres(cfg), ds.pitch.values[:, None]
+        slide = _exaggerated(ds.bogie_z.values - (ds.z.values[:, None] - xb * np.sin(th)), scale)
+        rel = (_exaggerated(ds.bogie_pitch.values - th, scale) if "bogie_pitch" in ds
+               else np.zeros_like(slide))
+        for b, grp in enumerate(cfg.suspension.groups):
+            path = f"/vehicle/bogie_{b + 1}"
+            for k in grp:
+                parent[k - 1], centre[k - 1] = path, xb[b]
+            meshcat.SetObject(f"{path}/frame", Box(0.9 * np.ptp(scm_x[[k - 1 for k in grp]])
+                                                   + cfg.scm.length, 2 * veh.scm_y, 0.04),
+                              Rgba(0.3, 0.3, 0.35, 1.0))
+            poses.append((path, lambda n, b=b: RigidTransform(
+                RollPitchYaw(0.0, pitch_paper(rel[n, b]), 0.0),
+                [xb[b], 0.0, z_paper(slide[n, b])])))
     for side, y in (("left", veh.scm_y), ("right", -veh.scm_y)):  # Drake y = -paper y
         for k, X in enumerate(scm_x):
-            path = f"/vehicle/scm_{side}_{k + 1}"
+            path = f"{parent[k]}/scm_{side}_{k + 1}"
             meshcat.SetObject(path, Box(cfg.scm.length, 0.06, cfg.scm.height), Rgba(*SCM_RGBA))
-            meshcat.SetTransform(path, RigidTransform([X, y, 0.0]))
-    wall_y = veh.scm_y + g.lateral_gap
+            meshcat.SetTransform(path, RigidTransform([X - centre[k], y, 0.0]))
+    return poses
+
+
+def _add_track(meshcat, cfg: Config, window: int):
+    """The two walls of figure-eight coils, ``window`` slots each side of the vehicle; return
+    the slot numbers."""
+    from pydrake.geometry import Box, Rgba
+    from pydrake.math import RigidTransform
+
+    from maglev_drake.dynamics.frames import z_paper
+
+    g = cfg.ground
+    wall_y = cfg.vehicle.scm_y + g.lateral_gap
     upper_zc = g.loop_zc  # paper z (down) of the lower loop's centre is +loop_zc
     slots = np.arange(-window, window + 1)
     for side, y in (("left", wall_y), ("right", -wall_y)):
@@ -147,34 +234,8 @@ def _scene(meshcat, cfg: Config, ds, scale: float, fps: float, window: int):
                 path = f"/track/{side}/coil_{s + window}/{loop}"
                 meshcat.SetObject(path, Box(g.loop_length, 0.02, g.loop_height),
                                   Rgba(0.9, 0.9, 0.9, 1.0))
-                meshcat.SetTransform(path, RigidTransform([s * p, y, z_paper(zc)]))
-    wheels = _add_wheels(meshcat, cfg, ds, scale, z.mean())
-    x0 = coil_x[0]
-    anim = MeshcatAnimation(frames_per_second=fps)
-    for f, n in enumerate(frames):
-        x = x_t[n]
-        for path, loaded in wheels:
-            anim.SetProperty(f, f"{path}/<object>", "material.color",
-                             [0.9, 0.1, 0.1] if loaded[n] else [0.2, 0.2, 0.2])
-        pose = RigidTransform(RollPitchYaw(0.0, pitch_paper(pitch_show[n]), 0.0),
-                              [0.0, 0.0, z_paper(z_show[n])])
-        anim.SetTransform(f, "/vehicle", pose)
-        # coil nearest x (the vehicle's origin) sits at slot 0: index j, offset coil_x[j] - x
-        j = int(np.round((x - x0) / p))
-        anim.SetTransform(f, "/track", RigidTransform([coil_x[0] + j * p - x, 0.0, 0.0]))
-        for s in slots:
-            jj = j + s
-            u = cur[n, jj] / i_max if 0 <= jj < cur.shape[1] else 0.0
-            for side in ("left", "right"):
-                base = f"/track/{side}/coil_{s + window}"
-                # the mesh's material lives on the <object> node (an animated "color" on the
-                # path's own node has no material to act on)
-                anim.SetProperty(f, f"{base}/upper/<object>", "material.color", _coil_colour(u))
-                anim.SetProperty(f, f"{base}/lower/<object>", "material.color", _coil_colour(-u))
-    anim.set_loop_mode(MeshcatAnimation.LoopMode.kLoopRepeat)
-    meshcat.SetAnimation(anim)
-    meshcat.SetCameraPose([1.2, -4.2, 1.3], [0.0, 0.0, 0.0])
-    return i_max, bool(wheels)
+                meshcat.SetTransform(path, RigidTransform([s * g.pitch, y, z_paper(zc)]))
+    return slots
 
 
 def _profile_text(ds) -> str:
@@ -204,14 +265,27 @@ def _add_wheels(meshcat, cfg: Config, ds, scale: float, z_mean: float):
     meshcat.SetTransform("/track/surface", RigidTransform([0.0, 0.0, z_paper(surface)]))
     loaded = np.asarray(ds["wheel_force"].values) > 0
     out = []
+    parents = _wheel_parents(cfg, ds)
     for i, X in enumerate(cfg.landing_wheels.x):
         for side, y in (("left", y_w), ("right", -y_w)):
-            path = f"/vehicle/wheel_{side}_{i + 1}"
+            path = f"{parents[i][0]}/wheel_{side}_{i + 1}"
             meshcat.SetObject(path, Cylinder(radius, 0.08), Rgba(0.2, 0.2, 0.2, 1.0))
             meshcat.SetTransform(path, RigidTransform(RollPitchYaw(np.pi / 2, 0.0, 0.0),
-                                                      [X, y, radius]))
+                                                      [X - parents[i][1], y, radius]))
             out.append((path, loaded))
     return out
+
+
+def _wheel_parents(cfg: Config, ds):
+    """(parent path, its body abscissa) of each landing wheel: the body, or on a suspended
+    record the bogie that carries it (:func:`maglev_drake.dynamics.suspended_builder.wheel_bogies`)."""
+    if "bogie_z" not in ds:
+        return [("/vehicle", 0.0)] * len(cfg.landing_wheels.x)
+    from maglev_drake.config import bogie_centres
+    from maglev_drake.dynamics.suspended_builder import wheel_bogies
+
+    xb = bogie_centres(cfg)
+    return [(f"/vehicle/bogie_{b + 1}", float(xb[b])) for b in wheel_bogies(cfg)]
 
 
 def write_animation(cfg: Config, ds, path, scale: float = 50.0, fps: float = 30.0) -> int:
