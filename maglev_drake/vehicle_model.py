@@ -171,15 +171,6 @@ RULES: tuple[Rule, ...] = (
     Rule(("modes",), "force", lambda f: f["force"] == "table",
          "must be mean or coupled (a table has no single equilibrium to linearise)"),
     # the body
-    Rule(TIME, "force", lambda f: f["body"] == "suspended" and f["force"] != "coupled",
-         "must be coupled for the suspended vehicle (suspension.enabled: its SCMs ride on the "
-         "bogies)"),
-    Rule(TIME, "damping", lambda f: f["body"] == "suspended" and f["damping"],
-         "skyhook dampers act on the rigid body's SCMs; the suspended vehicle "
-         "(suspension.enabled) has its own, suspension.c_z"),
-    Rule(TIME, "dof", lambda f: f["body"] == "suspended" and f["dof"] == 6,
-         "must be 3 for the suspended vehicle (suspension.enabled): bogies on the 6-DOF "
-         "two-wall model are not built"),
     Rule(("modes",), "body", lambda f: f["body"] == "suspended" and f["force"] == "mean",
          "the mean-force modes are of the rigid vehicle; use --model coupled"),
     Rule(("modes", "stability"), "body", lambda f: f["body"] == "suspended" and f["dof"] == 6,
@@ -189,6 +180,17 @@ RULES: tuple[Rule, ...] = (
          "needs --model coupled (the table and mean models are built per constant speed)"),
     Rule(TIME, "drive", lambda f: f["drive"] == "profile" and f["dof"] == 6,
          "needs --dof 3 (the 6-DOF coupled model has no landing wheels)"),
+    # the suspended vehicle in time (after the drive, before the scenario: the commands'
+    # order of checks)
+    Rule(TIME, "force", lambda f: f["body"] == "suspended" and f["force"] != "coupled",
+         "must be coupled for the suspended vehicle (suspension.enabled: its SCMs ride on the "
+         "bogies)"),
+    Rule(TIME, "damping", lambda f: f["body"] == "suspended" and f["damping"],
+         "skyhook dampers act on the rigid body's SCMs; the suspended vehicle "
+         "(suspension.enabled) has its own, suspension.c_z"),
+    Rule(TIME, "dof", lambda f: f["body"] == "suspended" and f["dof"] == 6,
+         "must be 3 for the suspended vehicle (suspension.enabled): bogies on the 6-DOF "
+         "two-wall model are not built"),
     # the coil line's scenario
     Rule(TIME, "quench", lambda f: f["quench"] and f["force"] != "coupled",
          "needs --model coupled (SCM currents as input)"),
