@@ -72,7 +72,8 @@ def check_vehicle(cfg: Config, route: str, model: str = "coupled", dof: int = 3,
                   damping: float = 0.0, names: dict | None = None) -> None:
     """Refuse, before any work, a vehicle (the ``[suspension]`` body with ``model``, ``dof``,
     ``damping``) that time-domain ``route`` cannot run: the rules of
-    :data:`maglev_drake.vehicle_model.RULES`; ``names`` as :func:`~maglev_drake.vehicle_model.describe`'s."""
+    :data:`maglev_drake.vehicle_model.RULES`; ``names`` as
+    :func:`~maglev_drake.vehicle_model.describe`'s."""
     from maglev_drake.vehicle_model import describe
 
     describe(cfg, model, dof, damping=damping, names=names).require(route)

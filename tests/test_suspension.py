@@ -134,8 +134,9 @@ def test_digest_ignores_a_disabled_suspension(ref_cfg):
                                      ["sweep", "--v", "14", "--mmf", "310", "--z0-mm",
                                       "40:40:1", "--out", "o"]])
 def test_time_domain_runs_refuse_an_enabled_suspension(tmp_path, capsys, command):
-    """simulate and sweep model the rigid vehicle: an enabled [suspension] is refused before
-    any work, in one line naming the key, not silently ignored."""
+    """simulate and sweep run the suspended vehicle in the coupled model only: with the default
+    table model an enabled [suspension] is refused before any work, in one line naming the
+    key, not silently ignored."""
     from maglev_drake.cli import main
 
     p = tmp_path / "s.toml"

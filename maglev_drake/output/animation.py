@@ -158,8 +158,9 @@ def _animate_frame(anim, f, n, cfg: Config, motion, coil_x, u, slots):
     p = cfg.ground.pitch
     window = (len(slots) - 1) // 2
     x, z_show, pitch_show = (a[n] for a in motion)
-    anim.SetTransform(f, "/vehicle", RigidTransform(RollPitchYaw(0.0, pitch_paper(pitch_show), 0.0),
-                                                    [0.0, 0.0, z_paper(z_show)]))
+    pose = RigidTransform(RollPitchYaw(0.0, pitch_paper(pitch_show), 0.0),
+                          [0.0, 0.0, z_paper(z_show)])
+    anim.SetTransform(f, "/vehicle", pose)
     # coil nearest x (the vehicle's origin) sits at slot 0: index j, offset coil_x[j] - x
     j = int(np.round((x - coil_x[0]) / p))
     anim.SetTransform(f, "/track", RigidTransform([coil_x[0] + j * p - x, 0.0, 0.0]))
@@ -278,7 +279,8 @@ def _add_wheels(meshcat, cfg: Config, ds, scale: float, z_mean: float):
 
 def _wheel_parents(cfg: Config, ds):
     """(parent path, its body abscissa) of each landing wheel: the body, or on a suspended
-    record the bogie that carries it (:func:`maglev_drake.dynamics.suspended_builder.wheel_bogies`)."""
+    record the bogie that carries it
+    (:func:`maglev_drake.dynamics.suspended_builder.wheel_bogies`)."""
     if "bogie_z" not in ds:
         return [("/vehicle", 0.0)] * len(cfg.landing_wheels.x)
     from maglev_drake.config import bogie_centres

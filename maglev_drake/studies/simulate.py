@@ -60,6 +60,7 @@ from scipy.optimize import brentq
 
 from maglev_drake.studies import spectra
 from maglev_drake.studies.comfort import comfort_indices
+from maglev_drake.studies.suspended_run import build_model as suspended_model
 from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.config import Config, ConfigError, check_damping
 from maglev_drake.em.force_tables import save_atomic, table_for
@@ -140,9 +141,9 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     if model not in MODELS:
         raise ConfigError(key["model"], model, f"must be one of {MODELS}")
     check_damping(key["damping"], damping)
-    check_vehicle(cfg, "simulate", model, dof, damping,
-                  {k: (key[n], val) for k, n, val in (("force", "model", model), ("dof", "dof", dof),
-                                                      ("damping", "damping", damping))})
+    check_vehicle(cfg, "simulate", model, dof, damping, {
+        "force": (key["model"], model), "dof": (key["dof"], dof),
+        "damping": (key["damping"], damping)})
     if damping > 0 and model != "coupled":
         raise ConfigError(key["damping"], damping,
                           "skyhook dampers exist in the coupled model only")
@@ -226,11 +227,9 @@ def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, 
         if duration is not None:
             n_coils = coils_reached(cfg, _run_distance(v, duration, profile) / duration, duration,
                                     x_first=x_first)
-        if cfg.suspension.enabled:   # bogies under the body: studies/suspended_run.py
-            from maglev_drake.studies.suspended_run import build_model
-
-            return build_model(cfg, v, mmf_kat, source, coil_offsets, n_coils, x_first,
-                               profile, duration, _Model)
+        if cfg.suspension.enabled:   # bogies under the body (studies/suspended_run.py)
+            return suspended_model(cfg, v, mmf_kat, source, coil_offsets, n_coils, x_first,
+                                   profile, duration, _Model)
         diagram, handles = builders.build_coupled_diagram(
             cfg, v, mmf_kat, dof, coil_offsets=coil_offsets, scm_current_source=source,
             damping=damping, n_coils=n_coils, profile=profile, duration=duration,
@@ -538,8 +537,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     if model == "coupled":   # the line cut by _build held every coil the run reached
         from maglev_drake.dynamics.systems.coil_current_system import REACH_SLACK
 
-        end = run.x_log[-1, run.pidx]   # dof=3 (also the suspended plant): x is q[0]
-        x_end = float(end[0] if dof == 3 else paper_kinematics(end, dof).x)
+        x_end = float(run.x_log[-1, run.pidx[0 if dof == 3 else 3]])   # x: q[0] or q[3] (6-DOF)
         assert x_end <= _run_distance(v, duration, profile) + REACH_SLACK
     ds = _finish(m, run, cfg, model, dof, duration, z_range)
     ds.attrs.update(v_mps=float(v if profile is None else profile.v_max), mmf_kat=float(mmf_kat),

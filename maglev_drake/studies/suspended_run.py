@@ -120,7 +120,8 @@ class SuspendedRecorder:
         n_w = ev["wheel_loads"].shape[1] // 2
         ds = xr.Dataset(
             {"z": ("time", z_paper(ps[:, 1]), {"units": "m", "long_name": "body height, down +"}),
-             "pitch": ("time", pitch_paper(ps[:, 2]), {"units": "rad", "long_name": "pitch, nose up +"}),
+             "pitch": ("time", pitch_paper(ps[:, 2]),
+                       {"units": "rad", "long_name": "pitch, nose up +"}),
              "z_ddot": ("time", z_paper(vdot[:, 1]), {"units": "m/s^2"}),
              "pitch_ddot": ("time", pitch_paper(vdot[:, 2]), {"units": "rad/s^2"}),
              "fz_scm": (("time", "scm"), f, {"units": "N", "long_name":
@@ -129,7 +130,8 @@ class SuspendedRecorder:
              "joule_power": ("time", ev["joule_power"][:, 0], {"units": "W"}),
              "magnetic_energy": ("time", ev["magnetic_energy"][:, 0], {"units": "J"}),
              "kinetic_energy": ("time", ev["ke"], {"units": "J", "long_name": "body and bogies"}),
-             "potential_energy": ("time", ev["pe"] - spring, {"units": "J", "long_name": "gravity"}),
+             "potential_energy": ("time", ev["pe"] - spring,
+                                  {"units": "J", "long_name": "gravity"}),
              "spring_energy": ("time", spring, {"units": "J"}),
              "landing_wheel_load": (("time", "wheel"), ev["wheel_loads"][:, :n_w],
                                     {"units": "N", "long_name": "landing wheel load, one side"})},
