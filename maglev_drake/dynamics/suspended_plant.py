@@ -1,4 +1,6 @@
-"""The suspended vehicle in Drake: car body on bogies, wired to the coupled coil-current system.
+"""The suspended vehicle in Drake: car body on bogies, and the kinematics of the points they carry.
+
+The diagrams around it (coils, wheels, drive) are :mod:`maglev_drake.dynamics.suspended_builder`'s.
 
 The MultibodyPlant (continuous, planar, 3-DOF body as :mod:`maglev_drake.dynamics.vehicle`):
 the car body (mass m_B, C.G. at body point (x_c, c_B), pitch inertia J_B of
