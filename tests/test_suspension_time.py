@@ -118,6 +118,19 @@ def test_free_vibration_decay_matches_stability(cfg):
         assert abs(a["sigma_per_s"] - b["sigma_per_s"]) <= 0.1 * abs(b["sigma_per_s"])
 
 
+@pytest.mark.slow
+def test_stroke_check_takes_the_scms_on_their_bogies(cfg):
+    """Dropped from -118 mm the bogies land on their wheels while the body sinks on its springs
+    (11.6 cm, no bump stops): the SCMs stay inside the coupled stroke (+160 mm), where the body's
+    pose alone would put them beyond it (18.4 cm), and the run goes on."""
+    res = simulate(cfg, "coupled", V, MMF, -118.0, 1.0)
+    ds = res.dataset
+    x = np.asarray(cfg.vehicle.scm_x)
+    rigid_pose = ds.z.values[:, None] - x * np.sin(ds.pitch.values[:, None])
+    assert res.status == "ok"
+    assert rigid_pose.max() > 0.16 > ds["bogie_z"].values.max() + 0.01
+
+
 BASE = ["simulate", "--model", "coupled", "--v", "14", "--mmf", "310", "--z0-mm", "40",
         "--json"]
 

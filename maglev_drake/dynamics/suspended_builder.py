@@ -23,6 +23,8 @@ share P_b of the body weight, :meth:`SuspendedVehicle.static_loads`) and every S
 rigid body at that pose puts it, so that the rigid vehicle's periodic steady currents at the
 pose are the steady currents of this one (v > 0; idle coils at rest). Assumption: at the rigid
 trim this is the suspended trim up to the body's own statics (exact for the level body).
+No bump stops: the springs' travel is not limited (``suspension.stroke`` is a design
+constraint of :mod:`maglev_drake.studies.design`, not a contact).
 """
 
 from __future__ import annotations

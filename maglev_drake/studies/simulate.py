@@ -196,6 +196,7 @@ class _Model:
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
     wheels: bool = False        # landing wheels as a contact (coupled, dof=3): no touchdown stop
     dataset: object = None      # (t, plant states, step log) -> the whole record (suspended)
+    heights: object = None      # plant state -> SCM heights (2n), SCMs not on the body (bogies)
 
 
 def _build(cfg, model, v, mmf_kat, dof, tables, quench=None, coil_offsets=None, damping=0.0,
@@ -346,14 +347,14 @@ def _heights(plant_state, cfg, dof):
     return h.reshape(h.shape[:-2] + (-1,))
 
 
-def _height_extremes(cfg, dof):
+def _height_extremes(cfg, dof, heights=None):
     """Function of a plant state giving the (lowest, highest) SCM height (paper z down), for the
     per-step monitor: for dof=3 in plain floats (both sides equal and z - X sin(pitch) linear
     in X, so the extremes are at the end SCMs; numpy calls cost more than the check itself),
-    else from :func:`_heights`."""
-    if dof != 3:
+    else from :func:`_heights` or the model's own ``heights`` (SCMs on bogies)."""
+    if dof != 3 or heights is not None:
         def extremes(state):
-            h = _heights(state, cfg, dof)
+            h = _heights(state, cfg, dof) if heights is None else heights(state)
             return h.min(), h.max()
         return extremes
     x_end = (float(min(cfg.vehicle.scm_x)), float(max(cfg.vehicle.scm_x)))
@@ -427,10 +428,12 @@ def quintic_hermite(t, y, dy, d2y, tt, order=0):
                        + 0.5 * (r3 - 2 * r4 + r5) * d2y[q + 1]))
 
 
-def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False):
+def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False, heights=None):
     """Earliest (time, scm, kind, limit) at which an SCM is at or beyond a height limit in
     [t0, t1] (the monitor found one at t1); the time is a root of the Hermite interpolant of
-    the plant state. With ``wheels`` (the coupled model) touchdown is no limit."""
+    the plant state. With ``wheels`` (the coupled model) touchdown is no limit; ``heights``:
+    the model's own SCM heights of a plant state (SCMs on bogies), else :func:`_heights`."""
+    heights = heights or (lambda state: _heights(state, cfg, dof))
     n = len(cfg.vehicle.scm_x)
     limits = (() if wheels else (("touchdown", cfg.vehicle.touchdown_z, +1),)) + (
         ("out_of_range", z_range[1], +1), ("out_of_range", z_range[0], -1))
@@ -438,7 +441,7 @@ def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False):
     for kind, lim, sign in limits:
         for k in range(2 * n):
             def g(t, k=k, lim=lim, sign=sign):
-                return sign * (_heights(spline(t), cfg, dof)[k] - lim)
+                return sign * (heights(spline(t))[k] - lim)
             if g(t1) < 0:
                 continue
             tc = t0 if g(t0) >= 0 or t0 == t1 else brentq(g, t0, t1, xtol=1e-12)
@@ -447,11 +450,14 @@ def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False):
     return best
 
 
-def stopped_at(spline, t_log, cfg, dof, z_range, limit="force-table z limit", wheels=False):
+def stopped_at(spline, t_log, cfg, dof, z_range, limit="force-table z limit", wheels=False,
+               heights=None):
     """(t_end, status, message) of a run whose monitor stopped it at its last logged step;
-    ``limit`` names the z range in the message; ``wheels``: touchdown is no limit."""
+    ``limit`` names the z range in the message; ``wheels``: touchdown is no limit;
+    ``heights``: as :func:`_limit_crossing`'s."""
     t0 = t_log[-2] if len(t_log) > 1 else t_log[-1]
-    t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range, wheels)
+    t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range, wheels,
+                                            heights)
     what = "touchdown height" if status == "touchdown" else limit
     message = (f"{_scm_name(k, len(cfg.vehicle.scm_x))} reached the {what} "
                f"{1e3 * lim:g} mm at t = {t_end:.6f} s")
@@ -666,7 +672,7 @@ def _integrate(m, cfg, model, v0, v_run, z0_mm, pitch0_mrad, duration, dof, accu
 def _monitor(m, cfg, model, dof, log, pidx, z_range, stop, bar):
     """The Simulator monitor: log every step, stop at a height limit (the force model's range;
     touchdown too, except for a model with landing wheels, which lands on them)."""
-    extremes = _height_extremes(cfg, dof)
+    extremes = _height_extremes(cfg, dof, m.heights)
     touchdown = math.inf if m.wheels else cfg.vehicle.touchdown_z
 
     def monitor(ctx):
@@ -701,7 +707,7 @@ def _finish(m, run: _Run, cfg, model, dof, duration, z_range) -> xr.Dataset:
         t_end, run.status, run.message = stopped_at(
             spline, run.t_log, cfg, dof, z_range,
             "coupling z limit" if model == "coupled" else "force-table z limit",
-            wheels=m.wheels)
+            wheels=m.wheels, heights=m.heights)
     if run.status == "ok":
         n_samp = int(round(duration * fs)) + 1
     else:

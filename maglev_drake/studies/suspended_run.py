@@ -3,7 +3,8 @@
 The diagram is :func:`maglev_drake.dynamics.suspended_builder.build_suspended_coupled_diagram`
 (car body on bogies, coupled coil currents, landing wheels under the bogies, drive, quench,
 coil offsets). :mod:`maglev_drake.studies.simulate` integrates it as any coupled diagram; the
-record comes from the run itself: at every sample the diagram's state (the plant's by the
+record comes from the run itself (the run loop's stroke check takes each SCM's height on its
+bogie, ``heights``): at every sample the diagram's state (the plant's by the
 run's quintic/cubic Hermite interpolant, the coil currents by the cubic Hermite of current and
 rate from the step log) is set in a context and the diagram evaluated: its time derivatives
 (the exact accelerations), its SCM forces, drag, Joule power, magnetic energy and wheel loads.
@@ -43,12 +44,14 @@ def build_model(cfg: Config, v, mmf_kat, source, coil_offsets, n_coils, x_first,
                 duration, model_cls):
     """The run loop's model (``model_cls``: ``simulate._Model``) of the suspended vehicle:
     diagram, plant, steady start, wheels as a contact and the whole-record recorder
-    (``dataset``)."""
+    (``dataset``), the SCM heights on the bogies for the stroke check (``heights``)."""
     diagram, h = build_suspended_coupled_diagram(
         cfg, v, mmf_kat, wheels=True, coil_offsets=coil_offsets, scm_current_source=source,
         n_coils=n_coils, profile=profile, duration=duration, x_first=x_first)
+    kin = h.kinematics
     return model_cls(diagram, h.plant, initialize=h.initialize, wheels=True,
-                     dataset=SuspendedRecorder(cfg, diagram, h, profile))
+                     dataset=SuspendedRecorder(cfg, diagram, h, profile),
+                     heights=lambda state: np.tile(kin.scm_motion(state)[1], 2))
 
 
 def state_index(diagram, system) -> np.ndarray:
