@@ -119,6 +119,22 @@ def test_free_vibration_decay_matches_stability(cfg):
 
 
 @pytest.mark.slow
+def test_pitching_bogies_energy_balance(cfg):
+    """Bogies on their own pitch joints with a pitch spring: the record has their pitch, and the
+    balance (pitch springs in the springs' energy) closes to 1e-3 (measured 1.5e-5)."""
+    from maglev_drake.speed_profile import SpeedProfile
+
+    c = cfg.replace(suspension={"bogie_pitch": True, "k_pitch": 2e5})
+    res = simulate(c, "coupled", 0.0, MMF, None, 3.0,
+                   profile=SpeedProfile.parse("profile", "0:0,1:6,2:6,3:0", c))
+    ds = res.dataset
+    assert ds["bogie_pitch"].dims == ("time", "bogie")
+    assert np.ptp(ds["bogie_pitch"].values - ds["pitch"].values[:, None]) > 1e-4  # they pitch
+    eb = res.report["energy_balance"]
+    assert eb["dampers_j"] > 0 and abs(eb["residual_rel"]) <= 1e-3
+
+
+@pytest.mark.slow
 def test_stroke_check_takes_the_scms_on_their_bogies(cfg):
     """Dropped from -118 mm the bogies land on their wheels while the body sinks on its springs
     (11.6 cm, no bump stops): the SCMs stay inside the coupled stroke (+160 mm), where the body's
