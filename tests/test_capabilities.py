@@ -131,20 +131,23 @@ def test_python_study_functions_refuse_like_the_commands():
         simulate_batch(suspended, 14.0, [310.0], [40.0], 0.02)
 
 
-def test_check_reports_the_refusals_of_the_configured_vehicle(tmp_path):
-    """``check`` names, per route, the one line that route would exit 2 with; a reference
-    vehicle is refused nowhere."""
+def test_check_reports_the_refusals_of_the_configured_vehicle(tmp_path, monkeypatch):
+    """``check`` names, per route, the one line that route would exit 2 with: the reference
+    vehicle and the suspended one (served by every command since the suspended vehicle runs in
+    time) are refused nowhere; a route that refuses the configured vehicle is listed with the
+    line :meth:`VehicleModel.require` raises (here under an added rule)."""
     import json
+
+    import maglev_drake.vehicle_model as vm
+    from maglev_drake import cli
 
     r = run_cli("check", "--json")
     assert r.returncode == 0 and json.loads(r.stdout)["refused"] == {}, r.stderr
     path = tmp_path / "s.toml"
     path.write_text("[suspension]\nenabled = true\n")
     r = run_cli("check", "--json", "--config", str(path))
-    refused = json.loads(r.stdout)["refused"]
-    assert sorted(refused) == ["animate", "simulate", "sweep"], refused
-    m = describe(load_config(path))
-    for route, line in refused.items():
-        with pytest.raises(Exception) as e:
-            m.require(route)
-        assert line == str(e.value) and "suspension.enabled" in line
+    assert json.loads(r.stdout)["refused"] == {}, r.stdout
+    extra = vm.Rule(("sweep",), "body", lambda f: f["body"] == "suspended", "test rule")
+    monkeypatch.setattr(vm, "RULES", (extra,) + vm.RULES)
+    assert cli._refusals(load_config(path)) == {
+        "sweep": "invalid value suspension.enabled = True: test rule (sweep)"}

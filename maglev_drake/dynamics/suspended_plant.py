@@ -1,4 +1,6 @@
-"""The suspended vehicle in Drake: car body on bogies, wired to the coupled coil-current system.
+"""The suspended vehicle in Drake: car body on bogies, and the kinematics of the points they carry.
+
+The diagrams around it (coils, wheels, drive) are :mod:`maglev_drake.dynamics.suspended_builder`'s.
 
 The MultibodyPlant (continuous, planar, 3-DOF body as :mod:`maglev_drake.dynamics.vehicle`):
 the car body (mass m_B, C.G. at body point (x_c, c_B), pitch inertia J_B of
@@ -101,19 +103,22 @@ class SuspendedKinematics:
     """SCM motions and generalized forces of the suspended plant (module docstring).
 
     ``n_state``, ``n_v`` are known from the config; the joints' state indices are bound by
-    :meth:`bind` once the plant is built."""
+    :meth:`bind` once the plant is built. ``points``: ``(X, bogie)`` body abscissas (m) of
+    other points carried by bogies and the bogie index of each (the landing wheels,
+    :mod:`maglev_drake.dynamics.suspended_builder`); default the SCMs."""
 
-    def __init__(self, cfg: Config):
+    def __init__(self, cfg: Config, points=None):
         self.sv = sv = SuspendedVehicle(cfg)
+        X, self.bogie_of = (sv.X, sv.bogie_of) if points is None else map(np.asarray, points)
         self.nq = 3 + sv.n_bogie * (2 if sv.pitch_free else 1)
         self.n_state, self.n_v = 2 * self.nq, self.nq
-        self.arm = (sv.X - sv.xb[sv.bogie_of]).tolist()
-        self.xb = sv.xb[sv.bogie_of].tolist()
+        self.arm = (X - sv.xb[self.bogie_of]).tolist()
+        self.xb = sv.xb[self.bogie_of].tolist()
         self.iz = self.ip = None
 
     def bind(self, handles: SuspendedHandles) -> None:
-        """Per SCM, the position index of its bogie's slider and pitch joint (-1: none)."""
-        b = self.sv.bogie_of
+        """Per point, the position index of its bogie's slider and pitch joint (-1: none)."""
+        b = self.bogie_of
         self.iz = [handles.bogie_z[k].position_start() for k in b]
         self.ip = [-1 if handles.bogie_pitch[k] is None else handles.bogie_pitch[k].position_start()
                    for k in b]

@@ -53,6 +53,7 @@ from maglev_drake.dynamics.planar_body import planar_accelerations
 from maglev_drake.dynamics.vehicle import (N_STATE, paper_kinematics, scm_heights_lr,
                                            set_initial_state)
 from maglev_drake.studies.step_log import hermite_step
+from maglev_drake.studies.suspended_run import build_model as suspended_model
 from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.vehicle_model import VehicleModel
 
@@ -68,6 +69,8 @@ class Model:
     record: object = None       # coupled: (t, plant states, step log) -> (f, tau, {name: values})
     initialize: object = None   # (root context, z0, pitch0) -> None, for states beyond the plant
     wheels: bool = False        # landing wheels as a contact (coupled, dof=3): no touchdown stop
+    dataset: object = None      # (t, plant states, step log) -> the whole record (suspended)
+    heights: object = None      # plant state -> SCM heights (2n), SCMs not on the body (bogies)
 
 
 @dataclass
@@ -132,6 +135,9 @@ def build_coupled(vehicle: VehicleModel, mmf_kat: float, duration=None) -> Model
     if duration is not None:
         n_coils = coils_reached(cfg, run_distance(v, duration, profile) / duration, duration,
                                 x_first=x_first)
+    if vehicle.suspended:   # bogies under the body (studies/suspended_run.py)
+        return suspended_model(cfg, v, mmf_kat, source, vehicle.offsets, n_coils, x_first,
+                               profile, duration, Model)
     diagram, handles = builders.build_coupled_diagram(
         cfg, v, mmf_kat, dof, coil_offsets=vehicle.offsets, scm_current_source=source,
         damping=c, n_coils=n_coils, profile=profile, duration=duration, x_first=x_first)
@@ -348,7 +354,7 @@ def height_limit(m: Model, cfg: Config, dof: int, pidx, z_range):
     """``limit(ctx, state, k)`` of a single case: an SCM outside the force model's height range
     (the table's own ``range_margin``, else ``z_range``), or at touchdown for a model without
     landing wheels."""
-    extremes = _height_extremes(cfg, dof)
+    extremes = _height_extremes(cfg, dof, m.heights)
     touchdown = math.inf if m.wheels else cfg.vehicle.touchdown_z
 
     def limit(ctx, x, k):
@@ -440,14 +446,14 @@ def heights(plant_state, cfg, dof):
     return h.reshape(h.shape[:-2] + (-1,))
 
 
-def _height_extremes(cfg, dof):
+def _height_extremes(cfg, dof, own=None):
     """Function of a plant state giving the (lowest, highest) SCM height (paper z down), for the
     per-step monitor: for dof=3 in plain floats (both sides equal and z - X sin(pitch) linear
     in X, so the extremes are at the end SCMs; numpy calls cost more than the check itself),
-    else from :func:`heights`."""
-    if dof != 3:
+    else from :func:`heights` or the model's ``own`` heights (SCMs on bogies)."""
+    if dof != 3 or own is not None:
         def extremes(state):
-            h = heights(state, cfg, dof)
+            h = heights(state, cfg, dof) if own is None else own(state)
             return h.min(), h.max()
         return extremes
     x_end = (float(min(cfg.vehicle.scm_x)), float(max(cfg.vehicle.scm_x)))
@@ -475,7 +481,8 @@ def resample(m: Model, run_: Run, pidx, cfg: Config, dof: int, duration: float, 
     t_end = duration if run_.status == "ok" else run_.t_log[-1]
     if run_.stopped:
         t_end, run_.status, run_.message = stopped_at(spline, run_.t_log, cfg, dof, z_range,
-                                                      limit_name, wheels=m.wheels)
+                                                      limit_name, wheels=m.wheels,
+                                                      heights=m.heights)
     if run_.status == "ok":
         n_samp = int(round(duration * fs)) + 1
     else:
@@ -500,7 +507,9 @@ def record(m: Model, ps, t, cfg, dof, steps):
     (``m.levitation``, or the coupled model's ``m.record`` from the step log ``steps``), then
     the generalized accelerations in closed form for dof=3
     (:func:`maglev_drake.dynamics.planar_body.planar_accelerations`), from the plant per sample for
-    dof=6."""
+    dof=6; a model with its own ``dataset`` (the suspended vehicle) records itself."""
+    if m.dataset is not None:
+        return m.dataset(t, ps, steps)
     plant = m.plant
     nq = N_STATE[dof] // 2
     extra = {}
@@ -624,10 +633,12 @@ def quintic_hermite(t, y, dy, d2y, tt, order=0):
                        + 0.5 * (r3 - 2 * r4 + r5) * d2y[q + 1]))
 
 
-def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False):
+def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False, own=None):
     """Earliest (time, scm, kind, limit) at which an SCM is at or beyond a height limit in
     [t0, t1] (the monitor found one at t1); the time is a root of the Hermite interpolant of
-    the plant state. With ``wheels`` (the coupled model) touchdown is no limit."""
+    the plant state. With ``wheels`` (the coupled model) touchdown is no limit; ``own``: the
+    model's own SCM heights of a plant state (SCMs on bogies), else :func:`heights`."""
+    own = own or (lambda state: heights(state, cfg, dof))
     n = len(cfg.vehicle.scm_x)
     limits = (() if wheels else (("touchdown", cfg.vehicle.touchdown_z, +1),)) + (
         ("out_of_range", z_range[1], +1), ("out_of_range", z_range[0], -1))
@@ -635,7 +646,7 @@ def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False):
     for kind, lim, sign in limits:
         for k in range(2 * n):
             def g(t, k=k, lim=lim, sign=sign):
-                return sign * (heights(spline(t), cfg, dof)[k] - lim)
+                return sign * (own(spline(t))[k] - lim)
             if g(t1) < 0:
                 continue
             tc = t0 if g(t0) >= 0 or t0 == t1 else brentq(g, t0, t1, xtol=1e-12)
@@ -644,11 +655,14 @@ def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False):
     return best
 
 
-def stopped_at(spline, t_log, cfg, dof, z_range, limit="force-table z limit", wheels=False):
+def stopped_at(spline, t_log, cfg, dof, z_range, limit="force-table z limit", wheels=False,
+               heights=None):
     """(t_end, status, message) of a run whose monitor stopped it at its last logged step;
-    ``limit`` names the z range in the message; ``wheels``: touchdown is no limit."""
+    ``limit`` names the z range in the message; ``wheels``: touchdown is no limit;
+    ``heights``: as :func:`_limit_crossing`'s ``own``."""
     t0 = t_log[-2] if len(t_log) > 1 else t_log[-1]
-    t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range, wheels)
+    t_end, k, status, lim = _limit_crossing(spline, t0, t_log[-1], cfg, dof, z_range, wheels,
+                                            heights)
     what = "touchdown height" if status == "touchdown" else limit
     message = (f"{_scm_name(k, len(cfg.vehicle.scm_x))} reached the {what} "
                f"{1e3 * lim:g} mm at t = {t_end:.6f} s")

@@ -57,7 +57,6 @@ from maglev_drake.studies.comfort import comfort_indices
 from maglev_drake.config import Config, ConfigError, check_damping
 from maglev_drake.vehicle_model import VehicleModel, describe
 from maglev_drake.em.force_tables import save_atomic
-from maglev_drake.dynamics.vehicle import paper_kinematics
 
 from maglev_drake.studies.run_settings import (BUILD_S, COUPLED_STEPS_PER_PERIOD,  # noqa: F401
                                                INTEGRATOR, MODELS, RUN_RATE_S, coupled_step,
@@ -316,7 +315,7 @@ def _run(m, vehicle: VehicleModel, case: _Case, pidx, options: RunOptions) -> ru
     if vehicle.force == "coupled":   # the line cut by build held every coil the run reached
         from maglev_drake.em.coupled_model import REACH_SLACK
 
-        x_end = float(paper_kinematics(ran.x_log[-1, pidx], dof).x)
+        x_end = float(ran.x_log[-1, pidx[0 if dof == 3 else 3]])   # x: q[0] (3-DOF), q[3]
         assert x_end <= run_loop.run_distance(vehicle.v, case.duration, profile) + REACH_SLACK
     return ran
 
