@@ -122,3 +122,33 @@ def test_mean_six_dof_modes_near_quasi_static(cross_toml):
     assert sorted(got) == ["roll", "sway", "yaw"]
     for name, f in got.items():
         assert abs(f / want[name] - 1) < 0.02, (name, f, want[name])
+
+
+def test_six_dof_time_runs_take_both_walls(cross_mean):
+    """The 6-DOF table and mean models of a time run carry the walls' lateral spring: their
+    generalized forces at a small sway, roll and yaw (from the symmetric trim) differ from the
+    symmetric state's by -K q with K the spring of :func:`two_wall_curves`, the same for both
+    models (the vertical tables add the roll stiffness of the per-side heights only, as the
+    mean curves do). Sway and yaw are restoring for the cross-connected walls (K_yy, K_psipsi >
+    0). Tolerance: the table's roll-dependent height terms, 1e-6 of the force."""
+    import numpy as np
+
+    from maglev_drake.dynamics.frames import paper_to_drake
+    from maglev_drake.studies.run_loop import build, mean_curves
+    from maglev_drake.em.force_tables import table_for
+    from maglev_drake.vehicle_model import describe
+
+    cfg = cross_mean[0]
+    ds = table_for(cfg, 30.0, 310.0)
+    K = mean_curves(describe(cfg, "mean", 6, v=30.0), 310.0, ds).lateral.stiffness
+    assert K[0, 0] > 0 and K[2, 2] > 0
+    s0 = np.zeros(12)
+    s0[5], s0[9] = -0.04, 30.0      # [rpy, xyz, w, v]: paper z = 40 mm, moving at 30 m/s
+    dy = 1e-4
+    s1 = s0.copy()
+    s1[4] = paper_to_drake(np.array([0.0, dy, 0.0]))[1]   # a sway of 0.1 mm
+    for force in ("table", "mean"):
+        m = build(describe(cfg, force, 6, v=30.0), 310.0, tables=ds)
+        lat = m.levitation(np.array([s1]))[1][0] - m.levitation(np.array([s0]))[1][0]
+        np.testing.assert_allclose(lat[4], paper_to_drake(np.array([0.0, -K[0, 0] * dy, 0.0]))[1],
+                                   rtol=1e-6)

@@ -86,13 +86,15 @@ class TableHandles:
 
 
 def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tables=None,
-                        coil_offsets=None):
+                        coil_offsets=None, lateral=None):
     """Car body + :class:`TableForceSystem` (paper §4 (1)); return ``(diagram, TableHandles)``.
 
     ``tables`` (an xarray Dataset like :func:`maglev_drake.em.force_tables.table_for`'s, with
     ``fz`` on dims scm, z, x and attribute ``pitch``) replaces the tables of ``cfg`` at (v, MMF).
     ``coil_offsets`` (one per coil of the coupled model's line, m, paper z down) shift each
     SCM's table height by the offset under it (:class:`maglev_drake.em.coil_offsets.OffsetProfile`).
+    ``lateral`` (dof=6): the two walls' lateral spring
+    (:class:`maglev_drake.dynamics.mean_levitation.LateralSpring`) added to the tables' forces.
     """
     from maglev_drake.em.force_tables import table_for
     from maglev_drake.dynamics.systems.table_force_system import TableForceSystem
@@ -106,7 +108,7 @@ def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tab
 
         line = coupled_model(cfg, mmf_kat).line
         profile = OffsetProfile(coil_offsets, line.x_first, line.pitch)
-    force = TableForceSystem(cfg.vehicle, ForceTable.from_dataset(ds), dof, profile)
+    force = TableForceSystem(cfg.vehicle, ForceTable.from_dataset(ds), dof, profile, lateral)
     diagram, plant, vehicle = _vehicle_with_force(cfg, dof, force, "table_force",
                                                   ["scm_forces", "range_margin"])
     return diagram, TableHandles(dof=dof, plant=plant, vehicle=vehicle, force=force)

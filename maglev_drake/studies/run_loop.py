@@ -102,7 +102,7 @@ def build(vehicle: VehicleModel, mmf_kat: float, duration=None, tables=None,
     ds = table_for(vehicle.cfg, vehicle.v, mmf_kat) if tables is None else tables
     if vehicle.force == "table":
         return build_table(vehicle, mmf_kat, ds)
-    return build_mean(vehicle, ds)
+    return build_mean(vehicle, mmf_kat, ds)
 
 
 def state_start(diagram, system) -> int:
@@ -150,13 +150,30 @@ def build_coupled(vehicle: VehicleModel, mmf_kat: float, duration=None) -> Model
                  initialize=handles.initialize, wheels=True)
 
 
+def mean_curves(vehicle: VehicleModel, mmf_kat: float, ds):
+    """The Fourier-mean force curves of the tables ``ds``; in 6 DOF with the two walls' lateral
+    spring at the mean model's trim (:func:`maglev_drake.studies.lateral_stability.two_wall_curves`:
+    both walls, cross-connected or not, as configured)."""
+    from maglev_drake.dynamics.mean_levitation import MeanForceCurves
+
+    curves = MeanForceCurves(ds.z.values, ds.fz_mean.transpose("scm", "z").values)
+    if vehicle.dof == 6:
+        from maglev_drake.studies.lateral_stability import two_wall_curves
+
+        curves = two_wall_curves(vehicle.cfg, vehicle.v, mmf_kat, curves)
+    return curves
+
+
 def build_table(vehicle: VehicleModel, mmf_kat: float, ds) -> Model:
-    """The force-table diagram (tables ``ds``), its range margin as the run's limit."""
+    """The force-table diagram (tables ``ds``), its range margin as the run's limit; in 6 DOF
+    with the two walls' lateral spring (:func:`mean_curves`)."""
     from maglev_drake.dynamics import builders
 
+    lateral = mean_curves(vehicle, mmf_kat, ds).lateral if vehicle.dof == 6 else None
     diagram, handles = builders.build_table_diagram(vehicle.cfg, vehicle.v, mmf_kat,
                                                     vehicle.dof, tables=ds,
-                                                    coil_offsets=vehicle.offsets)
+                                                    coil_offsets=vehicle.offsets,
+                                                    lateral=lateral)
     lev = handles.force.levitation
 
     def forces(states):
@@ -166,13 +183,14 @@ def build_table(vehicle: VehicleModel, mmf_kat: float, ds) -> Model:
     return Model(diagram, handles.plant, forces, diagram.GetOutputPort("range_margin"))
 
 
-def build_mean(vehicle: VehicleModel, ds) -> Model:
-    """The mean-force diagram: the Fourier means of the tables ``ds`` as nonlinear springs."""
+def build_mean(vehicle: VehicleModel, mmf_kat: float, ds) -> Model:
+    """The mean-force diagram: the Fourier means of the tables ``ds`` as nonlinear springs (in 6
+    DOF with the walls' lateral spring, :func:`mean_curves`)."""
     from maglev_drake.dynamics import builders
-    from maglev_drake.dynamics.mean_levitation import MeanForceCurves, mean_force_model
+    from maglev_drake.dynamics.mean_levitation import mean_force_model
 
     cfg, dof = vehicle.cfg, vehicle.dof
-    curves = MeanForceCurves(ds.z.values, ds.fz_mean.transpose("scm", "z").values)
+    curves = mean_curves(vehicle, mmf_kat, ds)
     diagram, handles = builders.build_mean_force_diagram(cfg, curves, dof)
     return Model(diagram, handles.plant, lambda s: mean_force_model(s, cfg.vehicle, curves, dof))
 
