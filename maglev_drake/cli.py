@@ -312,10 +312,11 @@ def _case_model(cfg, args, route: str):
     damping = check_damping("--damping", getattr(args, "damping", 0.0))
     profile, names = _drive(cfg, args)
     line, line_names = _coil_line(cfg, args)
+    engine = getattr(args, "engine", "drake")
     names.update(line_names, force=("--model", args.model), dof=("--dof", dof),
-                 damping=("--damping", damping))
+                 damping=("--damping", damping), engine=("--engine", engine))
     return describe(cfg, args.model, dof, v=args.v, profile=profile, damping=damping,
-                    names=names, **line).require(route)
+                    engine=engine, names=names, **line).require(route)
 
 
 def _require(cfg, route: str, force: str = "coupled", dof: int = 3, damping: float = 0.0):
@@ -433,6 +434,10 @@ def _simulate_args(p):
     p.add_argument("--dof", type=int, choices=[3, 6], default=3)
     p.add_argument("--damping", type=float, default=0.0,
                    help="skyhook damping c per SCM position and side, N s/m (coupled only)")
+    p.add_argument("--engine", choices=["drake", "compiled"], default="drake",
+                   help="drake: the Drake diagram (default); compiled: the same equations and "
+                        "steps in compiled code on a moving coil window, for long runs and the "
+                        "endless line (coupled, rigid, 3 DOF)")
     p.add_argument("--out", default=None,
                    help="time series file: NetCDF (.nc) or MATLAB (.mat, same names and units)")
     p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")

@@ -96,6 +96,7 @@ class GroundCoilConfig:
     lateral_gap: float
     track_length: float
     cross_connected: bool
+    endless: bool
 
     @property
     def loop_zc(self) -> float:
@@ -206,11 +207,14 @@ class Config:
 
     def digest(self, *sections: str) -> str:
         """Stable hash of the named sections (all when none are named; a disabled
-        ``[suspension]``, on which no result depends, is left out, so the digests of
-        configurations from before the section existed stay as they were)."""
+        ``[suspension]``, on which no result depends, is left out, and so is ``ground.endless``
+        when false, so the digests of configurations from before they existed stay as they
+        were)."""
         data = self.to_dict()
         if not self.suspension.enabled and not sections:
             data.pop("suspension")
+        if not self.ground.endless:
+            data["ground"].pop("endless")
         keep = {k: data[k] for k in (sections or data)}
         return hashlib.sha256(json.dumps(keep, sort_keys=True, allow_nan=False).encode()).hexdigest()[:16]
 

@@ -16,7 +16,10 @@ A :class:`VehicleModel` names, for one run or one analysis,
 * ``drive``: ``constant`` speed ``v`` or a speed ``profile`` v(t);
 * the coil line's scenario: vertical coil ``offsets`` (m, paper z down, one per coil), lateral
   ``lateral_offsets``, a ``quench`` of one SCM pair;
-* added ``damping``: ideal skyhook dampers, c (N s/m) per SCM position and side.
+* added ``damping``: ideal skyhook dampers, c (N s/m) per SCM position and side;
+* the ``engine`` that integrates a time-domain run: ``drake`` (the Drake diagram) or
+  ``compiled`` (:mod:`maglev_drake.dynamics.compiled_engine`: the same equations and steps on a
+  moving coil window), and whether the coil line is ``endless`` (``ground.endless``).
 
 Which combinations a route supports is declared once, in :data:`RULES`: each rule names the
 routes it binds, the combinations it refuses, the option that makes the combination (as the
@@ -41,6 +44,7 @@ WALLS = ("one-wall", "two-wall", "cross-connected")
 DRIVES = ("constant", "profile")
 SCENARIOS = ("none", "quench", "offsets", "damping", "lateral_offsets")
 ROUTES = ("simulate", "animate", "sweep", "modes", "stability", "design")
+ENGINES = ("drake", "compiled")
 
 # The option that sets each feature, as the CLI names it (the caller may override a name with
 # the spelling the user gave, e.g. ``profile.points`` for a profile from the config).
@@ -48,7 +52,8 @@ OPTIONS = {
     "force": "--model", "body": "suspension.enabled", "dof": "--dof",
     "walls": "ground.cross_connected", "guide_wheels": "guide_wheels.enabled",
     "drive": "--profile", "quench": "--quench", "offsets": "--coil-offsets-mm",
-    "lateral_offsets": "--lateral-offsets-mm", "damping": "--damping",
+    "lateral_offsets": "--lateral-offsets-mm", "damping": "--damping", "engine": "--engine",
+    "endless": "ground.endless",
 }
 
 
@@ -56,7 +61,7 @@ OPTIONS = {
 # combination must keep its default for the command to apply (the matrix shows "n/a").
 TAKES = {
     "simulate": {"force", "body", "dof", "walls", "drive", "quench", "offsets", "damping",
-                 "lateral_offsets"},
+                 "lateral_offsets", "engine", "endless"},
     "animate": {"force", "body", "drive"},
     "sweep": {"force", "body"},
     "modes": {"force", "body", "dof", "walls", "damping"},
@@ -65,7 +70,7 @@ TAKES = {
 }
 DEFAULTS = {"force": "coupled", "body": "rigid", "dof": 3, "walls": "one-wall",
             "guide_wheels": False, "drive": "constant", "quench": False, "offsets": False,
-            "lateral_offsets": False, "damping": False}
+            "lateral_offsets": False, "damping": False, "engine": "drake", "endless": False}
 
 
 @dataclass(frozen=True)
@@ -81,6 +86,7 @@ class VehicleModel:
     offsets: object = None          # (n_coils,) vertical coil offsets (m, paper z down), or None
     lateral_offsets: object = None  # (n_coils,) lateral coil offsets (m), or None
     damping: float = 0.0
+    engine: str = "drake"
     names: dict = field(default_factory=dict, compare=False)  # feature -> (option, value) given
 
     @property
@@ -117,7 +123,8 @@ class VehicleModel:
                 "guide_wheels": self.guide_wheels, "drive": self.drive,
                 "quench": self.quench is not None, "offsets": self.offsets is not None,
                 "lateral_offsets": self.lateral_offsets is not None,
-                "damping": self.damping > 0}
+                "damping": self.damping > 0, "engine": self.engine,
+                "endless": bool(self.cfg.ground.endless)}
 
     def given(self, feature: str) -> tuple[str, object]:
         """(option or config key, value) that set ``feature``, as the user gave them."""
@@ -127,7 +134,8 @@ class VehicleModel:
                   "walls": self.cfg.ground.cross_connected,
                   "guide_wheels": self.cfg.guide_wheels.enabled, "drive": "given",
                   "quench": "given", "offsets": "given", "lateral_offsets": "given",
-                  "damping": self.damping}
+                  "damping": self.damping, "engine": self.engine,
+                  "endless": self.cfg.ground.endless}
         return OPTIONS[feature], values[feature]
 
     def applies(self, route: str) -> bool:
@@ -203,6 +211,16 @@ RULES: tuple[Rule, ...] = (
          "skyhook dampers exist in the coupled model only"),
     Rule(TIME + ("modes", "stability"), "damping", lambda f: f["damping"] and f["dof"] == 6,
          "needs --dof 3 (the two-wall model takes no dampers)"),
+    # the compiled engine: the rigid 3-DOF coupled vehicle (dynamics/compiled_engine.py)
+    Rule(("simulate",), "engine", lambda f: f["engine"] == "compiled" and f["force"] != "coupled",
+         "compiled runs the coupled model; use --engine drake for the table and mean models"),
+    Rule(("simulate",), "engine", lambda f: f["engine"] == "compiled" and f["dof"] == 6,
+         "compiled runs the 3-DOF vehicle; use --engine drake for --dof 6"),
+    Rule(("simulate",), "engine",
+         lambda f: f["engine"] == "compiled" and f["body"] == "suspended",
+         "compiled runs the rigid vehicle; use --engine drake with suspension.enabled"),
+    Rule(TIME, "endless", lambda f: f["endless"] and f["engine"] != "compiled",
+         "needs --engine compiled (the Drake diagram holds every coil of the line as state)"),
     Rule(("modes",), "damping", lambda f: f["damping"] and f["body"] == "suspended",
          "the suspended vehicle's Floquet modes take no skyhook dampers (stability does)"),
 )
@@ -210,7 +228,7 @@ RULES: tuple[Rule, ...] = (
 
 def describe(cfg: Config, force: str = "coupled", dof: int = 3, *, v=None, profile=None,
              quench=None, offsets=None, lateral_offsets=None, damping: float = 0.0,
-             names: dict | None = None) -> VehicleModel:
+             engine: str = "drake", names: dict | None = None) -> VehicleModel:
     """The :class:`VehicleModel` of ``cfg`` and a route's options; ``names`` maps a feature
     to the (option, value) the user gave (e.g. ``{"drive": ("profile.points", pts)}``). Checks the feature
     values themselves (not the combination: :meth:`VehicleModel.require`)."""
@@ -220,8 +238,11 @@ def describe(cfg: Config, force: str = "coupled", dof: int = 3, *, v=None, profi
                           f"must be one of {FORCES}")
     if dof not in DOFS:
         raise ConfigError(names.get("dof", (OPTIONS["dof"],))[0], dof, f"must be one of {DOFS}")
+    if engine not in ENGINES:
+        raise ConfigError(names.get("engine", (OPTIONS["engine"],))[0], engine,
+                          f"must be one of {ENGINES}")
     return VehicleModel(cfg, force, int(dof), v, profile, quench, offsets, lateral_offsets,
-                        float(damping), names)
+                        float(damping), engine, names)
 
 
 # --- the capability matrix (the docs page and the test are generated from RULES) ----------
@@ -229,10 +250,11 @@ def describe(cfg: Config, force: str = "coupled", dof: int = 3, *, v=None, profi
 def combinations(cfg: Config):
     """Every combination of the matrix's axes as a :class:`VehicleModel` with placeholder
     scenario data (``True`` stands for an offsets array or a quench): force x body x dof x
-    walls (6 DOF) x drive x scenario."""
+    walls (6 DOF) x drive x scenario x engine (the coupled model's two)."""
     for force, body, dof, drive, scenario in itertools.product(FORCES, BODIES, DOFS, DRIVES,
                                                                 SCENARIOS):
-        for cross in ((False,) if dof == 3 else (False, True)):
+        for cross, engine in itertools.product((False,) if dof == 3 else (False, True),
+                                               ENGINES if force == "coupled" else ENGINES[:1]):
             c = replace(cfg, suspension=replace(cfg.suspension, enabled=body == "suspended"),
                         ground=replace(cfg.ground, cross_connected=cross))
             yield VehicleModel(
@@ -240,7 +262,7 @@ def combinations(cfg: Config):
                 quench=True if scenario == "quench" else None,
                 offsets=True if scenario == "offsets" else None,
                 lateral_offsets=True if scenario == "lateral_offsets" else None,
-                damping=500.0 if scenario == "damping" else 0.0)
+                damping=500.0 if scenario == "damping" else 0.0, engine=engine)
 
 
 def scenario_of(m: VehicleModel) -> str:
@@ -255,7 +277,7 @@ def capability_matrix(cfg: Config) -> list[dict]:
     rows = []
     for m in combinations(cfg):
         row = {"force": m.force, "body": m.body, "dof": m.dof, "walls": m.walls,
-               "drive": m.drive, "scenario": scenario_of(m)}
+               "drive": m.drive, "scenario": scenario_of(m), "engine": m.engine}
         for route in ROUTES:
             rule = m.refusal(route)
             row[route] = ("n/a" if not m.applies(route) else "yes" if rule is None

@@ -42,6 +42,8 @@ def _argv(route, m, tmp_path) -> list[str]:
     scen = SCENARIO_ARGS[scenario_of(m)]
     drive = ["--profile", "0:14,0.02:14"] if m.drive == "profile" else []
     common = _config(tmp_path, m) + drive + scen
+    if "engine" in TAKES[route]:
+        common += ["--engine", m.engine]
     if "force" in TAKES[route]:
         common += ["--model", m.force]
     if "dof" in TAKES[route]:
@@ -67,7 +69,7 @@ REFUSED = [(r, m) for r, m in CASES if m.refusal(r) is not None]
 
 def _id(case):
     r, m = case
-    return f"{r}-{m.force}-{m.body}-{m.dof}-{m.walls}-{m.drive}-{scenario_of(m)}"
+    return f"{r}-{m.force}-{m.body}-{m.dof}-{m.walls}-{m.drive}-{scenario_of(m)}-{m.engine}"
 
 
 @pytest.mark.parametrize("case", REFUSED, ids=_id)

@@ -55,6 +55,7 @@ from maglev_drake.dynamics.landing_wheels import wheel_parameters, wheel_tau3
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.planar_body import body_constants, body_rates
 from maglev_drake.em.coupled_kernel import evaluate_3dof
+from maglev_drake.em.coil_window import stroke
 from maglev_drake.em.coupled_model import (CoupledModel, coupled_model, coupling_table,
                                            kernel_args, steady_currents)
 
@@ -74,7 +75,7 @@ class EngineData(NamedTuple):
     cut, R, L]; ``body``: (m, J, g, c); ``wheels``: landing wheels packed (empty: none);
     ``skyhook``: [c, n, sum X, sum X^2] (c = 0: none); ``knots_t``, ``knots_f``: the profile's
     force knots (empty: none); ``scm0``: the SCM currents (kAt, n); ``quench``: [k (0-based, -1:
-    none), t_q, tau_q]."""
+    none), t_q, tau_q]; ``limits``: the stroke (lowest, highest SCM height, m, paper z)."""
 
     table: np.ndarray
     geo: np.ndarray
@@ -91,6 +92,7 @@ class EngineData(NamedTuple):
     knots_f: np.ndarray
     scm0: np.ndarray
     quench: np.ndarray
+    limits: np.ndarray
 
 
 @njit(cache=True, inline="always")
@@ -144,7 +146,7 @@ def _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out):
     scalars into ``out`` (:data:`SCALARS`, one side's coil quantities). False when a height
     leaves the coupling table."""
     (table, geo, scm_x, offsets, inv_tau, inv_L, motional, line, body, wheels, skyhook,
-     knots_t, knots_f, scm0, quench) = d
+     knots_t, knots_f, scm0, quench, _) = d
     _scm_inputs(scm0, quench, t, u)
     if not evaluate_3dof(table, wgeo, scm_x, woff, inv_tau, inv_L, motional, y[:6], y[6:], u,
                          yd[6:], f, tau):
@@ -169,7 +171,7 @@ def _base(line, scm_x, y):
 
 
 @njit(cache=True)
-def _place(d, base, wgeo, woff):
+def place_window(d, base, wgeo, woff):
     """Point the kernel's line at the window from coil ``base``: its first coil and count in
     ``wgeo``, its offsets in ``woff``."""
     line, offsets = d.line, d.offsets
@@ -198,32 +200,6 @@ def _shift(y, base, new, W, half_L):
 
 
 @njit(cache=True)
-def _record_step(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out, pend, step, T, X, XD, F, S):
-    """One extra evaluation at the step boundary into the step record (row ``step``)."""
-    ok = _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out)
-    n = d.scm_x.size
-    R, L = d.line[5], d.line[6]
-    i2 = 0.0
-    psc = 0.0
-    for m in range(int(d.line[3])):
-        i2 += (y[6 + m] * KA) ** 2
-    for k in range(n):
-        F[step, k] = f[k, 0]
-        F[step, n + k] = f[k, 1]
-        psc -= u[n + k] * KA * f[k, 2]
-    T[step] = t
-    X[step] = y[:6]
-    XD[step] = yd[:6]
-    S[step, 0] = out[0]
-    S[step, 1] = 2.0 * (R * i2 + 2.0 * pend * d.inv_tau)
-    S[step, 2] = 2.0 * (0.5 * L * i2 + pend)
-    S[step, 3] = 2.0 * psc
-    S[step, 4] = out[4]
-    S[step, 5] = out[5]
-    return ok
-
-
-@njit(cache=True)
 def _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u, out):
     """One RK5 step of ``hs`` from (t, y) in place; False when a height leaves the table."""
     for s in range(6):
@@ -234,58 +210,95 @@ def _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u, out):
     return True
 
 
-def _buffers(d: EngineData, n_rec: int):
-    n = d.scm_x.size
-    W = int(d.line[3])
-    return (np.empty((6, 6 + W)), np.empty(6 + W), np.empty((n, 5)), np.empty(3), np.empty(3),
-            np.empty(2 * n), np.empty(len(SCALARS)), np.empty(n_rec), np.empty((n_rec, 6)),
-            np.empty((n_rec, 6)), np.empty((n_rec, 2 * n)), np.empty((n_rec, len(SCALARS))),
-            np.zeros(W if d.offsets.size else 0), d.geo.copy(), np.empty(6 + W))
+@njit(cache=True)
+def _outside(d, y):
+    """Whether an SCM's height (paper z) left the model's stroke ``d.limits`` at state y."""
+    z, sp = -y[1], math.sin(-y[2])
+    for k in range(d.scm_x.size):
+        zk = z - d.scm_x[k] * sp
+        if zk < d.limits[0] or zk > d.limits[1]:
+            return True
+    return False
 
 
 @njit(cache=True)
-def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, out, T, X, XD, F, S,
-               woff, wgeo, yd):
-    """Fixed-step RK5 from t = 0 (Drake's step times: t + h, the last step to ``t_end``)."""
-    W, half_L, decay = int(d.line[3]), 0.5 * d.line[6], math.exp(-2.0 * h * d.inv_tau)
+def _log_end(d, y, yd, s, XB, XDB, q):
+    """Row q of the step-end log in the frame of the step's window: the state before the
+    shift and its derivative, the retired coils' rate -i/tau (they are out of reach)."""
+    W = int(d.line[3])
+    XB[q] = y
+    XDB[q, :6] = yd[:6]
+    for c in range(W):
+        XDB[q, 6 + c] = yd[6 + c - s] if c >= s else -y[6 + c] * d.inv_tau
+
+
+@njit(cache=True)
+def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, out, yd, yb, woff, wgeo,
+               T, XA, XDA, XB, XDB, BASE, PEND):
+    """Fixed-step RK5 from t = 0 (Drake's step times: t + h, the last step to ``t_end``),
+    logging per step q the window state and derivative at its start (frame of its window,
+    ``BASE[q]``) and at its end (the same frame), the pending retired energy ``PEND[q]``.
+    Returns (steps completed, status: 0 ok, 1 left the stroke, 2 left the coupling table,
+    derivative evaluations)."""
+    W, half_L = int(d.line[3]), 0.5 * d.line[6]
     pend, evals, t = 0.0, 0, 0.0
-    _place(d, base, wgeo, woff)
-    if not _record_step(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out, pend, 0, T, X, XD, F, S):
-        return 0, evals, pend, base
+    place_window(d, base, wgeo, woff)
+    ok = _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out)
+    T[0], XA[0], XDA[0], BASE[0], PEND[0] = t, y, yd, base, pend
+    if not ok:
+        return 0, 2, evals
     for step in range(n_steps):
         hs = t_end - t if step == n_steps - 1 else h
         if not _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u, out):
-            return step, evals + 6, pend, base
+            return step, 2, evals + 6
         evals += 6
         t = t + hs if step < n_steps - 1 else t_end
-        pend *= decay if hs == h else math.exp(-2.0 * hs * d.inv_tau)
+        pend *= math.exp(-2.0 * hs * d.inv_tau)
+        yb[:] = y
         new = _base(d.line, d.scm_x, y)
-        if new > base:
+        s = max(0, new - base)
+        if s > 0:
             pend += _shift(y, base, new, W, half_L)
             base = new
-            _place(d, base, wgeo, woff)
-        if not _record_step(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out, pend, step + 1, T, X,
-                            XD, F, S):
-            return step + 1, evals, pend, base
-    return n_steps, evals, pend, base
+            place_window(d, base, wgeo, woff)
+        ok = _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out)
+        _log_end(d, yb, yd, s, XB, XDB, step)
+        T[step + 1], XA[step + 1], XDA[step + 1] = t, y, yd
+        BASE[step + 1], PEND[step + 1] = base, pend
+        if not ok:
+            return step + 1, 2, evals
+        if _outside(d, y):
+            return step + 1, 1, evals
+    return n_steps, 0, evals
 
 
 class EngineRun(NamedTuple):
-    """Step record of one run: times (m+1,), body states and their rates (m+1, 6; Drake axes),
-    per-step SCM forces ``f`` (m+1, 2n: F_x then F_z, one side, paper sign), ``scalars`` (m+1,
-    :data:`SCALARS`), steps completed of ``n_steps`` (fewer: a height left the coupling table at
-    the next step), derivative evaluations, and the final window (base coil, currents in kA)."""
+    """Step log of one run, m + 1 step times (``t``): the window state ``x`` and its derivative
+    ``xd`` (m + 1, 6 + W: body, Drake axes, then the window's currents in kA) at each step's
+    start in the frame of its window (first coil ``base``), ``x_end`` / ``xd_end`` (m, 6 + W)
+    at each step's end in the same frame, the ``pending`` retired energy per side (J) at each
+    step time; ``status`` 0 ok, 1 an SCM left the stroke, 2 a height left the coupling table;
+    ``steps`` completed of ``n_steps``; derivative evaluations (6 a step, as Drake counts)."""
 
     t: np.ndarray
-    body: np.ndarray
-    body_dot: np.ndarray
-    f: np.ndarray
-    scalars: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    x_end: np.ndarray
+    xd_end: np.ndarray
+    base: np.ndarray
+    pending: np.ndarray
+    status: int
     steps: int
     n_steps: int
     evaluations: int
-    base: int
-    currents: np.ndarray
+
+    @property
+    def body(self) -> np.ndarray:
+        return self.x[:, :6]
+
+    @property
+    def body_dot(self) -> np.ndarray:
+        return self.xd[:, :6]
 
 
 def n_steps(t_end: float, h: float) -> int:
@@ -297,6 +310,18 @@ def n_steps(t_end: float, h: float) -> int:
     return n
 
 
+def _buffers(d: EngineData, m: int):
+    """Work arrays and the step log of a run of m steps."""
+    n, W = d.scm_x.size, int(d.line[3])
+    ny = 6 + W
+    work = (np.empty((6, ny)), np.empty(ny), np.empty((n, 5)), np.empty(3), np.empty(3),
+            np.empty(2 * n), np.empty(len(SCALARS)), np.empty(ny), np.empty(ny),
+            np.zeros(W if d.offsets.size else 0), d.geo.copy())
+    log = (np.empty(m + 1), np.empty((m + 1, ny)), np.empty((m + 1, ny)), np.empty((m, ny)),
+           np.empty((m, ny)), np.empty(m + 1, np.int64), np.empty(m + 1))
+    return work, log
+
+
 def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float) -> EngineRun:
     """Integrate one vehicle from ``body0`` (6, Drake axes) and the window's currents
     ``currents0`` (W, kA) from coil ``base0`` to ``t_end`` (s) with fixed steps ``h``."""
@@ -305,13 +330,12 @@ def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float) -> 
     if y.size != 6 + W:
         raise ValueError(f"currents0 must hold the window's {W} coils, got {y.size - 6}")
     m = n_steps(t_end, h)
-    bufs = _buffers(d, m + 1)
-    done, evals, _, base = _integrate(d, y, int(base0), m, float(h), float(t_end),
-                                      *bufs)
-    _, _, _, _, _, _, _, T, X, XD, F, S, _, _, _ = bufs
+    work, log = _buffers(d, m)
+    done, status, evals = _integrate(d, y, int(base0), m, float(h), float(t_end), *work, *log)
+    T, XA, XDA, XB, XDB, BASE, PEND = log
     keep = done + 1
-    return EngineRun(T[:keep], X[:keep], XD[:keep], F[:keep], S[:keep], int(done), m,
-                     int(evals), int(base), y[6:].copy())
+    return EngineRun(T[:keep], XA[:keep], XDA[:keep], XB[:done], XDB[:done], BASE[:keep],
+                     PEND[:keep], int(status), int(done), m, int(evals))
 
 
 def window_size(model: CoupledModel) -> int:
@@ -340,7 +364,7 @@ def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.
         kd.table, kd.geo, kd.scm_x, kd.offsets, kd.inv_tau, kd.inv_L, kd.motional, line,
         body_constants(cfg.vehicle), wheel_parameters(cfg).packed(),
         np.array([float(damping), X.size, X.sum(), (X * X).sum()]), kt, kf,
-        model.scm_inputs[:X.size].copy(), q)
+        model.scm_inputs[:X.size].copy(), q, np.asarray(stroke(model.par), float))
 
 
 def start(cfg: Config, model: CoupledModel, d: EngineData, z0: float, pitch0: float, v: float):

@@ -270,12 +270,19 @@ def run_vehicle(vehicle: VehicleModel, mmf_kat: float, z0_mm: float | None,
     vehicle.require("simulate")
     case = _check_case(vehicle, mmf_kat, z0_mm, duration, options)
     cfg, t_start = vehicle.cfg, _time.perf_counter()
-    m = run_loop.build(vehicle, mmf_kat, case.duration, options.tables, options.lateral0)
-    pidx = run_loop.plant_index(m)
-    ran = _run(m, vehicle, case, pidx, options)
+    pairs = None
+    if vehicle.engine == "compiled":   # the same equations and steps outside Drake
+        from maglev_drake.studies import engine_run
+
+        m, ran = _run_compiled(vehicle, mmf_kat, case, options)
+        pidx, pairs = np.arange(6), engine_run.PAIRS
+    else:
+        m = run_loop.build(vehicle, mmf_kat, case.duration, options.tables, options.lateral0)
+        pidx = run_loop.plant_index(m)
+        ran = _run(m, vehicle, case, pidx, options)
     ds = run_loop.resample(m, ran, pidx, cfg, vehicle.dof, case.duration, case.z_range,
                            "coupling z limit" if vehicle.force == "coupled"
-                           else "force-table z limit")
+                           else "force-table z limit", pairs)
     _stamp(ds, vehicle, mmf_kat, case, ran)
     return SimResult(ds, ran.status, ran.message, _time.perf_counter() - t_start, ran.stats,
                      run_loop.judge(ds, cfg))
@@ -320,6 +327,21 @@ def _run(m, vehicle: VehicleModel, case: _Case, pidx, options: RunOptions) -> ru
     return ran
 
 
+def _run_compiled(vehicle: VehicleModel, mmf_kat, case: _Case, options: RunOptions):
+    """Step 2 of a single case on the compiled engine (:mod:`maglev_drake.studies.engine_run`):
+    the Drake route's start and fixed step; its (model, run) for the record step."""
+    from maglev_drake.studies import engine_run
+
+    profile = vehicle.profile
+    v0 = vehicle.v if profile is None else profile.v[0]
+    integrator = integrator_for(vehicle.cfg, vehicle.force, case.v_run)
+    if options.accuracy is not None:
+        raise ConfigError("accuracy", options.accuracy, "the compiled engine takes the fixed "
+                          "step of the coupled model (no error control)")
+    return engine_run.run(vehicle, mmf_kat, 1e-3 * case.z0_mm, 1e-3 * case.pitch0_mrad, v0,
+                          case.duration, integrator)
+
+
 def _stamp(ds, vehicle: VehicleModel, mmf_kat, case: _Case, ran) -> None:
     """The single run's record attributes (:func:`run_loop.stamp`, the dampers, the profile)."""
     profile = vehicle.profile
@@ -327,7 +349,7 @@ def _stamp(ds, vehicle: VehicleModel, mmf_kat, case: _Case, ran) -> None:
     run_loop.stamp(ds, vehicle.cfg, vehicle.force, vehicle.dof,
                    vehicle.v if profile is None else profile.v_max, mmf_kat, case.z0_mm,
                    ran.status, ran.message, case.duration, integrator)
-    ds.attrs.update(damping_ns_per_m=float(vehicle.damping))
+    ds.attrs.update(damping_ns_per_m=float(vehicle.damping), engine=vehicle.engine)
     if profile is not None:
         ds.attrs.update(profile_t_s=np.asarray(profile.t), profile_v_mps=np.asarray(profile.v))
 
