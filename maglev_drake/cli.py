@@ -397,7 +397,7 @@ def _run_start(cfg, args, m) -> float | None:
         z0_mm = 1e3 * rest_pose(cfg)[0]
     v = args.v if m.profile is None else max(m.profile.v_max, 1e-3)
     duration = check_run(cfg, m.force, v, args.mmf, z0_mm, args.duration, m.dof,
-                         names=OPTION_NAMES, damping=m.damping)
+                         names=OPTION_NAMES, damping=m.damping, engine=m.engine)
     if m.force == "coupled":
         check_on_line(cfg, args.v if m.profile is None else 0.0, duration, m.profile,
                       "--duration" if m.profile is None else "--profile")

@@ -107,7 +107,7 @@ def prepare(vehicle: VehicleModel, mmf_kat: float, duration: float):
     an endless line, ``ground.endless``)."""
     cfg, profile = vehicle.cfg, vehicle.profile
     x_first = run_loop.line_start(cfg, profile)
-    endless = bool(getattr(cfg.ground, "endless", False))
+    endless = bool(cfg.ground.endless)
     n_coils = None if endless else coils_reached(
         cfg, run_loop.run_distance(vehicle.v, duration, profile) / duration, duration,
         x_first=x_first)

@@ -7,6 +7,8 @@ run's peak memory and wall time for the input checks of :mod:`maglev_drake.input
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from maglev_drake.config import Config
@@ -52,6 +54,9 @@ def integrator_for(cfg: Config, model: str, v):
 # reference settings on the 2-core reference machine under load (bench/bench_table.py,
 # bench_coupled.py: 2.4 s and ~4 s per 10 s unloaded), doubled for dof=6; plus a fixed build cost.
 RUN_RATE_S = {"table": 0.3, "mean": 0.2, "coupled": 0.6}
+# The compiled engine (studies/engine_run.py; 4 s and 20 s runs at 14 m/s, 2026-12-22): ~9 ms
+# of integration and ~0.15 s of recording at 2000 Hz per simulated second; its fixed cost ~0.5 s.
+COMPILED_RATE_S, COMPILED_BUILD_S = 0.2, 0.5
 BUILD_S = 2.0
 # The coupled dof=6 run simulates both walls (studies/lateral_simulate.py): ~11x the 3-DOF run's
 # wall time (bench/bench_two_side.py), i.e. ~5x RUN_RATE_S["coupled"]; its state holds one current
@@ -60,8 +65,12 @@ COUPLED_6DOF_FACTOR = 5.0
 
 
 def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
-             v: float | None = None) -> tuple[float, float]:
+             v: float | None = None, engine: str = "drake") -> tuple[float, float]:
     """Estimated (peak bytes, wall seconds) of one :func:`simulate` run.
+
+    The compiled engine (``engine="compiled"``) holds only its coil window as state: its step
+    log is four rows of 6 + W floats a step (:func:`compiled_cost`), its record the body's six
+    states and the SCM forces; memory and time grow with the duration, not its square.
 
     Memory: the step log (every accepted step: state and derivative as small arrays, about
     16 n + 260 bytes) and the resampled record (the interpolated states, the plant states, their
@@ -69,6 +78,8 @@ def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
     resampling). States: the plant's (6 for dof=3, 13 for dof=6) plus, for the coupled model,
     one current per ground coil of the line (``track_length / pitch``), per mesh for dof=6.
     """
+    if engine == "compiled":
+        return compiled_cost(cfg, duration, v)
     nplant = 6 if dof == 3 else 13
     nstate = nplant
     if model == "coupled":
@@ -82,3 +93,18 @@ def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
     dof_factor = 1 if dof == 3 else (COUPLED_6DOF_FACTOR if model == "coupled" else 2)
     seconds = BUILD_S + duration * RUN_RATE_S.get(model, 1.0) * dof_factor
     return nbytes, seconds
+
+
+def compiled_cost(cfg: Config, duration: float, v: float | None) -> tuple[float, float]:
+    """(peak bytes, wall seconds) of a compiled-engine run (:func:`run_cost`)."""
+    from maglev_drake.em.circuit import coil_parameters
+    from maglev_drake.em.coil_window import window_slots
+
+    par = coil_parameters(cfg)
+    x = cfg.vehicle.scm_x
+    ny = 6 + math.ceil((max(x) - min(x)) / par.pitch) + window_slots(par, 1.0) + 5
+    n_steps = duration / coupled_step(cfg, v if v is not None else 1.0) + 1
+    n_samp = duration * cfg.numerics.sample_rate + 1
+    nscm = 2 * len(x)
+    nbytes = n_steps * 8 * 4 * ny + n_samp * 8 * (4 * 6 + 4 * nscm + 24)
+    return nbytes, COMPILED_BUILD_S + duration * COMPILED_RATE_S

@@ -98,7 +98,7 @@ class SimResult:
 
 
 def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_range=None,
-              names=None, damping=0.0) -> float:
+              names=None, damping=0.0, engine="drake") -> float:
     """Check a run's values and its estimated cost (:func:`run_cost` against the budget of
     :mod:`maglev_drake.inputs`) before any work; return the duration in s. Which combinations
     of model, DOF, body and scenario run is the vehicle description's to say
@@ -126,7 +126,7 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     duration = check_duration(key["duration"], duration, cfg)
     if accuracy is not None and not 0 < accuracy < 1e-2:
         raise ConfigError(key["accuracy"], accuracy, "must be in (0, 1e-2)")
-    nbytes, seconds = run_cost(cfg, model, duration, dof, v)
+    nbytes, seconds = run_cost(cfg, model, duration, dof, v, engine)
     check_budget(key["duration"], duration, f"a {duration:g} s {model}-model run (record of "
                  f"{duration * cfg.numerics.sample_rate:.3g} samples)", nbytes, seconds)
     return duration
@@ -297,7 +297,8 @@ def _check_case(vehicle: VehicleModel, mmf_kat, z0_mm, duration, options) -> _Ca
         z0_mm, pitch0_mrad = _profile_start(cfg, z0_mm, pitch0_mrad)
         v_run = max(profile.v_max, 1e-3)          # the check's speed rule and the step cap
     duration = check_run(cfg, force, v_run, mmf_kat, z0_mm, duration, vehicle.dof,
-                         options.accuracy, z_range, damping=vehicle.damping)
+                         options.accuracy, z_range, damping=vehicle.damping,
+                         engine=vehicle.engine)
     if force == "coupled":
         check_on_line(cfg, vehicle.v, duration, profile,
                       "profile" if profile is not None else "duration")
@@ -362,9 +363,12 @@ def _parameter_names(model, dof, damping) -> dict:
 
 def check_on_line(cfg, v, duration, profile=None, key="duration") -> None:
     """A coupled run's front SCM stays over the line (``ground.track_length``): the model holds
-    every coil the run passes and no more; :class:`ConfigError` naming ``key`` otherwise."""
+    every coil the run passes and no more; :class:`ConfigError` naming ``key`` otherwise. An
+    endless line (``ground.endless``) never ends."""
     from maglev_drake.em.coupled_model import line_end_distance
 
+    if cfg.ground.endless:
+        return
     s = run_loop.run_distance(v, duration, profile)
     lim = line_end_distance(cfg, run_loop.line_start(cfg, profile))
     if s > lim:
