@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
 # the pages whose examples moved out of the README (other guide pages are not run here)
 PAGES = [README, ROOT / "docs" / "getting-started.md",
-         *(ROOT / "docs" / "guide" / f"{name}.md" for name in ("inputs", "simulate", "stability"))]
+         *(ROOT / "docs" / "guide" / f"{name}.md" for name in ("inputs", "simulate", "stability",
+                                                                    "engines"))]
 
 
 def _blocks(path):

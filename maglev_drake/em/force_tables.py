@@ -255,8 +255,9 @@ def table_key(cfg: Config) -> str:
     d = cfg.to_dict()
     used = {"scm_x": d["vehicle"]["scm_x"], "polarity": d["vehicle"]["polarity"],
             "scm": d["scm"], "front_margin": FRONT_MARGIN,
-            # one side's tables do not depend on the cross-connection (the key stays as before)
-            "ground": {k: x for k, x in d["ground"].items() if k != "cross_connected"},
+            # one side's tables depend on neither the cross-connection nor an endless line
+            "ground": {k: x for k, x in d["ground"].items()
+                       if k not in ("cross_connected", "endless")},
             "numerics": {k: d["numerics"][k] for k in ("z_grid_mm", "x_points", "kernel_step",
                                                         "kernel_span", "speeds", "mmfs_kat",
                                                         "harmonics")}}
