@@ -319,13 +319,15 @@ def _case_model(cfg, args, route: str):
                     engine=engine, names=names, **line).require(route)
 
 
-def _require(cfg, route: str, force: str = "coupled", dof: int = 3, damping: float = 0.0):
+def _require(cfg, route: str, force: str = "coupled", dof: int = 3, damping: float = 0.0,
+             engine: str = "drake"):
     """The :class:`~maglev_drake.vehicle_model.VehicleModel` of ``cfg`` and a command's
-    ``--model``, ``--dof`` and ``--damping``, required on ``route``."""
+    ``--model``, ``--dof``, ``--damping`` and ``--engine``, required on ``route``."""
     from maglev_drake.vehicle_model import describe
 
-    names = {"force": ("--model", force), "dof": ("--dof", dof), "damping": ("--damping", damping)}
-    return describe(cfg, force, dof, damping=damping, names=names).require(route)
+    names = {"force": ("--model", force), "dof": ("--dof", dof), "damping": ("--damping", damping),
+             "engine": ("--engine", engine)}
+    return describe(cfg, force, dof, damping=damping, engine=engine, names=names).require(route)
 
 
 def _drive(cfg, args):
@@ -596,7 +598,11 @@ def _sweep(args) -> int:
                              daemon=True)
     plots.start()
     cfg = load_config(args.config)
-    _require(cfg, "sweep", args.model)
+    from maglev_drake.studies.sweep import default_engine
+
+    if args.engine is None:
+        args.engine = default_engine(args.model)
+    _require(cfg, "sweep", args.model, engine=args.engine)
     z_max = float(cfg.numerics.z_grid_mm[-1])
     z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
     speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, float("inf"))
@@ -605,7 +611,7 @@ def _sweep(args) -> int:
         check_duration("--duration", args.duration)
     ds = run_sweep(cfg, args.out, model=args.model, z0_mm=z0, speeds=speeds, mmfs=mmfs,
                    duration=args.duration, workers=args.workers, scheduler=args.scheduler,
-                   keep_series=args.keep_series, names=OPTION_NAMES)
+                   keep_series=args.keep_series, names=OPTION_NAMES, engine=args.engine)
     stop_local_workers()  # the fork server's exit overlaps the figures
     plots.join()
     from maglev_drake.output.plots_sweep import plot_sweep
@@ -620,6 +626,9 @@ def _sweep(args) -> int:
 
 def _sweep_args(p):
     p.add_argument("--model", choices=["table", "coupled"], default="table")
+    p.add_argument("--engine", choices=["compiled", "drake"], default=None,
+                   help="the coupled model's engine (default compiled: the same records as "
+                        "drake's, several times faster; docs/guide/engines.md)")
     p.add_argument("--z0-mm", default="30:50:1", metavar="START:STOP:STEP",
                    help="initial heights, STOP included (default 30:50:1, 21 values)")
     p.add_argument("--v", default=None, help="comma-separated speeds, m/s (default 13,14,15)")

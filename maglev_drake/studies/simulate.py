@@ -178,7 +178,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
              progress: bool = False, *, tables: xr.Dataset | None = None,
              pitch0_mrad: float = 0.0, quench=None, coil_offsets=None,
              damping: float = 0.0, profile=None, lateral0=(0.0, 0.0, 0.0),
-             lateral_offsets=None) -> SimResult:
+             lateral_offsets=None, engine: str = "drake") -> SimResult:
     """Run one model from rest at height ``z0_mm`` and speed ``v``: :func:`run_vehicle` of the
     vehicle these arguments describe (:func:`maglev_drake.vehicle_model.describe`).
 
@@ -197,8 +197,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
         Simulated time, s (default ``cfg.numerics.duration``).
     dof : 3 or 6
     accuracy : float, optional
-        Drake integrator accuracy (default: the model's entry in :data:`INTEGRATOR`, chosen by
-        measurement; ``cfg.numerics.accuracy`` is not used here).
+        Drake integrator accuracy (default: the model's measured entry in :data:`INTEGRATOR`).
     progress : bool
         Show a tqdm bar of simulated time.
     tables : xarray.Dataset, optional
@@ -222,6 +221,8 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
         guide-wheel loads).
     lateral_offsets : array (2, n_coils), optional
         Lateral ground-coil offsets towards the SCMs (m), left and right wall (coupled, dof=6).
+    engine : {"drake", "compiled"}
+        ``compiled``: the same equations and steps on a moving coil window (engine_run).
 
     Returns
     -------
@@ -229,7 +230,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     """
     vehicle = describe(cfg, model, dof, v=v, profile=profile, quench=quench,
                        offsets=coil_offsets, lateral_offsets=lateral_offsets,
-                       damping=check_damping("damping", damping),
+                       damping=check_damping("damping", damping), engine=engine,
                        names=_parameter_names(model, dof, damping))
     return run_vehicle(vehicle, mmf_kat, z0_mm, duration,
                        RunOptions(accuracy, progress, tables, pitch0_mrad, lateral0))

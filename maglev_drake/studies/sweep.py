@@ -142,12 +142,16 @@ def parse_list(text: str | None, option: str, default, lo: float, hi: float) -> 
 # ----------------------------------------------------------------------------- case keys
 
 
-def case_key(cfg_digest: str, model: str, duration: float, case: Case) -> str:
-    """File-name key of one case: readable prefix + hash of everything the result depends on."""
-    payload = json.dumps({"format": CASE_FORMAT, "version": __version__, "config": cfg_digest,
-                          "model": model, "duration": duration, "dof": DOF,
-                          "z0_mm": case.z0_mm, "v": case.v, "mmf": case.mmf}, sort_keys=True,
-                         allow_nan=False)
+def case_key(cfg_digest: str, model: str, duration: float, case: Case,
+             engine: str = "drake") -> str:
+    """File-name key of one case: readable prefix + hash of everything the result depends on
+    (the engine too, when it is the compiled one: the Drake keys stay as they were)."""
+    fields = {"format": CASE_FORMAT, "version": __version__, "config": cfg_digest,
+              "model": model, "duration": duration, "dof": DOF,
+              "z0_mm": case.z0_mm, "v": case.v, "mmf": case.mmf}
+    if engine != "drake":
+        fields["engine"] = engine
+    payload = json.dumps(fields, sort_keys=True, allow_nan=False)
     h = hashlib.sha256(payload.encode()).hexdigest()[:16]
     return f"z{case.z0_mm:g}_v{case.v:g}_mmf{case.mmf:g}_{h}"
 
@@ -176,26 +180,10 @@ def _check_scheduler(key: str, address) -> None:
                                         f"({e.strerror or type(e).__name__})") from None
 
 
-def check_sweep(cfg: Config, out_dir, model, z0_mm, speeds, mmfs, duration, workers,
-                scheduler, keep_series=False, case_fn=None, names=None):
-    """Check every input of :func:`run_sweep`, its output folder, the scheduler's address and
-    the estimated cost (memory per worker, wall time of all cases) before any work.
+def _check_grid(cfg: Config, key: dict, z0_mm, speeds, mmfs) -> dict:
+    """The sweep's grid as arrays, each a list of distinct valid values (``key``: the names)."""
+    from maglev_drake.inputs import check_mmf, check_speed, check_z0
 
-    Returns ``(z0_mm, speeds, mmfs, duration)`` as arrays and a float. ``names`` maps a
-    parameter to the name the caller shows (``{"speeds": "--v", ...}``).
-    """
-    from maglev_drake.em.force_tables import check_table_cost
-    from maglev_drake.inputs import (check_budget, check_count, check_duration, check_mmf,
-                                     check_out_dir, check_speed, check_z0)
-    from maglev_drake.studies.run_settings import RUN_RATE_S, run_cost
-
-    key = {k: k for k in ("out_dir", "model", "z0_mm", "speeds", "mmfs", "duration", "workers",
-                          "scheduler")}
-    key.update(names or {})
-    describe(cfg, model, DOF, names={"force": (key["model"], model)}).require("sweep")
-    if model not in MODELS:
-        raise ConfigError(key["model"], model, f"must be one of {MODELS}")
-    duration = check_duration(key["duration"], duration, cfg)
     grid = {}
     for name, values, default in (("z0_mm", z0_mm, None), ("speeds", speeds, cfg.numerics.speeds),
                                   ("mmfs", mmfs, cfg.numerics.mmfs_kat)):
@@ -211,6 +199,38 @@ def check_sweep(cfg: Config, out_dir, model, z0_mm, speeds, mmfs, duration, work
         for x in arr:
             check(key[name], float(x))
         grid[name] = arr
+    return grid
+
+
+def default_engine(model: str) -> str:
+    """The engine a sweep of ``model`` runs on by default: the compiled engine for the coupled
+    model (the same records as Drake's, ~8x faster per case), Drake for the table model."""
+    return "compiled" if model == "coupled" else "drake"
+
+
+def check_sweep(cfg: Config, out_dir, model, z0_mm, speeds, mmfs, duration, workers,
+                scheduler, keep_series=False, case_fn=None, names=None, engine=None):
+    """Check every input of :func:`run_sweep`, its output folder, the scheduler's address and
+    the estimated cost (memory per worker, wall time of all cases) before any work.
+
+    Returns ``(z0_mm, speeds, mmfs, duration)`` as arrays and a float. ``names`` maps a
+    parameter to the name the caller shows (``{"speeds": "--v", ...}``).
+    """
+    from maglev_drake.em.force_tables import check_table_cost
+    from maglev_drake.inputs import check_budget, check_count, check_duration, check_out_dir
+    from maglev_drake.studies.run_settings import COMPILED_RATE_S, RUN_RATE_S, run_cost
+
+    key = {k: k for k in ("out_dir", "model", "z0_mm", "speeds", "mmfs", "duration", "workers",
+                          "scheduler", "engine")}
+    key.update(names or {})
+    engine = default_engine(model) if engine is None else engine
+    describe(cfg, model, DOF, engine=engine,
+             names={"force": (key["model"], model), "engine": (key["engine"], engine)}
+             ).require("sweep")
+    if model not in MODELS:
+        raise ConfigError(key["model"], model, f"must be one of {MODELS}")
+    duration = check_duration(key["duration"], duration, cfg)
+    grid = _check_grid(cfg, key, z0_mm, speeds, mmfs)
     if scheduler is not None:
         if workers is not None:
             raise ConfigError(key["workers"], workers, f"cannot be combined with "
@@ -225,15 +245,16 @@ def check_sweep(cfg: Config, out_dir, model, z0_mm, speeds, mmfs, duration, work
     check_out_dir(key["out_dir"], out_dir)
     n_cases = len(grid["z0_mm"]) * len(grid["speeds"]) * len(grid["mmfs"])
     batched = model == "table" and case_fn is None and not keep_series
-    per_case, _ = run_cost(cfg, model, duration, DOF)
+    per_case, _ = run_cost(cfg, model, duration, DOF, engine=engine)
     in_flight = min(MAX_BATCH, n_cases) if batched else 1
-    rate = BATCH_RATE_S if batched else RUN_RATE_S[model]
+    rate = (BATCH_RATE_S if batched else COMPILED_RATE_S if engine == "compiled"
+            else RUN_RATE_S[model])
     check_budget(key["duration"], duration,
                  f"a sweep of {n_cases} cases x {duration:g} s ({model} model, {n_workers} "
                  "workers)", nbytes=n_workers * (WORKER_BYTES + in_flight * per_case),
                  seconds=(0 if scheduler else POOL_START_S) + n_cases * duration * rate / n_workers)
     check_table_cost(cfg.replace(numerics={"speeds": [float(v) for v in grid["speeds"]]}))
-    return grid["z0_mm"], grid["speeds"], grid["mmfs"], duration
+    return grid["z0_mm"], grid["speeds"], grid["mmfs"], duration, engine
 
 
 def _write_atomic(path: Path, text: str) -> None:
@@ -337,7 +358,7 @@ def _tables(cfg: Config, v: float, mmf: float) -> xr.Dataset:
 
 
 def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
-            keep_series: bool) -> tuple[dict, xr.Dataset | None]:
+            keep_series: bool, engine: str = "drake") -> tuple[dict, xr.Dataset | None]:
     """Run one case in a worker: (sweep fields, time series or None). Never raises: an
     exception becomes status ``"error"`` with its type, text and the line that raised it.
 
@@ -355,7 +376,7 @@ def run_one(case_fn, cfg: Config, model: str, case: Case, duration: float,
 
             tables = _tables(cfg, case.v, case.mmf) if model == "table" else None
             res = simulate(cfg, model, case.v, case.mmf, case.z0_mm, duration, DOF,
-                           tables=tables)
+                           tables=tables, engine=engine)
             summary = run_summary(res)
             series = res.dataset if keep_series else None
         out = _flat(summary)
@@ -396,12 +417,13 @@ def run_batch(cfg: Config, cases: tuple, duration: float,
 
 
 def run_task(case_fn, cfg: Config, model: str, cases: tuple, duration: float,
-             keep_series: bool) -> list[tuple[dict, xr.Dataset | None]]:
-    """One worker task: a single case of ``case_fn`` or ``keep_series`` (:func:`run_one`), or a
-    batch of any size (:func:`run_batch`: even a lone case goes through the batch, so a case's
-    result never depends on how the missing cases of a resumed sweep were split)."""
-    if case_fn is not None or keep_series:
-        return [run_one(case_fn, cfg, model, c, duration, keep_series) for c in cases]
+             keep_series: bool, engine: str = "drake") -> list[tuple[dict, xr.Dataset | None]]:
+    """One worker task: cases one by one (:func:`run_one`: ``case_fn``, ``keep_series`` or the
+    compiled engine), or a Drake batch of any size (:func:`run_batch`: even a lone case goes
+    through the batch, so a case's result never depends on how the missing cases of a resumed
+    sweep were split)."""
+    if case_fn is not None or keep_series or engine == "compiled":
+        return [run_one(case_fn, cfg, model, c, duration, keep_series, engine) for c in cases]
     return run_batch(cfg, cases, duration, model)
 
 
@@ -545,7 +567,8 @@ def _run_dask(make_tasks, args, scheduler):
 def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 51.0),
               speeds=None, mmfs=None, duration: float | None = None, workers: int | None = None,
               scheduler: str | None = None, keep_series: bool = False, case_fn=None,
-              progress: bool = True, names: dict | None = None) -> xr.Dataset:
+              progress: bool = True, names: dict | None = None,
+              engine: str | None = None) -> xr.Dataset:
     """Run (or resume) the sweep into ``out_dir``; return the results Dataset.
 
     Parameters
@@ -559,10 +582,8 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
         default ``cfg.numerics.mmfs_kat``).
     duration : float, optional
         Simulated time per case, s (default ``cfg.numerics.duration``).
-    workers : int, optional
-        Local worker processes (default: all cores). Ignored with ``scheduler``.
-    scheduler : str, optional
-        Address of a running ``dask.distributed`` scheduler.
+    workers, scheduler : int, optional; str, optional
+        Local worker processes (default: all cores), or a ``dask.distributed`` scheduler's address.
     keep_series : bool
         Also write each case's time series to ``out_dir/series/<key>.nc``.
     case_fn : callable, optional
@@ -572,6 +593,8 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
         Log line and tqdm progress bar (ETA) on stderr.
     names : dict, optional
         Names to show in input errors, per parameter (the CLI's options).
+    engine : {"compiled", "drake"}, optional
+        Default :func:`default_engine`; the results' attribute ``engine`` says which ran.
 
     Every input, the output folder, the scheduler address and the estimated cost are checked
     (:func:`check_sweep`) before any work: a bad one raises ConfigError.
@@ -584,10 +607,11 @@ def run_sweep(cfg: Config, out_dir, model: str = "table", z0_mm=np.arange(30.0, 
         ``z0_theory`` (v, mmf), m. Also written to ``sweep.nc``, ``sweep.mat``
         (:mod:`maglev_drake.studies.matlab`) and ``sweep.csv``.
     """
-    z0_mm, speeds, mmfs, duration = check_sweep(cfg, out_dir, model, z0_mm, speeds, mmfs,
-                                                duration, workers, scheduler, keep_series,
-                                                case_fn, names)
-    sw = _start(cfg, Path(out_dir), model, duration, keep_series, (z0_mm, speeds, mmfs))
+    z0_mm, speeds, mmfs, duration, engine = check_sweep(
+        cfg, out_dir, model, z0_mm, speeds, mmfs, duration, workers, scheduler, keep_series,
+        case_fn, names, engine)
+    sw = _start(cfg, Path(out_dir), model, duration, keep_series, (z0_mm, speeds, mmfs),
+                engine)
     records = _finished(sw)
     todo = [c for c in sw.keys if c not in records]
     n_reused = len(records)
@@ -614,10 +638,11 @@ class _Sweep:
     keep_series: bool
     digest: str
     keys: dict
+    engine: str = "drake"
 
 
 def _start(cfg: Config, out: Path, model: str, duration: float, keep_series: bool,
-           grid) -> _Sweep:
+           grid, engine: str = "drake") -> _Sweep:
     """The sweep's folders, its force tables and every case of the grid ``(z0, v, mmf)``."""
     from maglev_drake.em.force_tables import ensure_tables
 
@@ -628,8 +653,8 @@ def _start(cfg: Config, out: Path, model: str, duration: float, keep_series: boo
     ensure_tables(cfg, speeds)
     digest = cfg.digest()
     cases = [Case(float(z), float(v), float(m)) for z in z0_mm for v in speeds for m in mmfs]
-    keys = {c: case_key(digest, model, duration, c) for c in cases}
-    return _Sweep(cfg, out, model, duration, keep_series, digest, keys)
+    keys = {c: case_key(digest, model, duration, c, engine) for c in cases}
+    return _Sweep(cfg, out, model, duration, keep_series, digest, keys, engine)
 
 
 def _finished(sw: _Sweep) -> dict:
@@ -655,7 +680,7 @@ def _run_cases(sw: _Sweep, todo: list, records: dict, how: tuple, theory):
     case_fn, scheduler, workers, progress = how
 
     def args(task):
-        return case_fn, sw.cfg, sw.model, task, sw.duration, sw.keep_series
+        return case_fn, sw.cfg, sw.model, task, sw.duration, sw.keep_series, sw.engine
 
     z0_theory = None
     batched = case_fn is None and not sw.keep_series
@@ -694,7 +719,8 @@ def _results(sw: _Sweep, records: dict, grid, z0_theory, n_reused: int,
     ds = _assemble(records, z0_mm, speeds, mmfs)
     ds["z0_theory"] = z0_theory.assign_coords(v=speeds, mmf=mmfs)
     n_ok = int((ds.status.values.ravel() == "ok").sum())
-    ds.attrs.update(model=sw.model, config_digest=sw.digest, duration_s=sw.duration, dof=DOF,
+    ds.attrs.update(model=sw.model, engine=sw.engine, config_digest=sw.digest,
+                    duration_s=sw.duration, dof=DOF,
                     maglev_drake_version=__version__, cases=len(sw.keys), cases_ok=n_ok,
                     cases_failed=len(sw.keys) - n_ok, cases_reused=n_reused,
                     cases_computed=n_computed)
