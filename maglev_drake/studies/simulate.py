@@ -199,7 +199,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     accuracy : float, optional
         Drake integrator accuracy (default: the model's measured entry in :data:`INTEGRATOR`).
     progress : bool
-        Show a tqdm bar of simulated time.
+        A tqdm bar of simulated time.
     tables : xarray.Dataset, optional
         Force tables replacing ``table_for(cfg, v, mmf_kat)`` (table and mean models).
     pitch0_mrad : float
@@ -216,9 +216,7 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     profile : maglev_drake.speed_profile.SpeedProfile, optional
         Prescribed speed v(t) (coupled model, dof=3 only; :mod:`maglev_drake.studies.whole_run`).
     lateral0 : (y0 m, roll0 rad, yaw0 rad)
-        Initial lateral offsets (coupled model, dof=6: both walls,
-        :mod:`maglev_drake.studies.lateral_simulate`, whose record adds y, roll, yaw and the
-        guide-wheel loads).
+        Initial lateral offsets (coupled, dof=6: both walls; the record adds y, roll, yaw).
     lateral_offsets : array (2, n_coils), optional
         Lateral ground-coil offsets towards the SCMs (m), left and right wall (coupled, dof=6).
     engine : {"drake", "compiled"}
