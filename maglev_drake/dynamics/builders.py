@@ -11,7 +11,6 @@ from pydrake.systems.primitives import Adder
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.mean_levitation import MeanForceCurves
-from maglev_drake.dynamics.systems.mean_force_system import MeanForceSystem
 from maglev_drake.dynamics.vehicle import N_V, VehicleHandles, add_vehicle
 
 
@@ -68,6 +67,9 @@ class MeanForceHandles:
 
 def build_mean_force_diagram(cfg: Config, curves: MeanForceCurves, dof: int = 3):
     """Car body + :class:`MeanForceSystem` springs; return ``(diagram, MeanForceHandles)``."""
+    # imported here: defining its AutoDiff template walks the import stack (~1 s from deep)
+    from maglev_drake.dynamics.systems.mean_force_system import MeanForceSystem
+
     force = MeanForceSystem(cfg.vehicle, curves, dof)
     diagram, plant, vehicle = _vehicle_with_force(cfg, dof, force, "mean_force", ["scm_forces"])
     return diagram, MeanForceHandles(dof=dof, plant=plant, vehicle=vehicle, force=force)
