@@ -134,6 +134,7 @@ def _summary(coupled) -> dict:
     sigma = coupled.z_growth_per_s.values.ravel()
     n_5s = int(np.isfinite(coupled.z_amp_5s.values).sum())
     summary = {
+        "engine": str(coupled.attrs.get("engine", "drake")),
         "cases": int(status.size), "ok_10s": int((status == "ok").sum()), "ran_5s": n_5s,
         "ended": {k: int((status == k).sum()) for k in np.unique(status) if k != "ok"},
         "growth_per_s": {"min": _f(np.nanmin(sigma)), "median": _f(np.nanmedian(sigma)),
@@ -156,7 +157,8 @@ def _f(x):
 def _section(summary, judged, figs, duration) -> list[str]:
     g = summary["growth_per_s"]
     lines = ["", "## §5.2 re-judged with the coupled model (the table sweep's cases)", "",
-             f"{summary['cases']} cases: {summary['ok_10s']} ran the full {duration:g} s, "
+             f"{summary['cases']} cases ({summary['engine']} engine, docs/guide/engines.md): "
+             f"{summary['ok_10s']} ran the full {duration:g} s, "
              f"{summary['ran_5s']} ran at least 5 s; ended early: "
              + (", ".join(f"{k} {n}" for k, n in summary["ended"].items()) or "none") + "; "
              f"landed on the wheels (▼ in the figures, a result: the growing beat reached them): "

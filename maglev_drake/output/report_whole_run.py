@@ -100,7 +100,8 @@ def section_lines(run: dict, bif: dict | None) -> list[str]:
     b = run.get("energy_balance") or {}
     ev = (lambda e: "none" if not e else f"t = {e['t_s']:.2f} s at {e['v_mps']:.2f} m/s")
     lines = ["", "## The whole run on the test line", "",
-             f"Coupled model, {run['mmf_kat']:g} kAt, speed profile `{run['profile']}` "
+             f"Coupled model (Drake engine), {run['mmf_kat']:g} kAt, speed profile "
+             f"`{run['profile']}` "
              f"(s:m/s), from rest on the landing wheels: lift-off {ev(lo)}, landing {ev(la)}; "
              f"{w['touchdowns']} touchdowns after the start, {w['time_on_wheels_s']:.2f} s on "
              f"the wheels, peak wheel load {w['peak_wheel_force_n'] / 1e3:.1f} kN.",
