@@ -186,9 +186,6 @@ RULES: tuple[Rule, ...] = (
     Rule(TIME, "damping", lambda f: f["body"] == "suspended" and f["damping"],
          "skyhook dampers act on the rigid body's SCMs; the suspended vehicle "
          "(suspension.enabled) has its own, suspension.c_z"),
-    Rule(TIME, "dof", lambda f: f["body"] == "suspended" and f["dof"] == 6,
-         "must be 3 for the suspended vehicle (suspension.enabled): bogies on the 6-DOF "
-         "two-wall model are not built"),
     # the coil line's scenario
     Rule(TIME, "quench", lambda f: f["quench"] and f["force"] != "coupled",
          "needs --model coupled (SCM currents as input)"),

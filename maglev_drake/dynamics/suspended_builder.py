@@ -22,6 +22,17 @@ pose are the steady currents of this one (v > 0; idle coils at rest). Assumption
 trim this is the suspended trim up to the body's own statics (exact for the level body).
 No bump stops: the springs' travel is not limited (``suspension.stroke`` is a design
 constraint of :mod:`maglev_drake.studies.design`, not a contact).
+
+6 DOF with both walls (:func:`build_suspended_two_wall_diagram`): the plant of
+:mod:`maglev_drake.dynamics.suspended_plant_6dof`, the two-wall coil system
+(:class:`TwoSideCoilCurrentSystem` with the bogies' ``kinematics``: the SCMs at their bogie
+poses, J^T F on the bogie frames), coil offsets (vertical, lateral) and the cut line, and the guide
+wheels (``guide_wheels.enabled``) as the rigid two-wall model has them: a
+:class:`~maglev_drake.dynamics.systems.guide_wheel_system.GuideWheelSystem` on the car body's 12
+states, its generalized force padded with zeros for the bogies' joints (exact: the wheels load
+the body only). As the rigid two-wall model: no landing wheels, no drive, no quench. Start: the
+body at (z0, pitch0) with the lateral offsets (y0, roll0, yaw0), sliders at s_b = 0, the
+centred rigid vehicle's steady mesh currents at (z0, pitch0).
 """
 
 from __future__ import annotations
@@ -36,6 +47,8 @@ from maglev_drake.config import Config
 from maglev_drake.dynamics.builders import (CoupledHandles, MeanForceHandles, _vehicle_with_force,
                                            propulsion_source)
 from maglev_drake.dynamics.suspended_plant import SuspendedKinematics, add_suspended_vehicle
+from maglev_drake.dynamics.suspended_plant_6dof import (SuspendedKinematics6,
+                                                        add_suspended_vehicle_6dof)
 from maglev_drake.dynamics.systems.bogie_wheel_system import BogieWheelSystem
 from maglev_drake.dynamics.systems.mean_force_system import SuspendedMeanForceSystem
 
@@ -137,3 +150,81 @@ def build_suspended_mean_diagram(cfg: Config, curves):
                                                   diagram_name="mean_suspended",
                                                   add_plant=_plant_adder(kin))
     return diagram, MeanForceHandles(dof=3, plant=plant, vehicle=vehicle, force=force)
+
+
+@dataclass(frozen=True)
+class SuspendedTwoWallHandles:
+    """Subsystems of :func:`build_suspended_two_wall_diagram`: ``vehicle`` the
+    :class:`~maglev_drake.dynamics.suspended_plant.SuspendedHandles`, ``kinematics`` the
+    bound :class:`SuspendedKinematics6`, ``wheels`` the guide wheels' subsystem or None."""
+
+    v: float
+    plant: object
+    vehicle: object
+    coils: object
+    kinematics: SuspendedKinematics6
+    wheels: object = None
+    dof: int = 6
+
+    def initialize(self, diagram_context, z0, pitch0=0.0, y0=0.0, roll0=0.0, yaw0=0.0,
+                   start="steady"):
+        """Body at (z0, pitch0) and (y0 m, roll0, yaw0 rad, paper axes) moving at ``v``,
+        sliders at the springs' static deflection; mesh currents ``"steady"`` (the centred
+        rigid vehicle's at (z0, pitch0)) or ``"zero"``."""
+        if start not in ("steady", "zero"):
+            raise ValueError(f"start must be 'steady' or 'zero', got {start!r}")
+        state = self.kinematics.plant_state(z0, pitch0, (y0, roll0, yaw0), x_dot=self.v)
+        self.plant.SetPositionsAndVelocities(
+            self.plant.GetMyMutableContextFromRoot(diagram_context), state)
+        ctx = self.coils.GetMyMutableContextFromRoot(diagram_context)
+        if start == "steady":
+            self.coils.set_steady_currents(ctx, z0, self.v, pitch0)
+        else:
+            ctx.get_mutable_continuous_state_vector().SetZero()
+
+
+def body_guide_wheels(cfg: Config, kin: SuspendedKinematics6):
+    """The guide wheels on the car body of the suspended plant (module docstring), as one
+    subsystem: input ``vehicle_state`` (n_state), outputs ``generalized_force`` (n_v) and
+    ``wheel_loads``."""
+    from maglev_drake.dynamics.systems.guide_wheel_system import GuideWheelSystem
+
+    builder = DiagramBuilder()
+    select = builder.AddSystem(MatrixGain(kin.selector()))
+    wheels = builder.AddSystem(GuideWheelSystem(cfg))
+    pad = builder.AddSystem(MatrixGain(np.eye(kin.n_v, 6)))
+    builder.Connect(select.get_output_port(0), wheels.GetInputPort("vehicle_state"))
+    builder.Connect(wheels.GetOutputPort("generalized_force"), pad.get_input_port(0))
+    builder.ExportInput(select.get_input_port(0), "vehicle_state")
+    builder.ExportOutput(pad.get_output_port(0), "generalized_force")
+    builder.ExportOutput(wheels.GetOutputPort("wheel_loads"), "wheel_loads")
+    return builder.Build()
+
+
+def build_suspended_two_wall_diagram(cfg: Config, v: float, mmf_kat: float, motional=None,
+                                     coil_offsets=None, lateral_offsets=None, n_coils=None):
+    """The 6-DOF suspended vehicle between both walls (module docstring); return ``(diagram,
+    SuspendedTwoWallHandles)``; exported outputs those of
+    :func:`maglev_drake.dynamics.two_side_builder.build_two_side_diagram`."""
+    from maglev_drake.dynamics.systems.two_side_coil_current_system import TwoSideCoilCurrentSystem
+    from maglev_drake.dynamics.two_side_builder import OUTPUTS
+
+    kin = SuspendedKinematics6(cfg)
+    coils = TwoSideCoilCurrentSystem(cfg, mmf_kat, motional, coil_offsets=coil_offsets,
+                                     lateral_offsets=lateral_offsets, n_coils=n_coils,
+                                     kinematics=kin)
+    wheels, extra = None, ()
+    if cfg.guide_wheels.enabled:
+        wheels = body_guide_wheels(cfg, kin)
+        extra = ((wheels, "guide_wheels", {"wheel_loads": "wheel_loads"}),)
+
+    def add_plant(builder, cfg_, dof_):
+        plant, handles = add_suspended_vehicle_6dof(builder, cfg_)
+        kin.bind(plant, handles)
+        return plant, handles
+
+    diagram, plant, vehicle = _vehicle_with_force(
+        cfg, 6, coils, "two_side_coils", OUTPUTS, diagram_name="coupled_suspended_two_side",
+        extra=extra, add_plant=add_plant)
+    return diagram, SuspendedTwoWallHandles(v=float(v), plant=plant, vehicle=vehicle,
+                                            coils=coils, kinematics=kin, wheels=wheels)

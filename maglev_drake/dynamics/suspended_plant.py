@@ -72,11 +72,22 @@ def add_suspended_vehicle(builder, cfg: Config):
         sv.m_body, paper_to_drake([sv.x_c, 0.0, sv.c_body]),
         RotationalInertia(sv.j_body, sv.j_body, sv.j_body))
     body, joints = _add_planar_body(plant, body_inertia, inst)
+    bogies, zj, pj = add_bogies(plant, body, sv, RotationalInertia(sv.j_b, sv.j_b, sv.j_b), inst)
+    plant.Finalize()
+    assert [j.position_start() for j in joints] == [0, 1, 2]
+    return plant, SuspendedHandles(3, body, joints, bogies, zj, pj)
+
+
+def add_bogies(plant, body, sv: SuspendedVehicle, inertia, inst):
+    """Per bogie b of ``sv``: a FixedOffsetFrame on ``body`` at body point (X_b, 0, 0), the
+    PrismaticJoint along the body's z (damping c, ``PrismaticSpring`` k at -d0_b), with
+    ``pitch_free`` a RevoluteJoint about y (``RevoluteSpring`` k_pitch when > 0), the bogie
+    body (mass m_b, central rotational inertia ``inertia``, Drake axes). Returns (bogies,
+    prismatic joints, pitch joints or None) as tuples."""
     bogies, zj, pj = [], [], []
     for b, xb in enumerate(sv.xb):
-        inertia = SpatialInertia.MakeFromCentralInertia(
-            sv.m_b, [0.0, 0.0, 0.0], RotationalInertia(sv.j_b, sv.j_b, sv.j_b))
-        bogie = plant.AddRigidBody(f"bogie_{b + 1}", inst, inertia)
+        bogie = plant.AddRigidBody(f"bogie_{b + 1}", inst, SpatialInertia.MakeFromCentralInertia(
+            sv.m_b, [0.0, 0.0, 0.0], inertia))
         attach = plant.AddFrame(FixedOffsetFrame(f"bogie_{b + 1}_attach", body.body_frame(),
                                                  RigidTransform([float(xb), 0.0, 0.0])))
         child = bogie
@@ -94,9 +105,7 @@ def add_suspended_vehicle(builder, cfg: Config):
         bogies.append(bogie)
         zj.append(jz)
         pj.append(jp)
-    plant.Finalize()
-    assert [j.position_start() for j in joints] == [0, 1, 2]
-    return plant, SuspendedHandles(3, body, joints, tuple(bogies), tuple(zj), tuple(pj))
+    return tuple(bogies), tuple(zj), tuple(pj)
 
 
 class SuspendedKinematics:

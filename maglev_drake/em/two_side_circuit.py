@@ -253,9 +253,17 @@ def evaluate(model: TwoSideModel, i_ka, pose, twist, scm_inputs=None) -> TwoSide
     ``i_ka``: mesh currents (kA), [a_L (n_coils), a_R (n_coils)(, g (n_coils))]; ``pose``,
     ``twist``: :func:`scm_kinematics`; ``scm_inputs`` (2n: kAt, kAt/s, the same on both sides;
     default ``model.scm_inputs``)."""
+    pos, vel, arms = scm_kinematics(model.points, pose, twist)
+    return evaluate_points(model, i_ka, pos, vel, scm_inputs)._replace(arms=arms)
+
+
+def evaluate_points(model: TwoSideModel, i_ka, pos, vel, scm_inputs=None) -> TwoSideEvaluation:
+    """:func:`evaluate` for SCMs at world positions ``pos`` moving at ``vel`` ((2, n, 3), paper
+    axes, left then right: the SCMs of a suspended vehicle's bogies); ``arms`` are ``pos``
+    (about the world origin)."""
     u = model.scm_inputs if scm_inputs is None else np.asarray(scm_inputs, float)
     n, nc, mesh = model.n_scm, model.line.n_coils, model.mesh
-    pos, vel, arms = scm_kinematics(model.points, pose, twist)
+    pos, vel = np.asarray(pos, float), np.asarray(vel, float)
     sgn = SIDE_SIGN[:, None]
     wall = model.par.gap + model.points[1, 0, 1]                     # |y| of the walls
     gaps = wall + sgn * pos[..., 1]                                  # (2, n)
@@ -289,7 +297,7 @@ def evaluate(model: TwoSideModel, i_ka, pose, twist, scm_inputs=None) -> TwoSide
     decay = np.concatenate([np.full(2 * nc, mesh.R8 / mesh.L8),
                             np.full(nc if mesh.cross_connected else 0, mesh.Rg / mesh.Lg)])
     rate -= decay * i_ka
-    return TwoSideEvaluation(forces, gaps, pos[..., 2], rate, p_scm, arms)
+    return TwoSideEvaluation(forces, gaps, pos[..., 2], rate, p_scm, pos)
 
 
 def _coupling(model: TwoSideModel, dx, gap, z):
@@ -342,10 +350,31 @@ def evaluate_compiled(model: TwoSideModel, kd: TwoSideKernelData, i_ka, pose, tw
     pose, twist = np.asarray(pose, float), np.asarray(twist, float)
     p = evaluate_fast(kd.terms, kd.geo, kd.points, kd.offsets, kd.lateral,
                       np.asarray(i_ka, float), pose, twist, u, rate, forces, arms)
-    pos = arms.reshape(2, n, 3) + pose[:3]
+    return _evaluation(model, forces, arms.reshape(2, n, 3) + pose[:3], rate, p,
+                       arms.reshape(2, n, 3))
+
+
+def evaluate_points_compiled(model: TwoSideModel, kd: TwoSideKernelData, i_ka, pos, vel,
+                             scm_inputs=None) -> TwoSideEvaluation:
+    """:func:`evaluate_points` through
+    :func:`maglev_drake.em.two_side_kernel.evaluate_points_fast`."""
+    from maglev_drake.em.two_side_kernel import evaluate_points_fast
+
+    u = model.scm_inputs if scm_inputs is None else np.asarray(scm_inputs, float)
+    n = model.n_scm
+    rate, forces = np.empty(model.n_state), np.empty((2 * n, 3))
+    pos = np.ascontiguousarray(pos, float).reshape(2, n, 3)
+    p = evaluate_points_fast(kd.terms, kd.geo, kd.offsets, kd.lateral, np.asarray(i_ka, float),
+                             pos.reshape(2 * n, 3),
+                             np.ascontiguousarray(vel, float).reshape(2 * n, 3), u, rate, forces)
+    return _evaluation(model, forces, pos, rate, p, pos)
+
+
+def _evaluation(model, forces, pos, rate, p_scm, arms) -> TwoSideEvaluation:
+    """The :class:`TwoSideEvaluation` of a compiled evaluation (gaps and heights from ``pos``)."""
     wall = model.par.gap + model.points[1, 0, 1]
-    return TwoSideEvaluation(forces.reshape(2, n, 3), wall + SIDE_SIGN[:, None] * pos[..., 1],
-                             pos[..., 2], rate, p, arms.reshape(2, n, 3))
+    return TwoSideEvaluation(forces.reshape(pos.shape), wall + SIDE_SIGN[:, None] * pos[..., 1],
+                             pos[..., 2], rate, p_scm, arms)
 
 
 def kernel_args(model: TwoSideModel) -> TwoSideKernelData:

@@ -130,11 +130,33 @@ def _slots(terms, geo, offsets, lateral, side, scm, i_ka, rate, c, out, p_scm):
 def evaluate_fast(terms, geo, points, offsets, lateral, i_ka, pose, twist, u, rate, forces,
                   arms):
     """One evaluation into ``rate`` (kA/s), ``forces`` (2n, 3: F_x, F_y, F_z paper) and
-    ``arms`` (2n, 3); returns P_scm (W). ``geo``: :func:`pack`; ``offsets``, ``lateral``:
-    (2, n_coils) or (0, 0) arrays."""
-    nc, wall, R8, L8, Rg, Lg, mot = int(geo[3]), geo[5], geo[8], geo[6], geo[9], geo[7], geo[10]
+    ``arms`` (2n, 3: R r_k); returns P_scm (W). ``geo``: :func:`pack`; ``offsets``, ``lateral``:
+    (2, n_coils) or (0, 0) arrays. The SCMs at body ``points`` of the rigid body at ``pose``
+    moving with ``twist``: their world positions p + R r_k and velocities v + w x R r_k into
+    :func:`evaluate_points_fast`."""
     n = points.shape[1]
     R = _rotation(pose)
+    pos, vel = np.empty((2 * n, 3)), np.empty((2 * n, 3))
+    for side in range(2):
+        for k in range(n):
+            row = side * n + k
+            rr = R @ points[side, k]
+            arms[row, 0], arms[row, 1], arms[row, 2] = rr[0], rr[1], rr[2]
+            pos[row, 0], pos[row, 1], pos[row, 2] = pose[0] + rr[0], pose[1] + rr[1], \
+                pose[2] + rr[2]
+            vel[row, 0] = twist[0] + twist[4] * rr[2] - twist[5] * rr[1]
+            vel[row, 1] = twist[1] + twist[5] * rr[0] - twist[3] * rr[2]
+            vel[row, 2] = twist[2] + twist[3] * rr[1] - twist[4] * rr[0]
+    return evaluate_points_fast(terms, geo, offsets, lateral, i_ka, pos, vel, u, rate, forces)
+
+
+@njit(cache=True)
+def evaluate_points_fast(terms, geo, offsets, lateral, i_ka, pos, vel, u, rate, forces):
+    """One evaluation for SCMs at world positions ``pos`` moving at ``vel`` (2n, 3, paper
+    axes, left 1..n then right: SCMs on bogies, or :func:`evaluate_fast`'s rigid body) into
+    ``rate`` and ``forces``; returns P_scm (W)."""
+    nc, wall, R8, L8, Rg, Lg, mot = int(geo[3]), geo[5], geo[8], geo[6], geo[9], geo[7], geo[10]
+    n = pos.shape[0] // 2
     for j in range(rate.size):
         rate[j] = -i_ka[j] * (R8 / L8 if j < 2 * nc else Rg / Lg)
     c = np.empty((2, 4))
@@ -144,13 +166,11 @@ def evaluate_fast(terms, geo, points, offsets, lateral, i_ka, pose, twist, u, ra
         sgn = 1.0 if side == 0 else -1.0
         for k in range(n):
             row = side * n + k
-            rr = R @ points[side, k]
-            arms[row, 0], arms[row, 1], arms[row, 2] = rr[0], rr[1], rr[2]
-            scm[0], scm[2] = pose[0] + rr[0], pose[2] + rr[2]
-            scm[1] = wall + sgn * (pose[1] + rr[1])                            # gap
-            scm[3] = twist[0] + twist[4] * rr[2] - twist[5] * rr[1]           # x_dot
-            scm[4] = mot * sgn * (twist[1] + twist[5] * rr[0] - twist[3] * rr[2])  # n_dot
-            scm[5] = mot * (twist[2] + twist[3] * rr[1] - twist[4] * rr[0])   # z_dot
+            scm[0], scm[2] = pos[row, 0], pos[row, 2]
+            scm[1] = wall + sgn * pos[row, 1]                       # gap
+            scm[3] = vel[row, 0]                                    # x_dot
+            scm[4] = mot * sgn * vel[row, 1]                        # n_dot
+            scm[5] = mot * vel[row, 2]                              # z_dot
             scm[6], scm[7] = u[k] * KA, u[n + k] * KA
             p_scm = _slots(terms, geo, offsets, lateral, side, scm, i_ka, rate, c, out, p_scm)
             fs = scm[6] * KA

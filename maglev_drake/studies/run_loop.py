@@ -6,8 +6,8 @@ same four steps:
 
 1. :func:`build`: the Drake diagram of a :class:`~maglev_drake.vehicle_model.VehicleModel` as a
    :class:`Model` (the one dispatch point "which diagram for this vehicle": table, mean,
-   coupled one-wall 3-DOF, coupled two-wall 6-DOF); the coupled model's coil line is cut after
-   the coils a run of the given duration can reach.
+   coupled one-wall 3-DOF, coupled two-wall 6-DOF, each coupled one rigid or on bogies); the
+   coupled model's coil line is cut after the coils a run of the given duration can reach.
 2. :func:`run`: Drake's Simulator from an initial state, every accepted step logged by a
    monitor (:class:`StepLog`: time, the diagram's continuous state and its time derivative, so
    logging never shortens a step), stopped when a ``limit`` of the logged state holds (an SCM
@@ -54,6 +54,7 @@ from maglev_drake.dynamics.vehicle import (N_STATE, paper_kinematics, scm_height
                                            set_initial_state)
 from maglev_drake.studies.step_log import hermite_step
 from maglev_drake.studies.suspended_run import build_model as suspended_model
+from maglev_drake.studies.suspended_run import build_two_wall_model as suspended_two_wall_model
 from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.vehicle_model import VehicleModel
 
@@ -179,12 +180,17 @@ def build_mean(vehicle: VehicleModel, ds) -> Model:
 
 def build_two_wall(vehicle: VehicleModel, mmf_kat: float, duration, lateral0) -> Model:
     """The 6-DOF coupled diagram with both walls (:mod:`maglev_drake.dynamics.two_side_builder`),
-    its record :func:`two_wall_recorder`."""
+    its record :func:`two_wall_recorder`; the suspended vehicle's on its bogies
+    (:func:`maglev_drake.studies.suspended_run.build_two_wall_model`)."""
     from maglev_drake.em.coupled_model import coils_reached
     from maglev_drake.dynamics.two_side_builder import build_two_side_diagram
 
     cfg, v = vehicle.cfg, vehicle.v
     n_coils = None if duration is None else coils_reached(cfg, v, duration)
+    if vehicle.suspended:   # bogies under the body (studies/suspended_run.py)
+        return suspended_two_wall_model(cfg, v, mmf_kat, vehicle.offsets,
+                                        vehicle.lateral_offsets, n_coils, lateral0, Model,
+                                        _paper_accelerations)
     diagram, handles = build_two_side_diagram(cfg, v, mmf_kat, coil_offsets=vehicle.offsets,
                                               lateral_offsets=vehicle.lateral_offsets,
                                               n_coils=n_coils)

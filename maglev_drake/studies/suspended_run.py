@@ -25,6 +25,15 @@ origin), ``z_ddot``, ``pitch_ddot``, ``fz_scm``, ``drag``, ``joule_power``,
 per landing wheel (dim ``wheel``) ``landing_wheel_load`` (N, one side, upward), and for the
 energy balance ``kinetic_energy`` (J, body and bogies, the plant's), ``potential_energy`` (J,
 gravity) and ``spring_energy`` (J) = sum_b 1/2 k (s_b + d0_b)^2 + 1/2 k_pitch psi_b^2.
+
+6 DOF between both walls (:func:`build_two_wall_model`, the diagram
+:func:`~maglev_drake.dynamics.suspended_builder.build_suspended_two_wall_diagram`): the same
+record (:class:`SuspendedRecorder6`) from the car body's floating joint (``z``, ``pitch`` and
+their accelerations by the run loop's ``accelerations`` of the body's 12 states), the bogies'
+variables as above (``bogie_z`` from the bogie frames), and as the rigid two-wall record ``y``
+(m, to the right), ``roll``, ``yaw`` (rad), ``fy_total`` (N) and the guide wheels'
+``wheel_load_i`` (N, paper y); no landing wheels (touchdown stops the run, as the rigid 6-DOF
+model), no drive.
 """
 
 from __future__ import annotations
@@ -36,8 +45,10 @@ from scipy.interpolate import CubicHermiteSpline
 from maglev_drake.config import Config
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.landing_wheels import rolling_force, wheel_power
-from maglev_drake.dynamics.suspended_builder import build_suspended_coupled_diagram
+from maglev_drake.dynamics.suspended_builder import (build_suspended_coupled_diagram,
+                                                     build_suspended_two_wall_diagram)
 from maglev_drake.dynamics.suspended_plant import SuspendedKinematics
+from maglev_drake.dynamics.vehicle import paper_kinematics
 
 
 def build_model(cfg: Config, v, mmf_kat, source, coil_offsets, n_coils, x_first, profile,
@@ -52,6 +63,24 @@ def build_model(cfg: Config, v, mmf_kat, source, coil_offsets, n_coils, x_first,
     return model_cls(diagram, h.plant, initialize=h.initialize, wheels=True,
                      dataset=SuspendedRecorder(cfg, diagram, h, profile),
                      heights=lambda state: np.tile(kin.scm_motion(state)[1], 2))
+
+
+def build_two_wall_model(cfg: Config, v, mmf_kat, coil_offsets, lateral_offsets, n_coils,
+                         lateral0, model_cls, accelerations):
+    """The run loop's model of the 6-DOF suspended vehicle between both walls (module
+    docstring); ``lateral0`` = (y0 m, roll0, yaw0 rad); ``accelerations(body states, their
+    time derivatives) -> (z_ddot, pitch_ddot)`` (paper axes, the run loop's)."""
+    diagram, h = build_suspended_two_wall_diagram(cfg, v, mmf_kat, coil_offsets=coil_offsets,
+                                                  lateral_offsets=lateral_offsets,
+                                                  n_coils=n_coils)
+    kin = h.kinematics
+
+    def initialize(context, z0, pitch0):
+        h.initialize(context, z0, pitch0, *lateral0)
+
+    return model_cls(diagram, h.plant, initialize=initialize,
+                     dataset=SuspendedRecorder6(cfg, diagram, h, accelerations),
+                     heights=lambda state: kin.motion(state).pos[..., 2].ravel())
 
 
 def state_index(diagram, system) -> np.ndarray:
@@ -115,18 +144,21 @@ class SuspendedRecorder:
         return {k: np.asarray(v) for k, v in out.items()}
 
     # -- record ------------------------------------------------------------------------
+    def _pose(self, ps, xdot):
+        """Body (z, pitch, z_ddot, pitch_ddot), paper axes, of the planar plant's states."""
+        vdot = xdot[:, self.kin.nq:]
+        return (z_paper(ps[:, 1]), pitch_paper(ps[:, 2]), z_paper(vdot[:, 1]),
+                pitch_paper(vdot[:, 2]))
+
     def _body(self, t, ps, ev) -> xr.Dataset:
-        nq = self.kin.nq
-        vdot = ev["xdot"][:, nq:]
         f = ev["scm_forces"]
         spring = self._spring_energy(ps)
-        n_w = ev["wheel_loads"].shape[1] // 2
+        z, pitch, z_ddot, pitch_ddot = self._pose(ps, ev["xdot"])
         ds = xr.Dataset(
-            {"z": ("time", z_paper(ps[:, 1]), {"units": "m", "long_name": "body height, down +"}),
-             "pitch": ("time", pitch_paper(ps[:, 2]),
-                       {"units": "rad", "long_name": "pitch, nose up +"}),
-             "z_ddot": ("time", z_paper(vdot[:, 1]), {"units": "m/s^2"}),
-             "pitch_ddot": ("time", pitch_paper(vdot[:, 2]), {"units": "rad/s^2"}),
+            {"z": ("time", z, {"units": "m", "long_name": "body height, down +"}),
+             "pitch": ("time", pitch, {"units": "rad", "long_name": "pitch, nose up +"}),
+             "z_ddot": ("time", z_ddot, {"units": "m/s^2"}),
+             "pitch_ddot": ("time", pitch_ddot, {"units": "rad/s^2"}),
              "fz_scm": (("time", "scm"), f, {"units": "N", "long_name":
                                              "SCM vertical force, paper sign (levitation < 0)"}),
              "drag": ("time", ev["drag"][:, 0], {"units": "N"}),
@@ -135,14 +167,11 @@ class SuspendedRecorder:
              "kinetic_energy": ("time", ev["ke"], {"units": "J", "long_name": "body and bogies"}),
              "potential_energy": ("time", ev["pe"] - spring,
                                   {"units": "J", "long_name": "gravity"}),
-             "spring_energy": ("time", spring, {"units": "J"}),
-             "landing_wheel_load": (("time", "wheel"), ev["wheel_loads"][:, :n_w],
-                                    {"units": "N", "long_name": "landing wheel load, one side"})},
+             "spring_energy": ("time", spring, {"units": "J"})},
             coords={"time": ("time", t, {"units": "s"}),
                     "scm": ("scm", np.arange(1, f.shape[1] + 1),
                             {"long_name": "1..n left, n+1..2n right, front to rear"}),
-                    "bogie": ("bogie", np.arange(1, self.sv.n_bogie + 1)),
-                    "wheel": ("wheel", np.arange(1, n_w + 1))})
+                    "bogie": ("bogie", np.arange(1, self.sv.n_bogie + 1))})
         return ds
 
     def _spring_energy(self, ps) -> np.ndarray:
@@ -152,10 +181,14 @@ class SuspendedRecorder:
             e += 0.5 * sv.k_p * (ps[:, self.ip] ** 2).sum(axis=1)
         return e
 
+    def _heave(self, ps) -> np.ndarray:
+        """Bogie centre heights (N, n_bogie), paper z down."""
+        return np.array([self.centres.scm_motion(p)[1] for p in ps])
+
     def _bogies(self, ds, ps) -> None:
         sv, nq = self.sv, self.kin.nq
         s, s_dot = ps[:, self.iz], ps[:, [nq + i for i in self.iz]]
-        heave = np.array([self.centres.scm_motion(p)[1] for p in ps])
+        heave = self._heave(ps)
         dims = ("time", "bogie")
         ds["bogie_z"] = (dims, heave, {"units": "m", "long_name": "bogie centre height, down +"})
         if self.ip:
@@ -170,7 +203,11 @@ class SuspendedRecorder:
 
     def _wheels_and_drive(self, ds, t, ps, loads2) -> None:
         wheels, nq = self.h.wheels, self.kin.nq
-        loads = ds["landing_wheel_load"].values
+        n_w = loads2.shape[1] // 2
+        loads = loads2[:, :n_w]
+        ds["landing_wheel_load"] = (("time", "wheel"), loads,
+                                    {"units": "N", "long_name": "landing wheel load, one side"})
+        ds.coords["wheel"] = ("wheel", np.arange(1, n_w + 1))
         rates = np.array([wheels.deflections(p)[1] for p in ps])
         x_dot = ps[:, nq]
         for name, val, unit in (("x", ps[:, 0], "m"), ("v", x_dot, "m/s"),
@@ -185,3 +222,47 @@ class SuspendedRecorder:
             for name, val, unit in (("rolling_force", roll, "N"), ("propulsion_force", fp, "N"),
                                     ("propulsion_power", fp * x_dot, "W")):
                 ds[name] = ("time", val, {"units": unit})
+
+
+class SuspendedRecorder6(SuspendedRecorder):
+    """The record of the 6-DOF suspended run (module docstring)."""
+
+    OUTPUTS = ("scm_forces", "scm_forces_xyz", "drag", "joule_power", "magnetic_energy")
+
+    def __init__(self, cfg: Config, diagram, handles, accelerations):
+        self.cfg, self.diagram, self.h, self.profile = cfg, diagram, handles, None
+        self.kin, self.sv = handles.kinematics, handles.kinematics.sv
+        self.accelerations = accelerations
+        self.iz = [j.position_start() for j in handles.vehicle.bogie_z]
+        self.ip = [j.position_start() for j in handles.vehicle.bogie_pitch if j is not None]
+        self.pidx = state_index(diagram, handles.plant)
+        if handles.wheels is not None:
+            self.OUTPUTS = self.OUTPUTS + ("wheel_loads",)
+
+    def __call__(self, t, ps, steps) -> xr.Dataset:
+        ev = self._evaluate(t, self._states(t, ps, steps))
+        ds = self._body(t, ps, ev)
+        self._bogies(ds, ps)
+        self._lateral(ds, ps, ev)
+        return ds
+
+    def _pose(self, ps, xdot):
+        body, rates = self.kin.body_state(ps), self.kin.body_state(xdot)
+        kin = paper_kinematics(body, 6)
+        return (np.asarray(kin.z, float), np.asarray(kin.pitch, float),
+                *self.accelerations(body, rates, 6, 6))
+
+    def _heave(self, ps) -> np.ndarray:
+        return np.array([self.kin.centres(p)[:, 2] for p in ps])
+
+    def _lateral(self, ds, ps, ev) -> None:
+        """y, roll, yaw, x, v, the lateral force and the guide wheels' loads."""
+        nq = self.kin.nq
+        kin = paper_kinematics(self.kin.body_state(ps), 6)
+        fy = ev["scm_forces_xyz"].reshape(len(ps), -1, 3)[..., 1].sum(axis=1)
+        for name, val, unit in (("y", -ps[:, 4], "m"), ("roll", kin.roll, "rad"),
+                                ("yaw", kin.yaw, "rad"), ("fy_total", fy, "N"),
+                                ("x", ps[:, 3], "m"), ("v", ps[:, nq + 3], "m/s")):
+            ds[name] = ("time", np.asarray(val, float), {"units": unit})
+        for k in range(ev["wheel_loads"].shape[1] if "wheel_loads" in ev else 0):
+            ds[f"wheel_load_{k + 1}"] = ("time", ev["wheel_loads"][:, k], {"units": "N"})

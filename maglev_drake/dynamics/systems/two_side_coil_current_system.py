@@ -19,6 +19,12 @@ State: the mesh currents (kA) of every coil position of the line, [a_L, a_R(, g)
 ``generalized_force`` (6), ``scm_forces`` (2n F_z, paper sign, left 1..n then right),
 ``scm_forces_xyz`` (6n: F_x, F_y, F_z per SCM, left then right, paper axes), ``drag`` (N),
 ``joule_power`` (W), ``magnetic_energy`` (J), ``scm_power`` (W), all of both sides.
+
+With ``kinematics`` (the suspended vehicle's
+:class:`~maglev_drake.dynamics.suspended_plant_6dof.SuspendedKinematics6`) the input is that
+plant's state, the SCMs are evaluated at their bogie poses (world positions and velocities,
+:func:`two_side_circuit.evaluate_points`) and the generalized force is the kinematics' J^T F on
+the bogie frames (n_v entries).
 Float only (no linearisation: the lateral modes come from the moving-frame route,
 :mod:`maglev_drake.em.lateral_response`).
 """
@@ -34,7 +40,8 @@ from maglev_drake.dynamics.frames import paper_to_drake
 from maglev_drake.em.coupled_model import MARGIN, coupled_model, coupling_table, steady_currents
 from maglev_drake.em.coil_window import coupling_terms
 from maglev_drake.em.two_side_circuit import (TwoSideModel, body_points, evaluate,
-                                              evaluate_compiled, joule_power, kernel_args,
+                                              evaluate_compiled, evaluate_points,
+                                              evaluate_points_compiled, joule_power, kernel_args,
                                               magnetic_energy, mesh_constants)
 
 
@@ -94,21 +101,23 @@ def generalized_force(ev) -> np.ndarray:
 class TwoSideCoilCurrentSystem(LeafSystem):
     """Mesh currents of both walls driven by the 6-DOF body's motion; forces on the body.
 
-    Inputs ``vehicle_state`` (12) and ``scm_currents`` (2n, as the one-side system's; left
-    unconnected it reads [polarity * MMF, 0]). Parameters: see :func:`two_side_model`; ``fast``:
-    evaluate through the compiled kernel (default) or the numpy reference.
+    Inputs ``vehicle_state`` (12, or the ``kinematics``' plant state) and ``scm_currents``
+    (2n, as the one-side system's; left unconnected it reads [polarity * MMF, 0]). Parameters:
+    see :func:`two_side_model`; ``fast``: evaluate through the compiled kernel (default) or the
+    numpy reference; ``kinematics``: SCMs on bogies (module docstring).
     """
 
     def __init__(self, cfg: Config, mmf_kat: float, motional=None, margin: float = MARGIN,
                  x_first=None, coil_offsets=None, lateral_offsets=None, n_coils=None,
-                 fast: bool = True):
+                 fast: bool = True, kinematics=None):
         super().__init__()
-        self.cfg, self.dof, self.fast = cfg, 6, bool(fast)
+        self.cfg, self.dof, self.fast, self.kinematics = cfg, 6, bool(fast), kinematics
+        n_state, n_v = (12, 6) if kinematics is None else (kinematics.n_state, kinematics.n_v)
         self.model, self.one_side = two_side_model(cfg, mmf_kat, motional, margin, x_first,
                                                    coil_offsets, lateral_offsets, n_coils)
         self.kernel_args = kernel_args(self.model) if self.fast else None
         n = self.model.n_scm
-        self._state_port = self.DeclareVectorInputPort("vehicle_state", 12)
+        self._state_port = self.DeclareVectorInputPort("vehicle_state", n_state)
         self._scm_port = self.DeclareVectorInputPort("scm_currents", 2 * n)
         self.DeclareContinuousState(self.model.n_state)
         inputs = {self._state_port.ticket(), self._scm_port.ticket(), self.xc_ticket()}
@@ -117,7 +126,7 @@ class TwoSideCoilCurrentSystem(LeafSystem):
             ValueProducer(allocate=AbstractValue.Make(()).Clone, calc=self._calc), inputs)
         deps = {self._eval.ticket()}
         outputs = {
-            "generalized_force": (6, lambda e: e[0]),
+            "generalized_force": (n_v, lambda e: e[0]),
             "scm_forces": (2 * n, lambda e: e[1].forces[..., 2].ravel()),
             "scm_forces_xyz": (6 * n, lambda e: e[1].forces.ravel()),
             "drag": (1, lambda e: [e[1].forces[..., 0].sum()]),
@@ -134,18 +143,30 @@ class TwoSideCoilCurrentSystem(LeafSystem):
                 {self.xc_ticket()})
 
     def evaluate(self, state, i_ka, scm_inputs=None):
-        """:func:`two_side_circuit.evaluate` (with ``fast``, its compiled kernel) for a plant
-        state and mesh currents (kA)."""
+        """:func:`two_side_circuit.evaluate` (with ``fast``, its compiled kernel; with
+        ``kinematics`` at the SCMs' bogie poses) for a plant state and mesh currents (kA)."""
+        return self.evaluate_with_force(state, i_ka, scm_inputs)[1]
+
+    def evaluate_with_force(self, state, i_ka, scm_inputs=None):
+        """(generalized force, :meth:`evaluate`) for a plant state and mesh currents (kA)."""
+        if self.kinematics is not None:
+            mo = self.kinematics.motion(state)
+            e = (evaluate_points_compiled(self.model, self.kernel_args, i_ka, mo.pos, mo.vel,
+                                          scm_inputs) if self.fast
+                 else evaluate_points(self.model, i_ka, mo.pos, mo.vel, scm_inputs))
+            return self.kinematics.generalized_force(mo, e.forces), e
         if self.fast:
-            return evaluate_compiled(self.model, self.kernel_args, i_ka,
-                                     *paper_pose_twist(state), scm_inputs)
-        return evaluate(self.model, i_ka, *paper_pose_twist(state), scm_inputs)
+            e = evaluate_compiled(self.model, self.kernel_args, i_ka, *paper_pose_twist(state),
+                                  scm_inputs)
+        else:
+            e = evaluate(self.model, i_ka, *paper_pose_twist(state), scm_inputs)
+        return generalized_force(e), e
 
     def _calc(self, context, value):
         u = self._scm_port.Eval(context) if self._scm_port.HasValue(context) else None
-        e = self.evaluate(self._state_port.Eval(context),
-                          context.get_continuous_state_vector().CopyToVector(), u)
-        value.set_value((generalized_force(e), e))
+        value.set_value(self.evaluate_with_force(
+            self._state_port.Eval(context), context.get_continuous_state_vector().CopyToVector(),
+            u))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         derivatives.get_mutable_vector().SetFromVector(self._eval.Eval(context)[1].rate)
