@@ -12,7 +12,7 @@ Physics checks, each against an oracle independent of the suspended diagram:
   propulsion work (measured 1e-5);
 - the free vibration's decay rates from the time run against the moving-frame ``stability``
   sigma at 14 m/s (10 %, the brief's; measured 0.2 % and 0.4 %);
-- the Done-means commands of issue 22 exit 0 (``--dof 6`` is refused in one line: RULES).
+- the Done-means commands of issue 22 exit 0 (``--dof 6``: tests/test_suspension_6dof.py).
 """
 
 import json
@@ -183,7 +183,7 @@ def test_done_means_profile_command_and_energy_balance(susp, tmp_path):
 
 
 def test_refusals_name_the_option(susp, tmp_path):
-    for extra, option in ((["--model", "coupled", "--dof", "6"], "--dof"),
+    for extra, option in ((["--model", "coupled", "--dof", "6", "--quench", "1:0.5"], "--quench"),
                           (["--model", "coupled", "--damping", "500"], "--damping"),
                           (["--model", "table"], "--model")):
         r = run_cli("simulate", "--config", susp, "--duration", "1", "--out",

@@ -3,8 +3,8 @@
 The MultibodyPlant (continuous): the car body on the RpyFloatingJoint of
 :func:`maglev_drake.dynamics.vehicle.add_vehicle` (``dof=6``: q = [roll_d, pitch_d, yaw_d, x,
 y_d, z_d], v = [w_W, v_WBo], Drake axes z up, y left), then per bogie b exactly the joints of
-:mod:`maglev_drake.dynamics.suspended_plant` (:func:`~maglev_drake.dynamics.suspended_plant.add_bogies`):
-a PrismaticJoint from body point (X_b, 0, 0) along the body's z (slider s_b, spring k at
+:mod:`maglev_drake.dynamics.suspended_plant`
+(:func:`~maglev_drake.dynamics.suspended_plant.add_bogies`): a PrismaticJoint from body point (X_b, 0, 0) along the body's z (slider s_b, spring k at
 -d0_b = -P_b / k, damper c as joint damping) and with ``suspension.bogie_pitch`` a RevoluteJoint
 about the body's y. Each bogie is one rigid body for both sides (masses, stiffness and damping of
 ``[suspension]`` doubled, as the planar plant): laterally rigid to the car body, it follows the

@@ -192,7 +192,7 @@ class SuspendedRecorder:
         dims = ("time", "bogie")
         ds["bogie_z"] = (dims, heave, {"units": "m", "long_name": "bogie centre height, down +"})
         if self.ip:
-            ds["bogie_pitch"] = (dims, pitch_paper(ps[:, [2]] + ps[:, self.ip]),
+            ds["bogie_pitch"] = (dims, ds["pitch"].values[:, None] + pitch_paper(ps[:, self.ip]),
                                  {"units": "rad", "long_name": "bogie pitch, nose up +"})
         ds["spring_deflection"] = (dims, s + sv.d0, {"units": "m", "long_name":
                                                      "spring deflection, > 0 compressed"})
