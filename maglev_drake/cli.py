@@ -151,10 +151,9 @@ def _modes_coupled(cfg, args) -> int:
     from maglev_drake.studies.floquet import NoLevitation, floquet_modes
 
     check_damping("--damping", args.damping)
-    if cfg.suspension.enabled and (args.damping or args.dof != 3):
-        raise ConfigError("--damping" if args.damping else "--dof",
-                          args.damping or args.dof, "the suspended vehicle ([suspension] "
-                          "enabled) runs 3-DOF without skyhook dampers")
+    if cfg.suspension.enabled and args.damping:
+        raise ConfigError("--damping", args.damping, "the suspended vehicle ([suspension] "
+                          "enabled) runs without skyhook dampers")
     if args.dof == 6:
         return _modes_two_wall(cfg, args)
     try:

@@ -178,3 +178,24 @@ def test_refusals_of_the_6dof_suspended_vehicle(tmp_path):
                     "--duration", "1", "--out", tmp_path / "run.nc", *extra)
         assert r.returncode == 2
         assert len(r.stderr.strip().splitlines()) == 1 and option in r.stderr
+
+
+@pytest.mark.slow
+def test_stiff_springs_give_back_the_rigid_two_wall_floquet_modes():
+    """``modes --dof 6 --model coupled`` of the suspended vehicle: its sway, roll and yaw
+    Floquet exponents with stiff springs are the rigid two-wall model's (an independent
+    diagram and orbit): 1e-3 relative in f and sigma (measured 1e-5: the bogies are laterally
+    rigid, the springs only move the orbit by the compliance)."""
+    from maglev_drake.studies.lateral_floquet import two_wall_modes
+
+    base = load_config()
+    rigid = {m["name"]: m for m in two_wall_modes(base, 30.0, MMF)["modes"]}
+    k_z = 5e7
+    stiff = base.replace(suspension={"enabled": True, "k_z": k_z,
+                                     "c_z": np.sqrt(k_z * base.suspension.bogie_mass)})
+    out = two_wall_modes(stiff, 30.0, MMF)
+    assert out["suspended"] and {m["name"] for m in out["modes"]} == {"sway", "roll", "yaw"}
+    for m in out["modes"]:
+        ref = rigid[m["name"]]
+        assert m["f_hz"] == pytest.approx(ref["f_hz"], rel=1e-3), m["name"]
+        assert m["sigma_per_s"] == pytest.approx(ref["sigma_per_s"], rel=1e-3), m["name"]

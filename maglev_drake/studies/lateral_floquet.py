@@ -23,6 +23,15 @@ plant coordinates (pitch, x, z and rates) and (a_L + a_R) / 2, and anti(u) the l
 * with ``vertical`` (:func:`two_wall_modes`, ``modes --dof 6 --model coupled``) also the
   symmetric monodromy Phi_sym about the same orbit, its two oscillatory exponents with the
   largest real parts the heave and pitch modes, named by their shares (heave, l pitch);
+* the suspended vehicle (``suspension.enabled``; the diagram of
+  :func:`maglev_drake.dynamics.suspended_builder.build_suspended_two_wall_diagram`): the bogie
+  sliders (and bogie pitch joints) are symmetric coordinates (the bogies follow the body's
+  sway, roll and yaw), so the antisymmetric block keeps the body's roll, yaw and y; the orbit
+  starts from the rigid vehicle's coupled trim with every slider at s_b = 0 (the SCMs where
+  the rigid body puts them, as :mod:`maglev_drake.studies.suspension_checks`). Only the lateral
+  modes are named: the symmetric block holds the bogies' modes too and is the 3-DOF suspended
+  vehicle's Floquet problem (``modes --dof 3``: a centred orbit carries each wall the one-side
+  currents);
 * free vibration: from the orbit kicked by ``kick`` (y m, roll rad, yaw rad), the lateral
   coordinates sampled once per period (on the symmetric orbit they are exactly zero, so the
   samples are the free motion) and fitted by the matrix pencil (``free_vibration.matrix_pencil``,
@@ -45,8 +54,14 @@ from maglev_drake.studies.floquet import (FD_STEP, TRIVIAL, NoLevitation, Period
 from maglev_drake.studies.lateral_stability import LATERAL, VERTICAL
 
 # plant state indices (RpyFloatingJoint: q = [roll, pitch, yaw, x, y, z], v = [w, v])
-VERTICAL_PLANT = np.array([1, 3, 5, 7, 9, 11])
 LATERAL_PLANT = np.array([0, 2, 4, 6, 8, 10])
+
+
+def plant_blocks(nq: int):
+    """(vertical, lateral) plant-state indices of a floating body with ``nq`` positions (the
+    body's six first, then the bogies' joints, all symmetric): positions then rates."""
+    pos = np.array([1, 3, 5, *range(6, nq)])
+    return np.concatenate([pos, nq + pos]), np.array([0, 2, 4, nq, nq + 2, nq + 4])
 
 
 class TwoSidePeriodMap:
@@ -55,10 +70,16 @@ class TwoSidePeriodMap:
     def __init__(self, cfg: Config, v: float, mmf_kat: float, x0: float = 0.0):
         from maglev_drake.em.coupled_model import coils_reached
 
+        from maglev_drake.dynamics.suspended_builder import build_suspended_two_wall_diagram
+
         self.cfg, self.v = cfg, float(v)
         # the line cut after the coils one period from x0 can reach (short state vectors)
-        self.diagram, self.handles = build_two_side_diagram(
+        build = (build_suspended_two_wall_diagram if cfg.suspension.enabled
+                 else build_two_side_diagram)
+        self.diagram, self.handles = build(
             cfg, v, mmf_kat, n_coils=coils_reached(cfg, v, (abs(x0) + cfg.ground.pitch) / v))
+        self.n_plant = self.handles.plant.num_multibody_states()
+        self.blocks = plant_blocks(self.n_plant // 2)
         model = self.handles.coils.model
         self.model, self.x0, self.pitch = model, float(x0), model.line.pitch
         self.period = self.pitch / v
@@ -75,14 +96,14 @@ class TwoSidePeriodMap:
         self.runs = 0
 
     def __call__(self, u, record=None):
-        """S(X(T)) from reduced state u (12 plant + n_mesh * nc currents)."""
+        """S(X(T)) from reduced state u (plant + n_mesh * nc currents)."""
         self.context.SetTime(0.0)
-        plant = np.array(u[:12], float)
+        plant = np.array(u[:self.n_plant], float)
         plant[3] += self.x0
         self.pctx.get_mutable_continuous_state_vector().SetFromVector(plant)
         n = self.model.line.n_coils
         i = np.zeros(self.n_mesh * n)
-        cur = np.asarray(u[12:]).reshape(self.n_mesh, self.nc)
+        cur = np.asarray(u[self.n_plant:]).reshape(self.n_mesh, self.nc)
         for m in range(self.n_mesh):
             i[m * n + self.j_lo:m * n + self.j_hi + 1] = cur[m]
         self.cctx.get_mutable_continuous_state_vector().SetFromVector(i)
@@ -103,25 +124,26 @@ class TwoSidePeriodMap:
     def basis(self, part: str):
         """(E, P, steps): reduced state u = u* + E r of the ``"sym"`` or ``"anti"`` subspace,
         its projection r = P u and the finite-difference steps of r."""
-        nc, nm = self.nc, self.n_mesh
-        size = 12 + nm * nc
-        plant = VERTICAL_PLANT if part == "sym" else LATERAL_PLANT
+        nc, nm, n0 = self.nc, self.n_mesh, self.n_plant
+        size = n0 + nm * nc
+        plant = self.blocks[0] if part == "sym" else self.blocks[1]
+        npl = len(plant)
         blocks = [(1.0, 1.0)] if part == "sym" else [(1.0, -1.0)]
         extra = [] if part == "sym" or nm < 3 else [2]
-        n_r = 6 + nc * (len(blocks) + len(extra))
+        n_r = npl + nc * (len(blocks) + len(extra))
         E, P = np.zeros((size, n_r)), np.zeros((n_r, size))
         for k, j in enumerate(plant):
             E[j, k] = P[k, j] = 1.0
         for j in range(nc):
-            r = 6 + j
+            r = npl + j
             for m, s in enumerate(blocks[0]):
-                E[12 + m * nc + j, r] = s
-                P[r, 12 + m * nc + j] = 0.5 * s
+                E[n0 + m * nc + j, r] = s
+                P[r, n0 + m * nc + j] = 0.5 * s
             for e, m in enumerate(extra):
-                r2 = 6 + nc * (1 + e) + j
-                E[12 + m * nc + j, r2] = P[r2, 12 + m * nc + j] = 1.0
-        steps = np.concatenate([np.full(3, FD_STEP[0]), np.full(3, FD_STEP[1]),
-                                np.full(n_r - 6, FD_STEP[2])])
+                r2 = npl + nc * (1 + e) + j
+                E[n0 + m * nc + j, r2] = P[r2, n0 + m * nc + j] = 1.0
+        steps = np.concatenate([np.full(npl // 2, FD_STEP[0]), np.full(npl // 2, FD_STEP[1]),
+                                np.full(n_r - npl, FD_STEP[2])])
         return E, P, steps
 
 
@@ -132,7 +154,8 @@ class _SubspaceMap:
         self.pmap, self.u0 = pmap, np.asarray(u0, float)
         self.E, self.P, self.fd_step = pmap.basis(part)
         self.size = self.E.shape[1]
-        self.x_index, self.xdot_index = 1, 4             # x and x_dot in VERTICAL_PLANT
+        # x and x_dot in the vertical block (pitch, x, z, bogies..., their rates)
+        self.x_index, self.xdot_index = 1, len(pmap.blocks[0]) // 2 + 1
 
     def __call__(self, r):
         """The map in subspace coordinates about u0: r -> P (map(u0 + E r) - u0)."""
@@ -146,10 +169,13 @@ def symmetric_orbit(cfg: Config, v: float, mmf_kat: float, pmap: TwoSidePeriodMa
     from maglev_drake.dynamics.vehicle import paper_state
     from maglev_drake.studies.stability import coupled_trim
 
-    tr = coupled_trim(cfg, v, mmf_kat)
+    suspended = cfg.suspension.enabled
+    tr = coupled_trim(cfg.replace(suspension={"enabled": False}) if suspended else cfg, v,
+                      mmf_kat)
     if not tr["levitates"]:
         raise NoLevitation(tr.get("reason", "no coupled trim"))
-    plant = paper_state(6, tr["z_m"], tr["pitch_rad"], x_dot=v)
+    plant = (pmap.handles.kinematics.plant_state(tr["z_m"], tr["pitch_rad"], x_dot=v)
+             if suspended else paper_state(6, tr["z_m"], tr["pitch_rad"], x_dot=v))
     i = pmap.handles.coils.steady_state(tr["z_m"], v, tr["pitch_rad"], pmap.x0)
     n = pmap.model.line.n_coils
     cur = i.reshape(pmap.n_mesh, n)[:, pmap.j_lo:pmap.j_hi + 1].ravel()
@@ -185,7 +211,7 @@ def _lateral_shares(cfg: Config):
 
 
 def _vertical_shares(cfg: Config):
-    """Shares (heave, l pitch) of a symmetric eigenvector (VERTICAL_PLANT: pitch, x, z)."""
+    """Shares (heave, l pitch) of a symmetric eigenvector (vertical block: pitch, x, z, ...)."""
     lever = max(abs(x) for x in cfg.vehicle.scm_x)
     return lambda w: np.array([w[2], lever * w[0]])
 
@@ -208,18 +234,19 @@ def floquet_lateral(cfg: Config, v: float, mmf_kat: float, x0: float = 0.0,
 
 def two_wall_modes(cfg: Config, v: float, mmf_kat: float) -> dict:
     """The five named modes (heave, pitch, sway, roll, yaw) of the two-wall Drake diagram by
-    Floquet analysis: the JSON of ``modes --dof 6 --model coupled``. Raises
-    :class:`floquet.NoLevitation` where the coupled trim does not levitate."""
+    Floquet analysis: the JSON of ``modes --dof 6 --model coupled``; the suspended vehicle's
+    sway, roll and yaw (module docstring). Raises :class:`floquet.NoLevitation` where the
+    coupled trim does not levitate."""
     from maglev_drake.studies.stability import _check
 
     _check(cfg, v, mmf_kat)
-    fl = floquet_lateral(cfg, v, mmf_kat, vertical=True)
+    fl = floquet_lateral(cfg, v, mmf_kat, vertical=not cfg.suspension.enabled)
     pmap = fl["period_map"]
     orbit = fl["orbit"]                               # plant state: q[1] pitch, q[5] z
     return {"v_mps": float(v), "mmf_kat": float(mmf_kat), "dof": 6, "levitates": True,
             "model": "coupled, two walls (Floquet, Drake Simulator)",
             "cross_connected": cfg.ground.cross_connected,
-            "guide_wheels": cfg.guide_wheels.enabled,
+            "guide_wheels": cfg.guide_wheels.enabled, "suspended": cfg.suspension.enabled,
             "trim": {"z_m": float(z_paper(orbit[5])), "pitch_rad": float(pitch_paper(orbit[1])),
                      "at_x_m": pmap.x0},
             "modes": fl["modes"], "period_s": pmap.period, "steps_per_period": pmap.steps,
