@@ -179,8 +179,12 @@ RULES: tuple[Rule, ...] = (
     Rule(("modes",), "force", lambda f: f["force"] == "table",
          "must be mean or coupled (a table has no single equilibrium to linearise)"),
     # the body
-    Rule(("modes", "stability"), "body", lambda f: f["body"] == "suspended" and f["dof"] == 6,
+    Rule(("stability",), "body", lambda f: f["body"] == "suspended" and f["dof"] == 6,
          "the suspended vehicle's modes are 3-DOF; use --dof 3"),
+    Rule(("modes",), "body",
+         lambda f: f["body"] == "suspended" and f["dof"] == 6 and f["force"] != "coupled",
+         "the suspended vehicle's 6-DOF modes need --model coupled (two-wall Floquet); "
+         "or use --dof 3"),
     # the drive
     Rule(TIME, "drive", lambda f: f["drive"] == "profile" and f["force"] != "coupled",
          "needs --model coupled (the table and mean models are built per constant speed)"),
@@ -194,9 +198,6 @@ RULES: tuple[Rule, ...] = (
     Rule(TIME, "damping", lambda f: f["body"] == "suspended" and f["damping"],
          "skyhook dampers act on the rigid body's SCMs; the suspended vehicle "
          "(suspension.enabled) has its own, suspension.c_z"),
-    Rule(TIME, "dof", lambda f: f["body"] == "suspended" and f["dof"] == 6,
-         "must be 3 for the suspended vehicle (suspension.enabled): bogies on the 6-DOF "
-         "two-wall model are not built"),
     # the coil line's scenario
     Rule(TIME, "quench", lambda f: f["quench"] and f["force"] != "coupled",
          "needs --model coupled (SCM currents as input)"),
