@@ -50,7 +50,6 @@ from maglev_drake.dynamics.suspended_plant import SuspendedKinematics, add_suspe
 from maglev_drake.dynamics.suspended_plant_6dof import (SuspendedKinematics6,
                                                         add_suspended_vehicle_6dof)
 from maglev_drake.dynamics.systems.bogie_wheel_system import BogieWheelSystem
-from maglev_drake.dynamics.systems.mean_force_system import SuspendedMeanForceSystem
 
 
 def _plant_adder(*kins: SuspendedKinematics):
@@ -145,6 +144,8 @@ def build_suspended_mean_diagram(cfg: Config, curves):
     :class:`~maglev_drake.dynamics.suspended_plant.SuspendedHandles`, ``force.kin`` the bound
     kinematics). 3-DOF body."""
     kin = SuspendedKinematics(cfg)
+    from maglev_drake.dynamics.systems.mean_force_system import SuspendedMeanForceSystem
+
     force = SuspendedMeanForceSystem(kin, curves)
     diagram, plant, vehicle = _vehicle_with_force(cfg, 3, force, "mean_force", ["scm_forces"],
                                                   diagram_name="mean_suspended",
