@@ -143,9 +143,9 @@ def build_suspended_mean_diagram(cfg: Config, curves):
     return ``(diagram, MeanForceHandles)`` (``vehicle``: the
     :class:`~maglev_drake.dynamics.suspended_plant.SuspendedHandles`, ``force.kin`` the bound
     kinematics). 3-DOF body."""
-    kin = SuspendedKinematics(cfg)
     from maglev_drake.dynamics.systems.mean_force_system import SuspendedMeanForceSystem
 
+    kin = SuspendedKinematics(cfg)
     force = SuspendedMeanForceSystem(kin, curves)
     diagram, plant, vehicle = _vehicle_with_force(cfg, 3, force, "mean_force", ["scm_forces"],
                                                   diagram_name="mean_suspended",
