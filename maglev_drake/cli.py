@@ -29,8 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from maglev_drake.config import ConfigError, check_damping, load_config
-from maglev_drake.inputs import (RunStopped, check_duration, check_mmf, check_out_dir,
-                                 check_out_file, check_speed, to_json)
+from maglev_drake.inputs import (RunStopped, check_duration, check_lateral_offsets, check_mmf,
+                                 check_out_dir, check_out_file, check_speed, to_json)
 
 # Option name shown in errors, per parameter of the study functions (simulate, sweep).
 OPTION_NAMES = {"v": "--v", "mmf_kat": "--mmf", "z0_mm": "--z0-mm", "duration": "--duration",
@@ -248,6 +248,7 @@ def _simulate(args) -> int:
     from maglev_drake.studies.simulate import RunOptions, run_summary, run_vehicle, save_run
 
     cfg = load_config(args.config)
+    _unused(cfg, args)
     m = _case_model(cfg, args, "simulate")
     if args.out:
         check_out_file("--out", args.out, RUN_SUFFIXES)
@@ -299,6 +300,27 @@ def _simulate(args) -> int:
         raise RunStopped(f"{res.status}: {res.message}" + (f" (data up to then in {args.out})"
                                                           if args.out else ""))
     return 0
+
+
+def _unused(cfg, args) -> None:
+    """What a simulate or animate command line gives but its route does not use: ``--v`` and
+    ``--mmf`` are checked all the same (a profile run or a replay ignores them; their defaults
+    cannot tell whether they were given); ``--profile``, ``--z0-mm`` and ``--duration`` with
+    ``--from`` are refused (the record holds its own run); the config's ``profile.points``
+    under ``--model table`` or ``mean`` is warned about on stderr and ignored (a configuration
+    serves every command; only a coupled run follows a profile)."""
+    check_speed("--v", args.v, cfg)
+    check_mmf("--mmf", args.mmf)
+    if getattr(args, "from_", None):
+        for opt, dest in (("--profile", "profile"), ("--z0-mm", "z0_mm"),
+                          ("--duration", "duration")):
+            if getattr(args, dest) is not None:
+                raise ConfigError(opt, getattr(args, dest), "is not used with --from (the "
+                                  "record holds its own run): leave it out (animate)")
+    elif cfg.profile.points and args.model != "coupled" and args.profile is None:
+        print(f"maglev-drake: warning: profile.points is ignored by --model {args.model} (only "
+              "a coupled run follows a speed profile; this one runs at the constant --v)",
+              file=sys.stderr)
 
 
 def _case_model(cfg, args, route: str):
@@ -368,6 +390,8 @@ def _coil_line(cfg, args):
         names["lateral_offsets"] = lateral
         out["lateral_offsets"] = alignment_offsets(args.lateral_offsets_mm, n,
                                                    args.lateral_offsets)
+        y0 = args.y0_mm if math.isfinite(args.y0_mm) else 0.0  # its own check: check_lateral0
+        check_lateral_offsets(*lateral, out["lateral_offsets"], cfg, y0)
     return out, names
 
 
@@ -401,8 +425,9 @@ def _run_start(cfg, args, m) -> float | None:
     duration = check_run(cfg, m.force, v, args.mmf, z0_mm, args.duration, m.dof,
                          names=OPTION_NAMES, damping=m.damping, engine=m.engine)
     if m.force == "coupled":
-        check_on_line(cfg, args.v if m.profile is None else 0.0, duration, m.profile,
-                      "--duration" if m.profile is None else "--profile")
+        key, value = m.given("drive") if m.profile is not None else ("--duration", duration)
+        check_on_line(cfg, args.v if m.profile is None else 0.0, duration, m.profile, key,
+                      value)
     return z0_mm if m.profile is None or args.z0_mm is not None else None
 
 
@@ -468,6 +493,7 @@ def _animate(args) -> int:
     from maglev_drake.studies.simulate import RunOptions, run_vehicle
 
     cfg = load_config(args.config)
+    _unused(cfg, args)
     check_out_file("--out", args.out, (".html",))
     scale = args.scale
     if scale is None:   # a whole run's heave (wheels to levitation) is shown true to size
@@ -648,6 +674,7 @@ def _check(args) -> int:
 
     cfg = load_config(args.config)
     check_table_cost(cfg)
+    _check_runs(cfg)
     nbytes, seconds = table_cost(cfg)
     out = {"valid": True, "config_digest": cfg.digest(), "table_key": table_key(cfg),
            "tables_cached": (cache_dir() / f"tables-{table_key(cfg)}.nc").exists(),
@@ -664,6 +691,26 @@ def _check(args) -> int:
         for route, why in out["refused"].items():
             print(f"  {route} refuses this vehicle: {why}")
     return 0
+
+
+def _check_runs(cfg) -> None:
+    """What ``simulate`` refuses of this configuration whatever its options: the default run
+    (``numerics.duration``) of each model over its cost budget, the landing wheels outside the
+    coupled stroke (:func:`~maglev_drake.studies.simulate.check_rest_pose`), a
+    ``profile.points`` run whose front SCM leaves the line."""
+    from maglev_drake.config import speed_limit
+    from maglev_drake.speed_profile import SpeedProfile
+    from maglev_drake.studies.simulate import check_on_line, check_rest_pose, check_run
+
+    check_rest_pose(cfg)
+    v, zg = min(14.0, speed_limit(cfg)), cfg.numerics.z_grid_mm
+    for model in ("table", "coupled"):
+        check_run(cfg, model, v, 310.0, 0.5 * (zg[0] + zg[-1]), None, 3,
+                  names={"duration": "numerics.duration"})
+    if cfg.profile.points:
+        profile = SpeedProfile.from_points("profile.points", cfg.profile.points, cfg)
+        check_on_line(cfg, 0.0, cfg.numerics.duration, profile, "profile.points",
+                      cfg.profile.points)
 
 
 def _refusals(cfg) -> dict:
@@ -841,14 +888,10 @@ def _design(args) -> int:
 
 def _design_budget(cfg, axes, n_points, n_speeds, workers, scheduler):
     """Refuse (exit 2) a map whose estimated wall time is over the budget."""
-    from maglev_drake.inputs import check_budget
-    from maglev_drake.studies.design import RATE_S, SUSPENDED_FACTOR
+    from maglev_drake.studies.design import check_cost
 
-    rate = RATE_S * (SUSPENDED_FACTOR if cfg.suspension.enabled or any(
-        n.startswith("suspension.") for n in axes) else 1.0)
-    check_budget("--vary", " ".join(f"{n}({len(v)})" for n, v in axes.items()),
-                 f"a design map of {n_points} points x {n_speeds} speeds",
-                 seconds=n_points * n_speeds * rate / (1 if scheduler else workers))
+    check_cost(cfg, list(axes), n_points, n_speeds, workers, scheduler, "--vary",
+               " ".join(f"{n}({len(v)})" for n, v in axes.items()), "a design map")
 
 
 def _emit(paths, obj, as_json: bool) -> bool:
@@ -894,6 +937,7 @@ def _design_optimize(cfg, args, speeds, mmf, con, workers) -> int:
     bounds = op.parse_bounds(args.vary) if args.vary else dict(op.DEFAULT_BOUNDS)
     settings = op.check_settings(args.maxiter, args.popsize, args.seed, args.zeta_target,
                                  args.verify_duration)
+    op.check_cost(cfg, bounds, speeds, settings, workers, args.scheduler)
     out = check_out_dir("--out", args.out)
     out.mkdir(parents=True, exist_ok=True)
     res = op.optimize(cfg, bounds, speeds, mmf, con, settings, out, workers, args.scheduler,

@@ -530,12 +530,18 @@ def _check_numerics_rules(cfg: Config) -> None:
 # no shorter than the acceleration ramp the profile spreads each corner over (s)
 PROFILE_MAX_POINTS = 1000
 PROFILE_RAMP_S = 0.02
+# Largest profile acceleration, in units of vehicle.gravity. The feed-forward force m a acts on
+# the body's x joint, its moment m a cg_z pitches the body; a passenger maglev drives at about
+# 0.1 g, rail adhesion stops near 0.3 g. At 1 g the pitch moment about the C.G. (0.118 m) is
+# 12 % of the weight times its arm, held by the magnets; the 9000 m/s^2 of issue 28 (900 g)
+# threw the body out of the stroke in 12 ms.
+PROFILE_ACCEL_MAX_G = 1.0
 
 
 def check_profile_points(key: str, points, cfg: Config) -> tuple[tuple, tuple]:
     """``(t, v)`` of speed-profile breakpoints ``[(t s, v m/s), ...]``: 2 to
     :data:`PROFILE_MAX_POINTS`, finite, t from 0 s by steps >= :data:`PROFILE_RAMP_S`,
-    0 <= v <= :func:`speed_limit`; else :class:`ConfigError` naming ``key``."""
+    0 <= v <= :func:`speed_limit`, |dv/dt| <= :data:`PROFILE_ACCEL_MAX_G` g; else :class:`ConfigError` naming ``key``."""
     try:
         pts = [(float(a), float(b)) for a, b in points]
     except (TypeError, ValueError):
@@ -551,33 +557,63 @@ def check_profile_points(key: str, points, cfg: Config) -> tuple[tuple, tuple]:
                                        f"{PROFILE_RAMP_S:g} s")
     if np.any(v < 0) or np.any(v > lim):
         raise ConfigError(key, points, f"speeds must lie in [0, {lim:g}] m/s")
+    a_max, a_lim = float(np.max(np.abs(np.diff(v) / np.diff(t)))), \
+        PROFILE_ACCEL_MAX_G * cfg.vehicle.gravity
+    if a_max > a_lim:
+        raise ConfigError(key, points, f"accelerations must be <= {a_lim:.4g} m/s^2 "
+                          f"({PROFILE_ACCEL_MAX_G:g} x vehicle.gravity: the propulsion force m a "
+                          f"pitches the body; no passenger vehicle drives harder), not "
+                          f"{a_max:.4g} m/s^2")
     return tuple(t.tolist()), tuple(v.tolist())
 
-# The coupled model's fixed RK5 step (studies.run_settings.INTEGRATOR) must resolve the tyre
-# mode: omega h <= this with omega = sqrt(2 n_x k / m) (all wheels of both sides on the track)
+# The coupled model's fixed RK5 step (studies.run_settings.INTEGRATOR) must resolve the wheel
+# contact: h |lambda| <= WHEEL_OMEGA_STEP for every root lambda of M s^2 + C s + K of the body
+# on all its wheels (heave: M = m, K = 2 n k, C = 2 n c; pitch: M = vehicle.inertia[1],
+# K = 2 k sum x^2, C = 2 c sum x^2). RK5's stability region reaches about 3.3 / h on the
+# negative real axis (an overdamped tyre, |lambda| ~ C / M) and about 3.4 / h on the imaginary
+# axis (the tyre's oscillation, |lambda| = omega): 1 keeps a margin of 3 and the contact
+# resolved, not merely stable (issue 28: c = 1e6 N s/m gave h |lambda| = 8 and a 5.8 MN peak).
 WHEEL_OMEGA_STEP = 1.0
 WHEEL_STEP_S = 0.005
+
+
+def wheel_step_load(cfg: Config) -> float:
+    """h |lambda|_max of the landing-wheel contact (the rule above), dimensionless."""
+    lw, veh = cfg.landing_wheels, cfg.vehicle
+    x2 = float(np.sum(np.square(lw.x)))
+    modes = ((veh.mass, 2 * len(lw.x)), (veh.inertia[1], 2 * x2))
+    lam = max((float(np.max(np.abs(np.roots([m, g * lw.damping, g * lw.stiffness]))))
+               for m, g in modes if g > 0), default=0.0)
+    return WHEEL_STEP_S * lam
 
 
 def _validate_landing_wheels(cfg: Config) -> None:
     lw, veh = cfg.landing_wheels, cfg.vehicle
     if not 1 <= len(lw.x) <= 16:
         raise ConfigError("landing_wheels.x", lw.x, "must list 1 to 16 wheel abscissas")
+    end = max(abs(x) for x in veh.scm_x) + 0.5 * cfg.scm.length
     for i, x in enumerate(lw.x):
-        _bounded(f"landing_wheels.x[{i}]", x, 100)
+        if not abs(x) <= end:
+            raise ConfigError(f"landing_wheels.x[{i}]", x, f"must lie under the body, within "
+                              f"+-{end:g} m (max |vehicle.scm_x| + scm.length / 2)",
+                              {"vehicle.scm_x": veh.scm_x, "scm.length": cfg.scm.length})
     _within("landing_wheels.stiffness", lw.stiffness, 0, 1e10, "N/m")
     _within("landing_wheels.damping", lw.damping, 0, 1e8, "N s/m", lo_open=False)
     _within("landing_wheels.rolling_resistance", lw.rolling_resistance, 0, 0.5, "(force / load)",
             lo_open=False)
-    k_max = veh.mass * (WHEEL_OMEGA_STEP / WHEEL_STEP_S) ** 2 / (2 * len(lw.x))
-    if lw.stiffness > k_max:
-        raise ConfigError("landing_wheels.stiffness", lw.stiffness,
-                          f"must be <= {k_max:.3g} N/m so that the coupled model's 5 ms step "
-                          "resolves the tyre mode (sqrt(2 n k / m) * 5 ms <= 1)",
-                          {"vehicle.mass": veh.mass, "landing_wheels.x": lw.x})
     if len(lw.x) == 1 and lw.x[0] != 0:
         raise ConfigError("landing_wheels.x", lw.x, "a single wheel set must sit at x = 0 "
                           "(the C.G.'s abscissa), or the body cannot rest on it")
+    load = wheel_step_load(cfg)
+    if load > WHEEL_OMEGA_STEP:  # named: the damping past critical, else the stiffness
+        over = lw.damping > 2 * math.sqrt(lw.stiffness * veh.mass / (2 * len(lw.x)))
+        key, other = (("damping", "stiffness") if over else ("stiffness", "damping"))
+        raise ConfigError(f"landing_wheels.{key}", getattr(lw, key),
+                          f"the wheel contact's fastest root |lambda| = {load / WHEEL_STEP_S:.4g}"
+                          f" 1/s times the coupled model's 5 ms RK5 step is {load:.3g}: must be "
+                          f"<= {WHEEL_OMEGA_STEP:g} (RK5's stability region; heave and pitch on "
+                          "every wheel)", {"vehicle.mass": veh.mass, "landing_wheels.x": lw.x,
+                                           f"landing_wheels.{other}": getattr(lw, other)})
 
 
 def _validate_suspension(cfg: Config) -> None:

@@ -29,6 +29,7 @@ import numpy as np
 from maglev_drake.config import Config, ConfigError, check_mmf, check_speed, speed_limit
 
 __all__ = ["ConfigError", "RunStopped", "check_budget", "check_count", "check_duration",
+           "check_lateral_offsets",
            "check_mmf", "check_out_dir", "check_out_file", "check_speed", "check_z0",
            "memory_budget", "speed_limit", "time_budget", "to_json"]
 
@@ -56,6 +57,21 @@ def check_z0(key: str, z0_mm: Any, cfg: Config) -> float:
         raise ConfigError(key, z0_mm, f"must lie in the force table's range [{lo:g}, {hi:g}] mm "
                                       "(numerics.z_grid_mm)")
     return z
+
+
+def check_lateral_offsets(key: str, value: Any, offsets, cfg: Config, y0_mm: float = 0.0) -> None:
+    """Lateral coil offsets ``offsets`` (m, towards the SCMs) that keep every coil wall at least
+    half the lateral gap from the magnets: max |d| + |y0| <= ``ground.lateral_gap`` / 2 (the
+    initial sway ``--y0-mm``'s own limit); the two-wall circuit's coupling is built for gaps near
+    the nominal one, and a wall past the SCM plane is no guideway. :class:`ConfigError` naming
+    ``key`` (as the user gave it, ``value``)."""
+    d_mm = 1e3 * float(np.max(np.abs(offsets))) if np.size(offsets) else 0.0
+    lim = 0.5e3 * cfg.ground.lateral_gap
+    if not d_mm + abs(y0_mm) <= lim:
+        raise ConfigError(key, value, f"the largest lateral offset {d_mm:.4g} mm (+ |--y0-mm| "
+                          f"{abs(y0_mm):g} mm) must be <= half the lateral gap, {lim:.4g} mm: the "
+                          "coil wall would come within half the gap of the magnets",
+                          {"ground.lateral_gap": cfg.ground.lateral_gap})
 
 
 def check_duration(key: str, duration: Any, cfg: Config | None = None) -> float:

@@ -551,5 +551,20 @@ def summary(names, recs) -> dict:
             "best_unconstrained": best_of(pts)}
 
 
+def check_cost(cfg: Config, names, n_points: int, n_speeds: int, workers: int,
+               scheduler, key: str, value, what: str, extra_s: float = 0.0) -> None:
+    """Refuse (:class:`ConfigError` naming ``key``, exit 2) ``n_points`` designs x ``n_speeds``
+    speeds whose estimated wall time (:data:`RATE_S` per point and speed, x
+    :data:`SUSPENDED_FACTOR` for the suspended vehicle or a suspension variable among ``names``,
+    over ``workers``; ``extra_s`` added) is over :func:`maglev_drake.inputs.time_budget`."""
+    from maglev_drake.inputs import check_budget
+
+    suspended = cfg.suspension.enabled or any(n.startswith(("suspension.", "bogie_"))
+                                              for n in names)
+    rate = RATE_S * (SUSPENDED_FACTOR if suspended else 1.0)
+    check_budget(key, value, f"{what} of {n_points} points x {n_speeds} speeds",
+                 seconds=n_points * n_speeds * rate / (1 if scheduler else workers) + extra_s)
+
+
 def default_workers() -> int:
     return len(os.sched_getaffinity(0))

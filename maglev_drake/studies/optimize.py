@@ -83,6 +83,29 @@ def check_settings(maxiter, popsize, seed, zeta_target, verify_duration) -> dict
             "verify_duration": verify_duration}
 
 
+def evaluations(n_vars: int, settings: dict) -> int:
+    """Design points :func:`optimize` evaluates at most: scipy's differential evolution with
+    ``popsize`` x ``n_vars`` members, its initial population and ``maxiter`` generations, then
+    the best design once more."""
+    return (settings["maxiter"] + 1) * settings["popsize"] * n_vars + 1
+
+
+def check_cost(cfg: Config, bounds: dict, speeds, settings: dict, workers: int,
+               scheduler=None) -> None:
+    """Refuse (exit 2, naming ``--maxiter``) an optimisation whose estimate (its
+    :func:`evaluations` x speeds at the design map's rate, :func:`design.check_cost`, and the
+    free-vibration check of the best design, :func:`run_cost`) is over the wall-time budget
+    (``MAGLEV_DRAKE_MAX_WALL_S``)."""
+    from maglev_drake.studies.run_settings import run_cost
+
+    n = evaluations(len(bounds), settings)
+    verify_s = (run_cost(cfg, "coupled", settings["verify_duration"], 3, float(max(speeds)))[1]
+                if settings["verify_duration"] > 0 else 0.0)
+    de.check_cost(cfg, list(bounds), n, len(speeds), workers, scheduler, "--maxiter",
+                  settings["maxiter"], f"an optimisation (--popsize {settings['popsize']} x "
+                  f"{len(bounds)} variables, {settings['maxiter']} generations)", verify_s)
+
+
 def penalty(rec: dict, con: de.Constraints) -> float:
     """Constraint penalty of a point record (module docstring); 0 when every one is met."""
     if not rec["valid"]:

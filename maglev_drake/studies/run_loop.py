@@ -693,17 +693,50 @@ def _scm_name(k, n):
 
 # ------------------------------------------------------------------------------- 4. judge
 
-def judge(ds, cfg) -> dict:
-    """The whole-run report of a record with wheels (:mod:`maglev_drake.studies.whole_run`):
-    contact, lift-off and landing, and with a profile the energy balance; {} otherwise."""
-    if "wheel_force" not in ds:
-        return {}
-    from maglev_drake.studies.whole_run import contact_summary, energy_balance
+# A run is judged a numerical failure of the fixed step, not physics, when
+# * its energy balance (profile runs) misses by more than ENERGY_RESIDUAL_TOL of the propulsion
+#   work: the reference whole run and the suspended runs close it to < 1e-3 (tests), the fixed
+#   5 ms step's error; 5 % is 50 times that;
+# * or a heave acceleration exceeds BLOW_UP_G x vehicle.gravity (or the record is not finite):
+#   a hard landing on the reference tyres peaks near 3 g and the magnets at the end of their
+#   stroke near 10 g, so 50 g is a step that left RK5's stability region (issue 28: a wheel
+#   damping of 1e6 N s/m gave 200 g).
+ENERGY_RESIDUAL_TOL = 0.05
+BLOW_UP_G = 50.0
+NUMERICAL_HINT = ("the fixed step cannot hold this run: lower landing_wheels.stiffness or "
+                  "landing_wheels.damping, or the profile's accelerations")
 
-    out = {"wheels": contact_summary(ds)}
-    out["liftoff"] = out["wheels"].pop("liftoff")
-    out["landing"] = out["wheels"].pop("landing")
-    balance = energy_balance(ds, cfg)
-    if balance is not None:
-        out["energy_balance"] = balance
+
+def judge(ds, cfg) -> dict:
+    """The report of a record: with wheels (:mod:`maglev_drake.studies.whole_run`) contact,
+    lift-off and landing, and with a profile the energy balance; and ``numerical`` (reason and
+    suggestion, :func:`numerical_failure`) when the step did not hold the run."""
+    out = {}
+    if "wheel_force" in ds:
+        from maglev_drake.studies.whole_run import contact_summary, energy_balance
+
+        out["wheels"] = contact_summary(ds)
+        out["liftoff"] = out["wheels"].pop("liftoff")
+        out["landing"] = out["wheels"].pop("landing")
+        balance = energy_balance(ds, cfg)
+        if balance is not None:
+            out["energy_balance"] = balance
+    failure = numerical_failure(ds, cfg, out.get("energy_balance"))
+    if failure is not None:
+        out["numerical"] = {"reason": failure, "suggestion": NUMERICAL_HINT}
     return out
+
+
+def numerical_failure(ds, cfg, balance=None) -> str | None:
+    """Why the record is a numerical failure (the rules above), or None."""
+    z, zdd = ds["z"].values, ds["z_ddot"].values if "z_ddot" in ds else np.zeros(1)
+    if not (np.all(np.isfinite(z)) and np.all(np.isfinite(zdd))):
+        return "the state is not finite"
+    peak, lim = float(np.max(np.abs(zdd))), BLOW_UP_G * cfg.vehicle.gravity
+    if peak > lim:
+        return f"a heave acceleration of {peak:.4g} m/s^2 (> {BLOW_UP_G:g} g)"
+    res = None if balance is None else balance.get("residual_rel")
+    if res is not None and not abs(res) <= ENERGY_RESIDUAL_TOL:
+        return (f"the energy balance misses by {res:+.3g} of the propulsion work "
+                f"(tolerance {ENERGY_RESIDUAL_TOL:g})")
+    return None

@@ -38,6 +38,9 @@ Termination: the monitor checks every accepted step. A run stops with status
   ``range_margin`` output turns negative, or the height leaves the grid of the mean model, or
   the coupled model's stroke, :func:`model_z_range`),
 * ``"solver_failure"`` when Drake's integrator throws,
+* ``"numerical"`` when the fixed step did not hold the run although it ended ``ok``,
+  ``out_of_range`` or ``touchdown``: its energy balance misses, or it blew up
+  (:func:`maglev_drake.studies.run_loop.numerical_failure`; exit status 1 with the suggestion),
 
 otherwise ``"ok"``. The crossing time is located inside the last step on the Hermite
 interpolant, and the record is kept up to it. Accelerations from the plant are in Drake's
@@ -114,6 +117,8 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     check_damping(key["damping"], damping)
     check_speed(key["v"], v, cfg)
     check_mmf(key["mmf_kat"], mmf_kat)
+    if model == "coupled":
+        check_rest_pose(cfg)
     if z_range is None and model == "coupled":
         z_range = model_z_range(cfg, model)
     if z_range is None:
@@ -130,6 +135,29 @@ def check_run(cfg, model, v, mmf_kat, z0_mm, duration, dof, accuracy=None, z_ran
     check_budget(key["duration"], duration, f"a {duration:g} s {model}-model run (record of "
                  f"{duration * cfg.numerics.sample_rate:.3g} samples)", nbytes, seconds)
     return duration
+
+
+def check_rest_pose(cfg: Config) -> None:
+    """The coupled model's landing wheels hold the body inside its stroke: the pose at rest on
+    them (:func:`maglev_drake.dynamics.landing_wheels.rest_pose`, a profile run's start) lies in
+    :func:`model_z_range`; :class:`ConfigError` naming ``vehicle.touchdown_z`` (the wheels touch
+    beyond the stroke) or ``landing_wheels.stiffness`` (the tyres' static deflection carries the
+    body past it) otherwise."""
+    from maglev_drake.dynamics.landing_wheels import rest_pose
+
+    lo, hi = (1e3 * z for z in model_z_range(cfg, "coupled"))
+    td, k = 1e3 * cfg.vehicle.touchdown_z, cfg.landing_wheels.stiffness
+    z_rest = 1e3 * rest_pose(cfg)[0]
+    if not lo <= td <= hi:
+        raise ConfigError("vehicle.touchdown_z", cfg.vehicle.touchdown_z,
+                          f"the landing wheels must touch inside the coupled model's stroke "
+                          f"[{lo:.4g}, {hi:.4g}] mm (paper z down), not at {td:.4g} mm")
+    if not lo <= z_rest <= hi:
+        raise ConfigError("landing_wheels.stiffness", k,
+                          f"the body at rest on its wheels sits at {z_rest:.4g} mm: the tyres' "
+                          f"static deflection m g / (2 n k) carries it past the coupled model's "
+                          f"stroke [{lo:.4g}, {hi:.4g}] mm", {"vehicle.touchdown_z":
+                                                              cfg.vehicle.touchdown_z})
 
 
 def model_z_range(cfg: Config, model: str, tables=None) -> tuple[float, float]:
@@ -283,8 +311,13 @@ def run_vehicle(vehicle: VehicleModel, mmf_kat: float, z0_mm: float | None,
                            "coupling z limit" if vehicle.force == "coupled"
                            else "force-table z limit", pairs)
     _stamp(ds, vehicle, mmf_kat, case, ran)
-    return SimResult(ds, ran.status, ran.message, _time.perf_counter() - t_start, ran.stats,
-                     run_loop.judge(ds, cfg))
+    report = run_loop.judge(ds, cfg)
+    status, message = ran.status, ran.message
+    if "numerical" in report and status in ("ok", "out_of_range", "touchdown"):
+        status = "numerical"
+        message = f"{report['numerical']['reason']}: {report['numerical']['suggestion']}"
+        ds.attrs.update(status=status, message=message)
+    return SimResult(ds, status, message, _time.perf_counter() - t_start, ran.stats, report)
 
 
 def _check_case(vehicle: VehicleModel, mmf_kat, z0_mm, duration, options) -> _Case:
@@ -299,8 +332,8 @@ def _check_case(vehicle: VehicleModel, mmf_kat, z0_mm, duration, options) -> _Ca
                          options.accuracy, z_range, damping=vehicle.damping,
                          engine=vehicle.engine)
     if force == "coupled":
-        check_on_line(cfg, vehicle.v, duration, profile,
-                      "profile" if profile is not None else "duration")
+        key, value = vehicle.given("drive") if profile is not None else ("duration", duration)
+        check_on_line(cfg, vehicle.v, duration, profile, key, value)
     return _Case(z0_mm, pitch0_mrad, v_run, duration, z_range)
 
 
@@ -360,7 +393,7 @@ def _parameter_names(model, dof, damping) -> dict:
     return {f: (p, values.get(f, "given")) for f, p in PARAMETERS.items()}
 
 
-def check_on_line(cfg, v, duration, profile=None, key="duration") -> None:
+def check_on_line(cfg, v, duration, profile=None, key="duration", value=None) -> None:
     """A coupled run's front SCM stays over the line (``ground.track_length``): the model holds
     every coil the run passes and no more; :class:`ConfigError` naming ``key`` otherwise. An
     endless line (``ground.endless``) never ends."""
@@ -371,7 +404,7 @@ def check_on_line(cfg, v, duration, profile=None, key="duration") -> None:
     s = run_loop.run_distance(v, duration, profile)
     lim = line_end_distance(cfg, run_loop.line_start(cfg, profile))
     if s > lim:
-        raise ConfigError(key, duration if profile is None else "given",
+        raise ConfigError(key, duration if value is None else value,
                           f"the run covers {s:.1f} m: its front SCM would leave the "
                           f"{cfg.ground.track_length:g} m line (ground.track_length) after "
                           f"{lim:.1f} m")
