@@ -12,6 +12,11 @@ kind: offsets CSVs and run records good, malformed, binary, missing) and, often,
 configuration mutated (a key set to another type, a huge/tiny/non-finite number, an empty,
 duplicated or resized list; keys and sections removed or unknown ones added), or a file of
 another kind (a folder, missing, a symlink loop, a FIFO, binary, Latin-1, invalid TOML, too big).
+Issue 28's classes: physically unstable or cross-option values (:data:`PHYSICS`: landing-wheel
+stiffness and damping past RK5's region at the 5 ms step, wheels beyond the body, the wheels
+outside the coupled stroke, profile accelerations over 1 g, a narrow lateral gap, the suspended
+vehicle, the endless line), options a route does not use (``--v`` with ``--profile``, ``--v``,
+``--profile``, ``--z0-mm``, ``--duration`` with ``animate --from``) and ``--engine``.
 
 Contract (:func:`violation`): ``maglev_drake.cli.main(argv)`` returns 0, 1 or 2 and never
 raises; no traceback and no warning is printed; a failure ends with one line
@@ -99,6 +104,25 @@ VEHICLE_KEYS = [("vehicle", k) for k in ("mass", "inertia", "cg_z", "scm_y", "gr
 
 # ----------------------------------------------------------------------------- strategies
 
+# (overlay, certainly bad) of issue 28's physical and cross-option classes; "bad" = refused on
+# load by every command (the others are refused by the routes that use them, and by check)
+PHYSICS = [
+    ({"landing_wheels": {"damping": 1.0e6}}, True),     # h |lambda| = 8: RK5 unstable
+    ({"landing_wheels": {"damping": 1.0e8}}, True),
+    ({"landing_wheels": {"stiffness": 1.0e9}}, True),
+    ({"landing_wheels": {"x": [100.0, -100.0]}}, True),  # wheels beyond the body
+    ({"landing_wheels": {"stiffness": 1.0}}, False),    # at rest 7000 km down: coupled, check
+    ({"vehicle": {"touchdown_z": 0.2}}, False),         # past the coupled stroke (160 mm)
+    ({"vehicle": {"touchdown_z": 0.49}}, False),
+    ({"profile": {"points": [[0.0, 0.0], [0.02, 180.0]]}}, True),   # 9000 m/s^2
+    ({"profile": {"points": [[0.0, 0.0], [0.3, 2.0]]}}, False),
+    ({"profile": {"points": [[0.0, 0.0], [6.0, 14.0]]}}, False),
+    ({"ground": {"lateral_gap": 0.03}}, False),
+    ({"suspension": {"enabled": True}}, False),
+    ({"ground": {"endless": True}}, False),
+    ({"ground": {"cross_connected": True}, "guide_wheels": {"enabled": False}}, False),
+]
+
 NASTY_NUMBERS = [0, -1, 1e-300, -1e-300, 1e300, -1e300, math.inf, -math.inf, math.nan,
                  10**20, 10**400, -(10**30), 2**63, 5e-324, 1e9, 1e6, 1e-9]
 NASTY_TEXT = ["", "nan", "inf", "-inf", "-1", "0", "1e9", "1e400", "abc", "1,2", "1" * 500,
@@ -145,7 +169,7 @@ def value_for(draw, section, key):
 @st.composite
 def config_file(draw, folder: Path):
     """(path or None, certainly bad) of a --config file."""
-    kind = draw(st.sampled_from(["mutate"] * 10 + ["none"] * 8 + [
+    kind = draw(st.sampled_from(["mutate"] * 10 + ["none"] * 8 + ["physics"] * 3 + [
         "missing", "folder", "loop", "fifo", "binary", "latin1", "invalid", "empty", "big",
         "unknown_section", "not_a_table"]))
     path = folder / "c.toml"
@@ -172,6 +196,10 @@ def config_file(draw, folder: Path):
             bad_keys[(sec, key)] = b
         path.write_text(toml_text(data), encoding="utf-8")
         return str(path), any(bad_keys.values())
+    if kind == "physics":
+        data, bad = draw(st.sampled_from(PHYSICS))
+        path.write_text(toml_text(data), encoding="utf-8")
+        return str(path), bad
     if kind == "missing":
         return str(folder / "missing.toml"), True
     if kind == "folder":
@@ -331,12 +359,12 @@ def run_record(draw, folder: Path):
 OPTIONS = {
     "check": [], "equilibrium": [], "forces": ["--out"],
     "modes": ["--v", "--mmf", "--dof", "--model", "--damping"],
-    "simulate": ["--v", "--mmf", "--z0-mm", "--duration", "--dof", "--model", "--out",
+    "simulate": ["--v", "--mmf", "--z0-mm", "--duration", "--dof", "--model", "--out", "--engine",
                  "--damping", "--quench", "--coil-offsets-mm", "--coil-offsets", "--y0-mm",
                  "--roll0-mrad", "--yaw0-mrad", "--lateral-offsets-mm", "--lateral-offsets",
                  "--profile"],
     "sweep": ["--v", "--mmf", "--z0-mm", "--duration", "--workers", "--scheduler", "--out",
-              "--model"],
+              "--model", "--engine"],
     "stability": ["--v", "--mmf", "--damping", "--out", "--dof"],
     "animate": ["--model", "--v", "--mmf", "--z0-mm", "--duration", "--from", "--scale",
                 "--profile"],
@@ -348,6 +376,8 @@ def _option_value(draw, folder: Path, cmd: str, opt: str):
     """(value text, certainly bad) of one option of ``cmd``."""
     if opt == "--dof":
         return draw(st.sampled_from(["3", "6", "4", "x"])), False
+    if opt == "--engine":
+        return draw(st.sampled_from(["drake", "compiled", "compiled", "jit"])), False
     if opt == "--model":
         return draw(st.sampled_from(["table", "mean", "coupled", "magic"])), False
     if opt == "--out":
@@ -384,6 +414,20 @@ def _option_value(draw, folder: Path, cmd: str, opt: str):
     return draw(number_text(opt)), False
 
 
+def _unused(cmd: str, opt: str, value: str, chosen) -> bool:
+    """Certainly bad by issue 28: a run's ``--v`` that is no speed (checked even when a profile
+    or a replay does not use it), and options ``animate --from`` does not use."""
+    if cmd == "animate" and "--from" in chosen and opt in ("--profile", "--z0-mm", "--duration"):
+        return True
+    if cmd in ("simulate", "animate") and opt == "--v":
+        try:
+            v = float(value)
+        except ValueError:
+            return False  # argparse's usage error: exit 2 too, but not this rule's
+        return not (math.isfinite(v) and v > 0)
+    return False
+
+
 # commands drawn, with their weights
 COMMANDS = (["check"] * 4 + ["equilibrium", "modes", "modes", "simulate", "simulate", "simulate",
                              "sweep", "stability", "stability", "animate", "animate", "forces"])
@@ -403,14 +447,15 @@ def cli_input(draw, folder: Path, commands=tuple(COMMANDS)):
         argv += ["--config", cfg]
     opts = OPTIONS[cmd]
     chosen = draw(st.lists(st.sampled_from(opts), unique=True, max_size=4)) if opts else []
-    if cmd in ("simulate", "animate") and "--duration" not in chosen:  # mostly short runs
+    if cmd in ("simulate", "animate") and "--duration" not in chosen \
+            and "--from" not in chosen:  # mostly short runs
         chosen.append("--duration")
     if cmd == "stability" and "--v" not in chosen:  # required
         chosen.append("--v")
     for opt in chosen:
         value, certainly_bad = _option_value(draw, folder, cmd, opt)
         argv.append(f"{opt}={value}")  # one token: a value starting with - is not an option
-        bad = bad or certainly_bad
+        bad = bad or certainly_bad or _unused(cmd, opt, value, chosen)
     if cmd in ("check", "equilibrium", "modes", "simulate", "stability") and draw(st.booleans()):
         argv.append("--json")
     if cmd == "sweep" and not any(a.startswith("--out") for a in argv):
