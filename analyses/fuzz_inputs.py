@@ -167,6 +167,31 @@ def value_for(draw, section, key):
 
 
 @st.composite
+def mutated_config(draw, path: Path):
+    """(path, certainly bad) of the reference mutated: 1 to 3 keys set, dropped or unknown."""
+    data, bad_keys = {}, {}
+    for _ in range(draw(st.integers(1, 3))):
+        op = draw(st.sampled_from(["set"] * 6 + ["unknown_key", "drop_key", "drop_section"]))
+        sec, key = draw(st.sampled_from(KEYS + VEHICLE_KEYS * 3))
+        if op == "set":
+            val, b = draw(value_for(sec, key))
+        elif op == "unknown_key":
+            key, val, b = draw(st.sampled_from(["colour", "Mass", "mass "])), 1, True
+        elif op == "drop_key":  # the reference fills it: a valid file
+            data.setdefault(sec, {}).pop(key, None)
+            bad_keys.pop((sec, key), None)
+            continue
+        else:
+            data.pop(sec, None)
+            bad_keys = {k: v for k, v in bad_keys.items() if k[0] != sec}
+            continue
+        data.setdefault(sec, {})[key] = val
+        bad_keys[(sec, key)] = b
+    path.write_text(toml_text(data), encoding="utf-8")
+    return str(path), any(bad_keys.values())
+
+
+@st.composite
 def config_file(draw, folder: Path):
     """(path or None, certainly bad) of a --config file."""
     kind = draw(st.sampled_from(["mutate"] * 10 + ["none"] * 8 + ["physics"] * 3 + [
@@ -176,26 +201,7 @@ def config_file(draw, folder: Path):
     if kind == "none":
         return None, False
     if kind == "mutate":
-        data, bad_keys = {}, {}
-        for _ in range(draw(st.integers(1, 3))):
-            op = draw(st.sampled_from(["set"] * 6 + ["unknown_key", "drop_key", "drop_section"]))
-            sec, key = draw(st.sampled_from(KEYS + VEHICLE_KEYS * 3))
-            if op == "set":
-                val, b = draw(value_for(sec, key))
-            elif op == "unknown_key":
-                key, val, b = draw(st.sampled_from(["colour", "Mass", "mass "])), 1, True
-            elif op == "drop_key":  # the reference fills it: a valid file
-                data.setdefault(sec, {}).pop(key, None)
-                bad_keys.pop((sec, key), None)
-                continue
-            else:
-                data.pop(sec, None)
-                bad_keys = {k: v for k, v in bad_keys.items() if k[0] != sec}
-                continue
-            data.setdefault(sec, {})[key] = val
-            bad_keys[(sec, key)] = b
-        path.write_text(toml_text(data), encoding="utf-8")
-        return str(path), any(bad_keys.values())
+        return draw(mutated_config(path))
     if kind == "physics":
         data, bad = draw(st.sampled_from(PHYSICS))
         path.write_text(toml_text(data), encoding="utf-8")
