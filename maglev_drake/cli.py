@@ -84,11 +84,6 @@ def _modes(args) -> int:
     v, mmf = check_speed("--v", args.v, cfg), check_mmf("--mmf", args.mmf)
     if args.model == "coupled":
         return _modes_coupled(cfg, args)
-    if args.damping:
-        raise ConfigError("--damping", args.damping, "skyhook dampers need --model coupled")
-    if cfg.suspension.enabled and args.dof != 3:
-        raise ConfigError("--dof", args.dof, "the suspended vehicle's modes are 3-DOF "
-                          "([suspension] enabled)")
     curves = curves_for(cfg, v, mmf)
     try:
         if cfg.suspension.enabled:
@@ -150,11 +145,6 @@ def _modes_coupled(cfg, args) -> int:
     """Floquet modes of the coupled Drake model (coil currents as state) at one point."""
     from maglev_drake.studies.floquet import NoLevitation, floquet_modes
 
-    check_damping("--damping", args.damping)
-    if cfg.suspension.enabled and (args.damping or args.dof != 3):
-        raise ConfigError("--damping" if args.damping else "--dof",
-                          args.damping or args.dof, "the suspended vehicle ([suspension] "
-                          "enabled) runs 3-DOF without skyhook dampers")
     if args.dof == 6:
         return _modes_two_wall(cfg, args)
     try:
@@ -202,9 +192,6 @@ def _modes_two_wall(cfg, args) -> int:
     from maglev_drake.studies.floquet import NoLevitation
     from maglev_drake.studies.lateral_floquet import two_wall_modes
 
-    if args.damping:
-        raise ConfigError("--damping", args.damping, "the two-wall model (--dof 6 --model "
-                          "coupled) has no skyhook dampers; use --dof 3")
     try:
         out = two_wall_modes(cfg, args.v, args.mmf)
     except NoLevitation as e:  # like `stability`: a point without a trim has null modes
