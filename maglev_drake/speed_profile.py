@@ -14,7 +14,9 @@ Delta a PROFILE_RAMP_S^2 / 24 per corner, micrometres).
 The CLI form is ``T:V,T:V,...`` (s and m/s), e.g. ``0:0,6:14,14:14,20:0``; the config form
 ``profile.points = [[0, 0], [6, 14], ...]``. Both are checked by
 :func:`maglev_drake.config.check_profile_points` (config validates ``profile.points`` on load
-and never imports this module).
+and never imports this module): among its rules, every segment's acceleration
+|dv/dt| <= :data:`maglev_drake.config.PROFILE_ACCEL_MAX_G` x ``vehicle.gravity`` (1 g: the
+feed-forward force m a below pitches the body about its C.G.).
 
 How the coupled model follows it (:mod:`maglev_drake.dynamics.builders`): a feed-forward
 longitudinal force m a(t) on the body's x joint. The body's x momentum obeys m x_cg'' = F_x
