@@ -840,8 +840,12 @@ def _design(args) -> int:
     workers = _design_workers(args)
     if args.scheduler is not None:
         _check_scheduler("--scheduler", args.scheduler)
+    from maglev_drake.studies.optimize import check_settings   # checked for a map too
+
+    settings = check_settings(args.maxiter, args.popsize, args.seed, args.zeta_target,
+                              args.verify_duration)
     if args.optimize:
-        return _design_optimize(cfg, args, speeds, mmf, con, workers)
+        return _design_optimize(cfg, args, speeds, mmf, con, workers, settings)
     if not args.vary:
         raise ConfigError("--vary", None, "give at least one NAME=LO:HI:N (or --optimize)")
     if len(args.vary) > 4:
@@ -918,12 +922,10 @@ def _design_workers(args) -> int:
     return check_count("--workers", args.workers, 1, 256)
 
 
-def _design_optimize(cfg, args, speeds, mmf, con, workers) -> int:
+def _design_optimize(cfg, args, speeds, mmf, con, workers, settings) -> int:
     from maglev_drake.studies import optimize as op
 
     bounds = op.parse_bounds(args.vary) if args.vary else dict(op.DEFAULT_BOUNDS)
-    settings = op.check_settings(args.maxiter, args.popsize, args.seed, args.zeta_target,
-                                 args.verify_duration)
     op.check_cost(cfg, bounds, speeds, settings, workers, args.scheduler)
     out = check_out_dir("--out", args.out)
     out.mkdir(parents=True, exist_ok=True)

@@ -159,6 +159,15 @@ def test_optimize_has_the_cost_check_of_a_map(tmp_path, monkeypatch):
     assert not out.exists()
 
 
+@pytest.mark.parametrize("opt", ["--maxiter=-5", "--popsize=1", "--zeta-target=nan",
+                                 "--verify-duration=2"])
+def test_map_checks_the_optimiser_options(opt, tmp_path):
+    """Finding 3 for design: the optimiser's options are checked for a map too (unused)."""
+    _one_line(run_cli("design", "--vary", "scm_length=0.2:0.3:2", opt, "--out",
+                      tmp_path / "m"), opt.split("=")[0])
+    assert not (tmp_path / "m").exists()
+
+
 def test_optimize_evaluations_bound_scipy():
     """The estimate's count of designs is scipy's: a vectorised, deferred differential
     evolution that cannot converge (tol 0) evaluates (maxiter + 1) x popsize x N members
