@@ -156,8 +156,10 @@ def check_rest_pose(cfg: Config) -> None:
         raise ConfigError("landing_wheels.stiffness", k,
                           f"the body at rest on its wheels sits at {z_rest:.4g} mm: the tyres' "
                           f"static deflection m g / (2 n k) carries it past the coupled model's "
-                          f"stroke [{lo:.4g}, {hi:.4g}] mm", {"vehicle.touchdown_z":
-                                                              cfg.vehicle.touchdown_z})
+                          f"stroke [{lo:.4g}, {hi:.4g}] mm",
+                          {"vehicle.touchdown_z": cfg.vehicle.touchdown_z,
+                           "vehicle.mass": cfg.vehicle.mass,
+                           "vehicle.gravity": cfg.vehicle.gravity})
 
 
 def model_z_range(cfg: Config, model: str, tables=None) -> tuple[float, float]:
