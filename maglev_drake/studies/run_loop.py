@@ -24,7 +24,9 @@ same four steps:
    rigid-body equations (:func:`maglev_drake.dynamics.planar_body.planar_accelerations`), for
    dof = 6 from the plant per sample.
 4. :func:`judge`: the whole-run report of a record with wheels (contact, lift-off, landing,
-   energy balance: :mod:`maglev_drake.studies.whole_run`).
+   energy balance: :mod:`maglev_drake.studies.whole_run`), and whether the fixed step held the
+   run (:func:`numerical_failure`: an energy residual over 5 %, a heave over 50 g or a state
+   not finite; a single case then ends with status ``"numerical"``).
 
 Sign conventions: the diagram's states are Drake's (z up); the record is in the paper's axes
 (z down, pitch nose up), converted by :mod:`maglev_drake.dynamics.frames` and
