@@ -236,17 +236,24 @@ def test_coupled_resume_equals_uninterrupted(ref_cfg, tmp_path):
 def test_coupled_sweep_compiled_equals_drake(ref_cfg, tmp_path):
     """The coupled sweep's default engine (compiled) gives the Drake engine's metrics: every
     field to 1e-9 relative (the records agree to round-off, tests/test_compiled_engine.py),
-    except the step count (Drake takes a last sliver step of ~1e-13 s) and the wall time; the
-    results say which engine ran."""
-    grid = dict(model="coupled", z0_mm=[36.0, 44.0], speeds=[14.0], mmfs=[300.0, 320.0],
-                duration=3.0, workers=1, progress=False)
-    comp = run_sweep(ref_cfg, tmp_path / "c", **grid)
-    drake = run_sweep(ref_cfg, tmp_path / "d", engine="drake", **grid)
-    assert comp.attrs["engine"] == "compiled" and drake.attrs["engine"] == "drake"
-    assert (comp.status.values == "ok").all() and (drake.status.values == "ok").all()
-    for name in comp.data_vars:
-        if name in ("wall_time", "steps") or comp[name].dtype.kind not in "fi":
-            continue
-        np.testing.assert_allclose(comp[name].values, drake[name].values, rtol=1e-9,
-                                   atol=1e-12, err_msg=name)
-    np.testing.assert_array_equal(comp.steps.values + 1, drake.steps.values)
+    except the step count (Drake takes a last sliver step of ~1e-13 s) and the wall time. The
+    Drake side is the sweep's own Drake task (:func:`run_batch`, the batched diagram), run in
+    this process; the results say which engine ran."""
+    from maglev_drake.studies.sweep import Case, run_batch
+
+    cases = [Case(z, 14.0, m) for z in (36.0, 44.0) for m in (300.0, 320.0)]
+    comp = run_sweep(ref_cfg, tmp_path / "c", model="coupled", z0_mm=[36.0, 44.0],
+                     speeds=[14.0], mmfs=[300.0, 320.0], duration=3.0, workers=1,
+                     progress=False)
+    assert comp.attrs["engine"] == "compiled"
+    assert (comp.status.values == "ok").all(), comp.message.values.ravel().tolist()
+    drake = run_batch(ref_cfg, tuple(cases), 3.0, "coupled")
+    for c, (fields, _) in zip(cases, drake):
+        assert fields["status"] == "ok", fields.get("message")
+        row = comp.sel(z0=c.z0_mm, v=c.v, mmf=c.mmf)
+        for name, value in fields.items():
+            if name in ("wall_time", "steps") or not isinstance(value, (int, float)):
+                continue
+            np.testing.assert_allclose(float(row[name]), value, rtol=1e-9, atol=1e-12,
+                                       err_msg=name)
+        assert int(row["steps"]) + 1 == fields["steps"]
