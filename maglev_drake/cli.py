@@ -937,6 +937,51 @@ def _design_args(p):
 
 
 # name: (run(args) -> exit status, add_arguments(parser), help)
+def _bifurcation(args) -> int:
+    """Per speed: decay, converged limit cycle, landing or undecided, on the compiled engine and
+    the endless line (:mod:`maglev_drake.studies.bifurcation`); ``DIR/bifurcation.json``,
+    ``.nc`` and ``.png``. Exit status 0, or 1 when some speeds are undecided."""
+    from maglev_drake.studies import bifurcation as bf
+    from maglev_drake.studies.bifurcation_run import check_study, run_study
+    from maglev_drake.studies.sweep import parse_list, parse_range
+
+    cfg = load_config(args.config)
+    _require(bf.run_config(cfg), "simulate", engine="compiled")
+    speeds = parse_range(args.v, "--v", 0.0, math.inf) if ":" in args.v else \
+        parse_list(args.v, "--v", None, 0.0, math.inf)
+    mmf = check_mmf("--mmf", args.mmf)
+    start = bf.parse_start(args.start)
+    duration = check_study(cfg, speeds, mmf, args.duration, args.workers,
+                           {"v": "--v", "mmf": "--mmf", "duration": "--duration",
+                            "workers": "--workers"})
+    out = check_out_dir("--out", args.out)
+    results = run_study(cfg, out, speeds, mmf, duration, start, args.workers)
+    from maglev_drake.output.plots_bifurcation import plot_bifurcation_run
+
+    plot_bifurcation_run(results, out / "bifurcation.png")
+    _emit([out / f"bifurcation.{e}" for e in ("json", "nc", "png")],
+          [bf.entry(r) for r in results], args.json)
+    undecided = [r["v_mps"] for r in results if r["outcome"] == "undecided"]
+    if undecided:
+        raise RunStopped(f"{len(undecided)} of {len(results)} speeds undecided after "
+                         f"{duration:g} s (not converged): {', '.join(f'{v:g}' for v in undecided)}")
+    return 0
+
+
+def _bifurcation_args(p):
+    p.add_argument("--v", required=True, help="speeds, m/s: LO:HI:STEP (HI included) or a "
+                   "comma-separated list")
+    p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
+    p.add_argument("--duration", type=float, default=1000.0,
+                   help="simulated time per speed, s (default 1000)")
+    p.add_argument("--start", default="trim+1mm",
+                   help="trim+Xmm (the coupled trim plus X mm) or a JSON file with z0_mm and "
+                        "pitch0_mrad (default trim+1mm)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (all cores)")
+    p.add_argument("--out", required=True, help="output folder (resumable)")
+    p.add_argument("--json", action="store_true", help="print the per-speed entries as JSON")
+
+
 COMMANDS = {
     "check": (_check, _check_args,
               "validate a configuration and estimate its cost, computing nothing"),
@@ -951,6 +996,8 @@ COMMANDS = {
                   "the whole reproduction: tables, modes, beat runs, sweep, report.md"),
     "sweep": (_sweep, _sweep_args,
               "the traversing-method parameter sweep (paper §5.2)"),
+    "bifurcation": (_bifurcation, _bifurcation_args,
+                    "what the beat becomes per speed: decay, limit cycle, landing, undecided"),
     "stability": (_stability, _stability_args,
                   "electromechanical modes from H(Omega): growth, onset speeds, damping"),
     "design": (_design, _design_args,

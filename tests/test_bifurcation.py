@@ -1,13 +1,17 @@
-"""What the growing beat becomes: the amplitude analysis on exact Landau signals, and the
-time-domain onset of the coupled model against the stability map's."""
+"""What the beat becomes: the convergence test on exact decaying / saturating / growing
+signals, ``undecided`` never reported as a cycle, the amplitude law from cycles only, the
+command's JSON contract and exit codes, and one cycle from two starts (slow)."""
+
+import json
 
 import numpy as np
 import pytest
 
-from maglev_drake.config import load_config
-from maglev_drake.studies.bifurcation import classify, landau_fit, onset_speed, window_rms
+from maglev_drake.cli import main
+from maglev_drake.studies import bifurcation as bf
 
-CFG = load_config(None)
+P = 0.36 / 10.3      # coil period at 10.3 m/s (s)
+T = np.arange(0.0, 600.0, 1 / bf.SAMPLE_RATE)
 
 
 def _landau(sigma, l1, a0, t):
@@ -16,69 +20,101 @@ def _landau(sigma, l1, a0, t):
     return u ** -0.5
 
 
-def test_supercritical_signal_converges_to_its_limit_cycle():
-    """sigma = 0.2 1/s, l1 = -50 1/(s rad^2): A* = sqrt(-sigma/l1) = 63 mrad, a 2 Hz carrier.
-    The window r.m.s. is A / sqrt(2); the fit recovers sigma_0 and 2 l_1 (A^2 = 2 rms^2) to a
-    few percent (window averaging of a changing amplitude), and the run classifies as a
-    converged limit cycle at A* / sqrt(2) (1 %)."""
-    t = np.arange(0, 60, 5e-4)
-    A = _landau(0.2, -50.0, 2e-3, t)
-    y = A * np.sin(2 * np.pi * 2.0 * t)
-    tm, rms = window_rms(t, y)
-    s0, l1 = landau_fit(tm, rms)
-    assert s0 == pytest.approx(0.2, rel=0.05) and l1 / 2 == pytest.approx(-50.0, rel=0.1)
-    c = classify(t, y, np.zeros_like(t))
+def _signal(amp, t=T, ripple=0.3):
+    """A 1.2 Hz oscillation of amplitude ``amp`` plus a coil ripple at 1/P of ``ripple`` times
+    amp's largest value (the coil-period average must remove it)."""
+    return amp * np.sin(2 * np.pi * 1.2 * t) + ripple * np.max(amp) * np.sin(2 * np.pi * t / P)
+
+
+def _classify(y, t=T, wheels=None):
+    return bf.classify(t, y, 0.5 * y, np.zeros_like(t) if wheels is None else wheels, P)
+
+
+def test_saturating_signal_is_a_converged_cycle_at_its_amplitude():
+    """sigma = 0.05 1/s, l1 = -5e5 1/(s rad^2): A* = sqrt(sigma/|l1|) = 0.316 mrad, reached
+    to < 1e-6 by 400 s. The cycle converges; its half peak-to-peak of the coil-period
+    average is A* times the boxcar gain sinc(f P) = 0.997 at 1.2 Hz (the average's own, known
+    attenuation; 0.5 % tolerance for the sampling of the 1.2 Hz peaks); f = 1.2 Hz (0.5 %)."""
+    a_star = np.sqrt(0.05 / 5e5)
+    c = _classify(_signal(_landau(0.05, -5e5, 1e-5, T)))
     assert c["outcome"] == "limit_cycle" and c["converged"]
-    assert c["amp_last"] == pytest.approx(np.sqrt(0.2 / 50.0) / np.sqrt(2), rel=0.01)
+    gain = np.sinc(1.2 * P)
+    assert c["pitch_amp_mrad"] == pytest.approx(1e3 * a_star * gain, rel=5e-3)
+    assert c["z_amp_mm"] == pytest.approx(0.5e3 * a_star * gain, rel=5e-3)
+    assert c["f_hz"] == pytest.approx(1.2, rel=5e-3)
 
 
-def test_short_run_is_not_called_converged_and_subcritical_fit_is_positive():
-    """The same signal cut at 15 s is still growing (amplitude far from A*); a subcritical one
-    (l1 > 0) gives a positive fitted l1; a wheel load after the start is a landing."""
-    t = np.arange(0, 15, 5e-4)
-    y = _landau(0.2, -50.0, 2e-3, t) * np.sin(2 * np.pi * 2.0 * t)
-    assert classify(t, y, np.zeros_like(t))["outcome"] == "growing"
-    t2 = np.arange(0, 12, 5e-4)
-    y2 = _landau(0.1, 20.0, 2e-3, t2) * np.sin(2 * np.pi * 2.0 * t2)
-    assert landau_fit(*window_rms(t2, y2))[1] > 0
-    w = np.where(t > 7.5, 1e4, 0.0)
-    c = classify(t, y, w)
-    assert c["outcome"] == "landing" and c["t_landing_s"] == pytest.approx(7.5, abs=1e-3)
+def test_decaying_signal_decays_and_growing_signal_is_undecided():
+    """exp(-0.02 t) over 600 s falls to 6e-6 of its start: decay. exp(+0.005 t) (the growth
+    just above the onset) changes 50 % over the 100 s span, beyond the 2 % tolerance:
+    undecided, not converged, never a cycle. So is a decay too slow to reach 5 % of its
+    largest window (exp(-0.002 t): 30 % over 600 s)."""
+    assert _classify(_signal(1e-3 * np.exp(-0.02 * T)))["outcome"] == "decay"
+    for rate in (0.005, -0.002):
+        c = _classify(_signal(1e-3 * np.exp(rate * T)))
+        assert c["outcome"] == "undecided" and not c["converged"]
 
 
-@pytest.mark.slow
-def test_time_domain_onset_matches_the_stability_map():
-    """The growth rate of the kicked nonlinear coupled run (Drake, matrix-pencil fit) crosses
-    zero within 0.3 m/s of the stability map's onset at 310 kAt (moving-frame model)."""
-    from maglev_drake.studies.stability import crossings, onset, stability_map
-
-    ds = stability_map(CFG, [9.5, 10.5], [310.0])
-    rows = [r for r in onset(ds, crossings(CFG, ds)) if r["v_mps"] is not None]
-    first = min(rows, key=lambda r: r["v_mps"])
-    v_map = first["v_mps"]
-    td = onset_speed(CFG, 310.0, v_map - 0.4, v_map + 0.4, refine=0)   # 2 runs (measured:
-    # 9.955 against 9.940 m/s; one refining run more gives 9.939)
-    assert td["sigma_lo"] < 0 < td["sigma_hi"]
-    assert td["mode"] == first["mode"]
-    assert abs(td["v_onset_mps"] - v_map) < 0.3
+def test_slowly_converging_cycle_cut_short_is_undecided():
+    """The saturating signal of the first test with sigma = 0.01 1/s, cut at 300 s, is still
+    ~20 % below A* and growing: undecided; the same run to 2000 s converges."""
+    t = np.arange(0.0, 300.0, 1 / bf.SAMPLE_RATE)
+    assert _classify(_signal(_landau(0.01, -1e5, 1e-5, t), t), t)["outcome"] == "undecided"
+    t = np.arange(0.0, 2000.0, 1 / bf.SAMPLE_RATE)
+    assert _classify(_signal(_landau(0.01, -1e5, 1e-5, t), t), t)["outcome"] == "limit_cycle"
 
 
-def test_bifurcation_figure_and_lines(tmp_path):
-    """The report's bifurcation figure and findings from a stored result's layout."""
-    from maglev_drake.output.report_whole_run import bifurcation_lines, plot_bifurcation
+def test_landing_time_and_amplitude_before_it():
+    """A wheel load from 250 s on: landing at 250 s (one sample), the amplitude that of the
+    20 s before (the growing signal's, within its growth over one window, 10 %)."""
+    y = _signal(1e-3 * np.exp(0.005 * T))
+    c = _classify(y, wheels=np.where(T >= 250.0, 1e3, 0.0))
+    assert c["outcome"] == "landing" and c["t_landing_s"] == pytest.approx(250.0, abs=0.01)
+    assert c["pitch_amp_mrad"] == pytest.approx(np.exp(0.005 * 250.0), rel=0.1)
 
-    bif = {"measured_utc": "2026-01-01T00:00:00+00:00", "duration_s": 30.0, "mmfs": [310.0],
-           "speeds": [9.0, 12.0, 20.0],
-           "map_onset": [{"mmf_kat": 310.0, "mode": 1, "v_mps": 9.94}],
-           "time_domain_onset": [{"mmf_kat": 310.0, "mode": 1, "v_onset_mps": 9.95}],
-           "diagram": {"outcome": [["decays", "landing", "landing"]],
-                       "pitch_rms_rad": [[1e-4, 5e-3, 2e-2]], "landau_l1": [[None, 1.0, 2.0]]},
-           "ramps": [{"mmf_kat": 310.0, "v_low": 9.0, "v_high": 20.0, "leg": ["up", "down"],
-                      "v_mps": [10.0, 10.0], "pitch_rms_rad": [1e-3, 2e-2],
-                      "summary": {"first_touchdown_up_mps": 14.0, "last_contact_down_mps": 11.0,
-                                  "max_down_over_up": 20.0, "v_max_ratio_mps": 10.5}}]}
-    fig = plot_bifurcation(bif, tmp_path / "b.png")
-    assert len(fig.axes) == 1 and (tmp_path / "b.png").stat().st_size > 10_000
-    text = "\n".join(bifurcation_lines(bif))
-    assert "9.95 m/s in the time domain" in text and "landing at 12, 20 m/s" in text
-    assert "+1 to +2" in text and "last contact on the way down at 11.00 m/s" in text
+
+def test_amplitude_law_uses_converged_cycles_only():
+    """A^2 = 40 (v - 10) mrad^2 at three cycles: slope 40, v0 = 10, residual 0: supercritical
+    at a map onset of 10.02; undecided entries with amplitudes far off the line change
+    nothing; a landing at a speed with a cycle from another start makes it subcritical."""
+    rows = [{"v_mps": v, "outcome": "limit_cycle", "pitch_amp_mrad": np.sqrt(40 * (v - 10))}
+            for v in (10.05, 10.1, 10.2)]
+    noise = [{"v_mps": v, "outcome": "undecided", "pitch_amp_mrad": 50.0} for v in (10.0, 10.3)]
+    law = bf.amplitude_law(rows + noise, v_onset=10.02)
+    assert law["n"] == 3 and law["verdict"] == "supercritical"
+    assert law["slope_mrad2_per_mps"] == pytest.approx(40) and law["v0_mps"] == pytest.approx(10)
+    land = {"v_mps": 10.1, "outcome": "landing", "pitch_amp_mrad": 20.0}
+    assert bf.amplitude_law(rows + [land], 10.02)["verdict"] == "subcritical"
+
+
+@pytest.mark.parametrize("argv, key", [
+    (["--v", "10:9:0.1"], "--v"), (["--v", "10.3", "--mmf", "-1"], "--mmf"),
+    (["--v", "10.3", "--duration", "50"], "--duration"),
+    (["--v", "10.3", "--start", "trim+x"], "--start"),
+    (["--v", "10.3", "--workers", "0"], "--workers")])
+def test_bad_input_exits_2_before_any_work(tmp_path, capsys, argv, key):
+    """Each bad option: exit 2, one line naming it, and no output folder made."""
+    out = tmp_path / "o"
+    assert main(["bifurcation", *argv, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and key in err and not out.exists()
+
+
+def test_command_json_contract_exit_1_when_undecided_and_resume(tmp_path, capsys):
+    """Two speeds, 120 s each (measured ~1 s of wall time each): 9.5 m/s (below the onset,
+    sigma ~ -0.03 1/s) and 10.3 m/s (above it: still growing at 120 s, it lands at 141 s
+    from this start): one entry per speed with exactly the contract's keys, exit 1 for the
+    undecided one, the NetCDF and figure written; the same command again runs nothing."""
+    out = tmp_path / "b"
+    argv = ["bifurcation", "--v", "9.5,10.3", "--duration", "120", "--workers", "1",
+            "--out", str(out), "--json"]
+    code = main(argv)
+    cap = capsys.readouterr()
+    entries = json.loads(cap.out)
+    assert [e["v_mps"] for e in entries] == [9.5, 10.3]
+    assert all(list(e) == list(bf.ENTRY) for e in entries)
+    by_v = {e["v_mps"]: e for e in entries}
+    assert by_v[10.3]["outcome"] == "undecided" and by_v[10.3]["converged"] is False
+    assert by_v[9.5]["outcome"] in ("decay", "undecided") and code == 1
+    assert all((out / f"bifurcation.{e}").stat().st_size > 0 for e in ("json", "nc", "png"))
+    assert main(argv) == 1 and "2 speeds done, 0 to run" in capsys.readouterr().err

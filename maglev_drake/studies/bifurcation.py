@@ -1,247 +1,271 @@
-"""What the growing beat becomes: a bounded limit cycle or a landing, the bifurcation diagram
-over speed, and the character of the Hopf bifurcation at the onset (DESIGN §9).
+"""What the growing beat becomes: decay, a converged limit cycle or a landing, per speed, on
+the compiled engine and the endless line (DESIGN §9; the command ``maglev-drake bifurcation``).
 
-Above its onset speed the coupled vehicle's heave-pitch oscillation grows (negative magnetic
-damping, :mod:`maglev_drake.studies.stability`). Near a Hopf bifurcation the oscillation's
-amplitude A obeys the Landau (normal-form) equation
+Above its onset speed v_on the coupled vehicle's heave-pitch oscillation grows (negative
+magnetic damping, :mod:`maglev_drake.studies.stability`). Near a Hopf bifurcation the normal
+form dA/dt = sigma A + l_1 A^3 (sigma ~ v - v_on) gives, when l_1 < 0 (supercritical), a stable
+cycle of amplitude A*^2 = -sigma / l_1, i.e. A*^2 proportional to v - v_on from zero; when
+l_1 > 0 (subcritical) no small cycle: the amplitude jumps, and a large state can coexist with the
+stable trim below the onset (hysteresis, a start-dependent outcome). Which of the two holds is
+read here from converged cycles only (:func:`amplitude_law`), never from a fit of a transient.
 
-    dA/dt = sigma_0 A + l_1 A^3,
+Amplitudes, defined once (JSON, NetCDF, figure and report use these):
 
-sigma_0 the linear growth rate (> 0 above the onset) and l_1 the first Lyapunov coefficient:
-l_1 < 0 is a supercritical bifurcation (a stable limit cycle grows from zero amplitude,
-A* = sqrt(-sigma_0 / l_1), so A*^2 is proportional to v - v_onset near it), l_1 > 0 a
-subcritical one (no small cycle: the amplitude jumps, and the large state persists when the
-speed goes back below the onset: hysteresis).
+* the coil-period average ybar(t) of the pitch and the heave (paper axes: z down, pitch nose up):
+  the mean over each whole coil period T_c = p / v (ground pitch p), which removes the coil
+  line's forcing at v / p and its harmonics (:func:`coil_average`);
+* ``pitch_amp_mrad``, ``z_amp_mm``: half peak-to-peak of ybar over the last :data:`SPAN_S` s
+  of the run (the converged cycle), or over the last :data:`WINDOW_S` s before a landing;
+* ``f_hz``: the pitch's frequency over that span (upward crossings of its mean);
+* ``z_shift_mm``: mean of zbar over the span minus the coupled trim height (moving-frame trim,
+  :func:`maglev_drake.studies.stability.coupled_trim`; > 0: the cycle rides lower).
 
-Measured here on the nonlinear coupled model (Drake, every coil of a line long enough for the
-run, the landing wheels as a contact):
+Outcomes (:func:`classify`), in this order:
 
-* :func:`beat_run`: the vehicle at constant speed from its coupled trim plus a kick, run until
-  the end is clear: ``"landing"`` (a wheel touches; then it bounces or rests on the wheels),
-  ``"limit_cycle"`` (the amplitude converged: the r.m.s. pitch over the last two windows agree
-  within ``tol``), ``"decays"`` or ``"growing"`` (undecided in the run's time). The amplitude
-  is the r.m.s. of pitch and heave about their means over a sliding window of
-  :data:`WINDOW_S` (about one beat period of the two modes, 1 / (f_2 - f_1) = 3.7 s at 14 m/s:
-  it smooths the beat); :func:`landau_fit` fits sigma_0 and l_1 to d ln A / dt = sigma_0 + l_1
-  A^2 over the levitated part of the run.
-* :func:`onset_speed`: the time-domain onset, where the free vibration's growth rate of the
-  first mode to go unstable (matrix-pencil fit of a kicked run,
-  :func:`maglev_drake.studies.free_vibration.free_vibration`) changes sign, linearly
-  interpolated between two speeds around the stability map's onset.
-* :func:`ramp_run_up_down`: up and down in speed (a slow speed profile), the amplitude along
-  v(t): hysteresis shows as different amplitudes at the same speed on the two legs.
-* :func:`bifurcation_diagram`: :func:`beat_run` over speeds and MMFs (``analyses/bifurcation.py``
-  runs the long version).
+* ``landing``: a wheel load after the start (``t_landing_s`` its time; the amplitudes those of the
+  window before it);
+* ``decay``: the last :data:`SPAN_S` s of window amplitudes fall monotonically and the last is
+  below :data:`DECAY_FRACTION` of the largest window amplitude of the run;
+* ``limit_cycle``: converged: the half peak-to-peak pitch of consecutive :data:`WINDOW_S` s
+  windows over the last :data:`SPAN_S` s stays within ``tol`` (default :data:`TOL`, 2 %) of
+  their mean, i.e. an effective growth or decay rate below tol / SPAN_S = 2e-4 1/s;
+* ``undecided``: anything else (still growing or decaying slowly, or a run stopped by another
+  limit): never reported as a cycle (``converged`` False, amplitudes those of the last span).
+
+Assumptions: constant speed on the endless line (the compiled engine's moving coil window,
+:mod:`maglev_drake.studies.engine_run`), the rigid 3-DOF body, the landing wheels a contact.
 """
 
 from __future__ import annotations
 
+import json
+import math
+import re
+from pathlib import Path
+
 import numpy as np
-import xarray as xr
 
-from maglev_drake.config import Config
+from maglev_drake.config import Config, ConfigError
 
-WINDOW_S = 4.0           # r.m.s. window of the amplitude (s), ~ one beat period
-LANDING_FLOOR_N = 0.0    # a wheel load above this after the start is a landing
+OUTCOMES = ("decay", "limit_cycle", "landing", "undecided")
+WINDOW_S = 20.0        # amplitude window (s): 20-40 periods of the 1-2 Hz modes
+SPAN_S = 100.0         # convergence span (s): 5 windows
+TOL = 0.02             # relative spread of the window amplitudes over the span
+DECAY_FRACTION = 0.05  # a decay ends below this fraction of the largest window amplitude
+SAMPLE_RATE = 200.0    # record rate of the runs (Hz): the dynamics do not depend on it
+ENTRY = ("v_mps", "outcome", "pitch_amp_mrad", "z_amp_mm", "f_hz", "t_landing_s", "converged")
 
 
-def window_rms(t, y, window: float = WINDOW_S, step: float = 0.5):
-    """(t_mid, r.m.s. about the window mean) of ``y`` over sliding windows of ``window`` s."""
+# ----------------------------------------------------------------------------- amplitudes
+
+
+def coil_average(t, y, period: float):
+    """(t_mid, mean) of ``y`` over consecutive whole coil periods ``period`` (s) from t[0]:
+    differences of the trapezoid integral of y at the period boundaries, divided by period."""
     t, y = np.asarray(t, float), np.asarray(y, float)
-    starts = np.arange(t[0], t[-1] - window + 1e-9, step)
+    integral = np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))])
+    edges = t[0] + period * np.arange(int((t[-1] - t[0]) / period) + 1)
+    at = np.interp(edges, t, integral)
+    return 0.5 * (edges[1:] + edges[:-1]), np.diff(at) / period
+
+
+def window_amplitudes(t, y, window: float = WINDOW_S, end: float | None = None):
+    """(t_mid, half peak-to-peak) of ``y`` over consecutive ``window`` s windows ending at
+    ``end`` (default t[-1]), oldest first; windows with fewer than 3 samples are left out."""
+    t, y = np.asarray(t, float), np.asarray(y, float)
+    end = t[-1] if end is None else end
+    n = int((end - t[0]) / window + 1e-9)
     mids, amps = [], []
-    for a in starts:
-        m = (t >= a) & (t < a + window)
-        if m.sum() < 3:
-            continue
-        mids.append(a + 0.5 * window)
-        amps.append(float(np.sqrt(np.mean((y[m] - y[m].mean()) ** 2))))
+    for k in range(n, 0, -1):
+        m = (t > end - k * window) & (t <= end - (k - 1) * window)
+        if m.sum() >= 3:
+            mids.append(end - (k - 0.5) * window)
+            amps.append(0.5 * float(np.ptp(y[m])))
     return np.array(mids), np.array(amps)
 
 
-def landau_fit(t_mid, amp):
-    """(sigma_0 1/s, l_1 1/(s unit^2)) of d ln A / dt = sigma_0 + l_1 A^2 by least squares on
-    central differences of ln A (A > 0); None when fewer than 4 windows."""
-    t_mid, amp = np.asarray(t_mid, float), np.asarray(amp, float)
-    keep = amp > 0
-    t_mid, amp = t_mid[keep], amp[keep]
-    if len(amp) < 4:
+def frequency(t, y) -> float | None:
+    """Frequency (Hz) of ``y`` from its upward crossings of its mean (linear interpolation);
+    None with fewer than two crossings."""
+    t, y = np.asarray(t, float), np.asarray(y, float) - np.mean(y)
+    k = np.flatnonzero((y[:-1] < 0) & (y[1:] >= 0))
+    if len(k) < 2:
         return None
-    rate = np.gradient(np.log(amp), t_mid)
-    A = np.column_stack([np.ones_like(amp), amp ** 2])
-    (s0, l1), *_ = np.linalg.lstsq(A, rate, rcond=None)
-    return float(s0), float(l1)
+    tc = t[k] - y[k] * (t[k + 1] - t[k]) / (y[k + 1] - y[k])
+    return float((len(tc) - 1) / (tc[-1] - tc[0]))
 
 
-def classify(t, pitch, wheel_force, window: float = WINDOW_S, tol: float = 0.02) -> dict:
-    """Outcome of a run (module docstring): ``outcome``, ``t_landing_s`` (None), the pitch
-    r.m.s. of the last two windows and ``converged`` (their ratio within 1 +- tol)."""
+def is_converged(amps, tol: float = TOL) -> bool:
+    """True when every amplitude lies within ``tol`` of their mean (and the mean is > 0)."""
+    amps = np.asarray(amps, float)
+    mean = amps.mean() if amps.size else 0.0
+    return bool(amps.size >= 2 and mean > 0 and np.max(np.abs(amps - mean)) <= tol * mean)
+
+
+def classify(t, pitch, z, wheel_force, period: float, tol: float = TOL,
+             window: float = WINDOW_S, span: float = SPAN_S) -> dict:
+    """Outcome and amplitudes of one run (module docstring): ``outcome``, ``pitch_amp_mrad``,
+    ``z_amp_mm``, ``f_hz``, ``z_mean_m`` (coil-averaged, over the span), ``t_landing_s``,
+    ``converged`` and the pitch window amplitudes ``window_pitch_mrad`` of the whole run."""
     t = np.asarray(t, float)
-    on = np.asarray(wheel_force) > LANDING_FLOOR_N
-    after = on & (t > t[0])
-    if after.any():
-        return {"outcome": "landing", "t_landing_s": float(t[np.argmax(after)]),
-                "amp_last": None, "amp_before": None, "converged": False}
-    a1 = _rms(pitch, (t >= t[-1] - window))
-    a0 = _rms(pitch, (t >= t[-1] - 2 * window) & (t < t[-1] - window))
-    ratio = a1 / a0 if a0 > 0 else np.inf
-    converged = abs(ratio - 1.0) <= tol
-    outcome = "limit_cycle" if converged else ("decays" if ratio < 1 else "growing")
-    return {"outcome": outcome, "t_landing_s": None, "amp_last": a1, "amp_before": a0,
-            "converged": bool(converged)}
+    tm, pbar = coil_average(t, pitch, period)
+    _, zbar = coil_average(t, z, period)
+    touch = (np.asarray(wheel_force) > 0.0) & (t > t[0])
+    t_land = float(t[np.argmax(touch)]) if touch.any() else None
+    end = tm[-1] if t_land is None else t_land
+    wm, wa = window_amplitudes(tm, pbar, window, end)
+    n_span = max(2, int(round(span / window)))
+    last = wa[-n_span:]
+    if t_land is not None:
+        outcome, sel = "landing", (tm > end - window) & (tm <= end)
+    else:
+        sel = tm > end - n_span * window
+        falling = last.size >= 2 and bool(np.all(np.diff(last) < 0))
+        if falling and wa.size and last[-1] < DECAY_FRACTION * wa.max():
+            outcome = "decay"
+        elif wa.size >= n_span and is_converged(last, tol):
+            outcome = "limit_cycle"
+        else:
+            outcome = "undecided"
+    return {"outcome": outcome, "converged": outcome == "limit_cycle",
+            "pitch_amp_mrad": 0.5e3 * float(np.ptp(pbar[sel])) if sel.any() else None,
+            "z_amp_mm": 0.5e3 * float(np.ptp(zbar[sel])) if sel.any() else None,
+            "f_hz": frequency(tm[sel], pbar[sel]) if sel.sum() > 2 else None,
+            "z_mean_m": float(zbar[sel].mean()) if sel.any() else None,
+            "t_landing_s": t_land, "window_pitch_mrad": (1e3 * wa).tolist()}
 
 
-def _rms(y, mask):
-    y = np.asarray(y)[mask]
-    return float(np.sqrt(np.mean((y - y.mean()) ** 2))) if y.size else 0.0
+# ----------------------------------------------------------------------------- one speed
 
 
-def long_line(cfg: Config, distance: float) -> Config:
-    """``cfg`` with the line lengthened so a run of ``distance`` m stays on it (a virtual line:
-    the coils keep their positions, more of them lie ahead)."""
-    need = float(np.ceil(distance + 20.0))
-    return cfg if need <= cfg.ground.track_length else cfg.replace(ground={"track_length": need})
+def parse_start(text: str, key: str = "--start") -> dict:
+    """``trim+Xmm`` (X >= 0: the trim height plus X mm, trim pitch) or a JSON FILE
+    ``{"z0_mm": .., "pitch0_mrad": ..}`` (absolute, paper axes) -> a start description."""
+    m = re.fullmatch(r"trim\+([0-9.]+)mm", text or "")
+    if m:
+        try:
+            dz = float(m.group(1))
+        except ValueError:
+            dz = math.nan
+        if not (math.isfinite(dz) and dz <= 50.0):
+            raise ConfigError(key, text, "trim+Xmm needs 0 <= X <= 50")
+        return {"kind": "trim", "dz_mm": dz}
+    path = Path(text)
+    try:
+        data = json.loads(path.read_text())
+        z0, p0 = float(data["z0_mm"]), float(data.get("pitch0_mrad", 0.0))
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise ConfigError(key, text, "must be trim+Xmm or a readable JSON file with z0_mm "
+                          f"(and pitch0_mrad): {type(e).__name__}") from None
+    if not (math.isfinite(z0) and math.isfinite(p0)):
+        raise ConfigError(key, text, "z0_mm and pitch0_mrad must be finite")
+    return {"kind": "file", "z0_mm": z0, "pitch0_mrad": p0}
 
 
-def beat_run(cfg: Config, v: float, mmf_kat: float, duration: float = 30.0,
-             kick_mm: float = 0.5, kick_mrad: float = 0.0, tol: float = 0.02) -> dict:
-    """The beat at constant speed ``v`` from the coupled trim plus a kick (see the module
-    docstring): outcome, landing time, the amplitudes (r.m.s. pitch rad, heave m) over the last
-    window or at landing (the window before it), the Landau fit of the levitated part and the
-    pitch r.m.s. series it is fitted to."""
-    from maglev_drake.studies.simulate import simulate
+def run_config(cfg: Config) -> Config:
+    """``cfg`` on the endless line, recorded at :data:`SAMPLE_RATE`."""
+    return cfg.replace(ground={"endless": True}, numerics={"sample_rate": SAMPLE_RATE})
+
+
+def speed_run(cfg: Config, v: float, mmf_kat: float, duration: float, start: dict,
+              tol: float = TOL) -> dict:
+    """One speed: the compiled-engine run from ``start`` (:func:`parse_start`) for ``duration``
+    s at constant ``v`` and its :func:`classify` entry (plus trim, start, status, wall time)."""
+    from maglev_drake.studies.simulate import RunOptions, run_vehicle
     from maglev_drake.studies.stability import coupled_trim
+    from maglev_drake.vehicle_model import describe
 
-    trim = coupled_trim(cfg, v, mmf_kat)
+    rc = run_config(cfg)
+    trim = coupled_trim(rc, v, mmf_kat)
+    base = {"v_mps": float(v), "mmf_kat": float(mmf_kat), "start": start}
     if not trim["levitates"]:
-        return {"v_mps": float(v), "mmf_kat": float(mmf_kat), "outcome": "no_trim"}
-    run_cfg = long_line(cfg, v * duration)
-    r = simulate(run_cfg, "coupled", v, mmf_kat, 1e3 * trim["z_m"] + kick_mm, duration,
-                 pitch0_mrad=1e3 * trim["pitch_rad"] + kick_mrad)
-    ds = r.dataset
-    t, pitch, z = ds.time.values, ds.pitch.values, ds.z.values
-    out = {"v_mps": float(v), "mmf_kat": float(mmf_kat), "status": r.status,
-           **classify(t, pitch, ds.wheel_force.values, tol=tol)}
-    end = out["t_landing_s"] if out["t_landing_s"] is not None else t[-1]
-    lev = t <= end
-    tm, ap = window_rms(t[lev], pitch[lev])
-    _, az = window_rms(t[lev], z[lev])
-    fit = landau_fit(tm, ap)
-    out.update(pitch_rms_rad=float(ap[-1]) if ap.size else None,
-               z_rms_m=float(az[-1]) if az.size else None,
-               landau_sigma0_per_s=None if fit is None else fit[0],
-               landau_l1=None if fit is None else fit[1],
-               wheels=r.report.get("wheels", {}).get("touchdowns"), wall_time_s=r.wall_time,
-               t_window_s=tm.tolist(), pitch_rms_series_rad=ap.tolist())
+        return {**base, "outcome": "landing", "converged": False, "t_landing_s": 0.0,
+                "pitch_amp_mrad": None, "z_amp_mm": None, "f_hz": None, "status": "no_trim"}
+    z0, p0 = (1e3 * trim["z_m"] + start["dz_mm"], 1e3 * trim["pitch_rad"]) \
+        if start["kind"] == "trim" else (start["z0_mm"], start["pitch0_mrad"])
+    run = run_vehicle(describe(rc, "coupled", 3, v=v, engine="compiled"), mmf_kat, z0,
+                      duration, RunOptions(pitch0_mrad=p0))
+    ds = run.dataset
+    out = classify(ds.time.values, ds.pitch.values, ds.z.values, ds.wheel_force.values,
+                   rc.ground.pitch / v, tol)
+    if run.status != "ok" and out["outcome"] != "landing":
+        out.update(outcome="undecided", converged=False)
+    zm = out.pop("z_mean_m")
+    return {**base, **out, "z_shift_mm": None if zm is None else 1e3 * (zm - trim["z_m"]),
+            "trim_z_mm": 1e3 * trim["z_m"], "trim_pitch_mrad": 1e3 * trim["pitch_rad"],
+            "z0_mm": z0, "pitch0_mrad": p0, "status": run.status,
+            "wall_time_s": run.wall_time}
+
+
+def entry(result: dict) -> dict:
+    """The JSON contract of one speed (:data:`ENTRY`), from a :func:`speed_run` result."""
+    return {k: result.get(k) for k in ENTRY}
+
+
+# ----------------------------------------------------------------------------- the law
+
+
+def amplitude_law(results, v_onset: float | None = None) -> dict:
+    """The amplitude law from converged cycles only: a least-squares line A^2 = a (v - v0)
+    of the pitch amplitude (mrad^2) against v; ``v0_mps`` the fitted zero, ``residual_rms``
+    (mrad^2), ``n`` the cycles used, and ``verdict``: ``"supercritical"`` when at least 3
+    cycles fit with a > 0, a residual below 10 % of the largest A^2 and v0 within 0.1 m/s of
+    ``v_onset`` (the stability map's, when given); ``"subcritical"`` when some speed has a
+    cycle from one start and a landing or decay from another (coexisting attractors), or the
+    line's zero lies more than 0.1 m/s below the onset; otherwise ``"undetermined"``."""
+    cyc = [r for r in results if r["outcome"] == "limit_cycle"]
+    by_v = {}
+    for r in results:
+        by_v.setdefault(round(r["v_mps"], 6), set()).add(r["outcome"])
+    coexist = sorted(v for v, o in by_v.items() if "limit_cycle" in o and o & {"landing",
+                                                                                 "decay"})
+    out = {"n": len(cyc), "coexisting_v_mps": coexist, "v_onset_mps": v_onset,
+           "slope_mrad2_per_mps": None, "v0_mps": None, "residual_rms": None}
+    if len({round(r["v_mps"], 6) for r in cyc}) >= 2:
+        v = np.array([r["v_mps"] for r in cyc])
+        a2 = np.array([r["pitch_amp_mrad"] for r in cyc]) ** 2
+        slope, icpt = np.polyfit(v, a2, 1)
+        res = a2 - (slope * v + icpt)
+        out.update(slope_mrad2_per_mps=float(slope), v0_mps=float(-icpt / slope),
+                   residual_rms=float(np.sqrt(np.mean(res ** 2))))
+    near = out["v0_mps"] is not None and (v_onset is None or abs(out["v0_mps"] - v_onset) <= 0.1)
+    if coexist or (out["v0_mps"] is not None and v_onset is not None
+                   and out["v0_mps"] < v_onset - 0.1):
+        out["verdict"] = "subcritical"
+    elif (len(cyc) >= 3 and out["slope_mrad2_per_mps"] > 0 and near
+          and out["residual_rms"] <= 0.1 * max(r["pitch_amp_mrad"] ** 2 for r in cyc)):
+        out["verdict"] = "supercritical"
+    else:
+        out["verdict"] = "undetermined"
     return out
 
 
-def onset_speed(cfg: Config, mmf_kat: float, v_lo: float, v_hi: float,
-                duration: float = 8.0, refine: int = 1) -> dict:
-    """Time-domain onset: free-vibration growth rates at ``v_lo`` and ``v_hi`` (m/s, around the
-    map's onset); the speed where the growing mode's sigma crosses zero, by linear
-    interpolation and ``refine`` regula-falsi steps (a run at each estimate, the bracket kept).
-    The mode followed is the one with the larger sigma at ``v_hi``."""
-    from maglev_drake.studies.free_vibration import free_vibration
-
-    def sigmas(v):
-        fit = free_vibration(long_line(cfg, v * (duration + 2)), v, mmf_kat, duration=duration)
-        return [m["sigma_per_s"] for m in fit.modes]
-
-    hi = sigmas(v_hi)
-    k = int(np.argmax(hi))
-    lo, hi = (v_lo, sigmas(v_lo)[k]), (v_hi, hi[k])
-    first = (lo[1], hi[1])
-    v_on = None
-    for step in range(refine + 1):
-        if hi[1] == lo[1]:
-            break
-        v_on = lo[0] + (hi[0] - lo[0]) * (-lo[1]) / (hi[1] - lo[1])
-        if step == refine:
-            break
-        s_on = sigmas(v_on)[k]
-        lo, hi = ((v_on, s_on), hi) if s_on < 0 else (lo, (v_on, s_on))
-    return {"mmf_kat": float(mmf_kat), "mode": k + 1, "v_lo": v_lo, "v_hi": v_hi,
-            "sigma_lo": first[0], "sigma_hi": first[1], "bracket": [lo[0], hi[0]],
-            "v_onset_mps": v_on}
+# ----------------------------------------------------------------------------- records
 
 
-def ramp_run_up_down(cfg: Config, mmf_kat: float, v_low: float, v_high: float,
-                     leg_s: float, kick_mm: float = 0.5) -> dict:
-    """Up and down in speed: one speed profile v_low -> v_high over ``leg_s`` s and back to
-    v_low over ``leg_s`` s (the down leg continues from the up leg's state), from the coupled
-    trim at v_low plus a kick (at rest on the wheels where v_low is too slow to levitate). Per
-    leg the pitch r.m.s. of 2 s windows against the window's mean speed; the first landing and
-    the last lift-off; ``summary``: on the speeds both legs cover
-    in bins of 1 m/s, the largest ratio of the down leg's amplitude to the up leg's (> 1:
-    hysteresis, the large state persists on the way down) and the speed of the first landing
-    on the way up and of the last contact on the way down."""
-    from maglev_drake.speed_profile import SpeedProfile
-    from maglev_drake.studies.simulate import simulate
-    from maglev_drake.studies.stability import coupled_trim
-    from maglev_drake.studies.whole_run import contact_intervals
+def to_dataset(results, attrs: dict):
+    """The per-speed results as an xarray Dataset on dim ``v`` (m/s): the :data:`ENTRY`
+    amplitudes, ``z_shift_mm``, ``outcome`` (string) and ``converged``; ``attrs`` (the
+    definitions, tolerances and inputs) as attributes."""
+    import xarray as xr
 
-    run_cfg = long_line(cfg, 0.5 * (v_low + v_high) * 2 * leg_s + 10.0)
-    prof = SpeedProfile.from_points("profile", [(0.0, v_low), (leg_s, v_high),
-                                                (2 * leg_s, v_low)], run_cfg)
-    trim = coupled_trim(cfg, v_low, mmf_kat)
-    if trim["levitates"]:
-        z0, p0 = 1e3 * trim["z_m"] + kick_mm, 1e3 * trim["pitch_rad"]
-    else:                               # too slow to levitate: start on the wheels
-        z0, p0 = None, 0.0
-    r = simulate(run_cfg, "coupled", v_low, mmf_kat, z0, 2 * leg_s, pitch0_mrad=p0,
-                 profile=prof)
-    ds = r.dataset
-    t = ds.time.values
-    tm, ap = window_rms(t, ds.pitch.values, window=2.0)
-    vm = prof.speed(tm)
-    up, down = tm <= leg_s, tm > leg_s
-    iv = contact_intervals(t, ds.wheel_force.values)
-    touch = [a for a, _ in iv if a > t[0]]
-    bins = np.arange(np.floor(v_low), np.ceil(v_high) + 1.0)
-    ratios = []
-    for lo in bins[:-1]:
-        u = ap[up & (vm >= lo) & (vm < lo + 1)]
-        d = ap[down & (vm >= lo) & (vm < lo + 1)]
-        if u.size and d.size and u.mean() > 0:
-            ratios.append((float(lo + 0.5), float(d.mean() / u.mean())))
-    summary = {"max_down_over_up": max((q for _, q in ratios), default=None),
-               "v_max_ratio_mps": max(ratios, key=lambda x: x[1])[0] if ratios else None,
-               "first_touchdown_up_mps": float(prof.speed(touch[0])) if touch and
-               touch[0] <= leg_s else None,
-               "last_contact_down_mps": float(prof.speed(iv[-1][1])) if iv and
-               iv[-1][1] > leg_s else None}
-    return {"mmf_kat": float(mmf_kat), "v_low": v_low, "v_high": v_high, "leg_s": leg_s,
-            "v_mps": vm.tolist(), "pitch_rms_rad": ap.tolist(), "leg": np.where(up, "up",
-                                                                                "down").tolist(),
-            "bins": ratios, "summary": summary, "touchdowns": r.report["wheels"]["touchdowns"],
-            "wall_time_s": r.wall_time}
+    results = sorted(results, key=lambda r: r["v_mps"])
+    num = {"pitch_amp_mrad": "mrad", "z_amp_mm": "mm", "f_hz": "Hz", "t_landing_s": "s",
+           "z_shift_mm": "mm"}
+
+    def col(k):
+        return np.array([np.nan if r.get(k) is None else r[k] for r in results], float)
+
+    data = {k: ("v", col(k), {"units": u}) for k, u in num.items()}
+    data["outcome"] = ("v", np.array([r["outcome"] for r in results], dtype=str))
+    data["converged"] = ("v", np.array([bool(r["converged"]) for r in results]))
+    return xr.Dataset(data, coords={"v": ("v", [r["v_mps"] for r in results],
+                                          {"units": "m/s"})}, attrs=attrs)
 
 
-def bifurcation_diagram(cfg: Config, speeds, mmfs, duration: float = 30.0,
-                        progress: bool = False) -> xr.Dataset:
-    """:func:`beat_run` over ``speeds`` x ``mmfs``: outcome, landing time, amplitudes and the
-    Landau fit per point (dims mmf, v)."""
-    from tqdm.auto import tqdm
-
-    keys = ("pitch_rms_rad", "z_rms_m", "t_landing_s", "landau_sigma0_per_s", "landau_l1")
-    shape = (len(mmfs), len(speeds))
-    data = {k: np.full(shape, np.nan) for k in keys}
-    outcome = np.full(shape, "", dtype=object)
-    bar = tqdm(total=shape[0] * shape[1], desc="bifurcation", disable=not progress)
-    for i, m in enumerate(mmfs):
-        for j, v in enumerate(speeds):
-            r = beat_run(cfg, float(v), float(m), duration)
-            outcome[i, j] = r["outcome"]
-            for k in keys:
-                if r.get(k) is not None:
-                    data[k][i, j] = r[k]
-            bar.update()
-    bar.close()
-    units = {"pitch_rms_rad": "rad", "z_rms_m": "m", "t_landing_s": "s",
-             "landau_sigma0_per_s": "1/s", "landau_l1": "1/(s rad^2)"}
-    return xr.Dataset({**{k: (("mmf", "v"), data[k], {"units": units[k]}) for k in keys},
-                       "outcome": (("mmf", "v"), outcome.astype(str))},
-                      coords={"mmf": ("mmf", list(map(float, mmfs)), {"units": "kAt"}),
-                              "v": ("v", list(map(float, speeds)), {"units": "m/s"})},
-                      attrs={"duration_s": float(duration), "window_s": WINDOW_S})
+def definitions() -> dict:
+    """The amplitude definitions and tolerances, stored with every result."""
+    return {"amplitude": "half peak-to-peak of the coil-period-averaged signal over the last "
+                         f"{SPAN_S:g} s (converged cycle) or the {WINDOW_S:g} s before a landing",
+            "window_s": WINDOW_S, "span_s": SPAN_S, "tol": TOL,
+            "decay_fraction": DECAY_FRACTION, "sample_rate_hz": SAMPLE_RATE}
