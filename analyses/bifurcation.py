@@ -1,24 +1,24 @@
-"""The long runs of :mod:`maglev_drake.studies.bifurcation`: what the growing beat becomes,
-8-40 m/s at 300 / 310 / 320 kAt, with the stability map's onset speeds.
+"""The near-onset study of :mod:`maglev_drake.studies.bifurcation` at 310 kAt (issue 25):
+the band of converged limit cycles above the onset, how it ends, the amplitude law from
+converged cycles only, two starts, and up/down speed ramps at two rates.
 
-1. The stability map (moving-frame model) over 8-40 m/s: onset speeds per MMF and mode.
-2. The time-domain onset per MMF (free-vibration growth rates of the Drake model at the map's
-   onset +- 0.4 m/s).
-3. Beat runs at constant speed (``--duration`` s each, from the coupled trim + 0.5 mm): limit
-   cycle, landing, decay; amplitudes; the Landau fit of the levitated growth.
-4. Up and down in speed: one profile per MMF, 9 -> 16 m/s over 25 s and back to 9 m/s over
-   25 s (the down leg continues from the up leg's state): the amplitude along v(t) on both legs
-   (a longer ramp's record exceeds the memory budget: the line's coils are all state).
+1. The stability map's onset at the MMF (moving-frame model, 0.05 m/s grid around it).
+2. A fine grid of constant-speed runs (``--v``, default 9.86-10.30 m/s every 0.02 m/s,
+   ``--duration`` s each, default 1500), on the compiled engine and the endless line
+   (:func:`maglev_drake.studies.bifurcation_run.run_study`, resumable in ``--work``), from the
+   trim + 1 mm and from a large start (trim + 8 mm + 12 mrad, about a cycle's extremes at
+   10.1 m/s).
+3. The amplitude law (:func:`maglev_drake.studies.bifurcation.amplitude_law`) from the
+   converged cycles, its fit and residual, and the verdict.
+4. Up and down ramps across the band (:func:`ramp`) at two rates: hysteresis shows as a
+   different amplitude on the two legs at the same speed; the ramp is slow enough when the two
+   rates give the same amplitude against speed (their largest difference is reported).
 
-5. ``--near-onset``: one long run just above the onset (11 m/s, 310 kAt, 60 s): the growth
-   rate against the amplitude up to the wheels (``near_onset.json``).
+Writes ``analyses/results/bifurcation_310.json`` (dated) and ``bifurcation_310.nc`` (the
+grid from the small start); ~10-15 min on the shared 2-core machine.
 
-Writes ``analyses/results/bifurcation.json`` (all of it, dated) and
-``analyses/results/bifurcation.nc`` (the beat runs' diagram). Takes ~20-30 min on the loaded
-2-core machine.
-
-    .venv/bin/python analyses/bifurcation.py [--duration 30] [--quick] [--onset-only]
-        [--reuse-diagram]
+    .venv/bin/python analyses/bifurcation.py [--mmf 310] [--v 9.86:10.30:0.02]
+        [--duration 1500] [--workers 2] [--work /tmp/bifurcation_310] [--no-ramps]
 """
 
 from __future__ import annotations
@@ -33,84 +33,130 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "analyses" / "results"
-MMFS = (300.0, 310.0, 320.0)
-SPEEDS = (8.0, 9.0, 10.0, 11.0, 12.0, 14.0, 17.0, 20.0, 25.0, 30.0, 35.0, 40.0)
-RAMP = (9.0, 16.0, 25.0)   # v_low, v_high (m/s), seconds per leg
-NEAR_ONSET = (11.0, 310.0, 60.0)   # v (m/s), MMF (kAt), duration (s): just above the onset
+STARTS = ("trim+1mm", "trim+8mm+12mrad")
+# ramps: (v_from, v_to, hold s, ramp s); each also at twice the ramp time
+RAMPS = ((9.90, 10.30, 200.0, 800.0), (10.20, 9.80, 300.0, 800.0))
+RAMP_WINDOW_S = 10.0   # amplitude windows along a ramp (s)
+RAMP_BIN_MPS = 0.05    # speed bins in which the two rates are compared
+
+
+def ramp(cfg, mmf_kat: float, v_from: float, v_to: float, hold_s: float, ramp_s: float,
+         start: str) -> dict:
+    """One ramp on the compiled engine and the endless line: ``hold_s`` s at ``v_from`` (from
+    ``start``), then linearly to ``v_to`` in ``ramp_s`` s; the pitch amplitude (half
+    peak-to-peak of the coil-period average, the study's definition, over windows of
+    :data:`RAMP_WINDOW_S`) against the window's mean speed, and the first wheel contact."""
+    from maglev_drake.speed_profile import SpeedProfile
+    from maglev_drake.studies import bifurcation as bf
+    from maglev_drake.studies.simulate import RunOptions, run_vehicle
+    from maglev_drake.studies.stability import coupled_trim
+    from maglev_drake.vehicle_model import describe
+
+    rc = bf.run_config(cfg)
+    prof = SpeedProfile.from_points("ramp", [(0.0, v_from), (hold_s, v_from),
+                                             (hold_s + ramp_s, v_to)], rc)
+    s, trim = bf.parse_start(start), coupled_trim(rc, v_from, mmf_kat)
+    z0 = 1e3 * trim["z_m"] + s["dz_mm"]
+    run = run_vehicle(describe(rc, "coupled", 3, profile=prof, engine="compiled"), mmf_kat,
+                      z0, hold_s + ramp_s,
+                      RunOptions(pitch0_mrad=1e3 * trim["pitch_rad"] + s["dpitch_mrad"]))
+    ds = run.dataset
+    t = ds.time.values
+    tm, pbar = bf.coil_average(t, ds.pitch.values, rc.ground.pitch / max(v_from, v_to))
+    wm, wa = bf.window_amplitudes(tm, pbar, RAMP_WINDOW_S)
+    touch = (ds.wheel_force.values > 0) & (t > t[0])
+    t_land = float(t[np.argmax(touch)]) if touch.any() else None
+    keep = wm > hold_s
+    return {"v_from": v_from, "v_to": v_to, "hold_s": hold_s, "ramp_s": ramp_s,
+            "rate_mps2": (v_to - v_from) / ramp_s, "start": start,
+            "v_mps": prof.speed(wm[keep]).tolist(), "pitch_amp_mrad": (1e3 * wa[keep]).tolist(),
+            "t_landing_s": t_land, "v_landing_mps": None if t_land is None else
+            float(prof.speed(t_land)), "status": run.status, "wall_time_s": run.wall_time}
+
+
+def rate_agreement(a: dict, b: dict) -> dict:
+    """The two rates of one ramp compared in :data:`RAMP_BIN_MPS` speed bins before either
+    lands: the largest relative difference of the bin-mean amplitudes."""
+    def binned(r):
+        v, amp = np.asarray(r["v_mps"]), np.asarray(r["pitch_amp_mrad"])
+        if r["v_landing_mps"] is not None:
+            ok = (v - r["v_landing_mps"]) * np.sign(r["rate_mps2"]) < 0
+            v, amp = v[ok], amp[ok]
+        k = np.floor(v / RAMP_BIN_MPS + 1e-9).astype(int)
+        return {int(j): float(amp[k == j].mean()) for j in np.unique(k)}
+
+    ba, bb = binned(a), binned(b)
+    common = sorted(set(ba) & set(bb))
+    diffs = [abs(ba[j] - bb[j]) / max(ba[j], bb[j]) for j in common if max(ba[j], bb[j]) > 0]
+    return {"bins": len(common), "max_rel_diff": max(diffs) if diffs else None,
+            "v_landing_mps": [a["v_landing_mps"], b["v_landing_mps"]]}
+
+
+def onset_at(cfg, mmf_kat: float) -> float | None:
+    """The stability map's lowest onset speed at ``mmf_kat`` (9.6-10.4 m/s, 0.1 m/s grid)."""
+    from maglev_drake.studies.stability import crossings, onset, stability_map
+
+    ds = stability_map(cfg, np.arange(9.6, 10.41, 0.1), [mmf_kat])
+    rows = [r for r in onset(ds, crossings(cfg, ds)) if r["v_mps"] is not None]
+    return min(r["v_mps"] for r in rows) if rows else None
+
+
+def grid(cfg, args, work: Path) -> dict:
+    """The constant-speed runs from both starts: {start: results}."""
+    from maglev_drake.studies import bifurcation as bf
+    from maglev_drake.studies.bifurcation_run import run_study
+    from maglev_drake.studies.sweep import parse_range
+
+    speeds = parse_range(args.v, "--v", 0.0, np.inf)
+    out = {}
+    for s in STARTS:
+        res = run_study(cfg, work / s, speeds, args.mmf, args.duration, bf.parse_start(s),
+                        args.workers)
+        out[s] = res
+        print(s, [(r["v_mps"], r["outcome"], r.get("pitch_amp_mrad")) for r in res], flush=True)
+    return out
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--duration", type=float, default=30.0)
-    ap.add_argument("--quick", action="store_true", help="3 speeds, 1 MMF (a smoke test)")
-    ap.add_argument("--onset-only", action="store_true",
-                    help="recompute the map's and the time-domain onsets into the stored JSON")
-    ap.add_argument("--near-onset", action="store_true",
-                    help="only the long run near the onset (11 m/s, 310 kAt, 60 s) into "
-                         "near_onset.json")
-    ap.add_argument("--reuse-diagram", action="store_true",
-                    help="read the beat runs from the stored bifurcation.nc instead of running")
+    ap.add_argument("--mmf", type=float, default=310.0)
+    ap.add_argument("--v", default="9.86:10.30:0.02")
+    ap.add_argument("--duration", type=float, default=1500.0)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--work", default="/tmp/bifurcation_310")
+    ap.add_argument("--no-ramps", action="store_true")
     args = ap.parse_args()
     from maglev_drake.config import load_config
     from maglev_drake.inputs import to_json
     from maglev_drake.studies import bifurcation as bf
-    from maglev_drake.studies.stability import crossings, onset, stability_map
+    from maglev_drake.em.force_tables import save_atomic
 
-    cfg = load_config()
-    if args.near_onset:
-        started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-        r = bf.beat_run(cfg, *NEAR_ONSET)
-        (OUT / "near_onset.json").write_text(to_json({"measured_utc": started, **r}, indent=1))
-        print(r)
-        return
-    mmfs = MMFS[1:2] if args.quick else MMFS
-    speeds = (10.0, 14.0, 20.0) if args.quick else SPEEDS
-    t0 = time.perf_counter()
+    cfg, t0 = load_config(), time.perf_counter()
     started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
-    smap = stability_map(cfg, np.arange(8.0, 40.5, 1.0), mmfs)
-    map_onset = onset(smap, crossings(cfg, smap))
-    print("map onset:", [(r["mmf_kat"], r["mode"], r["v_mps"]) for r in map_onset], flush=True)
-    td = onsets(cfg, mmfs, map_onset, bf)
-    if args.onset_only:
-        stored = json.loads((OUT / "bifurcation.json").read_text())
-        stored.update(map_onset=map_onset, time_domain_onset=td, onset_measured_utc=started)
-        (OUT / "bifurcation.json").write_text(to_json(stored, indent=1))
-        return
-    if args.reuse_diagram:
-        import xarray as xr
-
-        with xr.open_dataset(OUT / "bifurcation.nc") as f:
-            diagram = f.load()
-        speeds, mmfs = diagram.v.values.tolist(), diagram.mmf.values.tolist()
-    else:
-        diagram = bf.bifurcation_diagram(cfg, speeds, mmfs, args.duration, progress=True)
-        diagram.to_netcdf(OUT / "bifurcation.nc")
-    out = {"measured_utc": started, "duration_s": float(diagram.attrs["duration_s"]),
-           "map_onset": map_onset, "time_domain_onset": td,
-           "map": {"v": smap.v.values.tolist(), "mmf": smap.mmf.values.tolist(),
-                   "sigma_per_s": smap.sigma_per_s.values.tolist()},
-           "diagram": {k: diagram[k].values.tolist() for k in diagram.data_vars},
-           "speeds": list(speeds), "mmfs": list(mmfs), "ramps": []}
-    (OUT / "bifurcation.json").write_text(to_json(out, indent=1))
-    for m in mmfs:   # up 9 -> 16 m/s in 25 s, down again in 25 s: the record fits the budget
-        r = bf.ramp_run_up_down(cfg, m, *RAMP)
-        out["ramps"].append(r)
-        print("ramp", m, r["summary"], flush=True)
+    v_on = onset_at(cfg, args.mmf)
+    print("map onset", v_on, flush=True)
+    runs = grid(cfg, args, Path(args.work))
+    both = [r for res in runs.values() for r in res]
+    out = {"measured_utc": started, "mmf_kat": args.mmf, "duration_s": args.duration,
+           "map_onset_mps": v_on, "definitions": bf.definitions(), "starts": list(STARTS),
+           "runs": {s: [{k: r.get(k) for k in (*bf.ENTRY, "z_shift_mm", "status")}
+                        for r in res] for s, res in runs.items()},
+           "law": bf.amplitude_law(both, v_on),
+           "law_small_start": bf.amplitude_law(runs[STARTS[0]], v_on), "ramps": []}
+    name = f"bifurcation_{args.mmf:g}"
+    save_atomic(bf.to_dataset(runs[STARTS[0]], {"mmf_kat": args.mmf, "measured_utc": started,
+                                                **bf.definitions()}), OUT / f"{name}.nc")
+    (OUT / f"{name}.json").write_text(to_json(out, indent=1))
+    for leg in ([] if args.no_ramps else RAMPS):
+        pair = [ramp(cfg, args.mmf, *leg[:3], k * leg[3], STARTS[leg[0] > leg[1]])
+                for k in (1, 2)]
+        out["ramps"].append({"runs": pair, "agreement": rate_agreement(*pair)})
+        print("ramp", leg, out["ramps"][-1]["agreement"], flush=True)
         out["wall_s"] = time.perf_counter() - t0
-        (OUT / "bifurcation.json").write_text(to_json(out, indent=1))
-    print(f"wrote {OUT / 'bifurcation.json'} ({out['wall_s']:.0f} s)")
-
-
-def onsets(cfg, mmfs, map_onset, bf) -> list:
-    """Time-domain onset per MMF around the map's lowest onset (+- 0.4 m/s)."""
-    td = []
-    for m in mmfs:
-        rows = [r for r in map_onset if r["mmf_kat"] == m and r["v_mps"] is not None]
-        if rows:
-            v_on = min(r["v_mps"] for r in rows)
-            td.append(bf.onset_speed(cfg, m, v_on - 0.4, v_on + 0.4))
-            print("time-domain onset:", td[-1], flush=True)
-    return td
+        (OUT / f"{name}.json").write_text(to_json(out, indent=1))
+    out["wall_s"] = time.perf_counter() - t0
+    (OUT / f"{name}.json").write_text(to_json(out, indent=1))
+    print(f"wrote {OUT / name}.json ({out['wall_s']:.0f} s)")
 
 
 if __name__ == "__main__":

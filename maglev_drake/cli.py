@@ -975,7 +975,8 @@ def _bifurcation_args(p):
     p.add_argument("--duration", type=float, default=1000.0,
                    help="simulated time per speed, s (default 1000)")
     p.add_argument("--start", default="trim+1mm",
-                   help="trim+Xmm (the coupled trim plus X mm) or a JSON file with z0_mm and "
+                   help="trim+Xmm or trim+Xmm+Ymrad (the coupled trim plus X mm of heave "
+                        "and Y mrad of pitch, at rest) or a JSON file with z0_mm and "
                         "pitch0_mrad (default trim+1mm)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (all cores)")
     p.add_argument("--out", required=True, help="output folder (resumable)")

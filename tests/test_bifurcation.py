@@ -118,3 +118,45 @@ def test_command_json_contract_exit_1_when_undecided_and_resume(tmp_path, capsys
     assert by_v[9.5]["outcome"] in ("decay", "undecided") and code == 1
     assert all((out / f"bifurcation.{e}").stat().st_size > 0 for e in ("json", "nc", "png"))
     assert main(argv) == 1 and "2 speeds done, 0 to run" in capsys.readouterr().err
+
+
+def test_report_lines_and_figure_from_a_stored_study(tmp_path):
+    """The report's verdict comes from the stored study's converged cycles (no Landau fit):
+    the band, the law and its verdict, the ramps' agreement; the figure has two panels."""
+    from maglev_drake.output.plots_bifurcation import plot_bifurcation_run
+    from maglev_drake.output.report_whole_run import bifurcation_lines, bifurcation_results
+
+    rows = [{"v_mps": v, "outcome": o, "pitch_amp_mrad": a, "z_amp_mm": a, "f_hz": 1.3,
+             "t_landing_s": None, "converged": o == "limit_cycle"}
+            for v, o, a in ((9.9, "decay", None), (10.0, "limit_cycle", 9.0),
+                            (10.1, "limit_cycle", 12.0), (10.2, "undecided", 14.0))]
+    law = bf.amplitude_law(rows, 9.94)
+    ramp = {"v_from": 9.9, "v_to": 10.3, "ramp_s": 800.0, "rate_mps2": 5e-4,
+            "v_landing_mps": 10.25}
+    bif = {"measured_utc": "2026-01-01T00:00:00+00:00", "mmf_kat": 310.0, "duration_s": 1500.0,
+           "map_onset_mps": 9.94, "definitions": bf.definitions(), "starts": ["trim+1mm"],
+           "runs": {"trim+1mm": rows}, "law": law,
+           "ramps": [{"runs": [ramp, {**ramp, "ramp_s": 1600.0, "rate_mps2": 2.5e-4}],
+                      "agreement": {"bins": 7, "max_rel_diff": 0.03}}]}
+    text = "\n".join(bifurcation_lines(bif))
+    assert "cycles from 10 to 10.1 m/s, pitch 9.0-12.0 mrad" in text
+    assert "undecided at 10.2 m/s" in text and f"**{law['verdict']}**" in text
+    assert "Landau" not in text and "at most 3.00 %" in text
+    fig = plot_bifurcation_run(bifurcation_results(bif), tmp_path / "b.png", 9.94)
+    assert len(fig.axes) == 2 and (tmp_path / "b.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_a_cycle_found_from_two_starts_is_the_same_cycle():
+    """10.1 m/s, 310 kAt, 1000 s (~10-30 s of wall time each): from the trim + 1 mm (growing
+    into the cycle) and from trim + 8 mm + 12 mrad (shrinking into it) both runs converge,
+    to the same amplitudes and frequency within twice the convergence tolerance (each is
+    within TOL of its own windows' mean)."""
+    from maglev_drake.config import load_config
+
+    cfg = load_config()
+    a, b = (bf.speed_run(cfg, 10.1, 310.0, 1000.0, bf.parse_start(s))
+            for s in ("trim+1mm", "trim+8mm+12mrad"))
+    assert a["outcome"] == b["outcome"] == "limit_cycle"
+    for k in ("pitch_amp_mrad", "z_amp_mm", "f_hz"):
+        assert a[k] == pytest.approx(b[k], rel=2 * bf.TOL)

@@ -38,7 +38,10 @@ def _draw(ax, results, key: str, floor: float) -> None:
 
 def _start_name(r) -> str:
     s = r.get("start") or {}
-    return f"trim+{s['dz_mm']:g}mm" if s.get("kind") == "trim" else "file"
+    if s.get("kind") != "trim":
+        return "file"
+    return f"trim+{s['dz_mm']:g}mm" + (f"+{s['dpitch_mrad']:g}mrad" if s.get("dpitch_mrad")
+                                        else "")
 
 
 def plot_bifurcation_run(results, path=None, v_onset: float | None = None,

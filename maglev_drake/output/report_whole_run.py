@@ -6,11 +6,12 @@
    z, pitch and wheel load (``whole_run.png``), lift-off and landing, contact, the energy
    balance; the record in ``whole_run.nc``.
 2. What the growing beat becomes (:mod:`maglev_drake.studies.bifurcation`): the bifurcation
-   diagram, pitch amplitude against speed at 300 / 310 / 320 kAt with the stability map's
-   onset speeds (``bifurcation.png``), from the long runs of ``analyses/bifurcation.py``
-   (stored in ``analyses/results/bifurcation.json`` and ``near_onset.json``, dated; they take
-   ~25-35 min, too long for the report itself); without them the section says how to make
-   them.
+   diagram near the onset at 310 kAt, pitch and heave amplitude against speed from two starts,
+   converged cycles as points, landings, decays and undecided runs marked apart, the band and
+   the stability map's onset (``bifurcation.png``), and the verdict from the converged cycles'
+   amplitude law, from the long runs of ``analyses/bifurcation.py`` (stored, dated, in
+   ``analyses/results/bifurcation_310.json``; ~10-15 min, too long for the report itself);
+   without them the section says how to make them.
 """
 
 from __future__ import annotations
@@ -18,19 +19,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-from matplotlib.figure import Figure
 
 from maglev_drake.config import Config
 
 PROFILE = "0:0,6:14,14:14,20:0"
 QUICK_PROFILE = "0:0,3:14,5:14,8:0"
 MMF = 310.0
-BIFURCATION = Path(__file__).resolve().parents[2] / "analyses" / "results" / "bifurcation.json"
-NEAR_ONSET = BIFURCATION.with_name("near_onset.json")
-# outcome: (marker, colour)
-MARKERS = {"limit_cycle": ("o", "C2"), "landing": ("v", "C0"), "decays": ("o", "C1"),
-           "growing": ("^", "C3"), "no_trim": ("x", "0.5")}
+BIFURCATION = Path(__file__).resolve().parents[2] / "analyses" / "results" / \
+    "bifurcation_310.json"
 
 
 def stage_whole_run(cfg: Config, out: Path, quick: bool = False) -> dict:
@@ -49,49 +45,6 @@ def stage_whole_run(cfg: Config, out: Path, quick: bool = False) -> dict:
     keep = ("status", "liftoff", "landing", "wheels", "energy_balance", "wall_time")
     return {"profile": text, "mmf_kat": MMF, "duration_s": duration,
             **{k: s.get(k) for k in keep}, "figure": "whole_run.png"}
-
-
-def plot_bifurcation(data: dict, path=None) -> Figure:
-    """Pitch r.m.s. amplitude of the beat runs against speed, one panel per MMF, the marker by
-    outcome (limit cycle, landing: the amplitude before the wheels, decays, still growing); the
-    up/down speed ramps as lines; the stability map's onset speeds (dashed) and the time-domain
-    onsets (dotted)."""
-    mmfs = data["mmfs"]
-    fig = Figure(figsize=(8, 2.8 * len(mmfs)), layout="constrained")
-    axes = np.atleast_1d(fig.subplots(len(mmfs), 1, sharex=True))
-    d = data["diagram"]
-    for i, (ax, m) in enumerate(zip(axes, mmfs)):
-        amp = 1e3 * np.asarray(d["pitch_rms_rad"][i], float)
-        for kind, (mk, colour) in MARKERS.items():
-            sel = np.asarray(d["outcome"][i]) == kind
-            if sel.any():
-                ax.plot(np.asarray(data["speeds"])[sel], amp[sel], mk, ms=7, ls="none",
-                        color=colour, label=kind.replace("_", " "))
-        for r in data.get("ramps", []):
-            if r["mmf_kat"] != m:
-                continue
-            leg = np.asarray(r["leg"])
-            for name, style in (("up", "k-"), ("down", "m-")):
-                sel = leg == name
-                ax.plot(np.asarray(r["v_mps"])[sel], 1e3 * np.asarray(r["pitch_rms_rad"])[sel],
-                        style, lw=0.8, label=f"ramp {name}")
-        for r in data["map_onset"]:
-            if r["mmf_kat"] == m and r["v_mps"] is not None:
-                ax.axvline(r["v_mps"], color="k", ls="--", lw=0.8)
-        for r in data.get("time_domain_onset", []):
-            if r["mmf_kat"] == m and r["v_onset_mps"] is not None:
-                ax.axvline(r["v_onset_mps"], color="g", ls=":", lw=1.2)
-        ax.set_yscale("log")
-        ax.set_ylabel(r"pitch r.m.s. (mrad)")
-        ax.set_title(f"MMF = {m:g} kAt (dashed: stability-map onsets; dotted: time-domain onset)",
-                     fontsize="small")
-        ax.grid(alpha=0.3)
-    axes[0].legend(fontsize="x-small", ncol=3)
-    axes[-1].set_xlabel("speed v (m/s)")
-    fig.suptitle("What the growing beat becomes (coupled model, wheels as a contact)")
-    if path is not None:
-        fig.savefig(path, dpi=130)
-    return fig
 
 
 def section_lines(run: dict, bif: dict | None) -> list[str]:
@@ -120,56 +73,62 @@ def section_lines(run: dict, bif: dict | None) -> list[str]:
     lines += ["", f"![whole run]({run['figure']})", ""]
     if bif is None:
         lines.append("Bifurcation diagram: run `.venv/bin/python analyses/bifurcation.py` "
-                     "(~20-30 min) and reproduce again.")
+                     "(~10-15 min) and reproduce again.")
         return lines
     lines += bifurcation_lines(bif) + ["", "![bifurcation](bifurcation.png)"]
     return lines
 
 
+def bifurcation_results(bif: dict) -> list[dict]:
+    """The stored study's runs of both starts as one list (each with its start and MMF), in the
+    layout :func:`maglev_drake.output.plots_bifurcation.plot_bifurcation_run` draws."""
+    from maglev_drake.studies.bifurcation import parse_start
+
+    return [{**r, "start": parse_start(s), "mmf_kat": bif["mmf_kat"]}
+            for s in bif["starts"] for r in bif["runs"][s]]
+
+
 def bifurcation_lines(bif: dict) -> list[str]:
-    """The bifurcation findings: onsets (map vs time domain), outcomes per MMF, the Landau
-    coefficient's sign, the ramps' hysteresis."""
+    """The bifurcation findings from converged cycles only: the onset, the outcomes per start,
+    the band of cycles and how it ends, the amplitude law and its verdict, the ramps."""
+    law, v_on = bif["law"], bif["map_onset_mps"]
     out = [f"What the growing beat becomes (`analyses/bifurcation.py`, measured "
-           f"{bif['measured_utc']}, {bif['duration_s']:g} s per speed):", ""]
-    for r in bif["time_domain_onset"]:
-        mp = min((m["v_mps"] for m in bif["map_onset"] if m["mmf_kat"] == r["mmf_kat"]
-                  and m["v_mps"] is not None), default=None)
-        out.append(f"- {r['mmf_kat']:g} kAt: onset {r['v_onset_mps']:.2f} m/s in the time "
-                   f"domain (mode {r['mode']}), {mp:.2f} m/s in the stability map.")
-    d = bif["diagram"]
-    for i, m in enumerate(bif["mmfs"]):
+           f"{bif['measured_utc']}, {bif['mmf_kat']:g} kAt, {bif['duration_s']:g} s per speed "
+           f"on the compiled engine and the endless line; amplitude = half peak-to-peak of the "
+           f"coil-period-averaged pitch over the last {bif['definitions']['span_s']:g} s, "
+           f"converged when its {bif['definitions']['window_s']:g} s windows agree within "
+           f"{100 * bif['definitions']['tol']:g} %): stability-map onset {_v(v_on)}.", ""]
+    for s in bif["starts"]:
         kinds = {}
-        for v, k in zip(bif["speeds"], d["outcome"][i]):
-            kinds.setdefault(k, []).append(f"{v:g}")
-        l1 = [x for x, k in zip(d["landau_l1"][i], d["outcome"][i])
-              if x is not None and np.isfinite(x) and k in ("landing", "growing")]
-        out.append(f"- {m:g} kAt: " + "; ".join(f"{k.replace('_', ' ')} at {', '.join(v)} m/s"
-                                                for k, v in kinds.items())
-                   + (f"; Landau l_1 of the levitated growth from {min(l1):+.3g} to "
-                      f"{max(l1):+.3g} 1/(s rad^2)"
-                      + (" (no consistent sign: the growth is close to exponential up to the "
-                         "wheels)" if min(l1) < 0 < max(l1) else "") if l1 else ""))
-    near = bif.get("near_onset")
-    if near and near.get("landau_l1") is not None:
-        s0, l1 = near["landau_sigma0_per_s"], near["landau_l1"]
-        kind = "supercritical" if l1 < 0 else "subcritical"
-        cycle = (f"its limit cycle would have a pitch r.m.s. of {1e3 * (s0 / -l1) ** 0.5:.1f} "
-                 f"mrad" if l1 < 0 else "no small limit cycle")
-        out.append(f"- near the onset ({near['v_mps']:g} m/s, {near['mmf_kat']:g} kAt, "
-                   f"measured {near['measured_utc']}): the growth rate "
-                   f"{'falls' if l1 < 0 else 'rises'} with the amplitude, "
-                   f"Landau fit sigma_0 = {s0:.3f} 1/s, l_1 = {l1:.0f} 1/(s rad^2) (r.m.s.): "
-                   f"{kind}; {cycle}, the wheels were reached at "
-                   f"{1e3 * near['pitch_rms_rad']:.1f} mrad r.m.s. (t = "
-                   f"{_v(near['t_landing_s'], ' s')}).")
+        for r in bif["runs"][s]:
+            kinds.setdefault(r["outcome"], []).append(r)
+        parts = [f"{k.replace('_', ' ')} at {_speeds(rs)} m/s" for k, rs in kinds.items()]
+        cyc = kinds.get("limit_cycle", [])
+        band = (f"; cycles from {min(r['v_mps'] for r in cyc):g} to "
+                f"{max(r['v_mps'] for r in cyc):g} m/s, pitch "
+                f"{min(r['pitch_amp_mrad'] for r in cyc):.1f}-"
+                f"{max(r['pitch_amp_mrad'] for r in cyc):.1f} mrad") if cyc else ""
+        out.append(f"- from {s}: " + "; ".join(parts) + band + ".")
+    if law["v0_mps"] is not None:
+        out.append(f"- amplitude law from the {law['n']} converged cycles: pitch A^2 = "
+                   f"{law['slope_mrad2_per_mps']:.0f} (v - {law['v0_mps']:.3f} m/s) mrad^2, "
+                   f"residual r.m.s. {law['residual_rms']:.1f} mrad^2"
+                   + (f"; a cycle and another outcome coexist at "
+                      f"{', '.join(f'{v:g}' for v in law['coexisting_v_mps'])} m/s"
+                      if law["coexisting_v_mps"] else "") + f": **{law['verdict']}**.")
     for r in bif.get("ramps", []):
-        s = r["summary"]
-        out.append(f"- ramp {r['v_low']:g} -> {r['v_high']:g} -> {r['v_low']:g} m/s at "
-                   f"{r['mmf_kat']:g} kAt: first touchdown on the way up at "
-                   f"{_v(s['first_touchdown_up_mps'])}, last contact on the way down at "
-                   f"{_v(s['last_contact_down_mps'])}; largest down/up amplitude ratio "
-                   f"{_v(s['max_down_over_up'], '')} at {_v(s['v_max_ratio_mps'])}.")
+        a = r["agreement"]
+        legs = ", ".join(f"{x['ramp_s']:g} s ({1e3 * x['rate_mps2']:+.2f} mm/s^2, first "
+                         f"contact {_v(x['v_landing_mps'])})" for x in r["runs"])
+        out.append(f"- ramp {r['runs'][0]['v_from']:g} -> {r['runs'][0]['v_to']:g} m/s over "
+                   f"{legs}: the two rates' amplitudes differ by at most "
+                   f"{_v(None if a['max_rel_diff'] is None else 100 * a['max_rel_diff'], ' %')}"
+                   f" in {a['bins']} bins of 0.05 m/s.")
     return out
+
+
+def _speeds(rows) -> str:
+    return ", ".join(f"{r['v_mps']:g}" for r in rows)
 
 
 def _v(x, unit=" m/s"):
@@ -179,14 +138,15 @@ def _v(x, unit=" m/s"):
 def append_whole_run(cfg: Config, out: Path, quick: bool, res: dict, report: Path) -> None:
     """Run the whole-run stage, draw the bifurcation diagram from the stored long runs, store
     the results in ``res["whole_run"]`` and append the section to ``report``."""
+    from maglev_drake.output.plots_bifurcation import plot_bifurcation_run
+
     run = stage_whole_run(cfg, out, quick)
     bif = json.loads(BIFURCATION.read_text()) if BIFURCATION.is_file() else None
-    if bif is not None and NEAR_ONSET.is_file():
-        bif["near_onset"] = json.loads(NEAR_ONSET.read_text())
     if bif is not None:
-        plot_bifurcation(bif, out / "bifurcation.png")
+        plot_bifurcation_run(bifurcation_results(bif), out / "bifurcation.png",
+                             bif["map_onset_mps"])
     res["whole_run"] = {"run": run, "bifurcation": None if bif is None else {
-        k: bif[k] for k in ("measured_utc", "map_onset", "time_domain_onset")}}
+        k: bif[k] for k in ("measured_utc", "map_onset_mps", "law")}}
     report.write_text(report.read_text() + "\n".join(section_lines(run, bif)) + "\n")
 
 

@@ -139,24 +139,25 @@ def classify(t, pitch, z, wheel_force, period: float, tol: float = TOL,
 
 
 def parse_start(text: str, key: str = "--start") -> dict:
-    """``trim+Xmm`` (X >= 0: the trim height plus X mm, trim pitch) or a JSON FILE
-    ``{"z0_mm": .., "pitch0_mrad": ..}`` (absolute, paper axes) -> a start description."""
-    m = re.fullmatch(r"trim\+([0-9.]+)mm", text or "")
+    """``trim+Xmm`` or ``trim+Xmm+Ymrad`` (0 <= X, Y <= 50: the coupled trim plus X mm of heave
+    and Y mrad of pitch, at rest) or a JSON FILE ``{"z0_mm": .., "pitch0_mrad": ..}``
+    (absolute, paper axes) -> a start description."""
+    m = re.fullmatch(r"trim\+([0-9.]+)mm(?:\+([0-9.]+)mrad)?", text or "")
     if m:
         try:
-            dz = float(m.group(1))
+            dz, dp = float(m.group(1)), float(m.group(2) or 0.0)
         except ValueError:
-            dz = math.nan
-        if not (math.isfinite(dz) and dz <= 50.0):
-            raise ConfigError(key, text, "trim+Xmm needs 0 <= X <= 50")
-        return {"kind": "trim", "dz_mm": dz}
+            dz = dp = math.nan
+        if not (0.0 <= dz <= 50.0 and 0.0 <= dp <= 50.0):
+            raise ConfigError(key, text, "trim+Xmm[+Ymrad] needs 0 <= X, Y <= 50")
+        return {"kind": "trim", "dz_mm": dz, "dpitch_mrad": dp}
     path = Path(text)
     try:
         data = json.loads(path.read_text())
         z0, p0 = float(data["z0_mm"]), float(data.get("pitch0_mrad", 0.0))
     except (OSError, ValueError, KeyError, TypeError) as e:
-        raise ConfigError(key, text, "must be trim+Xmm or a readable JSON file with z0_mm "
-                          f"(and pitch0_mrad): {type(e).__name__}") from None
+        raise ConfigError(key, text, "must be trim+Xmm[+Ymrad] or a readable JSON file with "
+                          f"z0_mm (and pitch0_mrad): {type(e).__name__}") from None
     if not (math.isfinite(z0) and math.isfinite(p0)):
         raise ConfigError(key, text, "z0_mm and pitch0_mrad must be finite")
     return {"kind": "file", "z0_mm": z0, "pitch0_mrad": p0}
@@ -181,7 +182,8 @@ def speed_run(cfg: Config, v: float, mmf_kat: float, duration: float, start: dic
     if not trim["levitates"]:
         return {**base, "outcome": "landing", "converged": False, "t_landing_s": 0.0,
                 "pitch_amp_mrad": None, "z_amp_mm": None, "f_hz": None, "status": "no_trim"}
-    z0, p0 = (1e3 * trim["z_m"] + start["dz_mm"], 1e3 * trim["pitch_rad"]) \
+    z0, p0 = (1e3 * trim["z_m"] + start["dz_mm"],
+              1e3 * trim["pitch_rad"] + start.get("dpitch_mrad", 0.0)) \
         if start["kind"] == "trim" else (start["z0_mm"], start["pitch0_mrad"])
     run = run_vehicle(describe(rc, "coupled", 3, v=v, engine="compiled"), mmf_kat, z0,
                       duration, RunOptions(pitch0_mrad=p0))
