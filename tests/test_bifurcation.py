@@ -46,7 +46,7 @@ def test_saturating_signal_is_a_converged_cycle_at_its_amplitude():
 
 def test_decaying_signal_decays_and_growing_signal_is_undecided():
     """exp(-0.02 t) over 600 s falls to 6e-6 of its start: decay. exp(+0.005 t) (the growth
-    just above the onset) changes 50 % over the 100 s span, beyond the 2 % tolerance:
+    just above the onset) changes 170 % over the 200 s span, beyond the tolerance:
     undecided, not converged, never a cycle. So is a decay too slow to reach 5 % of its
     largest window (exp(-0.002 t): 30 % over 600 s)."""
     assert _classify(_signal(1e-3 * np.exp(-0.02 * T)))["outcome"] == "decay"
@@ -101,21 +101,22 @@ def test_bad_input_exits_2_before_any_work(tmp_path, capsys, argv, key):
 
 
 def test_command_json_contract_exit_1_when_undecided_and_resume(tmp_path, capsys):
-    """Two speeds, 120 s each (measured ~1 s of wall time each): 9.5 m/s (below the onset,
-    sigma ~ -0.03 1/s) and 10.3 m/s (above it: still growing at 120 s, it lands at 141 s
-    from this start): one entry per speed with exactly the contract's keys, exit 1 for the
-    undecided one, the NetCDF and figure written; the same command again runs nothing."""
+    """Two speeds, 240 s each (the shortest run with a convergence span; ~2-5 s of wall time
+    each): 9.5 m/s (below the onset, sigma ~ -0.03 1/s: decays) and 9.95 m/s (0.01 m/s above
+    it, sigma ~ 8e-4 1/s: still growing, undecided): one entry per speed with exactly the
+    contract's keys, exit 1 for the undecided one, the NetCDF and figure written; the same
+    command again runs nothing."""
     out = tmp_path / "b"
-    argv = ["bifurcation", "--v", "9.5,10.3", "--duration", "120", "--workers", "1",
+    argv = ["bifurcation", "--v", "9.5,9.95", "--duration", "240", "--workers", "1",
             "--out", str(out), "--json"]
     code = main(argv)
     cap = capsys.readouterr()
     entries = json.loads(cap.out)
-    assert [e["v_mps"] for e in entries] == [9.5, 10.3]
+    assert [e["v_mps"] for e in entries] == [9.5, 9.95]
     assert all(list(e) == list(bf.ENTRY) for e in entries)
     by_v = {e["v_mps"]: e for e in entries}
-    assert by_v[10.3]["outcome"] == "undecided" and by_v[10.3]["converged"] is False
-    assert by_v[9.5]["outcome"] in ("decay", "undecided") and code == 1
+    assert by_v[9.95]["outcome"] == "undecided" and by_v[9.95]["converged"] is False
+    assert by_v[9.5]["outcome"] == "decay" and code == 1
     assert all((out / f"bifurcation.{e}").stat().st_size > 0 for e in ("json", "nc", "png"))
     assert main(argv) == 1 and "2 speeds done, 0 to run" in capsys.readouterr().err
 
@@ -160,3 +161,11 @@ def test_a_cycle_found_from_two_starts_is_the_same_cycle():
     assert a["outcome"] == b["outcome"] == "limit_cycle"
     for k in ("pitch_amp_mrad", "z_amp_mm", "f_hz"):
         assert a[k] == pytest.approx(b[k], rel=2 * bf.TOL)
+
+
+def test_neutral_oscillation_at_the_onset_is_not_a_cycle():
+    """exp(+5e-5 t) (the growth 0.001 m/s above the onset): over the 200 s span it changes
+    only 1 %, within the 2 % spread, but it never changed more than that: undecided, not a
+    cycle (the converged-looking amplitude is just the start's)."""
+    c = _classify(_signal(1e-3 * np.exp(5e-5 * T)))
+    assert c["outcome"] == "undecided" and not c["converged"]

@@ -28,7 +28,11 @@ Outcomes (:func:`classify`), in this order:
   below :data:`DECAY_FRACTION` of the largest window amplitude of the run;
 * ``limit_cycle``: converged: the half peak-to-peak pitch of consecutive :data:`WINDOW_S` s
   windows over the last :data:`SPAN_S` s stays within ``tol`` (default :data:`TOL`, 2 %) of
-  their mean, i.e. an effective growth or decay rate below tol / SPAN_S = 2e-4 1/s;
+  their mean and its fitted rate |d ln A / dt| over them is below :data:`RATE_TOL` (2e-5 1/s,
+  0.4 % in 200 s; near the onset the growth rate is ~1e-4 1/s per 0.01 m/s), and the
+  run got there: some earlier window changed the amplitude by more than ``tol`` and by
+  :data:`SETTLE_FACTOR` times the span's largest change (:func:`has_settled`; at the onset
+  itself an amplitude that never leaves its start is not a cycle);
 * ``undecided``: anything else (still growing or decaying slowly, or a run stopped by another
   limit): never reported as a cycle (``converged`` False, amplitudes those of the last span).
 
@@ -49,9 +53,11 @@ from maglev_drake.config import Config, ConfigError
 
 OUTCOMES = ("decay", "limit_cycle", "landing", "undecided")
 WINDOW_S = 20.0        # amplitude window (s): 20-40 periods of the 1-2 Hz modes
-SPAN_S = 100.0         # convergence span (s): 5 windows
+SPAN_S = 200.0         # convergence span (s): 10 windows
 TOL = 0.02             # relative spread of the window amplitudes over the span
+RATE_TOL = 2e-5        # largest |d ln A / dt| (1/s) fitted over the span: 0.4 % in 200 s
 DECAY_FRACTION = 0.05  # a decay ends below this fraction of the largest window amplitude
+SETTLE_FACTOR = 3.0    # a cycle's earlier window-to-window change / its span's largest change
 SAMPLE_RATE = 200.0    # record rate of the runs (Hz): the dynamics do not depend on it
 ENTRY = ("v_mps", "outcome", "pitch_amp_mrad", "z_amp_mm", "f_hz", "t_landing_s", "converged")
 
@@ -95,15 +101,42 @@ def frequency(t, y) -> float | None:
     return float((len(tc) - 1) / (tc[-1] - tc[0]))
 
 
-def is_converged(amps, tol: float = TOL) -> bool:
-    """True when every amplitude lies within ``tol`` of their mean (and the mean is > 0)."""
+def is_converged(amps, tol: float = TOL, window: float = WINDOW_S) -> bool:
+    """True when every amplitude lies within ``tol`` of their mean (> 0) and the least-squares
+    rate of ln A over them (``window`` s apart) is below :data:`RATE_TOL` in magnitude."""
     amps = np.asarray(amps, float)
-    mean = amps.mean() if amps.size else 0.0
-    return bool(amps.size >= 2 and mean > 0 and np.max(np.abs(amps - mean)) <= tol * mean)
+    if amps.size < 3 or np.any(amps <= 0):
+        return False
+    rate = np.polyfit(window * np.arange(amps.size), np.log(amps), 1)[0]
+    return bool(np.max(np.abs(amps - amps.mean())) <= tol * amps.mean()
+                and abs(rate) <= RATE_TOL)
 
 
-def classify(t, pitch, z, wheel_force, period: float, tol: float = TOL,
-             window: float = WINDOW_S, span: float = SPAN_S) -> dict:
+def has_settled(amps, n_span: int, tol: float = TOL) -> bool:
+    """A cycle the run converged to, not one it never left: the last ``n_span`` window
+    amplitudes converged (:func:`is_converged`) and, before them, some window changed the
+    amplitude by more than ``tol`` and by :data:`SETTLE_FACTOR` times the span's largest
+    change (at the onset itself growth and decay are both slower than the tolerance: an
+    amplitude that stays near its start there is not a cycle)."""
+    amps = np.asarray(amps, float)
+    if amps.size <= n_span or not is_converged(amps[-n_span:], tol) or np.any(amps <= 0):
+        return False
+    step = np.abs(np.diff(np.log(amps)))
+    before, span = step[:-(n_span - 1)], step[-(n_span - 1):]
+    return bool(before.max() > max(tol, SETTLE_FACTOR * span.max()))
+
+
+def judge(amps, n_span: int, tol: float = TOL) -> str:
+    """``decay``, ``limit_cycle`` or ``undecided`` of a levitated run from its window
+    amplitudes (oldest first; module docstring)."""
+    amps = np.asarray(amps, float)
+    last = amps[-n_span:]
+    if last.size >= 2 and np.all(np.diff(last) < 0) and last[-1] < DECAY_FRACTION * amps.max():
+        return "decay"
+    return "limit_cycle" if has_settled(amps, n_span, tol) else "undecided"
+
+
+def classify(t, pitch, z, wheel_force, period: float, tol: float = TOL) -> dict:
     """Outcome and amplitudes of one run (module docstring): ``outcome``, ``pitch_amp_mrad``,
     ``z_amp_mm``, ``f_hz``, ``z_mean_m`` (coil-averaged, over the span), ``t_landing_s``,
     ``converged`` and the pitch window amplitudes ``window_pitch_mrad`` of the whole run."""
@@ -113,20 +146,12 @@ def classify(t, pitch, z, wheel_force, period: float, tol: float = TOL,
     touch = (np.asarray(wheel_force) > 0.0) & (t > t[0])
     t_land = float(t[np.argmax(touch)]) if touch.any() else None
     end = tm[-1] if t_land is None else t_land
-    wm, wa = window_amplitudes(tm, pbar, window, end)
-    n_span = max(2, int(round(span / window)))
-    last = wa[-n_span:]
+    _, wa = window_amplitudes(tm, pbar, WINDOW_S, end)
+    n_span = int(round(SPAN_S / WINDOW_S))
     if t_land is not None:
-        outcome, sel = "landing", (tm > end - window) & (tm <= end)
+        outcome, sel = "landing", (tm > end - WINDOW_S) & (tm <= end)
     else:
-        sel = tm > end - n_span * window
-        falling = last.size >= 2 and bool(np.all(np.diff(last) < 0))
-        if falling and wa.size and last[-1] < DECAY_FRACTION * wa.max():
-            outcome = "decay"
-        elif wa.size >= n_span and is_converged(last, tol):
-            outcome = "limit_cycle"
-        else:
-            outcome = "undecided"
+        outcome, sel = judge(wa, n_span, tol), tm > end - SPAN_S
     return {"outcome": outcome, "converged": outcome == "limit_cycle",
             "pitch_amp_mrad": 0.5e3 * float(np.ptp(pbar[sel])) if sel.any() else None,
             "z_amp_mm": 0.5e3 * float(np.ptp(zbar[sel])) if sel.any() else None,
@@ -269,5 +294,6 @@ def definitions() -> dict:
     """The amplitude definitions and tolerances, stored with every result."""
     return {"amplitude": "half peak-to-peak of the coil-period-averaged signal over the last "
                          f"{SPAN_S:g} s (converged cycle) or the {WINDOW_S:g} s before a landing",
-            "window_s": WINDOW_S, "span_s": SPAN_S, "tol": TOL,
-            "decay_fraction": DECAY_FRACTION, "sample_rate_hz": SAMPLE_RATE}
+            "window_s": WINDOW_S, "span_s": SPAN_S, "tol": TOL, "rate_tol_per_s": RATE_TOL,
+            "decay_fraction": DECAY_FRACTION, "settle_factor": SETTLE_FACTOR,
+            "sample_rate_hz": SAMPLE_RATE}
