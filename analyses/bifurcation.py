@@ -139,7 +139,7 @@ def main():
     both = [r for res in runs.values() for r in res]
     out = {"measured_utc": started, "mmf_kat": args.mmf, "duration_s": args.duration,
            "map_onset_mps": v_on, "definitions": bf.definitions(), "starts": list(STARTS),
-           "runs": {s: [{k: r.get(k) for k in (*bf.ENTRY, "z_shift_mm", "status")}
+           "runs": {s: [{k: r.get(k) for k in (*bf.ENTRY, "z_shift_mm", "wheel_gap_mm", "status")}
                         for r in res] for s, res in runs.items()},
            "law": bf.amplitude_law(both, v_on),
            "law_small_start": bf.amplitude_law(runs[STARTS[0]], v_on), "ramps": []}

@@ -169,3 +169,24 @@ def test_neutral_oscillation_at_the_onset_is_not_a_cycle():
     cycle (the converged-looking amplitude is just the start's)."""
     c = _classify(_signal(1e-3 * np.exp(5e-5 * T)))
     assert c["outcome"] == "undecided" and not c["converged"]
+
+
+@pytest.mark.slow
+def test_time_domain_growth_changes_sign_at_the_stability_maps_onset():
+    """An independent oracle for the onset: the moving-frame stability map's onset at 310 kAt
+    (9.94 m/s) against the nonlinear compiled-engine runs, 240 s from the trim + 1 mm: the
+    fitted rate of ln A over the window amplitudes after the first 40 s (the other mode's
+    transient) is negative 0.06 m/s below the map's onset and positive 0.06 m/s above it
+    (there |sigma| ~ 4e-3 1/s, 20x the rate tolerance)."""
+    from maglev_drake.config import load_config
+    from maglev_drake.studies.stability import crossings, onset, stability_map
+
+    cfg = load_config()
+    ds = stability_map(cfg, [9.8, 10.1], [310.0])
+    v_on = min(r["v_mps"] for r in onset(ds, crossings(cfg, ds)) if r["v_mps"] is not None)
+    rates = []
+    for v in (v_on - 0.06, v_on + 0.06):
+        a = np.asarray(bf.speed_run(cfg, round(v, 3), 310.0, 240.0,
+                                    bf.parse_start("trim+1mm"))["window_pitch_mrad"])[2:]
+        rates.append(np.polyfit(bf.WINDOW_S * np.arange(a.size), np.log(a), 1)[0])
+    assert rates[0] < -20 * bf.RATE_TOL and rates[1] > 20 * bf.RATE_TOL

@@ -18,7 +18,9 @@ Amplitudes, defined once (JSON, NetCDF, figure and report use these):
   of the run (the converged cycle), or over the last :data:`WINDOW_S` s before a landing;
 * ``f_hz``: the pitch's frequency over that span (upward crossings of its mean);
 * ``z_shift_mm``: mean of zbar over the span minus the coupled trim height (moving-frame trim,
-  :func:`maglev_drake.studies.stability.coupled_trim`; > 0: the cycle rides lower).
+  :func:`maglev_drake.studies.stability.coupled_trim`; > 0: the cycle rides lower);
+* ``wheel_gap_mm``: the smallest landing-wheel clearance over that span (:func:`wheel_clearance`):
+  how the band of cycles ends shows in it (a grazing: it goes to zero; a fold: it does not).
 
 Outcomes (:func:`classify`), in this order:
 
@@ -217,11 +219,26 @@ def speed_run(cfg: Config, v: float, mmf_kat: float, duration: float, start: dic
                    rc.ground.pitch / v, tol)
     if run.status != "ok" and out["outcome"] != "landing":
         out.update(outcome="undecided", converged=False)
-    zm = out.pop("z_mean_m")
+    zm, t = out.pop("z_mean_m"), ds.time.values
+    end = t[-1] if out["t_landing_s"] is None else out["t_landing_s"] - 1e-9
+    span = WINDOW_S if out["t_landing_s"] is not None else SPAN_S
+    gap = wheel_clearance(t, ds.z.values, ds.pitch.values, rc, end - span, end)
     return {**base, **out, "z_shift_mm": None if zm is None else 1e3 * (zm - trim["z_m"]),
+            "wheel_gap_mm": 1e3 * gap,
             "trim_z_mm": 1e3 * trim["z_m"], "trim_pitch_mrad": 1e3 * trim["pitch_rad"],
             "z0_mm": z0, "pitch0_mrad": p0, "status": run.status,
             "wall_time_s": run.wall_time}
+
+
+def wheel_clearance(t, z, pitch, cfg: Config, t_from: float, t_to: float) -> float:
+    """Smallest gap (m) between the landing wheels and the track over ``t_from`` < t <=
+    ``t_to``: touchdown_z - max_w (z - X_w sin(pitch)) (paper z down, the wheel points at body
+    abscissae ``landing_wheels.x``; 0 or less: touching). A band of cycles that ends in a
+    grazing has this gap going to zero at its end; one that ends in a fold keeps it."""
+    t, z, pitch = (np.asarray(a, float) for a in (t, z, pitch))
+    m = (t > t_from) & (t <= t_to)
+    xw = np.asarray(cfg.landing_wheels.x, float)[:, None]
+    return float(cfg.vehicle.touchdown_z - np.max(z[m] - xw * np.sin(pitch[m])))
 
 
 def entry(result: dict) -> dict:
@@ -278,7 +295,7 @@ def to_dataset(results, attrs: dict):
 
     results = sorted(results, key=lambda r: r["v_mps"])
     num = {"pitch_amp_mrad": "mrad", "z_amp_mm": "mm", "f_hz": "Hz", "t_landing_s": "s",
-           "z_shift_mm": "mm"}
+           "z_shift_mm": "mm", "wheel_gap_mm": "mm"}
 
     def col(k):
         return np.array([np.nan if r.get(k) is None else r[k] for r in results], float)
