@@ -10,9 +10,12 @@ converged cycles only, two starts, and up/down speed ramps at two rates.
    10.1 m/s).
 3. The amplitude law (:func:`maglev_drake.studies.bifurcation.amplitude_law`) from the
    converged cycles, its fit and residual, and the verdict.
-4. Up and down ramps across the band (:func:`ramp`) at two rates: hysteresis shows as a
-   different amplitude on the two legs at the same speed; the ramp is slow enough when the two
-   rates give the same amplitude against speed (their largest difference is reported).
+4. Up and down ramps across the band (:func:`ramp`), each from the large start held at its
+   first speed until on the cycle, at two rates: the ramp is slow enough where the two rates
+   give the same amplitude against speed (their largest difference is reported, at speeds
+   0.05 m/s or more above the onset: nearer, the relaxation time diverges and no ramp is slow
+   enough); hysteresis shows as a different amplitude on the two legs at the same speed
+   (``up_down``: the slower legs compared) or a landing on one leg only.
 
 Writes ``analyses/results/bifurcation_310.json`` (dated) and ``bifurcation_310.nc`` (the
 grid from the small start); ~10-15 min on the shared 2-core machine.
@@ -34,10 +37,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "analyses" / "results"
 STARTS = ("trim+1mm", "trim+8mm+12mrad")
-# ramps: (v_from, v_to, hold s, ramp s); each also at twice the ramp time
-RAMPS = ((9.90, 10.30, 200.0, 800.0), (10.20, 9.80, 300.0, 800.0))
+# ramps: (v_from, v_to, hold s, ramp s), each from the large start (the hold puts it on the
+# cycle) and also at twice the ramp time
+RAMPS = ((10.00, 10.30, 400.0, 800.0), (10.20, 9.80, 300.0, 800.0))
 RAMP_WINDOW_S = 10.0   # amplitude windows along a ramp (s)
 RAMP_BIN_MPS = 0.05    # speed bins in which the two rates are compared
+# bins compared only this far above the onset: there the relaxation time 1 / |2 sigma| diverges
+# and no ramp is slow enough
+RAMP_ABOVE_ONSET_MPS = 0.05
 
 
 def ramp(cfg, mmf_kat: float, v_from: float, v_to: float, hold_s: float, ramp_s: float,
@@ -74,21 +81,25 @@ def ramp(cfg, mmf_kat: float, v_from: float, v_to: float, hold_s: float, ramp_s:
             float(prof.speed(t_land)), "status": run.status, "wall_time_s": run.wall_time}
 
 
-def rate_agreement(a: dict, b: dict) -> dict:
-    """The two rates of one ramp compared in :data:`RAMP_BIN_MPS` speed bins before either
-    lands: the largest relative difference of the bin-mean amplitudes."""
-    def binned(r):
-        v, amp = np.asarray(r["v_mps"]), np.asarray(r["pitch_amp_mrad"])
-        if r["v_landing_mps"] is not None:
-            ok = (v - r["v_landing_mps"]) * np.sign(r["rate_mps2"]) < 0
-            v, amp = v[ok], amp[ok]
-        k = np.floor(v / RAMP_BIN_MPS + 1e-9).astype(int)
-        return {int(j): float(amp[k == j].mean()) for j in np.unique(k)}
+def binned(r: dict, v_min: float) -> dict:
+    """Bin index -> mean amplitude of one ramp's windows at v >= ``v_min``, before it lands."""
+    v, amp = np.asarray(r["v_mps"]), np.asarray(r["pitch_amp_mrad"])
+    ok = v >= v_min
+    if r["v_landing_mps"] is not None:
+        ok &= (v - r["v_landing_mps"]) * np.sign(r["rate_mps2"]) < 0
+    k = np.floor(v[ok] / RAMP_BIN_MPS + 1e-9).astype(int)
+    return {int(j): float(amp[ok][k == j].mean()) for j in np.unique(k)}
 
-    ba, bb = binned(a), binned(b)
-    common = sorted(set(ba) & set(bb))
-    diffs = [abs(ba[j] - bb[j]) / max(ba[j], bb[j]) for j in common if max(ba[j], bb[j]) > 0]
-    return {"bins": len(common), "max_rel_diff": max(diffs) if diffs else None,
+
+def largest_difference(a: dict, b: dict, v_min: float) -> dict:
+    """Two ramps compared in :data:`RAMP_BIN_MPS` speed bins at v >= ``v_min``: the largest
+    relative difference of their bin-mean amplitudes, the bins compared and its speed."""
+    ba, bb = binned(a, v_min), binned(b, v_min)
+    diffs = {j: abs(ba[j] - bb[j]) / max(ba[j], bb[j]) for j in sorted(set(ba) & set(bb))
+             if max(ba[j], bb[j]) > 0}
+    j = max(diffs, key=diffs.get) if diffs else None
+    return {"bins": len(diffs), "max_rel_diff": None if j is None else diffs[j],
+            "at_v_mps": None if j is None else (j + 0.5) * RAMP_BIN_MPS,
             "v_landing_mps": [a["v_landing_mps"], b["v_landing_mps"]]}
 
 
@@ -147,13 +158,15 @@ def main():
     save_atomic(bf.to_dataset(runs[STARTS[0]], {"mmf_kat": args.mmf, "measured_utc": started,
                                                 **bf.definitions()}), OUT / f"{name}.nc")
     (OUT / f"{name}.json").write_text(to_json(out, indent=1))
+    v_min = v_on + RAMP_ABOVE_ONSET_MPS
     for leg in ([] if args.no_ramps else RAMPS):
-        pair = [ramp(cfg, args.mmf, *leg[:3], k * leg[3], STARTS[leg[0] > leg[1]])
-                for k in (1, 2)]
-        out["ramps"].append({"runs": pair, "agreement": rate_agreement(*pair)})
+        pair = [ramp(cfg, args.mmf, *leg[:3], k * leg[3], STARTS[1]) for k in (1, 2)]
+        out["ramps"].append({"runs": pair, "agreement": largest_difference(*pair, v_min)})
         print("ramp", leg, out["ramps"][-1]["agreement"], flush=True)
-        out["wall_s"] = time.perf_counter() - t0
         (OUT / f"{name}.json").write_text(to_json(out, indent=1))
+    if len(out["ramps"]) == 2:   # the slower up leg against the slower down leg
+        out["up_down"] = largest_difference(out["ramps"][0]["runs"][1],
+                                            out["ramps"][1]["runs"][1], v_min)
     out["wall_s"] = time.perf_counter() - t0
     (OUT / f"{name}.json").write_text(to_json(out, indent=1))
     print(f"wrote {OUT / name}.json ({out['wall_s']:.0f} s)")

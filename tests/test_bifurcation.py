@@ -74,17 +74,23 @@ def test_landing_time_and_amplitude_before_it():
 
 
 def test_amplitude_law_uses_converged_cycles_only():
-    """A^2 = 40 (v - 10) mrad^2 at three cycles: slope 40, v0 = 10, residual 0: supercritical
-    at a map onset of 10.02; undecided entries with amplitudes far off the line change
-    nothing; a landing at a speed with a cycle from another start makes it subcritical."""
+    """A^2 = 40 (v - 10) mrad^2 at three cycles within 0.1 m/s above a map onset of 10:
+    slope 40, v0 = 10, residual 0, exponent 1: supercritical; undecided entries with
+    amplitudes far off the line and a cycle beyond the near-onset range change nothing; a
+    landing at a speed with a cycle from another start makes it subcritical, and so does a
+    line whose zero lies 0.2 m/s below the onset (a finite amplitude there)."""
     rows = [{"v_mps": v, "outcome": "limit_cycle", "pitch_amp_mrad": np.sqrt(40 * (v - 10))}
-            for v in (10.05, 10.1, 10.2)]
-    noise = [{"v_mps": v, "outcome": "undecided", "pitch_amp_mrad": 50.0} for v in (10.0, 10.3)]
-    law = bf.amplitude_law(rows + noise, v_onset=10.02)
+            for v in (10.03, 10.06, 10.09)]
+    noise = [{"v_mps": v, "outcome": "undecided", "pitch_amp_mrad": 50.0} for v in (10.0, 10.05)]
+    far = [{"v_mps": 10.3, "outcome": "limit_cycle", "pitch_amp_mrad": 1.0}]
+    law = bf.amplitude_law(rows + noise + far, v_onset=10.0)
     assert law["n"] == 3 and law["verdict"] == "supercritical"
     assert law["slope_mrad2_per_mps"] == pytest.approx(40) and law["v0_mps"] == pytest.approx(10)
-    land = {"v_mps": 10.1, "outcome": "landing", "pitch_amp_mrad": 20.0}
-    assert bf.amplitude_law(rows + [land], 10.02)["verdict"] == "subcritical"
+    assert law["beta"] == pytest.approx(1) and law["residual_rms"] == pytest.approx(0, abs=1e-9)
+    land = {"v_mps": 10.06, "outcome": "landing", "pitch_amp_mrad": 20.0}
+    assert bf.amplitude_law(rows + [land], 10.0)["verdict"] == "subcritical"
+    jump = [{**r, "pitch_amp_mrad": np.sqrt(40 * (r["v_mps"] - 9.8))} for r in rows]
+    assert bf.amplitude_law(jump, 10.0)["verdict"] == "subcritical"
 
 
 @pytest.mark.parametrize("argv, key", [
@@ -100,6 +106,7 @@ def test_bad_input_exits_2_before_any_work(tmp_path, capsys, argv, key):
     assert len(err.splitlines()) == 1 and key in err and not out.exists()
 
 
+@pytest.mark.slow
 def test_command_json_contract_exit_1_when_undecided_and_resume(tmp_path, capsys):
     """Two speeds, 240 s each (the shortest run with a convergence span; ~2-5 s of wall time
     each): 9.5 m/s (below the onset, sigma ~ -0.03 1/s: decays) and 9.95 m/s (0.01 m/s above
@@ -131,7 +138,7 @@ def test_report_lines_and_figure_from_a_stored_study(tmp_path):
              "t_landing_s": None, "converged": o == "limit_cycle"}
             for v, o, a in ((9.9, "decay", None), (10.0, "limit_cycle", 9.0),
                             (10.1, "limit_cycle", 12.0), (10.2, "undecided", 14.0))]
-    law = bf.amplitude_law(rows, 9.94)
+    law = bf.amplitude_law(rows, 9.94)   # 2 cycles: undetermined
     ramp = {"v_from": 9.9, "v_to": 10.3, "ramp_s": 800.0, "rate_mps2": 5e-4,
             "v_landing_mps": 10.25}
     bif = {"measured_utc": "2026-01-01T00:00:00+00:00", "mmf_kat": 310.0, "duration_s": 1500.0,

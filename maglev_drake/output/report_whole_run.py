@@ -109,13 +109,7 @@ def bifurcation_lines(bif: dict) -> list[str]:
                 f"{min(r['pitch_amp_mrad'] for r in cyc):.1f}-"
                 f"{max(r['pitch_amp_mrad'] for r in cyc):.1f} mrad") if cyc else ""
         out.append(f"- from {s}: " + "; ".join(parts) + band + ".")
-    if law["v0_mps"] is not None:
-        out.append(f"- amplitude law from the {law['n']} converged cycles: pitch A^2 = "
-                   f"{law['slope_mrad2_per_mps']:.0f} (v - {law['v0_mps']:.3f} m/s) mrad^2, "
-                   f"residual r.m.s. {law['residual_rms']:.1f} mrad^2"
-                   + (f"; a cycle and another outcome coexist at "
-                      f"{', '.join(f'{v:g}' for v in law['coexisting_v_mps'])} m/s"
-                      if law["coexisting_v_mps"] else "") + f": **{law['verdict']}**.")
+    out.append(_law_line(law))
     for r in bif.get("ramps", []):
         a = r["agreement"]
         legs = ", ".join(f"{x['ramp_s']:g} s ({1e3 * x['rate_mps2']:+.2f} mm/s^2, first "
@@ -125,6 +119,21 @@ def bifurcation_lines(bif: dict) -> list[str]:
                    f"{_v(None if a['max_rel_diff'] is None else 100 * a['max_rel_diff'], ' %')}"
                    f" in {a['bins']} bins of 0.05 m/s.")
     return out
+
+
+def _law_line(law: dict) -> str:
+    """The amplitude law's finding and its verdict, from converged cycles only."""
+    head = (f"- amplitude law from the {law['n']} converged cycles within {law['near_mps']:g} "
+            f"m/s above the onset")
+    if law["v0_mps"] is None:
+        return head + f": too few to fit: **{law['verdict']}**."
+    coexist = law["coexisting_v_mps"]
+    return (head + f": pitch A^2 = {law['slope_mrad2_per_mps']:.0f} (v - {law['v0_mps']:.3f} "
+            f"m/s) mrad^2, residual r.m.s. {law['residual_rms']:.1f} mrad^2; A^2 ~ (v - v_onset)"
+            f"^{law['beta']:.2f} (1 for the square-root law); "
+            + (f"a cycle and another outcome coexist at {', '.join(f'{v:g}' for v in coexist)} "
+               "m/s" if coexist else "no speed with a cycle from one start and a landing or "
+               "decay from the other") + f": **{law['verdict']}**.")
 
 
 def _speeds(rows) -> str:

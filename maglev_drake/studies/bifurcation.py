@@ -60,6 +60,8 @@ TOL = 0.02             # relative spread of the window amplitudes over the span
 RATE_TOL = 2e-5        # largest |d ln A / dt| (1/s) fitted over the span: 0.4 % in 200 s
 DECAY_FRACTION = 0.05  # a decay ends below this fraction of the largest window amplitude
 SETTLE_FACTOR = 3.0    # a cycle's earlier window-to-window change / its span's largest change
+NEAR_ONSET_MPS = 0.1   # the amplitude law is fitted to cycles this close above the onset
+ONSET_TOL_MPS = 0.05   # the law's zero this close to the onset: the cycle grows from zero
 SAMPLE_RATE = 200.0    # record rate of the runs (Hz): the dynamics do not depend on it
 ENTRY = ("v_mps", "outcome", "pitch_amp_mrad", "z_amp_mm", "f_hz", "t_landing_s", "converged")
 
@@ -249,35 +251,37 @@ def entry(result: dict) -> dict:
 # ----------------------------------------------------------------------------- the law
 
 
-def amplitude_law(results, v_onset: float | None = None) -> dict:
-    """The amplitude law from converged cycles only: a least-squares line A^2 = a (v - v0)
-    of the pitch amplitude (mrad^2) against v; ``v0_mps`` the fitted zero, ``residual_rms``
-    (mrad^2), ``n`` the cycles used, and ``verdict``: ``"supercritical"`` when at least 3
-    cycles fit with a > 0, a residual below 10 % of the largest A^2 and v0 within 0.1 m/s of
-    ``v_onset`` (the stability map's, when given); ``"subcritical"`` when some speed has a
-    cycle from one start and a landing or decay from another (coexisting attractors), or the
-    line's zero lies more than 0.1 m/s below the onset; otherwise ``"undetermined"``."""
-    cyc = [r for r in results if r["outcome"] == "limit_cycle"]
+def amplitude_law(results, v_onset: float, near: float = NEAR_ONSET_MPS) -> dict:
+    """The amplitude law near the onset ``v_onset`` (m/s) from converged cycles only (those of
+    ``results`` with ``v_onset`` < v <= ``v_onset + near``): the least-squares line
+    A^2 = a (v - v0) of the pitch amplitude A (mrad), its zero ``v0_mps``, ``residual_rms``
+    (mrad^2), and the exponent ``beta`` of A^2 = c (v - v_onset)^beta (1 for the normal form's
+    square-root law). ``verdict``: ``"subcritical"`` when some speed has a cycle from one start
+    and a landing or decay from another (coexisting attractors) or the line's zero lies more
+    than :data:`ONSET_TOL_MPS` below the onset (a finite amplitude at the onset);
+    ``"supercritical"`` when neither, with at least 3 cycles near the onset, a > 0 and
+    |v0 - v_onset| <= :data:`ONSET_TOL_MPS` (the cycle grows from zero at the onset);
+    otherwise ``"undetermined"``."""
     by_v = {}
     for r in results:
         by_v.setdefault(round(r["v_mps"], 6), set()).add(r["outcome"])
     coexist = sorted(v for v, o in by_v.items() if "limit_cycle" in o and o & {"landing",
                                                                                  "decay"})
-    out = {"n": len(cyc), "coexisting_v_mps": coexist, "v_onset_mps": v_onset,
-           "slope_mrad2_per_mps": None, "v0_mps": None, "residual_rms": None}
+    cyc = [r for r in results if r["outcome"] == "limit_cycle"
+           and v_onset < r["v_mps"] <= v_onset + near]
+    out = {"n": len(cyc), "near_mps": near, "coexisting_v_mps": coexist, "v_onset_mps": v_onset,
+           "slope_mrad2_per_mps": None, "v0_mps": None, "residual_rms": None, "beta": None}
     if len({round(r["v_mps"], 6) for r in cyc}) >= 2:
         v = np.array([r["v_mps"] for r in cyc])
         a2 = np.array([r["pitch_amp_mrad"] for r in cyc]) ** 2
         slope, icpt = np.polyfit(v, a2, 1)
-        res = a2 - (slope * v + icpt)
         out.update(slope_mrad2_per_mps=float(slope), v0_mps=float(-icpt / slope),
-                   residual_rms=float(np.sqrt(np.mean(res ** 2))))
-    near = out["v0_mps"] is not None and (v_onset is None or abs(out["v0_mps"] - v_onset) <= 0.1)
-    if coexist or (out["v0_mps"] is not None and v_onset is not None
-                   and out["v0_mps"] < v_onset - 0.1):
+                   residual_rms=float(np.sqrt(np.mean((a2 - slope * v - icpt) ** 2))),
+                   beta=float(np.polyfit(np.log(v - v_onset), np.log(a2), 1)[0]))
+    v0 = out["v0_mps"]
+    if coexist or (v0 is not None and v0 < v_onset - ONSET_TOL_MPS):
         out["verdict"] = "subcritical"
-    elif (len(cyc) >= 3 and out["slope_mrad2_per_mps"] > 0 and near
-          and out["residual_rms"] <= 0.1 * max(r["pitch_amp_mrad"] ** 2 for r in cyc)):
+    elif len(cyc) >= 3 and out["slope_mrad2_per_mps"] > 0 and abs(v0 - v_onset) <= ONSET_TOL_MPS:
         out["verdict"] = "supercritical"
     else:
         out["verdict"] = "undetermined"
