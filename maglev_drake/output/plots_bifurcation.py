@@ -50,12 +50,12 @@ def plot_bifurcation_run(results, path=None, v_onset: float | None = None,
     dashed; saved to ``path`` when given."""
     fig = Figure(figsize=(8, 6), layout="constrained")
     axes = fig.subplots(2, 1, sharex=True)
-    for ax, key, unit in zip(axes, ("pitch_amp_mrad", "z_amp_mm"), ("mrad", "mm")):
+    for ax, key, name in zip(axes, ("pitch_amp_mrad", "z_amp_mm"), ("pitch (mrad)", "heave (mm)")):
         _draw(ax, results, key, FLOOR_MRAD)
         if v_onset is not None:
             ax.axvline(v_onset, color="k", ls="--", lw=0.8, label="stability-map onset")
         ax.set_yscale("log")
-        ax.set_ylabel(f"{key.split('_')[0]} amplitude ({unit})")
+        ax.set_ylabel(f"{name.split()[0]} amplitude {name.split()[1]}")
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize="x-small", ncol=2)
     axes[1].set_xlabel("speed v (m/s)")

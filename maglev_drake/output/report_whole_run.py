@@ -97,7 +97,9 @@ def bifurcation_lines(bif: dict) -> list[str]:
            f"on the compiled engine and the endless line; amplitude = half peak-to-peak of the "
            f"coil-period-averaged pitch over the last {bif['definitions']['span_s']:g} s, "
            f"converged when its {bif['definitions']['window_s']:g} s windows agree within "
-           f"{100 * bif['definitions']['tol']:g} %): stability-map onset {_v(v_on)}.", ""]
+           f"{100 * bif['definitions']['tol']:g} % and their fitted rate is below "
+           f"{bif['definitions']['rate_tol_per_s']:g} 1/s): stability-map onset {_v(v_on)}.",
+           ""]
     for s in bif["starts"]:
         kinds = {}
         for r in bif["runs"][s]:
@@ -118,6 +120,11 @@ def bifurcation_lines(bif: dict) -> list[str]:
                    f"{legs}: the two rates' amplitudes differ by at most "
                    f"{_v(None if a['max_rel_diff'] is None else 100 * a['max_rel_diff'], ' %')}"
                    f" in {a['bins']} bins of 0.05 m/s.")
+    ud = bif.get("up_down")
+    if ud and ud["max_rel_diff"] is not None:
+        out.append(f"- the slower up and down legs differ by at most {100 * ud['max_rel_diff']:.1f}"
+                   f" % (at {ud['at_v_mps']:.3f} m/s): hysteresis shows as a difference beyond "
+                   "the two rates' own.")
     return out
 
 
