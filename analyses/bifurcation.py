@@ -3,7 +3,8 @@ the band of converged limit cycles above the onset, how it ends, the amplitude l
 converged cycles only, two starts, and up/down speed ramps at two rates.
 
 1. The stability map's onset at the MMF (moving-frame model, 0.05 m/s grid around it).
-2. A fine grid of constant-speed runs (``--v``, default 9.86-10.30 m/s every 0.02 m/s,
+2. A fine grid of constant-speed runs (``--v``, default from the onset rounded to 0.02 m/s,
+   -0.08 to +0.36 m/s every 0.02 m/s: 9.86-10.30 m/s at 310 kAt,
    ``--duration`` s each, default 1500), on the compiled engine and the endless line
    (:func:`maglev_drake.studies.bifurcation_run.run_study`, resumable in ``--work``), from the
    trim + 1 mm and from a large start (trim + 8 mm + 12 mrad, about a cycle's extremes at
@@ -15,13 +16,18 @@ converged cycles only, two starts, and up/down speed ramps at two rates.
    give the same amplitude against speed (their largest difference is reported, at speeds
    0.05 m/s or more above the onset: nearer, the relaxation time diverges and no ramp is slow
    enough); hysteresis shows as a different amplitude on the two legs at the same speed
-   (``up_down``: the slower legs compared) or a landing on one leg only.
+   (``up_down``: the slower legs compared) or a landing on one leg only; a third ramp starts
+   landed beyond the band's end and comes down: its last wheel contact against the band's end
+   (the landed state persisting below it is hysteresis).
 
 Writes ``analyses/results/bifurcation_310.json`` (dated) and ``bifurcation_310.nc`` (the
 grid from the small start); ~10-15 min on the shared 2-core machine.
 
     .venv/bin/python analyses/bifurcation.py [--mmf 310] [--v 9.86:10.30:0.02]
         [--duration 1500] [--workers 2] [--work /tmp/bifurcation_310] [--no-ramps]
+
+The ramps' speeds (:data:`RAMPS`) are those of 310 kAt: at another MMF run with
+``--no-ramps`` (``bifurcation_300.json``, ``bifurcation_320.json``).
 """
 
 from __future__ import annotations
@@ -39,7 +45,10 @@ OUT = ROOT / "analyses" / "results"
 STARTS = ("trim+1mm", "trim+8mm+12mrad")
 # ramps: (v_from, v_to, hold s, ramp s), each from the large start (the hold puts it on the
 # cycle) and also at twice the ramp time
-RAMPS = ((10.00, 10.30, 400.0, 800.0), (10.20, 9.80, 300.0, 800.0))
+# (the third starts landed, beyond the band's end: does the rocking on the wheels persist below
+# it on the way down?)
+RAMPS = ((10.00, 10.30, 400.0, 800.0), (10.20, 9.80, 300.0, 800.0),
+         (10.30, 9.80, 300.0, 800.0))
 RAMP_WINDOW_S = 10.0   # amplitude windows along a ramp (s)
 RAMP_BIN_MPS = 0.05    # speed bins in which the two rates are compared
 # bins compared only this far above the onset: there the relaxation time 1 / |2 sigma| diverges
@@ -73,12 +82,14 @@ def ramp(cfg, mmf_kat: float, v_from: float, v_to: float, hold_s: float, ramp_s:
     wm, wa = bf.window_amplitudes(tm, pbar, RAMP_WINDOW_S)
     touch = (ds.wheel_force.values > 0) & (t > t[0])
     t_land = float(t[np.argmax(touch)]) if touch.any() else None
+    t_last = float(t[touch][-1]) if touch.any() else None
     keep = wm > hold_s
     return {"v_from": v_from, "v_to": v_to, "hold_s": hold_s, "ramp_s": ramp_s,
             "rate_mps2": (v_to - v_from) / ramp_s, "start": start,
             "v_mps": prof.speed(wm[keep]).tolist(), "pitch_amp_mrad": (1e3 * wa[keep]).tolist(),
             "t_landing_s": t_land, "v_landing_mps": None if t_land is None else
-            float(prof.speed(t_land)), "status": run.status, "wall_time_s": run.wall_time}
+            float(prof.speed(t_land)), "v_last_contact_mps": None if t_last is None else
+            float(prof.speed(t_last)), "status": run.status, "wall_time_s": run.wall_time}
 
 
 def binned(r: dict, v_min: float) -> dict:
@@ -112,12 +123,15 @@ def onset_at(cfg, mmf_kat: float) -> float | None:
     return min(r["v_mps"] for r in rows) if rows else None
 
 
-def grid(cfg, args, work: Path) -> dict:
+def grid(cfg, args, work: Path, v_on: float) -> dict:
     """The constant-speed runs from both starts: {start: results}."""
     from maglev_drake.studies import bifurcation as bf
     from maglev_drake.studies.bifurcation_run import run_study
     from maglev_drake.studies.sweep import parse_range
 
+    if args.v is None:
+        lo = 0.02 * round(v_on / 0.02)
+        args.v = f"{lo - 0.08:.2f}:{lo + 0.36:.2f}:0.02"
     speeds = parse_range(args.v, "--v", 0.0, np.inf)
     out = {}
     for s in STARTS:
@@ -131,10 +145,11 @@ def grid(cfg, args, work: Path) -> dict:
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--mmf", type=float, default=310.0)
-    ap.add_argument("--v", default="9.86:10.30:0.02")
+    ap.add_argument("--v", default=None, help="START:STOP:STEP (default: the map's onset, "
+                    "rounded to 0.02 m/s, -0.08 to +0.36 m/s every 0.02 m/s)")
     ap.add_argument("--duration", type=float, default=1500.0)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--work", default="/tmp/bifurcation_310")
+    ap.add_argument("--work", default=None, help="case folder (default /tmp/bifurcation_MMF)")
     ap.add_argument("--no-ramps", action="store_true")
     args = ap.parse_args()
     from maglev_drake.config import load_config
@@ -146,7 +161,7 @@ def main():
     started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     v_on = onset_at(cfg, args.mmf)
     print("map onset", v_on, flush=True)
-    runs = grid(cfg, args, Path(args.work))
+    runs = grid(cfg, args, Path(args.work or f"/tmp/bifurcation_{args.mmf:g}"), v_on)
     both = [r for res in runs.values() for r in res]
     out = {"measured_utc": started, "mmf_kat": args.mmf, "duration_s": args.duration,
            "map_onset_mps": v_on, "definitions": bf.definitions(), "starts": list(STARTS),
@@ -164,7 +179,7 @@ def main():
         out["ramps"].append({"runs": pair, "agreement": largest_difference(*pair, v_min)})
         print("ramp", leg, out["ramps"][-1]["agreement"], flush=True)
         (OUT / f"{name}.json").write_text(to_json(out, indent=1))
-    if len(out["ramps"]) == 2:   # the slower up leg against the slower down leg
+    if len(out["ramps"]) >= 2:   # the slower up leg against the slower down leg
         out["up_down"] = largest_difference(out["ramps"][0]["runs"][1],
                                             out["ramps"][1]["runs"][1], v_min)
     out["wall_s"] = time.perf_counter() - t0

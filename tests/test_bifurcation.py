@@ -96,6 +96,7 @@ def test_amplitude_law_uses_converged_cycles_only():
 @pytest.mark.parametrize("argv, key", [
     (["--v", "10:9:0.1"], "--v"), (["--v", "10.3", "--mmf", "-1"], "--mmf"),
     (["--v", "10.3", "--duration", "50"], "--duration"),
+    (["--v", "10.3", "--duration", "1e9"], "--duration"),   # memory over the budget
     (["--v", "10.3", "--start", "trim+x"], "--start"),
     (["--v", "10.3", "--workers", "0"], "--workers")])
 def test_bad_input_exits_2_before_any_work(tmp_path, capsys, argv, key):

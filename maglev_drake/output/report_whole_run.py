@@ -115,7 +115,8 @@ def bifurcation_lines(bif: dict) -> list[str]:
     for r in bif.get("ramps", []):
         a = r["agreement"]
         legs = ", ".join(f"{x['ramp_s']:g} s ({1e3 * x['rate_mps2']:+.2f} mm/s^2, first "
-                         f"contact {_v(x['v_landing_mps'])})" for x in r["runs"])
+                         f"contact {_v(x['v_landing_mps'])}, last "
+                         f"{_v(x.get('v_last_contact_mps'))})" for x in r["runs"])
         out.append(f"- ramp {r['runs'][0]['v_from']:g} -> {r['runs'][0]['v_to']:g} m/s over "
                    f"{legs}: the two rates' amplitudes differ by at most "
                    f"{_v(None if a['max_rel_diff'] is None else 100 * a['max_rel_diff'], ' %')}"

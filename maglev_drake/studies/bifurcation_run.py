@@ -28,7 +28,9 @@ from maglev_drake.inputs import check_budget, check_duration, to_json
 from maglev_drake.studies import bifurcation as bf
 
 CASE_FORMAT = 1
-RUN_RATE_S = 0.03    # measured wall time per simulated second of one speed (200 Hz record)
+# measured wall time per simulated second of one speed at a 200 Hz record (1000 s: 5-15 s on
+# the shared 2-core machine); the memory estimate is the compiled engine's own (run_cost)
+RUN_RATE_S = 0.015
 MAX_WORKERS = 64
 
 
@@ -44,9 +46,13 @@ def check_study(cfg: Config, speeds, mmf_kat, duration, workers, names: dict) ->
                           " s (the convergence span plus one window)")
     if workers is not None and not (isinstance(workers, int) and 1 <= workers <= MAX_WORKERS):
         raise ConfigError(names["workers"], workers, f"must be an integer in 1..{MAX_WORKERS}")
-    n = workers or len(os.sched_getaffinity(0))
-    check_budget(names["duration"], duration, f"{len(speeds)} runs of {duration:g} s", 0.0,
-                 len(speeds) * duration * RUN_RATE_S / min(n, len(speeds)))
+    from maglev_drake.studies.run_settings import run_cost
+
+    n = min(workers or len(os.sched_getaffinity(0)), len(speeds))
+    nbytes = run_cost(bf.run_config(cfg), "coupled", duration, 3, float(max(speeds)),
+                      "compiled")[0]
+    check_budget(names["duration"], duration, f"{len(speeds)} run(s) of {duration:g} s on {n} "
+                 "worker(s)", n * nbytes, len(speeds) * duration * RUN_RATE_S / n)
     return duration
 
 
