@@ -19,6 +19,9 @@ converged cycles only, two starts, and up/down speed ramps at two rates.
    (``up_down``: the slower legs compared) or a landing on one leg only; a third ramp starts
    landed beyond the band's end and comes down: its last wheel contact against the band's end
    (the landed state persisting below it is hysteresis).
+5. From the state that ramp ended in (on its wheels, at rest), constant-speed runs at
+   :data:`CONTACT_SPEEDS` (:func:`contact_runs`): a wheel contact that persists where the trim
+   starts decay or settle on a cycle is a coexisting attractor.
 
 Writes ``analyses/results/bifurcation_310.json`` (dated) and ``bifurcation_310.nc`` (the
 grid from the small start); ~10-15 min on the shared 2-core machine.
@@ -50,6 +53,7 @@ STARTS = ("trim+1mm", "trim+8mm+12mrad")
 RAMPS = ((10.00, 10.30, 400.0, 800.0), (10.20, 9.80, 300.0, 800.0),
          (10.30, 9.80, 300.0, 800.0))
 RAMP_WINDOW_S = 10.0   # amplitude windows along a ramp (s)
+CONTACT_SPEEDS = (9.86, 9.94, 10.0, 10.1, 10.2)   # runs from the landed ramp's end state
 RAMP_BIN_MPS = 0.05    # speed bins in which the two rates are compared
 # bins compared only this far above the onset: there the relaxation time 1 / |2 sigma| diverges
 # and no ramp is slow enough
@@ -89,7 +93,9 @@ def ramp(cfg, mmf_kat: float, v_from: float, v_to: float, hold_s: float, ramp_s:
             "v_mps": prof.speed(wm[keep]).tolist(), "pitch_amp_mrad": (1e3 * wa[keep]).tolist(),
             "t_landing_s": t_land, "v_landing_mps": None if t_land is None else
             float(prof.speed(t_land)), "v_last_contact_mps": None if t_last is None else
-            float(prof.speed(t_last)), "status": run.status, "wall_time_s": run.wall_time}
+            float(prof.speed(t_last)), "z_end_mm": 1e3 * float(ds.z.values[-1]),
+            "pitch_end_mrad": 1e3 * float(ds.pitch.values[-1]), "status": run.status,
+            "wall_time_s": run.wall_time}
 
 
 def binned(r: dict, v_min: float) -> dict:
@@ -112,6 +118,21 @@ def largest_difference(a: dict, b: dict, v_min: float) -> dict:
     return {"bins": len(diffs), "max_rel_diff": None if j is None else diffs[j],
             "at_v_mps": None if j is None else (j + 0.5) * RAMP_BIN_MPS,
             "v_landing_mps": [a["v_landing_mps"], b["v_landing_mps"]]}
+
+
+def contact_runs(cfg, args, landed: dict) -> list:
+    """Constant-speed runs (:data:`CONTACT_SPEEDS`, ``--duration`` s) from the state the
+    landed down-ramp ended in (its z and pitch, at rest): does the wheel contact persist at
+    speeds where the trim starts decay or settle on a cycle (coexisting attractors)?"""
+    from maglev_drake.studies import bifurcation as bf
+
+    start = {"kind": "file", "z0_mm": landed["z_end_mm"], "pitch0_mrad": landed["pitch_end_mrad"]}
+    rows = []
+    for v in CONTACT_SPEEDS:
+        r = bf.speed_run(cfg, v, args.mmf, args.duration, start)
+        rows.append({k: r.get(k) for k in (*bf.ENTRY, "t_last_contact_s", "start", "status")})
+        print("contact start", v, r["outcome"], r["t_last_contact_s"], flush=True)
+    return rows
 
 
 def onset_at(cfg, mmf_kat: float) -> float | None:
@@ -182,6 +203,8 @@ def main():
     if len(out["ramps"]) >= 2:   # the slower up leg against the slower down leg
         out["up_down"] = largest_difference(out["ramps"][0]["runs"][1],
                                             out["ramps"][1]["runs"][1], v_min)
+    if len(out["ramps"]) == 3:
+        out["contact_start"] = contact_runs(cfg, args, out["ramps"][2]["runs"][1])
     out["wall_s"] = time.perf_counter() - t0
     (OUT / f"{name}.json").write_text(to_json(out, indent=1))
     print(f"wrote {OUT / name}.json ({out['wall_s']:.0f} s)")

@@ -146,11 +146,15 @@ def test_report_lines_and_figure_from_a_stored_study(tmp_path):
            "map_onset_mps": 9.94, "definitions": bf.definitions(), "starts": ["trim+1mm"],
            "runs": {"trim+1mm": rows}, "law": law,
            "ramps": [{"runs": [ramp, {**ramp, "ramp_s": 1600.0, "rate_mps2": 2.5e-4}],
-                      "agreement": {"bins": 7, "max_rel_diff": 0.03}}]}
+                      "agreement": {"bins": 7, "max_rel_diff": 0.03}}],
+           "contact_start": [{"v_mps": v, "outcome": "landing", "t_last_contact_s": t,
+                              "start": {"kind": "file", "z0_mm": 66.7, "pitch0_mrad": -21.1}}
+                             for v, t in ((9.9, 1500.0), (10.2, 300.0))]}
     text = "\n".join(bifurcation_lines(bif))
     assert "cycles from 10 to 10.1 m/s, pitch 9.0-12.0 mrad" in text
     assert "undecided at 10.2 m/s" in text and f"**{law['verdict']}**" in text
     assert "Landau" not in text and "at most 3.00 %" in text
+    assert "stays on its wheels to the end of the run at 9.9 m/s of 9.9, 10.2 m/s" in text
     fig = plot_bifurcation_run(bifurcation_results(bif), tmp_path / "b.png", 9.94)
     assert len(fig.axes) == 2 and (tmp_path / "b.png").stat().st_size > 10_000
 

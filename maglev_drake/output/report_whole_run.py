@@ -121,6 +121,7 @@ def bifurcation_lines(bif: dict) -> list[str]:
                    f"{legs}: the two rates' amplitudes differ by at most "
                    f"{_v(None if a['max_rel_diff'] is None else 100 * a['max_rel_diff'], ' %')}"
                    f" in {a['bins']} bins of 0.05 m/s.")
+    out += _contact_lines(bif)
     ud = bif.get("up_down")
     if ud and ud["max_rel_diff"] is not None:
         out.append(f"- the slower up and down legs differ by at most {100 * ud['max_rel_diff']:.1f}"
@@ -142,6 +143,22 @@ def _law_line(law: dict) -> str:
             + (f"a cycle and another outcome coexist at {', '.join(f'{v:g}' for v in coexist)} "
                "m/s" if coexist else "no speed with a cycle from one start and a landing or "
                "decay from the other") + f": **{law['verdict']}**.")
+
+
+def _contact_lines(bif: dict) -> list[str]:
+    """The runs from a landed state: speeds where the wheel contact lasts to the run's end."""
+    rows = bif.get("contact_start") or []
+    if not rows:
+        return []
+    stay = [r for r in rows if r["outcome"] == "landing"
+            and r.get("t_last_contact_s") is not None
+            and r["t_last_contact_s"] >= bif["duration_s"] - 1.0]
+    s = rows[0]["start"]
+    return [f"- from the state the landed down-ramp ended in (z = {s['z0_mm']:.1f} mm, pitch "
+            f"{s['pitch0_mrad']:.1f} mrad, at rest on the wheels): the vehicle stays on its "
+            f"wheels to the end of the run at {_speeds(stay) or 'no speed'} m/s of "
+            f"{_speeds(rows)} m/s: a wheel-contact state coexisting with the levitated trim "
+            "and cycles there (hysteresis at the band's end, not at the onset)."]
 
 
 def _speeds(rows) -> str:

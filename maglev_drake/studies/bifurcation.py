@@ -143,7 +143,8 @@ def judge(amps, n_span: int, tol: float = TOL) -> str:
 def classify(t, pitch, z, wheel_force, period: float, tol: float = TOL) -> dict:
     """Outcome and amplitudes of one run (module docstring): ``outcome``, ``pitch_amp_mrad``,
     ``z_amp_mm``, ``f_hz``, ``z_mean_m`` (coil-averaged, over the span), ``t_landing_s``,
-    ``converged`` and the pitch window amplitudes ``window_pitch_mrad`` of the whole run."""
+    ``t_last_contact_s`` (the last sample with a wheel load: at the end, the vehicle stayed
+    down), ``converged`` and the pitch window amplitudes ``window_pitch_mrad`` of the run."""
     t = np.asarray(t, float)
     tm, pbar = coil_average(t, pitch, period)
     _, zbar = coil_average(t, z, period)
@@ -161,7 +162,8 @@ def classify(t, pitch, z, wheel_force, period: float, tol: float = TOL) -> dict:
             "z_amp_mm": 0.5e3 * float(np.ptp(zbar[sel])) if sel.any() else None,
             "f_hz": frequency(tm[sel], pbar[sel]) if sel.sum() > 2 else None,
             "z_mean_m": float(zbar[sel].mean()) if sel.any() else None,
-            "t_landing_s": t_land, "window_pitch_mrad": (1e3 * wa).tolist()}
+            "t_landing_s": t_land, "t_last_contact_s": float(t[touch][-1]) if touch.any()
+            else None, "window_pitch_mrad": (1e3 * wa).tolist()}
 
 
 # ----------------------------------------------------------------------------- one speed
