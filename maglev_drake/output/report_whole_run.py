@@ -21,12 +21,14 @@ from pathlib import Path
 
 
 from maglev_drake.config import Config
+from maglev_drake.studies.bifurcation import ONSET_TOL_MPS
 
 PROFILE = "0:0,6:14,14:14,20:0"
 QUICK_PROFILE = "0:0,3:14,5:14,8:0"
 MMF = 310.0
 BIFURCATION = Path(__file__).resolve().parents[2] / "analyses" / "results" / \
     "bifurcation_310.json"
+OTHER_MMFS = [BIFURCATION.with_name(f"bifurcation_{m}.json") for m in (300, 320)]
 
 
 def stage_whole_run(cfg: Config, out: Path, quick: bool = False) -> dict:
@@ -122,6 +124,14 @@ def bifurcation_lines(bif: dict) -> list[str]:
                    f"{_v(None if a['max_rel_diff'] is None else 100 * a['max_rel_diff'], ' %')}"
                    f" in {a['bins']} bins of 0.05 m/s.")
     out += _contact_lines(bif)
+    for other in bif.get("other_mmfs", []):
+        cyc = [r for s in other["starts"] for r in other["runs"][s] if r["outcome"] == "limit_cycle"]
+        band = (f"cycles from {min(r['v_mps'] for r in cyc):g} to {max(r['v_mps'] for r in cyc):g}"
+                f" m/s (pitch {min(r['pitch_amp_mrad'] for r in cyc):.1f}-"
+                f"{max(r['pitch_amp_mrad'] for r in cyc):.1f} mrad)") if cyc else "no cycle"
+        out.append(f"- {other['mmf_kat']:g} kAt (measured {other['measured_utc']}, onset "
+                   f"{_v(other['map_onset_mps'])}): {band}; "
+                   + _law_line(other["law"])[2:].replace("amplitude law", "law", 1))
     ud = bif.get("up_down")
     if ud and ud["max_rel_diff"] is not None:
         out.append(f"- the slower up and down legs differ by at most {100 * ud['max_rel_diff']:.1f}"
@@ -142,7 +152,10 @@ def _law_line(law: dict) -> str:
             f"^{law['beta']:.2f} (1 for the square-root law); "
             + (f"a cycle and another outcome coexist at {', '.join(f'{v:g}' for v in coexist)} "
                "m/s" if coexist else "no speed with a cycle from one start and a landing or "
-               "decay from the other") + f": **{law['verdict']}**.")
+               "decay from the other")
+            + (f"; its zero {law['v_onset_mps'] - law['v0_mps']:.2f} m/s below the onset (a "
+               "finite amplitude there)" if law["v0_mps"] < law["v_onset_mps"] - ONSET_TOL_MPS else "")
+            + f": **{law['verdict']}**.")
 
 
 def _contact_lines(bif: dict) -> list[str]:
@@ -177,6 +190,7 @@ def append_whole_run(cfg: Config, out: Path, quick: bool, res: dict, report: Pat
     run = stage_whole_run(cfg, out, quick)
     bif = json.loads(BIFURCATION.read_text()) if BIFURCATION.is_file() else None
     if bif is not None:
+        bif["other_mmfs"] = [json.loads(p.read_text()) for p in OTHER_MMFS if p.is_file()]
         plot_bifurcation_run(bifurcation_results(bif), out / "bifurcation.png",
                              bif["map_onset_mps"])
     res["whole_run"] = {"run": run, "bifurcation": None if bif is None else {
