@@ -77,8 +77,9 @@ def test_amplitude_law_uses_converged_cycles_only():
     """A^2 = 40 (v - 10) mrad^2 at three cycles within 0.1 m/s above a map onset of 10:
     slope 40, v0 = 10, residual 0, exponent 1: supercritical; undecided entries with
     amplitudes far off the line and a cycle beyond the near-onset range change nothing; a
-    landing at a speed with a cycle from another start makes it subcritical, and so does a
-    line whose zero lies 0.2 m/s below the onset (a finite amplitude there)."""
+    landing at a speed with a cycle from another start is reported as coexisting but leaves
+    the verdict; a cycle below the onset makes it subcritical, and so does a line whose zero
+    lies 0.2 m/s below the onset (a finite amplitude there)."""
     rows = [{"v_mps": v, "outcome": "limit_cycle", "pitch_amp_mrad": np.sqrt(40 * (v - 10))}
             for v in (10.03, 10.06, 10.09)]
     noise = [{"v_mps": v, "outcome": "undecided", "pitch_amp_mrad": 50.0} for v in (10.0, 10.05)]
@@ -88,7 +89,10 @@ def test_amplitude_law_uses_converged_cycles_only():
     assert law["slope_mrad2_per_mps"] == pytest.approx(40) and law["v0_mps"] == pytest.approx(10)
     assert law["beta"] == pytest.approx(1) and law["residual_rms"] == pytest.approx(0, abs=1e-9)
     land = {"v_mps": 10.06, "outcome": "landing", "pitch_amp_mrad": 20.0}
-    assert bf.amplitude_law(rows + [land], 10.0)["verdict"] == "subcritical"
+    both = bf.amplitude_law(rows + [land], 10.0)
+    assert both["coexisting_v_mps"] == [10.06] and both["verdict"] == "supercritical"
+    below = {"v_mps": 9.95, "outcome": "limit_cycle", "pitch_amp_mrad": 5.0}
+    assert bf.amplitude_law(rows + [below], 10.0)["verdict"] == "subcritical"
     jump = [{**r, "pitch_amp_mrad": np.sqrt(40 * (r["v_mps"] - 9.8))} for r in rows]
     assert bf.amplitude_law(jump, 10.0)["verdict"] == "subcritical"
 

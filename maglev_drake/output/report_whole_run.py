@@ -150,9 +150,9 @@ def _law_line(law: dict) -> str:
     return (head + f": pitch A^2 = {law['slope_mrad2_per_mps']:.0f} (v - {law['v0_mps']:.3f} "
             f"m/s) mrad^2, residual r.m.s. {law['residual_rms']:.1f} mrad^2; A^2 ~ (v - v_onset)"
             f"^{law['beta']:.2f} (1 for the square-root law); "
-            + (f"a cycle and another outcome coexist at {', '.join(f'{v:g}' for v in coexist)} "
-               "m/s" if coexist else "no speed with a cycle from one start and a landing or "
-               "decay from the other")
+            + (f"a cycle and a landing or decay from different starts at "
+               f"{', '.join(f'{v:g}' for v in coexist)} m/s (bistable: hysteresis)" if coexist
+               else "no speed with a cycle from one start and a landing or decay from the other")
             + (f"; its zero {law['v_onset_mps'] - law['v0_mps']:.2f} m/s below the onset (a "
                "finite amplitude there)" if law["v0_mps"] < law["v_onset_mps"] - ONSET_TOL_MPS else "")
             + f": **{law['verdict']}**.")

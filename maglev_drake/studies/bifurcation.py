@@ -258,21 +258,26 @@ def amplitude_law(results, v_onset: float, near: float = NEAR_ONSET_MPS) -> dict
     ``results`` with ``v_onset`` < v <= ``v_onset + near``): the least-squares line
     A^2 = a (v - v0) of the pitch amplitude A (mrad), its zero ``v0_mps``, ``residual_rms``
     (mrad^2), and the exponent ``beta`` of A^2 = c (v - v_onset)^beta (1 for the normal form's
-    square-root law). ``verdict``: ``"subcritical"`` when some speed has a cycle from one start
-    and a landing or decay from another (coexisting attractors) or the line's zero lies more
-    than :data:`ONSET_TOL_MPS` below the onset (a finite amplitude at the onset);
-    ``"supercritical"`` when neither, with at least 3 cycles near the onset, a > 0 and
-    |v0 - v_onset| <= :data:`ONSET_TOL_MPS` (the cycle grows from zero at the onset);
-    otherwise ``"undetermined"``."""
+    square-root law). ``verdict`` on the Hopf bifurcation: ``"subcritical"`` when a cycle
+    converged below the onset (coexisting with the stable trim) or the line's zero lies more
+    than :data:`ONSET_TOL_MPS` below the onset (a finite amplitude there); ``"supercritical"``
+    when neither, with at least 3 cycles near the onset, a > 0 and |v0 - v_onset| <=
+    :data:`ONSET_TOL_MPS` (the cycle grows from zero at the onset); otherwise
+    ``"undetermined"``. ``coexisting_v_mps``: speeds with a cycle from one start and a landing
+    or decay from another (bistability with the wheel contact or the trim: hysteresis, reported
+    beside the verdict, which it does not decide: the landed state is not a cycle of the Hopf)."""
     by_v = {}
     for r in results:
         by_v.setdefault(round(r["v_mps"], 6), set()).add(r["outcome"])
     coexist = sorted(v for v, o in by_v.items() if "limit_cycle" in o and o & {"landing",
                                                                                  "decay"})
+    below = sorted({r["v_mps"] for r in results
+                    if r["outcome"] == "limit_cycle" and r["v_mps"] < v_onset})
     cyc = [r for r in results if r["outcome"] == "limit_cycle"
            and v_onset < r["v_mps"] <= v_onset + near]
     out = {"n": len(cyc), "near_mps": near, "coexisting_v_mps": coexist, "v_onset_mps": v_onset,
-           "slope_mrad2_per_mps": None, "v0_mps": None, "residual_rms": None, "beta": None}
+           "cycles_below_onset_v_mps": below, "slope_mrad2_per_mps": None, "v0_mps": None,
+           "residual_rms": None, "beta": None}
     if len({round(r["v_mps"], 6) for r in cyc}) >= 2:
         v = np.array([r["v_mps"] for r in cyc])
         a2 = np.array([r["pitch_amp_mrad"] for r in cyc]) ** 2
@@ -281,7 +286,7 @@ def amplitude_law(results, v_onset: float, near: float = NEAR_ONSET_MPS) -> dict
                    residual_rms=float(np.sqrt(np.mean((a2 - slope * v - icpt) ** 2))),
                    beta=float(np.polyfit(np.log(v - v_onset), np.log(a2), 1)[0]))
     v0 = out["v0_mps"]
-    if coexist or (v0 is not None and v0 < v_onset - ONSET_TOL_MPS):
+    if below or (v0 is not None and v0 < v_onset - ONSET_TOL_MPS):
         out["verdict"] = "subcritical"
     elif len(cyc) >= 3 and out["slope_mrad2_per_mps"] > 0 and abs(v0 - v_onset) <= ONSET_TOL_MPS:
         out["verdict"] = "supercritical"
