@@ -10,8 +10,9 @@
    converged cycles as points, landings, decays and undecided runs marked apart, the band and
    the stability map's onset (``bifurcation.png``), and the verdict from the converged cycles'
    amplitude law, from the long runs of ``analyses/bifurcation.py`` (stored, dated, in
-   ``analyses/results/bifurcation_310.json``; ~10-15 min, too long for the report itself);
-   without them the section says how to make them.
+   ``analyses/results/bifurcation_310.json``; ~8 min, too long for the report itself), with
+   one line each for 300 and 320 kAt when ``bifurcation_300.json`` / ``_320.json`` exist;
+   without the 310 kAt results the section says how to make them.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def section_lines(run: dict, bif: dict | None) -> list[str]:
     lines += ["", f"![whole run]({run['figure']})", ""]
     if bif is None:
         lines.append("Bifurcation diagram: run `.venv/bin/python analyses/bifurcation.py` "
-                     "(~10-15 min) and reproduce again.")
+                     "(~8 min) and reproduce again.")
         return lines
     lines += bifurcation_lines(bif) + ["", "![bifurcation](bifurcation.png)"]
     return lines
