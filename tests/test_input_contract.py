@@ -27,7 +27,9 @@ _spec.loader.exec_module(fuzz)
 
 
 @pytest.fixture(autouse=True)
-def _small_wall_budget(monkeypatch):
+def _small_wall_budget(monkeypatch, ref_tables):
+    """The fuzz's small wall budget, once the reference force tables exist (``ref_tables``
+    builds them on an empty cache, which the budget would refuse)."""
     monkeypatch.setenv("MAGLEV_DRAKE_MAX_WALL_S", fuzz.WALL_BUDGET_S)
 
 
