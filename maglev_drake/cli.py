@@ -613,9 +613,7 @@ def _sweep(args) -> int:
     cfg = load_config(args.config)
     from maglev_drake.studies.sweep import default_engine
 
-    if args.engine is None:
-        args.engine = default_engine(args.model)
-    _require(cfg, "sweep", args.model, engine=args.engine)
+    _require(cfg, "sweep", args.model, engine=args.engine or default_engine(args.model))
     z_max = float(cfg.numerics.z_grid_mm[-1])
     z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
     speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, float("inf"))

@@ -40,7 +40,6 @@ from maglev_drake.config import Config, ConfigError
 FORCES = ("table", "mean", "coupled")
 BODIES = ("rigid", "suspended")
 DOFS = (3, 6)
-WALLS = ("one-wall", "two-wall", "cross-connected")
 DRIVES = ("constant", "profile")
 SCENARIOS = ("none", "quench", "offsets", "damping", "lateral_offsets")
 ROUTES = ("simulate", "animate", "sweep", "modes", "stability", "design")

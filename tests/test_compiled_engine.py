@@ -65,7 +65,28 @@ def test_engine_equals_drake_for_every_served_combination(drive, scenario):
     if scenario == "damping":
         np.testing.assert_allclose(compiled.dataset.damper_power, drake.dataset.damper_power,
                                    rtol=0, atol=1e-9 * float(drake.dataset.damper_power.max()))
-    assert compiled.stats["steps"] == drake.stats["steps"] - (drake.stats["steps"] > 200)
+    # 1 s of 5 ms steps in both (over longer runs Drake's accumulated t + h can add a last
+    # sliver step of ~1e-13 s: the coupled floor's docstring)
+    assert compiled.stats["steps"] == drake.stats["steps"] == 200
+
+
+@pytest.mark.slow
+def test_whole_run_lifts_off_lands_and_balances_energy_as_drake():
+    """The reference whole run (20 s profile from rest on the wheels): lift-off, landing and
+    every touchdown at the same sample (within one step, the issue's bound: measured equal),
+    the energy balance's terms to 1e-9 relative."""
+    from maglev_drake.studies.simulate import run_summary
+
+    profile = SpeedProfile.parse("p", "0:0,6:14,14:14,20:0", CFG)
+    out = [run_summary(run_vehicle(describe(CFG, "coupled", 3, v=14.0, profile=profile,
+                                            engine=e), 310.0, None, 20.0))
+           for e in ("drake", "compiled")]
+    h = 0.005
+    for key in ("liftoff", "landing"):
+        assert abs(out[1][key]["t_s"] - out[0][key]["t_s"]) <= h
+    assert out[1]["wheels"]["touchdowns"] == out[0]["wheels"]["touchdowns"] > 0
+    for k, v in out[0]["energy_balance"].items():
+        assert out[1]["energy_balance"][k] == pytest.approx(v, rel=1e-9, abs=1e-9), k
 
 
 @pytest.mark.slow

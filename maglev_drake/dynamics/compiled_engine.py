@@ -34,11 +34,10 @@ arithmetic); cost per simulated second and memory per step are independent of th
 **The endless line**: ``n_coils = -1``; coil j's offset is ``offsets[j mod len(offsets)]`` (the
 configured line's offsets repeated), none when ``offsets`` is empty.
 
-Outputs at every step boundary (the state after the step; the quantities from one extra
-evaluation there, as the recorder of a Drake run evaluates the diagram at its samples): body
-state and its derivative, SCM forces F_x, F_z per SCM (one side, paper sign), wheel load (both
-sides, N), Joule power and magnetic energy (both sides, window + retired), SCM power,
-propulsion force and damper power. Drake-free: numpy and numba only.
+The step log (:class:`EngineRun`) holds, per step, the window's state and derivative at both
+ends in the frame of that step's window and the pending retired energy: enough for the record
+(:mod:`maglev_drake.studies.engine_run`) to interpolate every coil quantity at any sample, as
+the Drake route does from its step log. Drake-free: numpy and numba only.
 """
 
 from __future__ import annotations
@@ -49,7 +48,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from maglev_drake.dynamics.coupled_floor import C, STRETCH, _stage, _update
+from maglev_drake.dynamics.coupled_floor import C, n_steps, rk5_stage, rk5_update
 from maglev_drake.config import Config
 from maglev_drake.dynamics.landing_wheels import wheel_parameters, wheel_tau3
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
@@ -60,9 +59,6 @@ from maglev_drake.em.coupled_model import (CoupledModel, coupled_model, coupling
                                            kernel_args, steady_currents)
 
 KA = 1e3
-# Recorded per step: F_x (n), F_z (n), then the scalars below (indices into the tail)
-SCALARS = ("wheel_load", "joule_power", "magnetic_energy", "scm_power", "propulsion_force",
-           "damper_power")
 
 
 class EngineData(NamedTuple):
@@ -126,24 +122,23 @@ def _hold(knots_t, knots_f, t):
 
 @njit(cache=True, inline="always")
 def _skyhook(skyhook, y, tau):
-    """Add the skyhook dampers' generalized force; return the power they take (W)."""
+    """Add the skyhook dampers' generalized force to ``tau`` (the Drake system's
+    :func:`~maglev_drake.dynamics.systems.skyhook_damper_system.skyhook_tau_3dof`, compiled)."""
     c = skyhook[0]
     if c == 0.0:
-        return 0.0
+        return
     n, sx, sxx = skyhook[1], skyhook[2], skyhook[3]
     cp = math.cos(y[2])
     zd, pd = -y[4], -y[5]
-    f_sum = -c * (n * zd - cp * pd * sx)
+    f_sum = -c * (n * zd - cp * pd * sx)     # skyhook_tau_3dof's closed form, same order
     m_sum = -c * (sx * zd - cp * pd * sxx)
     tau[1] += -2.0 * f_sum
     tau[2] += 2.0 * cp * m_sum
-    return 2.0 * c * (n * zd * zd - 2.0 * cp * pd * zd * sx + cp * cp * pd * pd * sxx)
 
 
 @njit(cache=True)
-def _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out):
-    """dy/dt into ``yd`` at time t (state layout of the module docstring); the step record's
-    scalars into ``out`` (:data:`SCALARS`, one side's coil quantities). False when a height
+def _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u):
+    """dy/dt into ``yd`` at time t (state layout of the module docstring). False when a height
     leaves the coupling table."""
     (table, geo, scm_x, offsets, inv_tau, inv_L, motional, line, body, wheels, skyhook,
      knots_t, knots_f, scm0, quench, _) = d
@@ -151,14 +146,12 @@ def _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out):
     if not evaluate_3dof(table, wgeo, scm_x, woff, inv_tau, inv_L, motional, y[:6], y[6:], u,
                          yd[6:], f, tau):
         return False
-    out[0] = 0.0
     if wheels.size > 0:
-        out[0] = wheel_tau3(wheels, y[:6], wtau)
+        wheel_tau3(wheels, y[:6], wtau)
         for c in range(3):
             tau[c] += wtau[c]
-    out[5] = _skyhook(skyhook, y, tau)
-    out[4] = _hold(knots_t, knots_f, t)
-    tau[0] += out[4]
+    _skyhook(skyhook, y, tau)
+    tau[0] += _hold(knots_t, knots_f, t)
     body_rates(body, y, 0, tau, yd)
     return True
 
@@ -200,13 +193,13 @@ def _shift(y, base, new, W, half_L):
 
 
 @njit(cache=True)
-def _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u, out):
+def _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u):
     """One RK5 step of ``hs`` from (t, y) in place; False when a height leaves the table."""
     for s in range(6):
-        _stage(y, k, s, hs, ys)
-        if not _derivative(d, wgeo, woff, t + C[s] * hs, ys, k[s], f, tau, wtau, u, out):
+        rk5_stage(y, k, s, hs, ys)
+        if not _derivative(d, wgeo, woff, t + C[s] * hs, ys, k[s], f, tau, wtau, u):
             return False
-    _update(y, k, hs)
+    rk5_update(y, k, hs)
     return True
 
 
@@ -233,7 +226,7 @@ def _log_end(d, y, yd, s, XB, XDB, q):
 
 
 @njit(cache=True)
-def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, out, yd, yb, woff, wgeo,
+def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, yd, yb, woff, wgeo,
                T, XA, XDA, XB, XDB, BASE, PEND):
     """Fixed-step RK5 from t = 0 (Drake's step times: t + h, the last step to ``t_end``),
     logging per step q the window state and derivative at its start (frame of its window,
@@ -243,13 +236,13 @@ def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, out, yd, y
     W, half_L = int(d.line[3]), 0.5 * d.line[6]
     pend, evals, t = 0.0, 0, 0.0
     place_window(d, base, wgeo, woff)
-    ok = _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out)
+    ok = _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u)
     T[0], XA[0], XDA[0], BASE[0], PEND[0] = t, y, yd, base, pend
     if not ok:
         return 0, 2, evals
     for step in range(n_steps):
         hs = t_end - t if step == n_steps - 1 else h
-        if not _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u, out):
+        if not _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u):
             return step, 2, evals + 6
         evals += 6
         t = t + hs if step < n_steps - 1 else t_end
@@ -261,7 +254,7 @@ def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, out, yd, y
             pend += _shift(y, base, new, W, half_L)
             base = new
             place_window(d, base, wgeo, woff)
-        ok = _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u, out)
+        ok = _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u)
         _log_end(d, yb, yd, s, XB, XDB, step)
         T[step + 1], XA[step + 1], XDA[step + 1] = t, y, yd
         BASE[step + 1], PEND[step + 1] = base, pend
@@ -301,21 +294,12 @@ class EngineRun(NamedTuple):
         return self.xd[:, :6]
 
 
-def n_steps(t_end: float, h: float) -> int:
-    """Number of fixed steps of ``h`` to ``t_end`` (the last shortened, or stretched when within
-    1 % of h past the end), as Drake's fixed-step simulator."""
-    n = int(math.floor(t_end / h))
-    if t_end - n * h > STRETCH * h or n == 0:
-        n += 1
-    return n
-
-
 def _buffers(d: EngineData, m: int):
     """Work arrays and the step log of a run of m steps."""
     n, W = d.scm_x.size, int(d.line[3])
     ny = 6 + W
     work = (np.empty((6, ny)), np.empty(ny), np.empty((n, 5)), np.empty(3), np.empty(3),
-            np.empty(2 * n), np.empty(len(SCALARS)), np.empty(ny), np.empty(ny),
+            np.empty(2 * n), np.empty(ny), np.empty(ny),
             np.zeros(W if d.offsets.size else 0), d.geo.copy())
     log = (np.empty(m + 1), np.empty((m + 1, ny)), np.empty((m + 1, ny)), np.empty((m, ny)),
            np.empty((m, ny)), np.empty(m + 1, np.int64), np.empty(m + 1))
@@ -329,7 +313,7 @@ def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float) -> 
     y = np.concatenate([np.asarray(body0, float), np.asarray(currents0, float)])
     if y.size != 6 + W:
         raise ValueError(f"currents0 must hold the window's {W} coils, got {y.size - 6}")
-    m = n_steps(t_end, h)
+    m = int(n_steps(float(t_end), float(h)))
     work, log = _buffers(d, m)
     done, status, evals = _integrate(d, y, int(base0), m, float(h), float(t_end), *work, *log)
     T, XA, XDA, XB, XDB, BASE, PEND = log

@@ -54,7 +54,7 @@ STRETCH = 0.01  # a last step within 1 % of h past the end is stretched to the e
 
 
 @njit(cache=True, inline="always")
-def _stage(y, k, s, hs, ys):
+def rk5_stage(y, k, s, hs, ys):
     """The state of stage ``s``: y + hs sum_r A[s, r] k_r."""
     for i in range(y.size):
         acc = y[i]
@@ -64,7 +64,7 @@ def _stage(y, k, s, hs, ys):
 
 
 @njit(cache=True, inline="always")
-def _update(y, k, hs):
+def rk5_update(y, k, hs):
     """The 5th-order step: y += hs sum_s B[s] k_s."""
     for i in range(y.size):
         acc = 0.0
@@ -85,8 +85,9 @@ def derivative(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, body, u, y, y
 
 
 @njit(cache=True)
-def _steps(t_end, h):
-    """Number of fixed steps of ``h`` to ``t_end`` (the last shortened or stretched)."""
+def n_steps(t_end, h):
+    """Number of fixed steps of ``h`` to ``t_end`` (the last shortened, or stretched when within
+    1 % of h past the end), as Drake's fixed-step simulator."""
     n = int(math.floor(t_end / h))
     rest = t_end - n * h
     if rest > STRETCH * h or n == 0:
@@ -100,7 +101,7 @@ def integrate(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, body, u, y0, h
 
     Returns (t (n+1,), body states (n+1, 6), final state, derivative evaluations, index of the
     last step completed: n, or the step at which a height left the coupling table)."""
-    n = _steps(t_end, h)
+    n = n_steps(t_end, h)
     ny = y0.size
     k = np.empty((6, ny))
     y, ys = y0.copy(), np.empty(ny)
@@ -115,12 +116,12 @@ def integrate(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, body, u, y0, h
     for step in range(n):
         hs = t_end - t if step == n - 1 else h
         for s in range(6):
-            _stage(y, k, s, hs, ys)
+            rk5_stage(y, k, s, hs, ys)
             evals += 1
             if not derivative(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, body, u,
                               ys, k[s], f, tau):
                 return t_out[:step + 1], x_out[:step + 1], y, evals, step
-        _update(y, k, hs)
+        rk5_update(y, k, hs)
         t = t + hs if step < n - 1 else t_end
         t_out[step + 1] = t
         x_out[step + 1] = y[:6]
@@ -136,7 +137,7 @@ def integrate_batch(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, body, U,
     inputs. Returns (t (n+1,), body states (n+1, N, 6), final currents, evaluations, steps
     completed: n, or the step at which a vehicle left the coupling table)."""
     nv = plant0.shape[0]
-    n = _steps(t_end, h)
+    n = n_steps(t_end, h)
     ny = 6 * nv + i0.size
     y = np.empty(ny)
     y[:6 * nv] = plant0.ravel()
@@ -157,7 +158,7 @@ def integrate_batch(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, body, U,
     for step in range(n):
         hs = t_end - t if step == n - 1 else h
         for s in range(6):
-            _stage(y, k, s, hs, ys)
+            rk5_stage(y, k, s, hs, ys)
             evals += 1
             ks = k[s]
             evaluate_batch(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, ys[:6 * nv],
@@ -166,7 +167,7 @@ def integrate_batch(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, body, U,
                 return t_out[:step + 1], x_out[:step + 1], y[6 * nv:], evals, step
             for v in range(nv):
                 body_rates(body, ys, 6 * v, tau[6 * v + 3:6 * v + 6], ks)
-        _update(y, k, hs)
+        rk5_update(y, k, hs)
         t = t + hs if step < n - 1 else t_end
         t_out[step + 1] = t
         for v in range(nv):

@@ -15,13 +15,13 @@ loss 2 W_r / tau (Joule), per side. Which vehicles the engine serves is declared
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 from numba import njit
 
 from maglev_drake.dynamics import compiled_engine as ce
+from maglev_drake.dynamics.systems.quench_source import quench_inputs
 from maglev_drake.dynamics.vehicle import paper_kinematics
 from maglev_drake.em.coupled_kernel import window_forces
 from maglev_drake.em.coupled_model import coils_reached, coupled_model
@@ -57,16 +57,9 @@ def _window_record(d, T, XA, XDA, XB, XDB, BASE, t, seg, col, u, fz, fx, p_scm, 
     return t.size
 
 
-def _scm_inputs(d: ce.EngineData, t) -> np.ndarray:
-    """The ``scm_currents`` input (N, 2n) at times t (the quench of ``d.quench``)."""
-    n = d.scm_x.size
-    u = np.concatenate([np.broadcast_to(d.scm0, (len(t), n)), np.zeros((len(t), n))], axis=1)
-    k, t_q, tau = int(d.quench[0]), d.quench[1], d.quench[2]
-    if k >= 0:
-        after = t >= t_q
-        u[after, k] = d.scm0[k] * np.exp(-(t[after] - t_q) / tau)
-        u[after, n + k] = -u[after, k] / tau
-    return u
+def _inputs(d: ce.EngineData, t) -> np.ndarray:
+    """The ``scm_currents`` input (N, 2n) at times t: the quench programme of ``d.quench``."""
+    return quench_inputs(d.scm0, int(d.quench[0]) + 1, d.quench[1], d.quench[2], t)
 
 
 def recorder(d: ce.EngineData, er: ce.EngineRun, damping: float, cfg):
@@ -83,8 +76,7 @@ def recorder(d: ce.EngineData, er: ce.EngineRun, damping: float, cfg):
         p_scm, joule, i2 = np.zeros(len(t)), np.zeros(len(t)), np.zeros(len(t))
         if er.steps > 0:
             _window_record(d, er.t, er.x, er.xd, er.x_end, er.xd_end, er.base, t, seg,
-                           np.ascontiguousarray(col), _scm_inputs(d, t), fz, fx, p_scm, joule,
-                           i2)
+                           np.ascontiguousarray(col), _inputs(d, t), fz, fx, p_scm, joule, i2)
         pend = er.pending[seg] * np.exp(-2.0 * (t - er.t[seg]) * inv_tau)
         mx = 2.0 * np.cos(col[:, 2]) * (fz @ d.scm_x)
         tau = np.column_stack([np.zeros(len(t)), -2.0 * fz.sum(axis=1), mx])
@@ -145,10 +137,3 @@ def run(vehicle: VehicleModel, mmf_kat: float, z0: float, pitch0: float, v0: flo
     m = run_loop.Model(None, None, record=with_wheels_and_profile(rec, cfg, 3, vehicle.profile),
                        wheels=True)
     return m, ran
-
-
-def memory_bytes(cfg, duration: float, h: float) -> float:
-    """Bytes of an engine run's step log (4 window rows of 6 + W floats a step)."""
-    model = coupled_model(cfg, 310.0, n_coils=2)
-    ny = 6 + ce.window_size(model)
-    return 8.0 * 4 * ny * (math.ceil(duration / h) + 1)

@@ -150,7 +150,7 @@ def build_coupled(vehicle: VehicleModel, mmf_kat: float, duration=None) -> Model
                            (cfg.vehicle, c) if c > 0 else None,
                            None if source is None else source.inputs)
     return Model(diagram, handles.plant, record=with_wheels_and_profile(rec, cfg, dof, profile),
-                 initialize=handles.initialize, wheels=True)
+                 initialize=handles.initialize, wheels=vehicle.landing_wheels)
 
 
 def mean_curves(vehicle: VehicleModel, mmf_kat: float, ds):

@@ -7,8 +7,6 @@ run's peak memory and wall time for the input checks of :mod:`maglev_drake.input
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from maglev_drake.config import Config
@@ -97,12 +95,11 @@ def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
 
 def compiled_cost(cfg: Config, duration: float, v: float | None) -> tuple[float, float]:
     """(peak bytes, wall seconds) of a compiled-engine run (:func:`run_cost`)."""
-    from maglev_drake.em.circuit import coil_parameters
-    from maglev_drake.em.coil_window import window_slots
+    from maglev_drake.dynamics.compiled_engine import window_size
+    from maglev_drake.em.coupled_model import coupled_model
 
-    par = coil_parameters(cfg)
     x = cfg.vehicle.scm_x
-    ny = 6 + math.ceil((max(x) - min(x)) / par.pitch) + window_slots(par, 1.0) + 5
+    ny = 6 + window_size(coupled_model(cfg, 1.0, n_coils=1))
     n_steps = duration / coupled_step(cfg, v if v is not None else 1.0) + 1
     n_samp = duration * cfg.numerics.sample_rate + 1
     nscm = 2 * len(x)

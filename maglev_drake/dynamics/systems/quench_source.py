@@ -51,14 +51,7 @@ class QuenchSource(LeafSystem):
 
     def inputs(self, t):
         """The output at times ``t`` (N,): (N, 2n), vectorised (for recording a run)."""
-        t = np.asarray(t, float)[:, None]
-        i = np.broadcast_to(self.initial, (len(t), len(self.initial))).copy()
-        k = self.scm - 1
-        after = t[:, 0] >= self.t_q
-        i[after, k] *= np.exp(-(t[after, 0] - self.t_q) / self.tau)
-        rate = np.zeros_like(i)
-        rate[after, k] = -i[after, k] / self.tau
-        return np.concatenate([i, rate], axis=1)
+        return quench_inputs(self.initial, self.scm, self.t_q, self.tau, t)
 
     def _calc(self, context, out):
         """:meth:`currents` at the context's time, without numpy temporaries (the same
@@ -71,3 +64,17 @@ class QuenchSource(LeafSystem):
         self._buf[self._k] = i
         self._buf[self._n + self._k] = -i / self.tau
         out.SetFromVector(self._buf)
+
+
+def quench_inputs(initial_kat, scm: int, t_q: float, tau: float, t) -> np.ndarray:
+    """The ``scm_currents`` programme (module docstring) at times ``t`` (N,): (N, 2n), SCM
+    ``scm`` (1-based; 0: no quench) decaying from ``t_q``, vectorised."""
+    initial = np.asarray(initial_kat, float)
+    t = np.asarray(t, float)
+    i = np.broadcast_to(initial, (len(t), len(initial))).copy()
+    rate = np.zeros_like(i)
+    if scm > 0:
+        k, after = scm - 1, t >= t_q
+        i[after, k] *= np.exp(-(t[after] - t_q) / tau)
+        rate[after, k] = -i[after, k] / tau
+    return np.concatenate([i, rate], axis=1)
