@@ -582,9 +582,19 @@ def wheel_step_load(cfg: Config) -> float:
     lw, veh = cfg.landing_wheels, cfg.vehicle
     x2 = float(np.sum(np.square(lw.x)))
     modes = ((veh.mass, 2 * len(lw.x)), (veh.inertia[1], 2 * x2))
-    lam = max((float(np.max(np.abs(np.roots([m, g * lw.damping, g * lw.stiffness]))))
-               for m, g in modes if g > 0), default=0.0)
+    lam = max((_fastest_root(m, g * lw.damping, g * lw.stiffness) for m, g in modes if g > 0),
+              default=0.0)
     return WHEEL_STEP_S * lam
+
+
+def _fastest_root(m: float, c: float, k: float) -> float:
+    """max |lambda| of m s^2 + c s + k = 0 (m > 0; c, k >= 0) in closed form: the overdamped
+    (c + sqrt(c^2 - 4 m k)) / (2 m), else sqrt(k / m); inf where a tiny m overflows it (the
+    rule then refuses, rather than the eigenvalue solver failing on an infinite matrix)."""
+    with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+        disc = np.float64(c) * c - 4.0 * np.float64(m) * k
+        lam = (c + np.sqrt(disc)) / (2.0 * m) if disc >= 0 else np.sqrt(k / np.float64(m))
+    return float(lam) if np.isfinite(lam) else math.inf
 
 
 def _validate_landing_wheels(cfg: Config) -> None:

@@ -416,3 +416,21 @@ def test_check_refuses_what_simulate_refuses(tmp_path, monkeypatch):
 
     compare()
     assert seen["refused"] > 0   # the draw holds configurations simulate refuses
+
+
+def test_wheel_rule_of_a_vanishing_mass_is_a_refusal(tmp_path):
+    """A subnormal ``vehicle.mass`` (found by the contract fuzz) makes the wheel contact's
+    root overflow: a one-line refusal naming the mass, not an eigenvalue solver's failure. The
+    closed-form root against numpy's polynomial roots (the oracle) to 1e-12."""
+    import numpy as np
+
+    from maglev_drake.config import _fastest_root
+
+    for m, c, k in ((2935.0, 8e4, 4e6), (2935.0, 1e6, 4e6), (4581.0, 2e5, 1e7), (1.0, 0.0, 4.0)):
+        assert _fastest_root(m, c, k) == pytest.approx(np.max(np.abs(np.roots([m, c, k]))),
+                                                       rel=1e-12)
+    path = tmp_path / "c.toml"
+    path.write_text('[vehicle]\nmass = 5e-324\n')
+    r = run_cli("check", "--config", str(path))
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "vehicle.mass = 5e-324" in r.stderr
