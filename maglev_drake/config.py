@@ -179,6 +179,35 @@ class SuspensionConfig:
 
 
 @dataclass(frozen=True)
+class ControlConfig:
+    """Optional active damping in the loop (:mod:`maglev_drake.dynamics.control_law`).
+
+    ``kind``: ``"skyhook"`` (force on estimated absolute velocities) or ``"lqg"``. ``where``:
+    ``"scm"`` (a damper-coil force on every SCM, both sides), ``"bogie"`` (an actuator between
+    each bogie and the body, with ``[suspension]``) or ``"auto"`` (``bogie`` on the suspended
+    vehicle, else ``scm``). Actuator: ``force_limit`` (N per actuator and side, saturation),
+    ``bandwidth_hz`` (first-order lag), ``delay`` (s, transport delay of the electronics).
+    Sensors collocated with the actuators: a gap sensor (rms noise ``gap_noise`` m) and an
+    accelerometer (``accel_noise`` m/s^2), sampled at ``sample_rate`` Hz (a zero-order hold:
+    half a sample of delay). Gains (N s/m per actuator and side): ``sky_gain`` on the absolute
+    velocity of the actuator's body point, ``ground_gain`` on the bogie's absolute velocity
+    (``bogie`` only). ``enabled = false``: no controller, every other key ignored.
+    """
+
+    enabled: bool
+    kind: str
+    where: str
+    force_limit: float
+    bandwidth_hz: float
+    delay: float
+    sample_rate: float
+    gap_noise: float
+    accel_noise: float
+    sky_gain: float
+    ground_gain: float
+
+
+@dataclass(frozen=True)
 class Config:
     """Everything a model depends on."""
 
@@ -190,6 +219,7 @@ class Config:
     landing_wheels: LandingWheelConfig
     profile: ProfileConfig
     suspension: SuspensionConfig
+    control: ControlConfig
 
     def replace(self, **sections: dict) -> "Config":
         """Copy with some fields changed: ``cfg.replace(ground={"lateral_gap": 0.07})``."""
@@ -207,12 +237,13 @@ class Config:
 
     def digest(self, *sections: str) -> str:
         """Stable hash of the named sections (all when none are named; a disabled
-        ``[suspension]``, on which no result depends, is left out, and so is ``ground.endless``
-        when false, so the digests of configurations from before they existed stay as they
-        were)."""
+        ``[suspension]`` or ``[control]``, on which no result depends, is left out, and so is
+        ``ground.endless`` when false, so the digests of configurations from before they existed
+        stay as they were)."""
         data = self.to_dict()
-        if not self.suspension.enabled and not sections:
-            data.pop("suspension")
+        for name in ("suspension", "control"):
+            if not getattr(self, name).enabled and not sections:
+                data.pop(name)
         if not self.ground.endless:
             data["ground"].pop("endless")
         keep = {k: data[k] for k in (sections or data)}
@@ -239,6 +270,10 @@ def _coerce(key: str, value: Any, typ: Any) -> Any:
         if len(value) != len(args):
             raise ConfigError(key, value, f"must be a list of {len(args)} numbers")
         return tuple(_coerce(f"{key}[{i}]", v, t) for i, (v, t) in enumerate(zip(value, args)))
+    if typ is str:
+        if not isinstance(value, str):
+            raise ConfigError(key, value, "must be a string")
+        return value
     if typ is bool:
         if not isinstance(value, bool):
             raise ConfigError(key, value, "must be true or false")
@@ -388,6 +423,7 @@ def validate(cfg: Config) -> None:
     if cfg.profile.points:
         check_profile_points("profile.points", cfg.profile.points, cfg)
     _validate_suspension(cfg)
+    _validate_control(cfg.control)
 
 
 def _check_vehicle_keys(v: VehicleConfig) -> None:
@@ -659,6 +695,26 @@ def _validate_suspension(cfg: Config) -> None:
                           "bogies (mass and inertia, at their centres) must carry less than "
                           "vehicle.inertia[1] + vehicle.mass vehicle.cg_z^2 about the origin",
                           {"suspension.bogie_mass": sp.bogie_mass, "vehicle.inertia": v.inertia})
+
+
+CONTROL_KINDS = ("skyhook", "lqg")
+CONTROL_WHERE = ("auto", "scm", "bogie")
+
+
+def _validate_control(c: ControlConfig) -> None:
+    """The [control] keys' own ranges (the combinations a route serves: vehicle_model.RULES)."""
+    if c.kind not in CONTROL_KINDS:
+        raise ConfigError("control.kind", c.kind, f"must be one of {CONTROL_KINDS}")
+    if c.where not in CONTROL_WHERE:
+        raise ConfigError("control.where", c.where, f"must be one of {CONTROL_WHERE}")
+    _within("control.force_limit", c.force_limit, 0, 1e6, "N")
+    _within("control.bandwidth_hz", c.bandwidth_hz, 0, 1e4, "Hz")
+    _within("control.delay", c.delay, 0, 0.05, "s", lo_open=False)
+    _within("control.sample_rate", c.sample_rate, 10, 1e5, "Hz")
+    _within("control.gap_noise", c.gap_noise, 0, 0.01, "m", lo_open=False)
+    _within("control.accel_noise", c.accel_noise, 0, 10, "m/s^2", lo_open=False)
+    _within("control.sky_gain", c.sky_gain, 0, 2 * DAMPING_MAX, "N s/m", lo_open=False)
+    _within("control.ground_gain", c.ground_gain, 0, 2 * DAMPING_MAX, "N s/m", lo_open=False)
 
 
 def bogie_centres(cfg: Config) -> np.ndarray:

@@ -17,6 +17,8 @@ A :class:`VehicleModel` names, for one run or one analysis,
 * the coil line's scenario: vertical coil ``offsets`` (m, paper z down, one per coil), lateral
   ``lateral_offsets``, a ``quench`` of one SCM pair;
 * added ``damping``: ideal skyhook dampers, c (N s/m) per SCM position and side;
+* ``control``: active damping in the loop (``[control] enabled``, its ``kind`` and actuator
+  site: :mod:`maglev_drake.dynamics.control_law`);
 * the ``engine`` that integrates a time-domain run: ``drake`` (the Drake diagram) or
   ``compiled`` (:mod:`maglev_drake.dynamics.compiled_engine`: the same equations and steps on a
   moving coil window), and whether the coil line is ``endless`` (``ground.endless``).
@@ -52,7 +54,8 @@ OPTIONS = {
     "walls": "ground.cross_connected", "guide_wheels": "guide_wheels.enabled",
     "drive": "--profile", "quench": "--quench", "offsets": "--coil-offsets-mm",
     "lateral_offsets": "--lateral-offsets-mm", "damping": "--damping", "engine": "--engine",
-    "endless": "ground.endless",
+    "endless": "ground.endless", "control": "control.enabled", "control_kind": "control.kind",
+    "control_site": "control.where",
 }
 
 
@@ -60,16 +63,18 @@ OPTIONS = {
 # combination must keep its default for the command to apply (the matrix shows "n/a").
 TAKES = {
     "simulate": {"force", "body", "dof", "walls", "drive", "quench", "offsets", "damping",
-                 "lateral_offsets", "engine", "endless"},
+                 "lateral_offsets", "engine", "endless", "control", "control_kind",
+                 "control_site"},
     "animate": {"force", "body", "drive"},
     "sweep": {"force", "body", "engine"},
     "modes": {"force", "body", "dof", "walls", "damping"},
-    "stability": {"body", "dof", "walls", "damping"},
+    "stability": {"body", "dof", "walls", "damping", "control", "control_kind", "control_site"},
     "design": {"body"},
 }
 DEFAULTS = {"force": "coupled", "body": "rigid", "dof": 3, "walls": "one-wall",
             "guide_wheels": False, "drive": "constant", "quench": False, "offsets": False,
-            "lateral_offsets": False, "damping": False, "engine": "drake", "endless": False}
+            "lateral_offsets": False, "damping": False, "engine": "drake", "endless": False,
+            "control": False, "control_kind": "skyhook", "control_site": "scm"}
 
 
 @dataclass(frozen=True)
@@ -123,7 +128,14 @@ class VehicleModel:
                 "quench": self.quench is not None, "offsets": self.offsets is not None,
                 "lateral_offsets": self.lateral_offsets is not None,
                 "damping": self.damping > 0, "engine": self.engine,
-                "endless": bool(self.cfg.ground.endless)}
+                "endless": bool(self.cfg.ground.endless), **self._control()}
+
+    def _control(self) -> dict:
+        c = self.cfg.control
+        site = c.where if c.where != "auto" else "bogie" if self.suspended else "scm"
+        on = bool(c.enabled)
+        return {"control": on, "control_kind": c.kind if on else "skyhook",
+                "control_site": site if on else "scm"}
 
     def given(self, feature: str) -> tuple[str, object]:
         """(option or config key, value) that set ``feature``, as the user gave them."""
@@ -134,7 +146,8 @@ class VehicleModel:
                   "guide_wheels": self.cfg.guide_wheels.enabled, "drive": "given",
                   "quench": "given", "offsets": "given", "lateral_offsets": "given",
                   "damping": self.damping, "engine": self.engine,
-                  "endless": self.cfg.ground.endless}
+                  "endless": self.cfg.ground.endless, "control": self.cfg.control.enabled,
+                  "control_kind": self.cfg.control.kind, "control_site": self.cfg.control.where}
         return OPTIONS[feature], values[feature]
 
     def applies(self, route: str) -> bool:
@@ -224,6 +237,22 @@ RULES: tuple[Rule, ...] = (
          "needs --engine compiled (the Drake diagram holds every coil of the line as state)"),
     Rule(("modes",), "damping", lambda f: f["damping"] and f["body"] == "suspended",
          "the suspended vehicle's Floquet modes take no skyhook dampers (stability does)"),
+    # active damping in the loop (dynamics/control_law.py): stability and simulate
+    Rule(ROUTES, "control_kind", lambda f: f["control"] and f["control_kind"] == "lqg",
+         "the LQG controller is not built; use control.kind = \"skyhook\""),
+    Rule(("animate", "sweep", "modes", "design"), "control", lambda f: f["control"],
+         "the controller runs in stability and simulate only; set control.enabled = false"),
+    Rule(("stability", "simulate"), "control", lambda f: f["control"] and f["dof"] == 6,
+         "the controller acts on the 3-DOF vehicle; use --dof 3"),
+    Rule(ROUTES, "control_site",
+         lambda f: f["control"] and f["control_site"] == "bogie" and f["body"] == "rigid",
+         "a bogie actuator needs suspension.enabled = true; use control.where = \"scm\""),
+    Rule(TIME, "control", lambda f: f["control"] and f["force"] != "coupled",
+         "the controller runs in the coupled model only; use --model coupled"),
+    Rule(TIME, "control", lambda f: f["control"] and f["body"] == "suspended",
+         "the controller in time acts on the rigid vehicle; the suspended one: stability"),
+    Rule(TIME, "control", lambda f: f["control"] and f["engine"] == "compiled",
+         "the controller is a Drake system; use --engine drake"),
 )
 
 

@@ -409,12 +409,24 @@ def dynamics_at(cfg: Config, trim: dict, damping: float = 0.0, wake: bool = True
     if sv is None:
         def Kfun(w):
             return _stiffness(cfg, op, pitch, w, damping, wake, lag, surge)
-        return Kfun, mass_matrix(cfg, pitch)
+        return _closed_loop(cfg, Kfun, scm_maps(cfg, pitch)[0]), mass_matrix(cfg, pitch)
     q, fz = trim["_q"], op.forces["fz"]
 
     def Kfun(w):
         return sv.stiffness(q, fz, *_magnetic(op, w, damping, wake, lag, surge), w)
-    return Kfun, sv.mass_matrix(q)
+    return _closed_loop(cfg, Kfun, sv.scm_maps(q)[0], sv, q), sv.mass_matrix(q)
+
+
+def _closed_loop(cfg: Config, Kfun, Bz, sv=None, q=None):
+    """K(Omega) + K_c(Omega) of ``[control]`` (:mod:`maglev_drake.dynamics.control_law`), or
+    ``Kfun`` itself when the controller is off."""
+    if not cfg.control.enabled:
+        return Kfun
+    from maglev_drake.dynamics.control_law import ControlLaw
+
+    law = ControlLaw(cfg)
+    A, S = law.rows(Bz, sv, q)
+    return lambda w: Kfun(w) + law.stiffness(A, S, w)
 
 
 def modes_at(cfg: Config, trim: dict, damping: float = 0.0, *, wake: bool = True,

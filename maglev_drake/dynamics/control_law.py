@@ -1,0 +1,108 @@
+"""Active damping as a linear control law: actuator rows, velocity rows and the loop's
+frequency response, in numpy (no Drake), for every route (DESIGN.md §13).
+
+Paper axes (z DOWN, pitch nose-up positive); forces per side, positive down; the planar model
+doubles them (both sides alike). Generalized coordinates q are the route's (rigid: (z, gamma);
+suspended: :class:`maglev_drake.dynamics.suspension.SuspendedVehicle`'s).
+
+Actuators (``control.where``; ``auto`` = ``bogie`` on the suspended vehicle, else ``scm``):
+
+* ``scm``: a damper-coil force f_k on SCM k (world vertical, on whatever carries the SCM):
+  action rows A = B_z (generalized force Q = 2 A^T f), law f_k = -c_s z_dot_k (skyhook on the
+  SCM's absolute velocity), velocity rows S = c_s B_z.
+* ``bogie``: a force u_b between bogie b and the body, +u_b on the bogie and -u_b on the body
+  at the bogie's attachment point (equal and opposite): A = g_b = d d_b / dq, the suspension's
+  spring row (d_b = z_b - z_att,b); law u_b = c_s z_dot_att,b - c_g z_dot_b (skyhook on the
+  body, "groundhook" on the bogie), S = c_g e_b - c_s a_b with e_b, a_b the rows of z_b and
+  z_att,b. Equal gains c_s = c_g = c give u_b = -c d_dot_b: the passive damper c_z.
+
+The loop from the true velocity to the actuator force, per actuator:
+
+    u(Omega) = -G(Omega) (S q_dot),   G(Omega) = E(Omega) exp(-i Omega tau) / (1 + i Omega / w_a)
+
+with w_a = 2 pi ``bandwidth_hz`` (first-order actuator), tau = ``delay`` + 1 / (2
+``sample_rate``) (transport delay plus the zero-order hold's half sample) and E the estimator.
+Estimator: per actuator a steady-state Kalman filter of the double integrator p'' = a from
+the accelerometer (input, white noise of density q = sigma_a^2 / f_s) and the gap (measurement,
+density r = sigma_z^2 / f_s): gains l1 = sqrt(2) w_o, l2 = w_o^2, w_o = (q / r)^(1/4). Its error
+e = (p_hat - p, v_hat - v) obeys e' = [[-l1, 1], [-l2, 0]] e + noise, independent of the motion,
+so E = 1: the sensors' noise adds a force noise (rms c sqrt(P_vv), P the filter's steady
+covariance) but does not move the modes. The closed loop adds to the route's dynamic stiffness
+(K = -dQ/dq convention, motion ~ exp(i Omega t))
+
+    K_c(Omega) = 2 i Omega G(Omega) A^T S,
+
+which for ``scm`` with G = 1 is the ideal skyhook's i Omega c on H's diagonal. In time
+(:mod:`maglev_drake.dynamics.systems.control_system`) the coupled run's fixed 5 ms step can
+resolve neither tau (2.5 ms) nor a Pade pole 2 / tau, so the actuator lag and the delay are one
+first-order lag of time constant T = 1 / w_a + tau (:meth:`ControlLaw.lumped_response`, their
+first-order Taylor expansion; at the reference values its phase is within 2e-4 rad and its gain
+within 0.3 % of G's at 2 Hz, 5.5e-3 rad and 2.2 % at 6 Hz), and the command is clipped to +-``force_limit`` before the
+lag, so the actuator force never exceeds it. Force limit, noise and saturation are outside
+the linear modes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from maglev_drake.config import Config
+
+
+def actuator_site(cfg: Config) -> str:
+    """``scm`` or ``bogie``: where the actuators act (``control.where``, ``auto`` resolved)."""
+    where = cfg.control.where
+    if where == "auto":
+        return "bogie" if cfg.suspension.enabled else "scm"
+    return where
+
+
+class ControlLaw:
+    """The linear loop of ``cfg.control`` (module docstring)."""
+
+    def __init__(self, cfg: Config):
+        c = cfg.control
+        self.site = actuator_site(cfg)
+        self.sky, self.ground = c.sky_gain, c.ground_gain
+        self.limit = c.force_limit
+        self.w_a = 2 * math.pi * c.bandwidth_hz
+        self.tau = c.delay + 0.5 / c.sample_rate
+        self.q, self.r = c.accel_noise ** 2 / c.sample_rate, c.gap_noise ** 2 / c.sample_rate
+
+    def response(self, omega: complex) -> complex:
+        """G(Omega): actuator lag and exact delay (the estimator's E = 1)."""
+        return np.exp(-1j * omega * self.tau) / (1 + 1j * omega / self.w_a)
+
+    @property
+    def lag(self) -> float:
+        """T = 1 / w_a + tau (s): the Drake system's one lag (module docstring)."""
+        return 1.0 / self.w_a + self.tau
+
+    def lumped_response(self, omega: complex) -> complex:
+        """1 / (1 + i Omega T): the loop of the Drake system (module docstring)."""
+        return 1.0 / (1 + 1j * omega * self.lag)
+
+    def kalman(self):
+        """(l1, l2, P_vv): the steady Kalman gains and velocity-error variance (m^2/s^2) of the
+        module docstring's filter, P_vv = sqrt(2) q^(3/4) r^(1/4)."""
+        w_o = (self.q / self.r) ** 0.25
+        return math.sqrt(2) * w_o, w_o ** 2, math.sqrt(2) * self.q ** 0.75 * self.r ** 0.25
+
+    def rows(self, Bz: np.ndarray, sv=None, q=None):
+        """(A, S), (n_act, n) each: the action and velocity rows over the route's coordinates.
+        ``Bz`` the SCM heave rows; ``sv``, ``q`` the suspended vehicle and its trim (bogie)."""
+        if self.site == "scm":
+            return Bz, self.sky * Bz
+        G, _ = sv._spring_rows(q)
+        E = np.zeros_like(G)
+        E[np.arange(sv.n_bogie), sv.iz] = 1.0
+        return G, self.ground * E - self.sky * (E - G)
+
+    def stiffness(self, A: np.ndarray, S: np.ndarray, omega: complex,
+                  lumped: bool = False) -> np.ndarray:
+        """K_c(Omega) = 2 i Omega G(Omega) A^T S (n, n), both sides; ``lumped``: with the
+        Drake system's :meth:`lumped_response` instead of G."""
+        g = self.lumped_response(omega) if lumped else self.response(omega)
+        return 2j * omega * g * (A.T @ S)
