@@ -216,7 +216,8 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
 
 def _coupled_extras(cfg: Config, dof: int, damping: float, wheels, profile, duration):
     """The force systems beside the coils of :func:`build_coupled_diagram`, as its ``extra``
-    list (skyhook dampers, the landing wheels as their own system, the propulsion source),
+    list (skyhook dampers, the ``[control]`` controller, the landing wheels as their own
+    system, the propulsion source),
     and (damper, wheel system, propulsion), each None when absent."""
     extra, damper, wheel_system, propulsion = [], None, None, None
     if damping > 0:
@@ -225,6 +226,11 @@ def _coupled_extras(cfg: Config, dof: int, damping: float, wheels, profile, dura
         damper = SkyhookDamperSystem(cfg.vehicle, damping, dof)
         extra.append((damper, "skyhook_damper",
                       {"damper_power": "damper_power", "scm_forces": "damper_forces"}))
+    if cfg.control.enabled:
+        from maglev_drake.dynamics.systems.control_system import ControlSystem
+
+        extra.append((ControlSystem(cfg), "control", {"actuator_power": "actuator_power",
+                                                      "actuator_forces": "actuator_forces"}))
     if wheels == "system":
         from maglev_drake.dynamics.systems.landing_wheel_system import LandingWheelSystem
 

@@ -57,6 +57,7 @@ from maglev_drake.dynamics.vehicle import (N_STATE, paper_kinematics, scm_height
 from maglev_drake.studies.step_log import hermite_step
 from maglev_drake.studies.suspended_run import build_model as suspended_model
 from maglev_drake.studies.suspended_run import build_two_wall_model as suspended_two_wall_model
+from maglev_drake.studies.control_run import UNITS as CONTROL_UNITS
 from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.vehicle_model import VehicleModel
 
@@ -149,6 +150,11 @@ def build_coupled(vehicle: VehicleModel, mmf_kat: float, duration=None) -> Model
                            state_start(diagram, coils), dof,
                            (cfg.vehicle, c) if c > 0 else None,
                            None if source is None else source.inputs)
+    if cfg.control.enabled:   # studies/control_run.py
+        from maglev_drake.studies.control_run import control_recorder
+
+        rec = control_recorder(rec, cfg,
+                               state_start(diagram, diagram.GetSubsystemByName("control")))
     return Model(diagram, handles.plant, record=with_wheels_and_profile(rec, cfg, dof, profile),
                  initialize=handles.initialize, wheels=vehicle.landing_wheels)
 
@@ -572,7 +578,7 @@ def record(m: Model, ps, t, cfg, dof, steps):
                         {"long_name": "1..n left, n+1..2n right, front to rear"})},
     )
     units = {"drag": "N", "joule_power": "W", "damper_power": "W", "y": "m", "roll": "rad",
-             "yaw": "rad", "fy_total": "N", **WHOLE_RUN_UNITS}
+             "yaw": "rad", "fy_total": "N", **WHOLE_RUN_UNITS, **CONTROL_UNITS}
     for name, val in extra.items():
         ds[name] = ("time", val, {"units": units.get(name, "N" if name.startswith("wheel_load")
                                                      else "")})
@@ -729,6 +735,10 @@ def judge(ds, cfg) -> dict:
         balance = energy_balance(ds, cfg)
         if balance is not None:
             out["energy_balance"] = balance
+    if "control_power" in ds:
+        from maglev_drake.studies.control_run import control_summary
+
+        out["control"] = control_summary(ds, cfg)
     failure = numerical_failure(ds, cfg, out.get("energy_balance"))
     if failure is not None:
         out["numerical"] = {"reason": failure, "suggestion": NUMERICAL_HINT}

@@ -180,6 +180,8 @@ def energy_balance(ds, cfg: Config) -> dict | None:
         terms["delta_springs_j"] = float(ds["spring_energy"].values[-1]
                                          - ds["spring_energy"].values[0])
         terms["dampers_j"] = _trapz(ds["suspension_damper_power"].values.sum(axis=1), t)
+    if "control_power" in ds:              # the actuators' work (studies/control_run.py)
+        terms["control_absorbed_j"] = -_trapz(ds["control_power"].values, t)
     rest = sum(v for k, v in terms.items() if k != "propulsion_work_j")
     w = terms["propulsion_work_j"]
     terms["residual_rel"] = float((w - rest) / abs(w)) if w else None

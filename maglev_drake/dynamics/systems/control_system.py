@@ -1,0 +1,113 @@
+"""The skyhook controller in the loop: damper-coil forces on the SCMs of the rigid body, with
+the actuator's lag and force limit (:mod:`maglev_drake.dynamics.control_law`).
+
+Paper axes (z down, pitch nose up); forces per side, positive down, both sides alike. SCM k's
+absolute vertical velocity z_dot_k (:func:`skyhook_damper_system.scm_vertical_velocities`) is
+what the noise-free Kalman filter of ``control_law`` estimates exactly (its error dynamics are
+autonomous and start at zero: the filter is started on the true state), so the law's command
+is r_k = -c_s z_dot_k. The actuator's internal force f_k (state, N, one per SCM) follows the
+command clipped to the force limit F through one first-order lag T = 1 / w_a + tau
+(:meth:`ControlLaw.lag`), and the force it applies is f_k clipped again (the actuator's
+output saturates):
+
+    f_k' = (clip(r_k, -F, F) - f_k) / T,   applied force clip(f_k, -F, F),
+
+so the applied force never exceeds F, also where an RK step straddles the clip's kink (its
+stages then overshoot the state by ~2 %, measured). The forces act on the body like the ideal
+skyhook's (J^T F, :func:`maglev_drake.dynamics.vehicle.generalized_force_from_scm`); with T -> 0
+and no clipping this is :class:`SkyhookDamperSystem`. The power fed into the vehicle is
+P = sum_sides sum_k f_k z_dot_k (negative: the actuators absorb).
+
+Input ``vehicle_state`` (the plant's, dof = 3: its state output has no feed-through, so no
+algebraic loop); outputs ``generalized_force``, ``actuator_forces`` (2n, left 1..n then right 1..n, paper
+sign) and ``actuator_power`` (W). Scalar types float and AutoDiffXd.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.framework import LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from maglev_drake.config import Config
+from maglev_drake.dynamics.control_law import ControlLaw
+from maglev_drake.dynamics.systems.skyhook_damper_system import scm_vertical_velocities
+from maglev_drake.dynamics.vehicle import N_STATE, N_V, generalized_force_from_scm, paper_kinematics
+
+DOF = 3
+
+
+def clip(r, limit: float):
+    """Elementwise clip to [-limit, limit] (float arrays of any shape; AutoDiff vectors
+    through comparisons)."""
+    if r.dtype != object:
+        return np.clip(r, -limit, limit)
+    return np.array([min(max(x, -limit), limit) for x in r], dtype=object)
+
+
+def control_rates(force, state, vehicle, law: ControlLaw):
+    """(f', z_dot_k (one side)): the module docstring's lag for one plant state."""
+    kin = paper_kinematics(state, DOF)
+    zd = scm_vertical_velocities(kin, vehicle.scm_x, vehicle.scm_y)[: len(vehicle.scm_x)]
+    return (clip(-law.sky * zd, law.limit) - force) / law.lag, zd
+
+
+def control_outputs(force, state, vehicle, limit: float):
+    """(generalized force, 2n applied SCM forces, power into the vehicle) of actuator states
+    ``force`` (one side, paper sign, clipped to +-``limit``) at plant state(s) ``state``
+    (batch axes first)."""
+    kin = paper_kinematics(state, DOF)
+    zd = scm_vertical_velocities(kin, vehicle.scm_x, vehicle.scm_y)
+    applied = clip(np.asarray(force), limit)
+    f2 = np.concatenate([applied, applied], axis=-1)
+    tau = generalized_force_from_scm(f2, kin, vehicle.scm_x, DOF, vehicle.scm_y)
+    return tau, f2, (f2 * zd).sum(axis=-1)
+
+
+@TemplateSystem.define("ControlSystem_", T_list=[float, AutoDiffXd])
+def ControlSystem_(T):
+
+    class Impl(LeafSystem_[T]):
+        """Skyhook damper coils with lag and force limit at the SCMs (module docstring).
+
+        Parameters
+        ----------
+        cfg : Config
+            ``[control]`` (enabled, ``where`` resolving to ``scm``) and the SCM positions.
+        """
+
+        def _construct(self, cfg: Config, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self.cfg, self.law, self.vehicle = cfg, ControlLaw(cfg), cfg.vehicle
+            if self.law.site != "scm":
+                raise ValueError(f"the control system acts at the SCMs, not {self.law.site!r}")
+            n = len(cfg.vehicle.scm_x)
+            self.DeclareContinuousState(n)
+            self.DeclareVectorInputPort("vehicle_state", N_STATE[DOF])
+            self.DeclareVectorOutputPort("generalized_force", N_V[DOF],
+                                         lambda c, out: out.SetFromVector(self._out(c)[0]))
+            self.DeclareVectorOutputPort("actuator_forces", 2 * n,
+                                         lambda c, out: out.SetFromVector(self._out(c)[1]))
+            self.DeclareVectorOutputPort("actuator_power", 1,
+                                         lambda c, out: out.SetFromVector([self._out(c)[2]]))
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other.cfg, converter=converter)
+
+        def _force(self, context):
+            return context.get_continuous_state_vector().CopyToVector()
+
+        def _out(self, context):
+            state = self.get_input_port(0).Eval(context)
+            return control_outputs(self._force(context), state, self.vehicle, self.law.limit)
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            rate, _ = control_rates(self._force(context), self.get_input_port(0).Eval(context),
+                                    self.vehicle, self.law)
+            derivatives.get_mutable_vector().SetFromVector(rate)
+
+    return Impl
+
+
+ControlSystem = ControlSystem_[None]

@@ -1,0 +1,183 @@
+"""Active damping in the loop (issue 26): [control] validation and rules, the loop's closed
+forms against independent oracles, closed-loop modes and the controller in time."""
+
+import numpy as np
+import pytest
+import scipy.linalg
+from conftest import run_cli
+from numpy.testing import assert_allclose
+
+from maglev_drake.config import ConfigError
+from maglev_drake.dynamics.control_law import ControlLaw
+from maglev_drake.dynamics.suspension import SuspendedVehicle
+from maglev_drake.studies import stability as st
+from maglev_drake.vehicle_model import describe
+
+MMF = 310.0
+
+
+def _ctrl(cfg, **keys):
+    return cfg.replace(control={"enabled": True, **keys})
+
+
+# ------------------------------------------------------------------ config and rules
+
+@pytest.mark.parametrize("key, value", [("kind", "pid"), ("where", "wheel"),
+                                        ("bandwidth_hz", 0.0), ("delay", 0.1),
+                                        ("sky_gain", -1.0), ("force_limit", 0.0),
+                                        ("sample_rate", 5.0), ("kind", 3)])
+def test_bad_control_keys_name_the_key(ref_cfg, key, value):
+    with pytest.raises(ConfigError) as e:
+        _ctrl(ref_cfg, **{key: value})
+    assert f"control.{key}" in str(e.value)
+
+
+def test_disabled_control_leaves_digest(ref_cfg):
+    """A disabled [control] changes no result, so no cache key: the digest is the reference's
+    whatever its other keys; enabling it changes the digest."""
+    off = ref_cfg.replace(control={"sky_gain": 10.0})
+    assert off.digest() == ref_cfg.digest()
+    assert _ctrl(ref_cfg).digest() != ref_cfg.digest()
+
+
+@pytest.mark.parametrize("route, cfg_keys, option", [
+    ("stability", {"kind": "lqg"}, "control.kind"),
+    ("sweep", {}, "control.enabled"),
+    ("stability", {"where": "bogie"}, "control.where"),
+])
+def test_rules_refuse_what_is_not_served(ref_cfg, route, cfg_keys, option):
+    with pytest.raises(ConfigError) as e:
+        describe(_ctrl(ref_cfg, **cfg_keys)).require(route)
+    assert str(e.value).startswith(f"invalid value {option} =")
+
+
+def test_cli_refuses_lqg_in_one_line(tmp_path):
+    path = tmp_path / "c.toml"
+    path.write_text('[control]\nenabled = true\nkind = "lqg"\n')
+    r = run_cli("stability", "--config", path, "--v", "14")
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert "control.kind" in r.stderr
+
+
+# ------------------------------------------------------------------ closed forms
+
+def test_kalman_closed_form_matches_riccati(ref_cfg):
+    """The double integrator's steady Kalman filter (accelerometer input, gap measurement):
+    gains and P_vv in closed form against scipy's algebraic Riccati solution (1e-6: the
+    Schur solver loses ~8 digits on weights q, r ten decades apart; 2e-8 measured)."""
+    law = ControlLaw(_ctrl(ref_cfg))
+    A, C = np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[1.0, 0.0]])
+    P = scipy.linalg.solve_continuous_are(A.T, C.T, np.diag([0.0, law.q]), np.array([[law.r]]))
+    l1, l2, pvv = law.kalman()
+    assert_allclose(P @ C.T / law.r, [[l1], [l2]], rtol=1e-6)
+    assert_allclose(P[1, 1], pvv, rtol=1e-6)
+
+
+def test_equal_bogie_gains_are_the_passive_damper(ref_cfg):
+    """u_b = c z_dot_att - c z_dot_b = -c d_dot_b: with an ideal loop (G = 1) the bogie
+    actuators' K_c / (i Omega) is the suspension's damper matrix C_s of c_z = c (exact)."""
+    c = 2.0e3
+    cfg = _ctrl(ref_cfg.replace(suspension={"enabled": True, "c_z": c}), sky_gain=c,
+                ground_gain=c)
+    sv, law = SuspendedVehicle(cfg), ControlLaw(cfg)
+    q = sv.from_rigid(0.04, -2e-3)
+    A, S = law.rows(sv.scm_maps(q)[0], sv, q)
+    assert law.site == "bogie"
+    assert_allclose(2 * A.T @ S, sv.spring_matrices(q)[1], rtol=1e-12, atol=1e-9)
+
+
+def test_ideal_loop_is_the_ideal_skyhook(ref_cfg):
+    """With the fastest actuator, no delay and the fastest sampling the loop's G -> 1 and the
+    modes tend to those of ``--damping c``: the difference is first order in Omega T
+    (T = 1/w_a + tau = 2.1e-5 s, Omega T ~ 4e-4); asserted within 2 Omega T of each Omega."""
+    c = 1500.0
+    cfg = _ctrl(ref_cfg, sky_gain=c, bandwidth_hz=1e4, delay=0.0, sample_rate=1e5)
+    law = ControlLaw(cfg)
+    tr = st.coupled_trim(ref_cfg, 20.0, MMF)
+    ideal = st.modes_at(ref_cfg, tr, damping=c)
+    loop = st.modes_at(cfg, tr)
+    for a, b in zip(ideal, loop):
+        wa, wb = complex(*a["omega"]), complex(*b["omega"])
+        assert abs(wa - wb) <= 2 * abs(wa) * abs(wa) * law.lag
+    assert abs(law.response(2 * np.pi * 2.0) - 1) < 1e-3
+
+
+def test_zero_gain_gives_the_open_loop_modes(ref_cfg):
+    """K_c = 0 at zero gains: the closed-loop modes are the open loop's (1e-12)."""
+    tr = st.coupled_trim(ref_cfg, 14.0, MMF)
+    open_ = st.modes_at(ref_cfg, tr)
+    zero = st.modes_at(_ctrl(ref_cfg, sky_gain=0.0), tr)
+    assert_allclose([m["omega"] for m in zero], [m["omega"] for m in open_], rtol=1e-12)
+
+
+def test_steady_actuator_force_acts_like_the_skyhook(ref_cfg):
+    """At the lag's fixed point (f_k = -c z_dot_k, unclipped) the controller's generalized
+    force equals the ideal skyhook's (round-off): the same sign conventions and lever arms."""
+    from maglev_drake.dynamics.systems.control_system import control_outputs, control_rates
+    from maglev_drake.dynamics.systems.skyhook_damper_system import skyhook_forces
+
+    cfg = _ctrl(ref_cfg, sky_gain=900.0)
+    state = np.array([3.0, -0.04, 2e-3, 14.0, 0.05, -0.03])
+    law = ControlLaw(cfg)
+    _, zd = control_rates(np.zeros(4), state, cfg.vehicle, law)
+    f = -law.sky * zd
+    rate, _ = control_rates(f, state, cfg.vehicle, law)
+    tau, f2, power = control_outputs(f, state, cfg.vehicle, law.limit)
+    _, tau_s, absorbed = skyhook_forces(state, cfg.vehicle, 900.0, 3)
+    assert_allclose(rate, 0.0, atol=1e-12)
+    assert_allclose(tau, tau_s, rtol=1e-12)
+    assert_allclose(-power, absorbed, rtol=1e-12)
+
+
+# ------------------------------------------------------------------ done means (one point each)
+
+def test_default_controller_damps_every_mode_rigid_and_suspended(ref_cfg):
+    """Issue 26's done means at the worst speed of each vehicle on 10:30:2 m/s (measured:
+    rigid 30 m/s, zeta 0.236; suspended with c_z = 0, 10 m/s, 0.068): every mode >= 5 %."""
+    rigid = st.harmonic_modes(_ctrl(ref_cfg), 30.0, MMF)
+    susp = st.harmonic_modes(_ctrl(ref_cfg.replace(suspension={"enabled": True, "c_z": 0.0})),
+                             10.0, MMF)
+    assert len(susp) == 4
+    assert min(m["zeta"] for m in rigid + susp) >= 0.05
+    open_ = st.harmonic_modes(ref_cfg.replace(suspension={"enabled": True, "c_z": 0.0}), 14.0,
+                              MMF)
+    assert min(m["zeta"] for m in open_) < 0.0     # without it a mode grows (-0.006 measured)
+
+
+# ------------------------------------------------------------------ in time
+
+@pytest.fixture(scope="module")
+def runs(ref_cfg):
+    from maglev_drake.studies.simulate import simulate
+
+    args = ("coupled", 14.0, MMF, 45.0, 0.6)
+    return {name: simulate(cfg, *args) for name, cfg in
+            (("open", ref_cfg), ("zero", _ctrl(ref_cfg, sky_gain=0.0)),
+             ("limited", _ctrl(ref_cfg, force_limit=40.0)))}
+
+
+def test_zero_gain_controller_gives_the_open_loop_run(runs):
+    """The zero-gain controller's force stays 0: the same steps, the same record (1e-12)."""
+    a, b = runs["open"].dataset, runs["zero"].dataset
+    assert_allclose(b["z"].values, a["z"].values, rtol=1e-12, atol=1e-15)
+    assert_allclose(b["pitch"].values, a["pitch"].values, rtol=1e-12, atol=1e-15)
+    assert b["control_force_max"].max() == 0.0
+
+
+def test_saturation_is_respected_in_time(ref_cfg, runs):
+    """A 40 N limit against a start 5 mm off trim (|c z_dot| reaches ~300 N): the actuator's
+    integrated state reaches the limit (the command is saturated) and the applied force, what
+    the record and peak_force_n report, never exceeds it; the damper absorbs on average."""
+    from maglev_drake.studies import run_loop
+    from maglev_drake.studies.run_settings import integrator_for
+
+    cfg = _ctrl(ref_cfg, force_limit=40.0)
+    m = run_loop.build(describe(cfg, v=14.0), MMF, 0.6)
+    c0 = run_loop.state_start(m.diagram, m.diagram.GetSubsystemByName("control"))
+    ran = run_loop.run(m, integrator_for(cfg, "coupled", 14.0), 0.6,
+                       run_loop.start_at(m, 3, 45.0, 0.0, 14.0), lambda ctx, x, k: False)
+    assert np.abs(ran.x_log[:, c0:c0 + len(cfg.vehicle.scm_x)]).max() > 0.99 * 40.0
+    ds, rep = runs["limited"].dataset, runs["limited"].report["control"]
+    assert ds["control_force_max"].max() <= 40.0
+    assert 0.99 * 40.0 < rep["peak_force_n"] <= 40.0 and rep["force_limit_n"] == 40.0
+    assert rep["mean_power_w"] < 0
