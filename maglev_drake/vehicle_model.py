@@ -67,7 +67,8 @@ TAKES = {
                  "control_site"},
     "animate": {"force", "body", "drive"},
     "sweep": {"force", "body", "engine"},
-    "modes": {"force", "body", "dof", "walls", "damping"},
+    "modes": {"force", "body", "dof", "walls", "damping", "control", "control_kind",
+              "control_site"},
     "stability": {"body", "dof", "walls", "damping", "control", "control_kind", "control_site"},
     "design": {"body"},
 }
@@ -240,10 +241,15 @@ RULES: tuple[Rule, ...] = (
     # active damping in the loop (dynamics/control_law.py): stability and simulate
     Rule(ROUTES, "control_kind", lambda f: f["control"] and f["control_kind"] == "lqg",
          "the LQG controller is not built; use control.kind = \"skyhook\""),
-    Rule(("animate", "sweep", "modes", "design"), "control", lambda f: f["control"],
-         "the controller runs in stability and simulate only; set control.enabled = false"),
-    Rule(("stability", "simulate"), "control", lambda f: f["control"] and f["dof"] == 6,
+    Rule(("animate", "sweep", "design"), "control", lambda f: f["control"],
+         "the controller runs in stability, modes and simulate only; set control.enabled = "
+         "false"),
+    Rule(("stability", "simulate", "modes"), "control", lambda f: f["control"] and f["dof"] == 6,
          "the controller acts on the 3-DOF vehicle; use --dof 3"),
+    Rule(("modes",), "control", lambda f: f["control"] and f["force"] != "coupled",
+         "the controller's Floquet modes need --model coupled"),
+    Rule(("modes",), "control", lambda f: f["control"] and f["body"] == "suspended",
+         "the suspended vehicle's closed-loop modes: stability"),
     Rule(ROUTES, "control_site",
          lambda f: f["control"] and f["control_site"] == "bogie" and f["body"] == "rigid",
          "a bogie actuator needs suspension.enabled = true; use control.where = \"scm\""),

@@ -129,6 +129,25 @@ def test_steady_actuator_force_acts_like_the_skyhook(ref_cfg):
     assert_allclose(-power, absorbed, rtol=1e-12)
 
 
+@pytest.mark.slow
+def test_closed_loop_floquet_agrees_with_the_moving_frame(ref_cfg, monkeypatch):
+    """Floquet of the closed-loop Drake diagram (its state holds the actuator forces) against
+    det(-Omega^2 M + K(Omega) + K_c(Omega)) = 0 with the Drake system's loop (the lumped lag,
+    ControlLaw.lumped_response) at 20 m/s, c = 1500 N s/m: f and sigma within 1e-4 relative
+    (measured 1e-5; the open loop's agreement, tests/test_three_way_modes.py, is 8e-4). With
+    the exact delay the moving frame's sigma is 0.4 % larger (|G| 0.26 % above the lag's)."""
+    from maglev_drake.studies.floquet import floquet_modes
+
+    cfg = _ctrl(ref_cfg, sky_gain=1500.0)
+    fl = floquet_modes(cfg, 20.0, MMF)
+    assert fl.period_map.n_control == len(cfg.vehicle.scm_x)
+    monkeypatch.setattr(ControlLaw, "response", ControlLaw.lumped_response)
+    for a, b in zip(st.harmonic_modes(cfg, 20.0, MMF), fl.modes):
+        assert abs(a["f_hz"] / b["f_hz"] - 1) < 1e-4
+        assert abs(a["sigma_per_s"] / b["sigma_per_s"] - 1) < 1e-4
+        assert b["zeta"] > 0.09
+
+
 # ------------------------------------------------------------------ done means (one point each)
 
 def test_default_controller_damps_every_mode_rigid_and_suspended(ref_cfg):

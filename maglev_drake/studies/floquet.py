@@ -55,7 +55,9 @@ initial state, an error-controlled one is not):
 
 Skyhook dampers (``damping`` = c > 0, N s/m per SCM position and side,
 :mod:`maglev_drake.dynamics.systems.skyhook_damper_system`) are added to the diagram by the
-builder and enter the orbit and the monodromy like any other force.
+builder and enter the orbit and the monodromy like any other force; so does the ``[control]``
+controller (:mod:`maglev_drake.dynamics.systems.control_system`), whose actuator forces (N)
+are then the last entries of the reduced state (finite-difference step 1e-3 N).
 """
 
 from __future__ import annotations
@@ -88,6 +90,7 @@ HEAVE_PITCH_Q = {dof: q[1:] for dof, q in _Q_VERTICAL.items()}
 MIN_STEPS = 8
 # Finite-difference steps: positions (m, rad), velocities (m/s, rad/s), coil currents (kA).
 FD_STEP = (1e-6, 1e-5, 1e-5)
+FD_STEP_CONTROL = 1e-3   # actuator forces (N): ~ c x the velocity step at c = 100 N s/m
 # Newton shooting stops when every residual is below this many finite-difference steps.
 NEWTON_TOL = 1e-2
 NEWTON_MAX = 20
@@ -160,20 +163,24 @@ class PeriodMap:
         self.n_coils = self.j_hi - self.j_lo + 1
         nq = self.handles.plant.num_positions()
         self.x_index, self.xdot_index = X_INDEX[dof], nq + X_INDEX[dof]
+        self.control = next((sys for sys in self.diagram.GetSystems()
+                             if sys.get_name() == "control"), None)
+        self.n_control = 0 if self.control is None else self.control.num_continuous_states()
         self.fd_step = np.concatenate([np.full(nq, FD_STEP[0]),
                                        np.full(self.n_plant - nq, FD_STEP[1]),
-                                       np.full(self.n_coils, FD_STEP[2])])
+                                       np.full(self.n_coils, FD_STEP[2]),
+                                       np.full(self.n_control, FD_STEP_CONTROL)])
         self.evaluations = 0
 
     @property
     def size(self) -> int:
-        return self.n_plant + self.n_coils
+        return self.n_plant + self.n_coils + self.n_control
 
     def initial_guess(self, z, pitch):
         """Reduced state at paper pose (z, pitch) moving at v, with the steady currents there."""
         plant = paper_state(self.dof, z, pitch, x=0.0, x_dot=self.v)
         i = steady_currents(self.model, self.cfg, self.v, z, pitch, self.x0)
-        return np.concatenate([plant, i[self.j_lo:self.j_hi + 1]])
+        return np.concatenate([plant, i[self.j_lo:self.j_hi + 1], np.zeros(self.n_control)])
 
     def load(self, s, context=None, plant_context=None, coil_context=None):
         """Write reduced state ``s`` into a root context (default: this map's own; another
@@ -186,8 +193,11 @@ class PeriodMap:
         plant[self.x_index] += self.x0
         pctx.get_mutable_continuous_state_vector().SetFromVector(plant)  # [q; v]
         i = np.zeros(cctx.num_continuous_states())
-        i[self.j_lo:self.j_hi + 1] = s[self.n_plant:]
+        i[self.j_lo:self.j_hi + 1] = s[self.n_plant:self.n_plant + self.n_coils]
         cctx.get_mutable_continuous_state_vector().SetFromVector(i)
+        if self.n_control:
+            self.control.GetMyMutableContextFromRoot(ctx).SetContinuousState(
+                s[self.n_plant + self.n_coils:])
 
     def __call__(self, s, record=None):
         """S(X(T)) from reduced state ``s``; ``record(t, plant_state)`` is called at each step."""
@@ -205,7 +215,9 @@ class PeriodMap:
         plant = self.handles.plant.GetPositionsAndVelocities(self.plant_context).copy()
         plant[self.x_index] -= self.x0 + self.pitch
         i = self.coil_context.get_continuous_state_vector().CopyToVector()
-        return np.concatenate([plant, i[self.j_lo + 1:self.j_hi + 2]])
+        u = (self.control.GetMyContextFromRoot(self.context).get_continuous_state_vector()
+             .CopyToVector() if self.n_control else np.zeros(0))
+        return np.concatenate([plant, i[self.j_lo + 1:self.j_hi + 2], u])
 
     def monodromy(self, s):
         """Phi = d S(X(T)) / d X(0) at ``s`` by central differences (size x size)."""
