@@ -200,3 +200,28 @@ def test_saturation_is_respected_in_time(ref_cfg, runs):
     assert ds["control_force_max"].max() <= 40.0
     assert 0.99 * 40.0 < rep["peak_force_n"] <= 40.0 and rep["force_limit_n"] == 40.0
     assert rep["mean_power_w"] < 0
+
+
+# ------------------------------------------------------------------ robustness
+
+def test_sensor_noise_moves_no_mode_and_scales_the_force_noise(ref_cfg):
+    """The Kalman filter's error is independent of the motion (E = 1): tripling both sensors'
+    noise leaves the closed-loop modes exactly as they were and triples the force noise
+    c sqrt(P_vv) (P_vv ~ q^(3/4) r^(1/4) ~ sigma^2)."""
+    from maglev_drake.studies import control_robustness as cr
+
+    rows = {label: changes for label, changes, _ in cr.variants(ref_cfg)}
+    nominal = cr.vehicles(ref_cfg)["rigid"]
+    noisy = nominal.replace(**rows["sensor noise x3"])
+    assert cr.worst_modes(noisy, [20.0], MMF) == cr.worst_modes(nominal, [20.0], MMF)
+    ratio = ControlLaw(noisy).kalman()[2] / ControlLaw(nominal).kalman()[2]
+    assert_allclose(ratio, 9.0, rtol=1e-12)
+
+
+def test_levitated_touchdowns_count_contacts_between_liftoff_and_landing():
+    from maglev_drake.studies.control_robustness import levitated_touchdowns
+
+    rep = {"liftoff": {"t_s": 5.0}, "landing": {"t_s": 16.0},
+           "wheels": {"contact_intervals": [[0.0, 5.0], [7.0, 7.1], [9.0, 9.2], [16.0, 20.0]]}}
+    assert levitated_touchdowns(rep) == 2
+    assert levitated_touchdowns({**rep, "liftoff": None}) is None
