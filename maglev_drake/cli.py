@@ -17,6 +17,7 @@ JSON with ``to_json``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import gc
 import importlib
 import math
@@ -171,7 +172,7 @@ def _modes_coupled(cfg, args) -> int:
     tr = res.trim
     print(f"coupled model (coil currents as state), Floquet analysis of the Drake diagram; "
           f"v = {args.v} m/s, MMF = {args.mmf} kAt, skyhook c = {args.damping:g} N s/m, "
-          f"{args.dof}-DOF")
+          f"{args.dof}-DOF" + (", [control] on" if cfg.control.enabled else ""))
     print(f"periodic orbit (coupled trim): mean z = {tr['z_m'] * 1e3:.3f} mm (down), mean pitch = "
           f"{tr['pitch_rad'] * 1e3:.4f} mrad; period {res.period_s * 1e3:.3f} ms in "
           f"{res.steps_per_period} RK5 steps, {res.wall_time_s:.2f} s")
@@ -746,6 +747,8 @@ def _stability(args) -> int:
                           h_freqs_hz=None if out is None else H_FREQS_HZ)
     cross = st.crossings(cfg, ds)
     summary = st.map_summary(ds, cross)
+    if cfg.control.enabled:   # the closed loop's settings (dynamics/control_law.py)
+        summary["control"] = dataclasses.asdict(cfg.control)
     if out is not None:
         from maglev_drake.em.force_tables import save_atomic
         from maglev_drake.output.plots_stability import plot_stability

@@ -79,7 +79,7 @@ def comparison_rows(cfg: Config, design: dict | None, robustness: list[dict],
     for label, pick in picks:
         cure = next((c for c in cures if pick(c)), None)
         if cure is not None:
-            rows.append(_cure_row(cfg, cure, f"{label}: {cure['cure']}", quick))
+            rows.append(_cure_row(cfg, cure, cure["cure"], quick))
     for name, vcfg in vehicles(cfg).items():
         nominal = next(r for r in robustness if r["variant"] == "nominal" and r["vehicle"] == name)
         row = {"row": f"skyhook controller, {name} ({nominal['site']} actuators)",
