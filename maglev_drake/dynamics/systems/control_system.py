@@ -20,10 +20,13 @@ P = sum_sides sum_k f_k z_dot_k (negative: the actuators absorb).
 
 Input ``vehicle_state`` (the plant's, dof = 3: its state output has no feed-through, so no
 algebraic loop); outputs ``generalized_force``, ``actuator_forces`` (2n, left 1..n then right 1..n, paper
-sign) and ``actuator_power`` (W). Scalar types float and AutoDiffXd.
+sign) and ``actuator_power`` (W). Scalar types float and AutoDiffXd; the float derivative
+and generalized force in closed form (:func:`fast_rates_and_force`: evaluated at every stage).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
@@ -32,6 +35,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.control_law import ControlLaw
+from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.systems.skyhook_damper_system import scm_vertical_velocities
 from maglev_drake.dynamics.vehicle import N_STATE, N_V, generalized_force_from_scm, paper_kinematics
 
@@ -65,6 +69,20 @@ def control_outputs(force, state, vehicle, limit: float):
     return tau, f2, (f2 * zd).sum(axis=-1)
 
 
+def fast_rates_and_force(force, state, scm_x, law: ControlLaw):
+    """Float closed form of :func:`control_rates` and the generalized force of
+    :func:`control_outputs` (dof 3, roll 0, both sides alike): z_dot_k = z_dot - X_k cos(pitch)
+    pitch_dot and, for applied forces f_k per side, [0, -2 sum f_k, 2 cos(pitch) sum X_k f_k]
+    (Drake axes: z_d = -z, theta_d = -pitch), as ``skyhook_tau_3dof``. Equal to the general
+    path to round-off (tested)."""
+    theta, zd_d, thd_d = state[2], state[4], state[5]
+    cp = math.cos(theta)
+    zd = z_paper(zd_d) - scm_x * (cp * pitch_paper(thd_d))
+    rate = (np.clip(-law.sky * zd, -law.limit, law.limit) - force) / law.lag
+    applied = np.clip(force, -law.limit, law.limit)
+    return rate, np.array([0.0, -2.0 * applied.sum(), 2.0 * cp * (scm_x @ applied)])
+
+
 @TemplateSystem.define("ControlSystem_", T_list=[float, AutoDiffXd])
 def ControlSystem_(T):
 
@@ -85,8 +103,10 @@ def ControlSystem_(T):
             n = len(cfg.vehicle.scm_x)
             self.DeclareContinuousState(n)
             self.DeclareVectorInputPort("vehicle_state", N_STATE[DOF])
+            self._x = np.asarray(cfg.vehicle.scm_x, float)
+            gen = self._fast_force if T is float else (lambda c: self._out(c)[0])
             self.DeclareVectorOutputPort("generalized_force", N_V[DOF],
-                                         lambda c, out: out.SetFromVector(self._out(c)[0]))
+                                         lambda c, out: out.SetFromVector(gen(c)))
             self.DeclareVectorOutputPort("actuator_forces", 2 * n,
                                          lambda c, out: out.SetFromVector(self._out(c)[1]))
             self.DeclareVectorOutputPort("actuator_power", 1,
@@ -102,9 +122,14 @@ def ControlSystem_(T):
             state = self.get_input_port(0).Eval(context)
             return control_outputs(self._force(context), state, self.vehicle, self.law.limit)
 
+        def _fast_force(self, context):
+            return fast_rates_and_force(self._force(context), self.get_input_port(0).Eval(context),
+                                        self._x, self.law)[1]
+
         def DoCalcTimeDerivatives(self, context, derivatives):
-            rate, _ = control_rates(self._force(context), self.get_input_port(0).Eval(context),
-                                    self.vehicle, self.law)
+            x, f = self.get_input_port(0).Eval(context), self._force(context)
+            rate = (fast_rates_and_force(f, x, self._x, self.law)[0] if T is float
+                    else control_rates(f, x, self.vehicle, self.law)[0])
             derivatives.get_mutable_vector().SetFromVector(rate)
 
     return Impl
