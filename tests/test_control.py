@@ -132,14 +132,16 @@ def test_steady_actuator_force_acts_like_the_skyhook(ref_cfg):
 def test_float_closed_form_equals_the_general_path(ref_cfg):
     """The Drake system's float path (closed form) against the array-generic one, on a state
     and forces partly beyond the limit (round-off)."""
-    from maglev_drake.dynamics.systems.control_system import (control_outputs, control_rates,
-                                                              fast_rates_and_force)
+    from maglev_drake.dynamics.systems.control_system import (
+        control_outputs, control_rates, fast_generalized_force, fast_rate)
 
     cfg = _ctrl(ref_cfg, force_limit=50.0)
     law = ControlLaw(cfg)
     state = np.array([3.0, -0.04, 2e-3, 14.0, 0.05, -0.03])
     f = np.array([-80.0, 10.0, 49.0, 60.0])
-    rate, tau = fast_rates_and_force(f, state, np.asarray(cfg.vehicle.scm_x), law)
+    X = list(cfg.vehicle.scm_x)
+    rate = fast_rate(f.tolist(), state.tolist(), X, law)
+    tau = fast_generalized_force(f.tolist(), state.tolist(), X, law.limit)
     assert_allclose(rate, control_rates(f, state, cfg.vehicle, law)[0], rtol=1e-12)
     assert_allclose(tau, control_outputs(f, state, cfg.vehicle, law.limit)[0], rtol=1e-12,
                     atol=1e-12)

@@ -21,7 +21,7 @@ P = sum_sides sum_k f_k z_dot_k (negative: the actuators absorb).
 Input ``vehicle_state`` (the plant's, dof = 3: its state output has no feed-through, so no
 algebraic loop); outputs ``generalized_force``, ``actuator_forces`` (2n, left 1..n then right 1..n, paper
 sign) and ``actuator_power`` (W). Scalar types float and AutoDiffXd; the float derivative
-and generalized force in closed form (:func:`fast_rates_and_force`: evaluated at every stage).
+and generalized force in closed form (:func:`fast_rate`, :func:`fast_generalized_force`).
 """
 
 from __future__ import annotations
@@ -69,18 +69,20 @@ def control_outputs(force, state, vehicle, limit: float):
     return tau, f2, (f2 * zd).sum(axis=-1)
 
 
-def fast_rates_and_force(force, state, scm_x, law: ControlLaw):
-    """Float closed form of :func:`control_rates` and the generalized force of
-    :func:`control_outputs` (dof 3, roll 0, both sides alike): z_dot_k = z_dot - X_k cos(pitch)
-    pitch_dot and, for applied forces f_k per side, [0, -2 sum f_k, 2 cos(pitch) sum X_k f_k]
-    (Drake axes: z_d = -z, theta_d = -pitch), as ``skyhook_tau_3dof``. Equal to the general
-    path to round-off (tested)."""
-    theta, zd_d, thd_d = state[2], state[4], state[5]
-    cp = math.cos(theta)
-    zd = z_paper(zd_d) - scm_x * (cp * pitch_paper(thd_d))
-    rate = (np.clip(-law.sky * zd, -law.limit, law.limit) - force) / law.lag
-    applied = np.clip(force, -law.limit, law.limit)
-    return rate, np.array([0.0, -2.0 * applied.sum(), 2.0 * cp * (scm_x @ applied)])
+def fast_rate(force, state, scm_x, law: ControlLaw) -> list:
+    """Float closed form of :func:`control_rates` (dof 3, roll 0): z_dot_k = z_dot - X_k
+    cos(pitch) pitch_dot (Drake axes: z_d = -z, theta_d = -pitch), plain floats (evaluated at
+    every stage). Equal to the general path to round-off (tested)."""
+    zd, pd = z_paper(state[4]), math.cos(state[2]) * pitch_paper(state[5])
+    c, F, T = law.sky, law.limit, law.lag
+    return [(min(max(-c * (zd - X * pd), -F), F) - f) / T for X, f in zip(scm_x, force)]
+
+
+def fast_generalized_force(force, state, scm_x, limit: float) -> list:
+    """Float closed form of :func:`control_outputs`' generalized force: for the applied forces
+    f_k per side, [0, -2 sum f_k, 2 cos(pitch) sum X_k f_k] (as ``skyhook_tau_3dof``)."""
+    a = [min(max(f, -limit), limit) for f in force]
+    return [0.0, -2.0 * sum(a), 2.0 * math.cos(state[2]) * sum(X * f for X, f in zip(scm_x, a))]
 
 
 @TemplateSystem.define("ControlSystem_", T_list=[float, AutoDiffXd])
@@ -103,7 +105,7 @@ def ControlSystem_(T):
             n = len(cfg.vehicle.scm_x)
             self.DeclareContinuousState(n)
             self.DeclareVectorInputPort("vehicle_state", N_STATE[DOF])
-            self._x = np.asarray(cfg.vehicle.scm_x, float)
+            self._x = [float(X) for X in cfg.vehicle.scm_x]
             gen = self._fast_force if T is float else (lambda c: self._out(c)[0])
             self.DeclareVectorOutputPort("generalized_force", N_V[DOF],
                                          lambda c, out: out.SetFromVector(gen(c)))
@@ -123,12 +125,13 @@ def ControlSystem_(T):
             return control_outputs(self._force(context), state, self.vehicle, self.law.limit)
 
         def _fast_force(self, context):
-            return fast_rates_and_force(self._force(context), self.get_input_port(0).Eval(context),
-                                        self._x, self.law)[1]
+            return fast_generalized_force(self._force(context).tolist(),
+                                          self.get_input_port(0).Eval(context).tolist(), self._x,
+                                          self.law.limit)
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             x, f = self.get_input_port(0).Eval(context), self._force(context)
-            rate = (fast_rates_and_force(f, x, self._x, self.law)[0] if T is float
+            rate = (fast_rate(f.tolist(), x.tolist(), self._x, self.law) if T is float
                     else control_rates(f, x, self.vehicle, self.law)[0])
             derivatives.get_mutable_vector().SetFromVector(rate)
 
