@@ -100,9 +100,6 @@ class ControlLaw:
         E[np.arange(sv.n_bogie), sv.iz] = 1.0
         return G, self.ground * E - self.sky * (E - G)
 
-    def stiffness(self, A: np.ndarray, S: np.ndarray, omega: complex,
-                  lumped: bool = False) -> np.ndarray:
-        """K_c(Omega) = 2 i Omega G(Omega) A^T S (n, n), both sides; ``lumped``: with the
-        Drake system's :meth:`lumped_response` instead of G."""
-        g = self.lumped_response(omega) if lumped else self.response(omega)
-        return 2j * omega * g * (A.T @ S)
+    def stiffness(self, A: np.ndarray, S: np.ndarray, omega: complex) -> np.ndarray:
+        """K_c(Omega) = 2 i Omega G(Omega) A^T S (n, n), both sides."""
+        return 2j * omega * self.response(omega) * (A.T @ S)
