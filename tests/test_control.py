@@ -243,3 +243,23 @@ def test_levitated_touchdowns_count_contacts_between_liftoff_and_landing():
            "wheels": {"contact_intervals": [[0.0, 5.0], [7.0, 7.1], [9.0, 9.2], [16.0, 20.0]]}}
     assert levitated_touchdowns(rep) == 2
     assert levitated_touchdowns({**rep, "liftoff": None}) is None
+
+
+def test_report_section_renders_missing_values_as_dashes(ref_cfg):
+    """The report's tables from a quick stage's shape (no time runs, no saturation run): one
+    line per row and variant, a dash where a column was not computed."""
+    import dataclasses
+
+    from maglev_drake.output.report_control import section_lines
+
+    rob = [{"variant": v, "vehicle": n, "site": "scm", "min_zeta": z, "max_sigma_per_s": -1.0,
+            "at_mps": 10.0, "force_noise_rms_n": 1.4}
+           for v in ("nominal", "5 ms delay") for n, z in (("rigid", 0.2), ("suspended", None))]
+    comp = [{"row": "skyhook controller, rigid", "max_sigma_per_s": -3.6, "min_zeta": 0.236,
+             "stroke_mm": None}, {"row": "LQG controller: not built"}]
+    c = {"speeds_mps": [10.0, 30.0], "mmf_kat": 310.0, "robustness": rob, "saturation": None,
+         "comparison": comp, "control": dataclasses.asdict(ref_cfg.control)}
+    text = "\n".join(section_lines(c))
+    assert "| skyhook controller, rigid | -3.600 | 23.6 % | – | – | – | – |" in text
+    assert "| 5 ms delay | 20.0 % (10) | – | 1.4 |" in text
+    assert "Saturation" not in text
