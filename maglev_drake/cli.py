@@ -44,7 +44,7 @@ RUN_SUFFIXES = (".nc", ".mat")  # .mat: studies/matlab.py
 def _forces(args) -> int:
     from maglev_drake.output.report import write_forces
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     out = check_out_dir("--out", args.out)
     write_forces(cfg, out)
     print(f"wrote {out}/force_tables.nc, fig05_line_forces.png, fig05b_steady_forces.png, "
@@ -56,7 +56,7 @@ def _equilibrium(args) -> int:
     from maglev_drake.em.equilibrium import equilibrium_table
     from maglev_drake.em.force_tables import load_tables
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     tables = load_tables(cfg, progress=True)  # tqdm writes to stderr
     eq = equilibrium_table(tables, cfg.vehicle.mass, cfg.vehicle.gravity)
     if args.json:
@@ -79,7 +79,7 @@ def _modes(args) -> int:
     from maglev_drake.studies.lateral_stability import two_wall_curves
     from maglev_drake.studies.modes import NoTrim, hand_modes, linearize_modes
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _require(cfg, "modes", args.model, args.dof, check_damping("--damping", args.damping))
     v, mmf = check_speed("--v", args.v, cfg), check_mmf("--mmf", args.mmf)
     if args.model == "coupled":
@@ -231,15 +231,15 @@ def _modes_args(p):
 
 
 def _simulate(args) -> int:
-    from maglev_drake.studies.lateral_simulate import check_lateral0
-    from maglev_drake.studies.simulate import RunOptions, run_summary, run_vehicle, save_run
-
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _unused(cfg, args)
     m = _case_model(cfg, args, "simulate")
     if args.out:
         check_out_file("--out", args.out, RUN_SUFFIXES)
-    z0_mm = _run_start(cfg, args, m)
+    z0_mm = _run_start(cfg, args, m)   # the options checked: now the run's modules
+    from maglev_drake.studies.lateral_simulate import check_lateral0
+    from maglev_drake.studies.simulate import RunOptions, run_summary, run_vehicle, save_run
+
     lateral0 = check_lateral0(cfg, m.force, m.dof, args.y0_mm, args.roll0_mrad, args.yaw0_mrad)
     res = run_vehicle(m, args.mmf, z0_mm, args.duration,
                       RunOptions(progress=not args.json, lateral0=lateral0))
@@ -479,7 +479,7 @@ def _animate(args) -> int:
     from maglev_drake.output.animation import write_animation
     from maglev_drake.studies.simulate import RunOptions, run_vehicle
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _unused(cfg, args)
     check_out_file("--out", args.out, (".html",))
     scale = args.scale
@@ -569,7 +569,6 @@ def _animate_args(p):
 def _reproduce(args) -> int:
     from maglev_drake.output.report import reproduce
 
-    load_config(args.config)
     check_out_dir("--out", args.out)
     return reproduce(args.config, args.out, quick=args.quick)
 
@@ -610,7 +609,7 @@ def _sweep(args) -> int:
     plots = threading.Thread(target=_quiet_import, args=("maglev_drake.output.plots_sweep",),
                              daemon=True)
     plots.start()
-    cfg = load_config(args.config)
+    cfg = args.cfg
     from maglev_drake.studies.sweep import default_engine
 
     _require(cfg, "sweep", args.model, engine=args.engine or default_engine(args.model))
@@ -657,7 +656,7 @@ def _check(args) -> int:
     from maglev_drake.em.force_tables import cache_dir, check_table_cost, table_cost, table_key
     from maglev_drake.inputs import memory_budget, time_budget
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     check_table_cost(cfg)
     _check_runs(cfg)
     nbytes, seconds = table_cost(cfg)
@@ -727,7 +726,7 @@ def _stability(args) -> int:
     from maglev_drake.studies import stability as st
     from maglev_drake.studies.sweep import parse_list, parse_range
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _require(cfg, "stability", dof=args.dof, damping=check_damping("--damping", args.damping))
     speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
               else parse_list(args.v, "--v", None, 0.0, 1000.0))
@@ -827,7 +826,7 @@ def _design(args) -> int:
     from maglev_drake.studies import design as de
     from maglev_drake.studies.sweep import _check_scheduler, parse_list, parse_range
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _require(cfg, "design")
     speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
               else parse_list(args.v, "--v", None, 0.0, 1000.0))
@@ -976,7 +975,7 @@ def _bifurcation(args) -> int:
     from maglev_drake.studies.bifurcation_run import check_study, run_study
     from maglev_drake.studies.sweep import parse_list, parse_range
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _require(bf.run_config(cfg), "simulate", engine="compiled")
     speeds = parse_range(args.v, "--v", 0.0, math.inf) if ":" in args.v else \
         parse_list(args.v, "--v", None, 0.0, math.inf)
@@ -1065,7 +1064,8 @@ def _one_line(text, limit: int = 400) -> str:
 def run_command(run, args, debug: bool = False) -> int:
     """The error boundary: ``run(args)``'s exit status, or one line on stderr and the exit
     status of the failure (2 bad input, 1 run stopped, 3 internal error, 130 interrupted).
-    Warnings raised during the command are shown only with ``debug``."""
+    ``args.cfg``: the command's ``--config``, loaded (and checked) before ``run`` imports its
+    engine. Warnings raised during the command are shown only with ``debug``."""
     def fail(kind, e, status):
         if debug:
             traceback.print_exc()
@@ -1075,6 +1075,9 @@ def run_command(run, args, debug: bool = False) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
+            # the configuration first: a bad file or key is reported before the command
+            # imports its engine (xarray, scipy, numba, pydrake: seconds)
+            args.cfg = load_config(args.config)
             status = run(args)
         except ConfigError as e:
             status = fail("error", e, 2)

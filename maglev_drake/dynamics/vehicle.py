@@ -33,18 +33,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import (
-    FixedOffsetFrame,
-    LinearBushingRollPitchYaw,
-    PrismaticJoint,
-    RevoluteJoint,
-    RotationalInertia,
-    RpyFloatingJoint,
-    SpatialInertia,
-    default_model_instance,
-)
-from pydrake.math import RigidTransform
 
 from maglev_drake.config import Config, VehicleConfig
 from maglev_drake.dynamics.frames import paper_to_drake, pitch_paper, z_paper
@@ -93,6 +81,11 @@ def add_vehicle(builder, cfg: Config, dof: int = 3):
 
     The plant is finalised, named ``"plant"`` and has no geometry (no SceneGraph needed).
     """
+    from pydrake.math import RigidTransform   # pydrake here only: the kinematics below need none
+    from pydrake.multibody.plant import MultibodyPlant
+    from pydrake.multibody.tree import (FixedOffsetFrame, LinearBushingRollPitchYaw,
+                                        RpyFloatingJoint, default_model_instance)
+
     _check_dof(dof)
     veh = cfg.vehicle
     plant = builder.AddSystem(MultibodyPlant(time_step=0.0))
@@ -125,12 +118,16 @@ def add_vehicle(builder, cfg: Config, dof: int = 3):
 
 
 def _spatial_inertia(veh: VehicleConfig):
+    from pydrake.multibody.tree import RotationalInertia, SpatialInertia
+
     return SpatialInertia.MakeFromCentralInertia(
         veh.mass, paper_to_drake([0.0, 0.0, veh.cg_z]), RotationalInertia(*veh.inertia))
 
 
 def _add_planar_body(plant, inertia, instance):
     """Car body on the x -> z -> pitch joint chain (dof=3) in model instance ``instance``."""
+    from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, SpatialInertia
+
     body = plant.AddRigidBody("car_body", instance, inertia)
     slide_x = plant.AddRigidBody("slider_x", instance, SpatialInertia.Zero())
     slide_z = plant.AddRigidBody("slider_z", instance, SpatialInertia.Zero())
@@ -156,6 +153,8 @@ def add_planar_vehicles(builder, cfg: Config, n: int):
     """
     if n < 1:
         raise ValueError(f"n must be >= 1, got {n!r}")
+    from pydrake.multibody.plant import MultibodyPlant
+
     plant = builder.AddSystem(MultibodyPlant(time_step=0.0))
     plant.set_name("plant")
     plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, -cfg.vehicle.gravity])

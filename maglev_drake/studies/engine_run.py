@@ -21,7 +21,6 @@ import numpy as np
 from numba import njit
 
 from maglev_drake.dynamics import compiled_engine as ce
-from maglev_drake.dynamics.systems.quench_source import quench_inputs
 from maglev_drake.dynamics.vehicle import paper_kinematics
 from maglev_drake.em.coupled_kernel import window_forces
 from maglev_drake.em.coupled_model import coils_reached, coupled_model
@@ -58,7 +57,13 @@ def _window_record(d, T, XA, XDA, XB, XDB, BASE, t, seg, col, u, fz, fx, p_scm, 
 
 
 def _inputs(d: ce.EngineData, t) -> np.ndarray:
-    """The ``scm_currents`` input (N, 2n) at times t: the quench programme of ``d.quench``."""
+    """The ``scm_currents`` input (N, 2n) at times t: the quench programme of ``d.quench``
+    (none, ``d.quench[0] < 0``: the constant currents, zero rates, without importing pydrake's
+    QuenchSource module)."""
+    if d.quench[0] < 0:
+        return np.tile(np.concatenate([d.scm0, np.zeros_like(d.scm0)]), (len(t), 1))
+    from maglev_drake.dynamics.systems.quench_source import quench_inputs
+
     return quench_inputs(d.scm0, int(d.quench[0]) + 1, d.quench[1], d.quench[2], t)
 
 

@@ -41,22 +41,14 @@ from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import EventStatus
-from scipy.interpolate import CubicHermiteSpline
-from scipy.optimize import brentq
 
 from maglev_drake.config import Config
 from maglev_drake.em.force_tables import table_for
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.dynamics.mean_levitation import OutsideGrid
-from maglev_drake.dynamics.table_levitation import both_sides
 from maglev_drake.dynamics.planar_body import planar_accelerations
 from maglev_drake.dynamics.vehicle import (N_STATE, paper_kinematics, scm_heights_lr,
                                            set_initial_state)
 from maglev_drake.studies.step_log import hermite_step
-from maglev_drake.studies.suspended_run import build_model as suspended_model
-from maglev_drake.studies.suspended_run import build_two_wall_model as suspended_two_wall_model
 from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.vehicle_model import VehicleModel
 
@@ -139,6 +131,8 @@ def build_coupled(vehicle: VehicleModel, mmf_kat: float, duration=None) -> Model
         n_coils = coils_reached(cfg, run_distance(v, duration, profile) / duration, duration,
                                 x_first=x_first)
     if vehicle.suspended:   # bogies under the body (studies/suspended_run.py)
+        from maglev_drake.studies.suspended_run import build_model as suspended_model
+
         return suspended_model(cfg, v, mmf_kat, source, vehicle.offsets, n_coils, x_first,
                                profile, duration, Model)
     diagram, handles = builders.build_coupled_diagram(
@@ -171,6 +165,7 @@ def build_table(vehicle: VehicleModel, mmf_kat: float, ds) -> Model:
     """The force-table diagram (tables ``ds``), its range margin as the run's limit; in 6 DOF
     with the two walls' lateral spring (:func:`mean_curves`)."""
     from maglev_drake.dynamics import builders
+    from maglev_drake.dynamics.table_levitation import both_sides
 
     lateral = mean_curves(vehicle, mmf_kat, ds).lateral if vehicle.dof == 6 else None
     diagram, handles = builders.build_table_diagram(vehicle.cfg, vehicle.v, mmf_kat,
@@ -208,9 +203,10 @@ def build_two_wall(vehicle: VehicleModel, mmf_kat: float, duration, lateral0) ->
     cfg, v = vehicle.cfg, vehicle.v
     n_coils = None if duration is None else coils_reached(cfg, v, duration)
     if vehicle.suspended:   # bogies under the body (studies/suspended_run.py)
-        return suspended_two_wall_model(cfg, v, mmf_kat, vehicle.offsets,
-                                        vehicle.lateral_offsets, n_coils, lateral0, Model,
-                                        _paper_accelerations)
+        from maglev_drake.studies.suspended_run import build_two_wall_model
+
+        return build_two_wall_model(cfg, v, mmf_kat, vehicle.offsets, vehicle.lateral_offsets,
+                                    n_coils, lateral0, Model, _paper_accelerations)
     diagram, handles = build_two_side_diagram(cfg, v, mmf_kat, coil_offsets=vehicle.offsets,
                                               lateral_offsets=vehicle.lateral_offsets,
                                               n_coils=n_coils)
@@ -399,6 +395,10 @@ def run(m: Model, integrator, duration: float, initialize, limit, bar=None) -> R
     ``integrator`` = (Drake scheme, largest or fixed step s, accuracy, error control), logging
     every accepted step; stop (``Run.stopped``) at the first logged step k whose state x has
     ``limit(ctx, x, k)``; ``bar``: a tqdm bar of simulated time."""
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+
+    from maglev_drake.dynamics.mean_levitation import OutsideGrid
+
     simulator = Simulator(m.diagram)
     context = simulator.get_mutable_context()
     initialize(context)
@@ -430,6 +430,8 @@ def run(m: Model, integrator, duration: float, initialize, limit, bar=None) -> R
 
 def _monitor(diagram, log: StepLog, limit, stop: list, bar):
     """The Simulator monitor: log every step, terminate when ``limit`` holds."""
+    from pydrake.systems.framework import EventStatus
+
     def monitor(ctx):
         x = log.record(ctx)
         if x is None:
@@ -601,6 +603,8 @@ def interpolant(t, x, xd, pairs):
     """Interpolant of the logged states: quintic Hermite (value, first and second derivative)
     for the positions in ``pairs``, cubic Hermite (value, derivative) for the rest; a constant
     for a single record."""
+    from scipy.interpolate import CubicHermiteSpline
+
     if len(t) == 1:
         return lambda tt: np.broadcast_to(x[0], np.shape(tt) + x[0].shape).copy()
     cubic = CubicHermiteSpline(t, x, xd, axis=0)
@@ -664,6 +668,8 @@ def _limit_crossing(spline, t0, t1, cfg, dof, z_range, wheels=False, own=None):
     [t0, t1] (the monitor found one at t1); the time is a root of the Hermite interpolant of
     the plant state. With ``wheels`` (the coupled model) touchdown is no limit; ``own``: the
     model's own SCM heights of a plant state (SCMs on bogies), else :func:`heights`."""
+    from scipy.optimize import brentq
+
     own = own or (lambda state: heights(state, cfg, dof))
     n = len(cfg.vehicle.scm_x)
     limits = (() if wheels else (("touchdown", cfg.vehicle.touchdown_z, +1),)) + (
