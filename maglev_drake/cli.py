@@ -600,19 +600,18 @@ def _sweep(args) -> int:
 
     Exit status 0 when every case is ``"ok"``, 1 when some stopped early (they are recorded).
     """
-    from maglev_drake.studies.sweep import (parse_list, parse_range, run_sweep,
+    from maglev_drake.studies.sweep import (default_engine, parse_list, parse_range, run_sweep,
                                             start_local_workers, stop_local_workers)
 
+    cfg = args.cfg
+    engine = args.engine or default_engine(args.model)
+    _require(cfg, "sweep", args.model, engine=engine)
     if args.scheduler is None:
-        start_local_workers()  # they import the simulator while this process goes on
+        start_local_workers(engine)  # they import the simulator while this process goes on
     # matplotlib (~2 s to import) is loaded while the workers run the cases
     plots = threading.Thread(target=_quiet_import, args=("maglev_drake.output.plots_sweep",),
                              daemon=True)
     plots.start()
-    cfg = args.cfg
-    from maglev_drake.studies.sweep import default_engine
-
-    _require(cfg, "sweep", args.model, engine=args.engine or default_engine(args.model))
     z_max = float(cfg.numerics.z_grid_mm[-1])
     z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
     speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, float("inf"))
@@ -966,6 +965,51 @@ def _design_args(p):
                    help="free-vibration check of the best design, s (0: skip; default 20)")
 
 
+def _montecarlo(args) -> int:
+    """The lines of a Monte Carlo of irregular coil lines (:mod:`maglev_drake.studies.montecarlo`):
+    ``DIR/montecarlo.nc`` (per line) and ``.json`` (statistics); exit status 0, or 1 when some
+    lines stopped early (recorded with their status)."""
+    from maglev_drake.studies import montecarlo as mc
+
+    sigma, seed = mc.parse_sigma(args.coil_offsets_mm)
+    study = mc.Study(args.v, args.mmf, args.z0_mm, args.duration, sigma, seed, args.engine)
+    names = {"n": "--n", "v": "--v", "mmf_kat": "--mmf", "z0_mm": "--z0-mm",
+             "duration": "--duration", "workers": "--workers", "out_dir": "--out",
+             "engine": "--engine"}
+    ds, stats = mc.run_montecarlo(args.cfg, args.out, args.n, study, args.workers,
+                                  progress=True, names=names)
+    _emit([Path(args.out) / f"montecarlo.{e}" for e in ("nc", "json")], stats, args.json)
+    if not args.json:
+        for m, (unit, _) in mc.METRICS.items():
+            s = stats[m]
+            print(f"  {m:20s} " + ("no finite value" if not s["n"] else
+                                   f"mean {s['mean']:.4g} sd {s['std']:.3g} (p5 {s['p5']:.4g},"
+                                   f" p95 {s['p95']:.4g}) {unit}, {s['n']} lines"))
+    stopped = stats["lines"] - stats["status"].get("ok", 0)
+    if stopped:
+        raise RunStopped(f"{stopped} of {stats['lines']} lines stopped early (status and "
+                         f"reason of each in {Path(args.out) / 'montecarlo.nc'})")
+    return 0
+
+
+def _montecarlo_args(p):
+    p.add_argument("--n", type=int, default=100, help="number of lines (default 100)")
+    p.add_argument("--coil-offsets-mm", required=True, metavar="SIGMA[:SEED]",
+                   help="each line's coil offsets drawn from N(0, SIGMA^2) mm, line k with "
+                        "seed SEED + k (default seed 0)")
+    p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
+    p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
+    p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down; "
+                   "default 40)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time per line, s "
+                   "(default 10)")
+    p.add_argument("--engine", choices=["compiled", "drake"], default="compiled",
+                   help="compiled (default) or drake (docs/guide/engines.md)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (all cores)")
+    p.add_argument("--out", required=True, help="output folder (resumable)")
+    p.add_argument("--json", action="store_true", help="print the statistics as JSON")
+
+
 # name: (run(args) -> exit status, add_arguments(parser), help)
 def _bifurcation(args) -> int:
     """Per speed: decay, converged limit cycle, landing or undecided, on the compiled engine and
@@ -1033,6 +1077,8 @@ COMMANDS = {
                   "electromechanical modes from H(Omega): growth, onset speeds, damping"),
     "design": (_design, _design_args,
                "design maps of the stability (--vary) and the optimiser (--optimize)"),
+    "montecarlo": (_montecarlo, _montecarlo_args,
+                   "a Monte Carlo of irregular coil lines: per-line metrics, their statistics"),
 }
 
 

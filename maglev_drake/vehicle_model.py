@@ -42,7 +42,7 @@ BODIES = ("rigid", "suspended")
 DOFS = (3, 6)
 DRIVES = ("constant", "profile")
 SCENARIOS = ("none", "quench", "offsets", "damping", "lateral_offsets")
-ROUTES = ("simulate", "animate", "sweep", "modes", "stability", "design")
+ROUTES = ("simulate", "animate", "sweep", "modes", "stability", "design", "montecarlo")
 ENGINES = ("drake", "compiled")
 
 # The option that sets each feature, as the CLI names it (the caller may override a name with
@@ -66,6 +66,7 @@ TAKES = {
     "modes": {"force", "body", "dof", "walls", "damping"},
     "stability": {"body", "dof", "walls", "damping"},
     "design": {"body"},
+    "montecarlo": {"body", "offsets", "engine", "endless"},
 }
 DEFAULTS = {"force": "coupled", "body": "rigid", "dof": 3, "walls": "one-wall",
             "guide_wheels": False, "drive": "constant", "quench": False, "offsets": False,
@@ -169,7 +170,7 @@ class Rule:
     why: str
 
 
-TIME = ("simulate", "animate", "sweep")
+TIME = ("simulate", "animate", "sweep", "montecarlo")
 
 RULES: tuple[Rule, ...] = (
     # force models that do not exist on a route
@@ -217,7 +218,7 @@ RULES: tuple[Rule, ...] = (
          "compiled runs the coupled model; use --engine drake for the table and mean models"),
     Rule(("simulate",), "engine", lambda f: f["engine"] == "compiled" and f["dof"] == 6,
          "compiled runs the 3-DOF vehicle; use --engine drake for --dof 6"),
-    Rule(("simulate", "sweep"), "engine",
+    Rule(("simulate", "sweep", "montecarlo"), "engine",
          lambda f: f["engine"] == "compiled" and f["body"] == "suspended",
          "compiled runs the rigid vehicle; use --engine drake with suspension.enabled"),
     Rule(TIME, "endless", lambda f: f["endless"] and f["engine"] != "compiled",

@@ -57,6 +57,9 @@ def _argv(route, m, tmp_path) -> list[str]:
                 "--out", str(tmp_path / "sweep")]
     if route == "modes":
         return ["modes", *common, "--v", "14", "--mmf", "310", "--json"]
+    if route == "montecarlo":
+        sigma = [] if scen else ["--coil-offsets-mm", "1"]
+        return ["montecarlo", *common, *sigma, "--n", "1", *RUN, "--out", str(tmp_path / "mc")]
     if route == "stability":
         return ["stability", *common, "--v", "14", "--mmf", "310", "--json"]
     return ["design", *common, "--vary", "ground.time_constant=0.025:0.026:2", "--v", "14",

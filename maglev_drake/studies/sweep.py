@@ -467,16 +467,19 @@ def _outcomes(fut, cases) -> list[tuple[dict, xr.Dataset | None]]:
                 for _ in cases]
 
 
-PRELOAD = "maglev_drake.studies.worker_preload"
+# What the local workers start with, per engine: Drake's batch simulator, or the compiled engine
+PRELOAD = {"drake": "maglev_drake.studies.worker_preload",
+           "compiled": "maglev_drake.studies.engine_preload"}
 
 
-def start_local_workers() -> None:
+def start_local_workers(engine: str = "drake") -> None:
     """Start the local workers' fork server now, in the background: it imports the simulator
-    (~3 s) while the caller goes on (checks its inputs, imports the rest); the sweep's pool
-    then forks its workers from it. Without this call the pool starts it itself."""
+    of ``engine`` (:data:`PRELOAD`, ~1-3 s) while the caller goes on (checks its inputs,
+    imports the rest); the sweep's pool then forks its workers from it. Without this call the
+    pool starts it itself."""
     from multiprocessing import forkserver
 
-    forkserver.set_forkserver_preload([PRELOAD])
+    forkserver.set_forkserver_preload([PRELOAD[engine]])
     forkserver.ensure_running()
 
 
@@ -519,8 +522,9 @@ class _NoMainContext(multiprocessing.context.ForkServerContext):
     Process = _NoMainWorker
 
 
-def _run_local(make_tasks, args, workers, case_fn):
-    """Yield (case, outcome) as local worker processes finish their tasks.
+def _run_local(make_tasks, args, workers, case_fn, engine="drake", task_fn=None):
+    """Yield (case, outcome) as local worker processes finish their tasks: ``task_fn(*args(
+    task))`` (default :func:`run_task`), a list of (result, series) per case of the task.
 
     At most one task per worker is in flight: with a queued backlog, CPython 3.11-3.14's
     ProcessPoolExecutor stops replacing workers that reached ``max_tasks_per_child`` and hangs
@@ -530,13 +534,13 @@ def _run_local(make_tasks, args, workers, case_fn):
     ctx = multiprocessing.get_context("forkserver")
     if case_fn is None or case_fn.__module__ != "__main__":
         ctx = _NoMainContext()
-    ctx.set_forkserver_preload([PRELOAD if case_fn is None else case_fn.__module__])
+    ctx.set_forkserver_preload([PRELOAD[engine] if case_fn is None else case_fn.__module__])
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
     queue, running = iter(make_tasks(n)), {}
     try:
         while True:
             while len(running) < n and (task := next(queue, None)) is not None:
-                running[pool.submit(run_task, *args(task))] = task
+                running[pool.submit(task_fn or run_task, *args(task))] = task
             if not running:
                 return
             done, _ = wait(running, return_when=FIRST_COMPLETED)
@@ -686,7 +690,7 @@ def _run_cases(sw: _Sweep, todo: list, records: dict, how: tuple, theory):
     batched = case_fn is None and not sw.keep_series
     make_tasks = functools.partial(_tasks, todo, sw.model, batched)
     runs = _run_dask(make_tasks, args, scheduler) if scheduler else \
-        _run_local(make_tasks, args, workers, case_fn)
+        _run_local(make_tasks, args, workers, case_fn, sw.engine)
     with closing(runs), tqdm(total=len(todo), desc="sweep", unit="case", file=sys.stderr,
                              disable=not progress) as bar:
         for c, (result, series) in runs:
