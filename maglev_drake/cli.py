@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from maglev_drake import __version__
 from maglev_drake.config import ConfigError, check_damping, load_config
 from maglev_drake.inputs import (RunStopped, check_duration, check_lateral_offsets, check_mmf,
                                  check_out_dir, check_out_file, check_speed, to_json)
@@ -570,13 +571,16 @@ def _reproduce(args) -> int:
     from maglev_drake.output.report import reproduce
 
     check_out_dir("--out", args.out)
-    return reproduce(args.config, args.out, quick=args.quick)
+    return reproduce(args.config, args.out, quick=args.quick, engine=args.engine)
 
 
 def _reproduce_args(p):
     p.add_argument("--out", default="out", help="output folder")
     p.add_argument("--quick", action="store_true",
                    help="short runs and a coarse sweep (a smoke test of the pipeline)")
+    p.add_argument("--engine", choices=["drake", "compiled"], default="drake",
+                   help="the coupled beat run's engine (default drake); the coupled sweep and "
+                        "the bifurcation study run compiled; the report names each figure's")
 
 
 def _forces_args(p):
@@ -1020,7 +1024,7 @@ def _bifurcation(args) -> int:
     from maglev_drake.studies.sweep import parse_list, parse_range
 
     cfg = args.cfg
-    _require(bf.run_config(cfg), "simulate", engine="compiled")
+    _require(bf.run_config(cfg), "simulate", engine=args.engine)
     speeds = parse_range(args.v, "--v", 0.0, math.inf) if ":" in args.v else \
         parse_list(args.v, "--v", None, 0.0, math.inf)
     mmf = check_mmf("--mmf", args.mmf)
@@ -1052,6 +1056,9 @@ def _bifurcation_args(p):
                    help="trim+Xmm or trim+Xmm+Ymrad (the coupled trim plus X mm of heave "
                         "and Y mrad of pitch, at rest) or a JSON file with z0_mm and "
                         "pitch0_mrad (default trim+1mm)")
+    p.add_argument("--engine", choices=["compiled"], default="compiled",
+                   help="compiled (the only one: the study runs on the endless line, which the "
+                        "Drake diagram cannot hold; docs/guide/engines.md)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (all cores)")
     p.add_argument("--out", required=True, help="output folder (resumable)")
     p.add_argument("--json", action="store_true", help="print the per-speed entries as JSON")
@@ -1092,6 +1099,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="maglev-drake", description=__doc__,
                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"maglev-drake {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     for name, (_, add_args, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)

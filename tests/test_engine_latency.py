@@ -20,7 +20,8 @@ HEAVY = ("pydrake", "xarray", "scipy", "numba", "dask", "matplotlib", "pandas", 
 MINIMAL = {"check": [], "forces": [], "equilibrium": [], "modes": [], "simulate": [],
            "animate": ["--out", "x.html"], "reproduce": [], "sweep": ["--out", "x"],
            "bifurcation": ["--v", "14", "--out", "x"], "stability": ["--v", "14"],
-           "design": ["--vary", "a=1:2:2", "--out", "x"], "montecarlo": ["--out", "x"]}
+           "design": ["--vary", "a=1:2:2", "--out", "x"],
+           "montecarlo": ["--coil-offsets-mm", "1", "--out", "x"]}
 
 
 def _fresh(code: str) -> dict:
@@ -79,3 +80,18 @@ print(json.dumps({"pydrake": [k for k in sys.modules if k.split(".")[0] == "pydr
                   "attrs": r.dataset.attrs["engine"], "stats": run_summary(r)["engine"]}))
 """)
     assert res == {"pydrake": [], "attrs": "compiled", "stats": "compiled"}
+
+
+def test_report_names_the_engine_of_every_figure_it_draws():
+    """Each figure of the report's own stages is listed with the engine of the record that
+    made it (the beat runs' ``attrs["engine"]``, carried in their summaries)."""
+    from maglev_drake.output.report import figure_engines
+
+    lines = figure_engines({"beat": {"table": {"engine": "drake"},
+                                     "coupled": {"engine": "compiled"}}})
+    figures = ("fig09_time_response", "fig10_accelerations", "fig11_spectra.png",
+               "fig11_spectra_coupled", "compare_table_coupled", "fig12_mmf300", "fig14_mmf320")
+    for name in figures:
+        line = next(x for x in lines if name in x)
+        assert "engine" in line, line
+    assert "coupled model, compiled engine" in next(x for x in lines if "compare_table" in x)

@@ -67,7 +67,9 @@ def stage_modes(cfg: Config) -> list[dict]:
     return rows
 
 
-def stage_beat(cfg: Config, out: Path, modal_hz, duration: float) -> dict:
+def stage_beat(cfg: Config, out: Path, modal_hz, duration: float, engine: str = "drake") -> dict:
+    """The beat runs of both models (the coupled one on ``engine``), their figures; each
+    summary says which engine made its run (``engine``, the record's attribute)."""
     from maglev_drake.output import plots_run as plots
     from maglev_drake.studies.simulate import run_summary, save_run, simulate
 
@@ -75,10 +77,11 @@ def stage_beat(cfg: Config, out: Path, modal_hz, duration: float) -> dict:
     for model in ("table", "coupled"):
         _log(f"beat run, {model} model, {duration:g} s")
         r = simulate(cfg, model, BEAT_CASE["v"], BEAT_CASE["mmf"], BEAT_CASE["z0_mm"],
-                     duration=duration)
+                     duration=duration, engine=engine if model == "coupled" else "drake")
         save_run(r, out / f"beat_{model}.nc")
         runs[model] = r.dataset
-        summaries[model] = {"wall_time_s": r.wall_time, **run_summary(r, modal_hz)}
+        summaries[model] = {"wall_time_s": r.wall_time, **run_summary(r, modal_hz),
+                            "engine": str(r.dataset.attrs["engine"])}
     ds = runs["table"]
     plots.plot_time_response(ds, out / "fig09_time_response.png")
     plots.plot_accelerations(ds, out / "fig10_accelerations.png")
@@ -142,10 +145,24 @@ def write_report(res: dict, claims: list[dict], path: Path) -> None:
                 lines.append("")
                 lines.append(f"z'' lines and sidebands, {name} model: " + "; ".join(
                     f"{p['f_expected_hz']:.1f} Hz → {p['amp']:.3g}" for p in hp))
-    lines += ["", "Figures: forces/fig05_line_forces.png, forces/fig07_equilibrium.png, "
-              "fig09_time_response.png, fig10_accelerations.png, fig11_spectra.png, "
-              "compare_table_coupled.png, fig12_mmf300.png, fig13_mmf310.png, fig14_mmf320.png.", ""]
+    lines += ["", *figure_engines(res), ""]
     path.write_text("\n".join(lines))
+
+
+def figure_engines(res: dict) -> list[str]:
+    """The report's figures of this module and the engine that made each (the records' own
+    ``engine`` attribute; the force tables and equilibria are no time run)."""
+    beat = res.get("beat", {})
+    eng = {m: beat.get(m, {}).get("engine", "n/a") for m in ("table", "coupled")}
+    return ["Figures, and the engine that made each:", "",
+            "- forces/fig05_line_forces.png, forces/fig07_equilibrium.png: force tables "
+            "(no time run)",
+            f"- fig09_time_response.png, fig10_accelerations.png, fig11_spectra.png: table "
+            f"model, {eng['table']} engine",
+            f"- fig11_spectra_coupled.png, compare_table_coupled.png: coupled model, "
+            f"{eng['coupled']} engine (table: {eng['table']})",
+            "- fig12_mmf300.png, fig13_mmf310.png, fig14_mmf320.png: table-model sweep, "
+            "drake engine (the table model's only one)"]
 
 
 def _scenarios(cfg: Config, out: Path, res: dict, quick: bool) -> None:
@@ -185,8 +202,10 @@ SECTIONS = [
 ]
 
 
-def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
-    """Run every stage; returns 0 when all claims were evaluated (whether or not they hold)."""
+def reproduce(config: str | None, out_dir, quick: bool = False, engine: str = "drake") -> int:
+    """Run every stage (the coupled beat run on ``engine``; the studies of many runs on their
+    own defaults: the compiled engine); returns 0 when all claims were evaluated (whether or
+    not they hold)."""
     cfg = load_config(config)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -204,7 +223,7 @@ def reproduce(config: str | None, out_dir, quick: bool = False) -> int:
                                                                        BEAT_CASE["mmf"]))
     modal_hz = [mm["freq_hz"] for mm in m["modes"]]
     duration = 5.0 if quick else cfg.numerics.duration
-    res["beat"] = stage_beat(cfg, out, modal_hz, duration)
+    res["beat"] = stage_beat(cfg, out, modal_hz, duration, engine)
     res_path.write_text(to_json(res, indent=1))
     _log("sweep")
     res["sweep"] = stage_sweep(cfg, out, quick, 2.0 if quick else cfg.numerics.duration)

@@ -135,7 +135,8 @@ def run_study(cfg: Config, out_dir, speeds, mmf_kat: float, duration: float, sta
             bar.update()
     results = sorted(records.values(), key=lambda r: r["v_mps"])
     write_results(out, results, {"mmf_kat": float(mmf_kat), "duration_s": float(duration),
-                                 "start": json.dumps(start), **bf.definitions()})
+                                 "start": json.dumps(start), "engine": "compiled",
+                                 **bf.definitions()})
     return results
 
 

@@ -85,10 +85,11 @@ def parse_sigma(text: str, key: str = "--coil-offsets-mm") -> tuple[float, int]:
 def check_study(cfg: Config, out_dir, n: int, study: Study, workers, names=None) -> Study:
     """Every input before any work: the route (RULES), the run's values and cost
     (:func:`~maglev_drake.studies.simulate.check_run`, on the line), the count of lines, the
-    workers, the output folder and the whole study's estimated wall time. Returns the study
-    with its duration resolved."""
+    workers, the output folder and the whole study's estimate (a line's
+    :func:`~maglev_drake.studies.run_settings.run_cost`, memory per worker, wall time over the
+    workers). Returns the study with its duration resolved."""
     from maglev_drake.inputs import check_budget, check_count, check_out_dir
-    from maglev_drake.studies.run_settings import COMPILED_RATE_S, RUN_RATE_S
+    from maglev_drake.studies.run_settings import run_cost
     from maglev_drake.studies.simulate import check_on_line, check_run
 
     key = {k: k for k in ("n", "v", "mmf_kat", "z0_mm", "duration", "workers", "out_dir",
@@ -101,9 +102,9 @@ def check_study(cfg: Config, out_dir, n: int, study: Study, workers, names=None)
     duration = check_run(cfg, "coupled", study.v, study.mmf_kat, study.z0_mm, study.duration,
                          3, names=key, engine=study.engine)
     check_on_line(cfg, study.v, duration, None, key["duration"], duration)
-    rate = COMPILED_RATE_S if study.engine == "compiled" else RUN_RATE_S["coupled"]
+    nbytes, seconds = run_cost(cfg, "coupled", duration, 3, study.v, study.engine)
     check_budget(key["n"], n, f"a Monte Carlo of {n} lines x {duration:g} s ({study.engine} "
-                 f"engine, {n_workers} workers)", seconds=n * duration * rate / n_workers)
+                 f"engine, {n_workers} workers)", n_workers * nbytes, n * seconds / n_workers)
     check_out_dir(key["out_dir"], out_dir)
     return Study(**{**asdict(study), "duration": duration})
 
