@@ -73,7 +73,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--only", default="config_typo,whole_run,montecarlo,sweep")
-    ap.add_argument("--sweep-z0", default="30:50:1", help="the sweep's --z0-mm (default: 189 cases)")
+    ap.add_argument("--sweep-z0", default="30:50:1",
+                    help="the sweep's --z0-mm (default: the 189 cases)")
     ap.add_argument("--mc-n", type=int, default=20, help="lines of the Monte Carlo (default 20)")
     args = ap.parse_args(argv)
     only = set(args.only.split(","))
