@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from maglev_drake import __version__
 from maglev_drake.config import ConfigError, check_damping, load_config
 from maglev_drake.inputs import (RunStopped, check_duration, check_lateral_offsets, check_mmf,
                                  check_out_dir, check_out_file, check_speed, to_json)
@@ -45,7 +46,7 @@ RUN_SUFFIXES = (".nc", ".mat")  # .mat: studies/matlab.py
 def _forces(args) -> int:
     from maglev_drake.output.report import write_forces
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     out = check_out_dir("--out", args.out)
     write_forces(cfg, out)
     print(f"wrote {out}/force_tables.nc, fig05_line_forces.png, fig05b_steady_forces.png, "
@@ -57,7 +58,7 @@ def _equilibrium(args) -> int:
     from maglev_drake.em.equilibrium import equilibrium_table
     from maglev_drake.em.force_tables import load_tables
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     tables = load_tables(cfg, progress=True)  # tqdm writes to stderr
     eq = equilibrium_table(tables, cfg.vehicle.mass, cfg.vehicle.gravity)
     if args.json:
@@ -80,7 +81,7 @@ def _modes(args) -> int:
     from maglev_drake.studies.lateral_stability import two_wall_curves
     from maglev_drake.studies.modes import NoTrim, hand_modes, linearize_modes
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _require(cfg, "modes", args.model, args.dof, check_damping("--damping", args.damping))
     v, mmf = check_speed("--v", args.v, cfg), check_mmf("--mmf", args.mmf)
     if args.model == "coupled":
@@ -232,15 +233,15 @@ def _modes_args(p):
 
 
 def _simulate(args) -> int:
-    from maglev_drake.studies.lateral_simulate import check_lateral0
-    from maglev_drake.studies.simulate import RunOptions, run_summary, run_vehicle, save_run
-
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _unused(cfg, args)
     m = _case_model(cfg, args, "simulate")
     if args.out:
         check_out_file("--out", args.out, RUN_SUFFIXES)
-    z0_mm = _run_start(cfg, args, m)
+    z0_mm = _run_start(cfg, args, m)   # the options checked: now the run's modules
+    from maglev_drake.studies.lateral_simulate import check_lateral0
+    from maglev_drake.studies.simulate import RunOptions, run_summary, run_vehicle, save_run
+
     lateral0 = check_lateral0(cfg, m.force, m.dof, args.y0_mm, args.roll0_mrad, args.yaw0_mrad)
     res = run_vehicle(m, args.mmf, z0_mm, args.duration,
                       RunOptions(progress=not args.json, lateral0=lateral0))
@@ -480,7 +481,7 @@ def _animate(args) -> int:
     from maglev_drake.output.animation import write_animation
     from maglev_drake.studies.simulate import RunOptions, run_vehicle
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _unused(cfg, args)
     check_out_file("--out", args.out, (".html",))
     scale = args.scale
@@ -570,15 +571,17 @@ def _animate_args(p):
 def _reproduce(args) -> int:
     from maglev_drake.output.report import reproduce
 
-    load_config(args.config)
     check_out_dir("--out", args.out)
-    return reproduce(args.config, args.out, quick=args.quick)
+    return reproduce(args.config, args.out, quick=args.quick, engine=args.engine)
 
 
 def _reproduce_args(p):
     p.add_argument("--out", default="out", help="output folder")
     p.add_argument("--quick", action="store_true",
                    help="short runs and a coarse sweep (a smoke test of the pipeline)")
+    p.add_argument("--engine", choices=["drake", "compiled"], default="drake",
+                   help="the coupled beat run's engine (default drake); the coupled sweep and "
+                        "the bifurcation study run compiled; the report names each figure's")
 
 
 def _forces_args(p):
@@ -602,19 +605,18 @@ def _sweep(args) -> int:
 
     Exit status 0 when every case is ``"ok"``, 1 when some stopped early (they are recorded).
     """
-    from maglev_drake.studies.sweep import (parse_list, parse_range, run_sweep,
+    from maglev_drake.studies.sweep import (default_engine, parse_list, parse_range, run_sweep,
                                             start_local_workers, stop_local_workers)
 
+    cfg = args.cfg
+    engine = args.engine or default_engine(args.model)
+    _require(cfg, "sweep", args.model, engine=engine)
     if args.scheduler is None:
-        start_local_workers()  # they import the simulator while this process goes on
+        start_local_workers(engine)  # they import the simulator while this process goes on
     # matplotlib (~2 s to import) is loaded while the workers run the cases
     plots = threading.Thread(target=_quiet_import, args=("maglev_drake.output.plots_sweep",),
                              daemon=True)
     plots.start()
-    cfg = load_config(args.config)
-    from maglev_drake.studies.sweep import default_engine
-
-    _require(cfg, "sweep", args.model, engine=args.engine or default_engine(args.model))
     z_max = float(cfg.numerics.z_grid_mm[-1])
     z0 = parse_range(args.z0_mm, "--z0-mm", 0.0, z_max)
     speeds = parse_list(args.v, "--v", cfg.numerics.speeds, 0.0, float("inf"))
@@ -658,7 +660,7 @@ def _check(args) -> int:
     from maglev_drake.em.force_tables import cache_dir, check_table_cost, table_cost, table_key
     from maglev_drake.inputs import memory_budget, time_budget
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     check_table_cost(cfg)
     _check_runs(cfg)
     nbytes, seconds = table_cost(cfg)
@@ -728,7 +730,7 @@ def _stability(args) -> int:
     from maglev_drake.studies import stability as st
     from maglev_drake.studies.sweep import parse_list, parse_range
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _require(cfg, "stability", dof=args.dof, damping=check_damping("--damping", args.damping))
     speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
               else parse_list(args.v, "--v", None, 0.0, 1000.0))
@@ -830,7 +832,7 @@ def _design(args) -> int:
     from maglev_drake.studies import design as de
     from maglev_drake.studies.sweep import _check_scheduler, parse_list, parse_range
 
-    cfg = load_config(args.config)
+    cfg = args.cfg
     _require(cfg, "design")
     speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
               else parse_list(args.v, "--v", None, 0.0, 1000.0))
@@ -970,6 +972,51 @@ def _design_args(p):
                    help="free-vibration check of the best design, s (0: skip; default 20)")
 
 
+def _montecarlo(args) -> int:
+    """The lines of a Monte Carlo of irregular coil lines (:mod:`maglev_drake.studies.montecarlo`):
+    ``DIR/montecarlo.nc`` (per line) and ``.json`` (statistics); exit status 0, or 1 when some
+    lines stopped early (recorded with their status)."""
+    from maglev_drake.studies import montecarlo as mc
+
+    sigma, seed = mc.parse_sigma(args.coil_offsets_mm)
+    study = mc.Study(args.v, args.mmf, args.z0_mm, args.duration, sigma, seed, args.engine)
+    names = {"n": "--n", "v": "--v", "mmf_kat": "--mmf", "z0_mm": "--z0-mm",
+             "duration": "--duration", "workers": "--workers", "out_dir": "--out",
+             "engine": "--engine"}
+    ds, stats = mc.run_montecarlo(args.cfg, args.out, args.n, study, args.workers,
+                                  progress=True, names=names)
+    _emit([Path(args.out) / f"montecarlo.{e}" for e in ("nc", "json")], stats, args.json)
+    if not args.json:
+        for m, (unit, _) in mc.METRICS.items():
+            s = stats[m]
+            print(f"  {m:20s} " + ("no finite value" if not s["n"] else
+                                   f"mean {s['mean']:.4g} sd {s['std']:.3g} (p5 {s['p5']:.4g},"
+                                   f" p95 {s['p95']:.4g}) {unit}, {s['n']} lines"))
+    stopped = stats["lines"] - stats["status"].get("ok", 0)
+    if stopped:
+        raise RunStopped(f"{stopped} of {stats['lines']} lines stopped early (status and "
+                         f"reason of each in {Path(args.out) / 'montecarlo.nc'})")
+    return 0
+
+
+def _montecarlo_args(p):
+    p.add_argument("--n", type=int, default=100, help="number of lines (default 100)")
+    p.add_argument("--coil-offsets-mm", required=True, metavar="SIGMA[:SEED]",
+                   help="each line's coil offsets drawn from N(0, SIGMA^2) mm, line k with "
+                        "seed SEED + k (default seed 0)")
+    p.add_argument("--v", type=float, default=14.0, help="speed, m/s (default 14)")
+    p.add_argument("--mmf", type=float, default=310.0, help="SCM MMF, kAt (default 310)")
+    p.add_argument("--z0-mm", type=float, default=40.0, help="initial height z(0), mm (down; "
+                   "default 40)")
+    p.add_argument("--duration", type=float, default=None, help="simulated time per line, s "
+                   "(default 10)")
+    p.add_argument("--engine", choices=["compiled", "drake"], default="compiled",
+                   help="compiled (default) or drake (docs/guide/engines.md)")
+    p.add_argument("--workers", type=int, default=None, help="local worker processes (all cores)")
+    p.add_argument("--out", required=True, help="output folder (resumable)")
+    p.add_argument("--json", action="store_true", help="print the statistics as JSON")
+
+
 # name: (run(args) -> exit status, add_arguments(parser), help)
 def _bifurcation(args) -> int:
     """Per speed: decay, converged limit cycle, landing or undecided, on the compiled engine and
@@ -979,8 +1026,8 @@ def _bifurcation(args) -> int:
     from maglev_drake.studies.bifurcation_run import check_study, run_study
     from maglev_drake.studies.sweep import parse_list, parse_range
 
-    cfg = load_config(args.config)
-    _require(bf.run_config(cfg), "simulate", engine="compiled")
+    cfg = args.cfg
+    _require(bf.run_config(cfg), "simulate", engine=args.engine)
     speeds = parse_range(args.v, "--v", 0.0, math.inf) if ":" in args.v else \
         parse_list(args.v, "--v", None, 0.0, math.inf)
     mmf = check_mmf("--mmf", args.mmf)
@@ -1012,6 +1059,9 @@ def _bifurcation_args(p):
                    help="trim+Xmm or trim+Xmm+Ymrad (the coupled trim plus X mm of heave "
                         "and Y mrad of pitch, at rest) or a JSON file with z0_mm and "
                         "pitch0_mrad (default trim+1mm)")
+    p.add_argument("--engine", choices=["compiled"], default="compiled",
+                   help="compiled (the only one: the study runs on the endless line, which the "
+                        "Drake diagram cannot hold; docs/guide/engines.md)")
     p.add_argument("--workers", type=int, default=None, help="local worker processes (all cores)")
     p.add_argument("--out", required=True, help="output folder (resumable)")
     p.add_argument("--json", action="store_true", help="print the per-speed entries as JSON")
@@ -1037,6 +1087,8 @@ COMMANDS = {
                   "electromechanical modes from H(Omega): growth, onset speeds, damping"),
     "design": (_design, _design_args,
                "design maps of the stability (--vary) and the optimiser (--optimize)"),
+    "montecarlo": (_montecarlo, _montecarlo_args,
+                   "a Monte Carlo of irregular coil lines: per-line metrics, their statistics"),
 }
 
 
@@ -1050,6 +1102,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="maglev-drake", description=__doc__,
                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"maglev-drake {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     for name, (_, add_args, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)
@@ -1068,7 +1121,8 @@ def _one_line(text, limit: int = 400) -> str:
 def run_command(run, args, debug: bool = False) -> int:
     """The error boundary: ``run(args)``'s exit status, or one line on stderr and the exit
     status of the failure (2 bad input, 1 run stopped, 3 internal error, 130 interrupted).
-    Warnings raised during the command are shown only with ``debug``."""
+    ``args.cfg``: the command's ``--config``, loaded (and checked) before ``run`` imports its
+    engine. Warnings raised during the command are shown only with ``debug``."""
     def fail(kind, e, status):
         if debug:
             traceback.print_exc()
@@ -1078,6 +1132,9 @@ def run_command(run, args, debug: bool = False) -> int:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
+            # the configuration first: a bad file or key is reported before the command
+            # imports its engine (xarray, scipy, numba, pydrake: seconds)
+            args.cfg = load_config(args.config)
             status = run(args)
         except ConfigError as e:
             status = fail("error", e, 2)

@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.interpolate import CubicHermiteSpline
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.control_law import ControlLaw
@@ -35,6 +34,8 @@ UNITS = {"control_power": "W", "control_force_max": "N"}
 def control_states(t, t_log, x_log, xd_log, cols):
     """The actuator forces (N, (len(t), n)) at times ``t`` from the step log's columns
     ``cols`` (cubic Hermite; a log of one step holds its value)."""
+    from scipy.interpolate import CubicHermiteSpline
+
     if len(t_log) < 2:
         return np.broadcast_to(x_log[-1, cols], (len(t), len(cols))).copy()
     return CubicHermiteSpline(t_log, x_log[:, cols], xd_log[:, cols])(t)
