@@ -1,17 +1,16 @@
-"""Command-line interface: ``maglev-drake <command> [options]``.
+"""maglev-drake: the EDS maglev vehicle over figure-eight ground coils, on Drake.
+
+Run ``maglev-drake COMMAND --help`` for a command's options. Every command takes ``--config
+FILE`` (a TOML file layered over the reference vehicle: give only the keys you change) and
+``--debug``; every input is checked before any work. Progress goes to stderr, results to
+stdout (``--json``: one JSON object).
 
 Exit status: 0 success; 1 a run stopped early (vehicle out of range, touchdown, solver
 failure), its data kept; 2 bad input: one line naming the option or key, its value and what
 is allowed (also for inputs whose estimated memory or time is over the limit); 3 an internal
-error (a bug: one line, ``--debug`` shows the traceback). Every command checks all its inputs
-and output paths before any work.
+error (a bug: one line, --debug shows the traceback).
 
-A new command inherits this: register it in :data:`COMMANDS` (it gets ``--config`` and
-``--debug``, and runs inside :func:`run_command`); check its options with the shared validators
-of :mod:`maglev_drake.inputs` (``check_speed``, ``check_mmf``, ``check_z0``, ``check_duration``,
-``check_out_file``, ``check_out_dir``, ``check_budget``) before any work, raise ``ConfigError``
-for bad input and ``RunStopped`` for a run that stopped early with its data kept, and print
-JSON with ``to_json``.
+Documentation: docs/ (``make docs``), the user guide's page of each command.
 """
 
 from __future__ import annotations
@@ -28,6 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
+from maglev_drake import __version__
 from maglev_drake.config import ConfigError, check_damping, load_config
 from maglev_drake.inputs import (RunStopped, check_duration, check_lateral_offsets, check_mmf,
                                  check_out_dir, check_out_file, check_speed, to_json)
@@ -242,7 +242,7 @@ def _simulate(args) -> int:
     z0_mm = _run_start(cfg, args, m)
     lateral0 = check_lateral0(cfg, m.force, m.dof, args.y0_mm, args.roll0_mrad, args.yaw0_mrad)
     res = run_vehicle(m, args.mmf, z0_mm, args.duration,
-                      RunOptions(progress=not args.json, lateral0=lateral0))
+                      RunOptions(progress=True, lateral0=lateral0))   # stderr
     if args.out:
         save_run(res, args.out)
     summary = run_summary(res, _modal_hz(cfg, args) if args.model != "coupled" else None)
@@ -253,40 +253,63 @@ def _simulate(args) -> int:
     if args.json:
         print(to_json(summary))
     else:
-        print(f"{args.model} model, v = {args.v} m/s, MMF = {args.mmf} kAt, z(0) = {z0_mm} mm:"
-              f" {res.status} ({res.wall_time:.2f} s wall)")
-        for k in ("z_mean", "z_amp", "pitch_mean", "pitch_amp"):
-            print(f"  {k:10s} {summary[k]:+.6f}" if summary.get(k) is not None else f"  {k:10s} none")
-        if "damper_power_peak_w" in summary:
-            print(f"  skyhook c = {args.damping:g} N s/m: damper power mean "
-                  f"{summary['damper_power_mean_w']:.1f} W, peak {summary['damper_power_peak_w']:.1f} W")
-        if "beat_hz" in summary:
-            print(f"  beat (z)   {summary['beat_hz']['z']:.3f} Hz; modal peaks of z'': " + ", ".join(
-                f"{p['freq_hz']:.3f} Hz" for p in summary["modal_peaks"]["z_ddot"]))
-        for loc, c in summary.get("comfort", {}).items():
-            if isinstance(c, dict):
-                print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f}, ISO 2631-1 a_w "
-                      f"{c['iso_aw_mps2']:.3f} m/s^2 ({c['iso_rating']})")
-        if "lateral" in summary:
-            lat = summary["lateral"]
-            print(f"  lateral: |y| <= {lat['y_max_mm']:.4g} mm, |roll| <= "
-                  f"{lat['roll_max_mrad']:.4g} mrad, |yaw| <= {lat['yaw_max_mrad']:.4g} mrad; "
-                  "guide-wheel load peaks (N): "
-                  + (", ".join(f"{w:.4g}" for w in lat["wheel_load_peak_n"]) or "no wheels"))
-        if summary.get("wheels"):
-            w = summary["wheels"]
-            print(f"  wheels     {w['touchdowns']} touchdowns, {w['time_on_wheels_s']:.3f} s on "
-                  f"the wheels, peak load {w['peak_wheel_force_n'] / 1e3:.1f} kN")
-        for key in ("liftoff", "landing"):
-            if summary.get(key):
-                print(f"  {key:10s} t = {summary[key]['t_s']:.3f} s at "
-                      f"{summary[key]['v_mps']:.2f} m/s")
-        if args.out:
-            print(f"  wrote {args.out}")
+        _print_run(args, res, summary, z0_mm)
     if res.status != "ok":
         raise RunStopped(f"{res.status}: {res.message}" + (f" (data up to then in {args.out})"
                                                           if args.out else ""))
     return 0
+
+
+# The text summary of a run: (JSON key, label, scale to the unit shown, unit)
+RUN_METRICS = (("z_mean", "z mean", 1e3, "mm"), ("z_amp", "z amp", 1e3, "mm"),
+               ("pitch_mean", "pitch mean", 1e3, "mrad"), ("pitch_amp", "pitch amp", 1e3, "mrad"))
+
+
+def _print_run(args, res, summary, z0_mm) -> None:
+    """The text summary of a simulate run: every number with its unit; a beat or modal peaks
+    the record cannot resolve as a warning line."""
+    start = "at rest on the wheels" if z0_mm is None else f"z(0) = {z0_mm:g} mm (down)"
+    drive = f"profile {args.profile}" if args.profile else f"v = {args.v:g} m/s"
+    print(f"{args.model} model, {drive}, MMF = {args.mmf:g} kAt, {start}: {res.status} "
+          f"({res.wall_time:.2f} s wall)")
+    for key, label, scale, unit in RUN_METRICS:
+        val = summary.get(key)
+        print(f"  {label:11s} " + ("none" if val is None else f"{val * scale:+.4f} {unit}"))
+    if "damper_power_peak_w" in summary:
+        print(f"  skyhook c = {args.damping:g} N s/m: damper power mean "
+              f"{summary['damper_power_mean_w']:.1f} W, peak {summary['damper_power_peak_w']:.1f} W")
+    if "beat_hz" in summary:
+        _print_beat(summary)
+    for loc, c in summary.get("comfort", {}).items():
+        if isinstance(c, dict):
+            print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f} (1), ISO 2631-1 a_w "
+                  f"{c['iso_aw_mps2']:.3f} m/s^2 ({c['iso_rating']})")
+    if "lateral" in summary:
+        lat = summary["lateral"]
+        print(f"  lateral: |y| <= {lat['y_max_mm']:.4g} mm, |roll| <= "
+              f"{lat['roll_max_mrad']:.4g} mrad, |yaw| <= {lat['yaw_max_mrad']:.4g} mrad; "
+              "guide-wheel load peaks: "
+              + (", ".join(f"{w:.4g} N" for w in lat["wheel_load_peak_n"]) or "no wheels"))
+    if summary.get("wheels"):
+        w = summary["wheels"]
+        print(f"  wheels      {w['touchdowns']} touchdowns, {w['time_on_wheels_s']:.3f} s on "
+              f"the wheels, peak load {w['peak_wheel_force_n'] / 1e3:.1f} kN")
+    for key in ("liftoff", "landing"):
+        if summary.get(key):
+            print(f"  {key:11s} t = {summary[key]['t_s']:.3f} s at {summary[key]['v_mps']:.2f} m/s")
+    if args.out:
+        print(f"  wrote {args.out}")
+
+
+def _print_beat(summary) -> None:
+    """The beat of z and the modal peaks of z'' (Hz), or why the record cannot resolve them."""
+    beat, why = summary["beat_hz"]["z"], summary.get("beat_reason", {}).get("z")
+    peaks = ", ".join(f"{p['freq_hz']:.3f} Hz" for p in summary["modal_peaks"]["z_ddot"])
+    print("  beat (z)    " + ("none" if beat is None else f"{beat:.3f} Hz")
+          + f"; modal peaks of z'': {peaks or 'none'}")
+    for text in (why, summary.get("modal_peaks_reason")):
+        if text:
+            print(f"  warning: {text}")
 
 
 def _unused(cfg, args) -> None:
@@ -440,7 +463,8 @@ def _run_case_args(p, model: str, profile_note: str):
     p.add_argument("--duration", type=float, default=None, help="simulated time, s (default 10)")
     p.add_argument("--profile", default=None, metavar="T:V,...",
                    help="coupled model: prescribed speed, piecewise linear (s:m/s), e.g. "
-                        "0:0,6:14,14:14,20:0" + profile_note)
+                        "0:0,6:14,14:14,20:0; past the last point the speed holds its last "
+                        "value" + profile_note)
 
 
 def _simulate_args(p):
@@ -862,7 +886,7 @@ def _design(args) -> int:
     out = check_out_dir("--out", args.out)
     out.mkdir(parents=True, exist_ok=True)
     ds, summ = de.design_map(cfg, axes, speeds, mmf, con, out, workers, args.scheduler,
-                             progress=not args.json)
+                             progress=True)
     from maglev_drake.output.report_design import write_map
 
     if _emit(write_map(ds, summ, out), summ, args.json):
@@ -928,7 +952,7 @@ def _design_optimize(cfg, args, speeds, mmf, con, workers, settings) -> int:
     out = check_out_dir("--out", args.out)
     out.mkdir(parents=True, exist_ok=True)
     res = op.optimize(cfg, bounds, speeds, mmf, con, settings, out, workers, args.scheduler,
-                      progress=not args.json)
+                      progress=True)
     if _emit(op.write_design(cfg, res, out), res, args.json):
         return 0
     b = res["best"]
@@ -1014,6 +1038,11 @@ def _bifurcation_args(p):
     p.add_argument("--json", action="store_true", help="print the per-speed entries as JSON")
 
 
+# A new command: register it here (it gets --config and --debug and runs inside run_command);
+# check its options with the validators of maglev_drake.inputs (check_speed, check_mmf,
+# check_z0, check_duration, check_out_file, check_out_dir, check_budget) before any work; raise
+# ConfigError for bad input and RunStopped for a run that stopped early with its data kept;
+# print JSON with to_json and progress on stderr.
 COMMANDS = {
     "check": (_check, _check_args,
               "validate a configuration and estimate its cost, computing nothing"),
@@ -1047,6 +1076,7 @@ class _Parser(argparse.ArgumentParser):
 def build_parser() -> argparse.ArgumentParser:
     ap = _Parser(prog="maglev-drake", description=__doc__,
                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = ap.add_subparsers(dest="command", required=True)
     for name, (_, add_args, help_) in COMMANDS.items():
         p = sub.add_parser(name, help=help_, description=help_)

@@ -49,6 +49,7 @@ world axes and converted to the paper's (z down, pitch nose up) by :mod:`maglev_
 
 from __future__ import annotations
 
+import sys
 import time as _time
 from dataclasses import dataclass, field
 
@@ -72,6 +73,9 @@ PARAMETERS = {"force": "model", "dof": "dof", "drive": "profile", "quench": "que
 # Records shorter than this get the sweep metrics only, no spectral summary (the beat analysis
 # trims 1 s at each end and needs several beat periods).
 MIN_SPECTRAL_S = 4.0
+# The progress bar of simulated time on stderr (shown after 2 s of wall time)
+PROGRESS_FORMAT = ("{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated "
+                   "[{elapsed}<{remaining}]")
 # run_summary also gives z_amp over the first HALF_WINDOW_S of a record (the paper's 10 s / 2)
 HALF_WINDOW_S = 5.0
 
@@ -349,8 +353,8 @@ def _run(m, vehicle: VehicleModel, case: _Case, pidx, options: RunOptions) -> ru
     bar = None
     if options.progress:
         from tqdm.auto import tqdm
-        bar = tqdm(total=case.duration, unit="s",
-                   desc=f"{vehicle.force} v={v0:g} z0={case.z0_mm:g}mm")
+        bar = tqdm(total=case.duration, file=sys.stderr, delay=2.0, desc=f"{vehicle.force} "
+                   f"v={v0:g} m/s z0={case.z0_mm:g} mm", bar_format=PROGRESS_FORMAT)
     ran = run_loop.run(m, integrator, case.duration,
                        run_loop.start_at(m, dof, case.z0_mm, case.pitch0_mrad, v0),
                        run_loop.height_limit(m, cfg, dof, pidx, case.z_range), bar)

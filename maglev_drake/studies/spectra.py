@@ -34,6 +34,14 @@ frequency is the interpolated spectral peak of P (not zero crossings), after div
 exponential trend. The first and last ``trim_s`` = 1 s, where filter and Hilbert transform have
 edge transients, are discarded.
 
+Resolution (what a record cannot tell, reported as null with a reason, never as a number): two
+spectral lines closer than the Hann main lobe's half-width 2 / T merge into one peak, so the
+modal search keeps only the larger of two maxima closer than 2 / T (``resolution_hz``) and
+``modal_peaks_reason`` says when the given modes are closer than that. A beat needs two beat
+periods in the trimmed envelope, T_env min(f_beat, |f2 - f1|) >= 2 with f2 - f1 from the modes
+(:func:`beat_reason`); otherwise ``beat_hz`` is null and ``beat_reason`` says why and how long a
+run resolves it (a ~0.33 Hz beat: 8 s; a 4 s run's envelope peak is not the beat).
+
 Envelope rate: if both modes decay like exp(sigma t), P(t) = exp(2 sigma t) Q(t) with Q periodic
 in the beat period T, so the energy over one beat period E(t) = int_t^{t+T} P obeys
 ln E(t + T) - ln E(t) = 2 sigma T exactly, whatever the amplitude ratio. sigma (1/s) is the
@@ -69,6 +77,7 @@ _BEAT_BAND = (1.0, 5.0)
 _N_HARMONICS = 3
 _HALF_WIDTH_HZ = 0.5
 _TINY = 1e-300
+_TRIM_S = 1.0
 
 
 def summary_metrics(z, pitch):
@@ -249,9 +258,67 @@ def find_peaks_spectrum(freq, amp, n=5, fmin=0.0, fmax=np.inf, min_separation_hz
     return [{"freq_hz": f, "amp": a} for f, a in peaks]
 
 
-def _modal(freq, amp, band):
-    peaks = find_peaks_spectrum(freq, amp, n=2, fmin=band[0], fmax=band[1])
+def _modal(freq, amp, band, resolution_hz=0.0):
+    peaks = find_peaks_spectrum(freq, amp, n=2, fmin=band[0], fmax=band[1],
+                                min_separation_hz=resolution_hz)
     return sorted(peaks, key=lambda p: p["freq_hz"])
+
+
+def resolution(duration_s):
+    """Frequency resolution of a Hann-windowed record of ``duration_s`` seconds, Hz.
+
+    Two lines closer than the Hann main lobe's half-width 2 / T merge into one peak (zero
+    padding interpolates, it does not resolve), so this is the closest pair the modal search
+    reports as two peaks.
+
+    Examples
+    --------
+    >>> resolution(10.0)
+    0.2
+    """
+    return 2.0 / float(duration_s)
+
+
+def beat_reason(f_beat, envelope_s, modal_hz=()):
+    """Why a measured beat cannot be trusted, or None when the record resolves it.
+
+    The beat is |f2 - f1| of the two modes in the beat band. Its envelope must hold at least two
+    beat periods: T_env min(f_beat, |f2 - f1|) >= 2, the modes' difference taken from
+    ``modal_hz`` when it has two frequencies in the beat band (a short record's envelope peak can
+    sit anywhere above 1.5 / T_env: a 4 s run at 14 m/s shows 1.6 Hz for a 0.33 Hz beat).
+
+    Parameters
+    ----------
+    f_beat : float
+        Envelope-spectrum peak, Hz (NaN: none found).
+    envelope_s : float
+        Length of the trimmed envelope record, s.
+    modal_hz : sequence of float, optional
+        Modal frequencies, Hz (the model's or the record's peaks).
+
+    Returns
+    -------
+    str or None
+        One line naming the beat, the periods the record holds and the record length needed.
+
+    Examples
+    --------
+    >>> beat_reason(0.4, 8.0, [2.0, 2.4]) is None
+    True
+    >>> print(beat_reason(1.6, 2.0, [2.02, 2.35]))
+    the beat expected at 0.330 Hz (modes 2.020, 2.350 Hz) needs 2 periods in the envelope, the record's 2.00 s hold 0.66: run at least 8.1 s
+    """
+    lam = sorted(f for f in modal_hz if _BEAT_BAND[0] <= f <= _BEAT_BAND[1])
+    expected = min(np.diff(lam)) if len(lam) >= 2 else np.inf
+    if not np.isfinite(f_beat) and not np.isfinite(expected):
+        return "no beat: the envelope spectrum has no peak"
+    ref = min(f_beat, expected) if np.isfinite(f_beat) else expected
+    if envelope_s * ref >= 2.0:
+        return None
+    what = (f"the beat expected at {expected:.3f} Hz (modes {lam[0]:.3f}, {lam[-1]:.3f} Hz)"
+            if ref == expected else f"the beat at {ref:.3f} Hz")
+    return (f"{what} needs 2 periods in the envelope, the record's {envelope_s:.2f} s hold "
+            f"{envelope_s * ref:.2f}: run at least {2.0 / ref + 2 * _TRIM_S:.1f} s")
 
 
 def modal_peaks(signal, fs, band=_MODAL_BAND):
@@ -356,7 +423,7 @@ def _hilbert_transform(y):
     return scipy.fft.irfft(spec, n, axis=-1)
 
 
-def envelope_power(signal, fs, band=_BEAT_BAND, order=4, trim_s=1.0):
+def envelope_power(signal, fs, band=_BEAT_BAND, order=4, trim_s=_TRIM_S):
     """Squared Hilbert envelope of the band-passed signal, edges trimmed.
 
     Parameters
@@ -392,7 +459,7 @@ def envelope_power(signal, fs, band=_BEAT_BAND, order=4, trim_s=1.0):
     return np.arange(k, n - k) / fs, power[..., k : n - k]
 
 
-def beat_frequency(signal, fs, band=_BEAT_BAND, trim_s=1.0):
+def beat_frequency(signal, fs, band=_BEAT_BAND, trim_s=_TRIM_S):
     """Beat frequency: interpolated spectral peak of the squared envelope in the modal band.
 
     The envelope's exponential trend (rate from a first estimate, see
@@ -466,7 +533,7 @@ def _power_rates(power, fs, period_s):
     return out
 
 
-def envelope_decay_rate(signal, fs, band=_BEAT_BAND, period_s=None, trim_s=1.0):
+def envelope_decay_rate(signal, fs, band=_BEAT_BAND, period_s=None, trim_s=_TRIM_S):
     """Exponential growth/decay rate of the modal envelope, 1/s (negative = decaying).
 
     Parameters
@@ -494,6 +561,18 @@ def envelope_decay_rate(signal, fs, band=_BEAT_BAND, period_s=None, trim_s=1.0):
     return float(_power_rates(power[None], fs, period_s)[0])
 
 
+def _modes_reason(modal_hz, resolution_hz, record_s):
+    """Why the record's modal peaks cannot separate the given modes (None when they can)."""
+    lam = sorted(f for f in modal_hz if _MODAL_BAND[0] <= f <= _MODAL_BAND[1])
+    gaps = np.diff(lam)
+    if not gaps.size or gaps.min() >= resolution_hz:
+        return None
+    i = int(np.argmin(gaps))
+    return (f"the modes {lam[i]:.3f} and {lam[i + 1]:.3f} Hz are closer than the "
+            f"{record_s:g} s record's resolution {resolution_hz:.3f} Hz: its peaks merge them "
+            f"(run at least {2.0 / gaps[i]:.1f} s)")
+
+
 def sample_rate(ds):
     """Sample rate (Hz) of a run's uniform ``time`` coordinate."""
     t = np.asarray(ds["time"], dtype=float)
@@ -519,6 +598,28 @@ def run_summary(ds, modal_hz=None):
         The run's attributes, the four metrics of :func:`summary_metrics`, ``modal_peaks`` and
         ``harmonic_peaks`` of z_ddot and pitch_ddot, ``beat_hz`` and ``envelope_rate_per_s`` of z
         and pitch, and the means of drag and Joule power when present. Only plain Python types.
+        ``resolution_hz`` (2 / T), ``modal_peaks_reason`` and ``beat_reason`` (per signal): None,
+        or why the record cannot resolve the modes or the beat (the beat is then None; module
+        docstring, Resolution).
+
+    Examples
+    --------
+    Two modes at 2.0 and 2.4 Hz: a 10 s record resolves their 0.4 Hz beat, a 5 s one does not.
+
+    >>> import numpy as np, xarray as xr
+    >>> def run(T, fs=200.0):
+    ...     t = np.arange(0.0, T, 1 / fs)
+    ...     z = 0.04 + 1e-3 * (np.cos(4.0 * np.pi * t) + np.cos(4.8 * np.pi * t))
+    ...     sig = {k: ("time", z if k == "z" else 0.1 * z) for k in ("z", "pitch")}
+    ...     acc = {k + "_ddot": ("time", np.gradient(np.gradient(v[1], t), t))
+    ...            for k, v in sig.items()}
+    ...     return xr.Dataset({**sig, **acc}, coords={"time": t},
+    ...                       attrs={"v_mps": 14.0, "mmf_kat": 310.0, "pitch_m": 0.9})
+    >>> round(run_summary(run(10.0))["beat_hz"]["z"], 2)
+    0.4
+    >>> s = run_summary(run(5.0))
+    >>> s["beat_hz"]["z"] is None, s["beat_reason"]["z"][:12]
+    (True, 'the beat exp')
     """
     fs = sample_rate(ds)
     out = {k: ds.attrs[k] for k in ("model", "v_mps", "mmf_kat", "pitch_m") if k in ds.attrs}
@@ -531,18 +632,24 @@ def run_summary(ds, modal_hz=None):
     acc = ("z_ddot", "pitch_ddot")
     freq, amp = amplitude_spectrum(np.stack([ds[k].values for k in acc]), fs,
                                    band=(_MODAL_BAND[0], max(_MODAL_BAND[1], top)))
-    modal = {k: _modal(freq, a, _MODAL_BAND) for k, a in zip(acc, amp)}
+    record_s = (ds["time"].size - 1) / fs
+    out["resolution_hz"] = resolution(record_s)
+    modal = {k: _modal(freq, a, _MODAL_BAND, out["resolution_hz"]) for k, a in zip(acc, amp)}
     if modal_hz is None:
         modal_hz = [p["freq_hz"] for p in modal["z_ddot"]]
     out["modal_hz_used"] = [float(f) for f in modal_hz]
     out["modal_peaks"] = modal
+    out["modal_peaks_reason"] = _modes_reason(out["modal_hz_used"], out["resolution_hz"],
+                                              record_s)
     windows = _harmonic_windows(out["v_mps"], out["pitch_m"], _N_HARMONICS, _HALF_WIDTH_HZ,
                                 modal_hz)
     out["harmonic_peaks"] = {k: _harmonic_lines(freq, a, windows) for k, a in zip(acc, amp)}
     t, power = envelope_power(np.stack([ds["z"].values, ds["pitch"].values]), fs)
     f_beat = _beats(t, power, fs, _BEAT_BAND)
     rates = _power_rates(power, fs, _beat_periods(t, f_beat))
-    out["beat_hz"] = {"z": float(f_beat[0]), "pitch": float(f_beat[1])}
+    why = [beat_reason(f, t[-1] - t[0], out["modal_hz_used"]) for f in f_beat]
+    out["beat_hz"] = {k: None if w else float(f) for k, f, w in zip(("z", "pitch"), f_beat, why)}
+    out["beat_reason"] = dict(zip(("z", "pitch"), why))
     out["envelope_rate_per_s"] = {"z": float(rates[0]), "pitch": float(rates[1])}
     for k, unit in (("drag", "n"), ("joule_power", "w")):
         if k in ds:
