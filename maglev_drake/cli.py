@@ -274,7 +274,8 @@ def _print_run(args, res, summary, z0_mm) -> None:
           f"({res.wall_time:.2f} s wall)")
     for key, label, scale, unit in RUN_METRICS:
         val = summary.get(key)
-        print(f"  {label:11s} " + ("none" if val is None else f"{val * scale:+.4f} {unit}"))
+        sign = "+" if key.endswith("mean") else ""
+        print(f"  {label:11s} " + ("none" if val is None else f"{val * scale:{sign}.4f} {unit}"))
     if "damper_power_peak_w" in summary:
         print(f"  skyhook c = {args.damping:g} N s/m: damper power mean "
               f"{summary['damper_power_mean_w']:.1f} W, peak {summary['damper_power_peak_w']:.1f} W")
@@ -282,7 +283,7 @@ def _print_run(args, res, summary, z0_mm) -> None:
         _print_beat(summary)
     for loc, c in summary.get("comfort", {}).items():
         if isinstance(c, dict):
-            print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f} (1), ISO 2631-1 a_w "
+            print(f"  comfort {loc:6s} Sperling Wz {c['sperling_wz']:.2f}, ISO 2631-1 a_w "
                   f"{c['iso_aw_mps2']:.3f} m/s^2 ({c['iso_rating']})")
     if "lateral" in summary:
         lat = summary["lateral"]

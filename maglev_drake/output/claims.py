@@ -106,9 +106,11 @@ def beat_claims(beat: dict, fm) -> list[dict]:
                       "present", f"{len(found)} of {len(side)} found within 0.1 Hz",
                       len(side) > 0 and len(found) >= len(side) // 2))
     beat_hz = t["beat_hz"]["z"]
+    shown = (f"{beat_hz:.3f} Hz" if beat_hz is not None
+             else f"not resolved ({t['beat_reason']['z']})")
     out.append(claim("§5.1, Figs. 9-10", "beat in z(t): envelope frequency = f2 - f1",
-                      "≈ 0.4 Hz", f"{beat_hz:.3f} Hz (f2 - f1 = {fm[1] - fm[0]:.3f} Hz)",
-                      abs(beat_hz - (fm[1] - fm[0])) <= 0.05))
+                      "≈ 0.4 Hz", f"{shown} (f2 - f1 = {fm[1] - fm[0]:.3f} Hz)",
+                      beat_hz is not None and abs(beat_hz - (fm[1] - fm[0])) <= 0.05))
     return out
 
 

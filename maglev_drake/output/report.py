@@ -121,7 +121,7 @@ def write_report(res: dict, claims: list[dict], path: Path) -> None:
             try:
                 for k in keys:
                     d = d[k]
-                return fmt.format(d)
+                return "not resolved" if d is None else fmt.format(d)
             except (KeyError, TypeError, IndexError):
                 return "n/a"
 
