@@ -307,7 +307,11 @@ def test_run_summary_equals_the_full_fft_reference_on_real_runs(real_runs, model
         assert_allclose(got, _ref_harmonics(ds[k].values, fs, v, p, lam), rtol=1e-9)
     for k in ("z", "pitch"):
         f, rate = _ref_beat_rate(ds[k].values, fs)
-        assert_allclose(s["beat_hz"][k], f, rtol=1e-9)
+        if s["beat_reason"][k]:   # the coupled run's 0.236 Hz beat: 1.9 periods in 8 s
+            lam = np.diff(sorted(s["modal_hz_used"])).min()
+            assert s["beat_hz"][k] is None and (float(ds.time[-1]) - 2.0) * min(f, lam) < 2
+        else:
+            assert_allclose(s["beat_hz"][k], f, rtol=1e-9)
         assert_allclose(s["envelope_rate_per_s"][k], rate, rtol=1e-9, atol=1e-12)
     got = comfort.comfort_indices(ds.z_ddot.values, ds.pitch_ddot.values, fs, ds.attrs["scm_x_m"])
     acc = comfort.body_accelerations(ds.z_ddot.values, ds.pitch_ddot.values, ds.attrs["scm_x_m"])

@@ -1,4 +1,14 @@
-"""Diagram builders: each wires a force system to the car body of :mod:`maglev_drake.dynamics.vehicle`."""
+"""Diagram builders: each wires a force system to the car body of :mod:`maglev_drake.dynamics.vehicle`.
+
+Examples
+--------
+The coupled model's diagram (coil currents as state) at 14 m/s, 310 kAt, and its outputs:
+
+>>> from maglev_drake.config import load_config
+>>> diagram, h = build_coupled_diagram(load_config(), 14.0, 310.0)
+>>> [diagram.get_output_port(i).get_name() for i in range(3)]
+['vehicle_state', 'scm_forces', 'drag']
+"""
 
 from __future__ import annotations
 
@@ -66,7 +76,31 @@ class MeanForceHandles:
 
 
 def build_mean_force_diagram(cfg: Config, curves: MeanForceCurves, dof: int = 3):
-    """Car body + :class:`MeanForceSystem` springs; return ``(diagram, MeanForceHandles)``."""
+    """Car body + :class:`MeanForceSystem` springs (the paper's quasi-static model).
+
+    Parameters
+    ----------
+    cfg : Config
+    curves : MeanForceCurves
+        Mean force per SCM against height
+        (:func:`maglev_drake.dynamics.mean_levitation.curves_for`).
+    dof : {3, 6}, optional
+
+    Returns
+    -------
+    diagram : pydrake.systems.framework.Diagram
+        Exports ``vehicle_state`` and ``scm_forces``.
+    handles : MeanForceHandles
+
+    Examples
+    --------
+    >>> from maglev_drake.config import load_config
+    >>> from maglev_drake.dynamics.mean_levitation import curves_for
+    >>> cfg = load_config()
+    >>> diagram, h = build_mean_force_diagram(cfg, curves_for(cfg, 14.0, 310.0))
+    >>> [diagram.get_output_port(i).get_name() for i in range(diagram.num_output_ports())]
+    ['vehicle_state', 'scm_forces']
+    """
     # imported here: defining its AutoDiff template walks the import stack (~1 s from deep)
     from maglev_drake.dynamics.systems.mean_force_system import MeanForceSystem
 
@@ -91,6 +125,29 @@ def build_table_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, tab
                         coil_offsets=None, lateral=None):
     """Car body + :class:`TableForceSystem` (paper §4 (1)); return ``(diagram, TableHandles)``.
 
+    Parameters
+    ----------
+    cfg : Config
+    v, mmf_kat, dof : float, float, {3, 6}
+        The tables' speed (m/s) and MMF (kAt); the body's degrees of freedom.
+    tables, coil_offsets, lateral : optional
+        Below.
+
+    Returns
+    -------
+    diagram : pydrake.systems.framework.Diagram
+        No input ports; exports ``vehicle_state``, ``scm_forces``, ``range_margin``.
+    handles : TableHandles
+
+    Examples
+    --------
+    >>> from maglev_drake.config import load_config
+    >>> diagram, h = build_table_diagram(load_config(), 14.0, 310.0)
+    >>> diagram.num_input_ports(), h.dof
+    (0, 3)
+
+    Notes
+    -----
     ``tables`` (an xarray Dataset like :func:`maglev_drake.em.force_tables.table_for`'s, with
     ``fz`` on dims scm, z, x and attribute ``pitch``) replaces the tables of ``cfg`` at (v, MMF).
     ``coil_offsets`` (one per coil of the coupled model's line, m, paper z down) shift each
@@ -159,11 +216,12 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
                           n_coils=None, wheels: bool | str = True, profile=None,
                           duration=None, x_first=None):
     """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
-    return ``(diagram, CoupledHandles)``. Initialise a context with
+    return ``(diagram, CoupledHandles)`` (the module's Examples). Initialise a context with
     :meth:`CoupledHandles.initialize`.
 
     Parameters
     ----------
+    cfg, v, mmf_kat, dof : the vehicle, speed m/s (not with a ``profile``), MMF kAt, 3 or 6
     motional : None takes ``cfg.numerics.motional_emf``
     damping : > 0 adds a :class:`SkyhookDamperSystem` (c in N s/m per SCM position and side)
         whose generalized force is summed with the coils'; 0 builds the diagram without it

@@ -80,8 +80,31 @@ def coil_average(t, y, period: float):
 
 
 def window_amplitudes(t, y, window: float = WINDOW_S, end: float | None = None):
-    """(t_mid, half peak-to-peak) of ``y`` over consecutive ``window`` s windows ending at
-    ``end`` (default t[-1]), oldest first; windows with fewer than 3 samples are left out."""
+    """Half peak-to-peak amplitude of ``y`` over consecutive windows.
+
+    Parameters
+    ----------
+    t, y : array_like
+        Sample times (s) and signal.
+    window : float, optional
+        Window length, s.
+    end : float, optional
+        End of the last window (default t[-1]).
+
+    Returns
+    -------
+    t_mid, amp : ndarray
+        Window centres (s) and half peak-to-peak amplitudes, oldest first; windows with fewer
+        than 3 samples are left out.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> t = np.linspace(0.0, 4.0, 4001)
+    >>> mid, amp = window_amplitudes(t, 2.0 * np.sin(2 * np.pi * t), window=2.0)
+    >>> mid.tolist(), np.round(amp, 6).tolist()
+    ([1.0, 3.0], [2.0, 2.0])
+    """
     t, y = np.asarray(t, float), np.asarray(y, float)
     end = t[-1] if end is None else end
     n = int((end - t[0]) / window + 1e-9)

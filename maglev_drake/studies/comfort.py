@@ -143,7 +143,33 @@ def body_accelerations(z_ddot, pitch_ddot, scm_x) -> dict:
 
 
 def comfort_indices(z_ddot, pitch_ddot, fs, scm_x) -> dict:
-    """Wz and a_w (m/s^2) at the centre, front and rear; plain floats, JSON-ready."""
+    """Sperling's Wz and ISO 2631-1's a_w at the centre, front and rear of the body.
+
+    Parameters
+    ----------
+    z_ddot, pitch_ddot : array_like
+        Heave (m/s^2, paper z down) and pitch (rad/s^2) accelerations, uniformly sampled.
+    fs : float
+        Sample rate, Hz.
+    scm_x : sequence of float
+        SCM abscissas, m: the front and rear points are the outermost.
+
+    Returns
+    -------
+    dict
+        Per location ``{"sperling_wz", "iso_aw_mps2" (m/s^2), "iso_rating"}`` and ``x_front_m``,
+        ``x_rear_m``; plain floats, JSON-ready.
+
+    Examples
+    --------
+    A 1 m/s^2 r.m.s. vertical sine at 6 Hz (inside Wk's flat 4-8 Hz band, gain ~1):
+
+    >>> import numpy as np
+    >>> t = np.arange(0, 20, 1 / 500)
+    >>> c = comfort_indices(np.sqrt(2) * np.sin(2 * np.pi * 6 * t), 0 * t, 500.0, [1.5, -1.5])
+    >>> 0.9 < c["centre"]["iso_aw_mps2"] < 1.1, c["front"] == c["centre"]
+    (True, True)
+    """
     x_front, x_rear = max(scm_x), min(scm_x)
     zs, ps = _spectrum(np.stack([np.asarray(z_ddot, float), np.asarray(pitch_ddot, float)]))
     # a_X = z_ddot - X gamma_ddot (body_accelerations), line by line

@@ -214,8 +214,33 @@ def toml_text(ov: dict, comment: str = "") -> str:
 
 
 def parse_vary(text: str, option: str = "--vary", need_n: bool = True):
-    """``NAME=LO:HI:N`` (``N`` points including both ends; ``NAME=LO:HI`` when not
-    ``need_n``) -> (name, lo, hi, n or None)."""
+    """Parse one ``--vary`` axis.
+
+    Parameters
+    ----------
+    text : str
+        ``NAME=LO:HI:N`` (``N`` points including both ends; ``NAME=LO:HI`` when not
+        ``need_n``), NAME a design variable (module docstring).
+    option : str, optional
+        The option named in the error.
+    need_n : bool, optional
+        Whether N is required (a map) or optional (the optimiser's bounds).
+
+    Returns
+    -------
+    tuple
+        (name, lo, hi, n or None).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``option`` and the allowed range.
+
+    Examples
+    --------
+    >>> parse_vary("bogie_spacing=0.30:1.20:16")
+    ('bogie_spacing', 0.3, 1.2, 16)
+    """
     form = (f"must be NAME=LO:HI{':N' if need_n else '[:N]'} with NAME one of "
             f"{sorted(VARIABLES)}, LO <= HI inside the variable's range"
             + (", N >= 1 points" if need_n else ""))

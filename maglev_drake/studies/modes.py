@@ -200,8 +200,31 @@ def linearize_modes(cfg: Config, curves: MeanForceCurves, dof: int = 3) -> ModeT
     """Linearise the mean-force diagram at :func:`trim` and tabulate its modes.
 
     The diagram has no input ports (the plant's actuation and spatial-force inputs are optional
-    and stay unconnected) and its outputs are not needed: only A is used. For dof=6 pass the
-    curves of :func:`maglev_drake.studies.lateral_stability.two_wall_curves` to have the walls' lateral force.
+    and stay unconnected) and its outputs are not needed: only A is used.
+
+    Parameters
+    ----------
+    cfg : Config
+    curves : MeanForceCurves
+        The mean force per SCM against height
+        (:func:`maglev_drake.dynamics.mean_levitation.curves_for`); for dof=6 those of
+        :func:`maglev_drake.studies.lateral_stability.two_wall_curves` (the walls' lateral force).
+    dof : {3, 6}, optional
+
+    Returns
+    -------
+    ModeTable
+        The trim and ``modes`` (``freq_hz``, ``damping_ratio``, shapes), by frequency.
+
+    Examples
+    --------
+    The paper's quasi-static modes at 14 m/s, 310 kAt (the paper: about 2 and 2.4 Hz):
+
+    >>> from maglev_drake.config import load_config
+    >>> from maglev_drake.dynamics.mean_levitation import curves_for
+    >>> cfg = load_config()
+    >>> [round(m.freq_hz, 2) for m in linearize_modes(cfg, curves_for(cfg, 14.0, 310.0)).modes]
+    [2.02, 2.35]
     """
     z_eq, pitch_eq = trim(cfg, curves, dof)
     lam, vec, nq = _linearized(cfg, curves, dof, z_eq, pitch_eq)

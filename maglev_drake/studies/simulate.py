@@ -220,45 +220,46 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     ----------
     cfg : Config
     model : {"table", "mean", "coupled"}
-    v : float
-        Speed, m/s (with a ``profile``: not used, the run starts at the profile's v(0)).
-    mmf_kat : float
-        SCM magnetomotive force, kA-turns.
+    v, mmf_kat : float
+        Speed, m/s (a ``profile`` run starts at its v(0)); SCM magnetomotive force, kA-turns.
     z0_mm : float or None
         Initial body height (paper z, down), mm; None (a profile run only): at rest on the
         wheels (:func:`maglev_drake.dynamics.landing_wheels.rest_pose`, its pitch too).
-    duration : float, optional
-        Simulated time, s (default ``cfg.numerics.duration``).
-    dof : 3 or 6
-    accuracy : float, optional
-        Drake integrator accuracy (default: the model's measured entry in :data:`INTEGRATOR`).
+    duration, dof, accuracy : optional
+        Simulated time, s (``cfg.numerics.duration``); 3 or 6; Drake integrator accuracy
+        (default: the model's measured entry in :data:`INTEGRATOR`).
     progress : bool
-        A tqdm bar of simulated time.
+        A tqdm bar of simulated time on stderr.
     tables : xarray.Dataset, optional
         Force tables replacing ``table_for(cfg, v, mmf_kat)`` (table and mean models).
     pitch0_mrad : float
         Initial pitch, mrad (nose up); the paper's runs start at 0.
-    quench : maglev_drake.studies.scenarios.Quench, optional
-        SCM quench (coupled model only).
-    coil_offsets : array (n_coils,), optional
-        Vertical ground-coil offsets, m, paper z down (coupled model; the table model by the
-        approximation of :mod:`maglev_drake.studies.scenarios`).
+    quench, coil_offsets : optional
+        SCM quench (:class:`maglev_drake.studies.scenarios.Quench`, coupled); vertical
+        ground-coil offsets (n_coils,), m, paper z down (:mod:`maglev_drake.studies.scenarios`).
     damping : float
-        Skyhook damping c (N s/m per SCM position and side) added to the coupled model
-        (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
+        Skyhook c (N s/m per SCM position and side), coupled model; the record then has
         ``damper_power`` (W, absorbed). 0: none.
     profile : maglev_drake.speed_profile.SpeedProfile, optional
-        Prescribed speed v(t) (coupled model, dof=3 only; :mod:`maglev_drake.studies.whole_run`).
-    lateral0 : (y0 m, roll0 rad, yaw0 rad)
-        Initial lateral offsets (coupled, dof=6: both walls; the record adds y, roll, yaw).
-    lateral_offsets : array (2, n_coils), optional
-        Lateral ground-coil offsets towards the SCMs (m), left and right wall (coupled, dof=6).
+        Prescribed speed v(t), coupled, dof=3 (:mod:`maglev_drake.studies.whole_run`).
+    lateral0, lateral_offsets : optional
+        Coupled, dof=6: initial (y0 m, roll0 rad, yaw0 rad); lateral coil offsets (2, n_coils)
+        towards the SCMs, m, left and right wall.
     engine : {"drake", "compiled"}
         ``compiled``: the same equations and steps on a moving coil window (engine_run).
 
     Returns
     -------
     SimResult
+        ``status``, ``message``, ``dataset`` (the xarray record, paper z down, SI units),
+        ``wall_time`` (s), integrator ``stats``.
+
+    Examples
+    --------
+    >>> from maglev_drake.config import load_config
+    >>> run = simulate(load_config(), "table", v=14.0, mmf_kat=310.0, z0_mm=40.0, duration=0.5)
+    >>> run.status, run.dataset.time.size, 0.030 < float(run.dataset.z.mean()) < 0.045
+    ('ok', 1001, True)
     """
     vehicle = describe(cfg, model, dof, v=v, profile=profile, quench=quench,
                        offsets=coil_offsets, lateral_offsets=lateral_offsets,

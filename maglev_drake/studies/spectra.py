@@ -573,6 +573,29 @@ def _modes_reason(modal_hz, resolution_hz, record_s):
             f"(run at least {2.0 / gaps[i]:.1f} s)")
 
 
+def _modal_summary(freq, amps, modal_hz, record_s):
+    """``resolution_hz``, ``modal_peaks`` (maxima closer than it merged), ``modal_hz_used``
+    (``modal_hz``, or the peaks of z_ddot) and ``modal_peaks_reason``."""
+    res = resolution(record_s)
+    modal = {k: _modal(freq, a, _MODAL_BAND, res) for k, a in amps.items()}
+    used = [float(f) for f in (modal_hz if modal_hz is not None
+                               else [p["freq_hz"] for p in modal["z_ddot"]])]
+    return {"resolution_hz": res, "modal_hz_used": used, "modal_peaks": modal,
+            "modal_peaks_reason": _modes_reason(used, res, record_s)}
+
+
+def _beat_summary(ds, fs, modal_hz):
+    """``beat_hz`` (None where :func:`beat_reason` gives one), ``beat_reason`` and
+    ``envelope_rate_per_s`` of z and pitch."""
+    t, power = envelope_power(np.stack([ds["z"].values, ds["pitch"].values]), fs)
+    f_beat = _beats(t, power, fs, _BEAT_BAND)
+    rates = _power_rates(power, fs, _beat_periods(t, f_beat))
+    why = [beat_reason(f, t[-1] - t[0], modal_hz) for f in f_beat]
+    return {"beat_hz": {k: None if w else float(f) for k, f, w in zip(("z", "pitch"), f_beat, why)},
+            "beat_reason": dict(zip(("z", "pitch"), why)),
+            "envelope_rate_per_s": {"z": float(rates[0]), "pitch": float(rates[1])}}
+
+
 def sample_rate(ds):
     """Sample rate (Hz) of a run's uniform ``time`` coordinate."""
     t = np.asarray(ds["time"], dtype=float)
@@ -596,30 +619,24 @@ def run_summary(ds, modal_hz=None):
     -------
     dict
         The run's attributes, the four metrics of :func:`summary_metrics`, ``modal_peaks`` and
-        ``harmonic_peaks`` of z_ddot and pitch_ddot, ``beat_hz`` and ``envelope_rate_per_s`` of z
-        and pitch, and the means of drag and Joule power when present. Only plain Python types.
-        ``resolution_hz`` (2 / T), ``modal_peaks_reason`` and ``beat_reason`` (per signal): None,
-        or why the record cannot resolve the modes or the beat (the beat is then None; module
-        docstring, Resolution).
+        ``harmonic_peaks`` of z_ddot and pitch_ddot, ``beat_hz``, ``beat_reason`` and
+        ``envelope_rate_per_s`` of z and pitch, ``resolution_hz``, ``modal_peaks_reason`` (None
+        or why the record cannot resolve them: module docstring, Resolution), the means of drag
+        and Joule power when present. Only plain Python types.
 
     Examples
     --------
-    Two modes at 2.0 and 2.4 Hz: a 10 s record resolves their 0.4 Hz beat, a 5 s one does not.
+    Modes at 2.0 and 2.4 Hz: a 10 s record resolves their 0.4 Hz beat, a 5 s one does not.
 
     >>> import numpy as np, xarray as xr
-    >>> def run(T, fs=200.0):
-    ...     t = np.arange(0.0, T, 1 / fs)
-    ...     z = 0.04 + 1e-3 * (np.cos(4.0 * np.pi * t) + np.cos(4.8 * np.pi * t))
-    ...     sig = {k: ("time", z if k == "z" else 0.1 * z) for k in ("z", "pitch")}
-    ...     acc = {k + "_ddot": ("time", np.gradient(np.gradient(v[1], t), t))
-    ...            for k, v in sig.items()}
-    ...     return xr.Dataset({**sig, **acc}, coords={"time": t},
+    >>> def run(T, t0=np.arange(0.0, 10.0, 1 / 200)):
+    ...     t = t0[t0 < T]; z = ("time", 1e-3 * (np.cos(4 * np.pi * t) + np.cos(4.8 * np.pi * t)))
+    ...     return xr.Dataset({"z": z, "pitch": z, "z_ddot": z, "pitch_ddot": z}, {"time": t},
     ...                       attrs={"v_mps": 14.0, "mmf_kat": 310.0, "pitch_m": 0.9})
     >>> round(run_summary(run(10.0))["beat_hz"]["z"], 2)
     0.4
-    >>> s = run_summary(run(5.0))
-    >>> s["beat_hz"]["z"] is None, s["beat_reason"]["z"][:12]
-    (True, 'the beat exp')
+    >>> run_summary(run(5.0))["beat_hz"]["z"] is None
+    True
     """
     fs = sample_rate(ds)
     out = {k: ds.attrs[k] for k in ("model", "v_mps", "mmf_kat", "pitch_m") if k in ds.attrs}
@@ -632,25 +649,11 @@ def run_summary(ds, modal_hz=None):
     acc = ("z_ddot", "pitch_ddot")
     freq, amp = amplitude_spectrum(np.stack([ds[k].values for k in acc]), fs,
                                    band=(_MODAL_BAND[0], max(_MODAL_BAND[1], top)))
-    record_s = (ds["time"].size - 1) / fs
-    out["resolution_hz"] = resolution(record_s)
-    modal = {k: _modal(freq, a, _MODAL_BAND, out["resolution_hz"]) for k, a in zip(acc, amp)}
-    if modal_hz is None:
-        modal_hz = [p["freq_hz"] for p in modal["z_ddot"]]
-    out["modal_hz_used"] = [float(f) for f in modal_hz]
-    out["modal_peaks"] = modal
-    out["modal_peaks_reason"] = _modes_reason(out["modal_hz_used"], out["resolution_hz"],
-                                              record_s)
+    out.update(_modal_summary(freq, dict(zip(acc, amp)), modal_hz, (ds["time"].size - 1) / fs))
     windows = _harmonic_windows(out["v_mps"], out["pitch_m"], _N_HARMONICS, _HALF_WIDTH_HZ,
-                                modal_hz)
+                                out["modal_hz_used"])
     out["harmonic_peaks"] = {k: _harmonic_lines(freq, a, windows) for k, a in zip(acc, amp)}
-    t, power = envelope_power(np.stack([ds["z"].values, ds["pitch"].values]), fs)
-    f_beat = _beats(t, power, fs, _BEAT_BAND)
-    rates = _power_rates(power, fs, _beat_periods(t, f_beat))
-    why = [beat_reason(f, t[-1] - t[0], out["modal_hz_used"]) for f in f_beat]
-    out["beat_hz"] = {k: None if w else float(f) for k, f, w in zip(("z", "pitch"), f_beat, why)}
-    out["beat_reason"] = dict(zip(("z", "pitch"), why))
-    out["envelope_rate_per_s"] = {"z": float(rates[0]), "pitch": float(rates[1])}
+    out.update(_beat_summary(ds, fs, out["modal_hz_used"]))
     for k, unit in (("drag", "n"), ("joule_power", "w")):
         if k in ds:
             out[f"{k}_mean_{unit}"] = float(ds[k].mean())

@@ -120,6 +120,28 @@ def _no_trim(reason: str) -> dict:
 def coupled_trim(cfg: Config, v: float, mmf_kat: float, guess=None) -> dict:
     """Static equilibrium of the coupled model (module docstring).
 
+    Parameters
+    ----------
+    cfg : Config
+    v, mmf_kat : float
+        The operating point: speed (m/s) and SCM MMF (kAt).
+    guess : dict, optional
+        A trim to start Newton from (see below).
+
+    Returns
+    -------
+    dict
+        Below.
+
+    Examples
+    --------
+    >>> from maglev_drake.config import load_config
+    >>> tr = coupled_trim(load_config(), 14.0, 310.0)
+    >>> tr["levitates"], round(tr["z_m"] * 1e3, 1), round(tr["pitch_rad"] * 1e3, 1)   # mm, mrad
+    (True, 38.1, -2.3)
+
+    Notes
+    -----
     Returns ``z_m``, ``pitch_rad``, ``z_scm_m`` (4 heights), ``levitates`` and, when it
     levitates, ``fz_n`` (trim force per SCM, one side), ``drag_n``, ``joule_w`` (both sides).
     ``levitates`` is False (numbers None, ``reason`` says why) when the level body's lift stays
@@ -440,11 +462,33 @@ def harmonic_modes(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
                    wake: bool = True, lag: bool = True, surge: bool = True) -> list[dict]:
     """Heave-pitch modes at the coupled trim from det(-Omega^2 M + K(Omega)) = 0.
 
-    Returns two dicts sorted by frequency: ``mode`` (1, 2), ``f_hz``, ``sigma_per_s`` (> 0
-    growing), ``zeta``, ``omega`` ([re, im] rad/s), ``shape`` ({"heave": [re, im], "pitch":
-    [re, im]}, m and rad), ``levitates``; all None when the magnets cannot carry the weight.
-    ``damping``: skyhook c (N s/m) at every SCM, both sides; ``wake``, ``lag``, ``surge``: the
-    variants of the module docstring.
+    Parameters
+    ----------
+    cfg : Config
+    v, mmf_kat : float
+        Speed (m/s) and SCM magnetomotive force (kA-turns) of the trim.
+    damping : float, optional
+        Skyhook c (N s/m) at every SCM, both sides.
+    wake, lag, surge : bool, optional
+        The variants of the module docstring (False: that effect left out).
+
+    Returns
+    -------
+    list of dict
+        Sorted by frequency: ``mode`` (1, 2), ``f_hz``, ``sigma_per_s`` (> 0 growing),
+        ``zeta``, ``omega`` ([re, im] rad/s), ``shape`` ({"heave": [re, im], "pitch": [re,
+        im]}, m and rad), ``levitates``; all None when the magnets cannot carry the weight.
+
+    Examples
+    --------
+    At 14 m/s, 310 kAt both modes grow; the ~530 N s/m skyhook of the report damps them:
+
+    >>> from maglev_drake.config import load_config
+    >>> cfg = load_config()
+    >>> [(m["mode"], round(m["f_hz"], 2), m["sigma_per_s"] > 0) for m in harmonic_modes(cfg, 14.0, 310.0)]
+    [(1, 2.02, True), (2, 2.29, True)]
+    >>> all(m["sigma_per_s"] < 0 for m in harmonic_modes(cfg, 14.0, 310.0, damping=600.0))
+    True
     """
     _check(cfg, v, mmf_kat, damping)
     return modes_at(cfg, coupled_trim(cfg, v, mmf_kat), damping, wake=wake, lag=lag,
@@ -540,11 +584,35 @@ def map_point(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, guess
 
 def stability_map(cfg: Config, speeds, mmfs, damping: float = 0.0, progress: bool = False,
                   h_freqs_hz=None, **variant) -> xr.Dataset:
-    """Modes over speeds x MMFs, re-trimmed at every point (xarray Dataset, dims mmf, v, mode).
+    """Modes over speeds x MMFs, re-trimmed at every point.
 
-    Points where the magnets cannot carry the weight keep NaN modes and ``levitates`` False.
-    ``h_freqs_hz``: also store one side's H_z and H_x at the trim for these real frequencies
-    (variables ``H_z_re``, ``H_z_im``, ``H_x_re``, ``H_x_im``, dims mmf, v, freq, l, k; N/m).
+    Parameters
+    ----------
+    cfg : Config
+    speeds, mmfs : sequence of float
+        Speeds (m/s) and MMFs (kAt) of the grid.
+    damping : float, optional
+        Skyhook c (N s/m) at every SCM.
+    progress : bool, optional
+        A tqdm bar of points on stderr.
+    h_freqs_hz : sequence of float, optional
+        Also store one side's H_z and H_x at the trim for these real frequencies (variables
+        ``H_z_re``, ``H_z_im``, ``H_x_re``, ``H_x_im``, dims mmf, v, freq, l, k; N/m).
+    **variant
+        ``wake``, ``lag``, ``surge`` of :func:`harmonic_modes`.
+
+    Returns
+    -------
+    xarray.Dataset
+        Dims mmf, v, mode: ``f_hz``, ``sigma_per_s``, ``zeta``, the trim; points where the
+        magnets cannot carry the weight keep NaN modes and ``levitates`` False.
+
+    Examples
+    --------
+    >>> from maglev_drake.config import load_config
+    >>> ds = stability_map(load_config(), [14.0], [310.0])
+    >>> ds.sigma_per_s.sizes["mode"], bool((ds.sigma_per_s > 0).all())   # both modes grow
+    (2, True)
     """
     from tqdm.auto import tqdm
 

@@ -105,7 +105,29 @@ class Case:
 
 
 def parse_range(text: str, option: str, lo: float, hi: float) -> np.ndarray:
-    """``"START:STOP:STEP"`` (STOP included) -> values; all must lie in ``(lo, hi)``."""
+    """The values of a ``START:STOP:STEP`` option (STOP included).
+
+    Parameters
+    ----------
+    text : str
+        ``"START:STOP:STEP"``.
+    option : str
+        The option named in the error.
+    lo, hi : float
+        Open bounds every value must lie in.
+
+    Returns
+    -------
+    ndarray
+        The values, rounded to 1e-9.
+
+    A bad text raises ConfigError naming ``option`` and the allowed form.
+
+    Examples
+    --------
+    >>> parse_range("30:34:2", "--z0-mm", 0.0, 100.0).tolist()
+    [30.0, 32.0, 34.0]
+    """
     form = f"must be START:STOP:STEP with {lo:g} < START <= STOP < {hi:g} and STEP > 0, " \
            "STOP - START a multiple of STEP"
     try:

@@ -87,7 +87,25 @@ UNITS = {"x": "m", "v": "m/s", "z_dot": "m/s", "pitch_dot": "rad/s", "wheel_forc
 
 
 def contact_intervals(t, wheel_force):
-    """[[t_start, t_end], ...] (s) of the samples with a wheel load (> 0)."""
+    """The intervals of the samples with a wheel load.
+
+    Parameters
+    ----------
+    t : array_like
+        Sample times, s.
+    wheel_force : array_like
+        Total wheel load per sample, N (> 0: in contact).
+
+    Returns
+    -------
+    list of [float, float]
+        ``[[t_start, t_end], ...]`` (s), first and last sample of each contact.
+
+    Examples
+    --------
+    >>> contact_intervals([0.0, 0.1, 0.2, 0.3, 0.4], [5.0, 0.0, 0.0, 2.0, 3.0])
+    [[0.0, 0.0], [0.3, 0.4]]
+    """
     on = np.asarray(wheel_force) > 0
     if not on.any():
         return []
