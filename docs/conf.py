@@ -1,8 +1,9 @@
 """Sphinx configuration of the maglev-drake documentation (built offline by ``make docs``).
 
-The Validation and Performance pages are generated at build time (``_scripts/``) into
-``_generated/``; the gallery (sphinx-gallery) runs every ``examples/plot_*.py``. Nothing is
-fetched from the network: no intersphinx, MathJax served from the build (sphinx-mathjax-offline).
+The Validation and Performance pages and the guide pages' figures are generated at build time
+(``_scripts/``) into ``_generated/``; the gallery (sphinx-gallery) runs every ``examples/plot_*.py``. Nothing is
+fetched from the network: no intersphinx (the build is offline and no inventory of numpy,
+scipy, xarray or pydrake ships with it), MathJax served from the build (sphinx-mathjax-offline).
 ``MAGLEV_DOCS_QUICK=1`` skips the computations (gallery not run, Validation page a stub), for a
 quick look at the pages: ``MAGLEV_DOCS_QUICK=1 .venv/bin/sphinx-build -b html docs /tmp/site``.
 """
@@ -90,8 +91,9 @@ html_theme_options = {
     "footer_end": [],
 }
 # pages without children: no empty navigation column, the equations and tables get the room
-html_sidebars = {page: [] for page in ("index", "getting-started", "theory", "validation",
-                                       "performance", "api", "user-guide")}
+html_sidebars = {page: [] for page in ("index", "getting-started", "installation", "theory",
+                                       "validation", "performance", "api", "user-guide",
+                                       "development", "citing", "changelog", "troubleshooting")}
 html_show_sourcelink = False
 html_copy_source = False
 

@@ -3,7 +3,8 @@
 * ``performance.md``: every ``bench/results/*.json`` as tables of its numbers, with the bench
   script that wrote it and the date its result was committed (or the file's time);
 * ``validation.md``: the paper's claims and the independent checks, computed now
-  (:mod:`validation`), and the catalogue of the test suite's checks read from ``tests/``.
+  (:mod:`validation`), and the catalogue of the test suite's checks read from ``tests/``;
+* ``figures/*.png``: the guide pages' figures (:mod:`figures`, the plotting code of the report).
 
 A page is rewritten only when its text changes, so Sphinx re-reads only what changed.
 """
@@ -128,6 +129,7 @@ def capabilities_page() -> str:
 
 def main(docs: Path) -> None:
     """Write every generated page under ``docs/_generated``."""
+    import figures
     import validation
 
     root = docs.parent
@@ -140,3 +142,4 @@ def main(docs: Path) -> None:
         _write(gen / "validation.md", "(MAGLEV_DOCS_QUICK: not computed in this build)\n")
     else:
         _write(gen / "validation.md", validation.page(root))
+        figures.write_all(gen)
