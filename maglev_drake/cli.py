@@ -147,6 +147,7 @@ def _modes_coupled(cfg, args) -> int:
 
     if args.dof == 6:
         return _modes_two_wall(cfg, args)
+    _working(f"Floquet analysis of the coupled model at {args.v:g} m/s, {args.mmf:g} kAt")
     try:
         if cfg.suspension.enabled:
             from maglev_drake.studies.suspension_checks import suspended_floquet_modes
@@ -187,11 +188,19 @@ def _modes_coupled(cfg, args) -> int:
     return 0
 
 
+def _working(what: str) -> None:
+    """One progress line on a terminal's stderr before a computation of a few seconds without
+    a bar (not when stderr is a file or a pipe: there, an error stays the only line)."""
+    if sys.stderr.isatty():
+        print(f"maglev-drake: {what} ...", file=sys.stderr, flush=True)
+
+
 def _modes_two_wall(cfg, args) -> int:
     """Floquet modes (heave, pitch, sway, roll, yaw) of the two-wall coupled Drake diagram."""
     from maglev_drake.studies.floquet import NoLevitation
     from maglev_drake.studies.lateral_floquet import two_wall_modes
 
+    _working(f"Floquet analysis of the two-wall model at {args.v:g} m/s, {args.mmf:g} kAt")
     try:
         out = two_wall_modes(cfg, args.v, args.mmf)
     except NoLevitation as e:  # like `stability`: a point without a trim has null modes
