@@ -1,6 +1,7 @@
 """The documentation build's helpers (``docs/_scripts``), without building the docs."""
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -35,3 +36,36 @@ def test_every_bench_number_reaches_the_performance_page():
         rows = list(generate.flatten(json.loads(path.read_text())))
         for key, value in rows[: generate.MAX_ROWS]:
             assert f"| `{key}` | {value} |" in page
+
+
+GUIDE = ROOT / "docs" / "guide"
+# what an unmarked formula looks like in prose: a subscript, a power, a function call of the
+# ASCII notes (sqrt(, det(, sum_), a Greek name spelled out
+RAW_FORMULA = re.compile(r"\w_\w|\^|\bsqrt\(|\bdet\(|\bsum_|\b(Omega|sigma|Psi|Lambda|zeta)\b")
+
+
+def _prose(text: str) -> str:
+    """``text`` without code blocks, display and inline math and code spans (which may run over
+    a line break)."""
+    for pattern in (r"```.*?```", r"\$\$.*?\$\$", r"\$[^$\n]+\$", r"`[^`]+`"):
+        text = re.sub(pattern, "", text, flags=re.S)
+    return text
+
+
+def test_the_physics_guide_pages_show_figures_and_typeset_math():
+    import figures
+
+    shown = set()
+    for name in ("whole-run", "design", "lateral", "stability"):
+        text = (GUIDE / f"{name}.md").read_text()
+        figs = re.findall(r"```\{figure\} \.\./_generated/figures/(\w+)\.png", text)
+        assert figs and "$$" in text, name
+        shown |= set(figs)
+        raw = [m.group(0) for m in RAW_FORMULA.finditer(_prose(text))]
+        assert not raw, f"{name}: raw formulas outside code and math: {raw}"
+    assert shown == set(figures.FIGURES)       # every figure drawn is shown, none missing
+
+
+def test_the_raw_formula_check_sees_one():
+    assert RAW_FORMULA.search(_prose("the stiffness K(Omega) = 2 B_F^T H B"))
+    assert not RAW_FORMULA.search(_prose("the stiffness $K(\\Omega)$ of `k_z`"))
