@@ -4,8 +4,8 @@ into a fresh virtual environment, runs ``maglev-drake --version`` and a short ``
 The fresh venv gets the wheel alone (``pip install --no-deps``); its dependencies (Drake, numpy,
 ...) come from this checkout's environment through a ``.pth`` line, appended after the venv's
 own site-packages, so the wheel's copy of ``maglev_drake`` (not the editable checkout, whose
-finder lives in a ``.pth`` file that a ``.pth`` path does not run) is the one imported: the test
-checks it. What this catches: a module or data file missing from the wheel (the reference
+own ``.pth`` file in that folder is not processed: a ``.pth`` path line only appends the folder)
+is the one imported: the test checks it. What this catches: a module or data file missing from the wheel (the reference
 vehicle ``maglev_drake/data/reference.toml``), a broken entry point, a wrong version string.
 Cost ~30 s (the wheel build in an isolated environment from the local package index, the venv,
 a 0.5 s table run): marked slow.
