@@ -8,6 +8,9 @@ eight SCMs and both walls of figure-eight ground coils, each loop coloured by it
 it in a browser, press play, drag to rotate.
 """
 
+# the gallery's thumbnail: the page below in headless Chromium (docs/_static)
+# sphinx_gallery_thumbnail_path = '_static/animation_thumb.png'
+
 from pathlib import Path
 
 import maglev_drake
