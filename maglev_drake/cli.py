@@ -1,16 +1,16 @@
 """maglev-drake: the EDS maglev vehicle over figure-eight ground coils, on Drake.
 
-Run ``maglev-drake COMMAND --help`` for a command's options. Every command takes ``--config
-FILE`` (a TOML file layered over the reference vehicle: give only the keys you change) and
-``--debug``; every input is checked before any work. Progress goes to stderr, results to
-stdout (``--json``: one JSON object).
+Run 'maglev-drake COMMAND --help' for a command's options. Every command takes --config FILE
+(a TOML file layered over the reference vehicle: give only the keys you change) and --debug;
+every input is checked before any work. Progress goes to stderr, results to stdout (--json:
+one JSON object).
 
 Exit status: 0 success; 1 a run stopped early (vehicle out of range, touchdown, solver
 failure), its data kept; 2 bad input: one line naming the option or key, its value and what
 is allowed (also for inputs whose estimated memory or time is over the limit); 3 an internal
 error (a bug: one line, --debug shows the traceback).
 
-Documentation: docs/ (``make docs``), the user guide's page of each command.
+Documentation: the user guide's page of each command (make docs builds the site from docs/).
 """
 
 from __future__ import annotations

@@ -94,7 +94,7 @@ def test_text_summary_has_units_and_the_warning():
 
 def test_help_is_for_users_and_version():
     r = _cli("--help")
-    assert r.returncode == 0 and not re.search(r":(data|func|mod|class):`", r.stdout)
+    assert r.returncode == 0 and not re.search(r":(data|func|mod|class):`|``", r.stdout)
     assert "COMMANDS" not in r.stdout and "simulate" in r.stdout
     assert _cli("--version").stdout.split() == ["maglev-drake", maglev_drake.__version__]
     assert "holds its last value" in " ".join(_cli("simulate", "--help").stdout.split())

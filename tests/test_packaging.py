@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -38,8 +39,13 @@ def _run(cmd, **kw):
 def fresh_venv(tmp_path_factory):
     """A venv holding only the wheel of this checkout (its dependencies on a .pth path)."""
     tmp = tmp_path_factory.mktemp("pkg")
+    src = tmp / "src"     # a copy: pip builds in the source tree (its build/ stays out of ROOT)
+    shutil.copytree(ROOT / "maglev_drake", src / "maglev_drake",
+                    ignore=shutil.ignore_patterns("__pycache__", "*.nbi", "*.nbc"))
+    for name in ("pyproject.toml", "README.md", "LICENSE"):
+        shutil.copy(ROOT / name, src / name)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", tmp / "dist", ROOT],
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", tmp / "dist", src],
          env=env, cwd=tmp)
     wheel, = (tmp / "dist").glob("maglev_drake-*.whl")
     venv.create(tmp / "venv", with_pip=False)
