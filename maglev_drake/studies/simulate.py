@@ -49,6 +49,7 @@ world axes and converted to the paper's (z down, pitch nose up) by :mod:`maglev_
 
 from __future__ import annotations
 
+import sys
 import time as _time
 from dataclasses import dataclass, field
 
@@ -72,6 +73,9 @@ PARAMETERS = {"force": "model", "dof": "dof", "drive": "profile", "quench": "que
 # Records shorter than this get the sweep metrics only, no spectral summary (the beat analysis
 # trims 1 s at each end and needs several beat periods).
 MIN_SPECTRAL_S = 4.0
+# The progress bar of simulated time on stderr (shown after 2 s of wall time)
+PROGRESS_FORMAT = ("{desc}: {percentage:3.0f}%|{bar}| {n:.2f}/{total:.2f} s simulated "
+                   "[{elapsed}<{remaining}]")
 # run_summary also gives z_amp over the first HALF_WINDOW_S of a record (the paper's 10 s / 2)
 HALF_WINDOW_S = 5.0
 
@@ -216,45 +220,46 @@ def simulate(cfg: Config, model: str, v: float, mmf_kat: float, z0_mm: float | N
     ----------
     cfg : Config
     model : {"table", "mean", "coupled"}
-    v : float
-        Speed, m/s (with a ``profile``: not used, the run starts at the profile's v(0)).
-    mmf_kat : float
-        SCM magnetomotive force, kA-turns.
+    v, mmf_kat : float
+        Speed, m/s (a ``profile`` run starts at its v(0)); SCM magnetomotive force, kA-turns.
     z0_mm : float or None
         Initial body height (paper z, down), mm; None (a profile run only): at rest on the
         wheels (:func:`maglev_drake.dynamics.landing_wheels.rest_pose`, its pitch too).
-    duration : float, optional
-        Simulated time, s (default ``cfg.numerics.duration``).
-    dof : 3 or 6
-    accuracy : float, optional
-        Drake integrator accuracy (default: the model's measured entry in :data:`INTEGRATOR`).
+    duration, dof, accuracy : optional
+        Simulated time, s (``cfg.numerics.duration``); 3 or 6; Drake integrator accuracy
+        (default: the model's measured entry in :data:`INTEGRATOR`).
     progress : bool
-        A tqdm bar of simulated time.
+        A tqdm bar of simulated time on stderr.
     tables : xarray.Dataset, optional
         Force tables replacing ``table_for(cfg, v, mmf_kat)`` (table and mean models).
     pitch0_mrad : float
         Initial pitch, mrad (nose up); the paper's runs start at 0.
-    quench : maglev_drake.studies.scenarios.Quench, optional
-        SCM quench (coupled model only).
-    coil_offsets : array (n_coils,), optional
-        Vertical ground-coil offsets, m, paper z down (coupled model; the table model by the
-        approximation of :mod:`maglev_drake.studies.scenarios`).
+    quench, coil_offsets : optional
+        SCM quench (:class:`maglev_drake.studies.scenarios.Quench`, coupled); vertical
+        ground-coil offsets (n_coils,), m, paper z down (:mod:`maglev_drake.studies.scenarios`).
     damping : float
-        Skyhook damping c (N s/m per SCM position and side) added to the coupled model
-        (:mod:`maglev_drake.dynamics.systems.skyhook_damper_system`); the record then has
+        Skyhook c (N s/m per SCM position and side), coupled model; the record then has
         ``damper_power`` (W, absorbed). 0: none.
     profile : maglev_drake.speed_profile.SpeedProfile, optional
-        Prescribed speed v(t) (coupled model, dof=3 only; :mod:`maglev_drake.studies.whole_run`).
-    lateral0 : (y0 m, roll0 rad, yaw0 rad)
-        Initial lateral offsets (coupled, dof=6: both walls; the record adds y, roll, yaw).
-    lateral_offsets : array (2, n_coils), optional
-        Lateral ground-coil offsets towards the SCMs (m), left and right wall (coupled, dof=6).
+        Prescribed speed v(t), coupled, dof=3 (:mod:`maglev_drake.studies.whole_run`).
+    lateral0, lateral_offsets : optional
+        Coupled, dof=6: initial (y0 m, roll0 rad, yaw0 rad); lateral coil offsets (2, n_coils)
+        towards the SCMs, m, left and right wall.
     engine : {"drake", "compiled"}
         ``compiled``: the same equations and steps on a moving coil window (engine_run).
 
     Returns
     -------
     SimResult
+        ``status``, ``message``, ``dataset`` (the xarray record, paper z down, SI units),
+        ``wall_time`` (s), integrator ``stats``.
+
+    Examples
+    --------
+    >>> from maglev_drake.config import load_config
+    >>> run = simulate(load_config(), "table", v=14.0, mmf_kat=310.0, z0_mm=40.0, duration=0.5)
+    >>> run.status, run.dataset.time.size, 0.030 < float(run.dataset.z.mean()) < 0.045
+    ('ok', 1001, True)
     """
     vehicle = describe(cfg, model, dof, v=v, profile=profile, quench=quench,
                        offsets=coil_offsets, lateral_offsets=lateral_offsets,
@@ -349,8 +354,8 @@ def _run(m, vehicle: VehicleModel, case: _Case, pidx, options: RunOptions) -> ru
     bar = None
     if options.progress:
         from tqdm.auto import tqdm
-        bar = tqdm(total=case.duration, unit="s",
-                   desc=f"{vehicle.force} v={v0:g} z0={case.z0_mm:g}mm")
+        bar = tqdm(total=case.duration, file=sys.stderr, delay=2.0, desc=f"{vehicle.force} "
+                   f"v={v0:g} m/s z0={case.z0_mm:g} mm", bar_format=PROGRESS_FORMAT)
     ran = run_loop.run(m, integrator, case.duration,
                        run_loop.start_at(m, dof, case.z0_mm, case.pitch0_mrad, v0),
                        run_loop.height_limit(m, cfg, dof, pidx, case.z_range), bar)
