@@ -211,15 +211,13 @@ RULES: tuple[Rule, ...] = (
          "skyhook dampers exist in the coupled model only"),
     Rule(TIME + ("modes", "stability"), "damping", lambda f: f["damping"] and f["dof"] == 6,
          "needs --dof 3 (the two-wall model takes no dampers)"),
-    # the compiled engine: the rigid 3-DOF coupled vehicle (dynamics/compiled_engine.py)
+    # the compiled engine: the 3-DOF coupled vehicle, rigid or suspended
+    # (dynamics/compiled_engine.py, dynamics/compiled_suspended.py)
     Rule(("simulate", "sweep"), "engine",
          lambda f: f["engine"] == "compiled" and f["force"] != "coupled",
          "compiled runs the coupled model; use --engine drake for the table and mean models"),
     Rule(("simulate",), "engine", lambda f: f["engine"] == "compiled" and f["dof"] == 6,
          "compiled runs the 3-DOF vehicle; use --engine drake for --dof 6"),
-    Rule(("simulate", "sweep"), "engine",
-         lambda f: f["engine"] == "compiled" and f["body"] == "suspended",
-         "compiled runs the rigid vehicle; use --engine drake with suspension.enabled"),
     Rule(TIME, "endless", lambda f: f["endless"] and f["engine"] != "compiled",
          "needs --engine compiled (the Drake diagram holds every coil of the line as state)"),
     Rule(("modes",), "damping", lambda f: f["damping"] and f["body"] == "suspended",

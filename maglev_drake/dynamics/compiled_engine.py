@@ -9,6 +9,14 @@ the window and the extra forces). State y = [x, z_d, theta_d, x_dot, z_dot_d, th
 i_1..i_W (kA)] (Drake axes for the body, paper z = -z_d, pitch = -theta_d): the body, then the
 currents of the W coils of the window.
 
+**The suspended vehicle** (``suspension.enabled``; the Drake diagram of
+:func:`maglev_drake.dynamics.suspended_builder.build_suspended_coupled_diagram`): the body
+states are the suspended plant's [q, v] (2 nq: body x, z, pitch, per bogie its slider and, with
+``suspension.bogie_pitch``, its pitch), the SCMs and the landing wheels ride on the bogies, and
+the plant's mechanics (mass matrix, springs, dampers) are
+:mod:`maglev_drake.dynamics.compiled_suspended`'s; the coils, quench, profile force, offsets,
+window and endless line are the rigid vehicle's (no skyhook: the suspension has its dampers).
+
 Generalized force on the body (Drake axes, both sides), evaluated at every RK stage:
 
     tau = tau_coils (:func:`~maglev_drake.em.coupled_kernel.evaluate_3dof`)
@@ -48,11 +56,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from maglev_drake.dynamics.coupled_floor import C, n_steps, rk5_stage, rk5_update
 from maglev_drake.config import Config
+from maglev_drake.dynamics import compiled_suspended as cs
+from maglev_drake.dynamics.coupled_floor import C, n_steps, rk5_stage, rk5_update
 from maglev_drake.dynamics.landing_wheels import wheel_parameters, wheel_tau3
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.planar_body import body_constants, body_rates
+from maglev_drake.dynamics.suspension import SuspendedVehicle
 from maglev_drake.em.coupled_kernel import evaluate_3dof
 from maglev_drake.em.coil_window import stroke
 from maglev_drake.em.coupled_model import (CoupledModel, coupled_model, coupling_table,
@@ -71,7 +81,9 @@ class EngineData(NamedTuple):
     cut, R, L]; ``body``: (m, J, g, c); ``wheels``: landing wheels packed (empty: none);
     ``skyhook``: [c, n, sum X, sum X^2] (c = 0: none); ``knots_t``, ``knots_f``: the profile's
     force knots (empty: none); ``scm0``: the SCM currents (kAt, n); ``quench``: [k (0-based, -1:
-    none), t_q, tau_q]; ``limits``: the stroke (lowest, highest SCM height, m, paper z)."""
+    none), t_q, tau_q]; ``limits``: the stroke (lowest, highest SCM height, m, paper z);
+    ``susp``: the suspended plant (:class:`~maglev_drake.dynamics.compiled_suspended.SuspensionData`,
+    ``nq = 0`` for the rigid body)."""
 
     table: np.ndarray
     geo: np.ndarray
@@ -89,6 +101,13 @@ class EngineData(NamedTuple):
     scm0: np.ndarray
     quench: np.ndarray
     limits: np.ndarray
+    susp: cs.SuspensionData
+
+
+@njit(cache=True, inline="always")
+def n_body(d):
+    """Body states ahead of the currents: 6 (rigid), 2 nq (suspended)."""
+    return 6 if d.susp.nq == 0 else 2 * d.susp.nq
 
 
 @njit(cache=True, inline="always")
@@ -106,7 +125,7 @@ def _scm_inputs(scm0, quench, t, u):
 
 
 @njit(cache=True, inline="always")
-def _hold(knots_t, knots_f, t):
+def force_hold(knots_t, knots_f, t):
     """The first-order hold of the force knots at t (clamped to the ends, as Drake's)."""
     if knots_t.size == 0:
         return 0.0
@@ -138,11 +157,16 @@ def _skyhook(skyhook, y, tau):
 
 @njit(cache=True)
 def _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u):
-    """dy/dt into ``yd`` at time t (state layout of the module docstring). False when a height
+    """dy/dt into ``yd`` at time t (state layout of the module docstring; the suspended plant's
+    through :func:`~maglev_drake.dynamics.compiled_suspended.derivative`). False when a height
     leaves the coupling table."""
     (table, geo, scm_x, offsets, inv_tau, inv_L, motional, line, body, wheels, skyhook,
-     knots_t, knots_f, scm0, quench, _) = d
+     knots_t, knots_f, scm0, quench, _, susp) = d
     _scm_inputs(scm0, quench, t, u)
+    fp = force_hold(knots_t, knots_f, t)
+    if susp.nq > 0:
+        return cs.derivative(susp, table, wgeo, woff, inv_tau, inv_L, motional, wheels, y, u,
+                             fp, yd, f, tau)
     if not evaluate_3dof(table, wgeo, scm_x, woff, inv_tau, inv_L, motional, y[:6], y[6:], u,
                          yd[6:], f, tau):
         return False
@@ -151,15 +175,19 @@ def _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u):
         for c in range(3):
             tau[c] += wtau[c]
     _skyhook(skyhook, y, tau)
-    tau[0] += _hold(knots_t, knots_f, t)
+    tau[0] += fp
     body_rates(body, y, 0, tau, yd)
     return True
 
 
 @njit(cache=True)
-def _base(line, scm_x, y):
+def _base(d, y):
     """The window's first coil for the body state y (module docstring; never before coil 0)."""
-    x_rear = y[0] + math.cos(y[2]) * scm_x.min() - 0.05
+    line = d.line
+    if d.susp.nq > 0:
+        x_rear = cs.rear_x(d.susp, y) - 0.05
+    else:
+        x_rear = y[0] + math.cos(y[2]) * d.scm_x.min() - 0.05
     return max(0, int(math.floor((x_rear - line[4] - line[0]) / line[1])) - 1)
 
 
@@ -180,15 +208,15 @@ def place_window(d, base, wgeo, woff):
 
 
 @njit(cache=True)
-def _shift(y, base, new, W, half_L):
-    """Move the window forward from coil ``base`` to ``new``: retire the coils that leave
-    (return their energy per side, J), zero the entering ones."""
+def _shift(y, nb, base, new, W, half_L):
+    """Move the window (currents from y[nb]) forward from coil ``base`` to ``new``: retire the
+    coils that leave (return their energy per side, J), zero the entering ones."""
     s = new - base
     gone = 0.0
     for m in range(min(s, W)):
-        gone += half_L * (y[6 + m] * KA) ** 2
+        gone += half_L * (y[nb + m] * KA) ** 2
     for m in range(W):
-        y[6 + m] = y[6 + m + s] if m + s < W else 0.0
+        y[nb + m] = y[nb + m + s] if m + s < W else 0.0
     return gone
 
 
@@ -206,6 +234,8 @@ def _rk_step(d, wgeo, woff, t, y, k, ys, hs, f, tau, wtau, u):
 @njit(cache=True)
 def _outside(d, y):
     """Whether an SCM's height (paper z) left the model's stroke ``d.limits`` at state y."""
+    if d.susp.nq > 0:
+        return cs.outside(d.susp, y, d.limits)
     z, sp = -y[1], math.sin(-y[2])
     for k in range(d.scm_x.size):
         zk = z - d.scm_x[k] * sp
@@ -218,11 +248,11 @@ def _outside(d, y):
 def _log_end(d, y, yd, s, XB, XDB, q):
     """Row q of the step-end log in the frame of the step's window: the state before the
     shift and its derivative, the retired coils' rate -i/tau (they are out of reach)."""
-    W = int(d.line[3])
+    W, nb = int(d.line[3]), n_body(d)
     XB[q] = y
-    XDB[q, :6] = yd[:6]
+    XDB[q, :nb] = yd[:nb]
     for c in range(W):
-        XDB[q, 6 + c] = yd[6 + c - s] if c >= s else -y[6 + c] * d.inv_tau
+        XDB[q, nb + c] = yd[nb + c - s] if c >= s else -y[nb + c] * d.inv_tau
 
 
 @njit(cache=True)
@@ -248,10 +278,10 @@ def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, yd, yb, wo
         t = t + hs if step < n_steps - 1 else t_end
         pend *= math.exp(-2.0 * hs * d.inv_tau)
         yb[:] = y
-        new = _base(d.line, d.scm_x, y)
+        new = _base(d, y)
         s = max(0, new - base)
         if s > 0:
-            pend += _shift(y, base, new, W, half_L)
+            pend += _shift(y, n_body(d), base, new, W, half_L)
             base = new
             place_window(d, base, wgeo, woff)
         ok = _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u)
@@ -267,8 +297,9 @@ def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, yd, yb, wo
 
 class EngineRun(NamedTuple):
     """Step log of one run, m + 1 step times (``t``): the window state ``x`` and its derivative
-    ``xd`` (m + 1, 6 + W: body, Drake axes, then the window's currents in kA) at each step's
-    start in the frame of its window (first coil ``base``), ``x_end`` / ``xd_end`` (m, 6 + W)
+    ``xd`` (m + 1, nb + W: the body's nb states (6, or the suspended plant's 2 nq), Drake axes,
+    then the window's currents in kA) at each step's start in the frame of its window (first
+    coil ``base``), ``x_end`` / ``xd_end`` (m, nb + W)
     at each step's end in the same frame, the ``pending`` retired energy per side (J) at each
     step time; ``status`` 0 ok, 1 an SCM left the stroke, 2 a height left the coupling table;
     ``steps`` completed of ``n_steps``; derivative evaluations (6 a step, as Drake counts)."""
@@ -284,21 +315,22 @@ class EngineRun(NamedTuple):
     steps: int
     n_steps: int
     evaluations: int
+    nb: int
 
     @property
     def body(self) -> np.ndarray:
-        return self.x[:, :6]
+        return self.x[:, :self.nb]
 
     @property
     def body_dot(self) -> np.ndarray:
-        return self.xd[:, :6]
+        return self.xd[:, :self.nb]
 
 
 def _buffers(d: EngineData, m: int):
     """Work arrays and the step log of a run of m steps."""
-    n, W = d.scm_x.size, int(d.line[3])
-    ny = 6 + W
-    work = (np.empty((6, ny)), np.empty(ny), np.empty((n, 5)), np.empty(3), np.empty(3),
+    n, W, nq = d.scm_x.size, int(d.line[3]), max(3, d.susp.nq)
+    ny = n_body(d) + W
+    work = (np.empty((6, ny)), np.empty(ny), np.empty((n, 5)), np.empty(nq), np.empty(3),
             np.empty(2 * n), np.empty(ny), np.empty(ny),
             np.zeros(W if d.offsets.size else 0), d.geo.copy())
     log = (np.empty(m + 1), np.empty((m + 1, ny)), np.empty((m + 1, ny)), np.empty((m, ny)),
@@ -307,19 +339,20 @@ def _buffers(d: EngineData, m: int):
 
 
 def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float) -> EngineRun:
-    """Integrate one vehicle from ``body0`` (6, Drake axes) and the window's currents
-    ``currents0`` (W, kA) from coil ``base0`` to ``t_end`` (s) with fixed steps ``h``."""
-    W = int(d.line[3])
+    """Integrate one vehicle from ``body0`` (its nb states, Drake axes) and the window's
+    currents ``currents0`` (W, kA) from coil ``base0`` to ``t_end`` (s) with fixed steps ``h``."""
+    W, nb = int(d.line[3]), n_body(d)
     y = np.concatenate([np.asarray(body0, float), np.asarray(currents0, float)])
-    if y.size != 6 + W:
-        raise ValueError(f"currents0 must hold the window's {W} coils, got {y.size - 6}")
+    if y.size != nb + W:
+        raise ValueError(f"body0 and currents0 must hold {nb} body states and the window's {W} "
+                         f"coils, got {y.size}")
     m = int(n_steps(float(t_end), float(h)))
     work, log = _buffers(d, m)
     done, status, evals = _integrate(d, y, int(base0), m, float(h), float(t_end), *work, *log)
     T, XA, XDA, XB, XDB, BASE, PEND = log
     keep = done + 1
     return EngineRun(T[:keep], XA[:keep], XDA[:keep], XB[:done], XDB[:done], BASE[:keep],
-                     PEND[:keep], int(status), int(done), m, int(evals))
+                     PEND[:keep], int(status), int(done), m, int(evals), nb)
 
 
 def window_size(model: CoupledModel) -> int:
@@ -330,8 +363,9 @@ def window_size(model: CoupledModel) -> int:
 
 def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.0,
          quench=None, damping: float = 0.0, endless: bool = False) -> EngineData:
-    """The :class:`EngineData` of the rigid 3-DOF coupled vehicle ``model`` (its line, SCMs,
-    currents and offsets) with the landing wheels of ``cfg``, a speed ``profile``
+    """The :class:`EngineData` of the 3-DOF coupled vehicle ``model`` (its line, SCMs, currents
+    and offsets), rigid or, with ``suspension.enabled``, on its bogies (the landing wheels then
+    under the bogies), with the landing wheels of ``cfg``, a speed ``profile``
     (:class:`~maglev_drake.speed_profile.SpeedProfile`: its force knots on [0, ``duration``]),
     a ``quench`` (:class:`~maglev_drake.studies.scenarios.Quench`-like: ``scm`` 1-based,
     ``t_q``, ``tau``), skyhook ``damping`` (N s/m per SCM position and side) and the endless line
@@ -348,15 +382,19 @@ def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.
         kd.table, kd.geo, kd.scm_x, kd.offsets, kd.inv_tau, kd.inv_L, kd.motional, line,
         body_constants(cfg.vehicle), wheel_parameters(cfg).packed(),
         np.array([float(damping), X.size, X.sum(), (X * X).sum()]), kt, kf,
-        model.scm_inputs[:X.size].copy(), q, np.asarray(stroke(model.par), float))
+        model.scm_inputs[:X.size].copy(), q, np.asarray(stroke(model.par), float),
+        cs.suspension_data(SuspendedVehicle(cfg), cfg.landing_wheels.x)
+        if cfg.suspension.enabled else cs.rigid())
 
 
 def start(cfg: Config, model: CoupledModel, d: EngineData, z0: float, pitch0: float, v: float):
     """(body state, window currents, base coil) of a start at paper height ``z0`` (m), pitch
     ``pitch0`` (rad), speed ``v``, x = 0: the steady currents at that pose (zero at rest), as
-    :meth:`~maglev_drake.dynamics.builders.CoupledHandles.initialize`."""
-    body0 = np.array([0.0, z_paper(z0), pitch_paper(pitch0), v, 0.0, 0.0])
-    base = int(_base(d.line, d.scm_x, body0))
+    :meth:`~maglev_drake.dynamics.builders.CoupledHandles.initialize` (the suspended vehicle's
+    bogies where the rigid body puts them, :func:`~maglev_drake.dynamics.compiled_suspended.start_state`)."""
+    body0 = (np.array([0.0, z_paper(z0), pitch_paper(pitch0), v, 0.0, 0.0]) if d.susp.nq == 0
+             else cs.start_state(d.susp, z0, pitch0, v))
+    base = int(_base(d, body0))
     W = int(d.line[3])
     i = np.zeros(W)
     if v > 0:

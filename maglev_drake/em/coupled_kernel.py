@@ -17,7 +17,10 @@ checks it against the reference to 1e-12 relative.
 
 :func:`window_forces` is the same force computation for many sampled states at once, with the
 window currents interpolated from an integrator's step log (cubic Hermite of state and
-derivative): the fast recording of a coupled run.
+derivative): the fast recording of a coupled run. :func:`evaluate_points` and
+:func:`window_forces_points` are the same for SCMs given by their own positions and velocities
+(SCMs on bogies, :mod:`maglev_drake.dynamics.compiled_suspended`): the rigid body's forms compute
+x_k, z_k (and x_dot_k, z_dot_k) and call the same per-SCM terms.
 """
 
 from __future__ import annotations
@@ -42,15 +45,12 @@ def _bspline(t, w):
 
 
 @njit(cache=True)
-def _window(tab, geo, x, z, pitch, scm_x, offsets, k, wx, wz, j_out, g_out):
-    """Slots of SCM k: coil indices (j_out, -1 off the line) and g (n_slots, 3). False when a
-    height is outside the table."""
+def _window(tab, geo, xk, zk, offsets, wx, wz, j_out, g_out):
+    """Slots of the SCM at paper (xk, zk): coil indices (j_out, -1 off the line) and g
+    (n_slots, 3). False when a height is outside the table."""
     x_first, pitch_c, cut, n_coils, n_slots = geo[0], geo[1], geo[2], int(geo[3]), int(geo[4])
     tx0, thx, tz0, thz, nz, iz_max, steps = (geo[5], geo[6], geo[7], geo[8], int(geo[9]),
                                              int(geo[10]), int(geo[11]))
-    X = scm_x[k]
-    xk = x + math.cos(pitch) * X
-    zk = z - math.sin(pitch) * X
     j0 = math.ceil((xk - cut - x_first) / pitch_c)
     delta = xk - x_first - pitch_c * j0
     ux = (delta - tx0) / thx
@@ -87,6 +87,36 @@ def _window(tab, geo, x, z, pitch, scm_x, offsets, k, wx, wz, j_out, g_out):
     return True
 
 
+@njit(cache=True, inline="always")
+def _scm_terms(tab, geo, offsets, inv_L, motional, i_ka, xk, zk, xdk, zdk, cur_kat, dcur, k, wx,
+               wz, J, g, rate, f):
+    """SCM k at paper (xk, zk) moving at (xdk, zdk), current ``cur_kat`` (kAt) changing at
+    ``dcur`` (kAt/s): its EMF added to ``rate``, its row of ``f``. False off the table."""
+    if not _window(tab, geo, xk, zk, offsets, wx, wz, J, g):
+        return False
+    cur = cur_kat * KA
+    a0 = -cur * inv_L / KA
+    a1 = a0 * motional
+    a2 = -dcur * inv_L
+    sx = sz = sm = 0.0
+    for m in range(int(geo[4])):
+        j = J[m]
+        if j < 0:
+            continue
+        ij = i_ka[j]
+        sx += ij * g[m, 0]
+        sz += ij * g[m, 1]
+        sm += ij * g[m, 2]
+        rate[j] += g[m, 0] * (xdk * a0) + g[m, 1] * (zdk * a1) + g[m, 2] * a2
+    fs = cur * KA
+    f[k, 0] = sx * fs
+    f[k, 1] = sz * fs
+    f[k, 2] = sm
+    f[k, 3] = xdk
+    f[k, 4] = zdk
+    return True
+
+
 @njit(cache=True)
 def evaluate_fast(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, i_ka, x, z, pitch, x_dot,
                   z_dot, pitch_dot, u, rate, f):
@@ -95,39 +125,33 @@ def evaluate_fast(tab, geo, scm_x, offsets, inv_tau, inv_L, motional, i_ka, x, z
     ``scm_currents`` input (2n). Returns False when a height leaves the table."""
     n = scm_x.size
     n_slots = int(geo[4])
-    wx = np.empty(4)
-    wz = np.empty(4)
-    J = np.empty(n_slots, np.int64)
-    g = np.empty((n_slots, 3))
+    wx, wz, J, g = np.empty(4), np.empty(4), np.empty(n_slots, np.int64), np.empty((n_slots, 3))
     c, s = math.cos(pitch), math.sin(pitch)
     for j in range(i_ka.size):
         rate[j] = -i_ka[j] * inv_tau
     for k in range(n):
-        if not _window(tab, geo, x, z, pitch, scm_x, offsets, k, wx, wz, J, g):
-            return False
         X = scm_x[k]
-        xdk = x_dot - s * pitch_dot * X
-        zdk = z_dot - c * pitch_dot * X
-        cur = u[k] * KA
-        a0 = -cur * inv_L / KA
-        a1 = a0 * motional
-        a2 = -u[n + k] * inv_L
-        sx = sz = sm = 0.0
-        for m in range(n_slots):
-            j = J[m]
-            if j < 0:
-                continue
-            ij = i_ka[j]
-            sx += ij * g[m, 0]
-            sz += ij * g[m, 1]
-            sm += ij * g[m, 2]
-            rate[j] += g[m, 0] * (xdk * a0) + g[m, 1] * (zdk * a1) + g[m, 2] * a2
-        fs = cur * KA
-        f[k, 0] = sx * fs
-        f[k, 1] = sz * fs
-        f[k, 2] = sm
-        f[k, 3] = xdk
-        f[k, 4] = zdk
+        if not _scm_terms(tab, geo, offsets, inv_L, motional, i_ka, x + c * X, z - s * X,
+                          x_dot - s * pitch_dot * X, z_dot - c * pitch_dot * X, u[k], u[n + k],
+                          k, wx, wz, J, g, rate, f):
+            return False
+    return True
+
+
+@njit(cache=True)
+def evaluate_points(tab, geo, offsets, inv_tau, inv_L, motional, i_ka, xk, zk, xdk, zdk, u,
+                    rate, f):
+    """:func:`evaluate_fast` for SCMs at paper positions ``xk``, ``zk`` moving at ``xdk``,
+    ``zdk`` (n each), wherever they ride (a bogie: :mod:`maglev_drake.dynamics.compiled_suspended`)."""
+    n = xk.size
+    n_slots = int(geo[4])
+    wx, wz, J, g = np.empty(4), np.empty(4), np.empty(n_slots, np.int64), np.empty((n_slots, 3))
+    for j in range(i_ka.size):
+        rate[j] = -i_ka[j] * inv_tau
+    for k in range(n):
+        if not _scm_terms(tab, geo, offsets, inv_L, motional, i_ka, xk[k], zk[k], xdk[k],
+                          zdk[k], u[k], u[n + k], k, wx, wz, J, g, rate, f):
+            return False
     return True
 
 
@@ -215,11 +239,35 @@ def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0,
     and the coil currents (kA, at diagram-state columns coil0 + j) interpolated from the step
     log (cubic Hermite on the step ``seg[i]`` containing ``t[i]``). ``u`` (len(t), 2n): the
     ``scm_currents`` input at the samples. Returns the index of the first sample whose height
-    leaves the table (len(t) when none).
+    leaves the table (len(t) when none). The SCMs' positions of the rigid body, then
+    :func:`window_forces_points`."""
+    return window_forces_points(tab, geo, offsets, u, t_log, x_log, xd_log,
+                                scm_positions(col, scm_x), coil0, t, seg, R, fz, fx, scm_power,
+                                joule, energy_sum)
+
+
+@njit(cache=True)
+def scm_positions(col, scm_x):
+    """Paper (x_k, z_k) (N, n, 2) of the rigid body's SCMs at body poses ``col`` (N, >= 3: x,
+    z, pitch, paper)."""
+    pos = np.empty((col.shape[0], scm_x.size, 2))
+    for i in range(col.shape[0]):
+        x, z, pitch = col[i, 0], col[i, 1], col[i, 2]
+        for k in range(scm_x.size):
+            pos[i, k, 0] = x + math.cos(pitch) * scm_x[k]
+            pos[i, k, 1] = z - math.sin(pitch) * scm_x[k]
+    return pos
+
+
+@njit(cache=True)
+def window_forces_points(tab, geo, offsets, u, t_log, x_log, xd_log, pos, coil0, t, seg, R,
+                         fz, fx, scm_power, joule, energy_sum):
+    """:func:`window_forces` for SCMs at paper positions ``pos`` (len(t), n, [x, z]), wherever
+    they ride.
 
     sum_j i_j^2 on step q is the quadratic form w^T G_q w of the four Hermite weights w(r) with
     the Gram matrix G_q of the coils' (x_q, h xd_q, x_q+1, h xd_q+1), formed once per step."""
-    n = scm_x.size
+    n = pos.shape[1]
     n_slots = int(geo[4])
     wx, wz, cj, w = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     J = np.empty(n_slots, np.int64)
@@ -243,10 +291,9 @@ def window_forces(tab, geo, scm_x, offsets, u, t_log, x_log, xd_log, col, coil0,
         s2 = _gram_sum(gram, w)
         joule[i] = R * KA * KA * s2
         energy_sum[i] = KA * KA * s2
-        x, z, pitch = col[i, 0], col[i, 1], col[i, 2]
         p = 0.0
         for k in range(n):
-            if not _window(tab, geo, x, z, pitch, scm_x, offsets, k, wx, wz, J, g):
+            if not _window(tab, geo, pos[i, k, 0], pos[i, k, 1], offsets, wx, wz, J, g):
                 return i
             sx = sz = sm = 0.0
             for m in range(n_slots):

@@ -21,20 +21,25 @@ import numpy as np
 from numba import njit
 
 from maglev_drake.dynamics import compiled_engine as ce
+from maglev_drake.dynamics import compiled_suspended as cs
+from maglev_drake.dynamics.landing_wheels import wheel_parameters
+from maglev_drake.dynamics.suspended_plant import SuspendedKinematics
 from maglev_drake.dynamics.systems.quench_source import quench_inputs
 from maglev_drake.dynamics.vehicle import paper_kinematics
-from maglev_drake.em.coupled_kernel import window_forces
+from maglev_drake.em.coupled_kernel import scm_positions, window_forces_points
 from maglev_drake.em.coupled_model import coils_reached, coupled_model
 from maglev_drake.studies import run_loop
+from maglev_drake.studies.suspended_run import SuspendedRecorder
 from maglev_drake.vehicle_model import VehicleModel
 
 PAIRS = [(0, 3), (1, 4), (2, 5)]   # (position, velocity) columns of the 3-DOF body
 
 
 @njit(cache=True)
-def _window_record(d, T, XA, XDA, XB, XDB, BASE, t, seg, col, u, fz, fx, p_scm, joule, i2):
-    """The coil quantities at the samples ``t`` (step ``seg[i]``), one side: per step, the
-    window's log pair in its frame through :func:`window_forces`. Returns the samples done."""
+def _window_record(d, T, XA, XDA, XB, XDB, BASE, t, seg, pos, u, fz, fx, p_scm, joule, i2):
+    """The coil quantities at the samples ``t`` (step ``seg[i]``, SCMs at paper ``pos`` (N, n,
+    [x, z])), one side: per step, the window's log pair in its frame through
+    :func:`window_forces_points`. Returns the samples done."""
     wgeo = d.geo.copy()
     W = int(d.line[3])
     woff = np.zeros(W if d.offsets.size else 0)
@@ -48,9 +53,10 @@ def _window_record(d, T, XA, XDA, XB, XDB, BASE, t, seg, col, u, fz, fx, p_scm, 
         ce.place_window(d, BASE[q], wgeo, woff)
         xs[0], xs[1], xds[0], xds[1] = XA[q], XB[q], XDA[q], XDB[q]
         ts[0], ts[1] = T[q], T[q + 1]
-        done = window_forces(d.table, wgeo, d.scm_x, woff, u[i0:i1], ts, xs, xds, col[i0:i1],
-                             6, t[i0:i1], np.zeros(i1 - i0, np.int64), d.line[5], fz[i0:i1],
-                             fx[i0:i1], p_scm[i0:i1], joule[i0:i1], i2[i0:i1])
+        done = window_forces_points(d.table, wgeo, woff, u[i0:i1], ts, xs, xds, pos[i0:i1],
+                                    ce.n_body(d), t[i0:i1], np.zeros(i1 - i0, np.int64),
+                                    d.line[5], fz[i0:i1], fx[i0:i1], p_scm[i0:i1],
+                                    joule[i0:i1], i2[i0:i1])
         if done < i1 - i0:
             return i0 + done
         i0 = i1
@@ -62,27 +68,33 @@ def _inputs(d: ce.EngineData, t) -> np.ndarray:
     return quench_inputs(d.scm0, int(d.quench[0]) + 1, d.quench[1], d.quench[2], t)
 
 
+def coil_samples(d: ce.EngineData, er: ce.EngineRun, t, pos):
+    """Per sample t (SCMs at paper ``pos`` (N, n, [x, z])): fz, fx (N, n, one side), and of
+    both sides the Joule power and magnetic energy of the window's and the retired coils
+    (module docstring)."""
+    n, N = d.scm_x.size, len(t)
+    seg = np.clip(np.searchsorted(er.t, t, side="right") - 1, 0, max(er.steps - 1, 0))
+    fz, fx = np.zeros((N, n)), np.zeros((N, n))
+    p_scm, joule, i2 = np.zeros(N), np.zeros(N), np.zeros(N)
+    if er.steps > 0:
+        _window_record(d, er.t, er.x, er.xd, er.x_end, er.xd_end, er.base, t, seg,
+                       np.ascontiguousarray(pos), _inputs(d, t), fz, fx, p_scm, joule, i2)
+    pend = er.pending[seg] * np.exp(-2.0 * (t - er.t[seg]) * d.inv_tau)
+    return fz, fx, 2.0 * (joule + 2.0 * pend * d.inv_tau), d.line[6] * i2 + 2.0 * pend
+
+
 def recorder(d: ce.EngineData, er: ce.EngineRun, damping: float, cfg):
-    """``record(t, ps, *steps) -> (fz (N, 2n), tau (N, 3), extra)`` of an engine run (module
-    docstring), the shape of :func:`maglev_drake.studies.run_loop.coupled_recorder`'s."""
-    n, inv_tau, L = d.scm_x.size, d.inv_tau, d.line[6]
+    """``record(t, ps, *steps) -> (fz (N, 2n), tau (N, 3), extra)`` of a rigid engine run
+    (module docstring), the shape of :func:`maglev_drake.studies.run_loop.coupled_recorder`'s."""
 
     def record(t, ps, *_):
         kin = paper_kinematics(ps, 3)
         col = np.column_stack([np.asarray(getattr(kin, k), float)
                                for k in ("x", "z", "pitch", "x_dot", "z_dot", "pitch_dot")])
-        seg = np.clip(np.searchsorted(er.t, t, side="right") - 1, 0, max(er.steps - 1, 0))
-        fz, fx = np.zeros((len(t), n)), np.zeros((len(t), n))
-        p_scm, joule, i2 = np.zeros(len(t)), np.zeros(len(t)), np.zeros(len(t))
-        if er.steps > 0:
-            _window_record(d, er.t, er.x, er.xd, er.x_end, er.xd_end, er.base, t, seg,
-                           np.ascontiguousarray(col), _inputs(d, t), fz, fx, p_scm, joule, i2)
-        pend = er.pending[seg] * np.exp(-2.0 * (t - er.t[seg]) * inv_tau)
+        fz, fx, joule, energy = coil_samples(d, er, t, scm_positions(col, d.scm_x))
         mx = 2.0 * np.cos(col[:, 2]) * (fz @ d.scm_x)
         tau = np.column_stack([np.zeros(len(t)), -2.0 * fz.sum(axis=1), mx])
-        extra = {"drag": 2.0 * fx.sum(axis=1),
-                 "joule_power": 2.0 * (joule + 2.0 * pend * inv_tau),
-                 "magnetic_energy": L * i2 + 2.0 * pend}
+        extra = {"drag": 2.0 * fx.sum(axis=1), "joule_power": joule, "magnetic_energy": energy}
         if damping > 0:
             from maglev_drake.dynamics.systems.skyhook_damper_system import skyhook_forces
 
@@ -91,6 +103,56 @@ def recorder(d: ce.EngineData, er: ce.EngineRun, damping: float, cfg):
         return np.concatenate([fz, fz], axis=1), tau, extra
 
     return record
+
+
+class SuspendedEngineRecord(SuspendedRecorder):
+    """The suspended vehicle's record of an engine run: the keys of the Drake route's
+    :class:`~maglev_drake.studies.suspended_run.SuspendedRecorder` (its assembly), the values
+    from the engine's step log: the coil quantities by :func:`coil_samples` at the SCMs' bogie
+    poses, the accelerations, wheel loads and energies of the compiled plant
+    (:func:`~maglev_drake.dynamics.compiled_suspended.sample_rates`)."""
+
+    def __init__(self, cfg, d: ce.EngineData, er: ce.EngineRun, profile):
+        self.cfg, self.profile, self.d, self.er = cfg, profile, d, er
+        self.kin = SuspendedKinematics(cfg)          # its nq and mechanics, no plant
+        self.sv = self.kin.sv
+        self.iz = d.susp.iz.tolist()
+        self.ip = [p for p in d.susp.ip.tolist() if p >= 0]
+        self.wheel_params = wheel_parameters(cfg)
+
+    def _points(self, ps, bogie, arm) -> np.ndarray:
+        out = np.empty((len(ps), 4, len(bogie)))
+        cs.sample_points(self.d.susp, np.ascontiguousarray(ps), bogie, arm, out)
+        return out
+
+    def _states(self, t, ps, steps):
+        return ps
+
+    def _evaluate(self, t, ps) -> dict:
+        d, s = self.d, self.d.susp
+        pos = self._points(ps, s.scm_b, s.scm_a)[:, :2].transpose(0, 2, 1)
+        fz, fx, joule, energy = coil_samples(d, self.er, t, pos)
+        xdot, loads = np.empty_like(ps), np.zeros((len(t), s.wheel_b.size))
+        ke, pe = np.empty(len(t)), np.empty(len(t))
+        fp = np.array([ce.force_hold(d.knots_t, d.knots_f, ti) for ti in t])
+        cs.sample_rates(s, d.wheels, np.ascontiguousarray(ps), fz, fp, xdot, loads, ke, pe)
+        return {"scm_forces": np.tile(fz, 2), "drag": 2.0 * fx.sum(axis=1)[:, None],
+                "joule_power": joule[:, None], "magnetic_energy": energy[:, None],
+                "wheel_loads": np.tile(loads, 2), "xdot": xdot, "ke": ke,
+                "pe": pe + self._spring_energy(ps)}
+
+    def _heave(self, ps) -> np.ndarray:
+        nb = self.sv.n_bogie
+        return self._points(ps, np.arange(nb), np.zeros(nb))[:, 1]
+
+    def _wheel_rates(self, ps) -> np.ndarray:
+        s = self.d.susp
+        return self._points(ps, s.wheel_b, s.wheel_a)[:, 3]
+
+    def heights(self, state) -> np.ndarray:
+        """SCM heights (2n, both sides) of a plant state (the run loop's stroke search)."""
+        s = self.d.susp
+        return np.tile(self._points(state[None], s.scm_b, s.scm_a)[0, 1], 2)
 
 
 def prepare(vehicle: VehicleModel, mmf_kat: float, duration: float):
@@ -112,8 +174,8 @@ def prepare(vehicle: VehicleModel, mmf_kat: float, duration: float):
 
 def run(vehicle: VehicleModel, mmf_kat: float, z0: float, pitch0: float, v0: float,
         duration: float, integrator) -> tuple[run_loop.Model, run_loop.Run]:
-    """Step 2 on the engine: ``(model, run)`` for :func:`run_loop.resample` (plant index
-    ``range(6)``, pairs :data:`PAIRS`); ``z0`` (m), ``pitch0`` (rad), ``v0`` the start speed;
+    """Step 2 on the engine: ``(model, run)`` for :func:`run_loop.resample` (plant columns
+    and pairs :func:`columns`); ``z0`` (m), ``pitch0`` (rad), ``v0`` the start speed;
     ``integrator`` the Drake route's (fixed step: its max step)."""
     cfg = vehicle.cfg
     model, d = prepare(vehicle, mmf_kat, duration)
@@ -131,9 +193,28 @@ def run(vehicle: VehicleModel, mmf_kat: float, z0: float, pitch0: float, v0: flo
              "engine": "compiled", "window_coils": int(d.line[3])}
     ran = run_loop.Run(er.t, er.body.copy(), er.body_dot.copy(), status, message,
                        er.status == 1, stats)
-    rec = recorder(d, er, vehicle.damping, cfg)
+    return _model(vehicle, d, er), ran
+
+
+def _model(vehicle: VehicleModel, d: ce.EngineData, er: ce.EngineRun) -> run_loop.Model:
+    """The run loop's model of an engine run: its record (the suspended vehicle's own
+    dataset)."""
+    cfg = vehicle.cfg
+    if vehicle.suspended:
+        rec = SuspendedEngineRecord(cfg, d, er, vehicle.profile)
+        return run_loop.Model(None, None, wheels=True, dataset=rec, heights=rec.heights)
     from maglev_drake.studies.whole_run import with_wheels_and_profile
 
-    m = run_loop.Model(None, None, record=with_wheels_and_profile(rec, cfg, 3, vehicle.profile),
-                       wheels=True)
-    return m, ran
+    rec = with_wheels_and_profile(recorder(d, er, vehicle.damping, cfg), cfg, 3,
+                                  vehicle.profile)
+    return run_loop.Model(None, None, record=rec, wheels=True)
+
+
+def columns(vehicle: VehicleModel):
+    """(plant columns of the step log, (position, velocity) pairs) for
+    :func:`run_loop.resample`: the rigid body's 6 (:data:`PAIRS`) or the suspended plant's
+    2 nq states."""
+    if not vehicle.suspended:
+        return np.arange(6), PAIRS
+    nq = SuspendedKinematics(vehicle.cfg).nq
+    return np.arange(2 * nq), [(i, nq + i) for i in range(nq)]

@@ -304,7 +304,7 @@ def run_vehicle(vehicle: VehicleModel, mmf_kat: float, z0_mm: float | None,
         from maglev_drake.studies import engine_run
 
         m, ran = _run_compiled(vehicle, mmf_kat, case, options)
-        pidx, pairs = np.arange(6), engine_run.PAIRS
+        pidx, pairs = engine_run.columns(vehicle)
     else:
         m = run_loop.build(vehicle, mmf_kat, case.duration, options.tables, options.lateral0)
         pidx = run_loop.plant_index(m)

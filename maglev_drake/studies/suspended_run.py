@@ -105,6 +105,7 @@ class SuspendedRecorder:
         self.iz = [j.position_start() for j in handles.vehicle.bogie_z]
         self.ip = [j.position_start() for j in handles.vehicle.bogie_pitch if j is not None]
         self.pidx = state_index(diagram, handles.plant)
+        self.wheel_params = handles.wheels.params
 
     def __call__(self, t, ps, steps) -> xr.Dataset:
         x = self._states(t, ps, steps)
@@ -201,14 +202,18 @@ class SuspendedRecorder:
         ds["suspension_damper_power"] = (dims, sv.c * s_dot ** 2,
                                           {"units": "W", "long_name": "absorbed, both sides"})
 
+    def _wheel_rates(self, ps) -> np.ndarray:
+        """Deflection rates (N, n_w) of the landing wheels."""
+        return np.array([self.h.wheels.deflections(p)[1] for p in ps])
+
     def _wheels_and_drive(self, ds, t, ps, loads2) -> None:
-        wheels, nq = self.h.wheels, self.kin.nq
+        nq = self.kin.nq
         n_w = loads2.shape[1] // 2
         loads = loads2[:, :n_w]
         ds["landing_wheel_load"] = (("time", "wheel"), loads,
                                     {"units": "N", "long_name": "landing wheel load, one side"})
         ds.coords["wheel"] = ("wheel", np.arange(1, n_w + 1))
-        rates = np.array([wheels.deflections(p)[1] for p in ps])
+        rates = self._wheel_rates(ps)
         x_dot = ps[:, nq]
         for name, val, unit in (("x", ps[:, 0], "m"), ("v", x_dot, "m/s"),
                                 ("z_dot", z_paper(ps[:, nq + 1]), "m/s"),
@@ -217,7 +222,7 @@ class SuspendedRecorder:
                                 ("wheel_power", wheel_power(loads, rates), "W")):
             ds[name] = ("time", val, {"units": unit})
         if self.profile is not None:
-            roll = rolling_force(wheels.params, loads, x_dot)
+            roll = rolling_force(self.wheel_params, loads, x_dot)
             fp = self.cfg.vehicle.mass * self.profile.acceleration(t) - ds["drag"].values - roll
             for name, val, unit in (("rolling_force", roll, "N"), ("propulsion_force", fp, "N"),
                                     ("propulsion_power", fp * x_dot, "W")):
