@@ -8,7 +8,10 @@ resample, record, judge; ``wall_time`` of the result), each with ``engine="drake
 1. a 10 s run at 14 m/s, 310 kAt, z(0) = 40 mm;
 2. the whole run on the reference profile 0:0,6:14,14:14,20:0 (20 s, from rest on the wheels);
 3. a long run at 10.3 m/s on the endless line (``--long`` s, compiled only: the Drake engine
-   holds every coil of the line and the 200 m line ends after ~19 s).
+   holds every coil of the line and the 200 m line ends after ~19 s);
+
+and 1. and 2. again for the suspended vehicle (``suspension.enabled``: the bogies' plant, the
+rows ``susp_run10`` and ``susp_whole_run``).
 
 The integration alone (``integration_s``) is reported too. Process start and imports (~3 s)
 are not in these figures: ``farm-bench`` or ``time`` the command for those.
@@ -39,9 +42,11 @@ def _case(cfg, engine, duration, profile=None, v=14.0, z0=40.0):
 
 def one_round(cfg, profile):
     out = {}
+    susp = cfg.replace(suspension={"enabled": True})
     for engine in ("drake", "compiled"):
-        out[f"run10_{engine}"] = _case(cfg, engine, 10.0)
-        out[f"whole_run_{engine}"] = _case(cfg, engine, 20.0, profile, z0=None)
+        for prefix, c in (("", cfg), ("susp_", susp)):
+            out[f"{prefix}run10_{engine}"] = _case(c, engine, 10.0)
+            out[f"{prefix}whole_run_{engine}"] = _case(c, engine, 20.0, profile, z0=None)
     return out
 
 
@@ -59,7 +64,7 @@ def main(argv=None) -> int:
     one_round(cfg, profile)                      # warm up: numba caches, force tables
     rounds = [one_round(cfg, profile) for _ in range(args.rounds)]
     res = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "rounds": args.rounds}
-    for key in ("run10", "whole_run"):
+    for key in ("run10", "whole_run", "susp_run10", "susp_whole_run"):
         for field in ("wall_s", "integration_s"):
             d, c = (_median(rounds, f"{key}_{e}", field) for e in ("drake", "compiled"))
             res[f"{key}_{field}"] = {"drake": d, "compiled": c, "ratio": c / d}

@@ -112,12 +112,9 @@ def test_whole_run_lifts_off_lands_and_balances_energy_as_drake():
     """The reference whole run (20 s profile from rest on the wheels) of the suspended vehicle:
     lift-off, landing, touchdowns at the same sample, the energy balance's terms (springs and
     dampers included) to 1e-9 relative."""
-    from maglev_drake.studies.simulate import run_summary
-
     profile = SpeedProfile.parse("p", "0:0,6:14,14:14,20:0", SUSP)
-    out = [run_summary(run_vehicle(describe(SUSP, "coupled", 3, v=14.0, profile=profile,
-                                            engine=e), 310.0, None, 20.0))
-           for e in ("drake", "compiled")]
+    out = [run_vehicle(describe(SUSP, "coupled", 3, v=14.0, profile=profile, engine=e), 310.0,
+                       None, 20.0).report for e in ("drake", "compiled")]
     for key in ("liftoff", "landing"):
         assert out[1][key]["t_s"] == out[0][key]["t_s"]
     assert out[1]["wheels"]["touchdowns"] == out[0]["wheels"]["touchdowns"] > 0
