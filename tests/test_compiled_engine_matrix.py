@@ -48,6 +48,7 @@ def test_the_matrix_serves_the_suspended_vehicle_on_the_engine():
     assert {scenario_of(m) for m in SERVED if m.suspended} == {"none", "quench", "offsets"}
 
 
+@pytest.mark.slow     # 14 combinations, ~20 s; each feature's 1 s comparison is not slow
 @pytest.mark.parametrize("m", SERVED, ids=_id)
 def test_engine_equals_drake_for_every_served_combination(m):
     drake, compiled = _run(m, "drake"), _run(m, "compiled")
