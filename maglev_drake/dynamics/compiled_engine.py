@@ -1,6 +1,6 @@
 """The compiled engine: the coupled Drake diagram's equations in numba, on a moving coil window.
 
-The same equations as the rigid 3-DOF coupled diagram of
+The same equations as the 3-DOF coupled diagrams: the rigid vehicle's of
 :func:`maglev_drake.dynamics.builders.build_coupled_diagram` (landing wheels fused into the
 coils' generalized force, the feed-forward propulsion of a speed profile, a quench source,
 skyhook dampers, vertical coil offsets), integrated with Drake's ``runge_kutta5`` tableau and

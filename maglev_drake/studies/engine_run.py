@@ -1,15 +1,20 @@
 """A single coupled run on the compiled engine, through the run loop's record and judge steps.
 
-:mod:`maglev_drake.dynamics.compiled_engine` integrates the rigid 3-DOF coupled vehicle with the
-Drake diagram's equations, tableau and steps on a moving coil window; this module builds its
-data from a :class:`~maglev_drake.vehicle_model.VehicleModel`, runs it, and hands the step log
-to :mod:`maglev_drake.studies.run_loop` as a Drake run's: the body's quintic-Hermite resampling,
-the stroke-crossing search of a stopped run, the record and the judge are the same code. The
-record's coil quantities at a sample come from the engine's own step log: the window currents
-on the sample's step by the cubic Hermite of their values and rates at its two ends (the
-Drake route's interpolation, :func:`maglev_drake.em.coupled_kernel.window_forces`), plus the
-retired coils' pending energy W_r(t) = W_r(t_q) exp(-2 (t - t_q)/tau) (magnetic energy) and its
-loss 2 W_r / tau (Joule), per side. Which vehicles the engine serves is declared in
+:mod:`maglev_drake.dynamics.compiled_engine` integrates the 3-DOF coupled vehicle (rigid or
+suspended) with the Drake diagram's equations, tableau and steps on a moving coil window; this
+module builds its data from a :class:`~maglev_drake.vehicle_model.VehicleModel`, runs it, and
+hands the step log to :mod:`maglev_drake.studies.run_loop` as a Drake run's: the body's
+quintic-Hermite resampling, the stroke-crossing search of a stopped run, the record and the
+judge are the same code. The record's coil quantities at a sample come from the engine's own
+step log: the window currents on the sample's step by the cubic Hermite of their values and
+rates at its two ends (the Drake route's interpolation,
+:func:`maglev_drake.em.coupled_kernel.window_forces_points`), plus the retired coils' pending
+energy W_r(t) = W_r(t_q) exp(-2 (t - t_q)/tau) (magnetic energy) and its loss 2 W_r / tau
+(Joule), per side. The suspended vehicle's record (:class:`SuspendedEngineRecord`) has the Drake
+route's keys and assembly (:class:`~maglev_drake.studies.suspended_run.SuspendedRecorder`: bogie
+heave and pitch, spring deflection, damper force and power, wheel loads, kinetic, potential and
+spring energy), its values from the same coil samples at the SCMs' bogie poses and the compiled
+plant's accelerations and energies. Which vehicles the engine serves is declared in
 :data:`maglev_drake.vehicle_model.RULES` (route feature ``engine``).
 """
 
