@@ -75,7 +75,7 @@ def plot_compare(table, coupled, mmf: float, path=None) -> Figure:
     return fig
 
 
-def _view(ds, amp="z_amp", require="ok") -> dict:
+def claims_view(ds, amp="z_amp", require="ok") -> dict:
     """:func:`maglev_drake.output.claims.sweep_results` of ``ds`` with ``amp`` as z_amp and the
     cases that meet ``require`` (``"ok"``; ``"5s"``: ran at least 5 s; ``"levitated"``: ran to
     the end without touching the wheels) as ok."""
@@ -122,10 +122,10 @@ def append_coupled_sweep(cfg: Config, out: Path, quick: bool, duration: float, r
 
 def judge(table, coupled) -> dict:
     """The §5.2 claims on the table sweep and on the coupled sweep's views (module docstring)."""
-    return {"table": sweep_claims(_view(table)),
-            "coupled_full": sweep_claims(_view(coupled)),
-            "coupled_levitated": sweep_claims(_view(coupled, require="levitated")),
-            "coupled_5s": sweep_claims(_view(coupled, "z_amp_5s", "5s"))}
+    return {"table": sweep_claims(claims_view(table)),
+            "coupled_full": sweep_claims(claims_view(coupled)),
+            "coupled_levitated": sweep_claims(claims_view(coupled, require="levitated")),
+            "coupled_5s": sweep_claims(claims_view(coupled, "z_amp_5s", "5s"))}
 
 
 def _summary(coupled) -> dict:

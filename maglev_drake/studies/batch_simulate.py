@@ -280,6 +280,9 @@ def simulate_batch_coupled(cfg: Config, v, mmf_kats, z0_mm, duration: float | No
         a list of (summary, record Dataset).
     """
     describe(cfg, "coupled", 3).require("sweep")
+    if cfg.suspension.enabled:
+        raise ValueError("the coupled batch holds rigid vehicles: run the suspended one "
+                         "case by case (simulate)")
     n = len(np.atleast_1d(z0_mm))
     v, mmf_kats, z0_mm = (np.broadcast_to(np.asarray(a, float), (n,)).copy()
                           for a in (v, mmf_kats, z0_mm))

@@ -421,8 +421,9 @@ def run_task(case_fn, cfg: Config, model: str, cases: tuple, duration: float,
     """One worker task: cases one by one (:func:`run_one`: ``case_fn``, ``keep_series`` or the
     compiled engine), or a Drake batch of any size (:func:`run_batch`: even a lone case goes
     through the batch, so a case's result never depends on how the missing cases of a resumed
-    sweep were split)."""
-    if case_fn is not None or keep_series or engine == "compiled":
+    sweep were split). The suspended vehicle runs case by case: the batch diagram holds rigid
+    vehicles only."""
+    if case_fn is not None or keep_series or engine == "compiled" or cfg.suspension.enabled:
         return [run_one(case_fn, cfg, model, c, duration, keep_series, engine) for c in cases]
     return run_batch(cfg, cases, duration, model)
 
