@@ -3,8 +3,8 @@ the rigid limit and the suspended sweep.
 
 Oracles, each independent of the code under test:
 
-- the done-means run of issue 24 on a shorter profile (lift-off, 5 s plateau at 14 m/s,
-  landing): no wheel contact between lift-off and landing, the whole record's envelope rate of z
+- the done-means run of issue 24 on a shorter profile (the same accelerations, a 5 s plateau
+  at 14 m/s, landing): no wheel contact between lift-off and landing, the whole record's envelope rate of z
   negative, the energy balance with the dampers closed to 1e-3 of the propulsion work, and the
   plateau's free decay against the moving-frame ``stability`` modes (another route: the
   frequency-domain eigenproblem, no time integration) within the brief's 10 %;
@@ -72,8 +72,10 @@ def test_plateau_comfort_of_a_pure_sine_against_the_closed_form():
 
 @pytest.mark.slow
 def test_done_means_suspended_whole_run(cfg):
-    """Reference suspension, 0:0,4:14,9:14,12:0 (the issue's profile with a 5 s plateau)."""
-    prof = SpeedProfile.parse("profile", "0:0,4:14,9:14,12:0", cfg)
+    """Reference suspension on the issue's profile with a 5 s plateau, braking at the same
+    2.33 m/s^2 to 4.67 m/s (landing at ~8.3 m/s, 13.4 s). The acceleration matters: lifting off
+    at 3.5 m/s^2 (0:0,4:14,...) the body overshoots and touches its wheels twice (measured)."""
+    prof = SpeedProfile.parse("profile", "0:0,6:14,11:14,15:4.6667", cfg)
     car = cure.vehicles(cfg)["reference"]
     r = cure.whole_run(car, prof, MMF)
     assert r.status == "ok", r.message

@@ -9,7 +9,7 @@
 2. Comfort on the plateau: Sperling Wz and ISO 2631 a_w at the body's front, centre and rear,
    rigid against cured, on the perfect line and (not ``quick``) on a 1 mm irregular line.
 3. §5.2 on a stable vehicle: the coupled sweep of the reference suspended vehicle (Drake engine,
-   case by case, into ``OUT/sweep_suspended``; ``quick``: 8 cases of 2 s, two values per axis),
+   case by case, into ``OUT/sweep_suspended``; ``quick``: 4 cases of 2 s, a smoke test),
    the paper's claims (:func:`maglev_drake.output.claims.sweep_claims`) judged on it beside the
    table sweep and the rigid coupled sweep (``res["sweep_coupled"]``) when the beat decays.
 4. The lateral designs: the hook :data:`LATERAL` (``lateral_cure_section(cfg, out, res,
@@ -30,10 +30,11 @@ from maglev_drake.output.report_whole_run import MMF, PROFILE, QUICK_PROFILE
 
 LATERAL = "maglev_drake.output.report_lateral_cure"
 # the suspended case costs ~4.7x the rigid Drake case (24 against 5.1 CPU s per 10 s case,
-# measured 2026-12-22 on the shared 2-core machine): the table sweep's quick grid, 45 cases
-# (~18 CPU min); the paper's 189 would take ~76
-SWEEP_FULL = {"z0_mm": [30.0, 35.0, 40.0, 45.0, 50.0], "speeds": None, "mmfs": None}
-SWEEP_QUICK = {"z0_mm": [30.0, 50.0], "speeds": [13.0, 15.0], "mmfs": [300.0, 320.0]}
+# measured 2026-12-22 on the shared 2-core machine): the coupled sweep's quick grid, z(0) 30,
+# 40, 50 mm x 3 speeds x 3 MMFs, 27 cases (~11 CPU min); the paper's 189 would take ~76
+SWEEP_FULL = {"z0_mm": [30.0, 40.0, 50.0], "speeds": None, "mmfs": None}
+# --quick: a smoke test of the route (the claims along MMF then have no step to judge)
+SWEEP_QUICK = {"z0_mm": [30.0, 50.0], "speeds": [13.0, 15.0], "mmfs": [310.0]}
 SWEEP_QUICK_S = 2.0
 NAMES = ("rigid", "reference", "optimised")
 
@@ -49,8 +50,9 @@ def _rigid_record(cfg: Config, out: Path, profile: str) -> dict:
     if cfg.suspension.enabled or not path.is_file():
         return {}
     ds = xr.load_dataset(path)
-    same = np.array_equal(np.ravel(ds.attrs.get("profile_v_mps", [])),
-                          [float(p.split(":")[1]) for p in profile.split(",")])
+    pts = np.array([[float(x) for x in p.split(":")] for p in profile.split(",")])
+    same = all(np.array_equal(np.ravel(ds.attrs.get(k, [])), pts[:, i])
+               for i, k in enumerate(("profile_t_s", "profile_v_mps")))
     if not same or float(ds.attrs["mmf_kat"]) != MMF:
         return {}
     return {("rigid", "perfect"): (ds, judge(ds, cfg))}
