@@ -88,10 +88,12 @@ def test_done_means_suspended_whole_run(cfg):
     # the plateau's free decay: each of the two least damped modes within 10 % of stability's
     assert s["plateau"]["fit_agrees"], s["plateau"]["fitted"]
     su = s["suspension"]
-    # the damper force is c s': its peak equals c times the peak spring rate of the record
+    # the damper force, both sides, is 2 c_z s' (c_z per bogie and side): its peak against the
+    # record's spring rate by central differences at 2000 Hz (their error at the 78 Hz ripple
+    # is ~1 %: 2 %)
     rate = np.gradient(r.dataset["spring_deflection"].values, r.dataset.time.values, axis=0)
-    assert su["damper_force_peak_n"] == pytest.approx(car.suspension.c_z * np.abs(rate).max(),
-                                                      rel=2e-2)
+    assert su["damper_force_peak_n"] == pytest.approx(
+        2 * car.suspension.c_z * np.abs(rate).max(), rel=2e-2)
 
 
 @pytest.mark.slow
