@@ -62,7 +62,7 @@ from maglev_drake.studies.comfort import comfort_indices
 
 PROFILE = "0:0,6:14,14:14,20:0"
 MMF = 310.0
-# bench/results/design_optimize.json "best" (2026-12-17), rounded to 4 significant digits
+# bench/results/design_optimize.json "best" (2026-12-17), rounded to 4-5 significant digits
 OPTIMISED = {"bogie_spacing": 0.583, "ground.time_constant": 0.04761,
              "suspension.k_z": 1.0085e5, "suspension.c_z": 8350.0}
 IRREGULAR_SIGMA_MM, IRREGULAR_SEED = 1.0, 1
