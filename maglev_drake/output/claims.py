@@ -137,7 +137,7 @@ def sweep_claims(s: dict) -> list[dict]:
     dz = np.nanmedian(np.where(ok, zm - th[None], np.nan), axis=0)
     out.append(claim("§5.2, Figs. 12-14a", "z_mean slightly above the theory z0 "
                       "(median over z(0), each v, MMF)", "slightly larger",
-                      f"+{np.nanmin(dz):.2f} to +{np.nanmax(dz):.2f} mm", (dz > 0).all() and
+                      f"{np.nanmin(dz):+.2f} to {np.nanmax(dz):+.2f} mm", (dz > 0).all() and
                       (dz < 3).all()))
     arg = [_nanargmin(np.where(ok[:, i, j], za[:, i, j], np.nan))
            for i in range(th.shape[0]) for j in range(th.shape[1])]
