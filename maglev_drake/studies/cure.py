@@ -40,9 +40,9 @@ What a run gives (:func:`summarize`; paper axes, z down, pitch nose up):
 * the energy balance with the springs and the dampers' losses (the run's
   :func:`maglev_drake.studies.whole_run.energy_balance`, residual relative to the propulsion
   work);
-* the suspension in motion: damper force c s' (N, both sides) and power c s'^2 (W), spring
-  deflection s + d0 (m, > 0 compressed) over the run, its range while levitated against
-  ``suspension.stroke``;
+* the suspension in motion: damper force 2 c_z s' (N, both sides; c_z per bogie and side) and
+  power 2 c_z s'^2 (W), spring deflection s + d0 (m, > 0 compressed) over the run, its range
+  while levitated against ``suspension.stroke``;
 * comfort on the plateau (:func:`maglev_drake.studies.comfort.comfort_indices`, Sperling Wz and
   ISO 2631 a_w) at the car body's centre, front and rear stations, the same body points for
   every vehicle: X = max and min of the *caller's* ``vehicle.scm_x`` (+-1.35 m: the reference
