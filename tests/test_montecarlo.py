@@ -9,6 +9,7 @@ of MIN_SPECTRAL_S), in this process (workers=1) except the command's.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -81,9 +82,11 @@ def test_bad_input_names_the_option(tmp_path):
         mc.parse_sigma("-1:2")
     with pytest.raises(ConfigError, match=r"^invalid value --n = 0"):
         mc.check_study(CFG, tmp_path, 0, STUDY, 1, {"n": "--n"})
-    suspended = CFG.replace(suspension={"enabled": True})
-    with pytest.raises(ConfigError, match="--engine"):
-        mc.check_study(suspended, tmp_path, 1, STUDY, 1, {"engine": "--engine"})
+    # an endless line holds only on the compiled engine's moving window (vehicle_model.RULES)
+    endless = CFG.replace(ground={"endless": True})
+    drake = mc.Study(**{**dataclasses.asdict(STUDY), "engine": "drake"})
+    with pytest.raises(ConfigError, match="ground.endless"):
+        mc.check_study(endless, tmp_path, 1, drake, 1, {"engine": "--engine"})
 
 
 @pytest.mark.slow
