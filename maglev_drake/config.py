@@ -162,6 +162,11 @@ class SuspensionConfig:
     and damper ``c_z`` (N s/m) between the bogie centre and the body, ``k_pitch`` (N m/rad,
     0 = none) between bogie and body pitch; ``bogie_pitch`` false locks the bogie's pitch to
     the body's. ``stroke`` (m) bounds the spring's static deflection (a design constraint).
+    Lateral (6 DOF only): spring ``k_y`` (N/m) and damper ``c_y`` (N s/m) per bogie and side,
+    along the body's y between the bogie centre and the body; roll spring ``k_roll`` (N m/rad)
+    and damper ``c_roll`` (N m s/rad) per bogie (both sides' bogie frame as one, not doubled),
+    about the body's x through the bogie centre. ``k_y = 0`` locks the bogie's sway to the
+    body's and ``k_roll = 0`` its roll (the laterally rigid bogie; its damper is then unused).
     ``vehicle.mass`` and ``vehicle.inertia`` stay the whole vehicle's: the body gets what the
     bogies leave (:mod:`maglev_drake.studies.suspension`). ``enabled = false``: the rigid
     vehicle, every other key ignored.
@@ -176,6 +181,10 @@ class SuspensionConfig:
     k_pitch: float
     bogie_pitch: bool
     stroke: float
+    k_y: float
+    c_y: float
+    k_roll: float
+    c_roll: float
 
 
 @dataclass(frozen=True)
@@ -641,6 +650,10 @@ def _validate_suspension(cfg: Config) -> None:
     _within("suspension.c_z", sp.c_z, 0, 1e9, "N s/m", lo_open=False)
     _within("suspension.k_pitch", sp.k_pitch, 0, 1e12, "N m/rad", lo_open=False)
     _within("suspension.stroke", sp.stroke, 0, 1, "m")
+    _within("suspension.k_y", sp.k_y, 0, 1e12, "N/m (0 = sway locked)", lo_open=False)
+    _within("suspension.c_y", sp.c_y, 0, 1e9, "N s/m", lo_open=False)
+    _within("suspension.k_roll", sp.k_roll, 0, 1e12, "N m/rad (0 = roll locked)", lo_open=False)
+    _within("suspension.c_roll", sp.c_roll, 0, 1e9, "N m s/rad", lo_open=False)
     if sp.bogie_pitch and sp.k_pitch == 0 and any(len(grp) < 2 for grp in sp.groups):
         raise ConfigError("suspension.groups", sp.groups, "a bogie free to pitch "
                           "(suspension.bogie_pitch, no suspension.k_pitch) needs >= 2 SCMs",

@@ -178,8 +178,6 @@ RULES: tuple[Rule, ...] = (
     Rule(("modes",), "force", lambda f: f["force"] == "table",
          "must be mean or coupled (a table has no single equilibrium to linearise)"),
     # the body
-    Rule(("stability",), "body", lambda f: f["body"] == "suspended" and f["dof"] == 6,
-         "the suspended vehicle's modes are 3-DOF; use --dof 3"),
     Rule(("modes",), "body",
          lambda f: f["body"] == "suspended" and f["dof"] == 6 and f["force"] != "coupled",
          "the suspended vehicle's 6-DOF modes need --model coupled (two-wall Floquet); "

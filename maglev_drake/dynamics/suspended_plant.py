@@ -78,33 +78,40 @@ def add_suspended_vehicle(builder, cfg: Config):
     return plant, SuspendedHandles(3, body, joints, bogies, zj, pj)
 
 
-def add_bogies(plant, body, sv: SuspendedVehicle, inertia, inst):
+def add_bogies(plant, body, sv: SuspendedVehicle, inertia, inst, lateral=()):
     """Per bogie b of ``sv``: a FixedOffsetFrame on ``body`` at body point (X_b, 0, 0), the
-    PrismaticJoint along the body's z (damping c, ``PrismaticSpring`` k at -d0_b), with
+    PrismaticJoint along the body's z (damping c, ``PrismaticSpring`` k at -d0_b), then the
+    ``lateral`` joints (6 DOF: ``(name, damping, stiffness)``, "y" a PrismaticJoint
+    ``bogie_<b>_y``, "roll" a RevoluteJoint ``bogie_<b>_roll``, springs at 0), with
     ``pitch_free`` a RevoluteJoint about y (``RevoluteSpring`` k_pitch when > 0), the bogie
-    body (mass m_b, central rotational inertia ``inertia``, Drake axes). Returns (bogies,
-    prismatic joints, pitch joints or None) as tuples."""
+    body (mass m_b, central rotational inertia ``inertia``, Drake axes), massless links
+    between. Returns (bogies, prismatic joints, pitch joints or None) as tuples."""
     bogies, zj, pj = [], [], []
     for b, xb in enumerate(sv.xb):
-        bogie = plant.AddRigidBody(f"bogie_{b + 1}", inst, SpatialInertia.MakeFromCentralInertia(
+        name = f"bogie_{b + 1}"
+        bogie = plant.AddRigidBody(name, inst, SpatialInertia.MakeFromCentralInertia(
             sv.m_b, [0.0, 0.0, 0.0], inertia))
-        attach = plant.AddFrame(FixedOffsetFrame(f"bogie_{b + 1}_attach", body.body_frame(),
+        parent = plant.AddFrame(FixedOffsetFrame(f"{name}_attach", body.body_frame(),
                                                  RigidTransform([float(xb), 0.0, 0.0])))
-        child = bogie
+        specs = [("z", [0.0, 0.0, 1.0], sv.c, sv.k, float(-sv.d0[b]))]
+        specs += [(n, [0.0, 1.0, 0.0] if n == "y" else [1.0, 0.0, 0.0], c, k, 0.0)
+                  for n, c, k in lateral]
         if sv.pitch_free:
-            child = plant.AddRigidBody(f"bogie_{b + 1}_slider", inst, SpatialInertia.Zero())
-        jz = plant.AddJoint(PrismaticJoint(f"bogie_{b + 1}_z", attach, child.body_frame(),
-                                           [0.0, 0.0, 1.0], damping=sv.c))
-        plant.AddForceElement(PrismaticSpring(jz, float(-sv.d0[b]), sv.k))
-        jp = None
-        if sv.pitch_free:
-            jp = plant.AddJoint(RevoluteJoint(f"bogie_{b + 1}_pitch", child.body_frame(),
-                                              bogie.body_frame(), [0.0, 1.0, 0.0]))
-            if sv.k_p > 0:
-                plant.AddForceElement(RevoluteSpring(jp, 0.0, sv.k_p))
+            specs.append(("pitch", [0.0, 1.0, 0.0], 0.0, sv.k_p, 0.0))
+        joints = {}
+        for i, (kind, axis, c, k, rest) in enumerate(specs):
+            child = (bogie if i == len(specs) - 1 else
+                     plant.AddRigidBody(f"{name}_{kind}_link", inst, SpatialInertia.Zero()))
+            slide = kind in ("z", "y")
+            joint = plant.AddJoint((PrismaticJoint if slide else RevoluteJoint)(
+                f"{name}_{kind}", parent, child.body_frame(), axis, damping=c))
+            if k > 0:
+                plant.AddForceElement((PrismaticSpring if slide else RevoluteSpring)(
+                    joint, rest, k))
+            joints[kind], parent = joint, child.body_frame()
         bogies.append(bogie)
-        zj.append(jz)
-        pj.append(jp)
+        zj.append(joints["z"])
+        pj.append(joints.get("pitch"))
     return tuple(bogies), tuple(zj), tuple(pj)
 
 

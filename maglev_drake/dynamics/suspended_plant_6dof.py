@@ -5,11 +5,17 @@ The MultibodyPlant (continuous): the car body on the RpyFloatingJoint of
 y_d, z_d], v = [w_W, v_WBo], Drake axes z up, y left), then per bogie b exactly the joints of
 :mod:`maglev_drake.dynamics.suspended_plant`
 (:func:`~maglev_drake.dynamics.suspended_plant.add_bogies`): a PrismaticJoint from body point (X_b, 0, 0) along the body's z (slider s_b, spring k at
--d0_b = -P_b / k, damper c as joint damping) and with ``suspension.bogie_pitch`` a RevoluteJoint
-about the body's y. Each bogie is one rigid body for both sides (masses, stiffness and damping of
-``[suspension]`` doubled, as the planar plant): laterally rigid to the car body, it follows the
-body's sway, roll and yaw; the two sides' springs of a group deflect alike (no roll of a bogie
-relative to the body). The guide wheels act on the car body (the diagram's
+-d0_b = -P_b / k, damper c as joint damping), then the lateral suspension: with
+``suspension.k_y > 0`` a PrismaticJoint along the body's y (sway u_b relative to the body, a
+``PrismaticSpring`` 2 k_y at 0, damping 2 c_y: both sides), with ``suspension.k_roll > 0`` a
+RevoluteJoint about the body's x through the bogie centre (roll r_b relative to the body,
+``RevoluteSpring`` k_roll, damping c_roll: per bogie, not doubled), and with
+``suspension.bogie_pitch`` a RevoluteJoint about the body's y. Each bogie is one rigid body for
+both sides (masses, vertical stiffness and damping of ``[suspension]`` doubled, as the planar
+plant); the bogie's yaw is the body's. ``k_y = 0`` (``k_roll = 0``) leaves out the sway (roll)
+joint: the bogie follows the body's sway (roll), the laterally rigid bogie of the 6-DOF model
+before the lateral suspension. The springs are joint forces, functions of the joint
+coordinates only. The guide wheels act on the car body (the diagram's
 :class:`~maglev_drake.dynamics.systems.guide_wheel_system.GuideWheelSystem` on the body's 12
 states, :mod:`maglev_drake.dynamics.suspended_builder`).
 
@@ -72,6 +78,18 @@ def body_inertia(cfg: Config, sv: SuspendedVehicle) -> np.ndarray:
     return out
 
 
+def lateral_joints(cfg: Config) -> tuple:
+    """The bogies' lateral joints of the module docstring, ``(name, damping, stiffness)`` for
+    :func:`~maglev_drake.dynamics.suspended_plant.add_bogies` (Drake units, both sides)."""
+    sp = cfg.suspension
+    out = []
+    if sp.k_y > 0:
+        out.append(("y", 2.0 * sp.c_y, 2.0 * sp.k_y))
+    if sp.k_roll > 0:
+        out.append(("roll", sp.c_roll, sp.k_roll))
+    return tuple(out)
+
+
 def add_suspended_vehicle_6dof(builder, cfg: Config):
     """Add the plant of the module docstring; return ``(plant, SuspendedHandles)`` (dof 6,
     ``joints`` the floating joint)."""
@@ -85,7 +103,8 @@ def add_suspended_vehicle_6dof(builder, cfg: Config):
         sv.m_body, paper_to_drake([sv.x_c, 0.0, sv.c_body]),
         RotationalInertia(i_d[0, 0], i_d[1, 1], i_d[2, 2], i_d[0, 1], i_d[0, 2], i_d[1, 2])))
     joint = plant.AddJoint(RpyFloatingJoint("floating", plant.world_frame(), body.body_frame()))
-    bogies, zj, pj = add_bogies(plant, body, sv, RotationalInertia(sv.j_b, sv.j_b, sv.j_b), inst)
+    bogies, zj, pj = add_bogies(plant, body, sv, RotationalInertia(sv.j_b, sv.j_b, sv.j_b), inst,
+                                lateral_joints(cfg))
     plant.Finalize()
     assert joint.position_start() == 0 and joint.velocity_start() == 0
     return plant, SuspendedHandles(6, body, (joint,), bogies, zj, pj)
@@ -108,7 +127,7 @@ class SuspendedKinematics6:
 
     def __init__(self, cfg: Config):
         self.sv = sv = SuspendedVehicle(cfg)
-        self.nq = 6 + sv.n_bogie * (2 if sv.pitch_free else 1)
+        self.nq = 6 + sv.n_bogie * (1 + sv.pitch_free + len(lateral_joints(cfg)))
         self.n_state, self.n_v = 2 * self.nq, self.nq
         n, y = len(sv.X), cfg.vehicle.scm_y
         self.n_scm = n

@@ -28,10 +28,14 @@ plant coordinates (pitch, x, z and rates) and (a_L + a_R) / 2, and anti(u) the l
   sliders (and bogie pitch joints) are symmetric coordinates (the bogies follow the body's
   sway, roll and yaw), so the antisymmetric block keeps the body's roll, yaw and y; the orbit
   starts from the rigid vehicle's coupled trim with every slider at s_b = 0 (the SCMs where
-  the rigid body puts them, as :mod:`maglev_drake.studies.suspension_checks`). Only the lateral
-  modes are named: the symmetric block holds the bogies' modes too and is the 3-DOF suspended
-  vehicle's Floquet problem (``modes --dof 3``: a centred orbit carries each wall the one-side
-  currents);
+  the rigid body puts them, as :mod:`maglev_drake.studies.suspension_checks`). The bogies'
+  sway and roll joints (``suspension.k_y``, ``k_roll`` > 0,
+  :mod:`maglev_drake.dynamics.suspended_plant_6dof`) are antisymmetric coordinates: the
+  lateral block then holds the bogies' lateral modes too, and ``n_lateral`` names how many
+  oscillatory exponents are reported (the least damped first, the body's sway, roll and yaw
+  named by their shares). Only the lateral modes are named: the symmetric block holds the
+  bogies' modes too and is the 3-DOF suspended vehicle's Floquet problem (``modes --dof 3``: a
+  centred orbit carries each wall the one-side currents);
 * free vibration: from the orbit kicked by ``kick`` (y m, roll rad, yaw rad), the lateral
   coordinates sampled once per period (on the symmetric orbit they are exactly zero, so the
   samples are the free motion) and fitted by the matrix pencil (``free_vibration.matrix_pencil``,
@@ -57,11 +61,18 @@ from maglev_drake.studies.lateral_stability import LATERAL, VERTICAL
 LATERAL_PLANT = np.array([0, 2, 4, 6, 8, 10])
 
 
-def plant_blocks(nq: int):
-    """(vertical, lateral) plant-state indices of a floating body with ``nq`` positions (the
-    body's six first, then the bogies' joints, all symmetric): positions then rates."""
-    pos = np.array([1, 3, 5, *range(6, nq)])
-    return np.concatenate([pos, nq + pos]), np.array([0, 2, 4, nq, nq + 2, nq + 4])
+def plant_blocks(plant):
+    """(vertical, lateral) plant-state indices of a floating body (its six first) and the
+    bogies' joints: the body's roll, yaw, y and every bogie's sway and roll joint
+    (``bogie_<b>_y``, ``bogie_<b>_roll``) antisymmetric, the rest symmetric; positions then
+    rates."""
+    nq = plant.num_positions()
+    joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
+    lat = sorted({0, 2, 4} | {j.position_start() for j in joints
+                              if j.name().endswith(("_y", "_roll"))})
+    pos = np.array([k for k in range(nq) if k not in lat])
+    lat = np.array(lat)
+    return np.concatenate([pos, nq + pos]), np.concatenate([lat, nq + lat])
 
 
 class TwoSidePeriodMap:
@@ -79,7 +90,7 @@ class TwoSidePeriodMap:
         self.diagram, self.handles = build(
             cfg, v, mmf_kat, n_coils=coils_reached(cfg, v, (abs(x0) + cfg.ground.pitch) / v))
         self.n_plant = self.handles.plant.num_multibody_states()
-        self.blocks = plant_blocks(self.n_plant // 2)
+        self.blocks = plant_blocks(self.handles.plant)
         model = self.handles.coils.model
         self.model, self.x0, self.pitch = model, float(x0), model.line.pitch
         self.period = self.pitch / v

@@ -28,6 +28,34 @@ K_w = k sum b_i b_i^T, C_w = c sum b_i b_i^T.
 The 6-DOF mean-force model takes its lateral force from K(0) (:func:`two_wall_curves`): the
 same static stiffness at the mean model's trim heights, without the current lag.
 
+The suspended vehicle (``suspension.enabled``, the plant of
+:mod:`maglev_drake.dynamics.suspended_plant_6dof`): the lateral block's coordinates are q = (y,
+phi, psi, then per bogie b its sway u_b along the body's y if ``suspension.k_y > 0`` and its
+roll r_b about the body's x through its centre if ``suspension.k_roll > 0``), both relative to
+the body; the bogie's yaw is the body's. Points (paper, the body's rotation R_B = R_z(psi)
+R_x(phi), the bogie's R_B R_x(r_b)): body C.G. (0, y, 0) + R_B (x_c, 0, c_B), bogie centre
+(0, y, 0) + R_B (X_b, u_b, 0), SCM k of bogie b and side s (0, y, 0) + R_B [(X_b, u_b, 0) +
+R_x(r_b) (X_k - X_b, Y_s, 0)] (the trim's bogie offsets of a few mm and its pitch are neglected,
+as above). Then
+
+    M = sum_i m_i J_i^T J_i + A_B^T I_B A_B + sum_b J_b A_b^T A_b,
+    K(Omega) = 2 B_F^T (H_8 + 2 H_S) B_L + K_geo + K_s + K_w + i Omega (C_s + C_w),
+
+J_i = dr_i/dq of the masses (body m_B at its C.G., bogies m_b at their centres), A the angular
+velocity maps (body (phi', 0, psi'), bogie b that plus r_b' e_x), I_B the body's central inertia
+(:func:`~maglev_drake.dynamics.suspended_plant_6dof.body_inertia`), J_b the bogie's; B_L the
+left SCMs' Jacobian in local (x, n = y, z) (the right wall's is -B_L: mirror symmetry);
+K_geo = d^2 V / dq^2 of V = -sum F_i . r_i(q) over the trim forces (SCM forces, both walls, drag
+left out, and the weights), central differences of the exact positions; K_s, C_s diagonal on
+the relative coordinates (2 k_y, 2 c_y per bogie: both sides; k_roll, c_roll); guide wheels on
+the body. A bogie locked in sway and roll (``k_y = k_roll = 0``) gives back the rigid lateral
+block exactly (the body and bogies sum to the whole vehicle's mass, C.G. and inertia); stiff
+springs tend to it. Modes are named by their largest shares (y, b phi, l psi, sum_b |u_b|,
+b sum_b |r_b|) one to one: ``sway``, ``roll``, ``yaw``, ``bogie sway k``, ``bogie roll k``
+(k by frequency). The vertical block is :func:`stability.modes_at` of the suspended vehicle: its
+two lowest modes (the body on its springs) are named heave and pitch by their shares, the
+others ``bogie vertical k``.
+
 The modes are solved as the vertical ones (``stability.solve_mode``: fixed point on
 Omega^2 = eig(M^-1 K(Omega)) with secant steps) from the roots of K(0). A lateral direction with
 no positive static stiffness (an eigenvalue of M^-1 K(0) <= 0) has no oscillatory mode: it is
@@ -46,8 +74,8 @@ import scipy.optimize
 
 from maglev_drake.config import Config
 from maglev_drake.em.lateral_response import LateralSide
-from maglev_drake.studies.stability import (_check, coupled_trim, modes_at, public_trim,
-                                            solve_mode)
+from maglev_drake.studies.stability import (_check, _distinct_modes, coupled_trim, modes_at,
+                                            public_trim, solve_mode)
 
 LATERAL = ("sway", "roll", "yaw")
 VERTICAL = ("heave", "pitch")
@@ -187,6 +215,125 @@ def two_wall_curves(cfg: Config, v: float, mmf_kat: float, curves):
     return curves.with_lateral(LateralSpring(K))
 
 
+def _rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+class SuspendedLateral:
+    """Lateral block of the suspended vehicle (module docstring): coordinates, points, mass,
+    springs and the maps of the SCMs."""
+
+    def __init__(self, cfg: Config):
+        from maglev_drake.dynamics.suspended_plant_6dof import body_inertia
+        from maglev_drake.dynamics.suspension import SuspendedVehicle
+
+        self.cfg = cfg
+        self.sv = sv = SuspendedVehicle(cfg)
+        sp = cfg.suspension
+        self.I_B = body_inertia(cfg, sv)
+        self.names, self.iu, self.ir = ["y", "roll", "yaw"], [], []
+        for b in range(sv.n_bogie):
+            for free, idx, kind in ((sp.k_y > 0, self.iu, "y"), (sp.k_roll > 0, self.ir, "roll")):
+                if free:
+                    idx.append(len(self.names))
+                    self.names.append(f"bogie_{b + 1}_{kind}")
+        self.n = len(self.names)
+        self.masses = np.array([sv.m_body] + [sv.m_b] * sv.n_bogie)
+
+    def _bogie(self, q, b):
+        """(u_b, r_b) of bogie b at q (0 where locked)."""
+        u = q[self.iu[b]] if self.iu else 0.0
+        r = q[self.ir[b]] if self.ir else 0.0
+        return u, r
+
+    def points(self, q) -> np.ndarray:
+        """World positions (paper) of the left SCMs, the right SCMs, the body C.G. and the bogie
+        centres ((2n + 1 + n_bogie, 3)) at q."""
+        sv, b_y = self.sv, self.cfg.vehicle.scm_y
+        q = np.asarray(q, float)
+        R = _rz(q[2]) @ _rx(q[1])
+        o = np.array([0.0, q[0], 0.0])
+        scm = np.empty((2, len(sv.X), 3))
+        centres = []
+        for b, xb in enumerate(sv.xb):
+            u, r = self._bogie(q, b)
+            c = np.array([xb, u, 0.0])
+            centres.append(o + R @ c)
+            for k in sv.groups[b]:
+                for side, y_s in enumerate((-b_y, b_y)):
+                    scm[side, k] = o + R @ (c + _rx(r) @ np.array([sv.X[k] - xb, y_s, 0.0]))
+        cg = o + R @ np.array([sv.x_c, 0.0, sv.c_body])
+        return np.vstack([scm[0], scm[1], cg, np.array(centres)])
+
+    def jacobian(self, h: float = 1e-6) -> np.ndarray:
+        """dr/dq (points, 3, n) at q = 0, central differences (error ~h^2, exact positions)."""
+        cols = [(self.points(h * e) - self.points(-h * e)) / (2 * h) for e in np.eye(self.n)]
+        return np.stack(cols, axis=-1)
+
+    def mass_matrix(self) -> np.ndarray:
+        """M (n, n) of the module docstring."""
+        n_scm, J = len(self.sv.X), self.jacobian()
+        Jm = J[2 * n_scm:]
+        M = np.einsum("i,icj,ick->jk", self.masses, Jm, Jm)
+        A = np.zeros((3, self.n))
+        A[0, 1], A[2, 2] = 1.0, 1.0
+        M += A.T @ self.I_B @ A
+        for b in range(self.sv.n_bogie):
+            Ab = A.copy()
+            if self.ir:
+                Ab[0, self.ir[b]] = 1.0
+            M += self.sv.j_b * Ab.T @ Ab
+        return M
+
+    def scm_map(self) -> np.ndarray:
+        """B_L (3n, n): local (x, n, z) displacement of the left SCMs per unit q."""
+        J = self.jacobian()[:len(self.sv.X)]
+        return np.concatenate([J[:, 0], J[:, 1], J[:, 2]])
+
+    def geometric(self, f_local, h: float = 1e-4) -> np.ndarray:
+        """K_geo (n, n): Hessian of V(q) = -sum F_i . r_i(q) at q = 0 (module docstring) of the
+        left wall's trim forces ``f_local`` (n_scm, 3; the right wall mirrored) and the weights."""
+        f = np.asarray(f_local, float)
+        g = self.cfg.vehicle.gravity
+        F = np.vstack([np.column_stack([0 * f[:, 0], f[:, 1], f[:, 2]]),
+                       np.column_stack([0 * f[:, 0], -f[:, 1], f[:, 2]]),
+                       np.column_stack([0 * self.masses, 0 * self.masses, self.masses * g])])
+
+        def V(q):
+            return -float(np.sum(F * self.points(q)))
+
+        E, K = h * np.eye(self.n), np.empty((self.n, self.n))
+        for i in range(self.n):
+            for j in range(self.n):
+                K[i, j] = (V(E[i] + E[j]) - V(E[i] - E[j]) - V(E[j] - E[i])
+                           + V(-E[i] - E[j])) / (4 * h * h)
+        return K
+
+    def spring_matrices(self):
+        """(K_s + K_w, C_s + C_w) (n, n): suspension on the relative coordinates, guide wheels
+        on the body's."""
+        sp = self.cfg.suspension
+        K, C = np.zeros((self.n, self.n)), np.zeros((self.n, self.n))
+        for idx, k, c in ((self.iu, 2 * sp.k_y, 2 * sp.c_y), (self.ir, sp.k_roll, sp.c_roll)):
+            K[idx, idx], C[idx, idx] = k, c
+        Kw, Cw = wheel_matrices(self.cfg)
+        K[:3, :3] += Kw
+        C[:3, :3] += Cw
+        return K, C
+
+    def shares(self, vec) -> np.ndarray:
+        """|y|, b|phi|, l|psi|, sum_b |u_b|, b sum_b |r_b| of a mode shape."""
+        b, l_ = self.cfg.vehicle.scm_y, float(np.max(np.abs(self.sv.X)))
+        a = np.abs(np.asarray(vec))
+        return np.array([a[0], b * a[1], l_ * a[2], a[self.iu].sum(), b * a[self.ir].sum()])
+
+
 def _shares(vec, cfg):
     scale = np.array([1.0, cfg.vehicle.scm_y, float(np.max(np.abs(cfg.vehicle.scm_x)))])
     return np.abs(vec) * scale
@@ -227,6 +374,14 @@ def lateral_modes(cfg: Config, trim: dict, mmf_kat: float, v: float) -> dict:
             "trim_forces": op.forces.tolist(), "sway_stiffness": op.sway_stiffness()}
 
 
+def _numbers(omega) -> dict:
+    """``f_hz``, ``sigma_per_s``, ``zeta``, ``omega`` of a root Omega (motion ~ e^{i Omega t})."""
+    omega = complex(omega)
+    sigma = -omega.imag
+    return {"f_hz": omega.real / (2 * np.pi), "sigma_per_s": sigma + 0.0,
+            "zeta": -sigma / abs(omega) + 0.0, "omega": [omega.real, omega.imag]}
+
+
 def _lateral_dict(name, omega, vec, reason, cfg):
     sh = _shares(vec, cfg)
     big = vec[int(np.argmax(sh))]
@@ -236,18 +391,83 @@ def _lateral_dict(name, omega, vec, reason, cfg):
     if omega is None:
         return {"name": name, "f_hz": None, "sigma_per_s": None, "zeta": None, "omega": None,
                 "shape": shape, "reason": reason}
-    omega = complex(omega)
-    sigma = -omega.imag
-    return {"name": name, "f_hz": omega.real / (2 * np.pi), "sigma_per_s": sigma + 0.0,
-            "zeta": -sigma / abs(omega) + 0.0, "omega": [omega.real, omega.imag],
-            "shape": shape, "reason": None}
+    return {"name": name, **_numbers(omega), "shape": shape, "reason": None}
+
+def suspended_lateral(cfg: Config, op: LateralOperating):
+    """(K(Omega) function, M, SuspendedLateral) of the suspended lateral block at ``op``."""
+    sl = SuspendedLateral(cfg)
+    B = sl.scm_map()
+    BF = B.copy()
+    BF[:len(sl.sv.X)] = 0.0
+    K0 = sl.geometric(op.forces)
+    Ks, Cs = sl.spring_matrices()
+
+    def Kfun(w):
+        return 2.0 * BF.T @ op.H(w) @ B + K0 + Ks + 1j * w * Cs
+    return Kfun, sl.mass_matrix(), sl
+
+
+def _suspended_names(sl: SuspendedLateral, found) -> list:
+    """Names of the modes ``found`` ((Omega, vector), ...) by their shares, one to one."""
+    cols = list(LATERAL) + ["bogie sway"] * len(sl.iu) + ["bogie roll"] * len(sl.ir)
+    shares = np.array([sl.shares(v) for _, v in found])
+    pick = {"sway": 0, "roll": 1, "yaw": 2, "bogie sway": 3, "bogie roll": 4}
+    rows, c = scipy.optimize.linear_sum_assignment(-shares[:, [pick[n] for n in cols]])
+    names = {r: cols[j] for r, j in zip(rows, c)}
+    count = {}
+    for i in sorted(names, key=lambda i: found[i][0].real):
+        if names[i].startswith("bogie"):
+            count[names[i]] = count.get(names[i], 0) + 1
+            names[i] = f"{names[i]} {count[names[i]]}"
+    return [names[i] for i in range(len(found))]
+
+
+def suspended_lateral_modes(cfg: Config, trim: dict, mmf_kat: float, v: float) -> dict:
+    """The suspended vehicle's lateral modes (module docstring) at a coupled trim: as
+    :func:`lateral_modes` (``modes``, ``K0``, ``magnetic_K0``, ``trim_forces``,
+    ``sway_stiffness``), ``coordinates`` the names of q and each mode's ``shape`` over them."""
+    op = LateralOperating(cfg, v, mmf_kat, trim["z_scm_m"])
+    Kfun, M, sl = suspended_lateral(cfg, op)
+    K0 = Kfun(0.0).real
+    lam = np.sort(scipy.linalg.eigvals(K0, M).real)
+    if np.any(lam <= 0):
+        modes = [{"name": n, "f_hz": None, "sigma_per_s": None, "zeta": None, "omega": None,
+                  "shape": None, "reason": f"no positive static stiffness: Omega^2 = {lam[0]:.4g}"
+                                          " 1/s^2 of M^-1 K(0)"} for n in LATERAL]
+    else:
+        found = _distinct_modes(Kfun, M, [math.sqrt(x) for x in lam])
+        modes = [{"name": name, **_numbers(w), "reason": None,
+                  "shape": {n: [float(z.real), float(z.imag)]
+                            for n, z in zip(sl.names, vv / vv[np.argmax(np.abs(vv))])}}
+                 for name, (w, vv) in zip(_suspended_names(sl, found), found)]
+    B = lateral_map(cfg)
+    return {"modes": modes, "K0": K0[:3, :3].tolist(),
+            "magnetic_K0": (2.0 * force_map(cfg).T @ op.H(0.0) @ B).real.tolist(),
+            "trim_forces": op.forces.tolist(), "sway_stiffness": op.sway_stiffness(),
+            "coordinates": sl.names}
+
+
+def _vertical_named(cfg: Config, vert: list) -> list:
+    """The vertical block's modes named: heave and pitch one to one by their shares (heave,
+    l pitch) among the two lowest (the body's), the others ``bogie vertical k``."""
+    lever = float(np.max(np.abs(cfg.vehicle.scm_x)))
+    low = sorted(range(len(vert)), key=lambda i: vert[i]["f_hz"])
+    shares = np.array([[abs(complex(*vert[i]["shape"]["heave"])),
+                        lever * abs(complex(*vert[i]["shape"]["pitch"]))] for i in low[:2]])
+    rows, cols = scipy.optimize.linear_sum_assignment(-shares)
+    names = {low[r]: VERTICAL[c] for r, c in zip(rows, cols)}
+    names.update({i: f"bogie vertical {k}" for k, i in enumerate(low[2:], start=1)})
+    return [{"name": names[i], **{k: vert[i][k] for k in ("f_hz", "sigma_per_s", "zeta",
+                                                          "omega", "shape")},
+             "reason": None} for i in sorted(names, key=lambda i: (i not in low[:2], i))]
 
 
 def six_dof_modes(cfg: Config, v: float, mmf_kat: float) -> dict:
-    """The five named modes (heave, pitch, sway, roll, yaw) at the coupled trim, moving-frame
-    route: the vertical block of :func:`stability.modes_at` and the lateral block above.
+    """The named modes (heave, pitch, sway, roll, yaw; with the suspension also the bogies')
+    at the coupled trim, moving-frame route: the vertical block of :func:`stability.modes_at`
+    and the lateral block above (rigid or suspended).
     Returns ``v_mps``, ``mmf_kat``, ``trim``, ``modes`` (each with ``name``, ``f_hz``,
-    ``sigma_per_s``, ``zeta``, ``reason``), ``lateral`` (:func:`lateral_modes`' matrices),
+    ``sigma_per_s``, ``zeta``, ``reason``), ``lateral`` (the lateral block's matrices),
     ``cross_connected`` and ``guide_wheels``."""
     _check(cfg, v, mmf_kat)
     trim = coupled_trim(cfg, v, mmf_kat)
@@ -257,23 +477,13 @@ def six_dof_modes(cfg: Config, v: float, mmf_kat: float) -> dict:
     if not trim["levitates"]:
         return {**out, "modes": [], "lateral": None,
                 "reason": trim.get("reason", "no trim")}
-    vert = modes_at(cfg, trim)
-    lever = float(np.max(np.abs(cfg.vehicle.scm_x)))
-    shares = np.array([[abs(complex(*m["shape"]["heave"])),
-                        lever * abs(complex(*m["shape"]["pitch"]))] for m in vert])
-    rows, cols = scipy.optimize.linear_sum_assignment(-shares)
-    modes = []
-    for r, c in zip(rows, cols):
-        m = vert[r]
-        modes.append({"name": VERTICAL[c], "f_hz": m["f_hz"], "sigma_per_s": m["sigma_per_s"],
-                      "zeta": m["zeta"], "omega": m["omega"], "shape": m["shape"],
-                      "reason": None})
-    lat = lateral_modes(cfg, trim, mmf_kat, v)
+    modes = _vertical_named(cfg, modes_at(cfg, trim))
+    lat = (suspended_lateral_modes if cfg.suspension.enabled else lateral_modes)(
+        cfg, trim, mmf_kat, v)
     modes += lat["modes"]
     return {**out, "modes": modes, "lateral": {k: lat[k] for k in ("K0", "magnetic_K0",
                                                                      "trim_forces",
                                                                      "sway_stiffness")}}
-
 
 def _num(x):
     return None if x is None or not np.isfinite(x) else float(x)
@@ -290,6 +500,8 @@ def six_dof_map(cfg: Config, speeds, mmfs, progress: bool = False) -> dict:
     reason it does not levitate; ``onset``: per MMF and mode name the lowest grid speed from which
     it grows (``v_mps``, linear interpolation of sigma between grid speeds; None if it never
     does) and the speeds where it has no oscillatory mode (``no_mode_mps``);
+    ``worst_sigma_per_s`` the largest sigma of every mode and point, ``no_mode_count`` the rows
+    without a mode (no positive static stiffness);
     ``cross_connected``, ``guide_wheels``; ``lateral``: per point the 3x3 static matrices."""
     from tqdm.auto import tqdm
 
@@ -313,7 +525,10 @@ def six_dof_map(cfg: Config, speeds, mmfs, progress: bool = False) -> dict:
             rows.append({"v_mps": v, "mmf_kat": m, "name": md["name"],
                          "f_hz": _num(md["f_hz"]), "sigma_per_s": _num(md["sigma_per_s"]),
                          "zeta": _num(md["zeta"]), "reason": md["reason"]})
+    sig = [r["sigma_per_s"] for r in rows]
     return {"dof": 6, "modes": rows, "trim": trims, "onset": _onsets(rows, mmfs),
+            "worst_sigma_per_s": max((x for x in sig if x is not None), default=None),
+            "no_mode_count": sum(x is None for x in sig),
             "cross_connected": cfg.ground.cross_connected,
             "guide_wheels": cfg.guide_wheels.enabled, "lateral": lateral}
 
