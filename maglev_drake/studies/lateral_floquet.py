@@ -55,24 +55,26 @@ from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.two_side_builder import build_two_side_diagram
 from maglev_drake.studies.floquet import (FD_STEP, TRIVIAL, NoLevitation, PeriodMap, exponents,
                                           fixed_step_config, period_window, periodic_orbit)
-from maglev_drake.studies.lateral_stability import LATERAL, VERTICAL
+from maglev_drake.studies.lateral_stability import LATERAL, VERTICAL, names_by_shares
 
 # plant state indices (RpyFloatingJoint: q = [roll, pitch, yaw, x, y, z], v = [w, v])
 LATERAL_PLANT = np.array([0, 2, 4, 6, 8, 10])
 
 
 def plant_blocks(plant):
-    """(vertical, lateral) plant-state indices of a floating body (its six first) and the
-    bogies' joints: the body's roll, yaw, y and every bogie's sway and roll joint
-    (``bogie_<b>_y``, ``bogie_<b>_roll``) antisymmetric, the rest symmetric; positions then
-    rates."""
+    """(vertical, lateral, kinds) of a floating body (its six first) and the bogies' joints:
+    plant-state indices (positions then rates) with the body's roll, yaw, y and every bogie's
+    sway and roll joint (``bogie_<b>_y``, ``bogie_<b>_roll``) antisymmetric, the rest
+    symmetric; ``kinds`` the lateral positions' "y" or "roll" after the body's three."""
     nq = plant.num_positions()
-    joints = [plant.get_joint(j) for j in plant.GetJointIndices()]
-    lat = sorted({0, 2, 4} | {j.position_start() for j in joints
-                              if j.name().endswith(("_y", "_roll"))})
+    kind = {j.position_start(): j.name().rsplit("_", 1)[1]
+            for j in (plant.get_joint(i) for i in plant.GetJointIndices())
+            if j.name().startswith("bogie_") and j.name().endswith(("_y", "_roll"))}
+    lat = [0, 2, 4] + sorted(kind)
     pos = np.array([k for k in range(nq) if k not in lat])
     lat = np.array(lat)
-    return np.concatenate([pos, nq + pos]), np.concatenate([lat, nq + lat])
+    return (np.concatenate([pos, nq + pos]), np.concatenate([lat, nq + lat]),
+            [kind[k] for k in lat[3:]])
 
 
 class TwoSidePeriodMap:
@@ -199,15 +201,21 @@ def symmetric_orbit(cfg: Config, v: float, mmf_kat: float, pmap: TwoSidePeriodMa
 def _block_modes(pmap: TwoSidePeriodMap, part: str, orbit, names, shape):
     """Modes of one symmetry block: its monodromy about ``orbit``, the ``len(names)``
     oscillatory non-trivial exponents with the largest real parts, named one to one by the
-    shares ``shape(eigenvector)`` (paper units, rotations scaled by their lever arms)."""
+    shares ``shape(eigenvector)`` (paper units, rotations scaled by their lever arms);
+    ``names`` a count instead: that many, unnamed, each with its ``shares``."""
+    count = names if isinstance(names, int) else len(names)
     sub = _SubspaceMap(pmap, part, orbit)
     _, lam, vec = exponents(sub.monodromy(np.zeros(sub.size)), sub.fd_step, pmap.period)
     osc = [k for k in range(len(lam)) if lam[k].imag > 0 and abs(lam[k]) > TRIVIAL]
-    osc = sorted(osc, key=lambda k: -lam[k].real)[:len(names)]
-    if len(osc) < len(names):
+    osc = sorted(osc, key=lambda k: -lam[k].real)[:count]
+    if len(osc) < count:
         raise RuntimeError(f"found {len(osc)} oscillatory {part} Floquet exponents, "
-                           f"need {len(names)}")
+                           f"need {count}")
     shares = np.abs(np.array([shape(vec[:, k]) for k in osc]))
+    if isinstance(names, int):       # named by the caller from the shares
+        return [{"f_hz": float(lam[k].imag / (2 * np.pi)), "sigma_per_s": float(lam[k].real),
+                 "zeta": float(-lam[k].real / abs(lam[k])), "shares": sh}
+                for k, sh in zip(osc, shares)]
     rows, cols = scipy.optimize.linear_sum_assignment(-shares)
     return [{"name": names[c], "f_hz": float(lam[osc[r]].imag / (2 * np.pi)),
              "sigma_per_s": float(lam[osc[r]].real),
@@ -219,6 +227,27 @@ def _lateral_shares(cfg: Config):
     are (roll, -yaw, -y) in paper axes (frames.py)."""
     scale = np.array([1.0, cfg.vehicle.scm_y, max(abs(x) for x in cfg.vehicle.scm_x)])
     return lambda w: w[[2, 0, 1]] * np.array([-1.0, 1.0, -1.0]) * scale
+
+
+def _lateral_block(pmap: TwoSidePeriodMap, orbit) -> list:
+    """The lateral block's modes: the rigid (or laterally locked) body's three by
+    :func:`_block_modes`; with the bogies' sway and roll joints one per lateral coordinate,
+    named as the moving-frame route's (:func:`lateral_stability.names_by_shares`)."""
+    cfg, kinds = pmap.cfg, pmap.blocks[2]
+    if not kinds:
+        return _block_modes(pmap, "anti", orbit, LATERAL, _lateral_shares(cfg))
+    body = _lateral_shares(cfg)
+    b = cfg.vehicle.scm_y
+    n_y = kinds.count("y")
+
+    def shares(w):
+        a = np.abs(w[3:3 + len(kinds)])
+        u = sum(x for x, k in zip(a, kinds) if k == "y")
+        return np.concatenate([body(w), [u, b * (a.sum() - u)]])
+    modes = _block_modes(pmap, "anti", orbit, 3 + len(kinds), shares)
+    names = names_by_shares([m.pop("shares") for m in modes], n_y, len(kinds) - n_y,
+                            [m["f_hz"] for m in modes])
+    return [{"name": n, **m} for n, m in zip(names, modes)]
 
 
 def _vertical_shares(cfg: Config):
@@ -237,7 +266,7 @@ def floquet_lateral(cfg: Config, v: float, mmf_kat: float, x0: float = 0.0,
     pmap = TwoSidePeriodMap(cfg, v, mmf_kat, x0)
     orbit, iterations, _ = symmetric_orbit(cfg, v, mmf_kat, pmap)
     modes = _block_modes(pmap, "sym", orbit, VERTICAL, _vertical_shares(cfg)) if vertical else []
-    modes += _block_modes(pmap, "anti", orbit, LATERAL, _lateral_shares(cfg))
+    modes += _lateral_block(pmap, orbit)
     return {"modes": modes, "orbit": orbit, "period_map": pmap,
             "newton_iterations": iterations, "period_runs": pmap.runs,
             "wall_time_s": time.perf_counter() - t0}

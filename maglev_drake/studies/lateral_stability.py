@@ -407,20 +407,21 @@ def suspended_lateral(cfg: Config, op: LateralOperating):
     return Kfun, sl.mass_matrix(), sl
 
 
-def _suspended_names(sl: SuspendedLateral, found) -> list:
-    """Names of the modes ``found`` ((Omega, vector), ...) by their shares, one to one."""
-    cols = list(LATERAL) + ["bogie sway"] * len(sl.iu) + ["bogie roll"] * len(sl.ir)
-    shares = np.array([sl.shares(v) for _, v in found])
+def names_by_shares(shares, n_sway: int, n_roll: int, freqs) -> list:
+    """Names of modes from their shares (m, 5: y, b phi, l psi, sum |u_b|, b sum |r_b|), one
+    to one: ``sway``, ``roll``, ``yaw``, ``n_sway`` times ``bogie sway k`` and ``n_roll`` times
+    ``bogie roll k`` (k in the order of ``freqs``)."""
+    cols = list(LATERAL) + ["bogie sway"] * n_sway + ["bogie roll"] * n_roll
     pick = {"sway": 0, "roll": 1, "yaw": 2, "bogie sway": 3, "bogie roll": 4}
-    rows, c = scipy.optimize.linear_sum_assignment(-shares[:, [pick[n] for n in cols]])
+    shares = np.asarray(shares)[:, [pick[n] for n in cols]]
+    rows, c = scipy.optimize.linear_sum_assignment(-shares)
     names = {r: cols[j] for r, j in zip(rows, c)}
     count = {}
-    for i in sorted(names, key=lambda i: found[i][0].real):
+    for i in sorted(names, key=lambda i: freqs[i]):
         if names[i].startswith("bogie"):
             count[names[i]] = count.get(names[i], 0) + 1
             names[i] = f"{names[i]} {count[names[i]]}"
-    return [names[i] for i in range(len(found))]
-
+    return [names.get(i, "other") for i in range(len(shares))]
 
 def suspended_lateral_modes(cfg: Config, trim: dict, mmf_kat: float, v: float) -> dict:
     """The suspended vehicle's lateral modes (module docstring) at a coupled trim: as
@@ -439,7 +440,9 @@ def suspended_lateral_modes(cfg: Config, trim: dict, mmf_kat: float, v: float) -
         modes = [{"name": name, **_numbers(w), "reason": None,
                   "shape": {n: [float(z.real), float(z.imag)]
                             for n, z in zip(sl.names, vv / vv[np.argmax(np.abs(vv))])}}
-                 for name, (w, vv) in zip(_suspended_names(sl, found), found)]
+                 for name, (w, vv) in zip(names_by_shares(
+                     [sl.shares(vv) for _, vv in found], len(sl.iu), len(sl.ir),
+                     [w.real for w, _ in found]), found)]
     B = lateral_map(cfg)
     return {"modes": modes, "K0": K0[:3, :3].tolist(),
             "magnetic_K0": (2.0 * force_map(cfg).T @ op.H(0.0) @ B).real.tolist(),
