@@ -842,6 +842,8 @@ def _design(args) -> int:
 
     settings = check_settings(args.maxiter, args.popsize, args.seed, args.zeta_target,
                               args.verify_duration)
+    if args.dof == 6:
+        return _design_optimize_6dof(cfg, args, speeds, mmf, settings)
     if args.optimize:
         return _design_optimize(cfg, args, speeds, mmf, con, workers, settings)
     if not args.vary:
@@ -938,6 +940,34 @@ def _design_optimize(cfg, args, speeds, mmf, con, workers, settings) -> int:
     return 0
 
 
+def _design_optimize_6dof(cfg, args, speeds, mmf, settings) -> int:
+    """``design --optimize --dof 6``: the lateral keys, with and without guide wheels."""
+    from maglev_drake.studies import optimize as op
+
+    if not args.optimize:
+        raise ConfigError("--dof", 6, "needs --optimize (the 6-DOF design searches the lateral "
+                                      "suspension keys; a map is 3-DOF)")
+    bounds = op.parse_bounds(args.vary) if args.vary else None
+    if bounds is not None and not set(bounds) <= set(op.LATERAL_BOUNDS):
+        raise ConfigError("--vary", args.vary, "with --dof 6 must name only "
+                                               f"{', '.join(op.LATERAL_BOUNDS)}")
+    out = check_out_dir("--out", args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    res = op.optimize_lateral(cfg, speeds, mmf, settings, bounds, progress=not args.json)
+    command = (f"maglev-drake design --optimize --dof 6 --v {args.v} --mmf {args.mmf:g} "
+               f"--maxiter {args.maxiter} --popsize {args.popsize} --seed {args.seed} "
+               f"--zeta-target {args.zeta_target:g} --out {args.out}"
+               + (f" --config {args.config}" if args.config else "")
+               + "".join(f" --vary {v}" for v in args.vary or ()))
+    if _emit(op.write_lateral_designs(res, out, command), res, args.json):
+        return 0
+    for key, d in res["designs"].items():
+        ex = d["exact"]
+        print(f"{key}: {d['values']}: worst sigma {ex['worst_sigma_per_s']:+.4f} 1/s, min zeta "
+              f"{ex['min_zeta']:+.4f}, every mode decays: {ex['all_decay']}")
+    return 0
+
+
 def _design_args(p):
     p.add_argument("--vary", action="append", metavar="NAME=LO:HI:N",
                    help="a map axis: N values from LO to HI (both included); repeat for more "
@@ -965,6 +995,9 @@ def _design_args(p):
                    help="damping ratio every mode should reach (default 0.01)")
     p.add_argument("--verify-duration", type=float, default=20.0,
                    help="free-vibration check of the best design, s (0: skip; default 20)")
+    p.add_argument("--dof", type=int, choices=[3, 6], default=3,
+                   help="6: with --optimize, the lateral suspension keys over every mode, with "
+                        "and without guide wheels (default 3)")
 
 
 # name: (run(args) -> exit status, add_arguments(parser), help)

@@ -183,3 +183,35 @@ def test_cli_refuses_a_bad_lateral_key_in_one_line(tmp_path):
     r = run_cli("stability", "--dof", "6", "--config", p, "--v", "14", "--json")
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "suspension.k_roll" in r.stderr
+
+
+def test_grid_response_matches_the_exact_response_near_the_axis(susp):
+    # the optimiser's surrogate: linear in Re Omega between nodes 1 Hz apart, Taylor series
+    # off the axis; its error at a weakly damped root (sigma = -2 1/s) is O(h^2 H'') + O(b^3
+    # H''') ~ 1e-3 relative; 1 % allowed
+    tr = st.coupled_trim(susp, V, MMF)
+    op = ls.LateralOperating(susp, V, MMF, tr["z_scm_m"])
+    grid = ls.GridResponse(op, 2 * math.pi * 40.0, 41)
+    for w in (2 * math.pi * 0.94 + 2.0j, 2 * math.pi * 7.3 + 2.0j, 2 * math.pi * 19.5 - 1.0j):
+        exact = op.H(w)
+        assert np.linalg.norm(grid.H(w) - exact) < 1e-2 * np.linalg.norm(exact)
+
+
+@pytest.mark.parametrize("extra, key", [((), "--dof"),
+                                        (("--optimize", "--vary", "ground.time_constant=0.01:0.02"),
+                                         "--vary")])
+def test_design_dof6_refusals_in_one_line(tmp_path, extra, key):
+    r = run_cli("design", "--dof", "6", "--out", tmp_path / "d", *extra)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and key in r.stderr
+
+
+def test_design_overlay_gives_back_the_design(susp, tmp_path):
+    from maglev_drake.studies.design import toml_text
+    from maglev_drake.studies.optimize import design_overlay
+
+    cfg = susp.replace(suspension={"k_y": 3.3e5, "c_roll": 7.0e3}, guide_wheels={"enabled": False},
+                       ground={"cross_connected": True})
+    p = tmp_path / "d.toml"
+    p.write_text(toml_text(design_overlay(cfg)))
+    assert load_config(p) == cfg

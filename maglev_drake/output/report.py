@@ -24,7 +24,7 @@ import numpy as np
 
 from maglev_drake.config import Config, load_config
 from maglev_drake.inputs import to_json
-from maglev_drake.output import report_whole_run
+from maglev_drake.output import report_lateral_cure, report_whole_run
 from maglev_drake.output.claims import BEAT_CASE, claims_table, evaluate_claims, sweep_results
 
 
@@ -182,6 +182,7 @@ SECTIONS = [
     ("how to make the vehicle stable (design study)", _design),
     ("coupled-model sweep", _coupled_sweep),
     ("the whole run (landing wheels, speed profile, bifurcation)", report_whole_run.section),
+    ("the lateral cure (lateral suspension designs)", report_lateral_cure.lateral_cure_section),
 ]
 
 

@@ -175,6 +175,30 @@ class LateralOperating:
         return self._cache[key]
 
 
+class GridResponse:
+    """H(Omega) of a :class:`LateralOperating` from a grid of real Omega, for the optimiser's
+    many solves at one trim (its lateral keys do not move the trim): H and its first two
+    derivatives sampled on ``n`` points of [0, ``omega_max``] (central differences of the
+    samples), linear in Re Omega between them, and the Taylor series H(a + i b) ~ H(a) +
+    i b H'(a) - b^2 / 2 H''(a) off the real axis (H is analytic there; its nearest poles lie
+    near Im Omega = +1 / tau, so the series is good for the weakly damped modes the objective
+    weighs and poor only for heavily damped ones). The exact route verifies the result."""
+
+    def __init__(self, op: LateralOperating, omega_max: float, n: int):
+        self.forces = op.forces
+        self.w = np.linspace(0.0, omega_max, n)
+        self.h0 = np.array([op.H(w) for w in self.w])
+        self.h1 = np.gradient(self.h0, self.w, axis=0)
+        self.h2 = np.gradient(self.h1, self.w, axis=0)
+
+    def H(self, omega: complex) -> np.ndarray:
+        a, b = complex(omega).real, complex(omega).imag
+        u = np.clip((a - self.w[0]) / (self.w[1] - self.w[0]), 0.0, len(self.w) - 1.000001)
+        j, t = int(u), u - int(u)
+        h0, h1, h2 = ((1 - t) * x[j] + t * x[j + 1] for x in (self.h0, self.h1, self.h2))
+        return h0 + 1j * b * h1 - 0.5 * b * b * h2
+
+
 def lateral_stiffness(cfg: Config, op: LateralOperating, omega: complex,
                       magnetic_only: bool = False) -> np.ndarray:
     """K(Omega) (3, 3) complex of the module docstring (``magnetic_only``: 2 B^T H B alone)."""
@@ -315,14 +339,15 @@ class SuspendedLateral:
                            + V(-E[i] - E[j])) / (4 * h * h)
         return K
 
-    def spring_matrices(self):
+    def spring_matrices(self, cfg: Config | None = None):
         """(K_s + K_w, C_s + C_w) (n, n): suspension on the relative coordinates, guide wheels
-        on the body's."""
-        sp = self.cfg.suspension
+        on the body's; of ``cfg`` (default this block's config; the same free joints)."""
+        cfg = self.cfg if cfg is None else cfg
+        sp = cfg.suspension
         K, C = np.zeros((self.n, self.n)), np.zeros((self.n, self.n))
         for idx, k, c in ((self.iu, 2 * sp.k_y, 2 * sp.c_y), (self.ir, sp.k_roll, sp.c_roll)):
             K[idx, idx], C[idx, idx] = k, c
-        Kw, Cw = wheel_matrices(self.cfg)
+        Kw, Cw = wheel_matrices(cfg)
         K[:3, :3] += Kw
         C[:3, :3] += Cw
         return K, C
@@ -393,19 +418,20 @@ def _lateral_dict(name, omega, vec, reason, cfg):
                 "shape": shape, "reason": reason}
     return {"name": name, **_numbers(omega), "shape": shape, "reason": None}
 
-def suspended_lateral(cfg: Config, op: LateralOperating):
-    """(K(Omega) function, M, SuspendedLateral) of the suspended lateral block at ``op``."""
+def suspended_lateral(cfg: Config, op, springs=None):
+    """(K(Omega) function, M, SuspendedLateral) of the suspended lateral block at ``op`` (a
+    :class:`LateralOperating` or :class:`GridResponse`). ``springs``: the (K_s + K_w, C_s +
+    C_w) to use instead of ``cfg``'s (the optimiser's designs share the rest)."""
     sl = SuspendedLateral(cfg)
     B = sl.scm_map()
     BF = B.copy()
     BF[:len(sl.sv.X)] = 0.0
     K0 = sl.geometric(op.forces)
-    Ks, Cs = sl.spring_matrices()
+    Ks, Cs = sl.spring_matrices() if springs is None else springs
 
     def Kfun(w):
         return 2.0 * BF.T @ op.H(w) @ B + K0 + Ks + 1j * w * Cs
     return Kfun, sl.mass_matrix(), sl
-
 
 def names_by_shares(shares, n_sway: int, n_roll: int, freqs) -> list:
     """Names of modes from their shares (m, 5: y, b phi, l psi, sum |u_b|, b sum |r_b|), one

@@ -257,3 +257,221 @@ def write_design(cfg: Config, res: dict, out_dir) -> list[Path]:
     _write_atomic(out / "design.toml", de.toml_text(res["overlay"], note))
     _write_atomic(out / "design.json", to_json(res, indent=1))
     return [out / "design.toml", out / "design.json"]
+
+
+# ----------------------------------------------------------------------------- --dof 6
+LATERAL_BOUNDS = {"suspension.k_y": (2e4, 2e6), "suspension.c_y": (0.0, 5e4),
+                  "suspension.k_roll": (2e4, 5e6), "suspension.c_roll": (0.0, 2e5)}
+LOG_VARIABLES = ("suspension.k_y", "suspension.k_roll")    # searched in log10
+VARIANTS = {"guided": {"guide_wheels": {"enabled": True}, "ground": {"cross_connected": False}},
+            "cross": {"guide_wheels": {"enabled": False}, "ground": {"cross_connected": True}}}
+GRID = (2 * math.pi * 80.0, 161)     # GridResponse: Omega up to 80 Hz, every 0.5 Hz
+
+
+def lateral_cases(cfg: Config, speeds, mmf: float) -> list[dict]:
+    """Per speed of ``cfg`` (suspension on): the trim, the named vertical modes (the lateral keys
+    do not move them), the lateral block's :class:`GridResponse` and, for the locked bogies,
+    the least eigenvalue of M^-1 K(0) (< 0: statically unstable whatever the springs, see
+    :func:`optimize_lateral`); ``levitates`` False where there is no trim."""
+    from maglev_drake.studies import lateral_stability as ls
+    from maglev_drake.studies.stability import coupled_trim, modes_at
+
+    cases = []
+    for v in speeds:
+        trim = coupled_trim(cfg, v, mmf)
+        if not trim["levitates"]:
+            cases.append({"v_mps": float(v), "levitates": False})
+            continue
+        op = ls.LateralOperating(cfg, v, mmf, trim["z_scm_m"])
+        grid = ls.GridResponse(op, *GRID)
+        rigid = ls.lateral_stiffness(cfg, op, 0.0).real
+        lam = np.linalg.eigvals(np.linalg.solve(ls.lateral_mass(cfg), rigid)).real
+        cases.append({"v_mps": float(v), "levitates": True, "grid": grid,
+                      "block": ls.SuspendedLateral(cfg),
+                      "vertical": ls._vertical_named(cfg, modes_at(cfg, trim)),
+                      "locked_lambda_min": float(lam.min())})
+    return cases
+
+
+def _lateral_zeta(cfg: Config, case: dict) -> tuple[float, float]:
+    """(min zeta, max sigma) of the lateral modes of design ``cfg`` at ``case`` (surrogate
+    response); where M^-1 K(0) has an eigenvalue lambda <= 0 (statically unstable) a penalty
+    zeta -1 - min(1, -lambda / 1000 1/s^2), -1 where the roots are not found; sigma nan."""
+    from maglev_drake.studies import lateral_stability as ls
+    from maglev_drake.studies.stability import _distinct_modes
+
+    Kfun, M, _ = ls.suspended_lateral(cfg, case["grid"], case["block"].spring_matrices(cfg))
+    lam = np.sort(np.linalg.eigvals(np.linalg.solve(M, Kfun(0.0).real)).real)
+    if lam[0] <= 0:
+        return -1.0 - min(1.0, -lam[0] / 1e3), math.nan
+    try:
+        found = _distinct_modes(Kfun, M, [math.sqrt(x) for x in lam])
+    except RuntimeError:
+        return -1.0, math.nan
+    zeta = [w.imag / abs(w) for w, _ in found]
+    return float(min(zeta)), float(max(-w.imag for w, _ in found))
+
+
+def _design(base: Config, names, x) -> Config:
+    values = {n: float(10 ** xi if n in LOG_VARIABLES else xi) for n, xi in zip(names, x)}
+    return base.replace(suspension={k.split(".", 1)[1]: v for k, v in values.items()})
+
+
+def optimize_lateral(base: Config, speeds, mmf: float, settings: dict, bounds=None,
+                     progress: bool = False) -> dict:
+    """The lateral keys that maximise the least zeta of every mode over ``speeds``, one design
+    per :data:`VARIANTS` entry. The vertical modes are fixed by the vertical keys (mirror
+    symmetry: the lateral keys do not enter them), so the search maximises the least zeta of
+    the lateral modes (-min zeta, the surrogate
+    :class:`~maglev_drake.studies.lateral_stability.GridResponse` of each speed's trim) by
+    differential evolution as :func:`optimize`; the design's least zeta over every mode is
+    the smaller of that and the vertical modes'. Speeds where the locked
+    bogies are statically unstable are left out of the search and reported: there no lateral
+    spring helps (a motion with every bogie at rest relative to the body sees the rigid
+    vehicle's K(0), the springs add nothing to it). Each best design is then judged by the
+    exact route (:func:`lateral_stability.six_dof_map`)."""
+    bounds = dict(LATERAL_BOUNDS if bounds is None else bounds)
+    names = list(bounds)
+    out = {"speeds_mps": [float(v) for v in speeds], "mmf_kat": float(mmf),
+           "settings": settings, "variables": [{"name": n, "lo": bounds[n][0],
+                                                "hi": bounds[n][1]} for n in names],
+           "designs": {}}
+    for key, changes in VARIANTS.items():
+        cfg = base.replace(suspension={"enabled": True}, **changes)
+        out["designs"][key] = _optimize_variant(cfg, names, bounds, speeds, mmf, settings,
+                                                progress, key)
+    return out
+
+
+def _optimize_variant(cfg: Config, names, bounds, speeds, mmf, settings, progress, key):
+    """One variant of :func:`optimize_lateral`: search, then the exact judgement."""
+    import scipy.optimize
+
+    cases = [c for c in lateral_cases(cfg, speeds, mmf) if c["levitates"]]
+    static_bad = [c["v_mps"] for c in cases if c["locked_lambda_min"] <= 0]
+    search = [c for c in cases if c["locked_lambda_min"] > 0]
+    vertical = min((m["zeta"] for c in cases for m in c["vertical"]), default=math.inf)
+    space = [(math.log10(lo), math.log10(hi)) if n in LOG_VARIABLES else (lo, hi)
+             for n, (lo, hi) in bounds.items()]
+    history = []
+
+    def fun(x):
+        return -min(_lateral_zeta(_design(cfg, names, x), c)[0] for c in search)
+
+    def report(xk, convergence=None):
+        history.append(float(fun(xk)))
+        if progress:
+            import sys
+            print(f"optimize --dof 6 ({key}): generation {len(history)}, -min zeta "
+                  f"{history[-1]:+.5f}", file=sys.stderr, flush=True)
+
+    if search:
+        res = scipy.optimize.differential_evolution(
+            fun, space, maxiter=settings["maxiter"], popsize=settings["popsize"],
+            seed=settings["seed"], polish=False, tol=1e-6, callback=report)
+        x, surrogate = res.x, min(-float(res.fun), vertical)
+    else:
+        x, surrogate = np.array([np.mean(s) for s in space]), None
+    design = _design(cfg, names, x)
+    return {"changes": VARIANTS[key], "overlay": design_overlay(design),
+            "values": {n: float(getattr(design.suspension, n.split(".", 1)[1])) for n in names},
+            "surrogate_min_zeta": surrogate, "generations": history,
+            "statically_unstable_mps": static_bad,
+            "wheel_stiffness_needed": wheel_stiffness_needed(cfg, cases) if static_bad else None,
+            "exact": judge_lateral(design, speeds, mmf, settings["zeta_target"])}
+
+
+def judge_lateral(cfg: Config, speeds, mmf: float, zeta_target: float) -> dict:
+    """The exact 6-DOF modes of design ``cfg`` (:func:`lateral_stability.six_dof_map`):
+    ``worst_sigma_per_s``, ``min_zeta``, per mode name its least zeta and largest sigma,
+    ``no_mode`` rows, ``all_decay`` and ``meets_zeta_target`` (every mode at every levitating
+    speed)."""
+    from maglev_drake.studies.lateral_stability import six_dof_map
+
+    m = six_dof_map(cfg, speeds, [mmf])
+    by = {}
+    for r in m["modes"]:
+        d = by.setdefault(r["name"], {"min_zeta": math.inf, "max_sigma_per_s": -math.inf})
+        if r["sigma_per_s"] is not None:
+            d["min_zeta"] = min(d["min_zeta"], r["zeta"])
+            d["max_sigma_per_s"] = max(d["max_sigma_per_s"], r["sigma_per_s"])
+    zetas = [r["zeta"] for r in m["modes"] if r["zeta"] is not None]
+    no_mode = [{k: r[k] for k in ("v_mps", "name", "reason")} for r in m["modes"]
+               if r["sigma_per_s"] is None]
+    ok = bool(zetas) and not no_mode
+    return {"worst_sigma_per_s": m["worst_sigma_per_s"], "min_zeta": min(zetas, default=None),
+            "modes": by, "no_mode": no_mode, "all_decay": ok and m["worst_sigma_per_s"] < 0,
+            "meets_zeta_target": ok and min(zetas) >= zeta_target,
+            "levitating_speeds_mps": sorted({t["v_mps"] for t in m["trim"]
+                                             if t["z_mm"] is not None}),
+            "rows": m["modes"]}
+
+
+def wheel_stiffness_needed(cfg: Config, cases) -> dict:
+    """Where the locked bogies are statically unstable: the least lateral stiffness per guide
+    wheel (at the reference wheels' places, ``guide_wheels.x, z``) that gives the rigid
+    vehicle's M^-1 K(0) positive eigenvalues at every such speed (bisection to 1 %; None if
+    1e12 N/m does not), N/m, with the reference wheels' ``guide_wheels.lateral_stiffness``."""
+    from maglev_drake.config import reference_dict
+    from maglev_drake.studies import lateral_stability as ls
+
+    Kw, _ = ls.wheel_matrices(cfg.replace(guide_wheels={"enabled": True,
+                                                        "lateral_stiffness": 1.0}))
+    M = ls.lateral_mass(cfg)
+    need = 0.0
+    for c in (c for c in cases if c["locked_lambda_min"] <= 0):
+        K = ls.lateral_stiffness(cfg, c["grid"], 0.0).real
+
+        def stable(k):
+            return np.linalg.eigvals(np.linalg.solve(M, K + k * Kw)).real.min() > 0
+        lo, hi = 0.0, 1e3
+        while not stable(hi):
+            if hi >= 1e12:
+                return {"per_wheel_n_per_m": None, "wheels": len(cfg.guide_wheels.x)}
+            lo, hi = hi, 10 * hi
+        while hi - lo > 0.01 * hi:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if stable(mid) else (mid, hi)
+        need = max(need, hi)
+    return {"per_wheel_n_per_m": need, "wheels": len(cfg.guide_wheels.x),
+            "reference_n_per_m": float(reference_dict()["guide_wheels"]["lateral_stiffness"])}
+
+
+def design_overlay(cfg: Config) -> dict:
+    """The sections and keys of ``cfg`` that differ from the shipped reference (and
+    ``suspension.enabled``): the TOML that gives back ``cfg`` with ``--config``."""
+    from maglev_drake.config import reference_dict
+
+    ref, mine = reference_dict(), cfg.to_dict()
+    ov = {s: {k: v for k, v in keys.items() if ref[s].get(k) != v and
+              not (isinstance(v, (list, tuple)) and list(map(_plain, v)) == ref[s].get(k))}
+          for s, keys in mine.items()}
+    ov["suspension"]["enabled"] = cfg.suspension.enabled
+    return {s: keys for s, keys in ov.items() if keys}
+
+
+def _plain(x):
+    return list(x) if isinstance(x, (list, tuple)) else x
+
+
+def write_lateral_designs(res: dict, out_dir, command: str) -> list[Path]:
+    """Per variant DIR/design_<variant>.toml (loadable with --config) and
+    DIR/lateral_design_<variant>.json (its results, the settings and ``command``)."""
+    from maglev_drake.inputs import to_json
+    from maglev_drake.studies.sweep import _write_atomic
+
+    out = Path(out_dir)
+    paths = []
+    common = {k: v for k, v in res.items() if k != "designs"}
+    for key, d in res["designs"].items():
+        ex = d["exact"]
+        note = (f"maglev-drake design --optimize --dof 6 ({key}): {d['values']}\n"
+                f"worst sigma {ex['worst_sigma_per_s']} 1/s, min zeta {ex['min_zeta']} over "
+                f"{res['speeds_mps'][0]:g}-{res['speeds_mps'][-1]:g} m/s at "
+                f"{res['mmf_kat']:g} kAt")
+        paths.append(out / f"design_{key}.toml")
+        _write_atomic(paths[-1], de.toml_text(d["overlay"], note))
+        paths.append(out / f"lateral_design_{key}.json")
+        _write_atomic(paths[-1], to_json({"command": command, "variant": key, **common, **d},
+                                         indent=1))
+    return paths
