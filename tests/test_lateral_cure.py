@@ -35,18 +35,24 @@ def susp():
     return load_config().replace(suspension={"enabled": True})
 
 
+@pytest.fixture(scope="module")
+def locked(susp):
+    """The bogies locked in sway and roll: (config, coupled trim, six_dof_modes)."""
+    cfg = susp.replace(suspension={"k_y": 0.0, "k_roll": 0.0})
+    return cfg, st.coupled_trim(cfg, V, MMF), ls.six_dof_modes(cfg, V, MMF)
+
+
 def _lateral_numbers(modes):
     return sorted((m["f_hz"], m["sigma_per_s"]) for m in modes)
 
 
-def test_locked_bogies_give_the_rigid_lateral_block(susp):
+def test_locked_bogies_give_the_rigid_lateral_block(locked):
     # exact identities (round-off, and the central differences of the Jacobian: ~1e-9)
-    cfg = susp.replace(suspension={"k_y": 0.0, "k_roll": 0.0})
+    cfg, tr, _ = locked
     sl = ls.SuspendedLateral(cfg)
     assert sl.names == ["y", "roll", "yaw"]
     np.testing.assert_allclose(sl.mass_matrix(), ls.lateral_mass(cfg), rtol=0, atol=1e-6)
     np.testing.assert_allclose(sl.scm_map(), ls.lateral_map(cfg), rtol=0, atol=1e-8)
-    tr = st.coupled_trim(cfg, V, MMF)
     op = ls.LateralOperating(cfg, V, MMF, tr["z_scm_m"])
     rigid = ls.geometric_stiffness(cfg, op.forces)
     mine = sl.geometric(op.forces)
@@ -61,10 +67,8 @@ def test_locked_bogies_give_the_rigid_lateral_block(susp):
     np.testing.assert_allclose(mine, rigid, rtol=0, atol=moment + 1e-6 * scale)
 
 
-def test_zero_lateral_springs_give_back_todays_six_dof_modes(susp):
-    cfg = susp.replace(suspension={"k_y": 0.0, "k_roll": 0.0})
-    r = ls.six_dof_modes(cfg, V, MMF)
-    tr = st.coupled_trim(cfg, V, MMF)
+def test_zero_lateral_springs_give_back_todays_six_dof_modes(locked):
+    cfg, tr, r = locked
     today = ls.lateral_modes(cfg, tr, MMF, V)["modes"]           # the rigid lateral block
     lat = [m for m in r["modes"] if m["name"] in ls.LATERAL]
     assert len(r["modes"]) == st.n_modes(cfg) + 3
@@ -76,10 +80,10 @@ def test_zero_lateral_springs_give_back_todays_six_dof_modes(susp):
         _lateral_numbers(vert), rtol=1e-12)
 
 
-def test_stiff_lateral_springs_tend_to_the_locked_bogies(susp):
-    locked = ls.six_dof_modes(susp.replace(suspension={"k_y": 0.0, "k_roll": 0.0}), V, MMF)
+@pytest.mark.slow
+def test_stiff_lateral_springs_tend_to_the_locked_bogies(susp, locked):
     stiff = ls.six_dof_modes(susp.replace(suspension={"k_y": 1e11, "k_roll": 1e11}), V, MMF)
-    want = {m["name"]: m for m in locked["modes"] if m["name"] in ls.LATERAL}
+    want = {m["name"]: m for m in locked[2]["modes"] if m["name"] in ls.LATERAL}
     got = {m["name"]: m for m in stiff["modes"] if m["name"] in ls.LATERAL}
     assert set(got) == set(want)
     for name, m in want.items():
@@ -185,6 +189,7 @@ def test_cli_refuses_a_bad_lateral_key_in_one_line(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1 and "suspension.k_roll" in r.stderr
 
 
+@pytest.mark.slow
 def test_grid_response_matches_the_exact_response_near_the_axis(susp):
     # the optimiser's surrogate: linear in Re Omega between nodes 1 Hz apart, Taylor series
     # off the axis; its error at a weakly damped root (sigma = -2 1/s) is O(h^2 H'') + O(b^3

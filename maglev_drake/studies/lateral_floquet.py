@@ -31,11 +31,14 @@ plant coordinates (pitch, x, z and rates) and (a_L + a_R) / 2, and anti(u) the l
   the rigid body puts them, as :mod:`maglev_drake.studies.suspension_checks`). The bogies'
   sway and roll joints (``suspension.k_y``, ``k_roll`` > 0,
   :mod:`maglev_drake.dynamics.suspended_plant_6dof`) are antisymmetric coordinates: the
-  lateral block then holds the bogies' lateral modes too, and ``n_lateral`` names how many
-  oscillatory exponents are reported (the least damped first, the body's sway, roll and yaw
-  named by their shares). Only the lateral modes are named: the symmetric block holds the
-  bogies' modes too and is the 3-DOF suspended vehicle's Floquet problem (``modes --dof 3``: a
-  centred orbit carries each wall the one-side currents);
+  lateral block then holds the bogies' lateral modes too: one oscillatory exponent per
+  lateral coordinate is reported (the least damped), named by the shares (y, b roll, l yaw,
+  sum |u_b|, b sum |r_b|) as the moving-frame route names them
+  (:func:`~maglev_drake.studies.lateral_stability.names_by_shares`); a mode above half the
+  coil-passing frequency v / p appears aliased (its frequency modulo v / p). Only the lateral
+  modes are named: the symmetric block holds the bogies' modes too and is the 3-DOF suspended
+  vehicle's Floquet problem (``modes --dof 3``: a centred orbit carries each wall the one-side
+  currents);
 * free vibration: from the orbit kicked by ``kick`` (y m, roll rad, yaw rad), the lateral
   coordinates sampled once per period (on the symmetric orbit they are exactly zero, so the
   samples are the free motion) and fitted by the matrix pencil (``free_vibration.matrix_pencil``,
