@@ -135,7 +135,8 @@ def test_stiff_springs_give_back_the_rigid_6dof_run(cfg):
                      dof=6, lateral0=lateral0).dataset
     errors = []
     for k_z in (2e7, 5e7):                              # bogie bounce ~45 and ~70 Hz
-        stiff = cfg.replace(suspension={"k_z": k_z, "bogie_pitch": False,
+        stiff = cfg.replace(suspension={"k_z": k_z, "bogie_pitch": False, "k_y": 0.0,
+                                        "k_roll": 0.0,     # bogies laterally locked
                                         "c_z": np.sqrt(k_z * cfg.suspension.bogie_mass)})
         ds = simulate(stiff, "coupled", V, MMF, 40, 0.5, dof=6, lateral0=lateral0).dataset
         assert ds.attrs["status"] == "ok" and ds.sizes["time"] == rigid.sizes["time"]
@@ -191,7 +192,7 @@ def test_stiff_springs_give_back_the_rigid_two_wall_floquet_modes():
     base = load_config()
     rigid = {m["name"]: m for m in two_wall_modes(base, 30.0, MMF)["modes"]}
     k_z = 5e7
-    stiff = base.replace(suspension={"enabled": True, "k_z": k_z,
+    stiff = base.replace(suspension={"enabled": True, "k_z": k_z, "k_y": 0.0, "k_roll": 0.0,
                                      "c_z": np.sqrt(k_z * base.suspension.bogie_mass)})
     out = two_wall_modes(stiff, 30.0, MMF)
     assert out["suspended"] and {m["name"] for m in out["modes"]} == {"sway", "roll", "yaw"}
