@@ -16,7 +16,9 @@ Each check against an oracle independent of the code under test:
 - config validation names the key and the allowed range (library and CLI).
 """
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -220,3 +222,34 @@ def test_design_overlay_gives_back_the_design(susp, tmp_path):
     p = tmp_path / "d.toml"
     p.write_text(toml_text(design_overlay(cfg)))
     assert load_config(p) == cfg
+
+
+STORED = Path(__file__).resolve().parents[1] / "analyses" / "results"
+
+
+@pytest.mark.slow
+def test_stored_guided_design_holds_at_its_worst_speed():
+    # the stored design file gives back the stored exact result (the same route, deterministic:
+    # 1e-9), and there every mode decays
+    d = json.loads((STORED / "lateral_design_guided.json").read_text())
+    cfg = load_config(STORED / "design_guided.toml")
+    rows = [r for r in d["exact"]["rows"] if r["sigma_per_s"] is not None]
+    worst = max(rows, key=lambda r: r["sigma_per_s"])
+    r = ls.six_dof_modes(cfg, worst["v_mps"], d["mmf_kat"])
+    got = max(m["sigma_per_s"] for m in r["modes"])
+    assert got == pytest.approx(worst["sigma_per_s"], rel=1e-9)
+    assert got < 0 and d["exact"]["all_decay"] and d["exact"]["meets_zeta_target"]
+
+
+def test_report_section_tabulates_the_stored_designs(tmp_path):
+    from maglev_drake.output.report_lateral_cure import lateral_cure_section, load_designs
+
+    designs = load_designs()
+    assert set(designs) == {"guided", "cross"}
+    res = {}
+    lateral_cure_section(load_config(), tmp_path, res, quick=True)
+    text = (tmp_path / "report.md").read_text()
+    for key, d in designs.items():
+        assert f"{d['exact']['worst_sigma_per_s']:+.3f}" in text
+        assert res["lateral_cure"][key]["min_zeta"] == d["exact"]["min_zeta"]
+    assert designs["guided"]["command"] in text

@@ -56,7 +56,9 @@ b sum_b |r_b|) one to one: ``sway``, ``roll``, ``yaw``, ``bogie sway k``, ``bogi
 two lowest modes (the body on its springs) are named heave and pitch by their shares, the
 others ``bogie vertical k``.
 
-The modes are solved as the vertical ones (``stability.solve_mode``: fixed point on
+The suspended lateral block's roots are checked (:func:`resolved_modes`); one the route cannot
+resolve is reported as ``unresolved`` with its reason. The modes are solved as the vertical
+ones (``stability.solve_mode``: fixed point on
 Omega^2 = eig(M^-1 K(Omega)) with secant steps) from the roots of K(0). A lateral direction with
 no positive static stiffness (an eigenvalue of M^-1 K(0) <= 0) has no oscillatory mode: it is
 reported with ``f_hz`` None and the reason. Names: each mode's shape q (y in m, phi and psi
@@ -74,8 +76,8 @@ import scipy.optimize
 
 from maglev_drake.config import Config
 from maglev_drake.em.lateral_response import LateralSide
-from maglev_drake.studies.stability import (_check, _distinct_modes, coupled_trim, modes_at,
-                                            public_trim, solve_mode)
+from maglev_drake.studies.stability import (_check, coupled_trim, modes_at, public_trim,
+                                            solve_mode)
 
 LATERAL = ("sway", "roll", "yaw")
 VERTICAL = ("heave", "pitch")
@@ -433,6 +435,28 @@ def suspended_lateral(cfg: Config, op, springs=None):
         return 2.0 * BF.T @ op.H(w) @ B + K0 + Ks + 1j * w * Cs
     return Kfun, sl.mass_matrix(), sl
 
+
+def resolved_modes(Kfun, M) -> list:
+    """Roots of det(K(Omega) - Omega^2 M) from each eigenvalue of M^-1 K(0)
+    (:func:`stability._distinct_modes`), each checked: [(Omega, vector) or None]. None where
+    the root is not resolved: K(Omega) not finite (a decay faster than the coils' response
+    integral converges: Im Omega beyond ~R / L, an overdamped bogie) or a residual
+    s_min / s_max of K(Omega) - Omega^2 M above 1e-8 (a start the secant never left)."""
+    from maglev_drake.studies.stability import _distinct_modes
+
+    lam = np.sort(scipy.linalg.eigvals(Kfun(0.0).real, M).real)
+    with np.errstate(all="ignore"):
+        try:
+            found = _distinct_modes(Kfun, M, [math.sqrt(x) for x in lam])
+        except (RuntimeError, ValueError, np.linalg.LinAlgError):
+            return [None] * len(lam)
+        out = []
+        for w, vec in found:
+            A = Kfun(w) - w * w * M
+            sv = np.linalg.svd(A, compute_uv=False) if np.all(np.isfinite(A)) else None
+            out.append((w, vec) if sv is not None and sv[-1] <= 1e-8 * sv[0] else None)
+    return out
+
 def names_by_shares(shares, n_sway: int, n_roll: int, freqs) -> list:
     """Names of modes from their shares (m, 5: y, b phi, l psi, sum |u_b|, b sum |r_b|), one
     to one: ``sway``, ``roll``, ``yaw``, ``n_sway`` times ``bogie sway k`` and ``n_roll`` times
@@ -462,13 +486,18 @@ def suspended_lateral_modes(cfg: Config, trim: dict, mmf_kat: float, v: float) -
                   "shape": None, "reason": f"no positive static stiffness: Omega^2 = {lam[0]:.4g}"
                                           " 1/s^2 of M^-1 K(0)"} for n in LATERAL]
     else:
-        found = _distinct_modes(Kfun, M, [math.sqrt(x) for x in lam])
+        roots = resolved_modes(Kfun, M)
+        found = [r for r in roots if r is not None]
         modes = [{"name": name, **_numbers(w), "reason": None,
                   "shape": {n: [float(z.real), float(z.imag)]
                             for n, z in zip(sl.names, vv / vv[np.argmax(np.abs(vv))])}}
                  for name, (w, vv) in zip(names_by_shares(
                      [sl.shares(vv) for _, vv in found], len(sl.iu), len(sl.ir),
                      [w.real for w, _ in found]), found)]
+        modes += [{"name": "unresolved", "f_hz": None, "sigma_per_s": None, "zeta": None,
+                   "omega": None, "shape": None, "reason": "root not resolved by the moving-"
+                   "frame route (resolved_modes: an overdamped bogie mode?)"}
+                  for r in roots if r is None]
     B = lateral_map(cfg)
     return {"modes": modes, "K0": K0[:3, :3].tolist(),
             "magnetic_K0": (2.0 * force_map(cfg).T @ op.H(0.0) @ B).real.tolist(),

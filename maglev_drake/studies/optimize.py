@@ -260,8 +260,11 @@ def write_design(cfg: Config, res: dict, out_dir) -> list[Path]:
 
 
 # ----------------------------------------------------------------------------- --dof 6
-LATERAL_BOUNDS = {"suspension.k_y": (2e4, 2e6), "suspension.c_y": (0.0, 5e4),
-                  "suspension.k_roll": (2e4, 5e6), "suspension.c_roll": (0.0, 2e5)}
+# the dampers' upper bounds keep the bogies' own modes below critical damping (bogie roll on
+# the magnets ~2.8e6 N m/rad with J_b = 60 kg m^2: c_roll 1.2e4 gives zeta ~0.5; bogie sway
+# likewise): an overdamped bogie decays faster than the moving-frame route resolves
+LATERAL_BOUNDS = {"suspension.k_y": (2e4, 2e6), "suspension.c_y": (0.0, 2e4),
+                  "suspension.k_roll": (2e4, 5e6), "suspension.c_roll": (0.0, 1.2e4)}
 LOG_VARIABLES = ("suspension.k_y", "suspension.k_roll")    # searched in log10
 VARIANTS = {"guided": {"guide_wheels": {"enabled": True}, "ground": {"cross_connected": False}},
             "cross": {"guide_wheels": {"enabled": False}, "ground": {"cross_connected": True}}}
@@ -296,17 +299,16 @@ def lateral_cases(cfg: Config, speeds, mmf: float) -> list[dict]:
 def _lateral_zeta(cfg: Config, case: dict) -> tuple[float, float]:
     """(min zeta, max sigma) of the lateral modes of design ``cfg`` at ``case`` (surrogate
     response); where M^-1 K(0) has an eigenvalue lambda <= 0 (statically unstable) a penalty
-    zeta -1 - min(1, -lambda / 1000 1/s^2), -1 where the roots are not found; sigma nan."""
+    zeta -1 - min(1, -lambda / 1000 1/s^2), -1 where a root is not resolved
+    (:func:`lateral_stability.resolved_modes`); sigma nan."""
     from maglev_drake.studies import lateral_stability as ls
-    from maglev_drake.studies.stability import _distinct_modes
 
     Kfun, M, _ = ls.suspended_lateral(cfg, case["grid"], case["block"].spring_matrices(cfg))
     lam = np.sort(np.linalg.eigvals(np.linalg.solve(M, Kfun(0.0).real)).real)
     if lam[0] <= 0:
         return -1.0 - min(1.0, -lam[0] / 1e3), math.nan
-    try:
-        found = _distinct_modes(Kfun, M, [math.sqrt(x) for x in lam])
-    except RuntimeError:
+    found = ls.resolved_modes(Kfun, M)
+    if any(r is None for r in found):
         return -1.0, math.nan
     zeta = [w.imag / abs(w) for w, _ in found]
     return float(min(zeta)), float(max(-w.imag for w, _ in found))
