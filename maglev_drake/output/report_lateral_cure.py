@@ -79,7 +79,9 @@ def section_lines(designs: dict) -> list[str]:
             lines += ["", f"{VARIANT_TEXT[key]}: at {', '.join(f'{v:g}' for v in bad)} m/s the "
                       "vehicle with its bogies locked to the body is statically unstable "
                       "laterally, and no lateral spring changes that (a motion with every bogie "
-                      "at rest relative to the body sees the rigid vehicle's K(0)); guide wheels "
+                      "at rest relative to the body sees the rigid vehicle's K(0)), nor any "
+                      "damper, a skyhook included (a static instability needs a stiffness); "
+                      "guide wheels "
                       f"of {_fmt(need, '.3g')} N/m each at the reference wheels' places would "
                       "hold it statically."]
     return lines
