@@ -239,7 +239,7 @@ def test_stored_guided_design_holds_at_its_worst_speed():
     rows = [r for r in d["exact"]["rows"] if r["sigma_per_s"] is not None]
     worst = max(rows, key=lambda r: r["sigma_per_s"])
     r = ls.six_dof_modes(cfg, worst["v_mps"], d["mmf_kat"])
-    got = max(m["sigma_per_s"] for m in r["modes"])
+    got = max(m["sigma_per_s"] for m in r["modes"] if m["sigma_per_s"] is not None)
     assert got == pytest.approx(worst["sigma_per_s"], rel=1e-9)
     # every resolved mode decays with zeta >= 1 %; what is left is at most a root the route
     # does not resolve (measured: one at 10 m/s), never a direction without static stiffness

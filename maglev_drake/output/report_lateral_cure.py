@@ -49,9 +49,11 @@ def design_rows(key: str, d: dict) -> list[str]:
             f"{v['suspension.c_roll'] / 1e3:.1f} kN m s/rad")
     rows = [f"| {VARIANT_TEXT[key]} | {keys} | {_fmt(ex['worst_sigma_per_s'], '+.3f')} | "
             f"{_fmt(ex['min_zeta'], '.4f')} | {'yes' if ex['all_decay'] else 'no'} |"]
-    modes = ", ".join(f"{n} {_fmt(m['min_zeta'] if math.isfinite(m['min_zeta']) else None, '.3f')}"
-                      for n, m in ex["modes"].items())
+    modes = ", ".join(f"{n} {_fmt(m['min_zeta'], '.3f')}" for n, m in ex["modes"].items())
     rows.append(f"|  | least zeta per mode: {modes} | | | |")
+    if ex["no_mode"]:
+        rows.append("|  | no mode: " + ", ".join(f"{r['name']} at {r['v_mps']:g} m/s"
+                                                for r in ex["no_mode"]) + " | | | |")
     return rows
 
 
