@@ -255,8 +255,10 @@ RULES: tuple[Rule, ...] = (
          "a bogie actuator needs suspension.enabled = true; use control.where = \"scm\""),
     Rule(TIME, "control", lambda f: f["control"] and f["force"] != "coupled",
          "the controller runs in the coupled model only; use --model coupled"),
-    Rule(TIME, "control", lambda f: f["control"] and f["body"] == "suspended",
-         "the controller in time acts on the rigid vehicle; the suspended one: stability"),
+    Rule(TIME, "control_site",
+         lambda f: f["control"] and f["body"] == "suspended" and f["control_site"] == "scm",
+         "the suspended vehicle in time has its actuators at the bogies; use control.where = "
+         "\"bogie\" (or \"auto\")"),
     Rule(TIME, "control", lambda f: f["control"] and f["engine"] == "compiled",
          "the controller is a Drake system; use --engine drake"),
 )

@@ -12,7 +12,10 @@ with ``suspension.bogie_pitch`` a relative pitch psi_b). Around it, as
 * the landing wheels under the bogies
   (:class:`~maglev_drake.dynamics.systems.bogie_wheel_system.BogieWheelSystem`);
 * a speed profile: the feed-forward m a(t) on x (m the whole vehicle's mass: the bogies ride
-  on the body's x joint), :func:`builders.propulsion_source` padded to the plant's velocities.
+  on the body's x joint), :func:`builders.propulsion_source` padded to the plant's velocities;
+* with ``[control]`` the actuators between each bogie and the body
+  (:class:`~maglev_drake.dynamics.systems.control_system.BogieControlSystem`: skyhook on the
+  body, groundhook on the bogie, lag and force limit), their generalized force on the sliders.
 
 Start (:meth:`SuspendedCoupledHandles.initialize`): the body at (z0, pitch0), every slider at
 s_b = 0 and psi_b = 0, i.e. each spring at its static deflection d0_b = P_b / k (it carries its
@@ -107,7 +110,8 @@ def build_suspended_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: 
     """The coupled diagram of the suspended vehicle (module docstring); return ``(diagram,
     SuspendedCoupledHandles)``. Arguments as :func:`builders.build_coupled_diagram`'s (the
     wheels always as their own system, exporting ``wheel_loads``); 3-DOF body, no skyhook
-    dampers (the suspension's dampers are the plant's joint damping). The Floquet route
+    dampers (the suspension's dampers are the plant's joint damping); with ``[control]`` the
+    bogie actuators (:func:`bogie_control`). The Floquet route
     (:mod:`maglev_drake.studies.suspension_checks`) takes the defaults: no wheels, no drive."""
     if dof != 3 or damping:
         raise ValueError("the suspended coupled diagram is 3-DOF without skyhook dampers")
@@ -127,14 +131,33 @@ def build_suspended_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: 
         propulsion = padded_propulsion(cfg, profile, duration, kin.n_v)
         extra.append((propulsion, "propulsion", {}))
         v = profile.v[0]
+    control = bogie_control(cfg, extra)
     diagram, plant, vehicle = _vehicle_with_force(
         cfg, 3, coils, "coil_currents",
         ["scm_forces", "drag", "joule_power", "magnetic_energy", "scm_power"],
         diagram_name="coupled_suspended", extra=extra, inputs={"scm_currents": source},
-        add_plant=_plant_adder(kin, *((wheel_system.kin,) if wheel_system else ())))
+        add_plant=_plant_adder(kin, *((wheel_system.kin,) if wheel_system else ()),
+                               *((control.kin,) if control else ())))
     return diagram, SuspendedCoupledHandles(
         dof=3, v=float(v), plant=plant, vehicle=vehicle, coils=coils, scm_source=source,
         wheels=wheel_system, propulsion=propulsion, kinematics=kin)
+
+
+def bogie_control(cfg: Config, extra: list):
+    """With ``[control]``: the bogie actuators
+    (:class:`~maglev_drake.dynamics.systems.control_system.BogieControlSystem`, on the kinematics
+    of the bogie centres) appended to ``extra`` as ``control``, exporting ``actuator_forces``
+    and ``actuator_power``; returned (None without ``[control]``)."""
+    if not cfg.control.enabled:
+        return None
+    from maglev_drake.dynamics.systems.control_system import BogieControlSystem
+
+    sv = SuspendedKinematics(cfg).sv
+    system = BogieControlSystem(cfg, SuspendedKinematics(cfg, points=(sv.xb,
+                                                                      np.arange(sv.n_bogie))))
+    extra.append((system, "control", {"actuator_power": "actuator_power",
+                                      "actuator_forces": "actuator_forces"}))
+    return system
 
 
 def build_suspended_mean_diagram(cfg: Config, curves):

@@ -79,7 +79,7 @@ def robustness_table(cfg: Config, speeds, mmf_kat: float = 310.0) -> list[dict]:
             law = ControlLaw(vcfg)
             rows.append({"variant": label, "vehicle": name, "site": law.site,
                          **worst_modes(vcfg, speeds, factor * mmf_kat),
-                         "force_noise_rms_n": law.sky * math.sqrt(law.kalman()[2])})
+                         "force_noise_rms_n": law.noise_gain * math.sqrt(law.kalman()[2])})
     return rows
 
 

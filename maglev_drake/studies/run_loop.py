@@ -140,8 +140,13 @@ def build_coupled(vehicle: VehicleModel, mmf_kat: float, duration=None) -> Model
         n_coils = coils_reached(cfg, run_distance(v, duration, profile) / duration, duration,
                                 x_first=x_first)
     if vehicle.suspended:   # bogies under the body (studies/suspended_run.py)
-        return suspended_model(cfg, v, mmf_kat, source, vehicle.offsets, n_coils, x_first,
-                               profile, duration, Model)
+        m = suspended_model(cfg, v, mmf_kat, source, vehicle.offsets, n_coils, x_first,
+                            profile, duration, Model)
+        if cfg.control.enabled:   # the bogie actuators (studies/control_run.py)
+            from maglev_drake.studies.control_run import bogie_control_dataset
+
+            m.dataset = bogie_control_dataset(m.dataset, cfg, m.diagram)
+        return m
     diagram, handles = builders.build_coupled_diagram(
         cfg, v, mmf_kat, dof, coil_offsets=vehicle.offsets, scm_current_source=source,
         damping=c, n_coils=n_coils, profile=profile, duration=duration, x_first=x_first)

@@ -139,3 +139,89 @@ def ControlSystem_(T):
 
 
 ControlSystem = ControlSystem_[None]
+
+
+def bogie_velocities(state, kin) -> tuple[list, list]:
+    """(z_dot_att,b, z_dot_b) per bogie (paper, down +) of one suspended plant state: the world
+    vertical velocity of the body's attachment point (body point (X_b, 0), Drake z_dot - X_b
+    cos(theta) theta_dot) and of the bogie centre (``kin``: the bound
+    :class:`~maglev_drake.dynamics.suspended_plant.SuspendedKinematics` of the centres)."""
+    nq = kin.nq
+    c, zd, thd = math.cos(state[2]), state[nq + 1], state[nq + 2]
+    return [z_paper(zd - xb * c * thd) for xb in kin.xb], kin.scm_motion(state)[3]
+
+
+def bogie_rates(force, state, kin, law: ControlLaw) -> list:
+    """f_b' = (clip(c_s z_dot_att,b - c_g z_dot_b, -F, F) - f_b) / T per bogie (module
+    docstring of :class:`BogieControlSystem`)."""
+    att, bog = bogie_velocities(state, kin)
+    F = law.limit
+    return [(min(max(law.sky * a - law.ground * b, -F), F) - f) / law.lag
+            for a, b, f in zip(att, bog, force)]
+
+
+def bogie_outputs(force, state, kin, limit: float):
+    """(generalized force (n_v), applied forces (2 n_bogie, left then right, paper sign), power
+    into the vehicle (W)) of actuator states ``force`` at one plant state: the pair u_b along
+    the slider's axis is the generalized force -2 u_b on the slider (Drake axis up, both
+    sides), its power the generalized force times the slider rate."""
+    applied = [min(max(float(f), -limit), limit) for f in force]
+    Q = np.zeros(kin.n_v)
+    for i, u in zip(kin.iz, applied):
+        Q[i] -= 2.0 * u
+    return Q, np.array(applied + applied), float(Q @ np.asarray(state)[kin.nq:])
+
+
+class BogieControlSystem(LeafSystem_[float]):
+    """Skyhook/groundhook actuators between each bogie and the car body, with lag and force
+    limit, in the suspended diagram (:mod:`maglev_drake.dynamics.suspended_builder`).
+
+    Paper axes (z down), forces per side, both sides alike. Per bogie b the actuator force
+    u_b (state, N, positive pushing the bogie down and the body up) acts along the slider's
+    axis (the body's z, the spring's): on the bogie +u_b, on the body -u_b at its attachment
+    point (X_b, 0), i.e. the generalized force -2 u_b on the slider coordinate s_b (Drake, up)
+    and the power P = -2 sum_b u_b s_b_dot fed into the vehicle (< 0: the actuators absorb).
+    The law (:mod:`maglev_drake.dynamics.control_law`, noise-free estimator) on the world
+    vertical velocities of the attachment point and the bogie centre
+    (:func:`bogie_velocities`), through the one lag T and the clip at F as :class:`ControlSystem`:
+
+        u_b' = (clip(c_s z_dot_att,b - c_g z_dot_b, -F, F) - u_b) / T,   applied clip(u_b, -F, F).
+
+    Equal gains c_s = c_g = c: the command is c d/dt(s_b cos(theta)) (Drake), with T -> 0 the
+    generalized force -2 c s_b_dot cos(theta) + 2 c s_b sin(theta) theta_dot, the passive
+    damper c_z = c (the plant's joint damping -2 c_z s_b_dot) to second order in theta.
+
+    Input ``vehicle_state`` (the suspended plant's); outputs ``generalized_force``,
+    ``actuator_forces`` (2 n_bogie) and ``actuator_power`` (W). Scalar type float only (the
+    suspended run integrates in floats; the Floquet route refuses the controller on bogies).
+
+    Parameters
+    ----------
+    cfg : Config
+        ``[control]`` (``where`` resolving to ``bogie``) and ``[suspension]``.
+    kin : SuspendedKinematics
+        Of the bogie centres (``points = (xb, range(n_bogie))``), bound by the diagram's
+        builder once the plant exists.
+    """
+
+    def __init__(self, cfg: Config, kin):
+        super().__init__()
+        self.law, self.kin = ControlLaw(cfg), kin
+        if self.law.site != "bogie":
+            raise ValueError(f"the bogie control system acts at the bogies, not {self.law.site!r}")
+        nb = kin.sv.n_bogie
+        self.DeclareContinuousState(nb)
+        self.DeclareVectorInputPort("vehicle_state", kin.n_state)
+        for name, size, k in (("generalized_force", kin.n_v, 0), ("actuator_forces", 2 * nb, 1),
+                              ("actuator_power", 1, 2)):
+            self.DeclareVectorOutputPort(
+                name, size, lambda c, out, k=k: out.SetFromVector(np.atleast_1d(self._out(c)[k])))
+
+    def _out(self, context):
+        return bogie_outputs(context.get_continuous_state_vector().CopyToVector(),
+                             self.get_input_port(0).Eval(context), self.kin, self.law.limit)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        f = context.get_continuous_state_vector().CopyToVector().tolist()
+        x = self.get_input_port(0).Eval(context).tolist()
+        derivatives.get_mutable_vector().SetFromVector(bogie_rates(f, x, self.kin, self.law))
