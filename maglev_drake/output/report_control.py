@@ -6,8 +6,8 @@ cures, and its robustness.
    ``res["design"]``, the same speeds and MMF), the skyhook controller on the rigid vehicle
    (damper coils at the SCMs) and on the suspended one with ``c_z = 0`` (bogie actuators), and
    the LQG controller (not built: marked so). Worst sigma and zeta over the speeds (moving-frame
-   route); from one coupled run per row at 14 m/s, 4 s, from 40 mm (the vehicles that run in
-   time): comfort a_w at the C.G. (ISO 2631, :mod:`maglev_drake.studies.comfort`), the peak
+   route); from one coupled run per row at 14 m/s, 4 s, from 40 mm (every row but the LQG's;
+   the suspended controller's with its bogie actuators in the Drake diagram): comfort a_w at the C.G. (ISO 2631, :mod:`maglev_drake.studies.comfort`), the peak
    actuator or damper force per SCM and side, the mean power absorbed (W, both sides); and
    the static stroke of the suspension's spring (mm).
 2. Robustness (:mod:`maglev_drake.studies.control_robustness`): worst zeta per plant variant
@@ -86,7 +86,7 @@ def comparison_rows(cfg: Config, design: dict | None, robustness: list[dict],
                "max_sigma_per_s": nominal["max_sigma_per_s"], "min_zeta": nominal["min_zeta"],
                "stroke_mm": (de.evaluate_point(vcfg, {}, [14.0], MMF).get("deflection_14_mm")
                              if name == "suspended" else None)}
-        if not quick and name == "rigid":
+        if not quick:
             row.update(_run_row(vcfg))
         rows.append(row)
     rows.append({"row": "LQG controller: not built (control.kind = \"lqg\" is refused)"})

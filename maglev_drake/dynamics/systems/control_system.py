@@ -22,6 +22,9 @@ Input ``vehicle_state`` (the plant's, dof = 3: its state output has no feed-thro
 algebraic loop); outputs ``generalized_force``, ``actuator_forces`` (2n, left 1..n then right 1..n, paper
 sign) and ``actuator_power`` (W). Scalar types float and AutoDiffXd; the float derivative
 and generalized force in closed form (:func:`fast_rate`, :func:`fast_generalized_force`).
+
+The suspended vehicle's actuators between each bogie and the body, the same lag and limit on
+the skyhook/groundhook law, are :class:`BogieControlSystem` (its docstring).
 """
 
 from __future__ import annotations
