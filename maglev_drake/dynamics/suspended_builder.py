@@ -52,6 +52,7 @@ from maglev_drake.dynamics.builders import (CoupledHandles, MeanForceHandles, _v
 from maglev_drake.dynamics.suspended_plant import SuspendedKinematics, add_suspended_vehicle
 from maglev_drake.dynamics.suspended_plant_6dof import (SuspendedKinematics6,
                                                         add_suspended_vehicle_6dof)
+from maglev_drake.dynamics.suspension import SuspendedVehicle
 from maglev_drake.dynamics.systems.bogie_wheel_system import BogieWheelSystem
 
 
@@ -152,7 +153,7 @@ def bogie_control(cfg: Config, extra: list):
         return None
     from maglev_drake.dynamics.systems.control_system import BogieControlSystem
 
-    sv = SuspendedKinematics(cfg).sv
+    sv = SuspendedVehicle(cfg)
     system = BogieControlSystem(cfg, SuspendedKinematics(cfg, points=(sv.xb,
                                                                       np.arange(sv.n_bogie))))
     extra.append((system, "control", {"actuator_power": "actuator_power",
