@@ -248,16 +248,14 @@ RULES: tuple[Rule, ...] = (
          "the controller acts on the 3-DOF vehicle; use --dof 3"),
     Rule(("modes",), "control", lambda f: f["control"] and f["force"] != "coupled",
          "the controller's Floquet modes need --model coupled"),
-    Rule(("modes",), "control", lambda f: f["control"] and f["body"] == "suspended",
-         "the suspended vehicle's closed-loop modes: stability"),
     Rule(ROUTES, "control_site",
          lambda f: f["control"] and f["control_site"] == "bogie" and f["body"] == "rigid",
          "a bogie actuator needs suspension.enabled = true; use control.where = \"scm\""),
     Rule(TIME, "control", lambda f: f["control"] and f["force"] != "coupled",
          "the controller runs in the coupled model only; use --model coupled"),
-    Rule(TIME, "control_site",
+    Rule(TIME + ("modes",), "control_site",
          lambda f: f["control"] and f["body"] == "suspended" and f["control_site"] == "scm",
-         "the suspended vehicle in time has its actuators at the bogies; use control.where = "
+         "the suspended Drake diagram has its actuators at the bogies; use control.where = "
          "\"bogie\" (or \"auto\")"),
     Rule(TIME, "control", lambda f: f["control"] and f["engine"] == "compiled",
          "the controller is a Drake system; use --engine drake"),

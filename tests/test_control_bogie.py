@@ -97,13 +97,34 @@ def test_bogie_power_is_the_generalized_force_times_the_slider_rate(ref_cfg):
     assert_allclose(power, -600.0 * 0.05 + 240.0 * -0.03, rtol=1e-12)
 
 
-def test_suspended_time_routes_take_the_bogie_actuators(ref_cfg):
-    """simulate serves the suspended vehicle with its bogie actuators (auto or bogie) and
-    refuses SCM actuators on it, naming control.where; modes still refuses it."""
+@pytest.mark.parametrize("route", ["simulate", "modes"])
+def test_suspended_drake_routes_take_the_bogie_actuators(ref_cfg, route):
+    """simulate and modes serve the suspended vehicle with its bogie actuators (auto or
+    bogie) and refuse SCM actuators on it, naming control.where."""
     for where in ("auto", "bogie"):
-        describe(_suspended(ref_cfg, where=where)).require("simulate")
+        describe(_suspended(ref_cfg, where=where)).require(route)
     with pytest.raises(ConfigError) as e:
-        describe(_suspended(ref_cfg, where="scm")).require("simulate")
+        describe(_suspended(ref_cfg, where="scm")).require(route)
     assert str(e.value).startswith("invalid value control.where =")
-    with pytest.raises(ConfigError):
-        describe(_suspended(ref_cfg, where="auto")).require("modes")
+
+
+def test_suspended_closed_loop_floquet_agrees_with_the_moving_frame(ref_cfg, monkeypatch):
+    """Floquet of the suspended closed-loop Drake diagram (bogie actuators as states, default
+    gains, c_z = 0) against the moving-frame route with the Drake system's loop (the lumped
+    lag) at 20 m/s: every mode's f within 5e-4 and sigma within 2e-3 relative (measured 1e-4
+    and 4.3e-4; the actuator acts along the body's z in Drake, the world vertical in the
+    moving frame: second order in the pitch, as the springs, tests/test_suspension_three_way)."""
+    from maglev_drake.dynamics.control_law import ControlLaw
+    from maglev_drake.studies import stability as st
+    from maglev_drake.studies.suspension_checks import suspended_floquet_modes
+
+    cfg = _suspended(ref_cfg, where="auto")
+    fl = suspended_floquet_modes(cfg, 20.0, MMF)
+    assert fl.period_map.n_control == 2
+    monkeypatch.setattr(ControlLaw, "response", ControlLaw.lumped_response)
+    moving = st.harmonic_modes(cfg, 20.0, MMF)
+    assert len(moving) == len(fl.modes) == 4
+    for a, b in zip(moving, fl.modes):
+        assert abs(a["f_hz"] / b["f_hz"] - 1) < 5e-4
+        assert abs(a["sigma_per_s"] / b["sigma_per_s"] - 1) < 2e-3
+        assert b["zeta"] > 0.05

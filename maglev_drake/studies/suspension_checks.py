@@ -49,7 +49,7 @@ class SuspendedPeriodMap(PeriodMap):
         currents of the rigid pose (z_rigid, pitch_rigid) that puts the SCMs where q does."""
         plant = self.kin.plant_state(self.handles.vehicle, q_paper, x=0.0, x_dot=self.v)
         i = steady_currents(self.model, self.cfg, self.v, z_rigid, pitch_rigid, self.x0)
-        return np.concatenate([plant, i[self.j_lo:self.j_hi + 1]])
+        return np.concatenate([plant, i[self.j_lo:self.j_hi + 1], np.zeros(self.n_control)])
 
 
 def suspended_floquet_modes(cfg: Config, v: float, mmf_kat: float,
