@@ -239,8 +239,9 @@ RULES: tuple[Rule, ...] = (
     Rule(("modes",), "damping", lambda f: f["damping"] and f["body"] == "suspended",
          "the suspended vehicle's Floquet modes take no skyhook dampers (stability does)"),
     # active damping in the loop (dynamics/control_law.py): stability and simulate
-    Rule(ROUTES, "control_kind", lambda f: f["control"] and f["control_kind"] == "lqg",
-         "the LQG controller is not built; use control.kind = \"skyhook\""),
+    Rule(tuple(r for r in ROUTES if r != "stability"), "control_kind",
+         lambda f: f["control"] and f["control_kind"] == "lqg",
+         "the LQG controller runs in stability only; use control.kind = \"skyhook\""),
     Rule(("animate", "sweep", "design"), "control", lambda f: f["control"],
          "the controller runs in stability, modes and simulate only; set control.enabled = "
          "false"),

@@ -41,7 +41,7 @@ def test_disabled_control_leaves_digest(ref_cfg):
 
 
 @pytest.mark.parametrize("route, cfg_keys, option", [
-    ("stability", {"kind": "lqg"}, "control.kind"),
+    ("simulate", {"kind": "lqg"}, "control.kind"),
     ("sweep", {}, "control.enabled"),
     ("stability", {"where": "bogie"}, "control.where"),
 ])
@@ -54,7 +54,7 @@ def test_rules_refuse_what_is_not_served(ref_cfg, route, cfg_keys, option):
 def test_cli_refuses_lqg_in_one_line(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text('[control]\nenabled = true\nkind = "lqg"\n')
-    r = run_cli("stability", "--config", path, "--v", "14")
+    r = run_cli("simulate", "--config", path, "--model", "coupled", "--duration", "0.1")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "control.kind" in r.stderr
 

@@ -40,6 +40,22 @@ first-order Taylor expansion; at the reference values its phase is within 2e-4 r
 within 0.3 % of G's at 2 Hz, 5.5e-3 rad and 2.2 % at 6 Hz), and the command is clipped to +-``force_limit`` before the
 lag, so the actuator force never exceeds it. Force limit, noise and saturation are outside
 the linear modes.
+
+``kind = "lqg"`` (the moving-frame route only): an LQR designed at each speed's trim on the
+LTI plant M q'' + C_0 q' + K_0 q = 2 A^T u (the magnets' K(Omega) frozen at the slowest
+quasi-static mode Omega_r: K_0 = Re K(Omega_r), C_0 = Im K(Omega_r) / Omega_r), cost
+int (S q_dot)^T (S q_dot) + u^T u (the skyhook's velocities with its gains as weights), gain
+[P, D] = B^T X of the continuous Riccati solution X; gain scheduling by the measured speed: in
+the moving-frame route each speed runs its own design. Estimator: the state from the sensed
+points' positions and velocities (rows R: ``scm`` the SCMs, ``bogie`` each bogie centre and
+its attachment point; rank n, else refused), each from the Kalman filter above, so again E = 1
+(separation: the estimator's error does not move the modes) and u = -(P R^+) y - (D R^+) y_dot.
+The loop adds
+
+    K_c(Omega) = 2 G(Omega) A^T (P + i Omega D),
+
+evaluated with the full K(Omega) of the route: the design's LTI model is checked on the model
+it simplifies.
 """
 
 from __future__ import annotations
@@ -47,8 +63,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import scipy.linalg
 
-from maglev_drake.config import Config
+from maglev_drake.config import Config, ConfigError
 
 
 def actuator_site(cfg: Config) -> str:
@@ -64,7 +81,7 @@ class ControlLaw:
 
     def __init__(self, cfg: Config):
         c = cfg.control
-        self.site = actuator_site(cfg)
+        self.site, self.kind = actuator_site(cfg), c.kind
         self.sky, self.ground = c.sky_gain, c.ground_gain
         self.limit = c.force_limit
         self.w_a = 2 * math.pi * c.bandwidth_hz
@@ -101,11 +118,48 @@ class ControlLaw:
         ``Bz`` the SCM heave rows; ``sv``, ``q`` the suspended vehicle and its trim (bogie)."""
         if self.site == "scm":
             return Bz, self.sky * Bz
-        G, _ = sv._spring_rows(q)
-        E = np.zeros_like(G)
-        E[np.arange(sv.n_bogie), sv.iz] = 1.0
-        return G, self.ground * E - self.sky * (E - G)
+        R = self.sensor_rows(Bz, sv, q)
+        E, att = R[:sv.n_bogie], R[sv.n_bogie:]
+        return E - att, self.ground * E - self.sky * att
 
     def stiffness(self, A: np.ndarray, S: np.ndarray, omega: complex) -> np.ndarray:
         """K_c(Omega) = 2 i Omega G(Omega) A^T S (n, n), both sides."""
         return 2j * omega * self.response(omega) * (A.T @ S)
+
+    def sensor_rows(self, Bz: np.ndarray, sv=None, q=None) -> np.ndarray:
+        """R (n_sensor, n): the sensed points' heights per unit q (``scm``: the SCMs; ``bogie``:
+        each bogie centre and its attachment point on the body)."""
+        if self.site == "scm":
+            return Bz
+        G, _ = sv._spring_rows(q)
+        E = np.zeros_like(G)
+        E[np.arange(sv.n_bogie), sv.iz] = 1.0
+        return np.vstack([E, E - G])
+
+    def lqr_gains(self, Kfun, M: np.ndarray, A: np.ndarray, S: np.ndarray, R: np.ndarray):
+        """(P, D), (n_act, n) each: the LQR u = -P q - D q_dot of the LTI plant of the module
+        docstring's ``lqg`` (K(Omega) frozen at the slowest quasi-static mode Omega_r:
+        K_0 = Re K(Omega_r), C_0 = Im K(Omega_r) / Omega_r), cost the skyhook's velocities
+        (S q_dot)^T (S q_dot) + u^T u. ``R``: the sensor rows, of rank n (else ConfigError)."""
+        n = M.shape[0]
+        rank = np.linalg.matrix_rank(R)
+        if rank < n:
+            raise ConfigError("control.kind", "lqg",
+                              f"its estimator needs sensors observing all {n} coordinates (the "
+                              f"actuators' observe {rank}); use control.kind = \"skyhook\"")
+        lam = np.linalg.eigvals(np.linalg.solve(M, Kfun(0.0).real)).real
+        w_r = math.sqrt(lam[lam > 0].min())
+        K = Kfun(w_r)
+        Minv = np.linalg.inv(M)
+        Ass = np.block([[np.zeros((n, n)), np.eye(n)],
+                        [-Minv @ K.real, -Minv @ K.imag / w_r]])
+        B = np.vstack([np.zeros((n, len(A))), 2 * Minv @ A.T])
+        Q = scipy.linalg.block_diag(np.zeros((n, n)), S.T @ S)
+        X = scipy.linalg.solve_continuous_are(Ass, B, Q, np.eye(len(A)))
+        gain = B.T @ X
+        return gain[:, :n], gain[:, n:]
+
+    def lqr_stiffness(self, A: np.ndarray, P: np.ndarray, D: np.ndarray,
+                      omega: complex) -> np.ndarray:
+        """K_c(Omega) = 2 G(Omega) A^T (P + i Omega D) (n, n) of the LQG loop, both sides."""
+        return 2 * self.response(omega) * (A.T @ (P + 1j * omega * D))

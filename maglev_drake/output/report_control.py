@@ -5,10 +5,12 @@ cures, and its robustness.
    suspension and the optimiser's design (the margins of the design section's table,
    ``res["design"]``, the same speeds and MMF), the skyhook controller on the rigid vehicle
    (damper coils at the SCMs) and on the suspended one with ``c_z = 0`` (bogie actuators), and
-   the LQG controller (not built: marked so). Worst sigma and zeta over the speeds (moving-frame
-   route); from one coupled run per row at 14 m/s, 4 s, from 40 mm (every row but the LQG's;
-   the suspended controller's with its bogie actuators in the Drake diagram): comfort a_w at the C.G. (ISO 2631, :mod:`maglev_drake.studies.comfort`), the peak
-   actuator or damper force per SCM and side, the mean power absorbed (W, both sides); and
+   the LQG controller on both (:func:`lqg_rows`: the moving-frame route only). Worst sigma
+   and zeta over the speeds (moving-frame route); from one coupled run per row at 14 m/s,
+   4 s, from 40 mm (every row but the LQG's; the suspended controller's with its bogie
+   actuators in the Drake diagram): comfort a_w at the C.G. (ISO 2631,
+   :mod:`maglev_drake.studies.comfort`), the peak actuator (per SCM or bogie) or damper force
+   per side, the mean power absorbed (W, both sides); and
    the static stroke of the suspension's spring (mm).
 2. Robustness (:mod:`maglev_drake.studies.control_robustness`): worst zeta per plant variant
    and vehicle, and the whole run with the force limit cut (saturation).
@@ -89,7 +91,19 @@ def comparison_rows(cfg: Config, design: dict | None, robustness: list[dict],
         if not quick:
             row.update(_run_row(vcfg))
         rows.append(row)
-    rows.append({"row": "LQG controller: not built (control.kind = \"lqg\" is refused)"})
+    rows += lqg_rows(cfg, QUICK_SPEEDS if quick else SPEEDS)
+    return rows
+
+
+def lqg_rows(cfg: Config, speeds) -> list[dict]:
+    """The LQG controller's rows (moving-frame route only: no time run, no stroke)."""
+    from maglev_drake.studies.control_robustness import vehicles, worst_modes
+
+    rows = []
+    for name, vcfg in vehicles(cfg).items():
+        worst = worst_modes(vcfg.replace(control={"kind": "lqg"}), speeds, MMF)
+        rows.append({"row": f"LQG controller, {name} (moving frame only)",
+                     "max_sigma_per_s": worst["max_sigma_per_s"], "min_zeta": worst["min_zeta"]})
     return rows
 
 

@@ -17,8 +17,9 @@ Report (``control`` of the run's JSON): ``peak_force_n`` (max of ``control_force
 what an amplifier without regeneration must supply, a lower bound of the electrical power),
 ``energy_j`` (int P dt) and ``force_noise_rms_n`` = c sqrt(P_vv), the force noise the sensors'
 noise would add through the Kalman filter (:meth:`ControlLaw.kalman`, c =
-:attr:`ControlLaw.noise_gain`; the run itself is noise-free). The energy balance (:func:`maglev_drake.studies.whole_run.energy_balance`) books
--int P dt as ``control_absorbed_j``.
+:attr:`ControlLaw.noise_gain`; the run itself is noise-free). The energy balance
+(:func:`maglev_drake.studies.whole_run.energy_balance`) books -int P dt as
+``control_absorbed_j``.
 """
 
 from __future__ import annotations

@@ -409,23 +409,28 @@ def dynamics_at(cfg: Config, trim: dict, damping: float = 0.0, wake: bool = True
     if sv is None:
         def Kfun(w):
             return _stiffness(cfg, op, pitch, w, damping, wake, lag, surge)
-        return _closed_loop(cfg, Kfun, scm_maps(cfg, pitch)[0]), mass_matrix(cfg, pitch)
+        M = mass_matrix(cfg, pitch)
+        return _closed_loop(cfg, Kfun, M, scm_maps(cfg, pitch)[0]), M
     q, fz = trim["_q"], op.forces["fz"]
 
     def Kfun(w):
         return sv.stiffness(q, fz, *_magnetic(op, w, damping, wake, lag, surge), w)
-    return _closed_loop(cfg, Kfun, sv.scm_maps(q)[0], sv, q), sv.mass_matrix(q)
+    M = sv.mass_matrix(q)
+    return _closed_loop(cfg, Kfun, M, sv.scm_maps(q)[0], sv, q), M
 
 
-def _closed_loop(cfg: Config, Kfun, Bz, sv=None, q=None):
-    """K(Omega) + K_c(Omega) of ``[control]`` (:mod:`maglev_drake.dynamics.control_law`), or
-    ``Kfun`` itself when the controller is off."""
+def _closed_loop(cfg: Config, Kfun, M, Bz, sv=None, q=None):
+    """K(Omega) + K_c(Omega) of ``[control]`` (:mod:`maglev_drake.dynamics.control_law`; the
+    LQG's designed at this trim, M the mass matrix), or ``Kfun`` itself when it is off."""
     if not cfg.control.enabled:
         return Kfun
     from maglev_drake.dynamics.control_law import ControlLaw
 
     law = ControlLaw(cfg)
     A, S = law.rows(Bz, sv, q)
+    if law.kind == "lqg":
+        P, D = law.lqr_gains(Kfun, M, A, S, law.sensor_rows(Bz, sv, q))
+        return lambda w: Kfun(w) + law.lqr_stiffness(A, P, D, w)
     return lambda w: Kfun(w) + law.stiffness(A, S, w)
 
 
