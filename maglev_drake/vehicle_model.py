@@ -236,8 +236,9 @@ RULES: tuple[Rule, ...] = (
     Rule(("modes",), "damping", lambda f: f["damping"] and f["body"] == "suspended",
          "the suspended vehicle's Floquet modes take no skyhook dampers (stability does)"),
     # active damping in the loop (dynamics/control_law.py): stability and simulate
-    Rule(ROUTES, "control_kind", lambda f: f["control"] and f["control_kind"] == "lqg",
-         "the LQG controller is not built; use control.kind = \"skyhook\""),
+    Rule(tuple(r for r in ROUTES if r != "stability"), "control_kind",
+         lambda f: f["control"] and f["control_kind"] == "lqg",
+         "the LQG controller runs in stability only; use control.kind = \"skyhook\""),
     Rule(("animate", "sweep", "design"), "control", lambda f: f["control"],
          "the controller runs in stability, modes and simulate only; set control.enabled = "
          "false"),
@@ -245,15 +246,15 @@ RULES: tuple[Rule, ...] = (
          "the controller acts on the 3-DOF vehicle; use --dof 3"),
     Rule(("modes",), "control", lambda f: f["control"] and f["force"] != "coupled",
          "the controller's Floquet modes need --model coupled"),
-    Rule(("modes",), "control", lambda f: f["control"] and f["body"] == "suspended",
-         "the suspended vehicle's closed-loop modes: stability"),
     Rule(ROUTES, "control_site",
          lambda f: f["control"] and f["control_site"] == "bogie" and f["body"] == "rigid",
          "a bogie actuator needs suspension.enabled = true; use control.where = \"scm\""),
     Rule(TIME, "control", lambda f: f["control"] and f["force"] != "coupled",
          "the controller runs in the coupled model only; use --model coupled"),
-    Rule(TIME, "control", lambda f: f["control"] and f["body"] == "suspended",
-         "the controller in time acts on the rigid vehicle; the suspended one: stability"),
+    Rule(TIME + ("modes",), "control_site",
+         lambda f: f["control"] and f["body"] == "suspended" and f["control_site"] == "scm",
+         "the suspended Drake diagram has its actuators at the bogies; use control.where = "
+         "\"bogie\" (or \"auto\")"),
     Rule(TIME, "control", lambda f: f["control"] and f["engine"] == "compiled",
          "the controller is a Drake system; use --engine drake"),
 )
