@@ -239,9 +239,9 @@ RULES: tuple[Rule, ...] = (
     Rule(tuple(r for r in ROUTES if r != "stability"), "control_kind",
          lambda f: f["control"] and f["control_kind"] == "lqg",
          "the LQG controller runs in stability only; use control.kind = \"skyhook\""),
-    Rule(("animate", "sweep", "design"), "control", lambda f: f["control"],
-         "the controller runs in stability, modes and simulate only; set control.enabled = "
-         "false"),
+    Rule(("sweep", "design"), "control", lambda f: f["control"],
+         "the controller runs in stability, modes, simulate and animate only; set "
+         "control.enabled = false"),
     Rule(("stability", "simulate", "modes"), "control", lambda f: f["control"] and f["dof"] == 6,
          "the controller acts on the 3-DOF vehicle; use --dof 3"),
     Rule(("modes",), "control", lambda f: f["control"] and f["force"] != "coupled",

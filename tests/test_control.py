@@ -263,3 +263,20 @@ def test_report_section_renders_missing_values_as_dashes(ref_cfg):
     assert "| skyhook controller, rigid | -3.600 | 23.6 % | – | – | – | – |" in text
     assert "| 5 ms delay | 20.0 % (10) | – | 1.4 |" in text
     assert "Saturation" not in text
+
+
+def test_animate_runs_the_controlled_vehicle(tmp_path):
+    """animate drives simulate's run loop, controller included: both exit 0, the record of
+    the same run carries the controller's power and the page is written."""
+    import xarray as xr
+
+    path = tmp_path / "c.toml"
+    path.write_text("[control]\nenabled = true\n")
+    args = ("--config", path, "--model", "coupled", "--v", "14", "--mmf", "310", "--z0-mm",
+            "40", "--duration", "0.2")
+    run = run_cli("simulate", *args, "--out", tmp_path / "run.nc", "--json")
+    page = run_cli("animate", *args, "--out", tmp_path / "run.html")
+    assert run.returncode == 0 and page.returncode == 0, page.stderr
+    with xr.open_dataset(tmp_path / "run.nc", engine="h5netcdf") as ds:
+        assert float(abs(ds["control_power"]).max()) > 0.0
+    assert (tmp_path / "run.html").stat().st_size > 0
