@@ -259,3 +259,17 @@ def test_report_section_tabulates_the_stored_designs(tmp_path):
         assert f"{d['exact']['worst_sigma_per_s']:+.3f}" in text
         assert res["lateral_cure"][key]["min_zeta"] == d["exact"]["min_zeta"]
     assert designs["guided"]["command"] in text
+
+
+def test_floquet_check_of_unresolved_roots_is_judged_by_its_worst_mode():
+    """The report's Floquet paragraph says "every one decays" only when every stored sigma < 0;
+    the stored check of the guided design (10 m/s) is such a case."""
+    from maglev_drake.output import report_lateral_cure as rl
+
+    check = rl.load_floquet("guided")
+    assert check is not None and all(m["sigma_per_s"] < 0 for r in check["results"]
+                                     for m in r["modes"])
+    assert "every one decays" in rl.floquet_lines("guided", check)[1]
+    grown = {"command": "x", "results": [{"v_mps": 10.0, "modes": [
+        {"name": "roll", "sigma_per_s": -1.0}, {"name": "yaw", "sigma_per_s": 0.01}]}]}
+    assert "not every one decays (worst sigma +0.010" in rl.floquet_lines("guided", grown)[1]

@@ -8,6 +8,8 @@ guidance, :data:`maglev_drake.studies.optimize.VARIANTS`). The section tabulates
 lateral keys, the least damping ratio and worst growth rate of every mode over the speeds (exact
 route), the least zeta of each named mode, the speeds where no passive lateral spring can help
 (the locked bogies statically unstable) and the guide-wheel stiffness those speeds would need.
+A root the moving-frame route leaves unresolved is checked by Floquet of the two-wall Drake
+diagram at its speed, stored as ``lateral_design_<variant>_floquet.json`` with its command.
 ``quick``: the same table from the same files (reading them is cheap); without them the section
 names the command to run.
 """
@@ -57,6 +59,24 @@ def design_rows(key: str, d: dict) -> list[str]:
     return rows
 
 
+def load_floquet(key: str, folder: Path = RESULTS) -> dict | None:
+    """The stored Floquet check of variant ``key``'s unresolved roots, or None."""
+    p = Path(folder) / f"lateral_design_{key}_floquet.json"
+    return json.loads(p.read_text()) if p.exists() else None
+
+
+def floquet_lines(key: str, check: dict) -> list[str]:
+    """One paragraph: the Floquet modes at the speeds the moving-frame route left open."""
+    rows = [(r["v_mps"], m) for r in check["results"] for m in r["modes"]]
+    worst = max(m["sigma_per_s"] for _, m in rows)
+    speeds = ", ".join(f"{r['v_mps']:g}" for r in check["results"])
+    return ["", f"{VARIANT_TEXT[key]}, the unresolved root checked by Floquet of the two-wall "
+            f"Drake diagram at {speeds} m/s (`{check['command']}`): {len(rows)} lateral modes, "
+            f"{'every one decays' if worst < 0 else 'not every one decays'} (worst sigma "
+            f"{worst:+.3f} 1/s; " + ", ".join(f"{m['name']} {m['sigma_per_s']:+.2f}"
+                                               for _, m in rows) + ")."]
+
+
 def section_lines(designs: dict) -> list[str]:
     """Markdown of the section."""
     lines = ["", "## The lateral cure (lateral and roll suspension)", ""]
@@ -73,6 +93,10 @@ def section_lines(designs: dict) -> list[str]:
               "|---|---|---:|---:|:---:|"]
     for key, d in designs.items():
         lines += design_rows(key, d)
+    for key in designs:
+        check = load_floquet(key)
+        if check:
+            lines += floquet_lines(key, check)
     for key, d in designs.items():
         bad = d.get("statically_unstable_mps") or []
         if bad:
