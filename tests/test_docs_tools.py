@@ -45,9 +45,9 @@ RAW_FORMULA = re.compile(r"\w_\w|\^|\bsqrt\(|\bdet\(|\bsum_|\b(Omega|sigma|Psi|L
 
 
 def _prose(text: str) -> str:
-    """``text`` without code blocks, display and inline math and code spans (which may run over
-    a line break)."""
-    for pattern in (r"```.*?```", r"\$\$.*?\$\$", r"\$[^$\n]+\$", r"`[^`]+`"):
+    """``text`` without code blocks, display and inline math, code spans (which may run over
+    a line break) and link targets (``[text](file_name.md)``: a path, not prose)."""
+    for pattern in (r"```.*?```", r"\$\$.*?\$\$", r"\$[^$\n]+\$", r"`[^`]+`", r"\]\([^)\s]*\)"):
         text = re.sub(pattern, "", text, flags=re.S)
     return text
 
@@ -61,11 +61,31 @@ def test_the_physics_guide_pages_show_figures_and_typeset_math():
         figs = re.findall(r"```\{figure\} \.\./_generated/figures/(\w+)\.png", text)
         assert figs and "$$" in text, name
         shown |= set(figs)
-        raw = [m.group(0) for m in RAW_FORMULA.finditer(_prose(text))]
-        assert not raw, f"{name}: raw formulas outside code and math: {raw}"
     assert shown == set(figures.FIGURES)       # every figure drawn is shown, none missing
+
+
+def _guide_pages():
+    """Every hand-written page of the guide and the theory page (a page that includes generated
+    text, such as ``capabilities.md``, is checked on its own text only: the include is a code
+    fence)."""
+    return sorted(GUIDE.glob("*.md")) + [ROOT / "docs" / "theory.md"]
+
+
+def test_the_guide_pages_typeset_every_formula():
+    """No page of the guide has a raw formula in its prose: symbols and equations are MathJax
+    (``$...$``, ``$$...$$``), config and JSON keys and file names are code spans."""
+    pages = _guide_pages()
+    assert len(pages) > 10 and GUIDE / "whole-run.md" in pages
+    bad = {}
+    for path in pages:
+        raw = [m.group(0) for m in RAW_FORMULA.finditer(_prose(path.read_text()))]
+        if raw:
+            bad[path.name] = raw
+    assert not bad, f"raw formulas outside code and math: {bad}"
 
 
 def test_the_raw_formula_check_sees_one():
     assert RAW_FORMULA.search(_prose("the stiffness K(Omega) = 2 B_F^T H B"))
     assert not RAW_FORMULA.search(_prose("the stiffness $K(\\Omega)$ of `k_z`"))
+    assert not RAW_FORMULA.search(_prose("see [input files](input_files.md)"))
+    assert RAW_FORMULA.search(_prose("the rate sigma of [input files](input_files.md)"))
