@@ -66,7 +66,7 @@ from maglev_drake.dynamics.suspension import SuspendedVehicle
 from maglev_drake.em.coupled_kernel import evaluate_3dof
 from maglev_drake.em.coil_window import stroke
 from maglev_drake.em.coupled_model import (CoupledModel, coupled_model, coupling_table,
-                                           kernel_args, steady_currents)
+                                           kernel_args, steady_currents, window_size)
 
 KA = 1e3
 
@@ -353,12 +353,6 @@ def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float) -> 
     keep = done + 1
     return EngineRun(T[:keep], XA[:keep], XDA[:keep], XB[:done], XDB[:done], BASE[:keep],
                      PEND[:keep], int(status), int(done), m, int(evals), nb)
-
-
-def window_size(model: CoupledModel) -> int:
-    """W of the module docstring: the coils the SCMs can reach within one step, with margin."""
-    span = float(model.scm_x.max() - model.scm_x.min())
-    return int(math.ceil(span / model.par.pitch)) + model.n_slots + 5
 
 
 def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.0,

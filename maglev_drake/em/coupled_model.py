@@ -37,7 +37,11 @@ Steady state (:func:`steady_currents`): for a held pose and speed v, each coil's
 superposition of the single-SCM response kernel of
 :func:`maglev_drake.em.force_tables.current_kernel` at the coil's relative heights (exact for a
 diagonal L: a coil's history depends on its own offset only), extended past the kernel's span by
-its exp(-t/tau) decay. Assumptions: float only (no AutoDiff), rigid body kinematics above, both
+its exp(-t/tau) decay. The kernel's forcing -dM/dx / L on its grid depends on the relative height
+only (not on v or the MMF), so it is kept per height in the process (:func:`_forcing`: a sweep's
+cases at one height share it); the kernel is then the relaxation filter of those rows, the same
+arithmetic as :func:`~maglev_drake.em.force_tables.current_kernel` (tests/test_sweep_fast.py:
+equal to the bit). Assumptions: float only (no AutoDiff), rigid body kinematics above, both
 sides equal.
 """
 
@@ -51,9 +55,9 @@ from typing import NamedTuple
 import numpy as np
 
 from maglev_drake.config import Config, ConfigError
-from maglev_drake.em.circuit import CoilParameters, coil_parameters
+from maglev_drake.em.circuit import CoilParameters, coil_parameters, coupling
 from maglev_drake.em.coil_window import CoilLine, CouplingTable, first_slot, window_slots
-from maglev_drake.em.force_tables import current_kernel
+from maglev_drake.em.force_tables import relaxation_filter
 
 KA = 1e3  # state unit of the currents, A
 # Coupling kept to |dx| < reach + MARGIN: the coupling there is ~7e-5 of its peak (the force
@@ -153,6 +157,14 @@ def coils_reached(cfg: Config, v: float, duration: float, margin: float = MARGIN
     m = coupled_model(cfg, 0.0, margin=margin, x_first=x_first)
     j0, _ = first_slot(m.line, v * duration + REACH_SLACK + float(m.scm_x.max()), m.cut)
     return int(min(m.line.n_coils, max(j0 + m.n_slots + 1, 1)))
+
+
+def window_size(model: CoupledModel) -> int:
+    """W, the coils of the compiled engine's moving window
+    (:mod:`maglev_drake.dynamics.compiled_engine`): those the SCMs can reach within one step,
+    with margin (here, free of numba, so that a cost estimate imports no compiler)."""
+    span = float(model.scm_x.max() - model.scm_x.min())
+    return int(math.ceil(span / model.par.pitch)) + model.n_slots + 5
 
 
 class Evaluation(NamedTuple):
@@ -297,14 +309,15 @@ def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=
     par = model.par
     xk, zk, _, _ = scm_motion(model, x, z, pitch, v, 0.0, 0.0)
     h = cfg.numerics.kernel_step
-    s = np.arange(-model.cut - par.pitch, cfg.numerics.kernel_span + h, h)
+    grid = (-model.cut - par.pitch, cfg.numerics.kernel_span + h, h)
+    s = np.arange(*grid)
     dx = xk[:, None] - model.line.positions()               # (n, n_coils)
     heights = np.broadcast_to(zk[:, None], dx.shape)
     if model.offsets is not None:
         heights = heights - model.offsets
     behind = dx >= s[0]                                     # coils the SCM has reached
     uniq, inv = np.unique(heights[behind], return_inverse=True)
-    kern = current_kernel(par, v, uniq, s)                  # (nu, ns), A per SCM ampere
+    kern = _kernel(par, v, uniq, grid)                      # (nu, ns), A per SCM ampere
     row = np.zeros(dx.shape, int)
     row[behind] = inv.ravel()
     current = (model.scm_current if scm_current_kat is None
@@ -322,6 +335,24 @@ def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=
         ik[past] = kern[row[k, past], -1] * np.exp(-(dx[k, past] - s[-1]) / (v * par.tau))
         i += current[k] * ik
     return i / KA
+
+
+def _kernel(par: CoilParameters, v: float, z: np.ndarray, grid: tuple) -> np.ndarray:
+    """:func:`~maglev_drake.em.force_tables.current_kernel` at heights ``z`` (nz,) on the grid
+    ``np.arange(*grid)``, from the per-height forcing rows of :func:`_forcing`."""
+    s = np.arange(*grid)
+    f = np.stack([_forcing(par, float(zi), grid) for zi in z])
+    return relaxation_filter(f, 1.0 / (v * par.tau), s[1] - s[0])
+
+
+@functools.lru_cache(maxsize=64)
+def _forcing(par: CoilParameters, z: float, grid: tuple) -> np.ndarray:
+    """The single-SCM kernel's forcing -dM/dx / L (1/m per SCM ampere) at relative height
+    ``z`` (m) on the grid ``np.arange(*grid)`` (read-only; kept per process, ~85 kB a height)."""
+    _, dmx, _, _ = coupling(par, np.arange(*grid)[None, :], np.array([[z]]))
+    f = -dmx[0] / par.L
+    f.flags.writeable = False
+    return f
 
 
 @functools.lru_cache(maxsize=4)

@@ -95,8 +95,7 @@ def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
 
 def compiled_cost(cfg: Config, duration: float, v: float | None) -> tuple[float, float]:
     """(peak bytes, wall seconds) of a compiled-engine run (:func:`run_cost`)."""
-    from maglev_drake.dynamics.compiled_engine import window_size
-    from maglev_drake.em.coupled_model import coupled_model
+    from maglev_drake.em.coupled_model import coupled_model, window_size
 
     x = cfg.vehicle.scm_x
     ny = 6 + window_size(coupled_model(cfg, 1.0, n_coils=1))
