@@ -39,7 +39,8 @@ split differently) equals the uninterrupted one bitwise.
 
 Execution: locally, a ``ProcessPoolExecutor`` on all cores whose worker processes are replaced
 every :data:`MAX_TASKS_PER_CHILD` tasks (Drake's Python LeafSystems leak across diagrams built in
-one process, DESIGN.md §5), forked from a server that has the simulator imported already; or,
+one process, DESIGN.md §5; the compiled engine's workers leak nothing and live the whole sweep,
+keeping what they cache per process: force tables, the steady currents' kernel rows), forked from a server that has the simulator imported already; or,
 with ``scheduler``, the tasks of an existing ``dask.distributed`` cluster. Workers get the
 config dataclass and return plain values; all files are written by the calling process, so a
 remote cluster needs no shared file system. Missing force tables are computed once, up
@@ -558,7 +559,8 @@ def _run_local(make_tasks, args, workers, case_fn, engine="drake", task_fn=None)
     if case_fn is None or case_fn.__module__ != "__main__":
         ctx = _NoMainContext()
     ctx.set_forkserver_preload([PRELOAD[engine] if case_fn is None else case_fn.__module__])
-    pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=MAX_TASKS_PER_CHILD)
+    recycle = MAX_TASKS_PER_CHILD if engine == "drake" or case_fn is not None else None
+    pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=recycle)
     queue, running = iter(make_tasks(n)), {}
     try:
         while True:
