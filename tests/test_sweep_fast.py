@@ -6,7 +6,10 @@ single-SCM kernel from per-height forcing rows kept in the process
 :func:`maglev_drake.em.force_tables.current_kernel` on the same grid, which evaluates the
 coupling of all heights at once. The arithmetic per grid point is the same (elementwise
 numpy, a causal filter per row), so the tolerance is zero: any difference is a change of
-arithmetic, not rounding noise we accept.
+arithmetic, not rounding noise we accept. The same holds for a sweep case's metrics
+(:func:`maglev_drake.studies.sweep.run_one` on the compiled engine), fast against the oracle.
+The whole 189-case default sweep was compared against main's the same way when this was
+written (bench/results/coupled_sweep_fast.json): every metric equal.
 """
 
 import numpy as np
@@ -52,3 +55,20 @@ def test_steady_currents_equal_reference(cfg, monkeypatch, offsets):
     monkeypatch.setattr(cm, "_kernel", _oracle)
     ref = cm.steady_currents(model, cfg, 14.0, 0.04, 2e-3)
     assert np.array_equal(fast, ref) and np.abs(ref).max() > 0
+
+
+def test_sweep_cases_equal_reference(cfg, monkeypatch):
+    """Two sweep cases at one height (the second on the kept forcing rows) give the metrics of
+    the reference kernel exactly; both ran to the end."""
+    from maglev_drake.studies.sweep import Case, run_one
+
+    cases = [Case(40.0, 14.0, 310.0), Case(40.0, 13.0, 300.0)]
+
+    def metrics():
+        out = [run_one(None, cfg, "coupled", c, 1.0, False, "compiled")[0] for c in cases]
+        return [{k: v for k, v in o.items() if k != "wall_time"} for o in out]
+
+    cm._forcing.cache_clear()
+    fast = metrics()
+    monkeypatch.setattr(cm, "_kernel", _oracle)
+    assert fast == metrics() and all(o["status"] == "ok" for o in fast)
