@@ -45,12 +45,17 @@ from maglev_drake.dynamics.vehicle import N_STATE, N_V, generalized_force_from_s
 DOF = 3
 
 
+def clip1(x, limit: float):
+    """One value clipped to [-limit, limit] (float or AutoDiff, through comparisons)."""
+    return min(max(x, -limit), limit)
+
+
 def clip(r, limit: float):
     """Elementwise clip to [-limit, limit] (float arrays of any shape; AutoDiff vectors
     through comparisons)."""
     if r.dtype != object:
         return np.clip(r, -limit, limit)
-    return np.array([min(max(x, -limit), limit) for x in r], dtype=object)
+    return np.array([clip1(x, limit) for x in r], dtype=object)
 
 
 def control_rates(force, state, vehicle, law: ControlLaw):
@@ -78,13 +83,13 @@ def fast_rate(force, state, scm_x, law: ControlLaw) -> list:
     every stage). Equal to the general path to round-off (tested)."""
     zd, pd = z_paper(state[4]), math.cos(state[2]) * pitch_paper(state[5])
     c, F, T = law.sky, law.limit, law.lag
-    return [(min(max(-c * (zd - X * pd), -F), F) - f) / T for X, f in zip(scm_x, force)]
+    return [(clip1(-c * (zd - X * pd), F) - f) / T for X, f in zip(scm_x, force)]
 
 
 def fast_generalized_force(force, state, scm_x, limit: float) -> list:
     """Float closed form of :func:`control_outputs`' generalized force: for the applied forces
     f_k per side, [0, -2 sum f_k, 2 cos(pitch) sum X_k f_k] (as ``skyhook_tau_3dof``)."""
-    a = [min(max(f, -limit), limit) for f in force]
+    a = [clip1(f, limit) for f in force]
     return [0.0, -2.0 * sum(a), 2.0 * math.cos(state[2]) * sum(X * f for X, f in zip(scm_x, a))]
 
 
@@ -158,8 +163,7 @@ def bogie_rates(force, state, kin, law: ControlLaw) -> list:
     """f_b' = (clip(c_s z_dot_att,b - c_g z_dot_b, -F, F) - f_b) / T per bogie (module
     docstring of :class:`BogieControlSystem`)."""
     att, bog = bogie_velocities(state, kin)
-    F = law.limit
-    return [(min(max(law.sky * a - law.ground * b, -F), F) - f) / law.lag
+    return [(clip1(law.sky * a - law.ground * b, law.limit) - f) / law.lag
             for a, b, f in zip(att, bog, force)]
 
 
@@ -168,7 +172,7 @@ def bogie_outputs(force, state, kin, limit: float):
     into the vehicle (W)) of actuator states ``force`` at one plant state: the pair u_b along
     the slider's axis is the generalized force -2 u_b on the slider (Drake axis up, both
     sides), its power the generalized force times the slider rate."""
-    applied = [min(max(float(f), -limit), limit) for f in force]
+    applied = [clip1(float(f), limit) for f in force]
     Q = np.zeros(kin.n_v)
     for i, u in zip(kin.iz, applied):
         Q[i] -= 2.0 * u
