@@ -1,7 +1,9 @@
 """Fuzz the CLI's error boundary: mutated configurations and arguments against the contract.
 
 Every input is a command line of ``maglev-drake`` (``check``, ``equilibrium``, ``forces``,
-``modes``, ``simulate``, ``sweep``, ``stability``, ``animate``; every option of each, with
+``modes``, ``simulate``, ``sweep``, ``stability``, ``animate``, ``montecarlo``, ``design``,
+``bifurcation``: every command of the CLI's parser but ``reproduce``, :data:`NOT_FUZZED`;
+every option of each, tested against the parser by tests/test_input_contract.py, with
 ``simulate``'s scenario flags ``--quench``, ``--coil-offsets-mm``, ``--coil-offsets FILE``,
 ``--damping`` and the lateral ones ``--y0-mm``, ``--roll0-mrad``, ``--yaw0-mrad``,
 ``--lateral-offsets(-mm)``; ``--profile`` of simulate and animate; ``stability --dof``)
@@ -241,7 +243,18 @@ def config_file(draw, folder: Path):
 
 PLAUSIBLE = {"--v": ["13", "14", "15", "14.5", "30"], "--mmf": ["300", "310", "320", "150", "600"],
              "--z0-mm": ["40", "30", "50", "60", "94", "30:50:10"],
-             "--duration": ["0.05", "0.2", "0.5", "1"]}
+             "--duration": ["0.05", "0.2", "0.5", "1"],
+             # montecarlo, design, bifurcation
+             "--n": ["1", "2", "0", "-3", "100001"], "--maxiter": ["1", "2", "0", "-1"],
+             "--popsize": ["2", "5", "1", "0"], "--seed": ["0", "7", "-1"],
+             "--zeta-target": ["0.05", "0", "1", "-0.1"],
+             "--verify-duration": ["0", "4", "10", "3", "601"],
+             "--height-mm": ["30:50", "40:40", "50:30", "x"], "--drag-max": ["5000", "0", "-1"],
+             "--car-length": ["12", "0", "-1"]}
+VARY = ["suspension.k_z=1e5:2e5:2", "ground.time_constant=0.02:0.03:2", "suspension.c_z=0:5000:2",
+        "bogie_spacing=0.9:1.1:2", "nosuch.key=1:2:2", "suspension.k_z=2e5:1e5:2",
+        "suspension.k_z=1e5:2e5:0", "suspension.k_z", "=1:2:3", "suspension.k_z=nan:1:2"]
+STARTS = ["trim+1mm", "trim+0mm", "trim+1mm+2mrad", "trim-1mm", "trim+xmm", "rest", ""]
 
 
 def number_text(opt):
@@ -373,8 +386,39 @@ OPTIONS = {
               "--model", "--engine"],
     "stability": ["--v", "--mmf", "--damping", "--out", "--dof"],
     "animate": ["--model", "--v", "--mmf", "--z0-mm", "--duration", "--from", "--scale",
-                "--profile"],
+                "--profile", "--out"],
+    "montecarlo": ["--n", "--coil-offsets-mm", "--v", "--mmf", "--z0-mm", "--duration",
+                   "--engine", "--workers", "--out"],
+    "design": ["--vary", "--v", "--mmf", "--out", "--workers", "--scheduler", "--height-mm",
+               "--drag-max", "--car-length", "--optimize", "--maxiter", "--popsize", "--seed",
+               "--zeta-target", "--verify-duration", "--dof", "--verify", "--engine"],
+    "bifurcation": ["--v", "--mmf", "--duration", "--start", "--engine", "--workers", "--out"],
 }
+# options without a value, and the options every command has (drawn apart: --config, --json)
+FLAGS = {"--keep-series", "--optimize", "--verify"}
+COMMON = {"--help", "--config", "--debug", "--json"}
+# not fuzzed: `reproduce` runs the whole report (minutes even with --quick); its options are
+# checked by tests/test_cli.py
+NOT_FUZZED = {"reproduce"}
+OPTIONS["sweep"].append("--keep-series")
+
+
+def parser_options() -> dict:
+    """{command: its options} of the CLI's own parser (:func:`maglev_drake.cli.build_parser`)."""
+    from maglev_drake.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    return {name: {o for a in p._actions for o in a.option_strings if o.startswith("--")}
+            for name, p in sub.choices.items()}
+
+
+JSON_COMMANDS = {cmd for cmd, opts in parser_options().items() if "--json" in opts}
+# required options, always drawn (the command refuses a line without them, exit 2: covered)
+# (and montecarlo's --n: its default of 100 lines is over the fuzz's budget; design's --vary:
+# without it, or --optimize with it, a map has no axes)
+REQUIRED = {"stability": ["--v"], "montecarlo": ["--coil-offsets-mm", "--out", "--n"],
+            "design": ["--vary", "--out"], "bifurcation": ["--v", "--out"], "sweep": ["--out"],
+            "animate": ["--out"]}
 PLAUSIBLE_STABILITY_V = ["14", "8,14", "10:20:5", "13", "0:1000:0.001", "20:10:2", "5"]
 
 
@@ -415,7 +459,12 @@ def _option_value(draw, folder: Path, cmd: str, opt: str):
         v = draw(st.one_of(st.sampled_from(["50", "1", "20", "1000", "1001", "0"]),
                            number_text(opt)))
         return v, v in ("inf", "-inf", "nan", "1e400", "0", "-1", "1001")
-    if cmd == "stability" and opt == "--v":
+    if opt == "--vary":
+        return draw(st.one_of(st.sampled_from(VARY), st.text(max_size=24))), False
+    if opt == "--start":
+        return draw(st.one_of(st.sampled_from(STARTS), run_record(folder).map(lambda r: r[0]))), \
+            False
+    if cmd in ("stability", "design", "bifurcation") and opt == "--v":
         return draw(st.one_of(st.sampled_from(PLAUSIBLE_STABILITY_V), number_text(opt))), False
     return draw(number_text(opt)), False
 
@@ -436,7 +485,8 @@ def _unused(cmd: str, opt: str, value: str, chosen) -> bool:
 
 # commands drawn, with their weights
 COMMANDS = (["check"] * 4 + ["equilibrium", "modes", "modes", "simulate", "simulate", "simulate",
-                             "sweep", "stability", "stability", "animate", "animate", "forces"])
+                             "sweep", "stability", "stability", "animate", "animate", "forces",
+                             "montecarlo", "design", "bifurcation"])
 # the test suite's share (tests/test_input_contract.py): without `forces`, whose every success
 # writes the 8 MB tables and three figures (~5 s); its inputs are the shared --config and
 # --out strategies, exercised here by the other commands and by the full run of this script
@@ -453,21 +503,19 @@ def cli_input(draw, folder: Path, commands=tuple(COMMANDS)):
         argv += ["--config", cfg]
     opts = OPTIONS[cmd]
     chosen = draw(st.lists(st.sampled_from(opts), unique=True, max_size=4)) if opts else []
-    if cmd in ("simulate", "animate") and "--duration" not in chosen \
+    if cmd in ("simulate", "animate", "montecarlo") and "--duration" not in chosen \
             and "--from" not in chosen:  # mostly short runs
         chosen.append("--duration")
-    if cmd == "stability" and "--v" not in chosen:  # required
-        chosen.append("--v")
+    chosen += [o for o in REQUIRED.get(cmd, []) if o not in chosen]
     for opt in chosen:
+        if opt in FLAGS:
+            argv.append(opt)
+            continue
         value, certainly_bad = _option_value(draw, folder, cmd, opt)
         argv.append(f"{opt}={value}")  # one token: a value starting with - is not an option
         bad = bad or certainly_bad or _unused(cmd, opt, value, chosen)
-    if cmd in ("check", "equilibrium", "modes", "simulate", "stability") and draw(st.booleans()):
+    if cmd in JSON_COMMANDS and draw(st.booleans()):
         argv.append("--json")
-    if cmd == "sweep" and not any(a.startswith("--out") for a in argv):
-        argv += ["--out", str(folder / "sweep")]
-    if cmd == "animate":
-        argv += ["--out", draw(out_path(folder, "html"))]
     return argv, bad
 
 

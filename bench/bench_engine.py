@@ -14,7 +14,7 @@ and 1. and 2. again for the suspended vehicle (``suspension.enabled``: the bogie
 rows ``susp_run10`` and ``susp_whole_run``).
 
 The integration alone (``integration_s``) is reported too. Process start and imports (~3 s)
-are not in these figures: ``farm-bench`` or ``time`` the command for those.
+are not in these figures: ``/usr/bin/time -v`` the command for those.
 
     .venv/bin/python bench/bench_engine.py [--rounds 3] [--long 1000]
 """

@@ -43,21 +43,22 @@ WHOLE_RUN = ["simulate", "--model", "coupled", "--profile", "0:0,6:14,14:14,20:0
              "--duration", "20", "--mmf", "310", "--json"]
 
 
-def timed(argv) -> dict:
-    """Wall and CPU seconds (this run's children) and the exit status of ``maglev-drake argv``."""
+def timed(argv, cli: str = CLI) -> dict:
+    """Wall and CPU seconds (this run's children) and the exit status of ``cli argv``."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    r = subprocess.run([CLI, *argv], capture_output=True, text=True)
+    r = subprocess.run([cli, *argv], capture_output=True, text=True)
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
     return {"wall_s": wall, "cpu_s": cpu, "exit": r.returncode}
 
 
-def paired(make_a, make_b, rounds: int) -> dict:
-    """A and B in turn ``rounds`` times (``make_x(i)`` -> argv); medians and the median ratio."""
+def paired(make_a, make_b, rounds: int, cli_b: str = CLI) -> dict:
+    """A and B in turn ``rounds`` times (``make_x(i)`` -> argv; B run by ``cli_b``, another
+    checkout's maglev-drake for a before/after pair); medians and the median ratio."""
     load0 = os.getloadavg()[0]
-    runs = [(timed(make_a(i)), timed(make_b(i))) for i in range(rounds)]
+    runs = [(timed(make_a(i)), timed(make_b(i), cli_b)) for i in range(rounds)]
     out = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "a": make_a(0),
            "b": make_b(0), "rounds": rounds, "loadavg_before": load0,
            "loadavg_after": os.getloadavg()[0],
@@ -67,6 +68,14 @@ def paired(make_a, make_b, rounds: int) -> dict:
                       "b": statistics.median(b[field] for _, b in runs),
                       "ratio": statistics.median(a[field] / b[field] for a, b in runs)}
     return out
+
+
+def record_speed(key: str, res: dict) -> dict:
+    """``res`` under ``key`` in bench/results/speed_commands.json (the other keys kept)."""
+    out = ROOT / "bench" / "results" / "speed_commands.json"
+    kept = json.loads(out.read_text()) if out.exists() else {}
+    out.write_text(json.dumps({**kept, key: res}, indent=1) + "\n")
+    return res
 
 
 def main(argv=None) -> int:

@@ -1,6 +1,17 @@
-"""Benchmark: the paper's 189-case table-model sweep against a serial scipy baseline.
+"""Benchmark: the 189-case sweep, table model vs scipy; --command: the coupled sweep command.
+
+The paper's 189-case table-model sweep against a serial scipy baseline; with ``--command``,
+the whole coupled sweep command against a baseline command.
 
     python bench/bench_sweep.py [--duration 10] [--workers N]
+    python bench/bench_sweep.py --command [--baseline PATH/maglev-drake] [--rounds 3]
+
+``--command``: ``maglev-drake sweep --model coupled --out DIR`` (189 cases x 10 s, compiled
+engine, a fresh DIR each run) as a whole process, start-up and figures included, in turn with
+the same command of ``--baseline`` (another checkout's ``maglev-drake``, e.g. main's; default
+this one's ``--engine drake``): wall and CPU seconds (the workers included), medians and the
+median of the pairwise ratios (``bench_engine_commands.paired``), the load average before and
+after; written to bench/results/speed_commands.json under ``"sweep"`` (target <= 15 s).
 
 Sweep: :func:`maglev_drake.studies.sweep.run_sweep` (Drake, all cores, force tables already cached; the
 table cases run in mixed-speed batches of <= 10 vehicles in one vectorised system, :mod:`maglev_drake.studies.batch_simulate`),
@@ -65,11 +76,32 @@ def baseline_case(cfg, table: ForceTable, v, z0, duration):
     return summary_metrics(-sol.y[1], -sol.y[2])
 
 
+def command(baseline: str | None, rounds: int) -> dict:
+    """The whole coupled sweep command against ``baseline`` (module docstring)."""
+    import tempfile
+
+    from bench_engine_commands import CLI, paired, record_speed
+
+    with tempfile.TemporaryDirectory() as tmp:
+        sweep = ["sweep", "--model", "coupled", "--out"]
+        ours = lambda i: [*sweep, f"{tmp}/a{i}"]  # noqa: E731
+        extra = [] if baseline else ["--engine", "drake"]
+        theirs = lambda i: [*sweep, f"{tmp}/b{i}", *extra]  # noqa: E731
+        res = paired(ours, theirs, rounds, baseline or CLI)
+    return record_speed("sweep", {"cli": CLI, "baseline": baseline or "--engine drake", **res})
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=None, help="s per case (default config)")
     ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--command", action="store_true", help="the whole coupled sweep command")
+    ap.add_argument("--baseline", default=None, help="--command: the other maglev-drake")
+    ap.add_argument("--rounds", type=int, default=3, help="--command: runs of each")
     args = ap.parse_args()
+    if args.command:
+        print(json.dumps(command(args.baseline, args.rounds), indent=1))
+        return
     cfg = load_config()
     duration = cfg.numerics.duration if args.duration is None else args.duration
     load_tables(cfg)  # both sides start from cached tables

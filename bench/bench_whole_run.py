@@ -17,6 +17,15 @@ wheel height to +160 mm) at ~14 s, so the ratios are of the integration's wall t
 time of measurement, every pair's figures and the median ratios.
 
     .venv/bin/python bench/bench_whole_run.py [--pairs 5]
+    .venv/bin/python bench/bench_whole_run.py --command [--baseline PATH/maglev-drake] [--pairs 5]
+
+``--command``: the whole compiled run as a command, ``maglev-drake simulate --model coupled
+--profile 0:0,6:14,14:14,20:0 --duration 20 --mmf 310 --engine compiled --json`` (start-up,
+imports, run, record, summary), in turn with the same command of ``--baseline`` (another
+checkout's ``maglev-drake``, e.g. main's; default ``maglev-drake --version``, the floor of any
+command): wall and CPU seconds, medians and the median pairwise ratio
+(``bench_engine_commands.paired``); written to bench/results/speed_commands.json under
+``"whole_run"`` (target <= 2 s).
 """
 
 from __future__ import annotations
@@ -33,10 +42,25 @@ ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "bench" / "results" / "whole_run.json"
 
 
+def command(baseline: str | None, rounds: int) -> dict:
+    """The whole compiled run as a command against ``baseline`` (module docstring)."""
+    from bench_engine_commands import CLI, WHOLE_RUN, paired, record_speed
+
+    ours = [*WHOLE_RUN, "--engine", "compiled"]
+    theirs = ours if baseline else ["--version"]
+    res = paired(lambda i: ours, lambda i: theirs, rounds, baseline or CLI)
+    return record_speed("whole_run", {"cli": CLI, "baseline": baseline or "--version", **res})
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--pairs", type=int, default=5)
+    ap.add_argument("--command", action="store_true", help="the whole compiled run command")
+    ap.add_argument("--baseline", default=None, help="--command: the other maglev-drake")
     args = ap.parse_args()
+    if args.command:
+        print(json.dumps(command(args.baseline, args.pairs), indent=1))
+        return
     from maglev_drake.config import load_config
     from maglev_drake.dynamics import builders
     from maglev_drake.speed_profile import SpeedProfile

@@ -2,9 +2,10 @@
 Active damping in the loop
 ==========================
 
-The ``[control]`` skyhook controller (``dynamics/control_law.py``) against the passive
-vehicle: the smallest damping ratio ζ over both (rigid) or all four (suspended) heave–pitch
-modes from the moving-frame route, 10–30 m/s at 310 kAt. Rigid: damper coils at the SCMs;
+The ``[control]`` skyhook and LQG controllers (``dynamics/control_law.py``,
+``dynamics/gain_schedule.py``) against the passive vehicle: the smallest damping ratio ζ over
+both (rigid) or all four (suspended) heave–pitch modes from the moving-frame route, 10–30 m/s
+at 310 kAt. Rigid: damper coils at the SCMs;
 suspended with ``c_z = 0``: actuators between bogies and body instead of the dampers. The
 loop's actuator lag, delay and sampling are in K(Ω) as the frequency response G(Ω).
 """
@@ -21,7 +22,9 @@ speeds = np.arange(10.0, 30.0 + 1e-9, 4.0)
 closed = vehicles(cfg)
 cases = {"rigid, passive": cfg, "rigid, controller": closed["rigid"],
          "suspended c_z = 0, passive": closed["suspended"].replace(control={"enabled": False}),
-         "suspended c_z = 0, controller": closed["suspended"]}
+         "suspended c_z = 0, controller": closed["suspended"],
+         "rigid, LQG": closed["rigid"].replace(control={"kind": "lqg"}),
+         "suspended c_z = 0, LQG": closed["suspended"].replace(control={"kind": "lqg"})}
 zeta = {name: [min(m["zeta"] for m in harmonic_modes(c, v, 310.0)) for v in speeds]
         for name, c in cases.items()}
 

@@ -167,6 +167,8 @@ def _modes_coupled(cfg, args) -> int:
             print(f"coupled model, v = {args.v} m/s, MMF = {args.mmf} kAt: no modes ({e})")
         return 0
     out = res.to_dict()
+    if cfg.control.enabled:
+        out["control"] = _control_block(cfg, [args.mmf])
     if args.json:
         print(to_json(out))
         return 0
@@ -194,6 +196,17 @@ def _working(what: str) -> None:
     a bar (not when stderr is a file or a pipe: there, an error stays the only line)."""
     if sys.stderr.isatty():
         print(f"maglev-drake: {what} ...", file=sys.stderr, flush=True)
+
+
+def _control_block(cfg, mmfs) -> dict:
+    """The closed loop's settings for a JSON summary (dynamics/control_law.py); the LQG
+    controller's gains per MMF (dynamics/gain_schedule.py)."""
+    from maglev_drake.studies.stability import lqg_schedule
+
+    block = dataclasses.asdict(cfg.control)
+    if cfg.control.kind == "lqg":
+        block["schedule"] = [lqg_schedule(cfg, float(m)).to_dict() for m in mmfs]
+    return block
 
 
 def _modes_two_wall(cfg, args) -> int:
@@ -645,7 +658,7 @@ def _sweep(args) -> int:
     engine = args.engine or default_engine(args.model)
     _require(cfg, "sweep", args.model, engine=engine)
     if args.scheduler is None:
-        start_local_workers(engine)  # they import the simulator while this process goes on
+        start_local_workers(engine, cfg)  # they import the simulator while this one goes on
     # matplotlib (~2 s to import) is loaded while the workers run the cases
     plots = threading.Thread(target=_quiet_import, args=("maglev_drake.output.plots_sweep",),
                              daemon=True)
@@ -782,8 +795,8 @@ def _stability(args) -> int:
                           h_freqs_hz=None if out is None else H_FREQS_HZ)
     cross = st.crossings(cfg, ds)
     summary = st.map_summary(ds, cross)
-    if cfg.control.enabled:   # the closed loop's settings (dynamics/control_law.py)
-        summary["control"] = dataclasses.asdict(cfg.control)
+    if cfg.control.enabled:
+        summary["control"] = _control_block(cfg, mmfs)
     if out is not None:
         from maglev_drake.em.force_tables import save_atomic
         from maglev_drake.output.plots_stability import plot_stability
@@ -863,10 +876,12 @@ def _stability_args(p):
 def _design(args) -> int:
     """Design map over --vary axes, or (--optimize) the best design inside their bounds."""
     from maglev_drake.studies import design as de
+    from maglev_drake.studies.optimize import check_settings, default_engine
     from maglev_drake.studies.sweep import _check_scheduler, parse_list, parse_range
 
     cfg = args.cfg
-    _require(cfg, "design")
+    args.engine = args.engine or default_engine(cfg)
+    _require(cfg, "design", engine=args.engine)
     speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
               else parse_list(args.v, "--v", None, 0.0, 1000.0))
     for v in speeds:
@@ -876,33 +891,25 @@ def _design(args) -> int:
     workers = _design_workers(args)
     if args.scheduler is not None:
         _check_scheduler("--scheduler", args.scheduler)
-    from maglev_drake.studies.optimize import check_settings   # checked for a map too
-
     settings = check_settings(args.maxiter, args.popsize, args.seed, args.zeta_target,
                               args.verify_duration)
     if args.dof == 6:
         return _design_optimize_6dof(cfg, args, speeds, mmf, settings)
     if args.optimize:
         return _design_optimize(cfg, args, speeds, mmf, con, workers, settings)
-    if not args.vary:
-        raise ConfigError("--vary", None, "give at least one NAME=LO:HI:N (or --optimize)")
-    if len(args.vary) > 4:
-        raise ConfigError("--vary", args.vary, "at most 4 variables in a map")
-    axes = {}
-    for text in args.vary:
-        name, lo, hi, n = de.parse_vary(text)
-        if name in axes:
-            raise ConfigError("--vary", text, f"{name} is given twice")
-        axes[name] = de.grid_values(name, lo, hi, n, cfg)
-    n_points = int(np.prod([len(a) for a in axes.values()]))
-    if n_points > de.MAX_POINTS:
-        raise ConfigError("--vary", args.vary, f"gives {n_points} points: at most "
-                                               f"{de.MAX_POINTS}")
-    _design_budget(cfg, axes, n_points, len(speeds), workers, args.scheduler)
+    axes, n_points = _design_axes(cfg, args.vary)
+    if args.verify and settings["verify_duration"] == 0:
+        raise ConfigError("--verify", True, "needs --verify-duration in [4, 600] s, not 0")
+    _design_budget(cfg, axes, n_points, speeds, workers, args.scheduler,
+                   settings["verify_duration"] if args.verify else 0.0, args.engine)
     out = check_out_dir("--out", args.out)
     out.mkdir(parents=True, exist_ok=True)
     ds, summ = de.design_map(cfg, axes, speeds, mmf, con, out, workers, args.scheduler,
                              progress=True)
+    if args.verify:
+        from maglev_drake.studies.optimize import verify_best
+
+        summ["verification"] = verify_best(cfg, summ, settings["verify_duration"], args.engine)
     from maglev_drake.output.report_design import write_map
 
     if _emit(write_map(ds, summ, out), summ, args.json):
@@ -915,12 +922,35 @@ def _design(args) -> int:
     return 0
 
 
-def _design_budget(cfg, axes, n_points, n_speeds, workers, scheduler):
-    """Refuse (exit 2) a map whose estimated wall time is over the budget."""
-    from maglev_drake.studies.design import check_cost
+def _design_axes(cfg, vary) -> tuple[dict, int]:
+    """The map's axes {name: values} from the ``--vary`` texts, and its number of points."""
+    from maglev_drake.studies import design as de
 
-    check_cost(cfg, list(axes), n_points, n_speeds, workers, scheduler, "--vary",
-               " ".join(f"{n}({len(v)})" for n, v in axes.items()), "a design map")
+    if not vary:
+        raise ConfigError("--vary", None, "give at least one NAME=LO:HI:N (or --optimize)")
+    if len(vary) > 4:
+        raise ConfigError("--vary", vary, "at most 4 variables in a map")
+    axes = {}
+    for text in vary:
+        name, lo, hi, n = de.parse_vary(text)
+        if name in axes:
+            raise ConfigError("--vary", text, f"{name} is given twice")
+        axes[name] = de.grid_values(name, lo, hi, n, cfg)
+    n_points = int(np.prod([len(a) for a in axes.values()]))
+    if n_points > de.MAX_POINTS:
+        raise ConfigError("--vary", vary, f"gives {n_points} points: at most {de.MAX_POINTS}")
+    return axes, n_points
+
+
+def _design_budget(cfg, axes, n_points, speeds, workers, scheduler, verify_duration, engine):
+    """Refuse (exit 2) a map whose estimated wall time (with its best point's check of
+    ``verify_duration`` s on ``engine``) is over the budget."""
+    from maglev_drake.studies.design import check_cost
+    from maglev_drake.studies.optimize import verify_seconds
+
+    check_cost(cfg, list(axes), n_points, len(speeds), workers, scheduler, "--vary",
+               " ".join(f"{n}({len(v)})" for n, v in axes.items()), "a design map",
+               verify_seconds(cfg, verify_duration, speeds, engine))
 
 
 def _emit(paths, obj, as_json: bool) -> bool:
@@ -951,7 +981,7 @@ def _design_constraints(args):
 
 def _design_workers(args) -> int:
     from maglev_drake.inputs import check_count
-    from maglev_drake.studies.design import default_workers
+    from maglev_drake.inputs import default_workers
 
     if args.workers is None:
         return default_workers()
@@ -964,11 +994,11 @@ def _design_optimize(cfg, args, speeds, mmf, con, workers, settings) -> int:
     from maglev_drake.studies import optimize as op
 
     bounds = op.parse_bounds(args.vary) if args.vary else dict(op.DEFAULT_BOUNDS)
-    op.check_cost(cfg, bounds, speeds, settings, workers, args.scheduler)
+    op.check_cost(cfg, bounds, speeds, settings, workers, args.scheduler, args.engine)
     out = check_out_dir("--out", args.out)
     out.mkdir(parents=True, exist_ok=True)
     res = op.optimize(cfg, bounds, speeds, mmf, con, settings, out, workers, args.scheduler,
-                      progress=True)
+                      progress=True, engine=args.engine)
     if _emit(op.write_design(cfg, res, out), res, args.json):
         return 0
     b = res["best"]
@@ -1036,6 +1066,12 @@ def _design_args(p):
     p.add_argument("--dof", type=int, choices=[3, 6], default=3,
                    help="6: with --optimize, the lateral suspension keys over every mode, with "
                         "and without guide wheels (default 3)")
+    p.add_argument("--verify", action="store_true",
+                   help="a map: also the free-vibration check of its best point "
+                        "(--verify-duration s; --optimize always checks its best design)")
+    p.add_argument("--engine", choices=["compiled", "drake"], default=None,
+                   help="the free-vibration check's engine (default compiled, drake with "
+                        "control.enabled: the same equations and steps; docs/guide/engines.md)")
 
 
 def _montecarlo(args) -> int:

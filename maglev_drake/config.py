@@ -200,7 +200,11 @@ class ControlConfig:
     accelerometer (``accel_noise`` m/s^2), sampled at ``sample_rate`` Hz (a zero-order hold:
     half a sample of delay). Gains (N s/m per actuator and side): ``sky_gain`` on the absolute
     velocity of the actuator's body point, ``ground_gain`` on the bogie's absolute velocity
-    (``bogie`` only). ``enabled = false``: no controller, every other key ignored.
+    (``bogie`` only). ``sensors``: ``"ideal"`` (the controller reads the plant's true state: the
+    noise-free Kalman filter started on it) or ``"simulated"`` (sampled noisy sensors and the
+    Kalman filters as Drake systems in time, :mod:`maglev_drake.dynamics.systems.sensor_system`;
+    their noise stream seeded by ``seed``). ``enabled = false``: no controller, every other key
+    ignored.
     """
 
     enabled: bool
@@ -214,6 +218,8 @@ class ControlConfig:
     accel_noise: float
     sky_gain: float
     ground_gain: float
+    sensors: str
+    seed: int
 
 
 @dataclass(frozen=True)
@@ -246,15 +252,18 @@ class Config:
 
     def digest(self, *sections: str) -> str:
         """Stable hash of the named sections (all when none are named; a disabled
-        ``[suspension]`` or ``[control]``, on which no result depends, is left out, and so is
-        ``ground.endless`` when false, so the digests of configurations from before they existed
-        stay as they were)."""
+        ``[suspension]`` or ``[control]``, on which no result depends, is left out, and so are
+        ``ground.endless`` when false and ``control.sensors``, ``control.seed`` when ideal, so
+        the digests of configurations from before they existed stay as they were)."""
         data = self.to_dict()
         for name in ("suspension", "control"):
             if not getattr(self, name).enabled and not sections:
                 data.pop(name)
         if not self.ground.endless:
             data["ground"].pop("endless")
+        if "control" in data and self.control.sensors == "ideal":   # the seed changes nothing
+            for key in ("sensors", "seed"):
+                data["control"].pop(key)
         keep = {k: data[k] for k in (sections or data)}
         return hashlib.sha256(json.dumps(keep, sort_keys=True, allow_nan=False).encode()).hexdigest()[:16]
 
@@ -712,6 +721,7 @@ def _validate_suspension(cfg: Config) -> None:
 
 CONTROL_KINDS = ("skyhook", "lqg")
 CONTROL_WHERE = ("auto", "scm", "bogie")
+CONTROL_SENSORS = ("ideal", "simulated")
 
 
 def _validate_control(c: ControlConfig) -> None:
@@ -728,6 +738,21 @@ def _validate_control(c: ControlConfig) -> None:
     _within("control.accel_noise", c.accel_noise, 0, 10, "m/s^2", lo_open=False)
     _within("control.sky_gain", c.sky_gain, 0, 2 * DAMPING_MAX, "N s/m", lo_open=False)
     _within("control.ground_gain", c.ground_gain, 0, 2 * DAMPING_MAX, "N s/m", lo_open=False)
+    _validate_sensors(c)
+
+
+def _validate_sensors(c: ControlConfig) -> None:
+    """``control.sensors`` and ``control.seed``: the simulated sensors' Kalman filter needs
+    both noises > 0 (its gains scale with (accel_noise / gap_noise)^(1/2))."""
+    if c.sensors not in CONTROL_SENSORS:
+        raise ConfigError("control.sensors", c.sensors, f"must be one of {CONTROL_SENSORS}")
+    if isinstance(c.seed, bool) or not isinstance(c.seed, int) or not 0 <= c.seed <= MAX_INT:
+        raise ConfigError("control.seed", c.seed, f"must be an integer in [0, {MAX_INT}]")
+    if c.sensors == "simulated":
+        for key in ("gap_noise", "accel_noise"):
+            if not getattr(c, key) > 0:
+                raise ConfigError(f"control.{key}", getattr(c, key), "must be > 0 with "
+                                  "control.sensors = \"simulated\" (the Kalman filter's gains)")
 
 
 def bogie_centres(cfg: Config) -> np.ndarray:

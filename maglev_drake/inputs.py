@@ -31,7 +31,7 @@ from maglev_drake.config import Config, ConfigError, check_mmf, check_speed, spe
 __all__ = ["ConfigError", "RunStopped", "check_budget", "check_count", "check_duration",
            "check_lateral_offsets",
            "check_mmf", "check_out_dir", "check_out_file", "check_speed", "check_z0",
-           "memory_budget", "speed_limit", "time_budget", "to_json"]
+           "default_workers", "memory_budget", "speed_limit", "time_budget", "to_json"]
 
 DAY_S = 86400.0
 
@@ -82,6 +82,12 @@ def check_duration(key: str, duration: Any, cfg: Config | None = None) -> float:
     if not (math.isfinite(d) and d > 0):
         raise ConfigError(key, duration, "must be a finite time > 0 s")
     return d
+
+
+def default_workers() -> int:
+    """Local worker processes of a study when none are asked for (sweep, Monte Carlo,
+    bifurcation, design maps and the optimiser): one per core this process may run on."""
+    return len(os.sched_getaffinity(0))
 
 
 def check_count(key: str, n: Any, lo: int, hi: int, what: str = "") -> int:

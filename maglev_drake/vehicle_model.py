@@ -17,8 +17,8 @@ A :class:`VehicleModel` names, for one run or one analysis,
 * the coil line's scenario: vertical coil ``offsets`` (m, paper z down, one per coil), lateral
   ``lateral_offsets``, a ``quench`` of one SCM pair;
 * added ``damping``: ideal skyhook dampers, c (N s/m) per SCM position and side;
-* ``control``: active damping in the loop (``[control] enabled``, its ``kind`` and actuator
-  site: :mod:`maglev_drake.dynamics.control_law`);
+* ``control``: active damping in the loop (``[control] enabled``, its ``kind``, actuator
+  site and ``sensors``: :mod:`maglev_drake.dynamics.control_law`);
 * the ``engine`` that integrates a time-domain run: ``drake`` (the Drake diagram) or
   ``compiled`` (:mod:`maglev_drake.dynamics.compiled_engine`: the same equations and steps on a
   moving coil window), and whether the coil line is ``endless`` (``ground.endless``).
@@ -55,7 +55,7 @@ OPTIONS = {
     "drive": "--profile", "quench": "--quench", "offsets": "--coil-offsets-mm",
     "lateral_offsets": "--lateral-offsets-mm", "damping": "--damping", "engine": "--engine",
     "endless": "ground.endless", "control": "control.enabled", "control_kind": "control.kind",
-    "control_site": "control.where",
+    "control_site": "control.where", "control_sensors": "control.sensors",
 }
 
 
@@ -64,19 +64,21 @@ OPTIONS = {
 TAKES = {
     "simulate": {"force", "body", "dof", "walls", "drive", "quench", "offsets", "damping",
                  "lateral_offsets", "engine", "endless", "control", "control_kind",
-                 "control_site"},
+                 "control_site", "control_sensors"},
     "animate": {"force", "body", "drive"},
-    "sweep": {"force", "body", "engine"},
+    "sweep": {"force", "body", "engine", "control", "control_kind", "control_site"},
     "modes": {"force", "body", "dof", "walls", "damping", "control", "control_kind",
               "control_site"},
     "stability": {"body", "dof", "walls", "damping", "control", "control_kind", "control_site"},
-    "design": {"body"},
-    "montecarlo": {"body", "offsets", "engine", "endless"},
+    "design": {"body", "engine", "control", "control_kind", "control_site"},
+    "montecarlo": {"body", "offsets", "engine", "endless", "control", "control_kind",
+                   "control_site", "control_sensors"},
 }
 DEFAULTS = {"force": "coupled", "body": "rigid", "dof": 3, "walls": "one-wall",
             "guide_wheels": False, "drive": "constant", "quench": False, "offsets": False,
             "lateral_offsets": False, "damping": False, "engine": "drake", "endless": False,
-            "control": False, "control_kind": "skyhook", "control_site": "scm"}
+            "control": False, "control_kind": "skyhook", "control_site": "scm",
+            "control_sensors": "ideal"}
 
 
 @dataclass(frozen=True)
@@ -137,7 +139,8 @@ class VehicleModel:
         site = c.where if c.where != "auto" else "bogie" if self.suspended else "scm"
         on = bool(c.enabled)
         return {"control": on, "control_kind": c.kind if on else "skyhook",
-                "control_site": site if on else "scm"}
+                "control_site": site if on else "scm",
+                "control_sensors": c.sensors if on else "ideal"}
 
     def given(self, feature: str) -> tuple[str, object]:
         """(option or config key, value) that set ``feature``, as the user gave them."""
@@ -149,7 +152,8 @@ class VehicleModel:
                   "quench": "given", "offsets": "given", "lateral_offsets": "given",
                   "damping": self.damping, "engine": self.engine,
                   "endless": self.cfg.ground.endless, "control": self.cfg.control.enabled,
-                  "control_kind": self.cfg.control.kind, "control_site": self.cfg.control.where}
+                  "control_kind": self.cfg.control.kind, "control_site": self.cfg.control.where,
+                  "control_sensors": self.cfg.control.sensors}
         return OPTIONS[feature], values[feature]
 
     def applies(self, route: str) -> bool:
@@ -224,24 +228,17 @@ RULES: tuple[Rule, ...] = (
          "skyhook dampers exist in the coupled model only"),
     Rule(TIME + ("modes", "stability"), "damping", lambda f: f["damping"] and f["dof"] == 6,
          "needs --dof 3 (the two-wall model takes no dampers)"),
-    # the compiled engine: the 3-DOF coupled vehicle, rigid or suspended
-    # (dynamics/compiled_engine.py, dynamics/compiled_suspended.py)
+    # the compiled engine: the coupled vehicle, rigid or suspended, in 3 and 6 DOF
+    # (dynamics/compiled_engine.py, compiled_suspended.py, compiled_two_side.py,
+    # compiled_two_side_suspended.py)
     Rule(("simulate", "sweep"), "engine",
          lambda f: f["engine"] == "compiled" and f["force"] != "coupled",
          "compiled runs the coupled model; use --engine drake for the table and mean models"),
-    Rule(("simulate",), "engine", lambda f: f["engine"] == "compiled" and f["dof"] == 6,
-         "compiled runs the 3-DOF vehicle; use --engine drake for --dof 6"),
     Rule(TIME, "endless", lambda f: f["endless"] and f["engine"] != "compiled",
          "needs --engine compiled (the Drake diagram holds every coil of the line as state)"),
     Rule(("modes",), "damping", lambda f: f["damping"] and f["body"] == "suspended",
          "the suspended vehicle's Floquet modes take no skyhook dampers (stability does)"),
     # active damping in the loop (dynamics/control_law.py): stability and simulate
-    Rule(tuple(r for r in ROUTES if r != "stability"), "control_kind",
-         lambda f: f["control"] and f["control_kind"] == "lqg",
-         "the LQG controller runs in stability only; use control.kind = \"skyhook\""),
-    Rule(("sweep", "design"), "control", lambda f: f["control"],
-         "the controller runs in stability, modes, simulate and animate only; set "
-         "control.enabled = false"),
     Rule(("stability", "simulate", "modes"), "control", lambda f: f["control"] and f["dof"] == 6,
          "the controller acts on the 3-DOF vehicle; use --dof 3"),
     Rule(("modes",), "control", lambda f: f["control"] and f["force"] != "coupled",
@@ -255,8 +252,18 @@ RULES: tuple[Rule, ...] = (
          lambda f: f["control"] and f["body"] == "suspended" and f["control_site"] == "scm",
          "the suspended Drake diagram has its actuators at the bogies; use control.where = "
          "\"bogie\" (or \"auto\")"),
-    Rule(TIME, "control", lambda f: f["control"] and f["engine"] == "compiled",
-         "the controller is a Drake system; use --engine drake"),
+    Rule(TIME, "control_kind",
+         lambda f: f["control"] and f["control_kind"] == "lqg" and f["engine"] == "compiled",
+         "the compiled engine runs the skyhook controller; use --engine drake"),
+    Rule(("design",), "engine",
+         lambda f: f["control"] and f["engine"] == "compiled",
+         "the free-vibration check of a controlled design runs on the Drake diagram; use "
+         "--engine drake (the default with control.enabled)"),
+    Rule(TIME, "control_sensors",
+         lambda f: (f["control"] and f["control_sensors"] == "simulated"
+                    and f["engine"] == "compiled"),
+         "simulated sensors are Drake systems (sampled, seeded noise); use --engine drake or "
+         "control.sensors = \"ideal\""),
 )
 
 

@@ -74,13 +74,15 @@ def test_screenshot_shows_the_scene_and_no_js_error(pages):
     diff = np.abs(run - empty).max(axis=-1)[80:]
     assert (diff > 0.05).mean() > 0.05
     # coils coloured by current: saturated red and blue pixels, several times what the empty
-    # scene's axis triad has (~2.6e-4 of the image); measured 2.3e-3..1e-2 depending on the
-    # frame shown, which depends on how far the page's clock got within the virtual-time budget
-    def share(img, a, b):
-        return (img[..., a] - img[..., b] > 0.2).mean()
+    # scene's axis triad has (~2.6e-4 of the image). Which frame is shown depends on how far the
+    # page's clock got within the virtual-time budget, and so does the share: red (R - B > 0.2)
+    # measured 2.3e-3..1e-2; blue is paler under the translucent body, so it is counted at
+    # B - R > 0.1 (the empty scene's grey-blue background sits at 0.047): 2.7e-2 at the last frame
+    def share(img, a, b, above):
+        return (img[..., a] - img[..., b] > above).mean()
 
-    assert share(run, 0, 2) > 4 * share(empty, 0, 2) and share(run, 0, 2) > 1e-3
-    assert share(run, 2, 0) > 4 * share(empty, 2, 0) and share(run, 2, 0) > 1e-3
+    assert share(run, 0, 2, 0.2) > 4 * share(empty, 0, 2, 0.2) and share(run, 0, 2, 0.2) > 1e-3
+    assert share(run, 2, 0, 0.1) > 4 * share(empty, 2, 0, 0.1) and share(run, 2, 0, 0.1) > 1e-3
 
 
 def test_a_javascript_error_would_be_seen(tmp_path):

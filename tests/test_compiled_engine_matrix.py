@@ -3,7 +3,8 @@
 both engines (short runs: 20 steps of 5 ms, the records at every step time) and compared as
 tests/test_compiled_engine_suspended.py does (states 1e-9, the rest 1e-9 of its largest
 value: the same equations and steps, round-off apart). The 1 s comparisons of each feature are
-in tests/test_compiled_engine.py and tests/test_compiled_engine_suspended.py; this one shows
+in tests/test_compiled_engine.py, tests/test_compiled_engine_suspended.py,
+tests/test_compiled_two_side.py and tests/test_compiled_two_side_suspended.py; this one shows
 that no served combination is left out, the matrix's axes taken from the declaration itself.
 """
 
@@ -29,11 +30,13 @@ def _id(m):
 
 def _run(m, engine):
     """The combination's run on ``engine`` with real scenario data (the matrix holds
-    placeholders): a quench at 20 ms, 1 mm coil offsets, 500 N s/m dampers, a profile from
-    rest on the wheels."""
+    placeholders): a quench at 20 ms, 1 mm coil offsets (vertical, or lateral on both walls),
+    500 N s/m dampers, a profile from rest on the wheels."""
     cfg, scenario = m.cfg.replace(numerics={"sample_rate": 200.0}), scenario_of(m)
+    n = line_coils(cfg)[1]
     data = {"quench": {"quench": Quench(2, 0.02, 0.2)},
-            "offsets": {"offsets": 1e-3 * random_offsets(1.0, 3, line_coils(cfg)[1])},
+            "offsets": {"offsets": 1e-3 * random_offsets(1.0, 3, n)},
+            "lateral_offsets": {"lateral_offsets": 1e-3 * random_offsets(1.0, 4, n)},
             "damping": {"damping": 500.0}}.get(scenario, {})
     profile, z0 = None, 40.0
     if m.drive == "profile":
@@ -44,11 +47,15 @@ def _run(m, engine):
 
 def test_the_matrix_serves_the_suspended_vehicle_on_the_engine():
     bodies = {m.body for m in SERVED}
-    assert bodies == {"rigid", "suspended"} and {m.dof for m in SERVED} == {3}
-    assert {scenario_of(m) for m in SERVED if m.suspended} == {"none", "quench", "offsets"}
+    assert bodies == {"rigid", "suspended"} and {m.dof for m in SERVED} == {3, 6}
+    assert {m.body for m in SERVED if m.dof == 6} == {"rigid", "suspended"}
+    assert {scenario_of(m) for m in SERVED if m.suspended and m.dof == 3} == {
+        "none", "quench", "offsets"}
+    assert {scenario_of(m) for m in SERVED if m.suspended and m.dof == 6} == {
+        "none", "offsets", "lateral_offsets"}
 
 
-@pytest.mark.slow     # 14 combinations, ~20 s; each feature's 1 s comparison is not slow
+@pytest.mark.slow     # 26 combinations, ~40 s; each feature's 1 s comparison is not slow
 @pytest.mark.parametrize("m", SERVED, ids=_id)
 def test_engine_equals_drake_for_every_served_combination(m):
     drake, compiled = _run(m, "drake"), _run(m, "compiled")

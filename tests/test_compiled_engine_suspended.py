@@ -30,7 +30,7 @@ SUSP = BASE.replace(suspension={"enabled": True}, **STEP_RATE)
 PITCH = BASE.replace(suspension={"enabled": True, "bogie_pitch": True, "k_pitch": 2e5},
                      **STEP_RATE)
 STATES = ("z", "pitch", "x", "v", "z_dot", "pitch_dot", "bogie_z", "bogie_pitch",
-          "spring_deflection")
+          "spring_deflection", "y", "roll", "yaw")
 
 
 def _pair(cfg, drive, scenario, duration=1.0):
@@ -48,13 +48,14 @@ def _pair(cfg, drive, scenario, duration=1.0):
 
 def assert_same_record(drake, compiled):
     """Every variable of the two records: states to 1e-9 absolute, the rest to 1e-9 of its
-    largest value; the same variables, times, status and energy balance."""
+    largest value (at least 1e-9 absolute, SI units: a centred 6-DOF run's F_y is round-off);
+    the same variables, times, status and energy balance."""
     a, b = drake.dataset, compiled.dataset
     assert drake.status == compiled.status, (drake.message, compiled.message)
     assert set(a.data_vars) == set(b.data_vars)
     np.testing.assert_array_equal(a.time, b.time)
     for name in a.data_vars:
-        atol = 1e-9 if name in STATES else 1e-9 * (float(np.abs(a[name]).max()) or 1.0)
+        atol = 1e-9 if name in STATES else 1e-9 * max(float(np.abs(a[name]).max()), 1.0)
         np.testing.assert_allclose(b[name], a[name], rtol=0, atol=atol, err_msg=name)
     eb_a, eb_b = drake.report.get("energy_balance"), compiled.report.get("energy_balance")
     assert (eb_a is None) == (eb_b is None)

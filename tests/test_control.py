@@ -1,6 +1,8 @@
 """Active damping in the loop (issue 26): [control] validation and rules, the loop's closed
 forms against independent oracles, closed-loop modes and the controller in time."""
 
+import json
+
 import numpy as np
 import pytest
 import scipy.linalg
@@ -40,21 +42,27 @@ def test_disabled_control_leaves_digest(ref_cfg):
     assert _ctrl(ref_cfg).digest() != ref_cfg.digest()
 
 
-@pytest.mark.parametrize("route, cfg_keys, option", [
-    ("simulate", {"kind": "lqg"}, "control.kind"),
-    ("sweep", {}, "control.enabled"),
-    ("stability", {"where": "bogie"}, "control.where"),
+@pytest.mark.parametrize("route, cfg_keys, engine, option", [
+    ("sweep", {"kind": "lqg"}, "compiled", "control.kind"),
+    ("montecarlo", {"kind": "lqg"}, "compiled", "control.kind"),
+    ("stability", {"where": "bogie"}, "drake", "control.where"),
 ])
-def test_rules_refuse_what_is_not_served(ref_cfg, route, cfg_keys, option):
+def test_rules_refuse_what_is_not_served(ref_cfg, route, cfg_keys, engine, option):
     with pytest.raises(ConfigError) as e:
-        describe(_ctrl(ref_cfg, **cfg_keys)).require(route)
+        describe(_ctrl(ref_cfg, **cfg_keys), engine=engine).require(route)
     assert str(e.value).startswith(f"invalid value {option} =")
 
 
-def test_cli_refuses_lqg_in_one_line(tmp_path):
+@pytest.mark.parametrize("route", ["sweep", "design", "montecarlo", "simulate"])
+def test_lqg_is_served_on_the_drake_engine(ref_cfg, route):
+    assert describe(_ctrl(ref_cfg, kind="lqg"), engine="drake").require(route)
+
+
+def test_cli_refuses_lqg_on_the_compiled_sweep_in_one_line(tmp_path):
     path = tmp_path / "c.toml"
     path.write_text('[control]\nenabled = true\nkind = "lqg"\n')
-    r = run_cli("simulate", "--config", path, "--model", "coupled", "--duration", "0.1")
+    r = run_cli("sweep", "--config", path, "--model", "coupled", "--duration", "0.1", "--out",
+                tmp_path / "sweep")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert "control.kind" in r.stderr
 
@@ -166,6 +174,20 @@ def test_closed_loop_floquet_agrees_with_the_moving_frame(ref_cfg, monkeypatch):
         assert b["zeta"] > 0.09
 
 
+@pytest.mark.slow
+def test_modes_json_carries_the_closed_loop(tmp_path):
+    """``modes --model coupled --json`` with [control] says which controller its Floquet modes
+    belong to (as ``stability`` does), and those modes decay (sigma < 0)."""
+    path = tmp_path / "ctrl.toml"
+    path.write_text("[control]\nenabled = true\n")
+    r = run_cli("modes", "--config", path, "--model", "coupled", "--v", "14", "--mmf", "310",
+                "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["control"]["enabled"] and out["control"]["kind"] == "skyhook"
+    assert all(m["sigma_per_s"] < 0 for m in out["modes"])
+
+
 # ------------------------------------------------------------------ done means (one point each)
 
 def test_default_controller_damps_every_mode_rigid_and_suspended(ref_cfg):
@@ -236,6 +258,26 @@ def test_sensor_noise_moves_no_mode_and_scales_the_force_noise(ref_cfg):
     assert_allclose(ratio, 9.0, rtol=1e-12)
 
 
+def test_lqg_designed_on_the_nominal_vehicle_keeps_its_gains(ref_cfg, monkeypatch):
+    """The robustness table's LQG: inside lqg_designed_on(nominal) the nominal plant's modes are
+    the redesigned ones bit for bit (the same schedule), and a perturbed plant (tau +20 %) is
+    solved with the nominal gains, not a redesign: no schedule of the perturbed plant is made,
+    and its modes differ from those of the controller redesigned on it."""
+    from maglev_drake.studies import control_robustness as cr
+
+    nominal = cr.vehicles(ref_cfg)["rigid"].replace(control={"kind": "lqg"})
+    tau = {"ground": {"time_constant": 1.2 * ref_cfg.ground.time_constant}}
+    perturbed = nominal.replace(**tau)
+    redesigned = st.harmonic_modes(perturbed, 20.0, MMF)
+    own = st.harmonic_modes(nominal, 20.0, MMF)
+    with st.lqg_designed_on(nominal, MMF):
+        assert st.harmonic_modes(nominal, 20.0, MMF) == own
+        monkeypatch.setattr(st, "lqg_schedule", lambda *a: pytest.fail("redesigned"))
+        kept = st.harmonic_modes(perturbed, 20.0, MMF)
+    assert all(m["zeta"] > 0.05 for m in kept)
+    assert max(abs(a["sigma_per_s"] - b["sigma_per_s"]) for a, b in zip(kept, redesigned)) > 1e-3
+
+
 def test_levitated_touchdowns_count_contacts_between_liftoff_and_landing():
     from maglev_drake.studies.control_robustness import levitated_touchdowns
 
@@ -255,13 +297,15 @@ def test_report_section_renders_missing_values_as_dashes(ref_cfg):
     rob = [{"variant": v, "vehicle": n, "site": "scm", "min_zeta": z, "max_sigma_per_s": -1.0,
             "at_mps": 10.0, "force_noise_rms_n": 1.4}
            for v in ("nominal", "5 ms delay") for n, z in (("rigid", 0.2), ("suspended", None))]
+    rob[0]["lqg"] = {"min_zeta": 0.25, "max_sigma_per_s": -2.0, "at_mps": 12.0}
     comp = [{"row": "skyhook controller, rigid", "max_sigma_per_s": -3.6, "min_zeta": 0.236,
              "stroke_mm": None}, {"row": "LQG controller: not built"}]
     c = {"speeds_mps": [10.0, 30.0], "mmf_kat": 310.0, "robustness": rob, "saturation": None,
          "comparison": comp, "control": dataclasses.asdict(ref_cfg.control)}
     text = "\n".join(section_lines(c))
     assert "| skyhook controller, rigid | -3.600 | 23.6 % | – | – | – | – |" in text
-    assert "| 5 ms delay | 20.0 % (10) | – | 1.4 |" in text
+    assert "| 5 ms delay | 20.0 % (10) | – | – | – | 1.4 |" in text
+    assert "| nominal | 20.0 % (10) | – | 25.0 % (12) | – | 1.4 |" in text
     assert "Saturation" not in text
 
 

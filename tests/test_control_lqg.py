@@ -1,6 +1,6 @@
 """The LQG controller on the moving-frame route (issue 26, dynamics/control_law.py): the
 frequency-domain loop against the state-space design it comes from, the done means, the
-estimator's observability and the rules."""
+estimator's observability and the rules (in time: tests/test_control_lqg_time.py)."""
 
 import numpy as np
 import pytest
@@ -71,9 +71,13 @@ def test_lqg_needs_an_observable_state(ref_cfg):
     assert str(e.value).startswith("invalid value control.kind = ")
 
 
-@pytest.mark.parametrize("route", ["simulate", "modes"])
-def test_lqg_runs_in_stability_only(ref_cfg, route):
+@pytest.mark.parametrize("route, option", [("sweep", "control.kind"),
+                                           ("montecarlo", "control.kind"),
+                                           ("design", "--engine")])
+def test_lqg_is_refused_on_the_compiled_engine(ref_cfg, route, option):
+    """The compiled engine runs the skyhook law only: the studies that default to it refuse the
+    LQG there (the Drake engine serves it: tests/test_control.py)."""
     describe(_lqg(ref_cfg)).require("stability")
     with pytest.raises(ConfigError) as e:
-        describe(_lqg(ref_cfg)).require(route)
-    assert str(e.value).startswith("invalid value control.kind =")
+        describe(_lqg(ref_cfg), engine="compiled").require(route)
+    assert str(e.value).startswith(f"invalid value {option} =")

@@ -33,6 +33,17 @@ def _small_wall_budget(monkeypatch, ref_tables):
     monkeypatch.setenv("MAGLEV_DRAKE_MAX_WALL_S", fuzz.WALL_BUDGET_S)
 
 
+def test_the_fuzz_draws_every_command_and_option_of_the_parser():
+    """A command or option added to the CLI without the fuzz knowing it fails here: every
+    command of the parser is fuzzed (or named in NOT_FUZZED with its reason), with every one
+    of its options (the shared ones, --config and --json, are drawn apart)."""
+    for cmd, opts in fuzz.parser_options().items():
+        if cmd in fuzz.NOT_FUZZED:
+            continue
+        assert cmd in fuzz.COMMANDS, cmd
+        assert opts - fuzz.COMMON == set(fuzz.OPTIONS[cmd]), cmd
+
+
 def _run(argv):
     out, err = io.StringIO(), io.StringIO()
     with redirect_stdout(out), redirect_stderr(err):

@@ -5,8 +5,9 @@ single-SCM kernel from per-height forcing rows kept in the process
 (``coupled_model._forcing``); the oracle is
 :func:`maglev_drake.em.force_tables.current_kernel` on the same grid, which evaluates the
 coupling of all heights at once. The arithmetic per grid point is the same (elementwise
-numpy, a causal filter per row), so the tolerance is zero: any difference is a change of
-arithmetic, not rounding noise we accept. The same holds for a sweep case's metrics
+numpy, a causal filter per row: compiled in :mod:`maglev_drake.em.relaxation_kernel`, scipy's
+lfilter in the oracle), so the tolerance is zero: any difference is a change of arithmetic,
+not rounding noise we accept. The same holds for a sweep case's metrics
 (:func:`maglev_drake.studies.sweep.run_one` on the compiled engine), fast against the oracle.
 The whole 189-case default sweep was compared against main's the same way when this was
 written (bench/results/coupled_sweep_fast.json): every metric equal.

@@ -40,7 +40,9 @@ def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagra
         builder.AddSystem(system)
         system.set_name(system_name)
         if system.HasInputPort("vehicle_state"):   # a source (the propulsion) has none
-            builder.Connect(plant.get_state_output_port(), system.GetInputPort("vehicle_state"))
+            state = (controller_state(builder, plant, cfg, system) if system_name == "control"
+                     else plant.get_state_output_port())
+            builder.Connect(state, system.GetInputPort("vehicle_state"))
     for port, source in (inputs or {}).items():
         builder.AddSystem(source)
         builder.Connect(source.get_output_port(0), force.GetInputPort(port))
@@ -62,6 +64,28 @@ def _vehicle_with_force(cfg: Config, dof: int, force, name: str, outputs, diagra
     diagram = builder.Build()
     diagram.set_name(f"{diagram_name or name}_{dof}dof")
     return diagram, plant, vehicle
+
+
+def controller_state(builder, plant, cfg: Config, controller):
+    """The state port the ``[control]`` controller reads: the plant's (``control.sensors =
+    "ideal"``), or the estimate of the simulated sensors: plant state and accelerations ->
+    :class:`~maglev_drake.dynamics.systems.sensor_system.SensorSystem` (``sensors``) ->
+    :class:`~maglev_drake.dynamics.systems.estimator_system.EstimatorSystem` (``estimator``),
+    inserted between plant and controller."""
+    if cfg.control.sensors == "ideal":
+        return plant.get_state_output_port()
+    from maglev_drake.dynamics.systems.estimator_system import EstimatorSystem
+    from maglev_drake.dynamics.systems.sensor_system import SensorSystem, sensed_points
+
+    points, n = sensed_points(cfg, controller), plant.num_multibody_states()
+    sensors = builder.AddNamedSystem("sensors", SensorSystem(cfg, points, n))
+    estimator = builder.AddNamedSystem("estimator", EstimatorSystem(cfg, points, n))
+    builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("vehicle_state"))
+    builder.Connect(plant.get_generalized_acceleration_output_port(),
+                    sensors.GetInputPort("generalized_acceleration"))
+    builder.Connect(sensors.GetOutputPort("samples"), estimator.GetInputPort("samples"))
+    builder.Connect(plant.get_state_output_port(), estimator.GetInputPort("plant_state"))
+    return estimator.GetOutputPort("vehicle_state")
 
 
 @dataclass(frozen=True)
@@ -214,7 +238,7 @@ class CoupledHandles:
 def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, motional=None,
                           damping: float = 0.0, coil_offsets=None, scm_current_source=None,
                           n_coils=None, wheels: bool | str = True, profile=None,
-                          duration=None, x_first=None):
+                          duration=None, x_first=None, schedule=None):
     """Car body + :class:`CoilCurrentSystem` (coil currents as state, paper §2 in full);
     return ``(diagram, CoupledHandles)`` (the module's Examples). Initialise a context with
     :meth:`CoupledHandles.initialize`.
@@ -242,6 +266,7 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
         C.G. moves at v(t) (``v`` is then ignored: the start is at v(0)); None = x free at ``v``
     x_first : position of coil 0 (``coupled_model.coupled_model``; default: the wake of
         a steady start behind the rear SCM)
+    schedule : the LQG's gain schedule (``control.kind = "lqg"``, :func:`controller`)
     """
     from pydrake.systems.primitives import ConstantVectorSource
 
@@ -260,7 +285,7 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
         scm_current_source = ConstantVectorSource(coils.model.scm_inputs)
     scm_current_source.set_name("scm_currents")
     extra, (damper, wheel_system, propulsion) = _coupled_extras(cfg, dof, damping, wheels,
-                                                                profile, duration)
+                                                                profile, duration, schedule)
     if profile is not None:
         v = profile.v[0]
     diagram, plant, vehicle = _vehicle_with_force(
@@ -272,10 +297,27 @@ def build_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: int = 3, m
                                    wheels=wheel_system, propulsion=propulsion)
 
 
-def _coupled_extras(cfg: Config, dof: int, damping: float, wheels, profile, duration):
+def controller(cfg: Config, schedule=None, kin=None):
+    """The ``[control]`` system: :class:`ControlSystem` (skyhook) or, ``kind = "lqg"``,
+    :class:`~maglev_drake.dynamics.systems.lqg_system.LqgSystem` on ``schedule`` (its
+    :class:`~maglev_drake.dynamics.gain_schedule.GainSchedule`); ``kin`` the suspended
+    vehicle's bogie kinematics (the bogie actuators), None the rigid body's SCMs."""
+    if cfg.control.kind == "lqg":
+        from maglev_drake.dynamics.systems.lqg_system import LqgSystem
+
+        if schedule is None:
+            raise ValueError("the LQG controller needs its gain schedule (stability.lqg_schedule)")
+        return LqgSystem(cfg, schedule, kin)
+    from maglev_drake.dynamics.systems.control_system import BogieControlSystem, ControlSystem
+
+    return ControlSystem(cfg) if kin is None else BogieControlSystem(cfg, kin)
+
+
+def _coupled_extras(cfg: Config, dof: int, damping: float, wheels, profile, duration,
+                    schedule=None):
     """The force systems beside the coils of :func:`build_coupled_diagram`, as its ``extra``
-    list (skyhook dampers, the ``[control]`` controller, the landing wheels as their own
-    system, the propulsion source),
+    list (skyhook dampers, the ``[control]`` controller (:func:`controller`), the landing
+    wheels as their own system, the propulsion source),
     and (damper, wheel system, propulsion), each None when absent."""
     extra, damper, wheel_system, propulsion = [], None, None, None
     if damping > 0:
@@ -285,10 +327,8 @@ def _coupled_extras(cfg: Config, dof: int, damping: float, wheels, profile, dura
         extra.append((damper, "skyhook_damper",
                       {"damper_power": "damper_power", "scm_forces": "damper_forces"}))
     if cfg.control.enabled:
-        from maglev_drake.dynamics.systems.control_system import ControlSystem
-
-        extra.append((ControlSystem(cfg), "control", {"actuator_power": "actuator_power",
-                                                      "actuator_forces": "actuator_forces"}))
+        extra.append((controller(cfg, schedule), "control", {"actuator_power": "actuator_power",
+                                                             "actuator_forces": "actuator_forces"}))
     if wheels == "system":
         from maglev_drake.dynamics.systems.landing_wheel_system import LandingWheelSystem
 

@@ -6,8 +6,10 @@ coils' generalized force, the feed-forward propulsion of a speed profile, a quen
 skyhook dampers, vertical coil offsets), integrated with Drake's ``runge_kutta5`` tableau and
 fixed steps as :mod:`maglev_drake.dynamics.coupled_floor` does (the floor is this engine without
 the window and the extra forces). State y = [x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d,
-i_1..i_W (kA)] (Drake axes for the body, paper z = -z_d, pitch = -theta_d): the body, then the
-currents of the W coils of the window.
+i_1..i_W (kA), f_1..f_m (N)] (Drake axes for the body, paper z = -z_d, pitch = -theta_d): the
+body, the currents of the W coils of the window, then with ``[control]`` the m actuator forces
+of the skyhook controller (:mod:`maglev_drake.dynamics.compiled_control`: the SCM actuators
+of the rigid body, m = n; the bogie actuators of the suspended one, m = n_bogie).
 
 **The suspended vehicle** (``suspension.enabled``; the Drake diagram of
 :func:`maglev_drake.dynamics.suspended_builder.build_suspended_coupled_diagram`): the body
@@ -15,13 +17,15 @@ states are the suspended plant's [q, v] (2 nq: body x, z, pitch, per bogie its s
 ``suspension.bogie_pitch``, its pitch), the SCMs and the landing wheels ride on the bogies, and
 the plant's mechanics (mass matrix, springs, dampers) are
 :mod:`maglev_drake.dynamics.compiled_suspended`'s; the coils, quench, profile force, offsets,
-window and endless line are the rigid vehicle's (no skyhook: the suspension has its dampers).
+window and endless line are the rigid vehicle's (no skyhook dampers: the suspension has its
+own), the controller's actuators between bogie and body (-2 clip(u_b) on each slider).
 
 Generalized force on the body (Drake axes, both sides), evaluated at every RK stage:
 
     tau = tau_coils (:func:`~maglev_drake.em.coupled_kernel.evaluate_3dof`)
         + tau_wheels (:func:`~maglev_drake.dynamics.landing_wheels.wheel_tau3`)
         + tau_skyhook ([0, -2 sum f_k, 2 cos(pitch) sum X_k f_k], f_k = -c z_dot_k)
+        + tau_control (the same form, f_k the clipped actuator states: compiled_control)
         + [m a(t), 0, 0] (the profile's first-order-hold force, as the ``TrajectorySource``)
 
 with the SCM currents I_k(t), dI_k/dt of a quench (SCM q decaying as exp(-(t - t_q)/tau_q)
@@ -57,6 +61,7 @@ import numpy as np
 from numba import njit
 
 from maglev_drake.config import Config
+from maglev_drake.dynamics import compiled_control as cc
 from maglev_drake.dynamics import compiled_suspended as cs
 from maglev_drake.dynamics.coupled_floor import C, n_steps, rk5_stage, rk5_update
 from maglev_drake.dynamics.landing_wheels import wheel_parameters, wheel_tau3
@@ -83,7 +88,8 @@ class EngineData(NamedTuple):
     force knots (empty: none); ``scm0``: the SCM currents (kAt, n); ``quench``: [k (0-based, -1:
     none), t_q, tau_q]; ``limits``: the stroke (lowest, highest SCM height, m, paper z);
     ``susp``: the suspended plant (:class:`~maglev_drake.dynamics.compiled_suspended.SuspensionData`,
-    ``nq = 0`` for the rigid body)."""
+    ``nq = 0`` for the rigid body); ``control``: the ``[control]`` actuators packed
+    (:func:`~maglev_drake.dynamics.compiled_control.pack`, site 0: none)."""
 
     table: np.ndarray
     geo: np.ndarray
@@ -102,6 +108,7 @@ class EngineData(NamedTuple):
     quench: np.ndarray
     limits: np.ndarray
     susp: cs.SuspensionData
+    control: np.ndarray
 
 
 @njit(cache=True, inline="always")
@@ -161,20 +168,28 @@ def _derivative(d, wgeo, woff, t, y, yd, f, tau, wtau, u):
     through :func:`~maglev_drake.dynamics.compiled_suspended.derivative`). False when a height
     leaves the coupling table."""
     (table, geo, scm_x, offsets, inv_tau, inv_L, motional, line, body, wheels, skyhook,
-     knots_t, knots_f, scm0, quench, _, susp) = d
+     knots_t, knots_f, scm0, quench, _, susp, control) = d
     _scm_inputs(scm0, quench, t, u)
     fp = force_hold(knots_t, knots_f, t)
+    e, on = n_body(d) + int(line[3]), cc.n_states(control) > 0   # the actuators from y[e]
     if susp.nq > 0:
-        return cs.derivative(susp, table, wgeo, woff, inv_tau, inv_L, motional, wheels, y, u,
-                             fp, yd, f, tau)
-    if not evaluate_3dof(table, wgeo, scm_x, woff, inv_tau, inv_L, motional, y[:6], y[6:], u,
-                         yd[6:], f, tau):
+        extra = wtau[:susp.nq] if on else wtau[:0]
+        if on:
+            cc.bogie_force(control, susp, y, e, extra)
+            cc.bogie_rates(control, susp, y, e, yd)
+        return cs.derivative(susp, table, wgeo, woff, inv_tau, inv_L, motional, wheels, y[:e],
+                             u, fp, yd[:e], f, tau, extra)
+    if not evaluate_3dof(table, wgeo, scm_x, woff, inv_tau, inv_L, motional, y[:6], y[6:e], u,
+                         yd[6:e], f, tau):
         return False
     if wheels.size > 0:
         wheel_tau3(wheels, y[:6], wtau)
         for c in range(3):
             tau[c] += wtau[c]
     _skyhook(skyhook, y, tau)
+    if on:
+        cc.scm_force(control, scm_x, y, y, e, tau)
+        cc.scm_rates(control, scm_x, y, e, yd)
     tau[0] += fp
     body_rates(body, y, 0, tau, yd)
     return True
@@ -247,12 +262,14 @@ def _outside(d, y):
 @njit(cache=True)
 def _log_end(d, y, yd, s, XB, XDB, q):
     """Row q of the step-end log in the frame of the step's window: the state before the
-    shift and its derivative, the retired coils' rate -i/tau (they are out of reach)."""
+    shift and its derivative, the retired coils' rate -i/tau (they are out of reach), the
+    actuators' rates."""
     W, nb = int(d.line[3]), n_body(d)
     XB[q] = y
     XDB[q, :nb] = yd[:nb]
     for c in range(W):
         XDB[q, nb + c] = yd[nb + c - s] if c >= s else -y[nb + c] * d.inv_tau
+    XDB[q, nb + W:] = yd[nb + W:]
 
 
 @njit(cache=True)
@@ -297,9 +314,9 @@ def _integrate(d, y, base, n_steps, h, t_end, k, ys, f, tau, wtau, u, yd, yb, wo
 
 class EngineRun(NamedTuple):
     """Step log of one run, m + 1 step times (``t``): the window state ``x`` and its derivative
-    ``xd`` (m + 1, nb + W: the body's nb states (6, or the suspended plant's 2 nq), Drake axes,
-    then the window's currents in kA) at each step's start in the frame of its window (first
-    coil ``base``), ``x_end`` / ``xd_end`` (m, nb + W)
+    ``xd`` (m + 1, nb + W + nc: the body's nb states (6, or the suspended plant's 2 nq), Drake
+    axes, the window's currents in kA, the nc actuator forces in N) at each step's start in
+    the frame of its window (first coil ``base``), ``x_end`` / ``xd_end`` (m, nb + W + nc)
     at each step's end in the same frame, the ``pending`` retired energy per side (J) at each
     step time; ``status`` 0 ok, 1 an SCM left the stroke, 2 a height left the coupling table;
     ``steps`` completed of ``n_steps``; derivative evaluations (6 a step, as Drake counts)."""
@@ -316,6 +333,7 @@ class EngineRun(NamedTuple):
     n_steps: int
     evaluations: int
     nb: int
+    nc: int = 0
 
     @property
     def body(self) -> np.ndarray:
@@ -325,12 +343,21 @@ class EngineRun(NamedTuple):
     def body_dot(self) -> np.ndarray:
         return self.xd[:, :self.nb]
 
+    @property
+    def control(self) -> np.ndarray:
+        """The actuator forces (m + 1, nc; N)."""
+        return self.x[:, self.x.shape[1] - self.nc:]
+
+    @property
+    def control_dot(self) -> np.ndarray:
+        return self.xd[:, self.xd.shape[1] - self.nc:]
+
 
 def _buffers(d: EngineData, m: int):
     """Work arrays and the step log of a run of m steps."""
     n, W, nq = d.scm_x.size, int(d.line[3]), max(3, d.susp.nq)
-    ny = n_body(d) + W
-    work = (np.empty((6, ny)), np.empty(ny), np.empty((n, 5)), np.empty(nq), np.empty(3),
+    ny = n_body(d) + W + cc.n_states(d.control)
+    work = (np.empty((6, ny)), np.empty(ny), np.empty((n, 5)), np.empty(nq), np.empty(nq),
             np.empty(2 * n), np.empty(ny), np.empty(ny),
             np.zeros(W if d.offsets.size else 0), d.geo.copy())
     log = (np.empty(m + 1), np.empty((m + 1, ny)), np.empty((m + 1, ny)), np.empty((m, ny)),
@@ -340,19 +367,20 @@ def _buffers(d: EngineData, m: int):
 
 def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float) -> EngineRun:
     """Integrate one vehicle from ``body0`` (its nb states, Drake axes) and the window's
-    currents ``currents0`` (W, kA) from coil ``base0`` to ``t_end`` (s) with fixed steps ``h``."""
-    W, nb = int(d.line[3]), n_body(d)
-    y = np.concatenate([np.asarray(body0, float), np.asarray(currents0, float)])
-    if y.size != nb + W:
+    currents ``currents0`` (W, kA) from coil ``base0`` to ``t_end`` (s) with fixed steps ``h``,
+    the actuator forces (``d.control``) from zero as the Drake diagram's default state."""
+    W, nb, nc = int(d.line[3]), n_body(d), cc.n_states(d.control)
+    y = np.concatenate([np.asarray(body0, float), np.asarray(currents0, float), np.zeros(nc)])
+    if y.size != nb + W + nc:
         raise ValueError(f"body0 and currents0 must hold {nb} body states and the window's {W} "
-                         f"coils, got {y.size}")
+                         f"coils, got {y.size - nc}")
     m = int(n_steps(float(t_end), float(h)))
     work, log = _buffers(d, m)
     done, status, evals = _integrate(d, y, int(base0), m, float(h), float(t_end), *work, *log)
     T, XA, XDA, XB, XDB, BASE, PEND = log
     keep = done + 1
     return EngineRun(T[:keep], XA[:keep], XDA[:keep], XB[:done], XDB[:done], BASE[:keep],
-                     PEND[:keep], int(status), int(done), m, int(evals), nb)
+                     PEND[:keep], int(status), int(done), m, int(evals), nb, nc)
 
 
 def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.0,
@@ -366,6 +394,8 @@ def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.
     (offsets repeated with the line's period)."""
     kd = kernel_args(model, coupling_table(model.par, model.cut, model.n_slots))
     X = model.scm_x
+    susp = (cs.suspension_data(SuspendedVehicle(cfg), cfg.landing_wheels.x)
+            if cfg.suspension.enabled else cs.rigid())
     kt, kf = (np.empty(0), np.empty(0)) if profile is None else (
         np.asarray(a, float) for a in profile.force_knots(cfg.vehicle.mass, duration))
     line = np.array([model.line.x_first, model.par.pitch, -1.0 if endless else model.line.n_coils,
@@ -376,9 +406,8 @@ def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.
         kd.table, kd.geo, kd.scm_x, kd.offsets, kd.inv_tau, kd.inv_L, kd.motional, line,
         body_constants(cfg.vehicle), wheel_parameters(cfg).packed(),
         np.array([float(damping), X.size, X.sum(), (X * X).sum()]), kt, kf,
-        model.scm_inputs[:X.size].copy(), q, np.asarray(stroke(model.par), float),
-        cs.suspension_data(SuspendedVehicle(cfg), cfg.landing_wheels.x)
-        if cfg.suspension.enabled else cs.rigid())
+        model.scm_inputs[:X.size].copy(), q, np.asarray(stroke(model.par), float), susp,
+        cc.pack(cfg, susp))
 
 
 def start(cfg: Config, model: CoupledModel, d: EngineData, z0: float, pitch0: float, v: float):

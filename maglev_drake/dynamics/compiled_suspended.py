@@ -114,7 +114,7 @@ def start_state(s: SuspensionData, z0: float, pitch0: float, v: float) -> np.nda
 
 
 @njit(cache=True, inline="always")
-def _pose(s, y, b, a, out, m):
+def pose(s, y, b, a, out, m):
     """Paper x, z (down), x_dot, z_dot of the point at arm ``a`` on bogie b into out[:, m]."""
     nq = s.nq
     th, thd = y[2], y[nq + 2]
@@ -131,9 +131,9 @@ def _pose(s, y, b, a, out, m):
 
 @njit(cache=True)
 def points(s, y, bogie, arm, out):
-    """:func:`_pose` of every point (bogie, arm) into ``out`` (4, n)."""
+    """:func:`pose` of every point (bogie, arm) into ``out`` (4, n)."""
     for m in range(bogie.size):
-        _pose(s, y, bogie[m], arm[m], out, m)
+        pose(s, y, bogie[m], arm[m], out, m)
 
 
 @njit(cache=True, inline="always")
@@ -291,10 +291,12 @@ def outside(s, y, limits):
 
 
 @njit(cache=True)
-def derivative(s, table, wgeo, woff, inv_tau, inv_L, motional, wheels, y, u, fp, yd, f, tau):
+def derivative(s, table, wgeo, woff, inv_tau, inv_L, motional, wheels, y, u, fp, yd, f, tau,
+               extra):
     """dy/dt of [plant state (2 nq), window currents (kA)]: the SCMs on their bogies through
     :func:`~maglev_drake.em.coupled_kernel.evaluate_points`, their and the wheels' generalized
-    force, the propulsion force ``fp`` on x, :func:`forward`. False off the coupling table."""
+    force, the propulsion force ``fp`` on x, the ``extra`` generalized force (nq, the
+    actuators'; empty: none), :func:`forward`. False off the coupling table."""
     nb = 2 * s.nq
     pts = np.empty((4, s.scm_b.size))
     points(s, y, s.scm_b, s.scm_a, pts)
@@ -305,6 +307,8 @@ def derivative(s, table, wgeo, woff, inv_tau, inv_L, motional, wheels, y, u, fp,
     if wheels.size > 0:
         wheel_tau(s, wheels, y, tau, np.empty((4, s.wheel_b.size)), np.empty(s.wheel_b.size))
     tau[0] += fp
+    for i in range(extra.size):
+        tau[i] += extra[i]
     forward(s, y, tau, yd)
     return True
 
@@ -317,11 +321,11 @@ def sample_points(s, ps, bogie, arm, out):
 
 
 @njit(cache=True)
-def sample_rates(s, wheels, ps, fz, fp, xdot, loads, ke, pe):
-    """Per plant state ps[i] with the SCM forces fz[i] (one side, paper sign) and the
-    propulsion force fp[i]: the state rates ``xdot[i]`` (:func:`forward` under the SCMs' and
-    wheels' generalized force), the wheels' loads ``loads[i]`` (one side), the kinetic and
-    gravitational energies (:func:`energies`)."""
+def sample_rates(s, wheels, ps, fz, gf, xdot, loads, ke, pe):
+    """Per plant state ps[i] with the SCM forces fz[i] (one side, paper sign) and the other
+    generalized forces gf[i] (nq: the propulsion on x, the actuators): the state rates
+    ``xdot[i]`` (:func:`forward` under the SCMs', wheels' and those forces), the wheels' loads
+    ``loads[i]`` (one side), the kinetic and gravitational energies (:func:`energies`)."""
     nq, n, nw = s.nq, fz.shape[1], s.wheel_b.size
     f, tau = np.zeros((n, 5)), np.empty(nq)
     pts, y = np.empty((4, nw)), np.empty(2 * nq)
@@ -331,6 +335,8 @@ def sample_rates(s, wheels, ps, fz, fp, xdot, loads, ke, pe):
         scm_tau(s, y, f, tau)
         if wheels.size > 0:
             wheel_tau(s, wheels, y, tau, pts, loads[i])
-        tau[0] += fp[i]
+        tau[0] += gf[i, 0]
+        for j in range(1, nq):
+            tau[j] += gf[i, j]
         forward(s, y, tau, xdot[i])
         ke[i], pe[i] = energies(s, y)

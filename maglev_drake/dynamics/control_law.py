@@ -26,8 +26,11 @@ Estimator: per actuator a steady-state Kalman filter of the double integrator p'
 the accelerometer (input, white noise of density q = sigma_a^2 / f_s) and the gap (measurement,
 density r = sigma_z^2 / f_s): gains l1 = sqrt(2) w_o, l2 = w_o^2, w_o = (q / r)^(1/4). Its error
 e = (p_hat - p, v_hat - v) obeys e' = [[-l1, 1], [-l2, 0]] e + noise, independent of the motion,
-so E = 1: the sensors' noise adds a force noise (rms c sqrt(P_vv), P the filter's steady
-covariance) but does not move the modes. The closed loop adds to the route's dynamic stiffness
+so E = 1: the sensors' noise adds a force noise (at most c sqrt(P_vv), P the filter's steady
+covariance; through the state estimate's R^+ and the lag less:
+:mod:`maglev_drake.dynamics.estimator_noise`) but does not move the modes. In time, with
+``sensors = "simulated"``, sensors and filters are Drake systems
+(:mod:`maglev_drake.dynamics.systems.sensor_system`, ``estimator_system``). The closed loop adds to the route's dynamic stiffness
 (K = -dQ/dq convention, motion ~ exp(i Omega t))
 
     K_c(Omega) = 2 i Omega G(Omega) A^T S,
@@ -41,12 +44,14 @@ within 0.3 % of G's at 2 Hz, 5.5e-3 rad and 2.2 % at 6 Hz), and the command is c
 lag, so the actuator force never exceeds it. Force limit, noise and saturation are outside
 the linear modes.
 
-``kind = "lqg"`` (the moving-frame route only): an LQR designed at each speed's trim on the
+``kind = "lqg"``: an LQR designed at each speed's trim on the
 LTI plant M q'' + C_0 q' + K_0 q = 2 A^T u (the magnets' K(Omega) frozen at the slowest
 quasi-static mode Omega_r: K_0 = Re K(Omega_r), C_0 = Im K(Omega_r) / Omega_r), cost
 int (S q_dot)^T (S q_dot) + u^T u (the skyhook's velocities with its gains as weights), gain
-[P, D] = B^T X of the continuous Riccati solution X; gain scheduling by the measured speed: in
-the moving-frame route each speed runs its own design. Estimator: the state from the sensed
+[P, D] = B^T X of the continuous Riccati solution X; gain scheduling by the measured speed:
+the designs on a speed grid, interpolated linearly in v, in both routes
+(:mod:`maglev_drake.dynamics.gain_schedule`; in time
+:mod:`maglev_drake.dynamics.systems.lqg_system`, with the same lag and clip). Estimator: the state from the sensed
 points' positions and velocities (rows R: ``scm`` the SCMs, ``bogie`` each bogie centre and
 its attachment point; rank n, else refused), each from the Kalman filter above, so again E = 1
 (separation: the estimator's error does not move the modes) and u = -(P R^+) y - (D R^+) y_dot.
@@ -63,7 +68,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 
 from maglev_drake.config import Config, ConfigError
 
@@ -86,6 +90,7 @@ class ControlLaw:
         self.limit = c.force_limit
         self.w_a = 2 * math.pi * c.bandwidth_hz
         self.tau = c.delay + 0.5 / c.sample_rate
+        self.hold = 0.5 / c.sample_rate if c.sensors == "simulated" else 0.0
         self.q, self.r = c.accel_noise ** 2 / c.sample_rate, c.gap_noise ** 2 / c.sample_rate
 
     @property
@@ -100,8 +105,10 @@ class ControlLaw:
 
     @property
     def lag(self) -> float:
-        """T = 1 / w_a + tau (s): the Drake system's one lag (module docstring)."""
-        return 1.0 / self.w_a + self.tau
+        """T = 1 / w_a + tau (s): the Drake system's one lag (module docstring); with
+        ``control.sensors = "simulated"`` the diagram holds the samples itself, so T leaves
+        out the hold's half sample."""
+        return 1.0 / self.w_a + self.tau - self.hold
 
     def lumped_response(self, omega: complex) -> complex:
         """1 / (1 + i Omega T): the loop of the Drake system (module docstring)."""
@@ -112,6 +119,21 @@ class ControlLaw:
         module docstring's filter, P_vv = sqrt(2) q^(3/4) r^(1/4)."""
         w_o = (self.q / self.r) ** 0.25
         return math.sqrt(2) * w_o, w_o ** 2, math.sqrt(2) * self.q ** 0.75 * self.r ** 0.25
+
+    def covariance(self) -> np.ndarray:
+        """The filter's steady error covariance [[P_pp, P_pv], [P_pv, P_vv]] (m^2, m^2/s,
+        m^2/s^2): P_pp = sqrt(2) q^(1/4) r^(3/4), P_pv = sqrt(q r) (l1 = P_pp / r, l2 = P_pv / r)
+        and :meth:`kalman`'s P_vv."""
+        p_pp, p_pv = math.sqrt(2) * self.q ** 0.25 * self.r ** 0.75, math.sqrt(self.q * self.r)
+        return np.array([[p_pp, p_pv], [p_pv, self.kalman()[2]]])
+
+    def lqg_noise(self, P: np.ndarray, D: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """rms force noise (N) per actuator of the LQG's u = -(P R^+) y_hat - (D R^+) y_dot_hat:
+        every sensed point's filter error independent, of :meth:`covariance` C, so var u_i =
+        sum_j (a_ij^2 C_pp + 2 a_ij b_ij C_pv + b_ij^2 C_vv), a = P R^+, b = D R^+."""
+        Rp = np.linalg.pinv(R)
+        a, b, C = P @ Rp, D @ Rp, self.covariance()
+        return np.sqrt((a * a * C[0, 0] + 2 * a * b * C[0, 1] + b * b * C[1, 1]).sum(axis=1))
 
     def rows(self, Bz: np.ndarray, sv=None, q=None):
         """(A, S), (n_act, n) each: the action and velocity rows over the route's coordinates.
@@ -154,6 +176,8 @@ class ControlLaw:
         Ass = np.block([[np.zeros((n, n)), np.eye(n)],
                         [-Minv @ K.real, -Minv @ K.imag / w_r]])
         B = np.vstack([np.zeros((n, len(A))), 2 * Minv @ A.T])
+        import scipy.linalg   # the LQR design only (~0.1 s to import)
+
         Q = scipy.linalg.block_diag(np.zeros((n, n)), S.T @ S)
         X = scipy.linalg.solve_continuous_are(Ass, B, Q, np.eye(len(A)))
         gain = B.T @ X

@@ -15,7 +15,9 @@ with ``suspension.bogie_pitch`` a relative pitch psi_b). Around it, as
   on the body's x joint), :func:`builders.propulsion_source` padded to the plant's velocities;
 * with ``[control]`` the actuators between each bogie and the body
   (:class:`~maglev_drake.dynamics.systems.control_system.BogieControlSystem`: skyhook on the
-  body, groundhook on the bogie, lag and force limit), their generalized force on the sliders.
+  body, groundhook on the bogie, lag and force limit; ``kind = "lqg"`` the gain-scheduled
+  :class:`~maglev_drake.dynamics.systems.lqg_system.LqgSystem`), their generalized force on
+  the sliders.
 
 Start (:meth:`SuspendedCoupledHandles.initialize`): the body at (z0, pitch0), every slider at
 s_b = 0 and psi_b = 0, i.e. each spring at its static deflection d0_b = P_b / k (it carries its
@@ -48,7 +50,7 @@ from pydrake.systems.primitives import ConstantVectorSource, MatrixGain
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.builders import (CoupledHandles, MeanForceHandles, _vehicle_with_force,
-                                           propulsion_source)
+                                           controller, propulsion_source)
 from maglev_drake.dynamics.suspended_plant import SuspendedKinematics, add_suspended_vehicle
 from maglev_drake.dynamics.suspended_plant_6dof import (SuspendedKinematics6,
                                                         add_suspended_vehicle_6dof)
@@ -107,7 +109,7 @@ def build_suspended_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: 
                                     motional=None, damping: float = 0.0, n_coils=None, *,
                                     wheels: bool = False, coil_offsets=None,
                                     scm_current_source=None, profile=None, duration=None,
-                                    x_first=None):
+                                    x_first=None, schedule=None):
     """The coupled diagram of the suspended vehicle (module docstring); return ``(diagram,
     SuspendedCoupledHandles)``. Arguments as :func:`builders.build_coupled_diagram`'s (the
     wheels always as their own system, exporting ``wheel_loads``); 3-DOF body, no skyhook
@@ -132,7 +134,7 @@ def build_suspended_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: 
         propulsion = padded_propulsion(cfg, profile, duration, kin.n_v)
         extra.append((propulsion, "propulsion", {}))
         v = profile.v[0]
-    control = bogie_control(cfg, extra)
+    control = bogie_control(cfg, extra, schedule)
     diagram, plant, vehicle = _vehicle_with_force(
         cfg, 3, coils, "coil_currents",
         ["scm_forces", "drag", "joule_power", "magnetic_energy", "scm_power"],
@@ -144,18 +146,16 @@ def build_suspended_coupled_diagram(cfg: Config, v: float, mmf_kat: float, dof: 
         wheels=wheel_system, propulsion=propulsion, kinematics=kin)
 
 
-def bogie_control(cfg: Config, extra: list):
+def bogie_control(cfg: Config, extra: list, schedule=None):
     """With ``[control]``: the bogie actuators
-    (:class:`~maglev_drake.dynamics.systems.control_system.BogieControlSystem`, on the kinematics
-    of the bogie centres) appended to ``extra`` as ``control``, exporting ``actuator_forces``
+    (:class:`~maglev_drake.dynamics.systems.control_system.BogieControlSystem`, or the LQG's on
+    ``schedule``: :func:`builders.controller`; on the kinematics of the bogie centres) appended to ``extra`` as ``control``, exporting ``actuator_forces``
     and ``actuator_power``; returned (None without ``[control]``)."""
     if not cfg.control.enabled:
         return None
-    from maglev_drake.dynamics.systems.control_system import BogieControlSystem
-
     sv = SuspendedVehicle(cfg)
-    system = BogieControlSystem(cfg, SuspendedKinematics(cfg, points=(sv.xb,
-                                                                      np.arange(sv.n_bogie))))
+    system = controller(cfg, schedule, SuspendedKinematics(cfg, points=(sv.xb,
+                                                                        np.arange(sv.n_bogie))))
     extra.append((system, "control", {"actuator_power": "actuator_power",
                                       "actuator_forces": "actuator_forces"}))
     return system

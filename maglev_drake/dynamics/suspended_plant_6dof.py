@@ -55,39 +55,10 @@ from pydrake.multibody.tree import (JacobianWrtVariable, RotationalInertia, RpyF
 from maglev_drake.config import Config
 from maglev_drake.dynamics.frames import paper_to_drake
 from maglev_drake.dynamics.suspended_plant import SuspendedHandles, add_bogies
-from maglev_drake.dynamics.suspension import SuspendedVehicle
+from maglev_drake.dynamics.suspension import SuspendedVehicle, body_inertia, lateral_joints
 from maglev_drake.dynamics.vehicle import paper_state
 
 _FLIP = np.diag(paper_to_drake(np.ones(3)))
-
-
-def _parallel(d) -> np.ndarray:
-    """P(d) = |d|^2 1 - d d^T (3, 3)."""
-    d = np.asarray(d, float)
-    return float(d @ d) * np.eye(3) - np.outer(d, d)
-
-
-def body_inertia(cfg: Config, sv: SuspendedVehicle) -> np.ndarray:
-    """Central inertia tensor I_B (3, 3, paper axes, kg m^2) of the car body (module docstring)."""
-    veh = cfg.vehicle
-    r_g = np.array([0.0, 0.0, veh.cg_z])
-    out = np.diag(np.asarray(veh.inertia, float)) - sv.m_body * _parallel(
-        np.array([sv.x_c, 0.0, sv.c_body]) - r_g)
-    for xb in sv.xb:
-        out -= sv.j_b * np.eye(3) + sv.m_b * _parallel(np.array([xb, 0.0, 0.0]) - r_g)
-    return out
-
-
-def lateral_joints(cfg: Config) -> tuple:
-    """The bogies' lateral joints of the module docstring, ``(name, damping, stiffness)`` for
-    :func:`~maglev_drake.dynamics.suspended_plant.add_bogies` (Drake units, both sides)."""
-    sp = cfg.suspension
-    out = []
-    if sp.k_y > 0:
-        out.append(("y", 2.0 * sp.c_y, 2.0 * sp.k_y))
-    if sp.k_roll > 0:
-        out.append(("roll", sp.c_roll, sp.k_roll))
-    return tuple(out)
 
 
 def add_suspended_vehicle_6dof(builder, cfg: Config):

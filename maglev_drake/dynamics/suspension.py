@@ -206,3 +206,34 @@ class SuspendedVehicle:
     def deflections(self, q) -> np.ndarray:
         """Static spring deflections (m, > 0 compressed) at a trim q of both sides together."""
         return -self._spring_rows(q)[1]
+
+
+def _parallel(d) -> np.ndarray:
+    """P(d) = |d|^2 1 - d d^T (3, 3)."""
+    d = np.asarray(d, float)
+    return float(d @ d) * np.eye(3) - np.outer(d, d)
+
+
+def body_inertia(cfg: Config, sv: "SuspendedVehicle") -> np.ndarray:
+    """Central inertia tensor I_B (3, 3, paper axes, kg m^2) of the 6-DOF suspended vehicle's car
+    body (:mod:`maglev_drake.dynamics.suspended_plant_6dof`'s docstring)."""
+    veh = cfg.vehicle
+    r_g = np.array([0.0, 0.0, veh.cg_z])
+    out = np.diag(np.asarray(veh.inertia, float)) - sv.m_body * _parallel(
+        np.array([sv.x_c, 0.0, sv.c_body]) - r_g)
+    for xb in sv.xb:
+        out -= sv.j_b * np.eye(3) + sv.m_b * _parallel(np.array([xb, 0.0, 0.0]) - r_g)
+    return out
+
+
+def lateral_joints(cfg: Config) -> tuple:
+    """The bogies' lateral joints of the 6-DOF suspended plant
+    (:mod:`maglev_drake.dynamics.suspended_plant_6dof`), ``(name, damping, stiffness)`` for
+    :func:`~maglev_drake.dynamics.suspended_plant.add_bogies` (Drake units, both sides)."""
+    sp = cfg.suspension
+    out = []
+    if sp.k_y > 0:
+        out.append(("y", 2.0 * sp.c_y, 2.0 * sp.k_y))
+    if sp.k_roll > 0:
+        out.append(("roll", sp.c_roll, sp.k_roll))
+    return tuple(out)

@@ -4,7 +4,9 @@ Mutual and self inductances of the SCMs and figure-eight ground coils (``inducta
 dynamic-circuit equations and virtual-work forces (``circuit``), the coil window and its
 coupling tables used by the coupled model (``coil_window``), the coupled model itself (circuit
 equations, SCM kinematics, window, steady state: ``coupled_model``) with its compiled float path
-(``coupled_kernel``; its integration outside Drake is ``dynamics.coupled_floor``), the steady-state force tables and their Fourier means (``force_tables``),
+(``coupled_kernel``; its integration outside Drake is ``dynamics.coupled_floor``) and its
+start-up currents over an irregular line (``offset_kernel``), the steady-state force tables and
+their Fourier means (``force_tables``),
 the paper's theory equilibrium (``equilibrium``), the moving-frame stiffness-damping matrix
 H(Omega) (``harmonic_response``), coil currents replayed along a trajectory (``coil_replay``)
 and guideway irregularity for table lookups (``coil_offsets``).

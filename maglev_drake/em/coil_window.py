@@ -44,7 +44,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.ndimage import spline_filter
 
 from maglev_drake.em.circuit import CoilParameters
 from maglev_drake.em.inductance import MU0
@@ -239,7 +238,10 @@ class CouplingTable:
                                     (a * nz + b).ravel())                   # (n_slots, 16)
 
     def _build(self, nx, nz):
-        """B-spline coefficients (nx nz, 3) of the tapered window coupling on the grid."""
+        """B-spline coefficients (nx nz, 3) of the tapered window coupling on the grid (scipy's
+        spline filter: imported here, a table that is not cached yet)."""
+        from scipy.ndimage import spline_filter
+
         dx = self.x0 + self.hx * np.arange(nx)
         zg = self.z0 + self.hz * np.arange(nz)
         table = np.empty((nx, nz, 3))

@@ -3,7 +3,9 @@
 The same equations as the numpy reference
 :func:`maglev_drake.em.coupled_model.evaluate` (which is tested against
 ``circuit.py``), in one loop over the SCMs and their window slots, with the bicubic lookup of
-:class:`maglev_drake.em.coil_window.CouplingTable` inlined (same table, same B-spline weights):
+:class:`maglev_drake.em.coil_window.CouplingTable` inlined (same table, same B-spline weights,
+the same sums in the same order; the coefficients stored z-major, so that the samples of one
+height band lie together in memory as the SCMs move along x):
 for SCM k at x_k = x + X_k cos(pitch), z_k = z - X_k sin(pitch) and coil j of its window,
 
     g_jk = (dM/dx, dM/dz, M)(x_k - x_j, z_k - delta_j)             (tapered table)
@@ -45,12 +47,16 @@ def _bspline(t, w):
 
 
 @njit(cache=True)
-def _window(tab, geo, xk, zk, offsets, wx, wz, j_out, g_out):
+def _window(tab, geo, xk, zk, offsets, wx, wz, j_out, g_out, need_m=True):
     """Slots of the SCM at paper (xk, zk): coil indices (j_out, -1 off the line) and g
-    (n_slots, 3). False when a height is outside the table."""
+    (n_slots, 3). False when a height is outside the table. ``tab``: the table's coefficients
+    z-major (:func:`maglev_drake.em.coupled_model.kernel_args`). ``need_m`` False: the
+    mutual inductance itself (g[:, 2], which only multiplies the SCM current's rate) is left
+    at 0 and not evaluated (a third of the sums of a constant-current SCM)."""
     x_first, pitch_c, cut, n_coils, n_slots = geo[0], geo[1], geo[2], int(geo[3]), int(geo[4])
     tx0, thx, tz0, thz, nz, iz_max, steps = (geo[5], geo[6], geo[7], geo[8], int(geo[9]),
                                              int(geo[10]), int(geo[11]))
+    nx = tab.shape[0] // nz
     j0 = math.ceil((xk - cut - x_first) / pitch_c)
     delta = xk - x_first - pitch_c * j0
     ux = (delta - tx0) / thx
@@ -72,15 +78,16 @@ def _window(tab, geo, xk, zk, offsets, wx, wz, j_out, g_out):
                 return False
             _bspline(uz - iz, wz)
             have_z = True
-        base = (ix - steps * m) * nz + iz
+        base = (iz - 1) * nx + ix - steps * m - 1     # z-major: coefficient (x, z) at z nx + x
         g0 = g1 = g2 = 0.0
         for a in range(4):
-            row = base + (a - 1) * nz - 1
+            row = base + a
             for b in range(4):
                 w = wx[a] * wz[b]
-                g0 += w * tab[row + b, 0]
-                g1 += w * tab[row + b, 1]
-                g2 += w * tab[row + b, 2]
+                g0 += w * tab[row + b * nx, 0]
+                g1 += w * tab[row + b * nx, 1]
+                if need_m:     # loop-invariant: the compiler takes it out of the loop
+                    g2 += w * tab[row + b * nx, 2]
         g_out[m, 0] = g0
         g_out[m, 1] = g1
         g_out[m, 2] = g2
@@ -92,7 +99,7 @@ def _scm_terms(tab, geo, offsets, inv_L, motional, i_ka, xk, zk, xdk, zdk, cur_k
                wz, J, g, rate, f):
     """SCM k at paper (xk, zk) moving at (xdk, zdk), current ``cur_kat`` (kAt) changing at
     ``dcur`` (kAt/s): its EMF added to ``rate``, its row of ``f``. False off the table."""
-    if not _window(tab, geo, xk, zk, offsets, wx, wz, J, g):
+    if not _window(tab, geo, xk, zk, offsets, wx, wz, J, g, dcur != 0.0):
         return False
     cur = cur_kat * KA
     a0 = -cur * inv_L / KA
@@ -293,7 +300,8 @@ def window_forces_points(tab, geo, offsets, u, t_log, x_log, xd_log, pos, coil0,
         energy_sum[i] = KA * KA * s2
         p = 0.0
         for k in range(n):
-            if not _window(tab, geo, pos[i, k, 0], pos[i, k, 1], offsets, wx, wz, J, g):
+            if not _window(tab, geo, pos[i, k, 0], pos[i, k, 1], offsets, wx, wz, J, g,
+                           u[i, n + k] != 0.0):
                 return i
             sx = sz = sm = 0.0
             for m in range(n_slots):

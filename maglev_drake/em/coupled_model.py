@@ -55,11 +55,16 @@ from typing import NamedTuple
 import numpy as np
 
 from maglev_drake.config import Config, ConfigError
-from maglev_drake.em.circuit import CoilParameters, coil_parameters, coupling
+from maglev_drake.em.circuit import CoilParameters, coupling
+from maglev_drake.em.circuit import coil_parameters as _coil_parameters
 from maglev_drake.em.coil_window import CoilLine, CouplingTable, first_slot, window_slots
-from maglev_drake.em.force_tables import relaxation_filter
+from maglev_drake.em.offset_kernel import interpolated_kernel
 
 KA = 1e3  # state unit of the currents, A
+# steady_currents: up to this many distinct relative heights get their own exact kernel (a
+# smooth or uniformly offset line: one per SCM height); more (an irregular line) are
+# interpolated from the height nodes (offset_kernel: < 1e-8 of the peak, as costly as ~4 kernels)
+EXACT_HEIGHTS = 16
 # Coupling kept to |dx| < reach + MARGIN: the coupling there is ~7e-5 of its peak (the force
 # tables keep more, force_tables.FRONT_MARGIN; the difference in mean force is measured in
 # tests/test_coupled.py and bench/bench_coupled.py).
@@ -67,6 +72,14 @@ MARGIN = 1.0
 # Slack (m) on the distance x = v t a run covers in :func:`coils_reached`: x_dot differs from v
 # only through the pitch acting on the offset C.G. (cg_z), by mm/s.
 REACH_SLACK = 5.0
+
+
+@functools.lru_cache(maxsize=8)
+def coil_parameters(cfg: Config) -> CoilParameters:
+    """:func:`maglev_drake.em.circuit.coil_parameters` kept per configuration in the process
+    (frozen; its self-inductance costs ~1 ms, and every case of a sweep builds its model
+    several times)."""
+    return _coil_parameters(cfg)
 
 
 @dataclass(frozen=True)
@@ -252,7 +265,7 @@ class KernelData(NamedTuple):
     """Constant inputs of the compiled kernels of :mod:`maglev_drake.em.coupled_kernel` and
     :mod:`maglev_drake.dynamics.coupled_floor` (their leading arguments, passed by field name)."""
 
-    table: np.ndarray    # CouplingTable.table, the spline coefficients
+    table: np.ndarray    # CouplingTable.table's spline coefficients, z-major (_z_major)
     geo: np.ndarray      # line and table constants, coupled_kernel.pack
     scm_x: np.ndarray    # (n,) body X of the SCMs (m), contiguous
     offsets: np.ndarray  # (n_coils,) coil offsets delta_j (m, down), or (0,) for none
@@ -267,13 +280,25 @@ class KernelData(NamedTuple):
                                  self.inv_tau, self.inv_L, self.motional)
 
 
+@functools.lru_cache(maxsize=4)
+def _z_major(table: CouplingTable) -> np.ndarray:
+    """``table.table`` (coefficient (x, z) at row x nz + z) z-major, at row z nx + x, kept per
+    table in the process (read-only): a run's SCMs move along x in a narrow band of heights, so
+    the compiled lookups of successive evaluations then read neighbouring memory (measured ~16 %
+    faster record and integration, the same values)."""
+    nz = table.nz
+    z_major = table.table.reshape(-1, nz, 3).transpose(1, 0, 2).reshape(-1, 3).copy()
+    z_major.flags.writeable = False
+    return z_major
+
+
 def kernel_args(model: CoupledModel, table: CouplingTable) -> KernelData:
     """The :class:`KernelData` of ``model`` and its ``table`` (the scalars as Python floats:
     numba types a numpy scalar argument ~0.6 us slower)."""
     from maglev_drake.em.coupled_kernel import pack
 
     offsets = np.zeros(0) if model.offsets is None else model.offsets
-    return KernelData(table.table, pack(model.line, model.cut, model.n_slots, table),
+    return KernelData(_z_major(table), pack(model.line, model.cut, model.n_slots, table),
                       np.ascontiguousarray(model.scm_x), offsets, float(1.0 / model.par.tau),
                       float(1.0 / model.par.L), float(model.motional))
 
@@ -303,8 +328,9 @@ def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=
     its height relative to the coil, z_k - delta_j (exact for a diagonal L and a held pose: a
     coil's history depends on its own offset only), extended past the kernel's span by its
     exponential decay; coils ahead of the coupling carry none. One kernel per distinct relative
-    height that a coil behind the front of the coupling sees (4 without offsets). SCM currents
-    ``scm_current_kat`` (n, kAt with polarity; default the model's).
+    height that a coil behind the front of the coupling sees (4 without offsets); more than
+    :data:`EXACT_HEIGHTS` of them interpolated in height (:mod:`~maglev_drake.em.offset_kernel`,
+    < 1e-8 of the peak). SCM currents ``scm_current_kat`` (n, kAt with polarity; default the model's).
     """
     par = model.par
     xk, zk, _, _ = scm_motion(model, x, z, pitch, v, 0.0, 0.0)
@@ -317,7 +343,8 @@ def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=
         heights = heights - model.offsets
     behind = dx >= s[0]                                     # coils the SCM has reached
     uniq, inv = np.unique(heights[behind], return_inverse=True)
-    kern = _kernel(par, v, uniq, grid)                      # (nu, ns), A per SCM ampere
+    # (nu, ns), A per SCM ampere; an irregular line's many heights from the height nodes
+    kern = (interpolated_kernel if len(uniq) > EXACT_HEIGHTS else _kernel)(par, v, uniq, grid)
     row = np.zeros(dx.shape, int)
     row[behind] = inv.ravel()
     current = (model.scm_current if scm_current_kat is None
@@ -339,10 +366,13 @@ def steady_currents(model: CoupledModel, cfg: Config, v: float, z, pitch=0.0, x=
 
 def _kernel(par: CoilParameters, v: float, z: np.ndarray, grid: tuple) -> np.ndarray:
     """:func:`~maglev_drake.em.force_tables.current_kernel` at heights ``z`` (nz,) on the grid
-    ``np.arange(*grid)``, from the per-height forcing rows of :func:`_forcing`."""
+    ``np.arange(*grid)``, from the per-height forcing rows of :func:`_forcing`, filtered by the
+    compiled :func:`~maglev_drake.em.relaxation_kernel.relaxation_rows` (lfilter's arithmetic)."""
+    from maglev_drake.em.relaxation_kernel import relaxation_rows   # numba: when running
+
     s = np.arange(*grid)
     f = np.stack([_forcing(par, float(zi), grid) for zi in z])
-    return relaxation_filter(f, 1.0 / (v * par.tau), s[1] - s[0])
+    return relaxation_rows(f, 1.0 / (v * par.tau), s[1] - s[0])
 
 
 @functools.lru_cache(maxsize=64)

@@ -70,14 +70,22 @@ def current_kernel(par: CoilParameters, v: float, z, s: np.ndarray) -> np.ndarra
 def relaxation_filter(f: np.ndarray, a: float, h: float) -> np.ndarray:
     """Solve di/ds = -a i + f(s), i = 0 before the first sample, along the last axis.
 
-    Exact for f linear between samples spaced h: i[n+1] = e i[n] + b0 f[n+1] + b1 f[n].
+    Exact for f linear between samples spaced h: i[n+1] = e i[n] + b0 f[n+1] + b1 f[n]
+    (:func:`relaxation_coefficients`).
     """
+    b0, b1, e = relaxation_coefficients(a, h)
+    from scipy.signal import lfilter  # (scipy.signal takes ~1 s to import: only when computing)
+
+    return lfilter([b0, b1], [1.0, -e], f, axis=-1)
+
+
+def relaxation_coefficients(a, h):
+    """(b0, b1, e) of :func:`relaxation_filter`: e = exp(-a h), phi1 = (1 - e) / a,
+    b0 = (h - phi1) / (a h), b1 = phi1 - b0."""
     e = np.exp(-a * h)
     phi1 = -np.expm1(-a * h) / a
     phi2 = (h - phi1) / (a * h)
-    from scipy.signal import lfilter  # (scipy.signal takes ~1 s to import: only when computing)
-
-    return lfilter([phi2, phi1 - phi2], [1.0, -e], f, axis=-1)
+    return phi2, phi1 - phi2, e
 
 
 def _sample(kernel: np.ndarray, s0: float, h: float, s: np.ndarray) -> np.ndarray:

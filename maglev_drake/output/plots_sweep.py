@@ -59,8 +59,8 @@ def plot_sweep_mmf(ds: xr.Dataset, mmf: float, path=None) -> Figure:
     axes[0].legend(fontsize="small", title="dashed: theory $z_0$; ▼ landed")
     fig.suptitle(f"Traversing-method sweep, MMF = {mmf:g} kAt, {ds.attrs.get('model', '')} "
                  f"model, {ds.attrs.get('duration_s', float('nan')):g} s per run")
-    if path is not None:
-        fig.savefig(path, dpi=150)
+    if path is not None:   # zlib level 1: ~0.1 s a figure less than the default 6, ~10 % larger
+        fig.savefig(path, dpi=150, pil_kwargs={"compress_level": 1})
     return fig
 
 

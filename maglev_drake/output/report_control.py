@@ -5,10 +5,10 @@ cures, and its robustness.
    suspension and the optimiser's design (the margins of the design section's table,
    ``res["design"]``, the same speeds and MMF), the skyhook controller on the rigid vehicle
    (damper coils at the SCMs) and on the suspended one with ``c_z = 0`` (bogie actuators), and
-   the LQG controller on both (:func:`lqg_rows`: the moving-frame route only). Worst sigma
-   and zeta over the speeds (moving-frame route); from one coupled run per row at 14 m/s,
-   4 s, from 40 mm (every row but the LQG's; the suspended controller's with its bogie
-   actuators in the Drake diagram): comfort a_w at the C.G. (ISO 2631,
+   the LQG controller on both (:func:`lqg_rows`: its gain schedule over the measured speed,
+   :mod:`maglev_drake.dynamics.gain_schedule`). Worst sigma and zeta over the speeds
+   (moving-frame route); from one coupled run per row at 14 m/s, 4 s, from 40 mm (the
+   controllers in the Drake diagram, the suspended ones with their bogie actuators): comfort a_w at the C.G. (ISO 2631,
    :mod:`maglev_drake.studies.comfort`), the peak actuator (per SCM or bogie) or damper force
    per side, the mean power absorbed (W, both sides); and
    the static stroke of the suspension's spring (mm).
@@ -91,19 +91,24 @@ def comparison_rows(cfg: Config, design: dict | None, robustness: list[dict],
         if not quick:
             row.update(_run_row(vcfg))
         rows.append(row)
-    rows += lqg_rows(cfg, QUICK_SPEEDS if quick else SPEEDS)
+    rows += lqg_rows(cfg, QUICK_SPEEDS if quick else SPEEDS, quick)
     return rows
 
 
-def lqg_rows(cfg: Config, speeds) -> list[dict]:
-    """The LQG controller's rows (moving-frame route only: no time run, no stroke)."""
+def lqg_rows(cfg: Config, speeds, quick: bool = False) -> list[dict]:
+    """The LQG controller's rows: worst modes with its gain schedule (moving-frame route) and,
+    unless ``quick``, the module docstring's run with the scheduled LqgSystem in the diagram."""
+    from maglev_drake.dynamics.control_law import actuator_site
     from maglev_drake.studies.control_robustness import vehicles, worst_modes
 
     rows = []
     for name, vcfg in vehicles(cfg).items():
-        worst = worst_modes(vcfg.replace(control={"kind": "lqg"}), speeds, MMF)
-        rows.append({"row": f"LQG controller, {name} (moving frame only)",
+        lcfg = vcfg.replace(control={"kind": "lqg"})
+        worst = worst_modes(lcfg, speeds, MMF)
+        rows.append({"row": f"LQG controller, {name} ({actuator_site(lcfg)} actuators)",
                      "max_sigma_per_s": worst["max_sigma_per_s"], "min_zeta": worst["min_zeta"]})
+        if not quick:
+            rows[-1].update(_run_row(lcfg))
     return rows
 
 
@@ -115,9 +120,11 @@ def stage_control(cfg: Config, out: Path, res: dict, quick: bool = False) -> dic
 
     t0 = time.perf_counter()
     speeds = QUICK_SPEEDS if quick else SPEEDS
-    rob = cr.robustness_table(cfg, speeds, MMF)
+    rob = cr.robustness_table(cfg, speeds, MMF, measure=not quick)
+    worst = next(r["at_mps"] for r in rob if r["variant"] == "nominal" and r["vehicle"] == "rigid")
     return {"speeds_mps": [float(v) for v in speeds], "mmf_kat": MMF, "robustness": rob,
             "saturation": None if quick else cr.saturation_run(cfg, mmf_kat=MMF),
+            "sampling": None if quick or worst is None else cr.sampling_effect(cfg, worst, MMF),
             "comparison": comparison_rows(cfg, res.get("design"), rob, quick),
             "control": {**dataclasses.asdict(cfg.control), "enabled": True},
             "wall_time_s": time.perf_counter() - t0}
@@ -139,20 +146,38 @@ def _comparison_lines(rows: list[dict]) -> list[str]:
     return lines
 
 
-def _robustness_lines(rob: list[dict], sat: dict | None) -> list[str]:
+def _zeta_cell(worst: dict) -> str:
+    """'min zeta % (at m/s)' of a :func:`~maglev_drake.studies.control_robustness.worst_modes`
+    result, or a dash."""
+    if worst.get("min_zeta") is None:
+        return "–"
+    return f"{100 * worst['min_zeta']:.1f} % ({worst['at_mps']:g})"
+
+
+def _robustness_lines(rob: list[dict], sat: dict | None,
+                      sampling: dict | None = None) -> list[str]:
     lines = ["| plant | rigid: min zeta (at m/s) | suspended: min zeta (at m/s) | "
-             "force noise (N rms) |", "|---|---|---|---|"]
+             "LQG rigid | LQG suspended | "
+             "force noise, N rms (analytic; in time +- s.e.) |", "|---|---|---|---|---|---|"]
     for label in dict.fromkeys(r["variant"] for r in rob):
         cells = {r["vehicle"]: r for r in rob if r["variant"] == label}
-        z = [("–" if cells[v]["min_zeta"] is None else
-              f"{100 * cells[v]['min_zeta']:.1f} % ({cells[v]['at_mps']:g})")
-             for v in ("rigid", "suspended")]
-        lines.append(f"| {label} | {z[0]} | {z[1]} | {cells['rigid']['force_noise_rms_n']:.1f} |")
+        z = [_zeta_cell(cells[v]) for v in ("rigid", "suspended")]
+        z += [_zeta_cell(cells[v].get("lqg") or {}) for v in ("rigid", "suspended")]
+        r, t = cells["rigid"], cells["rigid"].get("force_noise_measured_n")
+        noise = f"{r['force_noise_rms_n']:.1f}" + (
+            "" if t is None else f"; {t:.2f} +- {r['force_noise_measured_se_n']:.2f}")
+        lines.append(f"| {label} | {' | '.join(z)} | {noise} |")
     if sat is not None:
         lines += ["", f"Saturation: the whole run (`{sat['profile']}`, rigid vehicle) with the "
                   f"force limit cut to {sat['force_limit_n']:g} N: "
                   f"{sat['touchdowns_levitated']} touchdowns while levitated, peak force "
                   f"{sat['peak_force_n']:.0f} N, mean power {sat['mean_power_w']:.1f} W."]
+    if sampling is not None:   # studies/control_robustness.sampling_effect
+        z = {k: 100 * v["min_zeta"] for k, v in sampling.items() if isinstance(v, dict)}
+        lines += ["", f"Sampling in time (rigid vehicle's free vibration at "
+                  f"{sampling['v_mps']:g} m/s): worst zeta {z['ideal']:.2f} % with the ideal "
+                  f"loop, {z['simulated']:.2f} % with simulated noise-free sensors "
+                  f"(Floquet {z['floquet']:.2f} %)."]
     return lines
 
 
@@ -170,8 +195,9 @@ def section_lines(c: dict) -> list[str]:
              f"{RUN['z0_mm']:g} mm; stroke: the spring's static deflection.", ""]
     lines += _comparison_lines(c["comparison"])
     lines += ["", "Robustness: the controller designed on the nominal vehicle, solved on "
-              "perturbed plants (`studies/control_robustness.py`).", ""]
-    return lines + _robustness_lines(c["robustness"], c["saturation"]) + [""]
+              "perturbed plants (`studies/control_robustness.py`); the LQG columns: its gain "
+              "schedule designed on the nominal vehicle at the nominal MMF.", ""]
+    return lines + _robustness_lines(c["robustness"], c["saturation"], c.get("sampling")) + [""]
 
 
 def control_section(cfg: Config, out: Path, res: dict, quick: bool) -> None:

@@ -8,8 +8,8 @@
    whole-run section's own record (``whole_run.nc``) when that section ran on this config.
 2. Comfort on the plateau: Sperling Wz and ISO 2631 a_w at the body's front, centre and rear,
    rigid against cured, on the perfect line and (not ``quick``) on a 1 mm irregular line.
-3. §5.2 on a stable vehicle: the coupled sweep of the reference suspended vehicle (Drake engine,
-   case by case, into ``OUT/sweep_suspended``; ``quick``: 4 cases of 2 s, a smoke test),
+3. §5.2 on a stable vehicle: the coupled sweep of the reference suspended vehicle (compiled
+   engine, case by case, into ``OUT/sweep_suspended``; ``quick``: 4 cases of 2 s, a smoke test),
    the paper's claims (:func:`maglev_drake.output.claims.sweep_claims`) judged on it beside the
    table sweep and the rigid coupled sweep (``res["sweep_coupled"]``) when the beat decays.
 4. The lateral designs: the hook :data:`LATERAL` (``lateral_cure_section(cfg, out, res,
@@ -90,7 +90,7 @@ def stage_sweep(cfg: Config, out: Path, quick: bool, res: dict) -> dict:
                       duration)
     rigid = res.get("sweep_coupled", {}).get("claims", {})
     sigma = ds.z_growth_per_s.values
-    return {"cases": int(ds.status.size), "duration_s": duration,
+    return {"cases": int(ds.status.size), "duration_s": duration, "engine": ds.attrs["engine"],
             "ok": int((ds.status.values == "ok").sum()), "landed": int(landed(ds).sum()),
             "growth_per_s": ([float(np.nanmin(sigma)), float(np.nanmax(sigma))]
                              if np.isfinite(sigma).any() else None),
@@ -184,7 +184,8 @@ def sweep_lines(sw: dict) -> list[str]:
     """The §5.2 claims on the stable vehicle's sweep."""
     c = sw["claims"]
     lines = [f"§5.2 on a stable vehicle: the coupled sweep of the reference suspended vehicle, "
-             f"{sw['cases']} cases of {sw['duration_s']:g} s (Drake engine, case by case: "
+             f"{sw['cases']} cases of {sw['duration_s']:g} s ({sw.get('engine', 'drake')} "
+             f"engine, case by case: "
              f"{sw['wall_time_s']:.0f} s of worker time), {sw['ok']} ran to the end, "
              f"{sw['landed']} touched the wheels; envelope growth rate of z "
              + ("n/a (runs too short)" if sw["growth_per_s"] is None else

@@ -128,7 +128,7 @@ def stage_design(cfg: Config, out: Path, quick: bool = False) -> dict:
     (:mod:`maglev_drake.studies.optimize`), the figure; JSON-able dict."""
     import time
 
-    from maglev_drake.inputs import to_json
+    from maglev_drake.inputs import default_workers, to_json
     from maglev_drake.output.plots_design import plot_cures
     from maglev_drake.studies import design as de
     from maglev_drake.studies import optimize as op
@@ -148,7 +148,7 @@ def stage_design(cfg: Config, out: Path, quick: bool = False) -> dict:
     bounds = ({k: op.DEFAULT_BOUNDS[k] for k in ("bogie_spacing", "ground.time_constant")}
               if quick else dict(op.DEFAULT_BOUNDS))     # --quick: a smoke test, rigid
     opt = op.optimize(cfg, bounds, speeds[::2], MMF, de.Constraints(), settings,
-                      out / "optimize", 1 if quick else de.default_workers())
+                      out / "optimize", 1 if quick else default_workers())
     op.write_design(cfg, opt, out / "optimize")
     best = opt["best"]["values"]
     rows.append(_evaluate_cure(cfg, "optimum of design --optimize: " + ", ".join(
@@ -216,7 +216,8 @@ def section_lines(res: dict) -> list[str]:
     o = res["optimize"]
     v = o["verification"]
     check = ("not run" if not v.get("done") else
-             f"free vibration of the coupled Drake diagram at {v['v_mps']:g} m/s: σ fitted "
+             f"free vibration of the coupled model from its periodic orbit "
+             f"({v.get('engine', 'drake')} engine) at {v['v_mps']:g} m/s: σ fitted "
              + ", ".join(f"{m['sigma_fitted']:+.3f} vs {m['sigma_predicted']:+.3f} predicted"
                          for m in v["modes"])
              + (" (within 10 %)" if v["agrees"] else " (NOT within 10 %)"))

@@ -9,7 +9,8 @@ H(Omega), speed map, onset, minimum damping), ``floquet`` (modes of the coupled 
 with ``quench_runs`` (the runs of every single-SCM quench), ``step_log`` (the step log read
 between steps),
 ``sweep`` (the paper's 189-case traversing method; its workers start from
-``worker_preload``, or ``engine_preload`` on the compiled engine), ``montecarlo`` (runs over
+``worker_preload``, or ``engine_preload`` / ``engine_preload_suspended`` on the compiled
+engine), ``montecarlo`` (runs over
 random coil lines and their statistics), ``matlab`` (.mat files of runs and sweeps).
 Results are plain values and xarray Datasets; figures and reports are :mod:`maglev_drake.output`'s.
 

@@ -24,7 +24,7 @@ from pathlib import Path
 
 from maglev_drake import __version__
 from maglev_drake.config import Config, ConfigError, check_mmf, check_speed
-from maglev_drake.inputs import check_budget, check_duration, to_json
+from maglev_drake.inputs import check_budget, check_duration, default_workers, to_json
 from maglev_drake.studies import bifurcation as bf
 
 CASE_FORMAT = 1
@@ -48,7 +48,7 @@ def check_study(cfg: Config, speeds, mmf_kat, duration, workers, names: dict) ->
         raise ConfigError(names["workers"], workers, f"must be an integer in 1..{MAX_WORKERS}")
     from maglev_drake.studies.run_settings import run_cost
 
-    n = min(workers or len(os.sched_getaffinity(0)), len(speeds))
+    n = min(workers or default_workers(), len(speeds))
     nbytes = run_cost(bf.run_config(cfg), "coupled", duration, 3, float(max(speeds)),
                       "compiled")[0]
     check_budget(names["duration"], duration, f"{len(speeds)} run(s) of {duration:g} s on {n} "
@@ -97,7 +97,7 @@ def _speeds(todo: dict, cfg, mmf_kat, duration, start, workers):
     process and no pool when one worker is asked for or one speed is left)."""
     import multiprocessing
 
-    n = min(workers or len(os.sched_getaffinity(0)), len(todo))
+    n = min(workers or default_workers(), len(todo))
     if n == 1:
         for k, v in todo.items():
             yield k, _task(cfg, v, mmf_kat, duration, start)

@@ -1,5 +1,12 @@
-"""The controller of ``[control]`` in a coupled run's record and report (the run loop's record
-and judge steps; the system: :mod:`maglev_drake.dynamics.systems.control_system`).
+"""The controller of ``[control]`` in a coupled run: its gain schedule (build), record and
+report (the run loop's record and judge steps; the systems:
+:mod:`maglev_drake.dynamics.systems.control_system`, ``kind = "lqg"``
+:mod:`maglev_drake.dynamics.systems.lqg_system`).
+
+Build (``kind = "lqg"``, :func:`control_schedule`): the LQR designs on the speed grid of
+:mod:`maglev_drake.dynamics.gain_schedule` at the run's MMF
+(:func:`maglev_drake.studies.stability.lqg_schedule`), handed to the diagram's builder; the
+run's speed profile is met by the interpolation in the measured speed.
 
 Record, all samples at once from the step log (the actuator forces f_k are diagram states:
 cubic Hermite with their exact rates, as the run loop's other non-plant states): their
@@ -12,26 +19,37 @@ generalized force joins the magnets' in the exact accelerations (rigid vehicle,
 * ``control_force_max`` (N): max_k of the applied |clip(f_k, -F, F)| per sample
   (F = ``control.force_limit``: the actuator's output saturates).
 
-Report (``control`` of the run's JSON): ``peak_force_n`` (max of ``control_force_max``),
+Report (``control`` of the run's JSON): ``kind``, ``where``, with the LQG ``schedule``
+(:meth:`GainSchedule.to_dict`: grid speeds, MMF, interpolation), ``peak_force_n`` (max of ``control_force_max``),
 ``force_limit_n``, ``mean_power_w`` (time mean of P), ``mean_abs_power_w`` (time mean of |P|:
 what an amplifier without regeneration must supply, a lower bound of the electrical power),
-``energy_j`` (int P dt) and ``force_noise_rms_n`` = c sqrt(P_vv), the force noise the sensors'
-noise would add through the Kalman filter (:meth:`ControlLaw.kalman`, c =
-:attr:`ControlLaw.noise_gain`; the run itself is noise-free). The energy balance
+``energy_j`` (int P dt) and ``force_noise_rms_n``, the largest actuator's force noise that
+the sensors' noise adds through the estimator and the actuator's lag (skyhook:
+:func:`maglev_drake.dynamics.estimator_noise.force_noise`; LQG: the largest of its designs',
+:meth:`ControlLaw.lqg_noise`; in the run itself only with ``control.sensors = "simulated"``).
+The energy balance
 (:func:`maglev_drake.studies.whole_run.energy_balance`) books -int P dt as
 ``control_absorbed_j``.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.control_law import ControlLaw
+from maglev_drake.dynamics.estimator_noise import force_noise
 
 UNITS = {"control_power": "W", "control_force_max": "N"}
+
+
+def control_schedule(cfg: Config, mmf_kat: float):
+    """The LQG's gain schedule at ``mmf_kat`` when ``[control]`` runs it, else None."""
+    if not (cfg.control.enabled and cfg.control.kind == "lqg"):
+        return None
+    from maglev_drake.studies.stability import lqg_schedule
+
+    return lqg_schedule(cfg, float(mmf_kat))
 
 
 def control_states(t, t_log, x_log, xd_log, cols):
@@ -44,20 +62,24 @@ def control_states(t, t_log, x_log, xd_log, cols):
     return CubicHermiteSpline(t_log, x_log[:, cols], xd_log[:, cols])(t)
 
 
-def control_recorder(record, cfg: Config, col0: int):
+def control_recorder(record, cfg: Config, col0: int, outputs=None):
     """Wrap a coupled recorder ``record(t, ps, t_log, x_log, xd_log) -> (f, tau, extra)``: add
     the controller's generalized force and the module docstring's record; ``col0`` the
-    controller's first column in the diagram state."""
-    # imported here: defining the system's AutoDiff template costs ~1 s (builders.py)
-    from maglev_drake.dynamics.systems.control_system import control_outputs
-
+    controller's first column in the diagram state; ``outputs(force, ps) -> (tau, f2,
+    power)`` the actuators' (default the Drake system's
+    :func:`~maglev_drake.dynamics.systems.control_system.control_outputs`)."""
     cols = col0 + np.arange(len(cfg.vehicle.scm_x))
-    limit = cfg.control.force_limit
+    if outputs is None:
+        # imported here: defining the system's AutoDiff template costs ~1 s (builders.py)
+        from maglev_drake.dynamics.systems.control_system import control_outputs
+
+        def outputs(force, ps):
+            return control_outputs(force, ps, cfg.vehicle, cfg.control.force_limit)
 
     def wrapped(t, ps, t_log, x_log, xd_log):
         f, tau, extra = record(t, ps, t_log, x_log, xd_log)
         force = control_states(t, t_log, x_log, xd_log, cols)
-        tau_c, f2, power = control_outputs(force, ps, cfg.vehicle, limit)
+        tau_c, f2, power = outputs(force, ps)
         extra.update(control_power=power, control_force_max=np.abs(f2).max(axis=1))
         return f, tau + tau_c, extra
 
@@ -65,16 +87,23 @@ def control_recorder(record, cfg: Config, col0: int):
 
 
 def bogie_control_dataset(dataset, cfg: Config, diagram):
-    """Wrap the suspended run's ``dataset(t, ps, steps) -> Dataset``
-    (:class:`maglev_drake.studies.suspended_run.SuspendedRecorder`: its accelerations already
-    hold the actuators' force, the diagram's own) with the module docstring's record of the
-    bogie actuators (:func:`~maglev_drake.dynamics.systems.control_system.bogie_outputs`:
-    P = -2 sum_b u_b s_b_dot, max_b |clip(u_b)|) from their states in the step log."""
-    from maglev_drake.dynamics.systems.control_system import bogie_outputs
+    """:func:`bogie_control_record` of the Drake diagram's ``control`` system."""
     from maglev_drake.studies.suspended_run import state_index
 
     system = diagram.GetSubsystemByName("control")
-    cols, kin, limit = state_index(diagram, system), system.kin, cfg.control.force_limit
+    return bogie_control_record(dataset, cfg, state_index(diagram, system), system.kin)
+
+
+def bogie_control_record(dataset, cfg: Config, cols, kin):
+    """Wrap the suspended run's ``dataset(t, ps, steps) -> Dataset``
+    (:class:`maglev_drake.studies.suspended_run.SuspendedRecorder`: its accelerations already
+    hold the actuators' force) with the module docstring's record of the bogie actuators
+    (:func:`~maglev_drake.dynamics.systems.control_system.bogie_outputs` on ``kin``, the
+    plant's n_v, nq and slider positions iz: P = -2 sum_b u_b s_b_dot, max_b |clip(u_b)|)
+    from their states, the step log's columns ``cols``."""
+    from maglev_drake.dynamics.systems.control_system import bogie_outputs
+
+    limit = cfg.control.force_limit
 
     def wrapped(t, ps, steps):
         ds = dataset(t, ps, steps)
@@ -95,9 +124,20 @@ def control_summary(ds, cfg: Config) -> dict:
     energy = float(np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(t))) if t.size > 1 else 0.0
     absolute = float(np.sum(0.5 * np.abs(p[1:] + p[:-1]) * np.diff(t))) if t.size > 1 else 0.0
     law = ControlLaw(cfg)
+    schedule = control_schedule(cfg, ds.attrs["mmf_kat"])
     return {"kind": cfg.control.kind, "where": law.site,
+            **({} if schedule is None else {"schedule": schedule.to_dict()}),
             "peak_force_n": float(ds["control_force_max"].max()),
             "force_limit_n": float(cfg.control.force_limit),
             "mean_power_w": energy / span if span else 0.0,
             "mean_abs_power_w": absolute / span if span else 0.0, "energy_j": energy,
-            "force_noise_rms_n": law.noise_gain * math.sqrt(law.kalman()[2])}
+            "force_noise_rms_n": (float(force_noise(cfg).max()) if schedule is None
+                                  else float(schedule.noise.max()))}
+
+
+def control_label(cfg: Config) -> str:
+    """What a study ran in the loop, for its metadata: ``"off"``, or the ``[control]`` kind and
+    actuator site as configured (e.g. ``"skyhook, control.where = auto"``: ``auto`` is each
+    vehicle's own, the bogies of a suspended one, else the SCMs)."""
+    c = cfg.control
+    return f"{c.kind}, control.where = {c.where}" if c.enabled else "off"

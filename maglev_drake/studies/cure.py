@@ -271,12 +271,14 @@ def run_cure(cfg: Config, profile_text: str = PROFILE, mmf_kat: float = MMF, *,
 
 # ------------------------------------------------------------------------------- sweep
 
-def stable_sweep(cfg: Config, out_dir, z0_mm, speeds, mmfs, duration: float):
+def stable_sweep(cfg: Config, out_dir, z0_mm, speeds, mmfs, duration: float,
+                 engine: str = "compiled"):
     """The paper's §5.2 sweep (:func:`maglev_drake.studies.sweep.run_sweep`, coupled model) of
-    the reference suspended vehicle: the Drake engine (the compiled one runs the rigid vehicle
-    only), case by case; resumable in ``out_dir``."""
+    the reference suspended vehicle, case by case on ``engine`` (compiled: the same records
+    as the Drake diagram's, tests/test_compiled_engine_suspended.py); resumable in
+    ``out_dir``."""
     from maglev_drake.studies.sweep import run_sweep
 
     return run_sweep(cfg.replace(suspension={"enabled": True}), out_dir, model="coupled",
                      z0_mm=np.asarray(z0_mm, float), speeds=np.asarray(speeds, float),
-                     mmfs=np.asarray(mmfs, float), duration=duration, engine="drake")
+                     mmfs=np.asarray(mmfs, float), duration=duration, engine=engine)

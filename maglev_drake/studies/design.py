@@ -44,7 +44,6 @@ import functools
 import hashlib
 import json
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -498,6 +497,8 @@ def design_map(base: Config, axes: dict, speeds, mmf: float, con: Constraints, o
     ``min_zeta``, ``sigma_per_s`` (worst mode per speed), ``z_14_mm``, ``pitch_14_mrad``,
     ``drag_14_n``, ``deflection_14_mm``, ``f_14_hz``, ``levitates``, ``valid`` and one boolean
     per constraint (``ok_geometry``, ``ok_height``, ``ok_drag``, ``ok_stroke``, ``ok``)."""
+    from maglev_drake.studies.control_run import control_label
+
     names = list(axes)
     grids = [axes[n] for n in names]
     points = [dict(zip(names, combo)) for combo in _product(grids)]
@@ -507,6 +508,7 @@ def design_map(base: Config, axes: dict, speeds, mmf: float, con: Constraints, o
         r["constraints"] = check_constraints(r, con)
     ds = _assemble(names, grids, recs, speeds)
     ds.attrs.update(mmf_kat=float(mmf), config_digest=base.digest(),
+                    control=control_label(base),
                     maglev_drake_version=__version__, z_min_mm=con.z_min_mm,
                     z_max_mm=con.z_max_mm, drag_max_n=con.drag_max_n,
                     car_length_m=con.car_length_m)
@@ -589,7 +591,3 @@ def check_cost(cfg: Config, names, n_points: int, n_speeds: int, workers: int,
     rate = RATE_S * (SUSPENDED_FACTOR if suspended else 1.0)
     check_budget(key, value, f"{what} of {n_points} points x {n_speeds} speeds",
                  seconds=n_points * n_speeds * rate / (1 if scheduler else workers) + extra_s)
-
-
-def default_workers() -> int:
-    return len(os.sched_getaffinity(0))

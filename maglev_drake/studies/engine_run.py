@@ -15,7 +15,12 @@ energy W_r(t) = W_r(t_q) exp(-2 (t - t_q)/tau) (magnetic energy) and its loss 2 
 route's keys and assembly (:class:`~maglev_drake.studies.suspended_run.SuspendedRecorder`: bogie
 heave and pitch, spring deflection, damper force and power, wheel loads, kinetic, potential and
 spring energy), its values from the same coil samples at the SCMs' bogie poses and the compiled
-plant's accelerations and energies. Which vehicles the engine serves is declared in
+plant's accelerations and energies. With ``[control]`` the actuators' states (the step log's
+columns after the body's) are recorded as the Drake route's
+(:mod:`maglev_drake.studies.control_run`: ``control_power``, ``control_force_max`` and the
+run's ``control`` report), the rigid vehicle's outputs compiled
+(:func:`~maglev_drake.dynamics.compiled_control.scm_outputs`). Which vehicles the engine serves
+is declared in
 :data:`maglev_drake.vehicle_model.RULES` (route feature ``engine``).
 """
 
@@ -25,6 +30,7 @@ import time
 
 import numpy as np
 
+from maglev_drake.dynamics import compiled_control as cc
 from maglev_drake.dynamics import compiled_engine as ce
 from maglev_drake.dynamics.vehicle import paper_kinematics
 from maglev_drake.em.coupled_kernel import scm_positions
@@ -94,31 +100,53 @@ def run(vehicle: VehicleModel, mmf_kat: float, z0: float, pitch0: float, v0: flo
              "max_step_s": float(integrator[1]), "integration_s": float(wall),
              "steps": er.steps, "derivative_evaluations": er.evaluations, "step_shrinkages": 0,
              "engine": "compiled", "window_coils": int(d.line[3])}
-    ran = run_loop.Run(er.t, er.body.copy(), er.body_dot.copy(), status, message,
+    ran = run_loop.Run(er.t, np.hstack([er.body, er.control]),
+                       np.hstack([er.body_dot, er.control_dot]), status, message,
                        er.status == 1, stats)
     return _model(vehicle, d, er), ran
 
 
 def _model(vehicle: VehicleModel, d: ce.EngineData, er: ce.EngineRun) -> run_loop.Model:
     """The run loop's model of an engine run: its record (the suspended vehicle's own
-    dataset)."""
+    dataset); with ``[control]`` the Drake route's record of the actuators
+    (:mod:`maglev_drake.studies.control_run`), their states the run log's columns after the
+    body's (:func:`run`)."""
     cfg = vehicle.cfg
     if vehicle.suspended:   # its record imports the Drake route's recorder (and pydrake)
         from maglev_drake.studies.engine_suspended_record import SuspendedEngineRecord
 
         rec = SuspendedEngineRecord(cfg, d, er, vehicle.profile)
-        return run_loop.Model(None, None, wheels=True, dataset=rec, heights=rec.heights)
+        dataset = rec
+        if er.nc:
+            from maglev_drake.studies.control_run import bogie_control_record
+
+            dataset = bogie_control_record(rec, cfg, er.nb + np.arange(er.nc), rec.kin)
+        return run_loop.Model(None, None, wheels=True, dataset=dataset, heights=rec.heights)
     from maglev_drake.studies.whole_run import with_wheels_and_profile
 
-    rec = with_wheels_and_profile(recorder(d, er, vehicle.damping, cfg), cfg, 3,
-                                  vehicle.profile)
+    rec = recorder(d, er, vehicle.damping, cfg)
+    if er.nc:   # the actuators' record compiled: no Drake import (dynamics/compiled_control.py)
+        from maglev_drake.studies.control_run import control_recorder
+
+        rec = control_recorder(rec, cfg, er.nb,
+                               lambda force, ps: cc.scm_outputs(d.control, d.scm_x, ps, force))
+    rec = with_wheels_and_profile(rec, cfg, 3, vehicle.profile)
     return run_loop.Model(None, None, record=rec, wheels=True)
 
 
 def columns(vehicle: VehicleModel):
     """(plant columns of the step log, (position, velocity) pairs) for
     :func:`run_loop.resample`: the rigid body's 6 (:data:`PAIRS`) or the suspended plant's
-    2 nq states."""
+    2 nq states (6 DOF: :func:`~maglev_drake.studies.engine_two_side.columns`, suspended
+    :func:`~maglev_drake.studies.engine_two_side_suspended.columns`)."""
+    if vehicle.dof == 6 and vehicle.suspended:
+        from maglev_drake.studies.engine_two_side_suspended import columns as on_bogies
+
+        return on_bogies(vehicle.cfg)
+    if vehicle.dof == 6:
+        from maglev_drake.studies.engine_two_side import columns as two_wall
+
+        return two_wall()
     if not vehicle.suspended:
         return np.arange(6), PAIRS
     from maglev_drake.dynamics.suspended_plant import SuspendedKinematics

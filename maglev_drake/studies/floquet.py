@@ -77,6 +77,7 @@ from maglev_drake.em.coupled_model import steady_currents
 from maglev_drake.em.coil_window import first_slot
 from maglev_drake.dynamics.vehicle import DOFS, paper_kinematics, paper_state
 from maglev_drake.studies.modes import _Q_VERTICAL, _shape
+from maglev_drake.studies.control_run import control_schedule
 
 # Position index of the plant's x per dof (vehicle.py's layouts); its velocity sits at
 # num_positions + the same index (also with the suspension's bogie joints after the body's).
@@ -146,7 +147,10 @@ class PeriodMap:
                  dof: int = 3, x0: float = 0.0, max_step: float | None = None, build=None):
         self.cfg, self.v, self.mmf_kat, self.damping, self.dof = cfg, v, mmf_kat, damping, dof
         self.build = build_coupled_diagram if build is None else build
-        self.diagram, self.handles = self.build(cfg, v, mmf_kat, dof, damping=damping)
+        # the map of the deterministic loop: simulated sensors (time runs) enter as control_law's
+        self.diagram, self.handles = self.build(cfg.replace(control={"sensors": "ideal"}), v,
+                                                mmf_kat, dof, damping=damping,
+                                                schedule=control_schedule(cfg, mmf_kat))
         model = self.handles.coils.model
         self.model, self.x0 = model, float(x0)
         self.pitch = model.line.pitch
@@ -182,9 +186,9 @@ class PeriodMap:
         i = steady_currents(self.model, self.cfg, self.v, z, pitch, self.x0)
         return np.concatenate([plant, i[self.j_lo:self.j_hi + 1], np.zeros(self.n_control)])
 
-    def load(self, s, context=None, plant_context=None, coil_context=None):
+    def load(self, s, context=None, plant_context=None, coil_context=None, control_context=None):
         """Write reduced state ``s`` into a root context (default: this map's own; another
-        diagram's needs a line with the same coil positions)."""
+        diagram's needs a line with the same coil positions, and its controller's context)."""
         ctx = self.context if context is None else context
         pctx = self.plant_context if plant_context is None else plant_context
         cctx = self.coil_context if coil_context is None else coil_context
@@ -196,8 +200,8 @@ class PeriodMap:
         i[self.j_lo:self.j_hi + 1] = s[self.n_plant:self.n_plant + self.n_coils]
         cctx.get_mutable_continuous_state_vector().SetFromVector(i)
         if self.n_control:
-            self.control.GetMyMutableContextFromRoot(ctx).SetContinuousState(
-                s[self.n_plant + self.n_coils:])
+            (self.control.GetMyMutableContextFromRoot(ctx) if control_context is None
+             else control_context).SetContinuousState(s[self.n_plant + self.n_coils:])
 
     def __call__(self, s, record=None):
         """S(X(T)) from reduced state ``s``; ``record(t, plant_state)`` is called at each step."""

@@ -43,7 +43,7 @@ as above). Then
 
 J_i = dr_i/dq of the masses (body m_B at its C.G., bogies m_b at their centres), A the angular
 velocity maps (body (phi', 0, psi'), bogie b that plus r_b' e_x), I_B the body's central inertia
-(:func:`~maglev_drake.dynamics.suspended_plant_6dof.body_inertia`), J_b the bogie's; B_L the
+(:func:`~maglev_drake.dynamics.suspension.body_inertia`), J_b the bogie's; B_L the
 left SCMs' Jacobian in local (x, n = y, z) (the right wall's is -B_L: mirror symmetry);
 K_geo = d^2 V / dq^2 of V = -sum F_i . r_i(q) over the trim forces (SCM forces, both walls, drag
 left out, and the weights), central differences of the exact positions; K_s, C_s diagonal on
@@ -256,8 +256,7 @@ class SuspendedLateral:
     springs and the maps of the SCMs."""
 
     def __init__(self, cfg: Config):
-        from maglev_drake.dynamics.suspended_plant_6dof import body_inertia
-        from maglev_drake.dynamics.suspension import SuspendedVehicle
+        from maglev_drake.dynamics.suspension import SuspendedVehicle, body_inertia
 
         self.cfg = cfg
         self.sv = sv = SuspendedVehicle(cfg)

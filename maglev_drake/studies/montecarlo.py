@@ -110,11 +110,9 @@ def check_study(cfg: Config, out_dir, n: int, study: Study, workers, names=None)
 
 
 def _workers(key: str, workers) -> int:
-    import os
+    from maglev_drake.inputs import check_count, default_workers
 
-    from maglev_drake.inputs import check_count
-
-    return len(os.sched_getaffinity(0)) if workers is None else check_count(key, workers, 1, 256)
+    return default_workers() if workers is None else check_count(key, workers, 1, 256)
 
 
 def line_key(cfg: Config, study: Study, k: int) -> str:
@@ -209,7 +207,7 @@ def _run(cfg: Config, study: Study, todo: list, n_workers: int, progress: bool):
     else:
         runs = ((k, res) for k, (res, _) in _run_local(
             lambda slots: _tasks(todo, "coupled", True, slots), lambda ks: (cfg, study, ks),
-            n_workers, None, study.engine, run_task))
+            n_workers, None, study.engine, run_task, cfg))
     with tqdm(total=len(todo), desc="montecarlo", unit="line", file=sys.stderr,
               disable=not progress or not todo) as bar:
         for k, res in runs:

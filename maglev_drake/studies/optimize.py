@@ -27,11 +27,15 @@ other ``[suspension]`` keys as configured). Any other named variable can be give
 there: each coupling geometry is a table of ~22 MB in the cache). Points are cached in
 ``DIR/points`` like a map, so a rerun with the same settings resumes.
 
-Verification (:func:`verify`): the best design's free vibration in the coupled time-domain
-Drake diagram (:func:`maglev_drake.studies.free_vibration.free_vibration`) at the speed of its
-worst growth rate, the fitted sigma of the two least damped modes against the moving-frame
-prediction (10 %, or 0.01 1/s where |sigma| is small); a suspended design runs in the
-suspended diagram (:mod:`maglev_drake.studies.suspension_checks`).
+Verification (:func:`verify`): the best design's free vibration in the coupled time domain
+(:func:`maglev_drake.studies.free_vibration.free_vibration`) at the speed of its worst growth
+rate, from the periodic orbit (Newton shooting) and integrated on the compiled engine
+(default) or in the Drake diagram (``engine``; the same equations and steps: the orbits agree
+to ~1e-9 of the shooting's steps, the fits to ~1e-11), the fitted sigma of the two least
+damped modes against the moving-frame prediction (10 %, or 0.01 1/s where |sigma| is small);
+a suspended design runs on the suspended vehicle (:mod:`maglev_drake.studies.suspension_checks`).
+The design map verifies its best point the same way on request (:func:`verify_best`, ``design
+--vary ... --verify``).
 """
 
 from __future__ import annotations
@@ -90,20 +94,36 @@ def evaluations(n_vars: int, settings: dict) -> int:
     return (settings["maxiter"] + 1) * settings["popsize"] * n_vars + 1
 
 
+def default_engine(cfg: Config) -> str:
+    """The free-vibration check's engine when none is given: ``compiled``, or ``drake`` with
+    ``[control]`` (the compiled free vibration has no controller)."""
+    return "drake" if cfg.control.enabled else "compiled"
+
+
 def check_cost(cfg: Config, bounds: dict, speeds, settings: dict, workers: int,
-               scheduler=None) -> None:
+               scheduler=None, engine: str | None = None) -> None:
     """Refuse (exit 2, naming ``--maxiter``) an optimisation whose estimate (its
     :func:`evaluations` x speeds at the design map's rate, :func:`design.check_cost`, and the
-    free-vibration check of the best design, :func:`run_cost`) is over the wall-time budget
+    free-vibration check of the best design, :func:`verify_seconds`) is over the wall-time budget
     (``MAGLEV_DRAKE_MAX_WALL_S``)."""
-    from maglev_drake.studies.run_settings import run_cost
-
+    engine = engine or default_engine(cfg)
     n = evaluations(len(bounds), settings)
-    verify_s = (run_cost(cfg, "coupled", settings["verify_duration"], 3, float(max(speeds)))[1]
-                if settings["verify_duration"] > 0 else 0.0)
     de.check_cost(cfg, list(bounds), n, len(speeds), workers, scheduler, "--maxiter",
                   settings["maxiter"], f"an optimisation (--popsize {settings['popsize']} x "
-                  f"{len(bounds)} variables, {settings['maxiter']} generations)", verify_s)
+                  f"{len(bounds)} variables, {settings['maxiter']} generations)",
+                  verify_seconds(cfg, settings["verify_duration"], speeds, engine))
+
+
+def verify_seconds(cfg: Config, duration: float, speeds, engine: str | None = None) -> float:
+    """Wall-time estimate (s) of :func:`verify` for ``duration`` s at the fastest of ``speeds``
+    on ``engine``: a coupled run's (:func:`~maglev_drake.studies.run_settings.run_cost`; the
+    shooting, ~100 runs of one coil period, is of the same order); 0 for no check."""
+    engine = engine or default_engine(cfg)
+    from maglev_drake.studies.run_settings import run_cost
+
+    if duration <= 0:
+        return 0.0
+    return run_cost(cfg, "coupled", duration, 3, float(max(speeds)), engine)[1]
 
 
 def penalty(rec: dict, con: de.Constraints) -> float:
@@ -142,9 +162,11 @@ def _values(names, x) -> dict:
 
 def optimize(cfg: Config, bounds: dict, speeds, mmf: float, con: de.Constraints,
              settings: dict, out_dir, workers: int = 1, scheduler: str | None = None,
-             progress: bool = False) -> dict:
+             progress: bool = False, engine: str | None = None) -> dict:
     """Differential evolution over ``bounds`` ({name: (lo, hi)}); the best design's record,
-    its overlay, the generations' history and the verification (JSON-able)."""
+    its overlay, the generations' history and the verification (JSON-able; its free
+    vibration on ``engine``)."""
+    engine = engine or default_engine(cfg)
     import scipy.optimize
 
     names = list(bounds)
@@ -184,7 +206,7 @@ def optimize(cfg: Config, bounds: dict, speeds, mmf: float, con: de.Constraints,
            "generations": history}
     out["diagnosis"] = diagnose(design_cfg, rec, mmf, con) if not stable else None
     if settings["verify_duration"] > 0 and rec["max_sigma_per_s"] is not None:
-        out["verification"] = verify(design_cfg, rec, mmf, settings["verify_duration"])
+        out["verification"] = verify(design_cfg, rec, mmf, settings["verify_duration"], engine)
     else:
         out["verification"] = {"done": False, "reason": "skipped (--verify-duration 0)"
                                if settings["verify_duration"] == 0 else "no levitating speed"}
@@ -212,11 +234,16 @@ def diagnose(cfg: Config, rec: dict, mmf: float, con: de.Constraints) -> dict:
     return out
 
 
-def verify(cfg: Config, rec: dict, mmf: float, duration: float) -> dict:
-    """Free vibration of the design in the coupled Drake diagram at its worst speed: the
-    fitted sigma of the two least damped modes against the moving-frame prediction (10 %, or
-    0.01 1/s where |sigma| is small). A decaying design is run for at most skip + 5 / |sigma|
-    (it has decayed by e^-5 there, still far above the periodic orbit's shooting residual)."""
+def verify(cfg: Config, rec: dict, mmf: float, duration: float,
+           engine: str | None = None) -> dict:
+    """Free vibration of the design at its worst speed from its periodic orbit, shot and
+    integrated by ``engine`` (default :func:`default_engine`; compiled or drake: the same
+    equations and steps,
+    :func:`~maglev_drake.studies.free_vibration.free_vibration`): the fitted sigma
+    of the two least damped modes against the moving-frame prediction (10 %, or 0.01 1/s where
+    |sigma| is small). A decaying design is run for at most skip + 5 / |sigma| (it has decayed
+    by e^-5 there, still far above the periodic orbit's shooting residual)."""
+    engine = engine or default_engine(cfg)
     from maglev_drake.studies.free_vibration import free_vibration
     from maglev_drake.studies.stability import harmonic_modes
 
@@ -230,18 +257,34 @@ def verify(cfg: Config, rec: dict, mmf: float, duration: float) -> dict:
     if cfg.suspension.enabled:
         from maglev_drake.studies.suspension_checks import suspended_free_vibration
 
-        fv = suspended_free_vibration(cfg, v, mmf, duration=duration, skip=skip)
+        fv = suspended_free_vibration(cfg, v, mmf, duration=duration, skip=skip, engine=engine)
     else:
-        fv = free_vibration(cfg, v, mmf, duration=duration, skip=skip)
+        fv = free_vibration(cfg, v, mmf, duration=duration, skip=skip, engine=engine)
     rows = []
     for p, f in zip(least, fv.modes):
         err = abs(f["sigma_per_s"] - p["sigma_per_s"])
         rows.append({"mode": p["mode"], "f_hz_predicted": p["f_hz"], "f_hz_fitted": f["f_hz"],
                      "sigma_predicted": p["sigma_per_s"], "sigma_fitted": f["sigma_per_s"],
                      "within_10pct": bool(err <= max(0.1 * abs(p["sigma_per_s"]), 0.01))})
-    return {"done": True, "v_mps": v, "duration_s": duration, "modes": rows,
+    return {"done": True, "engine": engine, "v_mps": v, "duration_s": duration, "modes": rows,
             "agrees": bool(len(rows) == 2 and all(r["within_10pct"] for r in rows)),
-            "fit_end_s": fv.fit_end_s}
+            "fit_end_s": fv.fit_end_s, "wall_time_s": fv.wall_time_s}
+
+
+def verify_best(cfg: Config, summary: dict, duration: float, engine: str | None = None) -> dict:
+    """:func:`verify` of a design map's best point (``summary`` of
+    :func:`maglev_drake.studies.design.design_map`: the point meeting every constraint with the
+    smallest max sigma), its design config from the point's realised values; ``done`` False
+    with the reason where there is no such point or it levitates nowhere."""
+    engine = engine or default_engine(cfg)
+    best = summary["best"]
+    if best is None or best["max_sigma_per_s"] is None:
+        return {"done": False, "engine": engine,
+                "reason": "no point meets every constraint" if best is None
+                else "the best point levitates at no speed"}
+    design_cfg, _ = de.design_config(cfg, best["values"])
+    out = verify(design_cfg, best, best["mmf_kat"], duration, engine)
+    return {**out, "values": best["values"]}
 
 
 def write_design(cfg: Config, res: dict, out_dir) -> list[Path]:

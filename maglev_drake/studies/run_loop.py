@@ -67,6 +67,7 @@ class Model:
     wheels: bool = False        # landing wheels as a contact (coupled, dof=3): no touchdown stop
     dataset: object = None      # (t, plant states, step log) -> the whole record (suspended)
     heights: object = None      # plant state -> SCM heights (2n), SCMs not on the body (bogies)
+    rates: object = None        # (plant states, tau) -> their rates, dof=6 without a plant
 
 
 @dataclass
@@ -117,6 +118,7 @@ def build_coupled(vehicle: VehicleModel, mmf_kat: float, duration=None) -> Model
     (:func:`maglev_drake.dynamics.builders.build_coupled_diagram`)."""
     from maglev_drake.dynamics import builders
     from maglev_drake.em.coupled_model import coils_reached
+    from maglev_drake.studies.control_run import control_schedule
     from maglev_drake.studies.whole_run import with_wheels_and_profile
 
     cfg, v, dof, profile, c = vehicle.cfg, vehicle.v, vehicle.dof, vehicle.profile, vehicle.damping
@@ -135,7 +137,7 @@ def build_coupled(vehicle: VehicleModel, mmf_kat: float, duration=None) -> Model
         from maglev_drake.studies.suspended_run import build_model as suspended_model
 
         m = suspended_model(cfg, v, mmf_kat, source, vehicle.offsets, n_coils, x_first,
-                            profile, duration, Model)
+                            profile, duration, Model, control_schedule(cfg, mmf_kat))
         if cfg.control.enabled:   # the bogie actuators (studies/control_run.py)
             from maglev_drake.studies.control_run import bogie_control_dataset
 
@@ -143,7 +145,8 @@ def build_coupled(vehicle: VehicleModel, mmf_kat: float, duration=None) -> Model
         return m
     diagram, handles = builders.build_coupled_diagram(
         cfg, v, mmf_kat, dof, coil_offsets=vehicle.offsets, scm_current_source=source,
-        damping=c, n_coils=n_coils, profile=profile, duration=duration, x_first=x_first)
+        damping=c, n_coils=n_coils, profile=profile, duration=duration, x_first=x_first,
+        schedule=control_schedule(cfg, mmf_kat))
     coils = handles.coils
     rec = coupled_recorder(coils.model, coils.table, coils.kernel_args,
                            state_start(diagram, coils), dof,
@@ -233,12 +236,13 @@ def build_two_wall(vehicle: VehicleModel, mmf_kat: float, duration, lateral0) ->
 
 def two_wall_recorder(cfg: Config, coils, coil0: int):
     """Record of a two-wall run, ``record(t, plant states, t_log, x_log, xd_log) -> (fz (N, 2n),
-    tau (N, 6), extra)``: forces from the numpy model
+    tau (N, 6): the coils' and guide wheels', extra)``: forces from the numpy model
     (:func:`maglev_drake.em.two_side_circuit.evaluate`) with the mesh currents interpolated from
     the step log by the cubic Hermite of the other states; ``extra`` adds ``y`` (m, to the
     right), ``roll``, ``yaw`` (rad, paper axes), ``drag``, ``joule_power``, ``fy_total`` (N) and
     the guide wheels' ``wheel_load_i`` (N, paper y)."""
     from maglev_drake.dynamics.two_side_builder import wheel_loads
+    from maglev_drake.dynamics.systems.guide_wheel_system import wheel_forces
     from maglev_drake.dynamics.systems.two_side_coil_current_system import generalized_force
     from maglev_drake.em.two_side_circuit import joule_power
 
@@ -262,6 +266,8 @@ def two_wall_recorder(cfg: Config, coils, coil0: int):
             tau[i] = generalized_force(e)
             drag[i], fy[i] = e.forces[..., 0].sum(), e.forces[..., 1].sum()
             joule[i] = joule_power(model, i_ka)
+        if cfg.guide_wheels.enabled:   # their force too, as the diagram's Adder sums it
+            tau += np.array([wheel_forces(cfg, s)[1] for s in ps])
         kin = paper_kinematics(ps, 6)
         y = -np.asarray(ps[:, 4], float)
         extra = {"y": y, "roll": np.asarray(kin.roll, float), "yaw": np.asarray(kin.yaw, float),
@@ -466,7 +472,8 @@ def _stats(integ, integrator, wall: float) -> dict:
             "integration_s": float(wall),
             "steps": int(integ.get_num_steps_taken()),
             "derivative_evaluations": int(integ.get_num_derivative_evaluations()),
-            "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control())}
+            "step_shrinkages": int(integ.get_num_step_shrinkages_from_error_control()),
+            "engine": "drake"}
 
 
 def plant_index(m: Model):
@@ -558,6 +565,8 @@ def record(m: Model, ps, t, cfg, dof, steps):
         f, tau, extra = m.record(t, ps, *steps)
     if dof == 3:
         xdot = np.concatenate([ps[:, nq:], planar_accelerations(cfg.vehicle, ps, tau)], axis=1)
+    elif m.rates is not None:   # the compiled engine's body (studies/engine_two_side.py)
+        xdot = m.rates(ps, tau)
     else:
         pctx = plant.CreateDefaultContext()
         fixed = plant.get_applied_generalized_force_input_port().FixValue(pctx, tau[0])
@@ -568,28 +577,24 @@ def record(m: Model, ps, t, cfg, dof, steps):
             xdot[i] = plant.EvalTimeDerivatives(pctx).CopyToVector()
     kin = paper_kinematics(ps, dof)
     acc = _paper_accelerations(ps, xdot, nq, dof)
-    ds = xr.Dataset(
-        {
-            "z": ("time", np.asarray(kin.z, float),
-                  {"units": "m", "long_name": "body height, down +"}),
-            "pitch": ("time", np.asarray(kin.pitch, float),
-                      {"units": "rad", "long_name": "pitch, nose up +"}),
-            "z_ddot": ("time", acc[0], {"units": "m/s^2"}),
-            "pitch_ddot": ("time", acc[1], {"units": "rad/s^2"}),
-            "fz_scm": (("time", "scm"), f,
-                       {"units": "N",
-                        "long_name": "SCM vertical force, paper sign (levitation < 0)"}),
-        },
-        coords={"time": ("time", t, {"units": "s"}),
-                "scm": ("scm", np.arange(1, f.shape[1] + 1),
-                        {"long_name": "1..n left, n+1..2n right, front to rear"})},
-    )
     units = {"drag": "N", "joule_power": "W", "damper_power": "W", "y": "m", "roll": "rad",
              "yaw": "rad", "fy_total": "N", **WHOLE_RUN_UNITS, **CONTROL_UNITS}
-    for name, val in extra.items():
-        ds[name] = ("time", val, {"units": units.get(name, "N" if name.startswith("wheel_load")
-                                                     else "")})
-    return ds
+    data = {
+        "z": ("time", np.asarray(kin.z, float), {"units": "m", "long_name": "body height, down +"}),
+        "pitch": ("time", np.asarray(kin.pitch, float),
+                  {"units": "rad", "long_name": "pitch, nose up +"}),
+        "z_ddot": ("time", acc[0], {"units": "m/s^2"}),
+        "pitch_ddot": ("time", acc[1], {"units": "rad/s^2"}),
+        "fz_scm": (("time", "scm"), f,
+                   {"units": "N", "long_name": "SCM vertical force, paper sign (levitation < 0)"}),
+        **{name: ("time", val, {"units": units.get(name, "N" if name.startswith("wheel_load")
+                                                   else "")})
+           for name, val in extra.items()}}
+    # one constructor: each added variable would align and merge the whole Dataset again
+    return xr.Dataset(data, coords={
+        "time": ("time", t, {"units": "s"}),
+        "scm": ("scm", np.arange(1, f.shape[1] + 1),
+                {"long_name": "1..n left, n+1..2n right, front to rear"})})
 
 
 def _paper_accelerations(ps, xdot, nq, dof):
@@ -603,6 +608,8 @@ def _paper_accelerations(ps, xdot, nq, dof):
     qdot, vdot = xdot[:, :nq], xdot[:, nq:]
     h = 1e-6
     first = paper_kinematics(np.concatenate([q, vdot], axis=1), dof)
+    if dof == 3:   # the second term's difference is exactly +0.0: added, bit for bit
+        return tuple(np.asarray(getattr(first, k), float) + 0.0 for k in ("z_dot", "pitch_dot"))
     plus = paper_kinematics(np.concatenate([q + h * qdot, v], axis=1), dof)
     minus = paper_kinematics(np.concatenate([q - h * qdot, v], axis=1), dof)
     return tuple(np.asarray(getattr(first, k), float)
@@ -612,23 +619,44 @@ def _paper_accelerations(ps, xdot, nq, dof):
 
 def interpolant(t, x, xd, pairs):
     """Interpolant of the logged states: quintic Hermite (value, first and second derivative)
-    for the positions in ``pairs``, cubic Hermite (value, derivative) for the rest; a constant
-    for a single record."""
-    from scipy.interpolate import CubicHermiteSpline
-
+    for the positions in ``pairs``, cubic Hermite (value, derivative, :func:`cubic_hermite`)
+    for the rest; a constant for a single record."""
     if len(t) == 1:
         return lambda tt: np.broadcast_to(x[0], np.shape(tt) + x[0].shape).copy()
-    cubic = CubicHermiteSpline(t, x, xd, axis=0)
-    if not pairs:
-        return cubic
-    j, i = np.array(pairs).T
+    j, i = np.array(pairs, int).reshape(-1, 2).T
+    rest = np.setdiff1d(np.arange(x.shape[1]), j)
 
     def evaluate(tt):
-        out = cubic(tt)
-        out[..., j] = quintic_hermite(t, x[:, j], xd[:, j], xd[:, i], tt)
-        return out
+        scalar = np.ndim(tt) == 0
+        tt = np.atleast_1d(np.asarray(tt, float))
+        out = np.empty((tt.size, x.shape[1]))
+        out[:, rest] = cubic_hermite(t, x[:, rest], xd[:, rest], tt)
+        out[:, j] = quintic_hermite(t, x[:, j], xd[:, j], xd[:, i], tt)
+        return out[0] if scalar else out
 
     return evaluate
+
+
+def cubic_hermite(t, y, dy, tt):
+    """Piecewise cubic Hermite interpolant of values and derivatives given at the knots ``t``
+    (along axis 0), at times ``tt`` (1-D, inside [t[0], t[-1]]): on [t_q, t_q+1], with
+    s = tt - t_q, h = t_q+1 - t_q, m = (y_q+1 - y_q) / h and c = (dy_q + dy_q+1 - 2 m) / h,
+    y(s) = y_q + dy_q s + ((m - dy_q) / h - c) s^2 + (c / h) s^3, summed from the constant
+    term with the powers of s accumulated: ``scipy.interpolate.CubicHermiteSpline``'s
+    coefficients and evaluation, bit for bit (tests/test_speed_paths.py), without importing
+    scipy.interpolate (~0.2 s)."""
+    h = np.diff(t)[:, None]
+    slope = np.diff(y, axis=0) / h
+    c = (dy[:-1] + dy[1:] - 2 * slope) / h
+    coef = (y[:-1], dy[:-1], (slope - dy[:-1]) / h - c, c / h)
+    q = np.clip(np.searchsorted(t, tt, side="right") - 1, 0, len(t) - 2)
+    s = (tt - t[q])[:, None]
+    out, power = np.zeros((len(tt), y.shape[1])), np.ones_like(s)
+    for k, ck in enumerate(coef):
+        out = out + ck[q] * power * 1.0
+        if k < 3:
+            power = power * s
+    return out
 
 
 def _second_order_pairs(plant, pidx):

@@ -60,6 +60,10 @@ BUILD_S = 2.0
 # wall time (bench/bench_two_side.py), i.e. ~5x RUN_RATE_S["coupled"]; its state holds one current
 # per mesh (2, or 3 cross-connected) and coil.
 COUPLED_6DOF_FACTOR = 5.0
+# Simulated sensors (control.sensors = "simulated", Drake engine): the sampled sensors cap the
+# step at 1 / control.sample_rate; the whole run took 2.07x the CPU of its ideal-sensor twin
+# (2026-12-22, tests/test_control_sensors.py's run, 1 ms steps against 2.5 ms).
+SENSED_FACTOR = 2.1
 
 
 def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
@@ -75,6 +79,8 @@ def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
     derivatives and the SCM forces at ``duration * sample_rate`` samples, ~4 copies of each during
     resampling). States: the plant's (6 for dof=3, 13 for dof=6) plus, for the coupled model,
     one current per ground coil of the line (``track_length / pitch``), per mesh for dof=6.
+    Simulated sensors (``control.sensors``) cap the step at the sample period and cost
+    :data:`SENSED_FACTOR` of the time.
     """
     if engine == "compiled":
         return compiled_cost(cfg, duration, v)
@@ -86,10 +92,14 @@ def run_cost(cfg: Config, model: str, duration: float, dof: int = 3,
     n_samp = duration * cfg.numerics.sample_rate + 1
     n_steps = duration / (coupled_step(cfg, v) if model == "coupled" and v is not None
                           else INTEGRATOR.get(model, INTEGRATOR["table"])[1])
+    sensed = model == "coupled" and cfg.control.enabled and cfg.control.sensors == "simulated"
+    if sensed:
+        n_steps = max(n_steps, duration * cfg.control.sample_rate)
     nscm = 2 * len(cfg.vehicle.scm_x)
     nbytes = n_steps * (16 * nstate + 260) + n_samp * 8 * (4 * nstate + 4 * nplant + 2 * nscm + 12)
     dof_factor = 1 if dof == 3 else (COUPLED_6DOF_FACTOR if model == "coupled" else 2)
-    seconds = BUILD_S + duration * RUN_RATE_S.get(model, 1.0) * dof_factor
+    seconds = (BUILD_S + duration * RUN_RATE_S.get(model, 1.0) * dof_factor
+               * (SENSED_FACTOR if sensed else 1.0))
     return nbytes, seconds
 
 

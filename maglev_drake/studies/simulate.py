@@ -378,8 +378,16 @@ def _run_compiled(vehicle: VehicleModel, mmf_kat, case: _Case, options: RunOptio
     if options.accuracy is not None:
         raise ConfigError("accuracy", options.accuracy, "the compiled engine takes the fixed "
                           "step of the coupled model (no error control)")
-    return engine_run.run(vehicle, mmf_kat, 1e-3 * case.z0_mm, 1e-3 * case.pitch0_mrad, v0,
-                          case.duration, integrator)
+    start = (vehicle, mmf_kat, 1e-3 * case.z0_mm, 1e-3 * case.pitch0_mrad, v0, case.duration,
+             integrator)
+    if vehicle.dof == 6:   # both walls (studies/engine_two_side.py, its suspended sibling)
+        if vehicle.suspended:
+            from maglev_drake.studies import engine_two_side_suspended as route
+        else:
+            from maglev_drake.studies import engine_two_side as route
+
+        return route.run(*start, options.lateral0)
+    return engine_run.run(*start)
 
 
 def _stamp(ds, vehicle: VehicleModel, mmf_kat, case: _Case, ran) -> None:

@@ -70,7 +70,8 @@ import functools
 
 import numpy as np
 import scipy.fft
-import scipy.signal
+
+from maglev_drake.studies import filters
 
 _MODAL_BAND = (0.5, 10.0)
 _BEAT_BAND = (1.0, 5.0)
@@ -104,7 +105,12 @@ def summary_metrics(z, pitch):
 @functools.lru_cache(maxsize=16)
 def _window(window, n):
     """Window of length ``n`` (read-only) and its coherent-gain factor 2 / sum(w)."""
-    w = scipy.signal.get_window(window, n)
+    if window == "hann":   # scipy.signal (~0.9 s to import) only for another window
+        w = filters.hann(n)
+    else:
+        import scipy.signal
+
+        w = scipy.signal.get_window(window, n)
     w.flags.writeable = False
     return w, 2.0 / w.sum()
 
@@ -249,9 +255,11 @@ def find_peaks_spectrum(freq, amp, n=5, fmin=0.0, fmax=np.inf, min_separation_hz
         return []
     a = amp[lo:hi]
     distance = max(1, int(np.ceil(min_separation_hz / (freq[1] - freq[0]))))
-    if distance == 1 and not np.any(a[1:] == a[:-1]):  # scipy's maxima, without plateaus
-        idx = np.flatnonzero((a[1:-1] > a[:-2]) & (a[1:-1] > a[2:])) + 1
+    if not np.any(a[1:] == a[:-1]):  # scipy's maxima, without plateaus
+        idx = filters.find_peaks(a, distance)
     else:
+        import scipy.signal
+
         idx, _ = scipy.signal.find_peaks(a, distance=distance)
     idx = lo + idx[np.argsort(a[idx])[::-1][:n]]
     peaks = [_interpolate(freq, amp, i) for i in idx]
@@ -406,9 +414,12 @@ def harmonic_peaks(signal, fs, v, pitch, n_max=_N_HARMONICS, half_width_hz=_HALF
 
 @functools.lru_cache(maxsize=8)
 def _bandpass(order, band, fs):
-    """Butterworth band-pass sections (shared: callers must not modify them; sosfilt refuses a
-    read-only array)."""
-    return scipy.signal.butter(order, band, btype="bandpass", fs=fs, output="sos")
+    """Butterworth band-pass sections (shared: callers must not modify them), scipy's
+    ``butter(order, band, "bandpass", fs=fs, output="sos")`` bit for bit
+    (:func:`maglev_drake.studies.filters.butter_bandpass`)."""
+    sos = filters.butter_bandpass(order, band, fs)
+    sos.flags.writeable = False
+    return sos
 
 
 def _hilbert_transform(y):
@@ -435,7 +446,7 @@ def envelope_power(signal, fs, band=_BEAT_BAND, order=4, trim_s=_TRIM_S):
     band : tuple of float, optional
         Pass band of the zero-phase Butterworth filter, Hz.
     order : int, optional
-        Butterworth order (doubled by the forward-backward pass).
+        Butterworth order, even (doubled by the forward-backward pass).
     trim_s : float, optional
         Seconds discarded at each end.
 
@@ -454,7 +465,7 @@ def envelope_power(signal, fs, band=_BEAT_BAND, order=4, trim_s=_TRIM_S):
                          f"2 x {trim_s:g} s trimmed + {2 / band[0]:g} s")
     sos = _bandpass(order, (float(band[0]), float(band[1])), float(fs))
     padlen = min(n - 1, int(3 * fs / band[0]))
-    y = scipy.signal.sosfiltfilt(sos, x - x.mean(axis=-1, keepdims=True), padlen=padlen, axis=-1)
+    y = filters.sosfiltfilt(sos, x - x.mean(axis=-1, keepdims=True), padlen)
     power = y**2 + _hilbert_transform(y) ** 2
     return np.arange(k, n - k) / fs, power[..., k : n - k]
 

@@ -50,6 +50,8 @@ suspension disabled every function here runs the rigid formulas above unchanged.
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import functools
 import math
 from dataclasses import dataclass
@@ -59,7 +61,7 @@ import scipy.linalg
 import scipy.optimize
 import xarray as xr
 
-from maglev_drake.config import Config, check_damping, check_mmf, check_speed
+from maglev_drake.config import Config, ConfigError, check_damping, check_mmf, check_speed
 from maglev_drake.em.harmonic_response import SideResponse, side_response
 
 Z_SCAN = np.linspace(0.0, 0.100, 11)   # heights (m) scanned for the lowest lift = weight
@@ -432,18 +434,20 @@ def dynamics_at(cfg: Config, trim: dict, damping: float = 0.0, wake: bool = True
         def Kfun(w):
             return _stiffness(cfg, op, pitch, w, damping, wake, lag, surge)
         M = mass_matrix(cfg, pitch)
-        return _closed_loop(cfg, Kfun, M, scm_maps(cfg, pitch)[0]), M
+        return _closed_loop(cfg, Kfun, scm_maps(cfg, pitch)[0], op=op), M
     q, fz = trim["_q"], op.forces["fz"]
 
     def Kfun(w):
         return sv.stiffness(q, fz, *_magnetic(op, w, damping, wake, lag, surge), w)
     M = sv.mass_matrix(q)
-    return _closed_loop(cfg, Kfun, M, sv.scm_maps(q)[0], sv, q), M
+    return _closed_loop(cfg, Kfun, sv.scm_maps(q)[0], sv, q, op), M
 
 
-def _closed_loop(cfg: Config, Kfun, M, Bz, sv=None, q=None):
+def _closed_loop(cfg: Config, Kfun, Bz, sv=None, q=None, op=None):
     """K(Omega) + K_c(Omega) of ``[control]`` (:mod:`maglev_drake.dynamics.control_law`; the
-    LQG's designed at this trim, M the mass matrix), or ``Kfun`` itself when it is off."""
+    LQG's gains from its schedule at the operating point ``op``'s speed and MMF,
+    :func:`lqg_schedule` of this plant or the one of :func:`lqg_designed_on`), or ``Kfun``
+    itself when it is off."""
     if not cfg.control.enabled:
         return Kfun
     from maglev_drake.dynamics.control_law import ControlLaw
@@ -451,9 +455,57 @@ def _closed_loop(cfg: Config, Kfun, M, Bz, sv=None, q=None):
     law = ControlLaw(cfg)
     A, S = law.rows(Bz, sv, q)
     if law.kind == "lqg":
-        P, D = law.lqr_gains(Kfun, M, A, S, law.sensor_rows(Bz, sv, q))
+        P, D, _ = (_DESIGN.get() or lqg_schedule(cfg, op.mmf)).gains(op.v)
         return lambda w: Kfun(w) + law.lqr_stiffness(A, P, D, w)
     return lambda w: Kfun(w) + law.stiffness(A, S, w)
+
+
+_DESIGN = contextvars.ContextVar("lqg_design", default=None)
+
+
+@contextlib.contextmanager
+def lqg_designed_on(cfg: Config, mmf_kat: float):
+    """Within the block the LQG's gains are those of :func:`lqg_schedule` (``cfg``,
+    ``mmf_kat``), whatever plant is solved: a controller designed on the nominal vehicle, run
+    on a perturbed one (:mod:`maglev_drake.studies.control_robustness`)."""
+    token = _DESIGN.set(lqg_schedule(cfg, mmf_kat))
+    try:
+        yield
+    finally:
+        _DESIGN.reset(token)
+
+
+@functools.lru_cache(maxsize=16)
+def lqg_schedule(cfg: Config, mmf_kat: float):
+    """The LQG's :class:`~maglev_drake.dynamics.gain_schedule.GainSchedule` at ``mmf_kat``: the
+    LQR (:meth:`ControlLaw.lqr_gains`) designed at each grid speed's trim of the open-loop
+    vehicle (``control.enabled = false``); grid speeds where it does not levitate left out."""
+    from maglev_drake.dynamics.gain_schedule import SPEEDS, GainSchedule
+
+    plant, designs = cfg.replace(control={"enabled": False}), []
+    for v in SPEEDS:
+        trim = coupled_trim(plant, float(v), mmf_kat)
+        if trim["levitates"]:
+            designs.append((float(v), *_lqr_design(cfg, plant, trim), _continuation(trim)))
+    if not designs:
+        raise ConfigError("control.kind", "lqg", f"its gain schedule needs a levitating speed "
+                          f"in {SPEEDS[0]:g}-{SPEEDS[-1]:g} m/s at {mmf_kat:g} kAt")
+    v, P, D, noise, q0 = zip(*designs)
+    return GainSchedule(v, P, D, q0, mmf_kat, noise)
+
+
+def _lqr_design(cfg: Config, plant: Config, trim: dict):
+    """(P, D, rms force noise per actuator) of ``cfg``'s LQR at a levitating ``trim`` of the
+    open-loop ``plant``."""
+    from maglev_drake.dynamics.control_law import ControlLaw
+
+    law, sv, q = ControlLaw(cfg), _suspended(plant), trim.get("_q")
+    Kfun, M = dynamics_at(plant, trim)
+    Bz = scm_maps(plant, trim["pitch_rad"])[0] if sv is None else sv.scm_maps(q)[0]
+    A, S = law.rows(Bz, sv, q)
+    R = law.sensor_rows(Bz, sv, q)
+    P, D = law.lqr_gains(Kfun, M, A, S, R)
+    return P, D, law.lqg_noise(P, D, R)
 
 
 def modes_at(cfg: Config, trim: dict, damping: float = 0.0, *, wake: bool = True,

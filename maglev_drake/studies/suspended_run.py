@@ -24,7 +24,8 @@ origin), ``z_ddot``, ``pitch_ddot``, ``fz_scm``, ``drag``, ``joule_power``,
 
 per landing wheel (dim ``wheel``) ``landing_wheel_load`` (N, one side, upward), and for the
 energy balance ``kinetic_energy`` (J, body and bogies, the plant's), ``potential_energy`` (J,
-gravity) and ``spring_energy`` (J) = sum_b 1/2 k (s_b + d0_b)^2 + 1/2 k_pitch psi_b^2.
+gravity) and ``spring_energy`` (J) = sum_b 1/2 k (s_b + d0_b)^2 + 1/2 k_pitch psi_b^2 (6 DOF:
+plus 1/2 (2 k_y) u_b^2 + 1/2 k_roll r_b^2 of the lateral joints).
 
 6 DOF between both walls (:func:`build_two_wall_model`, the diagram
 :func:`~maglev_drake.dynamics.suspended_builder.build_suspended_two_wall_diagram`): the same
@@ -52,13 +53,14 @@ from maglev_drake.dynamics.vehicle import paper_kinematics
 
 
 def build_model(cfg: Config, v, mmf_kat, source, coil_offsets, n_coils, x_first, profile,
-                duration, model_cls):
+                duration, model_cls, schedule=None):
     """The run loop's model (``model_cls``: ``run_loop.Model``) of the suspended vehicle:
     diagram, plant, steady start, wheels as a contact and the whole-record recorder
-    (``dataset``), the SCM heights on the bogies for the stroke check (``heights``)."""
+    (``dataset``), the SCM heights on the bogies for the stroke check (``heights``);
+    ``schedule`` the LQG's gains (``control.kind = "lqg"``)."""
     diagram, h = build_suspended_coupled_diagram(
         cfg, v, mmf_kat, wheels=True, coil_offsets=coil_offsets, scm_current_source=source,
-        n_coils=n_coils, profile=profile, duration=duration, x_first=x_first)
+        n_coils=n_coils, profile=profile, duration=duration, x_first=x_first, schedule=schedule)
     kin = h.kinematics
     return model_cls(diagram, h.plant, initialize=h.initialize, wheels=True,
                      dataset=SuspendedRecorder(cfg, diagram, h, profile),
@@ -250,6 +252,17 @@ class SuspendedRecorder6(SuspendedRecorder):
         self._bogies(ds, ps)
         self._lateral(ds, ps, ev)
         return ds
+
+    def _spring_energy(self, ps) -> np.ndarray:
+        """The vertical and pitch springs' energy (:class:`SuspendedRecorder`) plus the lateral
+        joints' (sway 2 k_y, roll k_roll, rest 0): each bogie's chain is its slider, then the
+        lateral joints in :func:`~maglev_drake.dynamics.suspension.lateral_joints` order."""
+        from maglev_drake.dynamics.suspension import lateral_joints
+
+        e = super()._spring_energy(ps)
+        for m, (_, _, k) in enumerate(lateral_joints(self.cfg)):
+            e = e + 0.5 * k * (ps[:, [i + 1 + m for i in self.iz]] ** 2).sum(axis=1)
+        return e
 
     def _pose(self, ps, xdot):
         body, rates = self.kin.body_state(ps), self.kin.body_state(xdot)

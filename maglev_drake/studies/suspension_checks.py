@@ -15,9 +15,11 @@ periodic steady currents of that pose; Newton shooting moves it onto the suspend
 
 The free vibration (:func:`suspended_free_vibration`) is
 :func:`maglev_drake.studies.free_vibration.free_vibration` on this diagram (the period map's
-``build``): body kicked, body heave and pitch sampled once per coil period, the matrix pencil
-fitted after ``skip`` seconds, when the strongly damped bogie modes have died out, to the two
-least damped modes.
+``build``) or, from the same kicked orbit, on the compiled engine's suspended vehicle
+(:mod:`maglev_drake.dynamics.compiled_suspended`; no landing wheels, as this diagram): body
+kicked, body heave and pitch sampled once per coil period, the matrix pencil fitted after
+``skip`` seconds, when the strongly damped bogie modes have died out, to the two least damped
+modes.
 """
 
 from __future__ import annotations
@@ -56,18 +58,10 @@ def suspended_floquet_modes(cfg: Config, v: float, mmf_kat: float,
                             max_step: float | None = None) -> FloquetResult:
     """Floquet modes of the suspended coupled Drake diagram at (v, MMF) (module docstring);
     ``modes`` holds one per coordinate, sorted by frequency."""
-    from maglev_drake.studies.floquet import NoLevitation
-    from maglev_drake.studies.stability import coupled_trim
-
     check_point(cfg, v, mmf_kat, 0.0, 3)
     t0 = time.perf_counter()
-    rigid = coupled_trim(cfg.replace(suspension={"enabled": False}), v, mmf_kat)
-    if not rigid["levitates"]:
-        raise NoLevitation(rigid["reason"])
+    pmap, guess = shooting_start(cfg, v, mmf_kat, max_step)
     sv = SuspendedVehicle(cfg)
-    pmap = SuspendedPeriodMap(cfg, v, mmf_kat, max_step=max_step)
-    guess = pmap.initial_guess_q(sv.from_rigid(rigid["z_m"], rigid["pitch_rad"]),
-                                 rigid["z_m"], rigid["pitch_rad"])
     orbit, iterations, residual = periodic_orbit(pmap, guess, pmap.monodromy(guess))
     phi = pmap.monodromy(orbit)
     _, lam, vec = exponents(phi, pmap.fd_step, pmap.period)
@@ -82,6 +76,22 @@ def suspended_floquet_modes(cfg: Config, v: float, mmf_kat: float,
                                     key=lambda d: -d["re"]),
         newton_iterations=iterations, residual=residual, period_runs=pmap.evaluations,
         wall_time_s=time.perf_counter() - t0, orbit=orbit, monodromy=phi, period_map=pmap)
+
+
+def shooting_start(cfg: Config, v: float, mmf_kat: float, max_step: float | None = None):
+    """(period map, reduced state) the shooting starts from (module docstring);
+    :class:`~maglev_drake.studies.floquet.NoLevitation` where the rigid vehicle has no trim."""
+    from maglev_drake.studies.floquet import NoLevitation
+    from maglev_drake.studies.stability import coupled_trim
+
+    rigid = coupled_trim(cfg.replace(suspension={"enabled": False}), v, mmf_kat)
+    if not rigid["levitates"]:
+        raise NoLevitation(rigid["reason"])
+    pmap = SuspendedPeriodMap(cfg, v, mmf_kat, max_step=max_step)
+    guess = pmap.initial_guess_q(SuspendedVehicle(cfg).from_rigid(rigid["z_m"],
+                                                                  rigid["pitch_rad"]),
+                                 rigid["z_m"], rigid["pitch_rad"])
+    return pmap, guess
 
 
 def _orbit_trim(pmap: SuspendedPeriodMap, orbit) -> dict:
@@ -103,8 +113,16 @@ def _orbit_trim(pmap: SuspendedPeriodMap, orbit) -> dict:
 def suspended_free_vibration(cfg: Config, v: float, mmf_kat: float, duration: float = 10.0,
                              skip: float = 2.0, floquet: FloquetResult | None = None, **kw):
     """Free vibration of the suspended coupled diagram, fitted to the two least damped modes
-    (:func:`maglev_drake.studies.free_vibration.free_vibration`'s keywords pass through)."""
-    from maglev_drake.studies.free_vibration import free_vibration
+    (:func:`maglev_drake.studies.free_vibration.free_vibration`'s keywords pass through, e.g.
+    ``engine``: on ``"compiled"`` the suspended vehicle's orbit is shot and run on the compiled
+    engine, :func:`~maglev_drake.studies.free_vibration.engine_orbit`, when ``floquet`` is
+    None)."""
+    from maglev_drake.studies.free_vibration import check_engine, engine_orbit, free_vibration
 
-    fl = suspended_floquet_modes(cfg, v, mmf_kat) if floquet is None else floquet
-    return free_vibration(cfg, v, mmf_kat, duration=duration, skip=skip, floquet=fl, **kw)
+    engine = kw.pop("engine", "drake")
+    check_engine(cfg, v, mmf_kat, 0.0, 3, engine)
+    if floquet is None:
+        floquet = (suspended_floquet_modes(cfg, v, mmf_kat) if engine == "drake"
+                   else engine_orbit(*shooting_start(cfg, v, mmf_kat)))
+    return free_vibration(cfg, v, mmf_kat, duration=duration, skip=skip, floquet=floquet,
+                          engine=engine, **kw)

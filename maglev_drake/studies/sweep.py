@@ -62,7 +62,7 @@ import sys
 import tempfile
 import time
 import traceback
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, ThreadPoolExecutor, wait
 from contextlib import closing
 from dataclasses import dataclass
 from pathlib import Path
@@ -72,6 +72,7 @@ import numpy as np
 
 from maglev_drake import __version__
 from maglev_drake.config import Config, ConfigError
+from maglev_drake.inputs import default_workers
 from maglev_drake.vehicle_model import describe
 
 if TYPE_CHECKING:  # xarray is imported where it is used: the CLI starts the workers first
@@ -261,7 +262,7 @@ def check_sweep(cfg: Config, out_dir, model, z0_mm, speeds, mmfs, duration, work
         _check_scheduler(key["scheduler"], scheduler)
         n_workers = 1
     else:
-        n_workers = len(os.sched_getaffinity(0)) if workers is None else \
+        n_workers = default_workers() if workers is None else \
             check_count(key["workers"], workers, 1, 256)
     if case_fn is not None and keep_series:
         raise ValueError("keep_series needs the default case function (simulate.simulate)")
@@ -444,9 +445,10 @@ def run_task(case_fn, cfg: Config, model: str, cases: tuple, duration: float,
     """One worker task: cases one by one (:func:`run_one`: ``case_fn``, ``keep_series`` or the
     compiled engine), or a Drake batch of any size (:func:`run_batch`: even a lone case goes
     through the batch, so a case's result never depends on how the missing cases of a resumed
-    sweep were split). The suspended vehicle runs case by case: the batch diagram holds rigid
-    vehicles only."""
-    if case_fn is not None or keep_series or engine == "compiled" or cfg.suspension.enabled:
+    sweep were split). The suspended vehicle and the ``[control]`` closed loop run case by
+    case: the batch diagram holds rigid open-loop vehicles only."""
+    if (case_fn is not None or keep_series or engine == "compiled" or cfg.suspension.enabled
+            or cfg.control.enabled):
         return [run_one(case_fn, cfg, model, c, duration, keep_series, engine) for c in cases]
     return run_batch(cfg, cases, duration, model)
 
@@ -496,14 +498,22 @@ PRELOAD = {"drake": "maglev_drake.studies.worker_preload",
            "compiled": "maglev_drake.studies.engine_preload"}
 
 
-def start_local_workers(engine: str = "drake") -> None:
+def preload(engine: str, cfg: Config | None = None) -> str:
+    """The workers' preload module of ``engine`` (:data:`PRELOAD`) for ``cfg``'s vehicle: the
+    compiled engine's suspended vehicle warms its own record too."""
+    if engine == "compiled" and cfg is not None and cfg.suspension.enabled:
+        return "maglev_drake.studies.engine_preload_suspended"
+    return PRELOAD[engine]
+
+
+def start_local_workers(engine: str = "drake", cfg: Config | None = None) -> None:
     """Start the local workers' fork server now, in the background: it imports the simulator
-    of ``engine`` (:data:`PRELOAD`, ~1-3 s) while the caller goes on (checks its inputs,
-    imports the rest); the sweep's pool then forks its workers from it. Without this call the
-    pool starts it itself."""
+    of ``engine`` for ``cfg``'s vehicle (:func:`preload`, ~1-3 s) while the caller goes on
+    (checks its inputs, imports the rest); the sweep's pool then forks its workers from it.
+    Without this call the pool starts it itself."""
     from multiprocessing import forkserver
 
-    forkserver.set_forkserver_preload([PRELOAD[engine]])
+    forkserver.set_forkserver_preload([preload(engine, cfg)])
     forkserver.ensure_running()
 
 
@@ -546,19 +556,20 @@ class _NoMainContext(multiprocessing.context.ForkServerContext):
     Process = _NoMainWorker
 
 
-def _run_local(make_tasks, args, workers, case_fn, engine="drake", task_fn=None):
+def _run_local(make_tasks, args, workers, case_fn, engine="drake", task_fn=None, cfg=None):
     """Yield (case, outcome) as local worker processes finish their tasks: ``task_fn(*args(
-    task))`` (default :func:`run_task`), a list of (result, series) per case of the task.
+    task))`` (default :func:`run_task`), a list of (result, series) per case of the task; the
+    workers start from :func:`preload` of ``engine`` and ``cfg``.
 
     At most one task per worker is in flight: with a queued backlog, CPython 3.11-3.14's
     ProcessPoolExecutor stops replacing workers that reached ``max_tasks_per_child`` and hangs
     (python/cpython#115634); submitting as tasks finish never builds that backlog.
     """
-    n = workers or len(os.sched_getaffinity(0))
+    n = workers or default_workers()
     ctx = multiprocessing.get_context("forkserver")
     if case_fn is None or case_fn.__module__ != "__main__":
         ctx = _NoMainContext()
-    ctx.set_forkserver_preload([PRELOAD[engine] if case_fn is None else case_fn.__module__])
+    ctx.set_forkserver_preload([preload(engine, cfg) if case_fn is None else case_fn.__module__])
     recycle = MAX_TASKS_PER_CHILD if engine == "drake" or case_fn is not None else None
     pool = ProcessPoolExecutor(n, mp_context=ctx, max_tasks_per_child=recycle)
     queue, running = iter(make_tasks(n)), {}
@@ -698,8 +709,8 @@ def _finished(sw: _Sweep) -> dict:
 
 def _run_cases(sw: _Sweep, todo: list, records: dict, how: tuple, theory):
     """Run ``todo`` (``how`` = (case_fn, scheduler, workers, progress)), writing each record as
-    it comes into the folder and ``records``; the theory's z0 (``theory()``) is computed while
-    the workers run the next tasks. Return it, or None with nothing to run."""
+    it comes into the folder and ``records``; the theory's z0 (``theory()``) is computed in a
+    thread while the workers start. Return it, or None with nothing to run."""
     from tqdm.auto import tqdm
 
     from maglev_drake.em.force_tables import save_atomic
@@ -711,21 +722,23 @@ def _run_cases(sw: _Sweep, todo: list, records: dict, how: tuple, theory):
     def args(task):
         return case_fn, sw.cfg, sw.model, task, sw.duration, sw.keep_series, sw.engine
 
-    z0_theory = None
-    batched = case_fn is None and not sw.keep_series
+    # Drake batches many vehicles in one diagram; the compiled engine runs a case at a time,
+    # so its tasks are single cases (no worker idles at the end behind a batch)
+    batched = case_fn is None and not sw.keep_series and sw.engine == "drake"
     make_tasks = functools.partial(_tasks, todo, sw.model, batched)
     runs = _run_dask(make_tasks, args, scheduler) if scheduler else \
-        _run_local(make_tasks, args, workers, case_fn, sw.engine)
-    with closing(runs), tqdm(total=len(todo), desc="sweep", unit="case", file=sys.stderr,
-                             disable=not progress) as bar:
-        for c, (result, series) in runs:
-            if series is not None:
-                save_atomic(series, sw.out / "series" / f"{sw.keys[c]}.nc")
-            records[c] = _record(sw, c, result)
-            bar.update()
-            if z0_theory is None:  # while the workers run the next tasks
-                z0_theory = theory()
-    return z0_theory
+        _run_local(make_tasks, args, workers, case_fn, sw.engine, cfg=sw.cfg)
+    # the theory in a thread: it runs while this one waits for the workers to start
+    with ThreadPoolExecutor(1, thread_name_prefix="sweep-theory") as side:
+        z0_theory = side.submit(theory)
+        with closing(runs), tqdm(total=len(todo), desc="sweep", unit="case", file=sys.stderr,
+                                 disable=not progress) as bar:
+            for c, (result, series) in runs:
+                if series is not None:
+                    save_atomic(series, sw.out / "series" / f"{sw.keys[c]}.nc")
+                records[c] = _record(sw, c, result)
+                bar.update()
+        return z0_theory.result()
 
 
 def _record(sw: _Sweep, c: Case, result: dict) -> dict:
@@ -742,6 +755,7 @@ def _results(sw: _Sweep, records: dict, grid, z0_theory, n_reused: int,
              n_computed: int) -> xr.Dataset:
     """The results Dataset of every record on the grid, written as sweep.nc, .mat and .csv."""
     from maglev_drake.em.force_tables import save_atomic
+    from maglev_drake.studies.control_run import control_label
     from maglev_drake.studies.matlab import save_mat
 
     z0_mm, speeds, mmfs = grid
@@ -749,6 +763,7 @@ def _results(sw: _Sweep, records: dict, grid, z0_theory, n_reused: int,
     ds["z0_theory"] = z0_theory.assign_coords(v=speeds, mmf=mmfs)
     n_ok = int((ds.status.values.ravel() == "ok").sum())
     ds.attrs.update(model=sw.model, engine=sw.engine, config_digest=sw.digest,
+                    control=control_label(sw.cfg),
                     duration_s=sw.duration, dof=DOF,
                     maglev_drake_version=__version__, cases=len(sw.keys), cases_ok=n_ok,
                     cases_failed=len(sw.keys) - n_ok, cases_reused=n_reused,
@@ -762,7 +777,7 @@ def _results(sw: _Sweep, records: dict, grid, z0_theory, n_reused: int,
 def _report_start(sw: _Sweep, n_reused: int, n_todo: int, scheduler, workers) -> None:
     """The opening log line: cases, how many done and to run, where."""
     where = f"dask scheduler {scheduler}" if scheduler else \
-        f"{workers or len(os.sched_getaffinity(0))} local workers"
+        f"{workers or default_workers()} local workers"
     print(f"sweep: {len(sw.keys)} cases, {n_reused} cases done, {n_todo} to run "
           f"({where}) -> {sw.out}", file=sys.stderr, flush=True)
 

@@ -18,8 +18,10 @@ skyhook's (J^T F, :func:`maglev_drake.dynamics.vehicle.generalized_force_from_sc
 and no clipping this is :class:`SkyhookDamperSystem`. The power fed into the vehicle is
 P = sum_sides sum_k f_k z_dot_k (negative: the actuators absorb).
 
-Input ``vehicle_state`` (the plant's, dof = 3: its state output has no feed-through, so no
-algebraic loop); outputs ``generalized_force``, ``actuator_forces`` (2n, left 1..n then right 1..n, paper
+Input ``vehicle_state`` in the plant's layout (dof = 3): the plant's state itself with ideal
+sensors (its state output has no feed-through, so no algebraic loop), or the estimator's
+(:class:`~maglev_drake.dynamics.systems.estimator_system.EstimatorSystem`) with
+``control.sensors = "simulated"``; outputs ``generalized_force``, ``actuator_forces`` (2n, left 1..n then right 1..n, paper
 sign) and ``actuator_power`` (W). Scalar types float and AutoDiffXd; the float derivative
 and generalized force in closed form (:func:`fast_rate`, :func:`fast_generalized_force`).
 
