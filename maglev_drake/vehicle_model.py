@@ -252,9 +252,6 @@ RULES: tuple[Rule, ...] = (
          lambda f: f["control"] and f["body"] == "suspended" and f["control_site"] == "scm",
          "the suspended Drake diagram has its actuators at the bogies; use control.where = "
          "\"bogie\" (or \"auto\")"),
-    Rule(TIME, "control_kind",
-         lambda f: f["control"] and f["control_kind"] == "lqg" and f["engine"] == "compiled",
-         "the compiled engine runs the skyhook controller; use --engine drake"),
     Rule(("design",), "engine",
          lambda f: f["control"] and f["engine"] == "compiled",
          "the free-vibration check of a controlled design runs on the Drake diagram; use "

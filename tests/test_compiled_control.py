@@ -1,4 +1,5 @@
-"""The skyhook controller of ``[control]`` on the compiled engine against the Drake diagram,
+"""The skyhook controller of ``[control]`` on the compiled engine against the Drake diagram
+(the LQG's: tests/test_compiled_lqg.py),
 and the closed loop in ``sweep`` and ``design`` (dynamics/compiled_control.py, issues 23 and 26).
 
 The engine claims the Drake systems' equations (``ControlSystem`` on the rigid body's SCMs,
@@ -108,13 +109,16 @@ SERVED = _served()
 
 def test_the_matrix_serves_the_controller_on_the_engine():
     """Both bodies, both drives and the scenarios of the open-loop engine, with the controller;
-    the LQG stays refused on the engine, in one line naming control.kind."""
+    the LQG too (tests/test_compiled_lqg.py); simulated sensors stay refused on the engine, in
+    one line naming control.sensors."""
     assert {m.body for m in SERVED} == {"rigid", "suspended"}
     assert {m.drive for m in SERVED} == {"constant", "profile"}
     assert {scenario_of(m) for m in SERVED} == {"none", "quench", "offsets", "damping"}
-    lqg = describe(BASE.replace(control={"enabled": True, "kind": "lqg"}), engine="compiled")
-    with pytest.raises(ConfigError, match=r"^invalid value control\.kind = 'lqg'"):
-        lqg.require("simulate")
+    lqg = BASE.replace(control={"enabled": True, "kind": "lqg"})
+    assert describe(lqg, engine="compiled").require("simulate")
+    noisy = describe(lqg.replace(control={"sensors": "simulated"}), engine="compiled")
+    with pytest.raises(ConfigError, match=r"^invalid value control\.sensors = 'simulated'"):
+        noisy.require("simulate")
 
 
 @pytest.mark.slow     # 14 combinations x 2 engines x 20 steps, ~40 s

@@ -43,8 +43,8 @@ def test_disabled_control_leaves_digest(ref_cfg):
 
 
 @pytest.mark.parametrize("route, cfg_keys, engine, option", [
-    ("sweep", {"kind": "lqg"}, "compiled", "control.kind"),
-    ("montecarlo", {"kind": "lqg"}, "compiled", "control.kind"),
+    ("sweep", {"kind": "lqg", "sensors": "simulated"}, "compiled", "control.sensors"),
+    ("montecarlo", {"kind": "lqg", "sensors": "simulated"}, "compiled", "control.sensors"),
     ("stability", {"where": "bogie"}, "drake", "control.where"),
 ])
 def test_rules_refuse_what_is_not_served(ref_cfg, route, cfg_keys, engine, option):
@@ -58,13 +58,13 @@ def test_lqg_is_served_on_the_drake_engine(ref_cfg, route):
     assert describe(_ctrl(ref_cfg, kind="lqg"), engine="drake").require(route)
 
 
-def test_cli_refuses_lqg_on_the_compiled_sweep_in_one_line(tmp_path):
+def test_cli_refuses_simulated_sensors_on_the_compiled_sweep_in_one_line(tmp_path):
     path = tmp_path / "c.toml"
-    path.write_text('[control]\nenabled = true\nkind = "lqg"\n')
+    path.write_text('[control]\nenabled = true\nkind = "lqg"\nsensors = "simulated"\n')
     r = run_cli("sweep", "--config", path, "--model", "coupled", "--duration", "0.1", "--out",
                 tmp_path / "sweep")
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
-    assert "control.kind" in r.stderr
+    assert "control.sensors" in r.stderr
 
 
 # ------------------------------------------------------------------ closed forms

@@ -71,13 +71,13 @@ def test_lqg_needs_an_observable_state(ref_cfg):
     assert str(e.value).startswith("invalid value control.kind = ")
 
 
-@pytest.mark.parametrize("route, option", [("sweep", "control.kind"),
-                                           ("montecarlo", "control.kind"),
-                                           ("design", "--engine")])
-def test_lqg_is_refused_on_the_compiled_engine(ref_cfg, route, option):
-    """The compiled engine runs the skyhook law only: the studies that default to it refuse the
-    LQG there (the Drake engine serves it: tests/test_control.py)."""
+@pytest.mark.parametrize("route", ["simulate", "sweep", "montecarlo"])
+def test_lqg_runs_on_the_compiled_engine_as_the_skyhook(ref_cfg, route):
+    """The compiled engine runs the LQG law too (ideal sensors, tests/test_compiled_lqg.py): the
+    studies that default to it serve the LQG there; a controlled design's free-vibration check
+    stays on the Drake diagram (--engine), the skyhook's as the LQG's."""
     describe(_lqg(ref_cfg)).require("stability")
+    assert describe(_lqg(ref_cfg), engine="compiled").require(route)
     with pytest.raises(ConfigError) as e:
-        describe(_lqg(ref_cfg), engine="compiled").require(route)
-    assert str(e.value).startswith(f"invalid value {option} =")
+        describe(_lqg(ref_cfg), engine="compiled").require("design")
+    assert str(e.value).startswith("invalid value --engine =")

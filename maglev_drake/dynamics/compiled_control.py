@@ -1,5 +1,6 @@
-"""The skyhook controller of ``[control]`` in the compiled engine: the Drake systems'
-equations (:mod:`maglev_drake.dynamics.systems.control_system`), in numba, for both bodies.
+"""The controller of ``[control]`` in the compiled engine, skyhook or LQG (ideal sensors): the
+Drake systems' equations (:mod:`maglev_drake.dynamics.systems.control_system`,
+:mod:`maglev_drake.dynamics.systems.lqg_system`), in numba, for both bodies.
 
 Paper axes (z DOWN, pitch nose up; the engine's states are Drake's, z_d = -z, theta_d =
 -pitch, :mod:`maglev_drake.dynamics.frames`); forces per side, both sides alike. The actuator
@@ -21,7 +22,13 @@ saturates), in :class:`ControlSystem`'s order of operations
   vertical velocity (:mod:`maglev_drake.dynamics.compiled_suspended`'s kinematics, arm 0);
   applied a_b = clip(u_b, -F, F), the generalized force -2 a_b on the slider s_b.
 
-Packed ``control`` (:func:`pack`): [site (0 none, 1 scm, 2 bogie), c_s, c_g, F, T, m]. The
+The LQG (``kind = "lqg"``, ideal sensors) takes the same lag, clips, applied forces and record,
+its command r in place of the skyhook's (:mod:`maglev_drake.dynamics.compiled_lqg`: the gain
+schedule over the measured speed, r = -P(v) (q - q0(v)) - D(v) q_dot).
+
+Packed ``control`` (:func:`pack`): [site (0 none, 1 scm, 2 bogie), c_s, c_g, F, T, m, kind (0
+skyhook, 1 lqg), ns, n], then with the LQG its schedule's ns grid speeds, P, D and q0 tables
+(n coordinates; layout in :mod:`~maglev_drake.dynamics.compiled_lqg`). The
 record (:mod:`maglev_drake.studies.control_run`, the Drake route's) takes the actuators'
 states from the step log; the power they feed into the vehicle is P = sum_sides sum_k a_k
 z_dot_k (SCMs: :func:`scm_outputs`, compiled) or -2 sum_b a_b s_dot_b (bogies). Drake-free.
@@ -35,25 +42,39 @@ import numpy as np
 from numba import njit
 
 from maglev_drake.config import Config
+from maglev_drake.dynamics import compiled_lqg as cl
 from maglev_drake.dynamics import compiled_suspended as cs
 from maglev_drake.dynamics.control_law import ControlLaw
 
 NONE, SCM, BOGIE = 0, 1, 2
+KINDS = ("skyhook", "lqg")   # c[6]
 
 
-def pack(cfg: Config, susp: cs.SuspensionData) -> np.ndarray:
+def pack(cfg: Config, susp: cs.SuspensionData, schedule=None) -> np.ndarray:
     """The packed controller of ``cfg.control`` (module docstring) on the body ``susp``
-    (``nq = 0``: the rigid one); site 0 when disabled."""
+    (``nq = 0``: the rigid one), the LQG's gains from ``schedule``
+    (:class:`~maglev_drake.dynamics.gain_schedule.GainSchedule`, the Drake route's:
+    :func:`maglev_drake.studies.control_run.control_schedule`); site 0 when disabled."""
     if not cfg.control.enabled:
-        return np.zeros(6)
+        return np.zeros(cl.HEADER)
     law = ControlLaw(cfg)
-    if law.kind != "skyhook":
-        raise ValueError(f"the compiled engine runs the skyhook controller, not {law.kind!r}")
+    if law.kind not in KINDS:
+        raise ValueError(f"the compiled engine runs the skyhook or LQG controller, not "
+                         f"{law.kind!r}")
     site = SCM if law.site == "scm" else BOGIE
     if (site == BOGIE) != (susp.nq > 0):
         raise ValueError(f"control.where = {law.site!r} does not fit this body")
     m = len(cfg.vehicle.scm_x) if site == SCM else susp.xb.size
-    return np.array([site, law.sky, law.ground, law.limit, law.lag, m], float)
+    head = [site, law.sky, law.ground, law.limit, law.lag, m, KINDS.index(law.kind), 0, 0]
+    if law.kind == "skyhook":
+        return np.array(head, float)
+    if schedule is None:
+        raise ValueError("the LQG controller needs its gain schedule (stability.lqg_schedule)")
+    if site == BOGIE and np.any(susp.ip >= 0):
+        raise ValueError("the LQG's bogie actuators take no free bogie pitch")
+    n = 2 if site == SCM else 2 + m
+    head[7:] = schedule.speeds.size, n
+    return np.concatenate([np.array(head, float), cl.tables(schedule, m, n)])
 
 
 @njit(cache=True, inline="always")
@@ -68,9 +89,21 @@ def clip1(x, limit):
     return min(max(x, -limit), limit)
 
 
+@njit(cache=True, inline="always")
+def _lag(c, y, o, yd):
+    """u' = (clip(r, -F, F) - u) / T of the m actuators (states y[o:o+m]), the commands r in
+    yd[o:o+m] on entry (the LQG's)."""
+    for k in range(int(c[5])):
+        yd[o + k] = (clip1(yd[o + k], c[3]) - y[o + k]) / c[4]
+
+
 @njit(cache=True)
 def scm_rates(c, scm_x, y, o, yd):
     """f_k' of the SCM actuators (states y[o:o+n]) into yd[o:o+n] (module docstring)."""
+    if c[6] > 0:
+        cl.scm_command(c, y, yd, o)
+        _lag(c, y, o, yd)
+        return
     zd, pd = -y[4], math.cos(y[2]) * -y[5]
     for k in range(scm_x.size):
         yd[o + k] = (clip1(-c[1] * (zd - scm_x[k] * pd), c[3]) - y[o + k]) / c[4]
@@ -123,6 +156,10 @@ def scm_outputs(c: np.ndarray, scm_x: np.ndarray, ps, force):
 @njit(cache=True)
 def bogie_rates(c, s, y, o, yd):
     """u_b' of the bogie actuators (states y[o:o+n_bogie]) into yd (module docstring)."""
+    if c[6] > 0:
+        cl.bogie_command(c, s, y, yd, o)
+        _lag(c, y, o, yd)
+        return
     nq = s.nq
     cth, zd, thd = math.cos(y[2]), y[nq + 1], y[nq + 2]
     pts = np.empty((4, 1))

@@ -8,8 +8,8 @@ fixed steps as :mod:`maglev_drake.dynamics.coupled_floor` does (the floor is thi
 the window and the extra forces). State y = [x, z_d, theta_d, x_dot, z_dot_d, theta_dot_d,
 i_1..i_W (kA), f_1..f_m (N)] (Drake axes for the body, paper z = -z_d, pitch = -theta_d): the
 body, the currents of the W coils of the window, then with ``[control]`` the m actuator forces
-of the skyhook controller (:mod:`maglev_drake.dynamics.compiled_control`: the SCM actuators
-of the rigid body, m = n; the bogie actuators of the suspended one, m = n_bogie).
+of the skyhook or LQG controller (:mod:`maglev_drake.dynamics.compiled_control`: the SCM
+actuators of the rigid body, m = n; the bogie actuators of the suspended one, m = n_bogie).
 
 **The suspended vehicle** (``suspension.enabled``; the Drake diagram of
 :func:`maglev_drake.dynamics.suspended_builder.build_suspended_coupled_diagram`): the body
@@ -384,14 +384,16 @@ def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float) -> 
 
 
 def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.0,
-         quench=None, damping: float = 0.0, endless: bool = False) -> EngineData:
+         quench=None, damping: float = 0.0, endless: bool = False,
+         schedule=None) -> EngineData:
     """The :class:`EngineData` of the 3-DOF coupled vehicle ``model`` (its line, SCMs, currents
     and offsets), rigid or, with ``suspension.enabled``, on its bogies (the landing wheels then
     under the bogies), with the landing wheels of ``cfg``, a speed ``profile``
     (:class:`~maglev_drake.speed_profile.SpeedProfile`: its force knots on [0, ``duration``]),
     a ``quench`` (:class:`~maglev_drake.studies.scenarios.Quench`-like: ``scm`` 1-based,
-    ``t_q``, ``tau``), skyhook ``damping`` (N s/m per SCM position and side) and the endless line
-    (offsets repeated with the line's period)."""
+    ``t_q``, ``tau``), skyhook ``damping`` (N s/m per SCM position and side), the endless line
+    (offsets repeated with the line's period) and the LQG's gain ``schedule`` (``control.kind =
+    "lqg"``: :func:`~maglev_drake.dynamics.compiled_control.pack`)."""
     kd = kernel_args(model, coupling_table(model.par, model.cut, model.n_slots))
     X = model.scm_x
     susp = (cs.suspension_data(SuspendedVehicle(cfg), cfg.landing_wheels.x)
@@ -407,7 +409,7 @@ def pack(cfg: Config, model: CoupledModel, *, profile=None, duration: float = 0.
         body_constants(cfg.vehicle), wheel_parameters(cfg).packed(),
         np.array([float(damping), X.size, X.sum(), (X * X).sum()]), kt, kf,
         model.scm_inputs[:X.size].copy(), q, np.asarray(stroke(model.par), float), susp,
-        cc.pack(cfg, susp))
+        cc.pack(cfg, susp, schedule))
 
 
 def start(cfg: Config, model: CoupledModel, d: EngineData, z0: float, pitch0: float, v: float):

@@ -67,7 +67,10 @@ def recorder(d: ce.EngineData, er: ce.EngineRun, damping: float, cfg):
 def prepare(vehicle: VehicleModel, mmf_kat: float, duration: float):
     """(coupled model, engine data) of ``vehicle``'s run of ``duration`` s: the line the Drake
     route builds (its first coil and the coils the run reaches; the whole pattern repeated on
-    an endless line, ``ground.endless``)."""
+    an endless line, ``ground.endless``) and, with the LQG, the Drake route's gain schedule
+    (:func:`~maglev_drake.studies.control_run.control_schedule`, the same gains)."""
+    from maglev_drake.studies.control_run import control_schedule
+
     cfg, profile = vehicle.cfg, vehicle.profile
     x_first = run_loop.line_start(cfg, profile)
     endless = bool(cfg.ground.endless)
@@ -77,7 +80,8 @@ def prepare(vehicle: VehicleModel, mmf_kat: float, duration: float):
     model = coupled_model(cfg, mmf_kat, x_first=x_first, coil_offsets=vehicle.offsets,
                           n_coils=n_coils)
     d = ce.pack(cfg, model, profile=profile, duration=duration, quench=vehicle.quench,
-                damping=vehicle.damping, endless=endless)
+                damping=vehicle.damping, endless=endless,
+                schedule=control_schedule(cfg, mmf_kat))
     return model, d
 
 
