@@ -132,18 +132,19 @@ def test_engine_equals_drake_for_every_served_controlled_combination(m):
 
 
 @pytest.mark.slow     # two 1 s cases on each engine, one through the sweep's worker pool
-def test_sweep_runs_the_closed_loop_on_both_engines(tmp_path):
-    """Two sweep cases with [control]: the compiled sweep (its default engine, its worker
-    pool) and Drake's cases (in this process) give the same metrics (1e-9 relative: the
+@pytest.mark.parametrize("kind", ["skyhook", "lqg"])
+def test_sweep_runs_the_closed_loop_on_both_engines(tmp_path, kind):
+    """Two sweep cases with [control], either law: the compiled sweep (its default engine, its
+    worker pool) and Drake's cases (in this process) give the same metrics (1e-9 relative: the
     records agree to 1e-9; the spectral peaks are the same bins), and the results say the
     controller was on."""
     from maglev_drake.studies.sweep import Case, run_sweep, run_task
 
-    cfg = _ctrl("rigid")
+    cfg = _ctrl("rigid", kind=kind)
     ds = run_sweep(cfg, tmp_path / "s", "coupled", z0_mm=[40.0, 45.0], speeds=[14.0],
                    mmfs=[MMF], duration=1.0, workers=1, progress=False)
     assert ds.attrs["engine"] == "compiled"
-    assert ds.attrs["control"] == "skyhook, control.where = auto"
+    assert ds.attrs["control"] == f"{kind}, control.where = auto"
     cases = (Case(40.0, 14.0, MMF), Case(45.0, 14.0, MMF))
     for c, (drake, _) in zip(cases, run_task(None, cfg, "coupled", cases, 1.0, False, "drake")):
         got = ds.sel(z0=c.z0_mm, v=c.v, mmf=c.mmf)

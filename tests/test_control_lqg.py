@@ -71,6 +71,17 @@ def test_lqg_needs_an_observable_state(ref_cfg):
     assert str(e.value).startswith("invalid value control.kind = ")
 
 
+def test_the_schedule_does_not_depend_on_the_record_rate(ref_cfg):
+    """A 200 Hz record limits the run's speed to 18 m/s, not the design on the 10-30 m/s grid:
+    the schedule is that of the default 2000 Hz record, bit for bit (the record rate enters no
+    term of the design)."""
+    a = st.lqg_schedule(_lqg(ref_cfg), MMF)
+    b = st.lqg_schedule(_lqg(ref_cfg).replace(numerics={"sample_rate": 200.0}), MMF)
+    assert np.array_equal(a.speeds, b.speeds) and a.speeds[-1] == 30.0
+    for k in ("P", "D", "q0"):
+        assert np.array_equal(getattr(a, k), getattr(b, k)), k
+
+
 @pytest.mark.parametrize("route", ["simulate", "sweep", "montecarlo"])
 def test_lqg_runs_on_the_compiled_engine_as_the_skyhook(ref_cfg, route):
     """The compiled engine runs the LQG law too (ideal sensors, tests/test_compiled_lqg.py): the

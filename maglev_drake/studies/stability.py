@@ -479,10 +479,14 @@ def lqg_designed_on(cfg: Config, mmf_kat: float):
 def lqg_schedule(cfg: Config, mmf_kat: float):
     """The LQG's :class:`~maglev_drake.dynamics.gain_schedule.GainSchedule` at ``mmf_kat``: the
     LQR (:meth:`ControlLaw.lqr_gains`) designed at each grid speed's trim of the open-loop
-    vehicle (``control.enabled = false``); grid speeds where it does not levitate left out."""
+    vehicle (``control.enabled = false``); grid speeds where it does not levitate left out.
+    The design needs no record: the plant's ``numerics.sample_rate`` is raised, where needed,
+    to pass the speed rule at the grid's top speed (it enters no term of the design)."""
     from maglev_drake.dynamics.gain_schedule import SPEEDS, GainSchedule
 
-    plant, designs = cfg.replace(control={"enabled": False}), []
+    fs = max(cfg.numerics.sample_rate, 4.0 * float(SPEEDS[-1]) / cfg.ground.pitch)
+    plant = cfg.replace(control={"enabled": False}, numerics={"sample_rate": fs})
+    designs = []
     for v in SPEEDS:
         trim = coupled_trim(plant, float(v), mmf_kat)
         if trim["levitates"]:
