@@ -876,11 +876,10 @@ def _stability_args(p):
 def _design(args) -> int:
     """Design map over --vary axes, or (--optimize) the best design inside their bounds."""
     from maglev_drake.studies import design as de
-    from maglev_drake.studies.optimize import check_settings, default_engine
+    from maglev_drake.studies.optimize import check_settings
     from maglev_drake.studies.sweep import _check_scheduler, parse_list, parse_range
 
     cfg = args.cfg
-    args.engine = args.engine or default_engine(cfg)
     _require(cfg, "design", engine=args.engine)
     speeds = (parse_range(args.v, "--v", 0.0, 1000.0) if ":" in args.v
               else parse_list(args.v, "--v", None, 0.0, 1000.0))
@@ -1069,9 +1068,9 @@ def _design_args(p):
     p.add_argument("--verify", action="store_true",
                    help="a map: also the free-vibration check of its best point "
                         "(--verify-duration s; --optimize always checks its best design)")
-    p.add_argument("--engine", choices=["compiled", "drake"], default=None,
-                   help="the free-vibration check's engine (default compiled, drake with "
-                        "control.enabled: the same equations and steps; docs/guide/engines.md)")
+    p.add_argument("--engine", choices=["compiled", "drake"], default="compiled",
+                   help="the free-vibration check's engine (default compiled; the same "
+                        "equations and steps, with or without [control]; docs/guide/engines.md)")
 
 
 def _montecarlo(args) -> int:

@@ -252,11 +252,7 @@ RULES: tuple[Rule, ...] = (
          lambda f: f["control"] and f["body"] == "suspended" and f["control_site"] == "scm",
          "the suspended Drake diagram has its actuators at the bogies; use control.where = "
          "\"bogie\" (or \"auto\")"),
-    Rule(("design",), "engine",
-         lambda f: f["control"] and f["engine"] == "compiled",
-         "the free-vibration check of a controlled design runs on the Drake diagram; use "
-         "--engine drake (the default with control.enabled)"),
-    Rule(TIME, "control_sensors",
+    Rule(TIME + ("design",), "control_sensors",
          lambda f: (f["control"] and f["control_sensors"] == "simulated"
                     and f["engine"] == "compiled"),
          "simulated sensors are Drake systems (sampled, seeded noise); use --engine drake or "

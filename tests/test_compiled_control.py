@@ -179,18 +179,18 @@ def test_design_evaluates_the_closed_loop_of_stability():
     assert open_loop["min_zeta"] < 0.05
 
 
-@pytest.mark.slow     # Floquet orbit and a 4.5 s free vibration of the Drake diagram, ~12 s
+@pytest.mark.slow     # the moving-frame design point and the engine's orbit and free vibration
 def test_design_verification_runs_the_closed_loop():
-    """The optimiser's time-domain check of a design with [control]: the free vibration of the
-    closed-loop diagram (its actuator states loaded with the orbit's) decays as the moving-frame
-    closed loop predicts (within its 10 %; measured 0.05 % and 0.3 %), where the open loop
-    grows (sigma > 0 at 14 m/s)."""
+    """The optimiser's time-domain check of a design with [control], on the compiled engine (the
+    default): the free vibration of the closed loop (its actuator states loaded with the
+    orbit's) decays as the moving-frame closed loop predicts (within its 10 %; measured 0.05 %
+    and 0.3 %), where the open loop grows (sigma > 0 at 14 m/s)."""
     from maglev_drake.studies import design as de
     from maglev_drake.studies import optimize as op
 
     ctrl = load_config().replace(control={"enabled": True})
     rec = de.evaluate_point(ctrl, {}, [14.0], MMF)
     out = op.verify(ctrl, rec, MMF, 20.0)
-    assert out["agrees"], out
+    assert out["engine"] == "compiled" and out["agrees"], out
     assert all(m["sigma_fitted"] < -3.0 for m in out["modes"])
     assert de.evaluate_point(load_config(), {}, [14.0], MMF)["max_sigma_per_s"] > 0

@@ -45,6 +45,7 @@ def test_disabled_control_leaves_digest(ref_cfg):
 @pytest.mark.parametrize("route, cfg_keys, engine, option", [
     ("sweep", {"kind": "lqg", "sensors": "simulated"}, "compiled", "control.sensors"),
     ("montecarlo", {"kind": "lqg", "sensors": "simulated"}, "compiled", "control.sensors"),
+    ("design", {"sensors": "simulated"}, "compiled", "control.sensors"),
     ("stability", {"where": "bogie"}, "drake", "control.where"),
 ])
 def test_rules_refuse_what_is_not_served(ref_cfg, route, cfg_keys, engine, option):

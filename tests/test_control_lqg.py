@@ -82,13 +82,13 @@ def test_the_schedule_does_not_depend_on_the_record_rate(ref_cfg):
         assert np.array_equal(getattr(a, k), getattr(b, k)), k
 
 
-@pytest.mark.parametrize("route", ["simulate", "sweep", "montecarlo"])
+@pytest.mark.parametrize("route", ["simulate", "sweep", "montecarlo", "design"])
 def test_lqg_runs_on_the_compiled_engine_as_the_skyhook(ref_cfg, route):
     """The compiled engine runs the LQG law too (ideal sensors, tests/test_compiled_lqg.py): the
-    studies that default to it serve the LQG there; a controlled design's free-vibration check
-    stays on the Drake diagram (--engine), the skyhook's as the LQG's."""
+    studies that default to it serve the LQG there, a controlled design's free-vibration check
+    among them (its period map carries the actuator states, tests/test_design_engine.py), the
+    skyhook's as the LQG's."""
     describe(_lqg(ref_cfg)).require("stability")
     assert describe(_lqg(ref_cfg), engine="compiled").require(route)
-    with pytest.raises(ConfigError) as e:
-        describe(_lqg(ref_cfg), engine="compiled").require("design")
-    assert str(e.value).startswith("invalid value --engine =")
+    skyhook = ref_cfg.replace(control={"enabled": True})
+    assert describe(skyhook, engine="compiled").require(route)

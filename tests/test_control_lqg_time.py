@@ -263,13 +263,14 @@ def test_whole_run_with_the_lqg(ref_cfg):
 
 @pytest.mark.slow
 def test_design_check_runs_the_scheduled_closed_loop(ref_cfg):
-    """The design map's free-vibration check of an LQG vehicle: the lengthened diagram carries
-    the schedule of the Floquet map (the same gains), and its fitted sigma agree with the
-    moving-frame closed loop within the check's 10 % (measured 0.04 % and 0.3 % at 14 m/s)."""
+    """The design map's free-vibration check of an LQG vehicle on the Drake diagram: the
+    lengthened diagram carries the schedule of the Floquet map (the same gains), and its fitted
+    sigma agree with the moving-frame closed loop within the check's 10 % (measured 0.04 % and
+    0.3 % at 14 m/s). (The compiled check's: tests/test_design_engine.py.)"""
     from maglev_drake.studies import design as de
     from maglev_drake.studies import optimize as op
 
     cfg = _lqg(ref_cfg)
-    out = op.verify(cfg, de.evaluate_point(cfg, {}, [14.0], MMF), MMF, 10.0)
+    out = op.verify(cfg, de.evaluate_point(cfg, {}, [14.0], MMF), MMF, 10.0, engine="drake")
     assert out["engine"] == "drake" and out["agrees"], out
     assert all(m["sigma_fitted"] < -3.0 for m in out["modes"])

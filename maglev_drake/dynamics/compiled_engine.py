@@ -365,12 +365,17 @@ def _buffers(d: EngineData, m: int):
     return work, log
 
 
-def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float) -> EngineRun:
+def run(d: EngineData, body0, currents0, base0: int, h: float, t_end: float,
+        control0=None) -> EngineRun:
     """Integrate one vehicle from ``body0`` (its nb states, Drake axes) and the window's
     currents ``currents0`` (W, kA) from coil ``base0`` to ``t_end`` (s) with fixed steps ``h``,
-    the actuator forces (``d.control``) from zero as the Drake diagram's default state."""
+    the actuator forces (``d.control``) from ``control0`` (nc, N; default zero, the Drake
+    diagram's default state)."""
     W, nb, nc = int(d.line[3]), n_body(d), cc.n_states(d.control)
-    y = np.concatenate([np.asarray(body0, float), np.asarray(currents0, float), np.zeros(nc)])
+    f0 = np.zeros(nc) if control0 is None else np.asarray(control0, float)
+    if f0.shape != (nc,):
+        raise ValueError(f"control0 must hold the {nc} actuator states, got {f0.size}")
+    y = np.concatenate([np.asarray(body0, float), np.asarray(currents0, float), f0])
     if y.size != nb + W + nc:
         raise ValueError(f"body0 and currents0 must hold {nb} body states and the window's {W} "
                          f"coils, got {y.size - nc}")

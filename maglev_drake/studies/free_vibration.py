@@ -26,15 +26,20 @@ both share its error (:data:`maglev_drake.studies.floquet.MIN_STEPS`: < 1e-5 fro
 the moving-frame modes of :mod:`maglev_drake.studies.stability` do not. Two engines integrate
 it (``engine``): the lengthened Drake diagram in Drake's Simulator, or the compiled engine
 (:mod:`maglev_drake.dynamics.compiled_engine`: the same equations, RK5 tableau and steps on a
-moving coil window; rigid or suspended, 3-DOF, no controller), both from the one kicked
-reduced state :func:`kicked_orbit` (the orbit's coil currents j_lo .. j_hi: the Drake
-diagram's line coils, the engine's window slots, :func:`window_start`). They differ by
+moving coil window; rigid or suspended, 3-DOF, with the ``[control]`` controller, skyhook or
+LQG with its gain schedule, ideal sensors), both from the one kicked reduced state
+:func:`kicked_orbit` (the orbit's coil currents j_lo .. j_hi: the Drake diagram's line coils,
+the engine's window slots; its last ``n_control`` entries, the Drake controller's states, one
+force per SCM or bogie: the engine's actuator states f_1..f_m in the same order;
+:func:`window_start`). They differ by
 round-off only (the step times k T sum differently), so the fitted sigma and f agree to
 ~1e-11 (tests/test_design_engine.py). On the compiled engine the orbit itself is shot on the
 engine by default (:class:`CompiledPeriodMap`: the Floquet map's reduced state, shift and
-steps, each period a compiled run; :func:`engine_orbit`): the same Newton iterations from the
-same guess land on the Drake orbit to ~1e-9 finite-difference steps, and the whole check costs
-~0.4 s instead of the Drake diagram's seconds.
+steps, each period a compiled run, the actuator states read back at the period's end;
+:func:`engine_orbit`): the same Newton iterations from the same guess land on the Drake orbit
+to ~1e-9 finite-difference steps, and the whole check costs ~0.4 s instead of the Drake
+diagram's seconds (with a controller too: the map equal to the Drake one to ~2e-11, the fit to
+~4e-10, tests/test_design_engine.py).
 """
 
 from __future__ import annotations
@@ -141,7 +146,8 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
         map's ``build`` makes the lengthened diagram (e.g. the suspended vehicle's)
     engine : ``"drake"`` (the period map's diagram in Drake's Simulator) or ``"compiled"``
         (:mod:`maglev_drake.dynamics.compiled_engine`, the same equations, tableau and steps,
-        3-DOF without a controller): both start from :func:`kicked_orbit`
+        3-DOF, the ``[control]`` controller with ideal sensors): both start from
+        :func:`kicked_orbit`
     """
     check_engine(cfg, v, mmf_kat, damping, dof, engine)
     if not (np.isfinite(duration) and duration > skip + 3.0):
@@ -168,13 +174,12 @@ def free_vibration(cfg: Config, v: float, mmf_kat: float, damping: float = 0.0, 
 
 def check_engine(cfg: Config, v, mmf_kat, damping, dof, engine: str) -> None:
     """:func:`check_point` and the engine (before any work): ``drake`` or ``compiled``, the
-    compiled engine for the 3-DOF vehicle without a controller."""
+    compiled engine for the 3-DOF vehicle (with or without its ``[control]`` controller)."""
     check_point(cfg, v, mmf_kat, damping, dof)
     if engine not in ENGINES:
         raise ConfigError("engine", engine, f"must be one of {ENGINES}")
-    if engine == "compiled" and (dof != 3 or cfg.control.enabled):
-        raise ConfigError("engine", engine, "compiled runs the 3-DOF vehicle without a "
-                                            "controller; use engine drake")
+    if engine == "compiled" and dof != 3:
+        raise ConfigError("engine", engine, "compiled runs the 3-DOF vehicle; use engine drake")
 
 
 def lengthened(cfg: Config, pmap, v: float, duration: float) -> Config:
@@ -221,10 +226,13 @@ def _drake_samples(long_cfg: Config, pmap, s, n: int) -> np.ndarray:
     return out
 
 
-def window_start(pmap, d, s) -> tuple[np.ndarray, np.ndarray, int]:
-    """(body state, window currents, base coil) of the compiled engine ``d`` from the reduced
-    state ``s``: the plant's state with x + x0, coils j_lo .. j_hi in their window slots (the
-    others carry no current, as :meth:`PeriodMap.load` leaves them)."""
+def window_start(pmap, d, s) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
+    """(body state, window currents, base coil, actuator states) of the compiled engine ``d``
+    from the reduced state ``s``: the plant's state with x + x0, coils j_lo .. j_hi in their
+    window slots (the others carry no current, as :meth:`PeriodMap.load` leaves them), and the
+    last ``n_control`` entries (the Drake controller's context: one force per SCM or bogie, in
+    the engine's order of f_1..f_m) as the engine's actuator states."""
+    from maglev_drake.dynamics import compiled_control as cc
     from maglev_drake.dynamics import compiled_engine as ce
 
     body = np.array(s[:pmap.n_plant], float)
@@ -237,20 +245,26 @@ def window_start(pmap, d, s) -> tuple[np.ndarray, np.ndarray, int]:
                            f"engine's window from coil {base} ({W} coils)")
     i = np.zeros(W)
     i[lo:lo + pmap.n_coils] = s[pmap.n_plant:pmap.n_plant + pmap.n_coils]
-    return body, i, base
+    nc = pmap.n_control
+    if nc != cc.n_states(d.control):
+        raise RuntimeError(f"the map carries {nc} actuator states, the engine "
+                           f"{cc.n_states(d.control)}")
+    return body, i, base, np.array(s[pmap.size - nc:pmap.size], float)
 
 
 def engine_data(cfg: Config, pmap):
     """The compiled engine's data of ``pmap``'s diagram on ``cfg``'s line (its coils where
-    ``pmap``'s are): the same SCMs, landing wheels (none on the suspended Floquet diagram)
-    and skyhook."""
+    ``pmap``'s are): the same SCMs, landing wheels (none on the suspended Floquet diagram),
+    skyhook and ``[control]`` controller (the LQG with the map's gain schedule,
+    :func:`~maglev_drake.studies.control_run.control_schedule` of ``pmap.cfg``)."""
     from maglev_drake.dynamics import compiled_engine as ce
     from maglev_drake.em.coupled_model import coupled_model
 
     model = coupled_model(cfg, pmap.mmf_kat)
     if model.line.x_first != pmap.model.line.x_first:
         raise RuntimeError("the lengthened line moved its coils")
-    d = ce.pack(cfg, model, damping=pmap.damping)
+    d = ce.pack(cfg, model, damping=pmap.damping,
+                schedule=control_schedule(pmap.cfg, pmap.mmf_kat))
     return d._replace(wheels=np.zeros(0)) if cfg.suspension.enabled else d
 
 
@@ -260,7 +274,8 @@ def _compiled_samples(long_cfg: Config, pmap, s, n: int) -> np.ndarray:
     from maglev_drake.dynamics import compiled_engine as ce
 
     d = engine_data(long_cfg, pmap)
-    er = ce.run(d, *window_start(pmap, d, s), pmap.period / pmap.steps, n * pmap.period)
+    body, i, base, f = window_start(pmap, d, s)
+    er = ce.run(d, body, i, base, pmap.period / pmap.steps, n * pmap.period, f)
     rows = er.body[::pmap.steps]
     if er.steps == er.n_steps and not np.isclose(er.t[-1], n * pmap.period, rtol=1e-12):
         raise RuntimeError(f"the engine's steps missed t = {n * pmap.period} s")
@@ -271,7 +286,8 @@ class CompiledPeriodMap(PeriodMap):
     """:class:`PeriodMap` whose one-period run is the compiled engine's: the Drake map
     ``pmap``'s reduced state, coil-index shift, line, steps and finite-difference steps, each
     period integrated by :func:`~maglev_drake.dynamics.compiled_engine.run` from
-    :func:`window_start` (the same equations and steps: the same map to round-off)."""
+    :func:`window_start` (the same equations and steps: the same map to round-off), the
+    controller's actuator states, when there is one, the last ``n_control`` entries both ways."""
 
     def __init__(self, pmap: PeriodMap):
         vars(self).update(vars(pmap))
@@ -285,7 +301,8 @@ class CompiledPeriodMap(PeriodMap):
         if record is not None:
             raise ValueError("the compiled period map records no steps")
         d = self.engine
-        er = ce.run(d, *window_start(self, d, s), self.period / self.steps, self.period)
+        body, i, base, f = window_start(self, d, s)
+        er = ce.run(d, body, i, base, self.period / self.steps, self.period, f)
         self.evaluations += 1
         lo = self.j_lo + 1 - int(er.base[-1])       # coil j_lo + 1 in the last window
         if er.steps < er.n_steps or lo < 0 or lo + self.n_coils > int(d.line[3]):
@@ -293,7 +310,8 @@ class CompiledPeriodMap(PeriodMap):
         end = er.x[-1]
         plant = end[:self.n_plant].copy()
         plant[self.x_index] -= self.x0 + self.pitch
-        return np.concatenate([plant, end[self.n_plant + lo:self.n_plant + lo + self.n_coils]])
+        return np.concatenate([plant, end[self.n_plant + lo:self.n_plant + lo + self.n_coils],
+                               end[end.size - self.n_control:]])
 
 
 def engine_orbit(pmap: PeriodMap, guess) -> FloquetResult:

@@ -33,7 +33,9 @@ rate, from the periodic orbit (Newton shooting) and integrated on the compiled e
 (default) or in the Drake diagram (``engine``; the same equations and steps: the orbits agree
 to ~1e-9 of the shooting's steps, the fits to ~1e-11), the fitted sigma of the two least
 damped modes against the moving-frame prediction (10 %, or 0.01 1/s where |sigma| is small);
-a suspended design runs on the suspended vehicle (:mod:`maglev_drake.studies.suspension_checks`).
+a suspended design runs on the suspended vehicle (:mod:`maglev_drake.studies.suspension_checks`),
+a controlled one (``[control]``, skyhook or LQG) with its actuators' states in the shot state
+on either engine.
 The design map verifies its best point the same way on request (:func:`verify_best`, ``design
 --vary ... --verify``).
 """
@@ -94,19 +96,12 @@ def evaluations(n_vars: int, settings: dict) -> int:
     return (settings["maxiter"] + 1) * settings["popsize"] * n_vars + 1
 
 
-def default_engine(cfg: Config) -> str:
-    """The free-vibration check's engine when none is given: ``compiled``, or ``drake`` with
-    ``[control]`` (the compiled free vibration has no controller)."""
-    return "drake" if cfg.control.enabled else "compiled"
-
-
 def check_cost(cfg: Config, bounds: dict, speeds, settings: dict, workers: int,
-               scheduler=None, engine: str | None = None) -> None:
+               scheduler=None, engine: str = "compiled") -> None:
     """Refuse (exit 2, naming ``--maxiter``) an optimisation whose estimate (its
     :func:`evaluations` x speeds at the design map's rate, :func:`design.check_cost`, and the
     free-vibration check of the best design, :func:`verify_seconds`) is over the wall-time budget
     (``MAGLEV_DRAKE_MAX_WALL_S``)."""
-    engine = engine or default_engine(cfg)
     n = evaluations(len(bounds), settings)
     de.check_cost(cfg, list(bounds), n, len(speeds), workers, scheduler, "--maxiter",
                   settings["maxiter"], f"an optimisation (--popsize {settings['popsize']} x "
@@ -114,11 +109,10 @@ def check_cost(cfg: Config, bounds: dict, speeds, settings: dict, workers: int,
                   verify_seconds(cfg, settings["verify_duration"], speeds, engine))
 
 
-def verify_seconds(cfg: Config, duration: float, speeds, engine: str | None = None) -> float:
+def verify_seconds(cfg: Config, duration: float, speeds, engine: str = "compiled") -> float:
     """Wall-time estimate (s) of :func:`verify` for ``duration`` s at the fastest of ``speeds``
     on ``engine``: a coupled run's (:func:`~maglev_drake.studies.run_settings.run_cost`; the
     shooting, ~100 runs of one coil period, is of the same order); 0 for no check."""
-    engine = engine or default_engine(cfg)
     from maglev_drake.studies.run_settings import run_cost
 
     if duration <= 0:
@@ -162,11 +156,10 @@ def _values(names, x) -> dict:
 
 def optimize(cfg: Config, bounds: dict, speeds, mmf: float, con: de.Constraints,
              settings: dict, out_dir, workers: int = 1, scheduler: str | None = None,
-             progress: bool = False, engine: str | None = None) -> dict:
+             progress: bool = False, engine: str = "compiled") -> dict:
     """Differential evolution over ``bounds`` ({name: (lo, hi)}); the best design's record,
     its overlay, the generations' history and the verification (JSON-able; its free
     vibration on ``engine``)."""
-    engine = engine or default_engine(cfg)
     import scipy.optimize
 
     names = list(bounds)
@@ -235,15 +228,14 @@ def diagnose(cfg: Config, rec: dict, mmf: float, con: de.Constraints) -> dict:
 
 
 def verify(cfg: Config, rec: dict, mmf: float, duration: float,
-           engine: str | None = None) -> dict:
+           engine: str = "compiled") -> dict:
     """Free vibration of the design at its worst speed from its periodic orbit, shot and
-    integrated by ``engine`` (default :func:`default_engine`; compiled or drake: the same
-    equations and steps,
+    integrated by ``engine`` (compiled, the default, or drake: the same equations and steps,
+    the ``[control]`` controller's actuator states in the shot state on both,
     :func:`~maglev_drake.studies.free_vibration.free_vibration`): the fitted sigma
     of the two least damped modes against the moving-frame prediction (10 %, or 0.01 1/s where
     |sigma| is small). A decaying design is run for at most skip + 5 / |sigma| (it has decayed
     by e^-5 there, still far above the periodic orbit's shooting residual)."""
-    engine = engine or default_engine(cfg)
     from maglev_drake.studies.free_vibration import free_vibration
     from maglev_drake.studies.stability import harmonic_modes
 
@@ -271,12 +263,11 @@ def verify(cfg: Config, rec: dict, mmf: float, duration: float,
             "fit_end_s": fv.fit_end_s, "wall_time_s": fv.wall_time_s}
 
 
-def verify_best(cfg: Config, summary: dict, duration: float, engine: str | None = None) -> dict:
+def verify_best(cfg: Config, summary: dict, duration: float, engine: str = "compiled") -> dict:
     """:func:`verify` of a design map's best point (``summary`` of
     :func:`maglev_drake.studies.design.design_map`: the point meeting every constraint with the
     smallest max sigma), its design config from the point's realised values; ``done`` False
     with the reason where there is no such point or it levitates nowhere."""
-    engine = engine or default_engine(cfg)
     best = summary["best"]
     if best is None or best["max_sigma_per_s"] is None:
         return {"done": False, "engine": engine,
