@@ -202,7 +202,8 @@ class BogieControlSystem(LeafSystem_[float]):
 
     Input ``vehicle_state`` (the suspended plant's); outputs ``generalized_force``,
     ``actuator_forces`` (2 n_bogie) and ``actuator_power`` (W). Scalar type float only (the
-    suspended run integrates in floats; the Floquet route refuses the controller on bogies).
+    suspended run integrates in floats; the Floquet route differentiates its period map by
+    finite differences).
 
     Parameters
     ----------
