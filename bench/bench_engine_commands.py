@@ -11,6 +11,8 @@ ratios A/B. The pairs:
 * ``whole_run``: ``simulate --model coupled --profile 0:0,6:14,14:14,20:0 --duration 20
   --mmf 310 --json``, ``--engine compiled`` against ``--engine drake`` and against the floor
   (target <= 2 s compiled);
+* ``whole_run_lqg``: the same whole run with the LQG controller (``[control]`` ``enabled =
+  true``, ``kind = "lqg"``, ideal sensors), compiled against drake;
 * ``sweep``: ``sweep --model coupled --out DIR`` (189 cases x 10 s), compiled against drake
   (target <= 15 s compiled); ``--sweep-z0 30:50:10`` runs a 27-case grid instead;
 * ``montecarlo``: ``montecarlo --n N --coil-offsets-mm 1 --v 14 --mmf 310 --duration 10 --out
@@ -20,8 +22,8 @@ The 1-minute load average before and after each pair is recorded: on the shared 
 the wall times scale with it (quote the CPU seconds and the ratios). Updates
 ``bench/results/engine_commands.json`` (the pairs run, and ``date``; the others kept).
 
-    .venv/bin/python bench/bench_engine_commands.py [--rounds 3] [--only whole_run,sweep]
-        [--sweep-z0 30:50:1] [--mc-n 20]
+    .venv/bin/python bench/bench_engine_commands.py [--rounds 3]
+        [--only whole_run,whole_run_lqg,sweep] [--sweep-z0 30:50:1] [--mc-n 20]
 """
 
 from __future__ import annotations
@@ -81,7 +83,7 @@ def record_speed(key: str, res: dict) -> dict:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=3)
-    ap.add_argument("--only", default="config_typo,whole_run,montecarlo,sweep")
+    ap.add_argument("--only", default="config_typo,whole_run,whole_run_lqg,montecarlo,sweep")
     ap.add_argument("--sweep-z0", default="30:50:1",
                     help="the sweep's --z0-mm (default: the 189 cases)")
     ap.add_argument("--mc-n", type=int, default=20, help="lines of the Monte Carlo (default 20)")
@@ -104,6 +106,13 @@ def main(argv=None) -> int:
             res["whole_run_vs_drake"] = paired(
                 lambda i: [*WHOLE_RUN, "--engine", "compiled"],
                 lambda i: [*WHOLE_RUN, "--engine", "drake"], args.rounds)
+        if "whole_run_lqg" in only:
+            lqg = Path(tmp) / "lqg.toml"
+            lqg.write_text('[control]\nenabled = true\nkind = "lqg"\n')
+            run = [*WHOLE_RUN, "--config", str(lqg)]
+            res["whole_run_lqg_vs_drake"] = paired(lambda i: [*run, "--engine", "compiled"],
+                                                   lambda i: [*run, "--engine", "drake"],
+                                                   args.rounds)
         if "montecarlo" in only:
             mc = ["montecarlo", "--n", str(args.mc_n), "--coil-offsets-mm", "1", "--v", "14",
                   "--mmf", "310", "--duration", "10"]
