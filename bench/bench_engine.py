@@ -50,8 +50,16 @@ def one_round(cfg, profile):
     return out
 
 
-def _median(rounds, key, field):
-    return statistics.median(r[key][field] for r in rounds)
+def paired(rounds, keys) -> dict:
+    """Per case ``key`` and figure the medians over ``rounds`` (dicts of ``{key}_{engine}``
+    results) on both engines and their ratio compiled / Drake."""
+    out = {}
+    for key in keys:
+        for field in ("wall_s", "integration_s"):
+            d, c = (statistics.median(r[f"{key}_{e}"][field] for r in rounds)
+                    for e in ("drake", "compiled"))
+            out[f"{key}_{field}"] = {"drake": d, "compiled": c, "ratio": c / d}
+    return out
 
 
 def main(argv=None) -> int:
@@ -63,11 +71,8 @@ def main(argv=None) -> int:
     profile = SpeedProfile.parse("--profile", "0:0,6:14,14:14,20:0", cfg)
     one_round(cfg, profile)                      # warm up: numba caches, force tables
     rounds = [one_round(cfg, profile) for _ in range(args.rounds)]
-    res = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "rounds": args.rounds}
-    for key in ("run10", "whole_run", "susp_run10", "susp_whole_run"):
-        for field in ("wall_s", "integration_s"):
-            d, c = (_median(rounds, f"{key}_{e}", field) for e in ("drake", "compiled"))
-            res[f"{key}_{field}"] = {"drake": d, "compiled": c, "ratio": c / d}
+    res = {"date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), "rounds": args.rounds,
+           **paired(rounds, ("run10", "whole_run", "susp_run10", "susp_whole_run"))}
     endless = cfg.replace(ground={"endless": True})
     res["endless_long"] = {"duration_s": args.long,
                            **_case(endless, "compiled", args.long, v=10.3)}

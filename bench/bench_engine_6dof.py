@@ -1,5 +1,5 @@
-"""The compiled engine of the rigid 6-DOF vehicle between both walls against the Drake engine,
-paired in one process.
+"""The compiled engine of the 6-DOF vehicle between both walls (rigid and suspended) against the
+Drake engine, paired in one process.
 
 ``maglev-drake simulate --model coupled --dof 6`` through the Python API the command calls
 (:func:`maglev_drake.studies.simulate.run_vehicle`: check, build or pack, integrate, resample,
@@ -9,12 +9,13 @@ in turn per round (the machine's speed drifts), medians over rounds, for a 10 s 
 
 1. ``two_wall``: the reference vehicle (two walls, guide wheels on);
 2. ``cross``: cross-connected walls (null-flux guidance), guide wheels on;
+3. ``suspended``: the reference vehicle on its bogies (``suspension.enabled``);
 
 and a long run on the endless line (``--long`` s at 10.3 m/s, compiled only: the Drake engine
 holds every coil of the 200 m line, which ends after ~19 s; this vehicle has no landing wheels,
 so a growing beat ends the run at touchdown, ``status``). The integration alone
-(``integration_s``) is reported too. Process start and imports are not in these figures: time
-the command for those.
+(``integration_s``) is reported too, and each figure's ratio compiled / Drake. Process start
+and imports are not in these figures: time the command for those.
 
     .venv/bin/python bench/bench_engine_6dof.py [--rounds 2] [--long 60]
 """
@@ -23,10 +24,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import statistics
 import time
 from pathlib import Path
 
+from bench_engine import paired   # (run as a script: bench/ is on the path)
 from maglev_drake.config import load_config
 from maglev_drake.studies.simulate import RunOptions, run_vehicle
 from maglev_drake.vehicle_model import describe
@@ -43,23 +44,13 @@ def _case(cfg, engine, duration, v=14.0):
 
 def cases(cfg):
     """The benchmarked vehicles: name -> config."""
-    return {"two_wall": cfg, "cross": cfg.replace(ground={"cross_connected": True})}
+    return {"two_wall": cfg, "cross": cfg.replace(ground={"cross_connected": True}),
+            "suspended": cfg.replace(suspension={"enabled": True})}
 
 
 def one_round(cfg):
     return {f"{name}_{engine}": _case(c, engine, 10.0)
             for engine in ("drake", "compiled") for name, c in cases(cfg).items()}
-
-
-def paired(rounds, names) -> dict:
-    """Per case and figure the medians over rounds on both engines and Drake's / compiled."""
-    out = {}
-    for name in names:
-        for field in ("wall_s", "integration_s"):
-            d, c = (statistics.median(r[f"{name}_{e}"][field] for r in rounds)
-                    for e in ("drake", "compiled"))
-            out[f"{name}_{field}"] = {"drake": d, "compiled": c, "speedup": d / c}
-    return out
 
 
 def main(argv=None) -> int:

@@ -14,7 +14,8 @@ ratios A/B. The pairs:
 * ``whole_run_lqg``: the same whole run with the LQG controller (``[control]`` ``enabled =
   true``, ``kind = "lqg"``, ideal sensors), compiled against drake;
 * ``sweep``: ``sweep --model coupled --out DIR`` (189 cases x 10 s), compiled against drake
-  (target <= 15 s compiled); ``--sweep-z0 30:50:10`` runs a 27-case grid instead;
+  (target <= 15 s compiled), and the largest relative difference of their metrics
+  (``metrics_max_rel_diff``); ``--sweep-z0 30:50:10`` runs a 27-case grid instead;
 * ``montecarlo``: ``montecarlo --n N --coil-offsets-mm 1 --v 14 --mmf 310 --duration 10 --out
   DIR``, compiled against drake.
 
@@ -80,6 +81,24 @@ def record_speed(key: str, res: dict) -> dict:
     return res
 
 
+def sweep_agreement(a: Path, b: Path) -> float:
+    """The largest relative difference, over every case and float metric, between two
+    ``sweep.nc`` (relative to each metric's largest magnitude; ``wall_time`` left out)."""
+    import numpy as np
+    import xarray as xr
+
+    with xr.open_dataset(a) as da, xr.open_dataset(b) as db:
+        worst = 0.0
+        for name, x in da.data_vars.items():
+            if x.dtype.kind != "f" or name == "wall_time":
+                continue
+            u, w = x.values, db[name].values
+            scale = np.nanmax(np.abs(w)) if np.isfinite(w).any() else 0.0
+            if scale > 0:
+                worst = max(worst, float(np.nanmax(np.abs(u - w)) / scale))
+        return worst
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rounds", type=int, default=3)
@@ -124,6 +143,8 @@ def main(argv=None) -> int:
             res["sweep_vs_drake"] = paired(
                 lambda i: [*sw, "--engine", "compiled", "--out", f"{tmp}/sw-c{i}"],
                 lambda i: [*sw, "--engine", "drake", "--out", f"{tmp}/sw-d{i}"], 1)
+            res["sweep_vs_drake"]["metrics_max_rel_diff"] = sweep_agreement(
+                Path(tmp) / "sw-c0" / "sweep.nc", Path(tmp) / "sw-d0" / "sweep.nc")
     print(json.dumps(res, indent=1))
     out = ROOT / "bench" / "results" / "engine_commands.json"
     kept = json.loads(out.read_text()) if out.exists() else {}   # the pairs not run this time

@@ -92,3 +92,18 @@ def test_lqg_runs_on_the_compiled_engine_as_the_skyhook(ref_cfg, route):
     assert describe(_lqg(ref_cfg), engine="compiled").require(route)
     skyhook = ref_cfg.replace(control={"enabled": True})
     assert describe(skyhook, engine="compiled").require(route)
+
+
+@pytest.mark.parametrize("body", ["rigid", "suspended"])
+def test_the_nominal_robustness_row_is_the_lqg_of_the_comparison(ref_cfg, body):
+    """The report's comparison takes the LQG's worst modes from the robustness table's nominal
+    row: the schedule designed on the nominal vehicle (lqg_designed_on) and solved on it is the
+    configured LQG's own (the same numbers, 1e-12)."""
+    from maglev_drake.studies.control_robustness import lqg_worst_modes, vehicles, worst_modes
+
+    vcfg, speeds = vehicles(ref_cfg)[body], [10.0, 30.0]
+    nominal = lqg_worst_modes(vcfg, vcfg, speeds, MMF)
+    own = worst_modes(vcfg.replace(control={"kind": "lqg"}), speeds, MMF)
+    assert nominal["at_mps"] == own["at_mps"]
+    for k in ("min_zeta", "max_sigma_per_s"):
+        assert nominal[k] == pytest.approx(own[k], rel=1e-12), k

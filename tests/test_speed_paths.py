@@ -2,7 +2,7 @@
 
 The summary's filters (:mod:`maglev_drake.studies.filters`) replace four scipy.signal calls so
 that a run's summary does not import scipy.signal (and scipy.stats); the record's cubic Hermite
-(:func:`maglev_drake.studies.run_loop.cubic_hermite`) replaces scipy.interpolate's
+(:func:`maglev_drake.studies.step_log.cubic_hermite`) replaces scipy.interpolate's
 CubicHermiteSpline. Each does scipy's arithmetic in scipy's order, so the oracle is scipy itself
 with tolerance zero: any difference is a change of arithmetic, not rounding noise we accept.
 The import test checks that a whole compiled run imports neither module (they cost it ~1 s of
@@ -18,7 +18,8 @@ import scipy.signal
 from scipy.interpolate import CubicHermiteSpline
 
 from maglev_drake.studies import filters
-from maglev_drake.studies.run_loop import cubic_hermite, interpolant
+from maglev_drake.studies.run_loop import interpolant
+from maglev_drake.studies.step_log import cubic_hermite
 
 
 @pytest.mark.parametrize("n", [7, 1000, 20001])

@@ -33,8 +33,9 @@ RevoluteSpring at q_0 and joint damping: slider k, c at q_0 = -d0_b, sway 2 k_y,
 k_roll, c_roll, pitch k_pitch without damping); solved by Cholesky
 (:func:`compiled_suspended._cholesky_solve`); q_dot = N(q) v on the body
 (:func:`compiled_two_side.rpy_rates`). Q: the SCM forces F_k (paper) of
-:func:`~maglev_drake.em.two_side_kernel.evaluate_points_fast` at the bogie-frame SCM points
-(X_k - X_b, Y_s, 0) (paper) moving with their bogies, Q = sum J_k^T F_k with F_x left out (the
+:func:`~maglev_drake.em.two_side_kernel.evaluate_points_fast` at the SCM points
+(X_k - X_b, +-Y_s, 0) in their bogie's frame (Drake axes; the forces in paper axes) moving with
+their bogies, Q = sum J_k^T F_k with F_x left out (the
 propulsion balances the drag, as :meth:`SuspendedKinematics6.generalized_force`), plus the guide
 wheels on the car body (:func:`compiled_two_side.wheel_tau`). Tested against the plant's
 CalcMassMatrix, CalcBiasTerm and forward dynamics at random states for every joint combination.

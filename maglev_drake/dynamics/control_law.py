@@ -93,12 +93,6 @@ class ControlLaw:
         self.hold = 0.5 / c.sample_rate if c.sensors == "simulated" else 0.0
         self.q, self.r = c.accel_noise ** 2 / c.sample_rate, c.gap_noise ** 2 / c.sample_rate
 
-    @property
-    def noise_gain(self) -> float:
-        """c (N s/m) of the force noise c sqrt(P_vv) per actuator: c_s at an SCM, sqrt(c_s^2 +
-        c_g^2) at a bogie (two independent velocity estimates)."""
-        return self.sky if self.site == "scm" else math.hypot(self.sky, self.ground)
-
     def response(self, omega: complex) -> complex:
         """G(Omega): actuator lag and exact delay (the estimator's E = 1)."""
         return np.exp(-1j * omega * self.tau) / (1 + 1j * omega / self.w_a)

@@ -16,8 +16,8 @@ centre z - X_b gamma + d_b, attachment point z - X_b gamma, S = c_g e_b - c_s a_
 the noise is below control_law's c sqrt(P_vv) (no projection, no lag): for the SCMs
 ||(S R^+)_k|| = c_s sqrt(H_kk), H = R R^+ the rows' hat matrix (0.79 c_s and 0.62 c_s at
 the reference's outer and inner SCMs); for two bogies R^+ is exact and the gain is
-sqrt(c_s^2 + c_g^2), control_law's. The lag takes ~6 % of the variance at the reference
-(w_o T = 0.17). Tested against the Drake systems in time
+sqrt(c_s^2 + c_g^2), control_law's. The lag takes ~12 % of the variance (~6 % of the rms)
+at the reference (w_o T = 0.17). Tested against the Drake systems in time
 (``tests/test_control_sensors.py``).
 """
 

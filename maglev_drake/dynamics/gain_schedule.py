@@ -16,12 +16,14 @@ the fastest. q are the route's generalized coordinates in paper axes (z DOWN, pi
 rigid (z, gamma); suspended those of :class:`~maglev_drake.dynamics.suspension.SuspendedVehicle`),
 u the actuator forces of :mod:`maglev_drake.dynamics.control_law` (paper sign, per side).
 At a grid speed the schedule is that speed's design; the reference q0(v) makes u = 0 at each
-design's trim, so the controller does not move the trim (the moving-frame route linearises
-about the trim and sees only P and D). The weights are taken from the measured speed's value:
+design's trim, so there the controller does not move the trim (the moving-frame route
+linearises about the trim and sees only P and D). Between grid speeds the interpolated q0(v)
+differs from the trim at v by O(dv^2 q0''), and the controller holds a small static force
+there, which the moving-frame route does not see. The weights are taken from the measured speed's value:
 the gains' own dependence on v (dP/dv (q - q0)) is not part of a linearisation.
 
 The design itself needs the moving-frame model of the studies layer: the route makes the
-schedule (:func:`maglev_drake.studies.control_run.lqg_schedule`) and hands it to this object.
+schedule (:func:`maglev_drake.studies.stability.lqg_schedule`) and hands it to this object.
 """
 
 from __future__ import annotations

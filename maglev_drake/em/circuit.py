@@ -27,6 +27,7 @@ Array layout: coupling matrices (..., n_coils, n_scm), SCM vectors (..., n_scm),
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,8 +61,11 @@ class CoilParameters:
         return 0.5 * (self.scm_w + self.loop_w)
 
 
+@functools.lru_cache(maxsize=8)
 def coil_parameters(cfg: Config) -> CoilParameters:
-    """L from Grover's formula (unless given), R = L / tau (tau is the calibrated constant)."""
+    """L from Grover's formula (unless given), R = L / tau (tau is the calibrated constant);
+    kept per configuration in the process (frozen; the self-inductance costs ~1 ms and every
+    case of a sweep builds its models several times)."""
     g, s = cfg.ground, cfg.scm
     n = g.turns
     L = g.inductance or n * n * figure8_self_inductance(g.loop_length, g.loop_height, g.loop_zc,
@@ -69,6 +73,15 @@ def coil_parameters(cfg: Config) -> CoilParameters:
     return CoilParameters(scm_w=s.length, scm_h=s.height, loop_w=g.loop_length,
                           loop_h=g.loop_height, loop_zc=g.loop_zc, gap=g.lateral_gap, turns=n,
                           L=L, R=L / g.time_constant, pitch=g.pitch)
+
+
+def forcing_row(par: CoilParameters, z: float, grid: tuple) -> np.ndarray:
+    """The single-SCM current kernel's forcing -dM/dx / L (1/m per SCM ampere) at relative
+    height ``z`` (m) on the grid ``np.arange(*grid)`` of x_scm - x_coil (read-only)."""
+    _, dmx, _, _ = coupling(par, np.arange(*grid)[None, :], np.array([[z]]))
+    f = -dmx[0] / par.L
+    f.flags.writeable = False
+    return f
 
 
 def coupling(par: CoilParameters, dx, z, grad=True):

@@ -55,8 +55,7 @@ from typing import NamedTuple
 import numpy as np
 
 from maglev_drake.config import Config, ConfigError
-from maglev_drake.em.circuit import CoilParameters, coupling
-from maglev_drake.em.circuit import coil_parameters as _coil_parameters
+from maglev_drake.em.circuit import CoilParameters, coil_parameters, forcing_row
 from maglev_drake.em.coil_window import CoilLine, CouplingTable, first_slot, window_slots
 from maglev_drake.em.offset_kernel import interpolated_kernel
 
@@ -72,14 +71,6 @@ MARGIN = 1.0
 # Slack (m) on the distance x = v t a run covers in :func:`coils_reached`: x_dot differs from v
 # only through the pitch acting on the offset C.G. (cg_z), by mm/s.
 REACH_SLACK = 5.0
-
-
-@functools.lru_cache(maxsize=8)
-def coil_parameters(cfg: Config) -> CoilParameters:
-    """:func:`maglev_drake.em.circuit.coil_parameters` kept per configuration in the process
-    (frozen; its self-inductance costs ~1 ms, and every case of a sweep builds its model
-    several times)."""
-    return _coil_parameters(cfg)
 
 
 @dataclass(frozen=True)
@@ -377,12 +368,9 @@ def _kernel(par: CoilParameters, v: float, z: np.ndarray, grid: tuple) -> np.nda
 
 @functools.lru_cache(maxsize=64)
 def _forcing(par: CoilParameters, z: float, grid: tuple) -> np.ndarray:
-    """The single-SCM kernel's forcing -dM/dx / L (1/m per SCM ampere) at relative height
-    ``z`` (m) on the grid ``np.arange(*grid)`` (read-only; kept per process, ~85 kB a height)."""
-    _, dmx, _, _ = coupling(par, np.arange(*grid)[None, :], np.array([[z]]))
-    f = -dmx[0] / par.L
-    f.flags.writeable = False
-    return f
+    """:func:`~maglev_drake.em.circuit.forcing_row` at relative height ``z``, kept per
+    process."""
+    return forcing_row(par, z, grid)
 
 
 @functools.lru_cache(maxsize=4)

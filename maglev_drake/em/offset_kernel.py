@@ -29,19 +29,16 @@ import functools
 
 import numpy as np
 
-from maglev_drake.em.circuit import CoilParameters, coupling
+from maglev_drake.em.circuit import CoilParameters, forcing_row
 
 NODE_STEP = 1e-3    # m: the height nodes' spacing (error budget: module docstring)
 
 
 @functools.lru_cache(maxsize=256)
 def _node_row(par: CoilParameters, n: int, grid: tuple) -> np.ndarray:
-    """The forcing -dM/dx / L at node height n :data:`NODE_STEP` on ``np.arange(*grid)``
-    (read-only, ~110 kB; 256 nodes cover +-128 mm)."""
-    _, dmx, _, _ = coupling(par, np.arange(*grid)[None, :], np.array([[n * NODE_STEP]]))
-    f = -dmx[0] / par.L
-    f.flags.writeable = False
-    return f
+    """:func:`~maglev_drake.em.circuit.forcing_row` at node height n :data:`NODE_STEP`, kept
+    per process (256 nodes cover +-128 mm)."""
+    return forcing_row(par, n * NODE_STEP, grid)
 
 
 def cubic_weights(u: np.ndarray) -> np.ndarray:

@@ -91,20 +91,22 @@ def comparison_rows(cfg: Config, design: dict | None, robustness: list[dict],
         if not quick:
             row.update(_run_row(vcfg))
         rows.append(row)
-    rows += lqg_rows(cfg, QUICK_SPEEDS if quick else SPEEDS, quick)
+    rows += lqg_rows(cfg, robustness, quick)
     return rows
 
 
-def lqg_rows(cfg: Config, speeds, quick: bool = False) -> list[dict]:
-    """The LQG controller's rows: worst modes with its gain schedule (moving-frame route) and,
-    unless ``quick``, the module docstring's run with the scheduled LqgSystem in the diagram."""
+def lqg_rows(cfg: Config, robustness: list[dict], quick: bool = False) -> list[dict]:
+    """The LQG controller's rows: worst modes with its gain schedule (moving-frame route: the
+    robustness table's nominal rows) and, unless ``quick``, the module docstring's run with the
+    scheduled LqgSystem in the diagram."""
     from maglev_drake.dynamics.control_law import actuator_site
-    from maglev_drake.studies.control_robustness import vehicles, worst_modes
+    from maglev_drake.studies.control_robustness import vehicles
 
     rows = []
     for name, vcfg in vehicles(cfg).items():
         lcfg = vcfg.replace(control={"kind": "lqg"})
-        worst = worst_modes(lcfg, speeds, MMF)
+        worst = next(r["lqg"] for r in robustness
+                     if r["variant"] == "nominal" and r["vehicle"] == name)
         rows.append({"row": f"LQG controller, {name} ({actuator_site(lcfg)} actuators)",
                      "max_sigma_per_s": worst["max_sigma_per_s"], "min_zeta": worst["min_zeta"]})
         if not quick:

@@ -39,6 +39,7 @@ import numpy as np
 from maglev_drake.config import Config
 from maglev_drake.dynamics.control_law import ControlLaw
 from maglev_drake.dynamics.estimator_noise import force_noise
+from maglev_drake.studies.step_log import cubic_hermite
 
 UNITS = {"control_power": "W", "control_force_max": "N"}
 
@@ -55,11 +56,9 @@ def control_schedule(cfg: Config, mmf_kat: float):
 def control_states(t, t_log, x_log, xd_log, cols):
     """The actuator forces (N, (len(t), n)) at times ``t`` from the step log's columns
     ``cols`` (cubic Hermite; a log of one step holds its value)."""
-    from scipy.interpolate import CubicHermiteSpline
-
     if len(t_log) < 2:
         return np.broadcast_to(x_log[-1, cols], (len(t), len(cols))).copy()
-    return CubicHermiteSpline(t_log, x_log[:, cols], xd_log[:, cols])(t)
+    return cubic_hermite(t_log, x_log[:, cols], xd_log[:, cols], np.asarray(t, float))
 
 
 def control_recorder(record, cfg: Config, col0: int, outputs=None):

@@ -48,7 +48,7 @@ from maglev_drake.dynamics.frames import pitch_paper, z_paper
 from maglev_drake.dynamics.planar_body import planar_accelerations
 from maglev_drake.dynamics.vehicle import (N_STATE, paper_kinematics, scm_heights_lr,
                                            set_initial_state)
-from maglev_drake.studies.step_log import hermite_step
+from maglev_drake.studies.step_log import cubic_hermite, hermite_step
 from maglev_drake.studies.control_run import UNITS as CONTROL_UNITS
 from maglev_drake.studies.whole_run import UNITS as WHOLE_RUN_UNITS
 from maglev_drake.vehicle_model import VehicleModel
@@ -635,28 +635,6 @@ def interpolant(t, x, xd, pairs):
         return out[0] if scalar else out
 
     return evaluate
-
-
-def cubic_hermite(t, y, dy, tt):
-    """Piecewise cubic Hermite interpolant of values and derivatives given at the knots ``t``
-    (along axis 0), at times ``tt`` (1-D, inside [t[0], t[-1]]): on [t_q, t_q+1], with
-    s = tt - t_q, h = t_q+1 - t_q, m = (y_q+1 - y_q) / h and c = (dy_q + dy_q+1 - 2 m) / h,
-    y(s) = y_q + dy_q s + ((m - dy_q) / h - c) s^2 + (c / h) s^3, summed from the constant
-    term with the powers of s accumulated: ``scipy.interpolate.CubicHermiteSpline``'s
-    coefficients and evaluation, bit for bit (tests/test_speed_paths.py), without importing
-    scipy.interpolate (~0.2 s)."""
-    h = np.diff(t)[:, None]
-    slope = np.diff(y, axis=0) / h
-    c = (dy[:-1] + dy[1:] - 2 * slope) / h
-    coef = (y[:-1], dy[:-1], (slope - dy[:-1]) / h - c, c / h)
-    q = np.clip(np.searchsorted(t, tt, side="right") - 1, 0, len(t) - 2)
-    s = (tt - t[q])[:, None]
-    out, power = np.zeros((len(tt), y.shape[1])), np.ones_like(s)
-    for k, ck in enumerate(coef):
-        out = out + ck[q] * power * 1.0
-        if k < 3:
-            power = power * s
-    return out
 
 
 def _second_order_pairs(plant, pidx):

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import numpy as np
 import xarray as xr
-from scipy.interpolate import CubicHermiteSpline
 
 from maglev_drake.config import Config
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
@@ -50,6 +49,7 @@ from maglev_drake.dynamics.suspended_builder import (build_suspended_coupled_dia
                                                      build_suspended_two_wall_diagram)
 from maglev_drake.dynamics.suspended_plant import SuspendedKinematics
 from maglev_drake.dynamics.vehicle import paper_kinematics
+from maglev_drake.studies.step_log import cubic_hermite
 
 
 def build_model(cfg: Config, v, mmf_kat, source, coil_offsets, n_coils, x_first, profile,
@@ -124,7 +124,7 @@ class SuspendedRecorder:
         if len(t_log) < 2:
             x = np.broadcast_to(x_log[0], (len(t), x_log.shape[1])).copy()
         else:
-            x = CubicHermiteSpline(t_log, x_log, xd_log, axis=0)(t)
+            x = cubic_hermite(t_log, x_log, xd_log, np.asarray(t, float))
         x[:, self.pidx] = ps
         return x
 

@@ -14,9 +14,10 @@ system takes the measured speed v = x_dot and the route's coordinates q, q_dot:
   pitch is refused by the design, unobservable), n_act = the bogies.
 
 The estimator: the Kalman filters of :mod:`maglev_drake.dynamics.control_law` are exact when
-noise-free and started on the true state (their error dynamics are autonomous), so the input is
-the true state here; a state estimator with the same output (an estimated ``vehicle_state``)
-can be wired in its place. Command and actuator (state: the n_act forces u, N):
+noise-free and started on the true state (their error dynamics are autonomous), so with ideal
+sensors the input is the true state; with ``control.sensors = "simulated"`` the builder wires
+the estimated ``vehicle_state`` in its place
+(:func:`~maglev_drake.dynamics.builders.controller_state`). Command and actuator (state: the n_act forces u, N):
 
     r = -P(v) (q - q0(v)) - D(v) q_dot,   u' = (clip(r, -F, F) - u) / T,   applied clip(u, -F, F),
 
@@ -39,8 +40,8 @@ from pydrake.systems.framework import LeafSystem_
 from maglev_drake.config import Config
 from maglev_drake.dynamics.control_law import ControlLaw
 from maglev_drake.dynamics.frames import pitch_paper, z_paper
-from maglev_drake.dynamics.systems.control_system import (bogie_outputs, bogie_velocities,
-                                                          clip, control_outputs,
+from maglev_drake.dynamics.systems.control_system import (bogie_outputs, clip,
+                                                          control_outputs,
                                                           fast_generalized_force)
 from maglev_drake.dynamics.vehicle import N_STATE, N_V
 
@@ -90,7 +91,8 @@ class LqgSystem(LeafSystem_[float]):
         q, qd = np.zeros(sv.n), np.zeros(sv.n)
         q[:2], qd[:2] = (z_paper(s[1]), pitch_paper(s[2])), (z_paper(s[nq + 1]),
                                                                pitch_paper(s[nq + 2]))
-        q[sv.iz], qd[sv.iz] = kin.scm_motion(s)[1], bogie_velocities(s, kin)[1]
+        _, z_b, _, zd_b = kin.scm_motion(s)
+        q[sv.iz], qd[sv.iz] = z_b, zd_b
         return s[nq], q, qd
 
     def command(self, state) -> np.ndarray:

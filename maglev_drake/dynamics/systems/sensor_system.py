@@ -53,7 +53,7 @@ from pydrake.systems.framework import LeafSystem_
 
 from maglev_drake.config import Config, ConfigError
 from maglev_drake.dynamics.control_law import actuator_site
-from maglev_drake.dynamics.frames import pitch_paper, scm_heights, z_paper
+from maglev_drake.dynamics.frames import z_paper
 from maglev_drake.dynamics.vehicle import paper_state
 
 BLOCK = 1024
